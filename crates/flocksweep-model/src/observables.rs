@@ -1,0 +1,157 @@
+//! Observables of a state (MODEL.md §3), as plain functions over slices.
+
+use std::f64::consts::{PI, TAU};
+
+use crate::graph::Clusters;
+
+/// wrap(Δ) ∈ [0, π]: the circular distance between two unwrapped angles.
+pub fn circular_distance(a: f64, b: f64) -> f64 {
+    let d = (a - b).rem_euclid(TAU);
+    if d > PI { TAU - d } else { d }
+}
+
+/// One sample of the synchronization error (paper eq. 14):
+/// (1/C) Σ_k (1/m_k) Σ_{j∈M_k} |θ_j − θ_{i_k}|, with i_k the smallest index of cluster k.
+///
+/// **Decision (MODEL.md §3):** with `circular = true` the distance is wrap(θ_j − θ_{i_k}) ∈
+/// [0, π], because θ is integrated unwrapped; `circular = false` gives the literal variant.
+pub fn theta_err_sample(theta: &[f64], clusters: &Clusters, circular: bool) -> f64 {
+    let reps = clusters.representatives();
+    let mut sums = vec![0.0f64; clusters.count()];
+    for (j, &label) in clusters.labels.iter().enumerate() {
+        let reference = theta[reps[label as usize]];
+        sums[label as usize] += if circular {
+            circular_distance(theta[j], reference)
+        } else {
+            (theta[j] - reference).abs()
+        };
+    }
+    let total: f64 = sums
+        .iter()
+        .zip(&clusters.sizes)
+        .map(|(s, &m)| s / m as f64)
+        .sum();
+    total / clusters.count() as f64
+}
+
+/// Polarization |(1/N) Σ_j e^{iθ_j}| ∈ [0, 1].
+pub fn polarization(theta: &[f64]) -> f64 {
+    let (mut c, mut s) = (0.0, 0.0);
+    for &t in theta {
+        let (sn, cs) = t.sin_cos();
+        c += cs;
+        s += sn;
+    }
+    c.hypot(s) / theta.len() as f64
+}
+
+/// Centroid of each cluster.
+pub fn cluster_centroids(x: &[f64], y: &[f64], clusters: &Clusters) -> Vec<(f64, f64)> {
+    let mut sums = vec![(0.0f64, 0.0f64); clusters.count()];
+    for (i, &l) in clusters.labels.iter().enumerate() {
+        sums[l as usize].0 += x[i];
+        sums[l as usize].1 += y[i];
+    }
+    sums.iter()
+        .zip(&clusters.sizes)
+        .map(|(&(sx, sy), &m)| (sx / m as f64, sy / m as f64))
+        .collect()
+}
+
+/// Spread 𝒟: the largest distance between the centroids of two clusters (0 when C = 1).
+pub fn spread(x: &[f64], y: &[f64], clusters: &Clusters) -> f64 {
+    let c = cluster_centroids(x, y, clusters);
+    let mut best = 0.0f64;
+    for a in 0..c.len() {
+        for b in a + 1..c.len() {
+            best = best.max((c[a].0 - c[b].0).hypot(c[a].1 - c[b].1));
+        }
+    }
+    best
+}
+
+/// Smallest squared distance between two agents closer than r (∞ if none).
+pub fn min_neighbour_distance_sq(x: &[f64], y: &[f64], radius: f64) -> f64 {
+    let r2 = radius * radius;
+    let mut best = f64::INFINITY;
+    for i in 0..x.len() {
+        for j in i + 1..x.len() {
+            let d2 = (x[j] - x[i]).powi(2) + (y[j] - y[i]).powi(2);
+            if d2 < r2 && d2 < best {
+                best = d2;
+            }
+        }
+    }
+    best
+}
+
+/// Disc radius of the aggregation model: the largest distance of an agent from the centroid.
+pub fn disc_radius(x: &[f64], y: &[f64]) -> f64 {
+    let n = x.len() as f64;
+    let (cx, cy) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+    x.iter()
+        .zip(y)
+        .map(|(&a, &b)| (a - cx).hypot(b - cy))
+        .fold(0.0, f64::max)
+}
+
+/// Mean over agents of the distance to the nearest other agent.
+pub fn mean_nearest_neighbour_distance(x: &[f64], y: &[f64]) -> f64 {
+    let n = x.len();
+    let mut nearest = vec![f64::INFINITY; n];
+    for i in 0..n {
+        for j in i + 1..n {
+            let d2 = (x[j] - x[i]).powi(2) + (y[j] - y[i]).powi(2);
+            nearest[i] = nearest[i].min(d2);
+            nearest[j] = nearest[j].min(d2);
+        }
+    }
+    nearest.iter().map(|d2| d2.sqrt()).sum::<f64>() / n as f64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::graph::components;
+
+    #[test]
+    fn circular_distance_wraps_into_zero_to_pi() {
+        assert!((circular_distance(0.1, TAU - 0.1) - 0.2).abs() < 1e-12);
+        assert!((circular_distance(3.0 + 4.0 * TAU, 3.0) - 0.0).abs() < 1e-9);
+        assert!((circular_distance(0.0, PI) - PI).abs() < 1e-15);
+        assert!((circular_distance(-0.5, 0.5) - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn theta_err_of_two_hand_made_clusters() {
+        // Cluster 0 = {0, 1, 2}: headings straddle 0/2π. Cluster 1 = {3, 4}: one lap apart.
+        let clusters = components(5, &[(0, 1), (1, 2), (3, 4)]);
+        let theta = [TAU - 0.05, 0.05, TAU - 0.05 + 0.02, 1.0, 1.0 + TAU];
+        // Circular: cluster 0 → (0 + 0.1 + 0.02)/3 = 0.04, cluster 1 → 0; mean 0.02.
+        let circ = theta_err_sample(&theta, &clusters, true);
+        assert!((circ - 0.02).abs() < 1e-12, "{circ}");
+        // Literal: cluster 0 → (0 + (2π − 0.1) + 0.02)/3, cluster 1 → 2π/2.
+        let lit = theta_err_sample(&theta, &clusters, false);
+        let want = ((TAU - 0.1 + 0.02) / 3.0 + TAU / 2.0) / 2.0;
+        assert!((lit - want).abs() < 1e-12, "{lit} vs {want}");
+    }
+
+    #[test]
+    fn spread_polarization_and_disc_radius_on_simple_states() {
+        let clusters = components(4, &[(0, 1), (2, 3)]);
+        let (x, y) = ([0.0, 2.0, 10.0, 10.0], [0.0, 0.0, 3.0, 5.0]);
+        // Centroids (1, 0) and (10, 4).
+        assert!((spread(&x, &y, &clusters) - (81.0f64 + 16.0).sqrt()).abs() < 1e-12);
+        assert_eq!(
+            spread(&x, &y, &components(4, &[(0, 1), (1, 2), (2, 3)])),
+            0.0
+        );
+        assert!((polarization(&[0.3; 7]) - 1.0).abs() < 1e-12);
+        assert!(polarization(&[0.0, PI]) < 1e-12);
+        assert!((disc_radius(&[-1.0, 1.0, 0.0], &[0.0, 0.0, 0.0]) - 1.0).abs() < 1e-15);
+        assert!(
+            (mean_nearest_neighbour_distance(&[0.0, 1.0, 3.0], &[0.0; 3]) - 4.0 / 3.0).abs()
+                < 1e-15
+        );
+    }
+}

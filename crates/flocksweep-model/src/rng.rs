@@ -1,0 +1,88 @@
+//! Seeding (MODEL.md §4): one Xoshiro256++ stream per purpose, derived from
+//! (seed, realization, stream id[, job key]).
+
+use rand::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+/// Stream id of the initial condition.
+pub const STREAM_INITIAL: u64 = 1;
+/// Stream id of the rotational noise.
+pub const STREAM_NOISE: u64 = 2;
+
+/// What a run's random numbers depend on.
+///
+/// **Decision (MODEL.md §4):** with `key = None` (common seeding) both streams depend only on
+/// (seed, realization), so realization k starts from the same initial condition at every grid
+/// point. With `key = Some(h)` (independent seeding) they also depend on the job key h.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Seeds {
+    /// The sweep (or `flocksweep run`) seed.
+    pub seed: u64,
+    /// The realization index.
+    pub realization: u64,
+    /// The job key, under independent seeding only.
+    pub key: Option<u64>,
+}
+
+impl Seeds {
+    /// Common seeding: the streams depend on (seed, realization) only.
+    pub fn common(seed: u64, realization: u64) -> Seeds {
+        Seeds {
+            seed,
+            realization,
+            key: None,
+        }
+    }
+
+    /// The generator of one stream.
+    pub fn stream(&self, stream_id: u64) -> Xoshiro256PlusPlus {
+        let mut h = splitmix64(self.seed ^ 0x666c_6f63_6b73_7765); // "flocksweep"
+        h = splitmix64(h ^ stream_id);
+        h = splitmix64(h ^ self.realization);
+        if let Some(key) = self.key {
+            h = splitmix64(h ^ splitmix64(key ^ 0x6b65_79));
+        }
+        let mut bytes = [0u8; 32];
+        let mut state = h;
+        for chunk in bytes.chunks_exact_mut(8) {
+            state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            chunk.copy_from_slice(&splitmix64(state).to_le_bytes());
+        }
+        Xoshiro256PlusPlus::from_seed(bytes)
+    }
+}
+
+/// SplitMix64's output function (Steele, Lea & Flood 2014): a bijective 64-bit mixer.
+pub fn splitmix64(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::Rng;
+
+    #[test]
+    fn streams_differ_by_purpose_realization_and_key() {
+        let draw = |s: Seeds, id| s.stream(id).next_u64();
+        let a = Seeds::common(7, 0);
+        assert_eq!(
+            draw(a, STREAM_INITIAL),
+            draw(Seeds::common(7, 0), STREAM_INITIAL)
+        );
+        assert_ne!(draw(a, STREAM_INITIAL), draw(a, STREAM_NOISE));
+        assert_ne!(
+            draw(a, STREAM_INITIAL),
+            draw(Seeds::common(7, 1), STREAM_INITIAL)
+        );
+        assert_ne!(
+            draw(a, STREAM_INITIAL),
+            draw(Seeds::common(8, 0), STREAM_INITIAL)
+        );
+        let keyed = Seeds { key: Some(42), ..a };
+        assert_ne!(draw(a, STREAM_INITIAL), draw(keyed, STREAM_INITIAL));
+    }
+}

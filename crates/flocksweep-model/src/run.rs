@@ -1,0 +1,293 @@
+//! One whole run: initial condition, integration, sampling and the final observables.
+
+use thiserror::Error;
+
+use crate::graph::{Clusters, components, lambda2, proximity_clusters, proximity_edges};
+use crate::observables::{
+    disc_radius, mean_nearest_neighbour_distance, min_neighbour_distance_sq, polarization, spread,
+    theta_err_sample,
+};
+use crate::params::{ModelKind, Params, ParamsError};
+use crate::rng::{STREAM_NOISE, Seeds};
+use crate::state::State;
+use crate::step::{Kernel, Scratch, step};
+
+/// θ_T: a run is synchronized when θ_err < θ_T (MODEL.md §3).
+pub const SYNC_THRESHOLD: f64 = 1e-5;
+
+/// What the initial proximity graph G0 gives: λ2(G0) and its number of components.
+///
+/// It depends only on the initial condition and r, so a sweep computes it once per
+/// (n, l, r, seed, realization) and passes it in through [`RunOptions::initial_graph`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InitialGraph {
+    /// λ2(G0), exactly 0 when G0 is disconnected.
+    pub lambda2: f64,
+    /// Number of connected components of G0.
+    pub clusters: u32,
+}
+
+impl InitialGraph {
+    /// λ2 and components of the proximity graph of `state` at radius r.
+    pub fn of(state: &State, radius: f64) -> InitialGraph {
+        let edges = proximity_edges(state.x(), state.y(), radius);
+        InitialGraph {
+            lambda2: lambda2(state.len(), &edges),
+            clusters: components(state.len(), &edges).count() as u32,
+        }
+    }
+}
+
+/// How to run, beyond the parameters.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// The compiled pair loop to use.
+    pub kernel: Kernel,
+    /// Also report the state every this many steps (step 0 and the final step always are).
+    pub record_every: Option<u64>,
+    /// A user-supplied initial condition instead of the random one; its length must be N.
+    pub initial_state: Option<State>,
+    /// λ2(G0) computed elsewhere for the same initial condition and r.
+    pub initial_graph: Option<InitialGraph>,
+}
+
+impl RunOptions {
+    /// The detected kernel, nothing recorded, random initial condition.
+    pub fn new(kernel: Kernel) -> RunOptions {
+        RunOptions {
+            kernel,
+            record_every: None,
+            initial_state: None,
+            initial_graph: None,
+        }
+    }
+}
+
+/// What a run reports to its caller while it goes.
+#[derive(Debug)]
+pub enum Event<'a> {
+    /// A state to record: step 0, every `record_every` steps, and the final step.
+    State {
+        /// Step index.
+        step: u64,
+        /// The state at that step.
+        state: &'a State,
+    },
+    /// Progress, every 1024 steps.
+    Progress {
+        /// Steps done.
+        step: u64,
+        /// Steps in all.
+        steps: u64,
+    },
+}
+
+/// Why a run ended without observables.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum RunError {
+    /// The parameters are invalid.
+    #[error(transparent)]
+    Params(#[from] ParamsError),
+    /// The initial state does not have N agents.
+    #[error("the initial state has {got} agents but n = {want}")]
+    InitialSize {
+        /// N of the parameters.
+        want: usize,
+        /// Agents in the state.
+        got: usize,
+    },
+    /// The state turned non-finite (MODEL.md §1: recorded as a failure, never a silent NaN).
+    #[error("non-finite state at step {step} (agent {agent})")]
+    NonFinite {
+        /// First step whose state is non-finite.
+        step: u64,
+        /// First non-finite agent.
+        agent: usize,
+    },
+}
+
+/// The observables of MODEL.md §3 for one run.
+///
+/// Heading observables are `None` for the aggregation model, which has no headings; `radius`
+/// and `mean_nn_distance` are `Some` only for it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Observables {
+    /// Steps S = t_end / dt.
+    pub steps: u64,
+    /// Samples in the averaging window.
+    pub samples: u64,
+    /// λ2(G0).
+    pub lambda2_g0: f64,
+    /// Components of G0.
+    pub clusters_g0: u32,
+    /// C: components of G(t_end).
+    pub clusters: u32,
+    /// θ_err with the circular distance, averaged over the window.
+    pub theta_err: Option<f64>,
+    /// θ_err with the literal (unwrapped) difference.
+    pub theta_err_raw: Option<f64>,
+    /// θ_err < θ_T.
+    pub synchronized: Option<bool>,
+    /// The cluster partition was the same at every sample of the window.
+    pub clusters_stable: bool,
+    /// Spread 𝒟 at t_end.
+    pub spread: f64,
+    /// Polarization averaged over the window.
+    pub polarization: Option<f64>,
+    /// Size of the largest cluster at t_end.
+    pub largest_cluster: u32,
+    /// Smallest distance of a pair closer than r over every state of the run.
+    pub min_distance: Option<f64>,
+    /// Aggregation: largest distance from the centroid at t_end.
+    pub radius: Option<f64>,
+    /// Aggregation: mean nearest-neighbour distance at t_end.
+    pub mean_nn_distance: Option<f64>,
+}
+
+/// Whether step s (of S, stride e) is a sample of the averaging window: s = S, S − e, S − 2e, …
+/// while s > 0.95·S (MODEL.md §3). Decided in integers: 20·s > 19·S.
+pub fn is_sample_step(s: u64, steps: u64, every: u64) -> bool {
+    s <= steps && 20 * s as u128 > 19 * steps as u128 && (steps - s) % every == 0
+}
+
+/// Runs one simulation. Its results depend only on (params, seeds, initial state): no clock,
+/// thread or global state enters.
+pub fn run(
+    params: &Params,
+    seeds: &Seeds,
+    options: RunOptions,
+    on_event: &mut dyn FnMut(Event),
+) -> Result<Observables, RunError> {
+    params.validate()?;
+    let mut state = match options.initial_state {
+        Some(s) if s.len() != params.n_agents => {
+            return Err(RunError::InitialSize {
+                want: params.n_agents,
+                got: s.len(),
+            });
+        }
+        Some(s) => s,
+        None => State::random(params, seeds),
+    };
+    let g0 = options
+        .initial_graph
+        .unwrap_or_else(|| InitialGraph::of(&state, params.radius));
+    let steps = params.steps();
+    let flocking = params.model == ModelKind::Flocking;
+    let mut noise = seeds.stream(STREAM_NOISE);
+    let mut scratch = Scratch::new(params.n_agents);
+    on_event(Event::State {
+        step: 0,
+        state: &state,
+    });
+
+    let mut min_d2 = f64::INFINITY;
+    let mut window = Window::default();
+    for s in 1..=steps {
+        let d2 = step(params, options.kernel, &mut state, &mut scratch, &mut noise);
+        min_d2 = min_d2.min(d2);
+        if let Some(agent) = state.first_non_finite() {
+            return Err(RunError::NonFinite { step: s, agent });
+        }
+        if s == steps || options.record_every.is_some_and(|m| s % m == 0) {
+            on_event(Event::State {
+                step: s,
+                state: &state,
+            });
+        }
+        if is_sample_step(s, steps, params.sample_every) {
+            window.sample(&state, params.radius, flocking);
+        }
+        if s % 1024 == 0 {
+            on_event(Event::Progress { step: s, steps });
+        }
+    }
+    on_event(Event::Progress { step: steps, steps });
+
+    let (x, y) = (state.x(), state.y());
+    min_d2 = min_d2.min(min_neighbour_distance_sq(x, y, params.radius));
+    let last = window
+        .last
+        .take()
+        .expect("the final step is always a sample");
+    let n_samples = window.samples as f64;
+    let theta_err = flocking.then(|| window.theta_err / n_samples);
+    Ok(Observables {
+        steps,
+        samples: window.samples,
+        lambda2_g0: g0.lambda2,
+        clusters_g0: g0.clusters,
+        clusters: last.count() as u32,
+        theta_err,
+        theta_err_raw: flocking.then(|| window.theta_err_raw / n_samples),
+        synchronized: theta_err.map(|e| e < SYNC_THRESHOLD),
+        clusters_stable: window.stable,
+        spread: spread(x, y, &last),
+        polarization: flocking.then(|| window.polarization / n_samples),
+        largest_cluster: last.largest(),
+        min_distance: min_d2.is_finite().then(|| min_d2.sqrt()),
+        radius: (!flocking).then(|| disc_radius(x, y)),
+        mean_nn_distance: (!flocking).then(|| mean_nearest_neighbour_distance(x, y)),
+    })
+}
+
+/// Running sums over the samples of the averaging window.
+struct Window {
+    samples: u64,
+    theta_err: f64,
+    theta_err_raw: f64,
+    polarization: f64,
+    stable: bool,
+    last: Option<Clusters>,
+}
+
+impl Default for Window {
+    fn default() -> Window {
+        Window {
+            samples: 0,
+            theta_err: 0.0,
+            theta_err_raw: 0.0,
+            polarization: 0.0,
+            stable: true,
+            last: None,
+        }
+    }
+}
+
+impl Window {
+    fn sample(&mut self, state: &State, radius: f64, flocking: bool) {
+        let clusters = proximity_clusters(state.x(), state.y(), radius);
+        if flocking {
+            self.theta_err += theta_err_sample(state.theta(), &clusters, true);
+            self.theta_err_raw += theta_err_sample(state.theta(), &clusters, false);
+            self.polarization += polarization(state.theta());
+        }
+        if let Some(prev) = &self.last {
+            self.stable &= prev.labels == clusters.labels;
+        }
+        self.samples += 1;
+        self.last = Some(clusters);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_window_of_50000_steps_has_250_samples_from_47510() {
+        let s: Vec<u64> = (0..=50_000)
+            .filter(|&s| is_sample_step(s, 50_000, 10))
+            .collect();
+        assert_eq!(s.len(), 250);
+        assert_eq!(s[0], 47_510);
+        assert_eq!(*s.last().unwrap(), 50_000);
+        // Short runs still sample the final step.
+        assert_eq!(
+            (0..=3)
+                .filter(|&s| is_sample_step(s, 3, 10))
+                .collect::<Vec<_>>(),
+            vec![3]
+        );
+    }
+}

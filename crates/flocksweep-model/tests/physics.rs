@@ -1,0 +1,351 @@
+//! Checks of the integrator and the observables against independent references: a plainly
+//! written double loop, analytic limits and known statistics.
+
+use std::f64::consts::TAU;
+
+use flocksweep_model::{
+    Event, Kernel, ModelKind, Params, RunOptions, Scratch, Seeds, State, rng::STREAM_NOISE, run,
+    step,
+};
+
+fn params(n: usize, radius: f64) -> Params {
+    Params {
+        n_agents: n,
+        radius,
+        coupling: 1.0,
+        t_end: 10.0,
+        ..Params::paper_defaults()
+    }
+}
+
+/// Explicit Euler written as plainly as possible: j ≠ i, sin per pair, no symmetry tricks.
+fn reference_step(p: &Params, x: &mut [f64], y: &mut [f64], th: &mut [f64]) {
+    let n = x.len();
+    let (ox, oy, ot) = (x.to_vec(), y.to_vec(), th.to_vec());
+    for i in 0..n {
+        let (mut sx, mut sy, mut st, mut count) = (0.0, 0.0, 0.0, 0.0);
+        for j in 0..n {
+            if j == i {
+                continue;
+            }
+            let (dx, dy) = (ox[j] - ox[i], oy[j] - oy[i]);
+            let d = (dx * dx + dy * dy).sqrt();
+            if d < p.radius {
+                sx += dx * (1.0 / d - 1.0 / (d * d));
+                sy += dy * (1.0 / d - 1.0 / (d * d));
+                st += (ot[j] - ot[i]).sin();
+                count += 1.0;
+            }
+        }
+        if count > 0.0 {
+            sx /= count;
+            sy /= count;
+            st /= count;
+        }
+        x[i] = ox[i] + p.dt * (p.speed * ot[i].cos() + sx);
+        y[i] = oy[i] + p.dt * (p.speed * ot[i].sin() + sy);
+        th[i] = ot[i] + p.dt * p.coupling * st;
+    }
+}
+
+fn kernels() -> Vec<Kernel> {
+    [Kernel::Portable, Kernel::Avx2, Kernel::Avx512]
+        .into_iter()
+        .filter(|k| k.is_supported())
+        .collect()
+}
+
+#[test]
+fn fast_kernel_matches_the_plain_reference_after_1000_steps() {
+    // r = 0.6 leaves several of the 50 agents without neighbours at the start.
+    for radius in [0.6, 1.5, 3.0, 20.0] {
+        let p = params(50, radius);
+        let init = State::random(&p, &Seeds::common(11, 2));
+        let isolated = (0..50)
+            .filter(|&i| {
+                (0..50).all(|j| {
+                    j == i || (init.x()[j] - init.x()[i]).hypot(init.y()[j] - init.y()[i]) >= radius
+                })
+            })
+            .count();
+        if radius == 0.6 {
+            assert!(
+                isolated > 0,
+                "the test needs isolated agents at r = {radius}"
+            );
+        }
+        let (mut rx, mut ry, mut rt) =
+            (init.x().to_vec(), init.y().to_vec(), init.theta().to_vec());
+        for _ in 0..1000 {
+            reference_step(&p, &mut rx, &mut ry, &mut rt);
+        }
+        for kernel in kernels() {
+            let mut s = init.clone();
+            let mut scratch = Scratch::new(50);
+            let mut noise = Seeds::common(0, 0).stream(STREAM_NOISE);
+            for _ in 0..1000 {
+                step(&p, kernel, &mut s, &mut scratch, &mut noise);
+            }
+            let worst = (0..50)
+                .flat_map(|i| {
+                    [
+                        (s.x()[i] - rx[i]).abs() / rx[i].abs().max(1.0),
+                        (s.y()[i] - ry[i]).abs() / ry[i].abs().max(1.0),
+                        (s.theta()[i] - rt[i]).abs() / rt[i].abs().max(1.0),
+                    ]
+                })
+                .fold(0.0, f64::max);
+            assert!(
+                worst < 1e-12,
+                "r = {radius}, {kernel:?}: worst relative difference {worst:e}"
+            );
+        }
+    }
+}
+
+#[test]
+fn every_kernel_version_gives_the_same_bits() {
+    let p = Params {
+        noise: 0.05,
+        ..params(37, 2.5)
+    };
+    let finals: Vec<State> = kernels()
+        .into_iter()
+        .map(|kernel| {
+            let mut last = None;
+            run(
+                &p,
+                &Seeds::common(5, 1),
+                RunOptions::new(kernel),
+                &mut |e| {
+                    if let Event::State { state, .. } = e {
+                        last = Some(state.clone());
+                    }
+                },
+            )
+            .unwrap();
+            last.unwrap()
+        })
+        .collect();
+    for f in &finals[1..] {
+        assert_eq!(f, &finals[0]);
+    }
+}
+
+/// Collects the recorded states of a run.
+fn recorded(p: &Params, seeds: Seeds, options: RunOptions) -> Vec<(u64, State)> {
+    let mut states = Vec::new();
+    run(p, &seeds, options, &mut |e| {
+        if let Event::State { step, state } = e {
+            states.push((step, state.clone()));
+        }
+    })
+    .unwrap();
+    states
+}
+
+#[test]
+fn free_rotational_diffusion_has_variance_2dt() {
+    // K = 0: θ_i(t) − θ_i(0) is a sum of independent N(0, 2D dt) steps, Var = 2 D t.
+    // 25 runs × 200 agents = 5000 samples: the relative standard error of a variance is
+    // √(2/5000) = 2 %, so a 10 % tolerance is five standard errors.
+    let d = 0.05;
+    let p = Params {
+        coupling: 0.0,
+        noise: d,
+        radius: 0.5,
+        ..params(200, 0.5)
+    };
+    let mut sums = [0.0f64; 3];
+    let mut count = 0.0;
+    for realization in 0..25 {
+        let options = RunOptions {
+            record_every: Some(250),
+            ..RunOptions::new(Kernel::detect())
+        };
+        let states = recorded(&p, Seeds::common(1, realization), options);
+        let theta0 = states[0].1.theta().to_vec();
+        for (slot, (step, s)) in states
+            .iter()
+            .filter(|(k, _)| [250, 500, 1000].contains(k))
+            .enumerate()
+        {
+            assert_eq!(*step, [250, 500, 1000][slot]);
+            sums[slot] += s
+                .theta()
+                .iter()
+                .zip(&theta0)
+                .map(|(a, b)| (a - b).powi(2))
+                .sum::<f64>();
+        }
+        count += 200.0;
+    }
+    for (slot, t) in [2.5, 5.0, 10.0].into_iter().enumerate() {
+        let var = sums[slot] / count;
+        let want = 2.0 * d * t;
+        assert!(
+            (var / want - 1.0).abs() < 0.10,
+            "t = {t}: Var = {var}, 2Dt = {want}"
+        );
+    }
+}
+
+#[test]
+fn isolated_agents_without_coupling_or_noise_move_in_straight_lines() {
+    let (x, y, th): (Vec<f64>, Vec<f64>, Vec<f64>) = (0..9)
+        .map(|i| (10.0 * (i % 3) as f64, 10.0 * (i / 3) as f64, 0.7 * i as f64))
+        .fold(
+            (vec![], vec![], vec![]),
+            |(mut a, mut b, mut c), (p, q, r)| {
+                a.push(p);
+                b.push(q);
+                c.push(r);
+                (a, b, c)
+            },
+        );
+    let p = Params {
+        n_agents: 9,
+        coupling: 0.0,
+        radius: 1.0,
+        t_end: 20.0,
+        ..Params::paper_defaults()
+    };
+    let init = State::from_columns(x.clone(), y.clone(), th.clone()).unwrap();
+    let options = RunOptions {
+        initial_state: Some(init),
+        record_every: Some(500),
+        ..RunOptions::new(Kernel::detect())
+    };
+    for (step, s) in recorded(&p, Seeds::common(0, 0), options) {
+        let t = step as f64 * p.dt;
+        for i in 0..9 {
+            // 2000 Euler additions at |x| ≤ 22 accumulate ~1e-12 of rounding; 1e-10 bounds it.
+            assert!((s.x()[i] - (x[i] + p.speed * t * th[i].cos())).abs() < 1e-10);
+            assert!((s.y()[i] - (y[i] + p.speed * t * th[i].sin())).abs() < 1e-10);
+            assert_eq!(s.theta()[i], th[i]);
+        }
+    }
+}
+
+#[test]
+fn deterministic_runs_repeat_bit_for_bit() {
+    let p = params(60, 2.0);
+    let a = run(
+        &p,
+        &Seeds::common(9, 3),
+        RunOptions::new(Kernel::detect()),
+        &mut |_| {},
+    )
+    .unwrap();
+    let b = run(
+        &p,
+        &Seeds::common(9, 3),
+        RunOptions::new(Kernel::detect()),
+        &mut |_| {},
+    )
+    .unwrap();
+    assert_eq!(a, b);
+    assert_eq!(
+        a.theta_err.unwrap().to_bits(),
+        b.theta_err.unwrap().to_bits()
+    );
+}
+
+#[test]
+fn the_initial_condition_depends_only_on_seed_and_realization() {
+    let base = params(80, 2.0);
+    let ic = State::random(&base, &Seeds::common(4, 7));
+    for other in [
+        Params {
+            coupling: 3.0,
+            ..base.clone()
+        },
+        Params {
+            radius: 0.3,
+            ..base.clone()
+        },
+        Params {
+            speed: 1.0,
+            noise: 0.2,
+            dt: 0.05,
+            t_end: 5.0,
+            ..base.clone()
+        },
+    ] {
+        assert_eq!(State::random(&other, &Seeds::common(4, 7)), ic);
+    }
+    assert_ne!(State::random(&base, &Seeds::common(4, 8)), ic);
+    assert_ne!(State::random(&base, &Seeds::common(5, 7)), ic);
+    let keyed = Seeds {
+        key: Some(99),
+        ..Seeds::common(4, 7)
+    };
+    assert_ne!(State::random(&base, &keyed), ic);
+    // A smaller N is a prefix of a larger one.
+    let small = State::random(
+        &Params {
+            n_agents: 30,
+            ..base.clone()
+        },
+        &Seeds::common(4, 7),
+    );
+    assert_eq!(small.x(), &ic.x()[..30]);
+    assert!(ic.theta().iter().all(|t| (0.0..TAU).contains(t)));
+}
+
+#[test]
+fn observables_are_invariant_under_translation() {
+    let p = Params {
+        t_end: 2.0,
+        ..params(40, 2.5)
+    };
+    let ic = State::random(&p, &Seeds::common(2, 0));
+    let moved = State::from_columns(
+        ic.x().iter().map(|v| v + 1000.0).collect(),
+        ic.y().iter().map(|v| v - 500.0).collect(),
+        ic.theta().to_vec(),
+    )
+    .unwrap();
+    let at = |s: State| {
+        run(
+            &p,
+            &Seeds::common(2, 0),
+            RunOptions {
+                initial_state: Some(s),
+                ..RunOptions::new(Kernel::detect())
+            },
+            &mut |_| {},
+        )
+        .unwrap()
+    };
+    let (a, b) = (at(ic), at(moved));
+    assert_eq!(a.clusters, b.clusters);
+    assert_eq!(a.clusters_g0, b.clusters_g0);
+    assert!((a.lambda2_g0 - b.lambda2_g0).abs() < 1e-9);
+    assert!((a.theta_err.unwrap() - b.theta_err.unwrap()).abs() < 1e-9);
+    assert!((a.spread - b.spread).abs() < 1e-6);
+}
+
+#[test]
+fn aggregation_settles_into_a_disc_of_radius_sqrt_b_over_a() {
+    // N = 500, A = B = 1, t = 30, seed 0: measured radius 0.971 (the finite-N disc sits a
+    // little inside its N → ∞ limit √(B/A) = 1); we accept 5 %.
+    let p = Params {
+        model: ModelKind::Aggregation,
+        n_agents: 500,
+        t_end: 30.0,
+        radius: 0.2,
+        ..Params::paper_defaults()
+    };
+    let obs = run(
+        &p,
+        &Seeds::common(0, 0),
+        RunOptions::new(Kernel::detect()),
+        &mut |_| {},
+    )
+    .unwrap();
+    let radius = obs.radius.unwrap();
+    eprintln!("aggregation N = 500: disc radius {radius}");
+    assert!((radius - 1.0).abs() < 0.05, "disc radius {radius}");
+    assert!(obs.theta_err.is_none() && obs.mean_nn_distance.unwrap() > 0.0);
+}
