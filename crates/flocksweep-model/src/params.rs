@@ -157,7 +157,9 @@ impl Params {
             return Err(bad("sample_every", 0, "must be >= 1"));
         }
         let steps = (self.t_end / self.dt).round();
-        if steps < 1.0 || steps > 1e15 || (steps * self.dt - self.t_end).abs() > 1e-9 * self.t_end {
+        if !(1.0..=1e15).contains(&steps)
+            || (steps * self.dt - self.t_end).abs() > 1e-9 * self.t_end
+        {
             return Err(ParamsError::NotWholeSteps {
                 t_end: self.t_end,
                 dt: self.dt,

@@ -1,5 +1,5 @@
 //! Seeding (MODEL.md §4): one Xoshiro256++ stream per purpose, derived from
-//! (seed, realization, stream id[, job key]).
+//! (seed, realization, stream id).
 
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -11,27 +11,22 @@ pub const STREAM_NOISE: u64 = 2;
 
 /// What a run's random numbers depend on.
 ///
-/// **Decision (MODEL.md §4):** with `key = None` (common seeding) both streams depend only on
-/// (seed, realization), so realization k starts from the same initial condition at every grid
-/// point. With `key = Some(h)` (independent seeding) they also depend on the job key h.
+/// **Decision (MODEL.md §4):** both streams depend only on (seed, realization), so under a
+/// sweep's common seeding realization k starts from the same initial condition at every grid
+/// point. Independent seeding is built on top by the sweep, which derives `seed` from the sweep
+/// seed and the job's parameters; the model sees only the resulting (seed, realization).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct Seeds {
-    /// The sweep (or `flocksweep run`) seed.
+    /// The seed (`flocksweep run --seed`, or the seed a sweep gives the job).
     pub seed: u64,
     /// The realization index.
     pub realization: u64,
-    /// The job key, under independent seeding only.
-    pub key: Option<u64>,
 }
 
 impl Seeds {
-    /// Common seeding: the streams depend on (seed, realization) only.
+    /// The streams of (seed, realization).
     pub fn common(seed: u64, realization: u64) -> Seeds {
-        Seeds {
-            seed,
-            realization,
-            key: None,
-        }
+        Seeds { seed, realization }
     }
 
     /// The generator of one stream.
@@ -39,9 +34,6 @@ impl Seeds {
         let mut h = splitmix64(self.seed ^ 0x666c_6f63_6b73_7765); // "flocksweep"
         h = splitmix64(h ^ stream_id);
         h = splitmix64(h ^ self.realization);
-        if let Some(key) = self.key {
-            h = splitmix64(h ^ splitmix64(key ^ 0x6b65_79));
-        }
         let mut bytes = [0u8; 32];
         let mut state = h;
         for chunk in bytes.chunks_exact_mut(8) {
@@ -82,7 +74,5 @@ mod tests {
             draw(a, STREAM_INITIAL),
             draw(Seeds::common(8, 0), STREAM_INITIAL)
         );
-        let keyed = Seeds { key: Some(42), ..a };
-        assert_ne!(draw(a, STREAM_INITIAL), draw(keyed, STREAM_INITIAL));
     }
 }

@@ -276,11 +276,6 @@ fn the_initial_condition_depends_only_on_seed_and_realization() {
     }
     assert_ne!(State::random(&base, &Seeds::common(4, 8)), ic);
     assert_ne!(State::random(&base, &Seeds::common(5, 7)), ic);
-    let keyed = Seeds {
-        key: Some(99),
-        ..Seeds::common(4, 7)
-    };
-    assert_ne!(State::random(&base, &keyed), ic);
     // A smaller N is a prefix of a larger one.
     let small = State::random(
         &Params {

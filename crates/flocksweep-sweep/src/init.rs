@@ -1,0 +1,134 @@
+//! Reading a user-supplied initial condition (`flocksweep run --init FILE`).
+
+use std::path::Path;
+
+use flocksweep_model::State;
+use thiserror::Error;
+
+use crate::store::{f64_column, read_parquet};
+
+/// An initial-condition file that cannot be used.
+#[derive(Debug, Error)]
+#[error("{file}: {message}")]
+pub struct InitError {
+    /// The file.
+    pub file: String,
+    /// What is wrong with it.
+    pub message: String,
+}
+
+/// Reads columns x, y and theta from a CSV file (with a header row) or, if the name ends in
+/// `.parquet` or `.pq`, a Parquet file. `theta` may be absent when `require_theta` is false
+/// (the aggregation model); it is then 0.
+pub fn read_initial_state(path: &Path, require_theta: bool) -> Result<State, InitError> {
+    let file = path.display().to_string();
+    let err = |message: String| InitError {
+        file: file.clone(),
+        message,
+    };
+    let is_parquet = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("parquet") || e.eq_ignore_ascii_case("pq"));
+    let mut cols: [Option<Vec<f64>>; 3] = [None, None, None];
+    const NAMES: [&str; 3] = ["x", "y", "theta"];
+    if is_parquet {
+        let (batches, _) =
+            read_parquet(path).map_err(|e| err(format!("cannot read Parquet: {e}")))?;
+        let schema = batches.first().map(|b| b.schema());
+        for (slot, name) in cols.iter_mut().zip(NAMES) {
+            if schema
+                .as_ref()
+                .is_some_and(|s| s.field_with_name(name).is_ok())
+            {
+                let mut values = Vec::new();
+                for b in &batches {
+                    let col = f64_column(b, name)
+                        .ok_or_else(|| err(format!("column {name} is not numeric")))?;
+                    for (row, v) in col.into_iter().enumerate() {
+                        values.push(v.ok_or_else(|| {
+                            err(format!("column {name}, row {} is null", values.len() + row))
+                        })?);
+                    }
+                }
+                *slot = Some(values);
+            }
+        }
+        if schema.is_none() {
+            return Err(err("the file holds no rows".into()));
+        }
+    } else {
+        let mut reader = csv::ReaderBuilder::new()
+            .trim(csv::Trim::All)
+            .from_path(path)
+            .map_err(|e| err(format!("cannot read CSV: {e}")))?;
+        let headers = reader
+            .headers()
+            .map_err(|e| err(format!("cannot read the CSV header: {e}")))?
+            .clone();
+        let index: Vec<Option<usize>> = NAMES
+            .iter()
+            .map(|n| headers.iter().position(|h| h == *n))
+            .collect();
+        for (slot, i) in cols.iter_mut().zip(&index) {
+            if i.is_some() {
+                *slot = Some(Vec::new());
+            }
+        }
+        for (row, record) in reader.records().enumerate() {
+            let record = record.map_err(|e| err(format!("row {row}: {e}")))?;
+            for ((slot, i), name) in cols.iter_mut().zip(&index).zip(NAMES) {
+                if let (Some(values), Some(i)) = (slot.as_mut(), i) {
+                    let text = record.get(*i).unwrap_or("");
+                    let v: f64 = text.parse().map_err(|_| {
+                        err(format!(
+                            "column {name}, row {row}: {text:?} is not a number"
+                        ))
+                    })?;
+                    values.push(v);
+                }
+            }
+        }
+    }
+    let [x, y, theta] = cols;
+    let x = x.ok_or_else(|| err("missing column x (need columns x, y, theta)".into()))?;
+    let y = y.ok_or_else(|| err("missing column y (need columns x, y, theta)".into()))?;
+    let theta = match theta {
+        Some(t) => t,
+        None if !require_theta => vec![0.0; x.len()],
+        None => return Err(err("missing column theta (need columns x, y, theta)".into())),
+    };
+    State::from_columns(x, y, theta).map_err(|e| err(e.to_string()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn read(text: &str, theta: bool) -> Result<State, InitError> {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("init.csv");
+        std::fs::write(&path, text).unwrap();
+        read_initial_state(&path, theta)
+    }
+
+    #[test]
+    fn reads_csv_and_refuses_bad_rows() {
+        let s = read("x,y,theta\n0,0,1\n1, 2 ,3\n", true).unwrap();
+        assert_eq!(s.y(), &[0.0, 2.0]);
+        assert_eq!(read("x,y\n0,0\n1,2\n", false).unwrap().theta(), &[0.0, 0.0]);
+        for (text, needle) in [
+            ("x,y\n0,0\n1,2\n", "missing column theta"),
+            ("x,y,theta\n0,0,1\n", "at least 2"),
+            ("x,y,theta\n0,0,1\n0,0,2\n", "same point"),
+            ("x,y,theta\n0,NaN,1\n1,1,1\n", "column y, row 0"),
+            ("x,y,theta\n0,abc,1\n1,1,1\n", "not a number"),
+        ] {
+            let e = read(text, true).unwrap_err().to_string();
+            assert!(
+                e.contains("init.csv") && e.contains(needle),
+                "{text:?}: {e}"
+            );
+        }
+    }
+}

@@ -1,0 +1,170 @@
+//! Jobs (grid point × realization), their stable keys and their seeds.
+
+use flocksweep_model::{Params, Seeds};
+use sha2::{Digest, Sha256};
+
+use crate::spec::{Seeding, Sweep};
+
+/// Version of the job-key scheme; bump it when the meaning of a job's results changes.
+pub const KEY_SCHEMA: u32 = 1;
+
+/// One unit of work.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Job {
+    /// Position in the sweep's expansion order: point · realizations + realization.
+    pub index: u64,
+    /// Grid point index.
+    pub point: u32,
+    /// Realization index.
+    pub realization: u32,
+    /// The seed given to the model: `flocksweep run --seed SEED --realization R` with the
+    /// point's parameters reproduces the job exactly.
+    pub seed: u64,
+    /// The stable job key.
+    pub key: JobKey,
+}
+
+/// A 128-bit job key, written as 32 hex digits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct JobKey(pub u128);
+
+impl std::fmt::Display for JobKey {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{:032x}", self.0)
+    }
+}
+
+impl std::str::FromStr for JobKey {
+    type Err = std::num::ParseIntError;
+    fn from_str(s: &str) -> Result<JobKey, Self::Err> {
+        u128::from_str_radix(s, 16).map(JobKey)
+    }
+}
+
+/// The canonical text of a parameter set: sorted names, exact f64 bits (−0 as +0), the model
+/// kind and the key schema version. Never built from rounded decimal strings.
+pub fn canonical_params(p: &Params) -> String {
+    let bits = |v: f64| format!("{:016x}", if v == 0.0 { 0u64 } else { v.to_bits() });
+    let mut fields = [
+        ("a", bits(p.attraction)),
+        ("b", bits(p.repulsion)),
+        ("dt", bits(p.dt)),
+        ("k", bits(p.coupling)),
+        ("l", bits(p.box_side)),
+        ("model", p.model.name().to_string()),
+        ("n", p.n_agents.to_string()),
+        ("noise", bits(p.noise)),
+        ("r", bits(p.radius)),
+        ("sample_every", p.sample_every.to_string()),
+        ("t_end", bits(p.t_end)),
+        ("v", bits(p.speed)),
+    ];
+    fields.sort();
+    let body: Vec<String> = fields.iter().map(|(k, v)| format!("{k}={v}")).collect();
+    format!("flocksweep-params/v{KEY_SCHEMA};{}", body.join(";"))
+}
+
+fn digest(text: &str) -> [u8; 32] {
+    Sha256::digest(text.as_bytes()).into()
+}
+
+/// The key of the job with these parameters, model seed and realization.
+pub fn job_key(p: &Params, seed: u64, realization: u32) -> JobKey {
+    let d = digest(&format!(
+        "{};seed={seed};realization={realization}",
+        canonical_params(p)
+    ));
+    JobKey(u128::from_be_bytes(d[..16].try_into().expect("16 bytes")))
+}
+
+/// The model seed of a point: the sweep seed under common seeding; under independent seeding
+/// a hash of the sweep seed and the point's canonical parameters.
+pub fn point_seed(sweep_seed: u64, seeding: Seeding, p: &Params) -> u64 {
+    match seeding {
+        Seeding::Common => sweep_seed,
+        Seeding::Independent => {
+            let d = digest(&format!(
+                "independent;seed={sweep_seed};{}",
+                canonical_params(p)
+            ));
+            u64::from_be_bytes(d[..8].try_into().expect("8 bytes"))
+        }
+    }
+}
+
+impl Job {
+    /// The model's seeds for this job.
+    pub fn seeds(&self) -> Seeds {
+        Seeds::common(self.seed, self.realization as u64)
+    }
+}
+
+impl Sweep {
+    /// The job at `index` of the expansion order.
+    pub fn job(&self, index: u64) -> Job {
+        let r = self.realizations as u64;
+        let point = (index / r) as u32;
+        let realization = (index % r) as u32;
+        let params = &self.points[point as usize].params;
+        let seed = point_seed(self.seed, self.seeding, params);
+        Job {
+            index,
+            point,
+            realization,
+            seed,
+            key: job_key(params, seed, realization),
+        }
+    }
+
+    /// Every job, in expansion order (point-major, realization fastest).
+    pub fn jobs(&self) -> impl Iterator<Item = Job> + '_ {
+        (0..self.job_count()).map(|i| self.job(i))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn keys_change_with_every_input_and_only_then() {
+        let p = Params::paper_defaults();
+        let k = job_key(&p, 1, 0);
+        assert_eq!(k, job_key(&p.clone(), 1, 0));
+        assert_ne!(k, job_key(&p, 2, 0));
+        assert_ne!(k, job_key(&p, 1, 1));
+        let nudged = Params {
+            radius: f64::from_bits(p.radius.to_bits() + 1),
+            ..p.clone()
+        };
+        assert_ne!(
+            k,
+            job_key(&nudged, 1, 0),
+            "one ulp of r must change the key"
+        );
+        let neg_zero = Params {
+            noise: -0.0,
+            ..p.clone()
+        };
+        assert_eq!(k, job_key(&neg_zero, 1, 0));
+        assert_eq!(k.to_string().len(), 32);
+        assert_eq!(k.to_string().parse::<JobKey>().unwrap(), k);
+    }
+
+    #[test]
+    fn independent_seeds_depend_on_the_point() {
+        let p = Params::paper_defaults();
+        let q = Params {
+            coupling: 2.0,
+            ..p.clone()
+        };
+        assert_eq!(
+            point_seed(5, Seeding::Common, &p),
+            point_seed(5, Seeding::Common, &q)
+        );
+        assert_ne!(
+            point_seed(5, Seeding::Independent, &p),
+            point_seed(5, Seeding::Independent, &q)
+        );
+    }
+}

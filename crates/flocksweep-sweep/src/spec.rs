@@ -1,0 +1,542 @@
+//! Sweep specs: TOML text → [`SweepSpec`] (serde) → validated, expanded [`Sweep`].
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use flocksweep_model::{ModelKind, Params, ParamsError};
+use serde::Deserialize;
+use sha2::{Digest, Sha256};
+use thiserror::Error;
+
+use crate::grid::{Value, axis_values, is_axis, scalar};
+
+/// The parameters a spec may set or sweep, in canonical order. The grid expands axes in this
+/// order, the last one varying fastest.
+pub const PARAM_NAMES: [&str; 12] = [
+    "model",
+    "n",
+    "l",
+    "v",
+    "r",
+    "k",
+    "noise",
+    "dt",
+    "t_end",
+    "sample_every",
+    "a",
+    "b",
+];
+
+/// The most jobs one spec may expand to.
+pub const MAX_JOBS: u64 = 1_000_000_000;
+
+/// A spec that cannot be used, with the file, key and value at fault.
+#[derive(Debug, Error)]
+pub enum SpecError {
+    /// The file cannot be read.
+    #[error("{file}: cannot read the spec: {source}")]
+    Read {
+        /// The spec file.
+        file: String,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The TOML is malformed, or a top-level key is unknown or of the wrong type.
+    #[error("{file}: {message}")]
+    Toml {
+        /// The spec file.
+        file: String,
+        /// toml's message, with line and column.
+        message: String,
+    },
+    /// A key has an unusable value.
+    #[error("{file}: {key} = {value}: {message}")]
+    Invalid {
+        /// The spec file.
+        file: String,
+        /// Dotted key, e.g. `grid.r` or `cases[1].k`.
+        key: String,
+        /// The value as written.
+        value: String,
+        /// What is wrong and what to do.
+        message: String,
+    },
+}
+
+impl SpecError {
+    pub(crate) fn at(
+        file: &str,
+        key: &str,
+        value: impl std::fmt::Display,
+        message: &str,
+    ) -> SpecError {
+        SpecError::Invalid {
+            file: file.to_string(),
+            key: key.to_string(),
+            value: value.to_string().trim().to_string(),
+            message: message.to_string(),
+        }
+    }
+}
+
+/// How the random streams of a job are chosen (MODEL.md §4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Seeding {
+    /// The initial condition and noise depend on (seed, realization) only.
+    #[default]
+    Common,
+    /// They also depend on the job's parameters.
+    Independent,
+}
+
+/// A sweep spec as written (schema `version = 1`).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepSpec {
+    /// Schema version; must be 1.
+    pub version: u32,
+    /// Name of the sweep: the output folder `results/<name>/`.
+    pub name: String,
+    /// Free text.
+    #[serde(default)]
+    pub description: String,
+    /// Sweep seed.
+    #[serde(default)]
+    pub seed: u64,
+    /// Realizations per grid point.
+    pub realizations: u32,
+    /// `"common"` (default) or `"independent"`.
+    #[serde(default)]
+    pub seeding: Seeding,
+    /// Fixed model parameters.
+    #[serde(default)]
+    pub model: toml::Table,
+    /// Axes whose product is the grid.
+    #[serde(default)]
+    pub grid: toml::Table,
+    /// Sub-grids, each crossed with `[grid]`, concatenated.
+    #[serde(default)]
+    pub cases: Vec<toml::Table>,
+}
+
+/// One grid point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Point {
+    /// Its parameters.
+    pub params: Params,
+    /// The case it comes from (0 without `[[cases]]`).
+    pub case: u32,
+}
+
+/// A validated, expanded sweep.
+#[derive(Debug, Clone)]
+pub struct Sweep {
+    /// Name (output folder).
+    pub name: String,
+    /// Free text.
+    pub description: String,
+    /// Sweep seed.
+    pub seed: u64,
+    /// Realizations per point.
+    pub realizations: u32,
+    /// Seeding mode.
+    pub seeding: Seeding,
+    /// Names of the parameters that vary over the grid, in canonical order.
+    pub axes: Vec<&'static str>,
+    /// The grid points, in expansion order.
+    pub points: Vec<Point>,
+    /// The spec text as read.
+    pub spec_text: String,
+    /// SHA-256 of the spec text, hex.
+    pub spec_hash: String,
+}
+
+impl Sweep {
+    /// Reads and expands a spec file.
+    pub fn from_file(path: &Path) -> Result<Sweep, SpecError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| SpecError::Read {
+            file: file.clone(),
+            source,
+        })?;
+        Sweep::from_str(&text, &file)
+    }
+
+    /// Parses and expands spec text; `file` names it in errors.
+    pub fn from_str(text: &str, file: &str) -> Result<Sweep, SpecError> {
+        let spec: SweepSpec = toml::from_str(text).map_err(|e| SpecError::Toml {
+            file: file.to_string(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        Sweep::expand(spec, text, file)
+    }
+
+    /// Number of jobs: points × realizations.
+    pub fn job_count(&self) -> u64 {
+        self.points.len() as u64 * self.realizations as u64
+    }
+
+    fn expand(spec: SweepSpec, text: &str, file: &str) -> Result<Sweep, SpecError> {
+        if spec.version != 1 {
+            return Err(SpecError::at(
+                file,
+                "version",
+                spec.version,
+                "this flocksweep reads version = 1",
+            ));
+        }
+        if spec.name.is_empty()
+            || !spec
+                .name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || "._-".contains(c))
+            || spec.name.starts_with('.')
+        {
+            return Err(SpecError::at(
+                file,
+                "name",
+                format!("{:?}", spec.name),
+                "use letters, digits, '.', '_' and '-' only (it names the output folder)",
+            ));
+        }
+        if spec.realizations == 0 {
+            return Err(SpecError::at(
+                file,
+                "realizations",
+                0,
+                "need at least 1 realization",
+            ));
+        }
+        check_names(&spec.model, file, "model")?;
+        check_names(&spec.grid, file, "grid")?;
+        let mut base = Params::paper_defaults();
+        let mut base_source: BTreeMap<&str, String> = BTreeMap::new();
+        for (key, value) in &spec.model {
+            let loc = format!("model.{key}");
+            if is_axis(value) {
+                return Err(SpecError::at(
+                    file,
+                    &loc,
+                    value,
+                    "[model] holds fixed values; put axes in [grid]",
+                ));
+            }
+            set_param(&mut base, key, &scalar(value, file, &loc)?)
+                .map_err(|m| SpecError::at(file, &loc, value, &m))?;
+            base_source.insert(canonical(key), loc);
+        }
+        let cases = if spec.cases.is_empty() {
+            vec![toml::Table::new()]
+        } else {
+            spec.cases.clone()
+        };
+        let mut points = Vec::new();
+        let mut all_axes: Vec<&'static str> = Vec::new();
+        for (case_idx, case) in cases.iter().enumerate() {
+            let prefix = format!("cases[{case_idx}]");
+            check_names(case, file, &prefix)?;
+            let mut params = base.clone();
+            let mut source = base_source.clone();
+            // (name, location, values) per axis, in canonical order.
+            let mut axes: Vec<(&'static str, String, Vec<Value>)> = Vec::new();
+            for name in PARAM_NAMES {
+                let in_grid = spec.grid.get(name);
+                let in_case = case.get(name);
+                if let (Some(_), Some(v)) = (in_grid, in_case) {
+                    return Err(SpecError::at(
+                        file,
+                        &format!("{prefix}.{name}"),
+                        v,
+                        "also set in [grid]: set it in one place",
+                    ));
+                }
+                let (loc, value) = match (in_grid, in_case) {
+                    (Some(v), None) => (format!("grid.{name}"), v),
+                    (None, Some(v)) => (format!("{prefix}.{name}"), v),
+                    _ => continue,
+                };
+                let values = axis_values(value, file, &loc)?;
+                for v in &values {
+                    let mut probe = params.clone();
+                    set_param(&mut probe, name, v).map_err(|m| SpecError::at(file, &loc, v, &m))?;
+                }
+                if values.len() == 1 && !is_axis(value) {
+                    set_param(&mut params, name, &values[0]).expect("checked above");
+                    source.insert(name, loc);
+                } else {
+                    source.insert(name, loc.clone());
+                    axes.push((name, loc, values));
+                }
+            }
+            let count: f64 = axes.iter().map(|a| a.2.len() as f64).product();
+            if count * spec.realizations as f64 > MAX_JOBS as f64 {
+                return Err(SpecError::at(
+                    file,
+                    &prefix,
+                    format!("{count} points"),
+                    "more than 1e9 jobs: split the sweep",
+                ));
+            }
+            for name in axes.iter().map(|a| a.0) {
+                if !all_axes.contains(&name) {
+                    all_axes.push(name);
+                }
+            }
+            for flat in 0..count as u64 {
+                // Mixed-radix decoding of the flat index, last axis fastest.
+                let mut rest = flat;
+                let mut index = vec![0usize; axes.len()];
+                for (d, a) in axes.iter().enumerate().rev() {
+                    index[d] = (rest % a.2.len() as u64) as usize;
+                    rest /= a.2.len() as u64;
+                }
+                let mut p = params.clone();
+                for (a, &i) in axes.iter().zip(&index) {
+                    set_param(&mut p, a.0, &a.2[i]).expect("checked above");
+                }
+                if let Err(e) = p.validate() {
+                    let field = match &e {
+                        ParamsError::OutOfRange { field, .. } => *field,
+                        ParamsError::NotWholeSteps { .. } => "t_end",
+                    };
+                    let loc = source
+                        .get(field)
+                        .cloned()
+                        .unwrap_or_else(|| format!("model.{field} (default)"));
+                    let at_point: Vec<String> = axes
+                        .iter()
+                        .zip(&index)
+                        .map(|(a, &i)| format!("{} = {}", a.0, a.2[i]))
+                        .collect();
+                    let value = param_value(&p, field);
+                    let mut message = e.to_string();
+                    if !at_point.is_empty() {
+                        message = format!("{message} (at the point {})", at_point.join(", "));
+                    }
+                    return Err(SpecError::at(file, &loc, value, &message));
+                }
+                points.push(Point {
+                    params: p,
+                    case: case_idx as u32,
+                });
+            }
+        }
+        all_axes.sort_by_key(|n| PARAM_NAMES.iter().position(|p| p == n));
+        if points.len() > u32::MAX as usize {
+            return Err(SpecError::at(
+                file,
+                "grid",
+                points.len(),
+                "more than 2^32 points",
+            ));
+        }
+        Ok(Sweep {
+            name: spec.name,
+            description: spec.description,
+            seed: spec.seed,
+            realizations: spec.realizations,
+            seeding: spec.seeding,
+            axes: all_axes,
+            points,
+            spec_text: text.to_string(),
+            spec_hash: hex(&Sha256::digest(text.as_bytes())),
+        })
+    }
+}
+
+/// Lower-case hex of bytes.
+pub fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+fn canonical(name: &str) -> &'static str {
+    PARAM_NAMES
+        .iter()
+        .find(|&&p| p == name)
+        .copied()
+        .unwrap_or("?")
+}
+
+fn check_names(table: &toml::Table, file: &str, prefix: &str) -> Result<(), SpecError> {
+    for (key, value) in table {
+        if !PARAM_NAMES.contains(&key.as_str()) {
+            return Err(SpecError::at(
+                file,
+                &format!("{prefix}.{key}"),
+                value,
+                &format!("unknown parameter (known: {})", PARAM_NAMES.join(", ")),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Sets parameter `name` of `p` to `value`; the message says why not.
+pub fn set_param(p: &mut Params, name: &str, value: &Value) -> Result<(), String> {
+    let num = |v: &Value| match v {
+        Value::Number(x) => Ok(*x),
+        Value::Text(_) => Err(format!("{name} takes a number")),
+    };
+    let whole = |v: &Value| -> Result<u64, String> {
+        let x = num(v)?;
+        if x >= 0.0 && x.fract() == 0.0 && x <= 9.007_199_254_740_992e15 {
+            Ok(x as u64)
+        } else {
+            Err(format!("{name} takes a whole number >= 0"))
+        }
+    };
+    match name {
+        "model" => match value {
+            Value::Text(s) => {
+                p.model = ModelKind::from_name(s)
+                    .ok_or_else(|| "model is \"flocking\" or \"aggregation\"".to_string())?;
+            }
+            Value::Number(_) => return Err("model is \"flocking\" or \"aggregation\"".into()),
+        },
+        "n" => p.n_agents = whole(value)? as usize,
+        "sample_every" => p.sample_every = whole(value)?,
+        "l" => p.box_side = num(value)?,
+        "v" => p.speed = num(value)?,
+        "r" => p.radius = num(value)?,
+        "k" => p.coupling = num(value)?,
+        "noise" => p.noise = num(value)?,
+        "dt" => p.dt = num(value)?,
+        "t_end" => p.t_end = num(value)?,
+        "a" => p.attraction = num(value)?,
+        "b" => p.repulsion = num(value)?,
+        other => return Err(format!("unknown parameter {other}")),
+    }
+    Ok(())
+}
+
+/// The value of parameter `name` in `p`, for messages and output.
+pub fn param_value(p: &Params, name: &str) -> String {
+    match name {
+        "model" => p.model.name().to_string(),
+        "n" => p.n_agents.to_string(),
+        "sample_every" => p.sample_every.to_string(),
+        "l" => p.box_side.to_string(),
+        "v" => p.speed.to_string(),
+        "r" => p.radius.to_string(),
+        "k" => p.coupling.to_string(),
+        "noise" => p.noise.to_string(),
+        "dt" => p.dt.to_string(),
+        "t_end" => p.t_end.to_string(),
+        "a" => p.attraction.to_string(),
+        "b" => p.repulsion.to_string(),
+        _ => String::new(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SPEC: &str = r#"
+        version = 1
+        name = "t"
+        realizations = 2
+        [model]
+        n = 20
+        t_end = 1.0
+        [grid]
+        k = [0.5, 1.0]
+        r = { linspace = [1, 3, 3] }
+    "#;
+
+    #[test]
+    fn expansion_order_is_canonical_with_the_last_axis_fastest() {
+        let s = Sweep::from_str(SPEC, "t.toml").unwrap();
+        assert_eq!(s.axes, vec!["r", "k"]);
+        let got: Vec<(f64, f64)> = s
+            .points
+            .iter()
+            .map(|p| (p.params.radius, p.params.coupling))
+            .collect();
+        assert_eq!(
+            got,
+            vec![
+                (1.0, 0.5),
+                (1.0, 1.0),
+                (2.0, 0.5),
+                (2.0, 1.0),
+                (3.0, 0.5),
+                (3.0, 1.0)
+            ]
+        );
+        assert_eq!(s.job_count(), 12);
+        assert_eq!(s.points[0].params.n_agents, 20);
+    }
+
+    #[test]
+    fn cases_are_concatenated_and_override_model() {
+        let text = r#"
+            version = 1
+            name = "c"
+            realizations = 1
+            [model]
+            k = 9.0
+            [grid]
+            v = [0.1, 0.2]
+            [[cases]]
+            k = 0.05
+            r = [1, 2]
+            [[cases]]
+            k = 0.2
+            r = [3]
+        "#;
+        let s = Sweep::from_str(text, "c.toml").unwrap();
+        let got: Vec<(f64, f64, f64, u32)> = s
+            .points
+            .iter()
+            .map(|p| (p.params.speed, p.params.radius, p.params.coupling, p.case))
+            .collect();
+        assert_eq!(
+            got,
+            vec![
+                (0.1, 1.0, 0.05, 0),
+                (0.1, 2.0, 0.05, 0),
+                (0.2, 1.0, 0.05, 0),
+                (0.2, 2.0, 0.05, 0),
+                (0.1, 3.0, 0.2, 1),
+                (0.2, 3.0, 0.2, 1),
+            ]
+        );
+        assert_eq!(s.axes, vec!["v", "r"]);
+    }
+
+    #[test]
+    fn bad_specs_name_file_key_and_value() {
+        let cases = [
+            (SPEC.replace("version = 1", "version = 2"), "version = 2"),
+            (
+                SPEC.replace("realizations = 2", "realizations = 0"),
+                "realizations = 0",
+            ),
+            (SPEC.replace("n = 20", "n = 1"), "model.n = 1"),
+            (SPEC.replace("k = [0.5, 1.0]", "kk = [0.5]"), "grid.kk"),
+            (
+                SPEC.replace("k = [0.5, 1.0]", "k = [0.5, -1.0]\nnoise = [-0.5]"),
+                "grid.noise = -0.5",
+            ),
+            (
+                SPEC.replace("t_end = 1.0", "t_end = 1.005"),
+                "model.t_end = 1.005",
+            ),
+            (SPEC.replace("[1, 3, 3]", "[-1, 3, 3]"), "grid.r = -1"),
+            (
+                SPEC.replace("name = \"t\"", "name = \"t\"\nbogus = 1"),
+                "unknown field `bogus`",
+            ),
+            (SPEC.replace("n = 20", "n = 2.5"), "model.n = 2.5"),
+        ];
+        for (text, needle) in cases {
+            let err = Sweep::from_str(&text, "spec.toml").unwrap_err().to_string();
+            assert!(
+                err.starts_with("spec.toml: ") && err.contains(needle),
+                "{needle}: {err}"
+            );
+        }
+    }
+}

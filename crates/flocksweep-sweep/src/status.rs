@@ -1,0 +1,128 @@
+//! `flocksweep status`: how far a sweep folder is, read from its checkpoints' key columns only.
+
+use std::collections::HashMap;
+use std::fs::File;
+use std::path::Path;
+use std::time::SystemTime;
+
+use arrow::array::{Array, StringArray};
+use parquet::arrow::ProjectionMask;
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+
+use crate::job::JobKey;
+use crate::record::STATUS_OK;
+use crate::resume::part_files;
+use crate::spec::Sweep;
+use crate::store::StoreError;
+
+/// The state of a sweep folder.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StatusReport {
+    /// Jobs of the spec.
+    pub total: u64,
+    /// Of them, finished (ok or failed).
+    pub done: u64,
+    /// Of them, failed.
+    pub failed: u64,
+    /// Checkpoint files.
+    pub parts: usize,
+    /// Rows per shard tag (`all` when not sharded).
+    pub rows_by_shard: Vec<(String, u64)>,
+    /// Time of the newest checkpoint.
+    pub last_checkpoint: Option<SystemTime>,
+    /// Jobs per second between the first and the last checkpoint.
+    pub throughput: Option<f64>,
+    /// Whether `runs.parquet` and `summary.parquet` exist.
+    pub finalized: bool,
+}
+
+impl StatusReport {
+    /// Seconds left at the measured throughput.
+    pub fn eta_secs(&self) -> Option<f64> {
+        self.throughput
+            .filter(|t| *t > 0.0)
+            .map(|t| (self.total - self.done) as f64 / t)
+    }
+}
+
+/// Reads the status of `dir` for `sweep` (its `spec.toml`).
+pub fn status(dir: &Path, sweep: &Sweep) -> Result<StatusReport, StoreError> {
+    let mut statuses: HashMap<JobKey, bool> = HashMap::new();
+    let mut times: Vec<(SystemTime, u64)> = Vec::new();
+    let mut by_shard: HashMap<String, u64> = HashMap::new();
+    let files = part_files(dir)?;
+    for path in &files {
+        let fmt = |e: &dyn std::fmt::Display| StoreError::Format {
+            path: path.clone(),
+            message: e.to_string(),
+        };
+        let file = File::open(path).map_err(|source| StoreError::Io {
+            path: path.clone(),
+            source,
+        })?;
+        let Ok(builder) = ParquetRecordBatchReaderBuilder::try_new(file) else {
+            continue; // An unreadable part counts as not done; the next run sets it aside.
+        };
+        let mask = ProjectionMask::columns(builder.parquet_schema(), ["job_key", "status"]);
+        let rows = builder.metadata().file_metadata().num_rows() as u64;
+        let reader = builder.with_projection(mask).build().map_err(|e| fmt(&e))?;
+        for batch in reader {
+            let batch = batch.map_err(|e| fmt(&e))?;
+            let (Some(keys), Some(st)) = (
+                batch
+                    .column_by_name("job_key")
+                    .and_then(|c| c.as_any().downcast_ref::<StringArray>()),
+                batch
+                    .column_by_name("status")
+                    .and_then(|c| c.as_any().downcast_ref::<StringArray>()),
+            ) else {
+                return Err(fmt(&"job_key or status column missing"));
+            };
+            for i in 0..keys.len() {
+                if let Ok(key) = keys.value(i).parse::<JobKey>() {
+                    statuses.entry(key).or_insert(st.value(i) == STATUS_OK);
+                }
+            }
+        }
+        if let Ok(modified) = std::fs::metadata(path).and_then(|m| m.modified()) {
+            times.push((modified, rows));
+        }
+        let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        let tag = name
+            .strip_prefix("part-")
+            .and_then(|n| n.rsplit_once('-'))
+            .map_or("?", |(t, _)| t);
+        *by_shard.entry(tag.to_string()).or_default() += rows;
+    }
+    let (mut done, mut failed) = (0, 0);
+    for job in sweep.jobs() {
+        if let Some(&ok) = statuses.get(&job.key) {
+            done += 1;
+            failed += u64::from(!ok);
+        }
+    }
+    times.sort();
+    let throughput = match (times.first(), times.last()) {
+        (Some(first), Some(last)) if times.len() >= 2 => {
+            let span = last
+                .0
+                .duration_since(first.0)
+                .map_or(0.0, |d| d.as_secs_f64());
+            let rows: u64 = times[1..].iter().map(|t| t.1).sum();
+            (span > 0.0).then(|| rows as f64 / span)
+        }
+        _ => None,
+    };
+    let mut rows_by_shard: Vec<(String, u64)> = by_shard.into_iter().collect();
+    rows_by_shard.sort();
+    Ok(StatusReport {
+        total: sweep.job_count(),
+        done,
+        failed,
+        parts: files.len(),
+        rows_by_shard,
+        last_checkpoint: times.last().map(|t| t.0),
+        throughput,
+        finalized: dir.join("runs.parquet").exists() && dir.join("summary.parquet").exists(),
+    })
+}

@@ -1,0 +1,580 @@
+//! Parquet files: per-job rows (`runs.parquet` and its checkpoint parts), per-point summaries
+//! (`summary.parquet`), recorded states (`states.parquet`), written atomically.
+
+use std::fs::File;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use arrow::array::{
+    Array, ArrayRef, BooleanArray, BooleanBuilder, Float64Array, Float64Builder, StringArray,
+    UInt32Array, UInt32Builder, UInt64Array, UInt64Builder,
+};
+use arrow::datatypes::{DataType, Field, Schema};
+use arrow::record_batch::RecordBatch;
+use flocksweep_model::{Params, State};
+use parquet::arrow::ArrowWriter;
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use parquet::basic::{Compression, ZstdLevel};
+use parquet::file::metadata::KeyValue;
+use parquet::file::properties::WriterProperties;
+use thiserror::Error;
+
+use crate::record::{JobRecord, OBSERVABLE_COLUMNS, ObsColumn, blank_observables};
+use crate::spec::Sweep;
+
+/// Version of the Parquet layout written here.
+pub const SCHEMA_VERSION: &str = "1";
+
+/// A file that cannot be written or read.
+#[derive(Debug, Error)]
+pub enum StoreError {
+    /// An I/O error on a path.
+    #[error("{path}: {source}")]
+    Io {
+        /// The path.
+        path: PathBuf,
+        /// The error.
+        source: std::io::Error,
+    },
+    /// A Parquet or Arrow error on a path.
+    #[error("{path}: {message}")]
+    Format {
+        /// The path.
+        path: PathBuf,
+        /// What went wrong.
+        message: String,
+    },
+}
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> StoreError + '_ {
+    move |source| StoreError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+fn fmt_err(path: &Path, e: impl std::fmt::Display) -> StoreError {
+    StoreError::Format {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    }
+}
+
+/// Writes `path` through a temporary file in the same folder: write, fsync, rename, fsync the
+/// folder. A crash leaves either the old file or the new one, never half of one.
+pub fn atomic_write(
+    path: &Path,
+    write: impl FnOnce(&mut File) -> Result<(), StoreError>,
+) -> Result<(), StoreError> {
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
+    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
+    let result = (|| {
+        let mut file = File::create(&tmp).map_err(io_err(&tmp))?;
+        write(&mut file)?;
+        file.flush().map_err(io_err(&tmp))?;
+        file.sync_all().map_err(io_err(&tmp))?;
+        std::fs::rename(&tmp, path).map_err(io_err(path))?;
+        if let Ok(d) = File::open(dir) {
+            let _ = d.sync_all();
+        }
+        Ok(())
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+fn writer_props(metadata: &[(String, String)]) -> WriterProperties {
+    WriterProperties::builder()
+        .set_compression(Compression::ZSTD(
+            ZstdLevel::try_new(3).expect("valid level"),
+        ))
+        .set_key_value_metadata(Some(
+            metadata
+                .iter()
+                .map(|(k, v)| KeyValue::new(k.clone(), v.clone()))
+                .collect(),
+        ))
+        .build()
+}
+
+/// Writes batches (all with `schema`) to a Parquet file atomically, with key-value metadata.
+pub fn write_parquet(
+    path: &Path,
+    schema: Arc<Schema>,
+    batches: &[RecordBatch],
+    metadata: &[(String, String)],
+) -> Result<(), StoreError> {
+    atomic_write(path, |file| {
+        let mut writer = ArrowWriter::try_new(
+            file.try_clone().map_err(io_err(path))?,
+            schema,
+            Some(writer_props(metadata)),
+        )
+        .map_err(|e| fmt_err(path, e))?;
+        for b in batches {
+            writer.write(b).map_err(|e| fmt_err(path, e))?;
+        }
+        writer.close().map_err(|e| fmt_err(path, e))?;
+        Ok(())
+    })
+}
+
+/// Key-value metadata of a Parquet file.
+pub type Metadata = Vec<(String, String)>;
+
+/// Reads a whole Parquet file: its batches and its key-value metadata.
+pub fn read_parquet(path: &Path) -> Result<(Vec<RecordBatch>, Metadata), StoreError> {
+    let file = File::open(path).map_err(io_err(path))?;
+    let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| fmt_err(path, e))?;
+    let kv = builder
+        .metadata()
+        .file_metadata()
+        .key_value_metadata()
+        .map(|kv| {
+            kv.iter()
+                .map(|k| (k.key.clone(), k.value.clone().unwrap_or_default()))
+                .collect()
+        })
+        .unwrap_or_default();
+    let reader = builder
+        .with_batch_size(8192)
+        .build()
+        .map_err(|e| fmt_err(path, e))?;
+    let batches = reader
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| fmt_err(path, e))?;
+    Ok((batches, kv))
+}
+
+/// The parameter columns, one per parameter, in canonical order.
+pub fn param_fields() -> Vec<Field> {
+    let mut fields = vec![
+        Field::new("model", DataType::Utf8, false),
+        Field::new("n", DataType::UInt32, false),
+    ];
+    for name in ["l", "v", "r", "k", "noise", "dt", "t_end"] {
+        fields.push(Field::new(name, DataType::Float64, false));
+    }
+    fields.push(Field::new("sample_every", DataType::UInt64, false));
+    fields.push(Field::new("a", DataType::Float64, false));
+    fields.push(Field::new("b", DataType::Float64, false));
+    fields
+}
+
+/// The parameter columns for a sequence of parameter sets.
+pub fn param_arrays<'a>(params: impl Iterator<Item = &'a Params> + Clone) -> Vec<ArrayRef> {
+    let f = |get: fn(&Params) -> f64| -> ArrayRef {
+        Arc::new(Float64Array::from_iter_values(params.clone().map(get)))
+    };
+    vec![
+        Arc::new(StringArray::from_iter_values(
+            params.clone().map(|p| p.model.name()),
+        )),
+        Arc::new(UInt32Array::from_iter_values(
+            params.clone().map(|p| p.n_agents as u32),
+        )),
+        f(|p| p.box_side),
+        f(|p| p.speed),
+        f(|p| p.radius),
+        f(|p| p.coupling),
+        f(|p| p.noise),
+        f(|p| p.dt),
+        f(|p| p.t_end),
+        Arc::new(UInt64Array::from_iter_values(
+            params.clone().map(|p| p.sample_every),
+        )),
+        f(|p| p.attraction),
+        f(|p| p.repulsion),
+    ]
+}
+
+/// The schema of `runs.parquet` and of its checkpoint parts.
+pub fn runs_schema() -> Arc<Schema> {
+    let mut fields = vec![
+        Field::new("job_key", DataType::Utf8, false),
+        Field::new("point", DataType::UInt32, false),
+        Field::new("realization", DataType::UInt32, false),
+        Field::new("seed", DataType::UInt64, false),
+    ];
+    fields.extend(param_fields());
+    for (name, col) in OBSERVABLE_COLUMNS {
+        let dt = match col {
+            ObsColumn::F64(..) => DataType::Float64,
+            ObsColumn::U32(..) => DataType::UInt32,
+            ObsColumn::U64(..) => DataType::UInt64,
+            ObsColumn::Bool(..) => DataType::Boolean,
+        };
+        fields.push(Field::new(*name, dt, true));
+    }
+    fields.push(Field::new("status", DataType::Utf8, false));
+    fields.push(Field::new("wall_s", DataType::Float64, false));
+    Arc::new(Schema::new(fields))
+}
+
+/// One batch of `runs.parquet` rows for `records`, with the parameters of their points.
+pub fn runs_batch(sweep: &Sweep, records: &[JobRecord]) -> RecordBatch {
+    let mut columns: Vec<ArrayRef> = vec![
+        Arc::new(StringArray::from_iter_values(
+            records.iter().map(|r| r.key.to_string()),
+        )),
+        Arc::new(UInt32Array::from_iter_values(
+            records.iter().map(|r| r.point),
+        )),
+        Arc::new(UInt32Array::from_iter_values(
+            records.iter().map(|r| r.realization),
+        )),
+        Arc::new(UInt64Array::from_iter_values(
+            records.iter().map(|r| r.seed),
+        )),
+    ];
+    columns.extend(param_arrays(
+        records
+            .iter()
+            .map(|r| &sweep.points[r.point as usize].params),
+    ));
+    for (_, col) in OBSERVABLE_COLUMNS {
+        let obs = records.iter().map(|r| r.observables.as_ref());
+        let array: ArrayRef = match *col {
+            ObsColumn::F64(get, _) => {
+                let mut b = Float64Builder::with_capacity(records.len());
+                obs.for_each(|o| b.append_option(o.and_then(get)));
+                Arc::new(b.finish())
+            }
+            ObsColumn::U32(get, _) => {
+                let mut b = UInt32Builder::with_capacity(records.len());
+                obs.for_each(|o| b.append_option(o.map(get)));
+                Arc::new(b.finish())
+            }
+            ObsColumn::U64(get, _) => {
+                let mut b = UInt64Builder::with_capacity(records.len());
+                obs.for_each(|o| b.append_option(o.map(get)));
+                Arc::new(b.finish())
+            }
+            ObsColumn::Bool(get, _) => {
+                let mut b = BooleanBuilder::with_capacity(records.len());
+                obs.for_each(|o| b.append_option(o.and_then(get)));
+                Arc::new(b.finish())
+            }
+        };
+        columns.push(array);
+    }
+    columns.push(Arc::new(StringArray::from_iter_values(
+        records.iter().map(|r| r.status.as_str()),
+    )));
+    columns.push(Arc::new(Float64Array::from_iter_values(
+        records.iter().map(|r| r.wall_s),
+    )));
+    RecordBatch::try_new(runs_schema(), columns).expect("columns match the schema")
+}
+
+fn column<'a, T: 'static>(
+    batch: &'a RecordBatch,
+    name: &str,
+    path: &Path,
+) -> Result<&'a T, StoreError> {
+    batch
+        .column_by_name(name)
+        .and_then(|c| c.as_any().downcast_ref::<T>())
+        .ok_or_else(|| {
+            fmt_err(
+                path,
+                format!("column {name} is missing or has the wrong type"),
+            )
+        })
+}
+
+/// Job records from a batch of `runs.parquet` rows. Point and realization are as stored.
+pub fn records_from_batch(batch: &RecordBatch, path: &Path) -> Result<Vec<JobRecord>, StoreError> {
+    let keys = column::<StringArray>(batch, "job_key", path)?;
+    let points = column::<UInt32Array>(batch, "point", path)?;
+    let reals = column::<UInt32Array>(batch, "realization", path)?;
+    let seeds = column::<UInt64Array>(batch, "seed", path)?;
+    let status = column::<StringArray>(batch, "status", path)?;
+    let wall = column::<Float64Array>(batch, "wall_s", path)?;
+    let mut out = Vec::with_capacity(batch.num_rows());
+    for row in 0..batch.num_rows() {
+        let key = keys
+            .value(row)
+            .parse()
+            .map_err(|_| fmt_err(path, format!("bad job_key {:?}", keys.value(row))))?;
+        let ok = status.value(row) == crate::record::STATUS_OK;
+        out.push(JobRecord {
+            key,
+            point: points.value(row),
+            realization: reals.value(row),
+            seed: seeds.value(row),
+            status: status.value(row).to_string(),
+            wall_s: wall.value(row),
+            observables: ok.then(blank_observables),
+        });
+    }
+    for (name, col) in OBSERVABLE_COLUMNS {
+        let fill = |out: &mut Vec<JobRecord>,
+                    f: &dyn Fn(&mut flocksweep_model::Observables, usize)| {
+            for (row, rec) in out.iter_mut().enumerate() {
+                if let Some(o) = rec.observables.as_mut() {
+                    f(o, row);
+                }
+            }
+        };
+        match *col {
+            ObsColumn::F64(_, set) => {
+                let a = column::<Float64Array>(batch, name, path)?;
+                fill(&mut out, &|o, row| {
+                    set(o, a.is_valid(row).then(|| a.value(row)))
+                });
+            }
+            ObsColumn::U32(_, set) => {
+                let a = column::<UInt32Array>(batch, name, path)?;
+                fill(&mut out, &|o, row| set(o, a.value(row)));
+            }
+            ObsColumn::U64(_, set) => {
+                let a = column::<UInt64Array>(batch, name, path)?;
+                fill(&mut out, &|o, row| set(o, a.value(row)));
+            }
+            ObsColumn::Bool(_, set) => {
+                let a = column::<BooleanArray>(batch, name, path)?;
+                fill(&mut out, &|o, row| {
+                    set(o, a.is_valid(row).then(|| a.value(row)))
+                });
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Per-point statistics of one numeric observable over the successful realizations.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Stats {
+    /// Values counted.
+    pub count: usize,
+    /// Mean (None without values).
+    pub mean: Option<f64>,
+    /// Sample standard deviation, ddof = 1 (None below two values).
+    pub std: Option<f64>,
+    /// Standard error of the mean, std/√count.
+    pub sem: Option<f64>,
+    /// Smallest value.
+    pub min: Option<f64>,
+    /// Largest value.
+    pub max: Option<f64>,
+}
+
+/// Statistics of `values`, summed in the given order (so the result is reproducible).
+pub fn stats(values: &[f64]) -> Stats {
+    let n = values.len();
+    if n == 0 {
+        return Stats::default();
+    }
+    let mean = values.iter().sum::<f64>() / n as f64;
+    let std = (n >= 2)
+        .then(|| (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt());
+    Stats {
+        count: n,
+        mean: Some(mean),
+        std,
+        sem: std.map(|s| s / (n as f64).sqrt()),
+        min: values.iter().copied().reduce(f64::min),
+        max: values.iter().copied().reduce(f64::max),
+    }
+}
+
+/// The schema of `summary.parquet`.
+pub fn summary_schema() -> Arc<Schema> {
+    let mut fields = vec![Field::new("point", DataType::UInt32, false)];
+    fields.extend(param_fields());
+    fields.push(Field::new("realizations", DataType::UInt32, false));
+    fields.push(Field::new("failed", DataType::UInt32, false));
+    for (name, col) in OBSERVABLE_COLUMNS {
+        if matches!(col, ObsColumn::F64(..) | ObsColumn::U32(..)) {
+            for stat in ["mean", "std", "sem", "min", "max"] {
+                fields.push(Field::new(
+                    format!("{name}_{stat}"),
+                    DataType::Float64,
+                    true,
+                ));
+            }
+        }
+    }
+    fields.push(Field::new("sync_fraction", DataType::Float64, true));
+    fields.push(Field::new("stable_fraction", DataType::Float64, true));
+    Arc::new(Schema::new(fields))
+}
+
+/// One `summary.parquet` batch from every record of the sweep, sorted by (point, realization).
+///
+/// `realizations` counts the point's jobs, `failed` those that failed; statistics use the
+/// successful ones. `sync_fraction` is the share of them with θ_err < 1e-5, `stable_fraction`
+/// the share whose cluster partition stayed the same over the averaging window.
+pub fn summary_batch(sweep: &Sweep, records: &[JobRecord]) -> RecordBatch {
+    let numeric: Vec<(&str, ObsColumn)> = OBSERVABLE_COLUMNS
+        .iter()
+        .filter(|(_, c)| matches!(c, ObsColumn::F64(..) | ObsColumn::U32(..)))
+        .copied()
+        .collect();
+    let n_points = sweep.points.len();
+    let mut point_col = Vec::with_capacity(n_points);
+    let mut reals = Vec::with_capacity(n_points);
+    let mut failed = Vec::with_capacity(n_points);
+    let mut stat_cols: Vec<[Float64Builder; 5]> =
+        numeric.iter().map(|_| Default::default()).collect();
+    let mut sync = Float64Builder::new();
+    let mut stable = Float64Builder::new();
+    let mut start = 0;
+    for point in 0..n_points as u32 {
+        let mut end = start;
+        while end < records.len() && records[end].point == point {
+            end += 1;
+        }
+        let group = &records[start..end];
+        start = end;
+        let ok: Vec<&flocksweep_model::Observables> = group
+            .iter()
+            .filter_map(|r| r.observables.as_ref())
+            .collect();
+        point_col.push(point);
+        reals.push(group.len() as u32);
+        failed.push((group.len() - ok.len()) as u32);
+        for ((_, col), builders) in numeric.iter().zip(stat_cols.iter_mut()) {
+            let values: Vec<f64> = match *col {
+                ObsColumn::F64(get, _) => ok.iter().filter_map(|o| get(o)).collect(),
+                ObsColumn::U32(get, _) => ok.iter().map(|o| get(o) as f64).collect(),
+                _ => unreachable!("filtered above"),
+            };
+            let s = stats(&values);
+            for (b, v) in builders
+                .iter_mut()
+                .zip([s.mean, s.std, s.sem, s.min, s.max])
+            {
+                b.append_option(v);
+            }
+        }
+        let with_theta: Vec<f64> = ok.iter().filter_map(|o| o.theta_err).collect();
+        sync.append_option((!with_theta.is_empty()).then(|| {
+            with_theta
+                .iter()
+                .filter(|&&e| e < flocksweep_model::SYNC_THRESHOLD)
+                .count() as f64
+                / with_theta.len() as f64
+        }));
+        stable.append_option(
+            (!ok.is_empty())
+                .then(|| ok.iter().filter(|o| o.clusters_stable).count() as f64 / ok.len() as f64),
+        );
+    }
+    let mut columns: Vec<ArrayRef> = vec![Arc::new(UInt32Array::from(point_col))];
+    columns.extend(param_arrays(sweep.points.iter().map(|p| &p.params)));
+    columns.push(Arc::new(UInt32Array::from(reals)));
+    columns.push(Arc::new(UInt32Array::from(failed)));
+    for builders in stat_cols.iter_mut() {
+        for b in builders.iter_mut() {
+            columns.push(Arc::new(b.finish()));
+        }
+    }
+    columns.push(Arc::new(sync.finish()));
+    columns.push(Arc::new(stable.finish()));
+    RecordBatch::try_new(summary_schema(), columns).expect("columns match the schema")
+}
+
+/// Streams recorded states to `states.parquet`: columns step u64, t f64, agent u32, x, y,
+/// theta f64, one row group per few states.
+pub struct StatesWriter {
+    path: PathBuf,
+    tmp: PathBuf,
+    writer: ArrowWriter<File>,
+    dt: f64,
+}
+
+impl StatesWriter {
+    /// Schema of `states.parquet`.
+    pub fn schema() -> Arc<Schema> {
+        Arc::new(Schema::new(vec![
+            Field::new("step", DataType::UInt64, false),
+            Field::new("t", DataType::Float64, false),
+            Field::new("agent", DataType::UInt32, false),
+            Field::new("x", DataType::Float64, false),
+            Field::new("y", DataType::Float64, false),
+            Field::new("theta", DataType::Float64, false),
+        ]))
+    }
+
+    /// Starts writing `path` (through a temporary file, renamed by [`StatesWriter::finish`]).
+    pub fn create(
+        path: &Path,
+        dt: f64,
+        metadata: &[(String, String)],
+    ) -> Result<StatesWriter, StoreError> {
+        let tmp = path.with_extension("parquet.tmp");
+        let file = File::create(&tmp).map_err(io_err(&tmp))?;
+        let writer =
+            ArrowWriter::try_new(file, StatesWriter::schema(), Some(writer_props(metadata)))
+                .map_err(|e| fmt_err(path, e))?;
+        Ok(StatesWriter {
+            path: path.to_path_buf(),
+            tmp,
+            writer,
+            dt,
+        })
+    }
+
+    /// Appends the state at `step`.
+    pub fn write(&mut self, step: u64, state: &State) -> Result<(), StoreError> {
+        let n = state.len();
+        let columns: Vec<ArrayRef> = vec![
+            Arc::new(UInt64Array::from(vec![step; n])),
+            Arc::new(Float64Array::from(vec![step as f64 * self.dt; n])),
+            Arc::new(UInt32Array::from_iter_values(0..n as u32)),
+            Arc::new(Float64Array::from(state.x().to_vec())),
+            Arc::new(Float64Array::from(state.y().to_vec())),
+            Arc::new(Float64Array::from(state.theta().to_vec())),
+        ];
+        let batch = RecordBatch::try_new(StatesWriter::schema(), columns)
+            .expect("columns match the schema");
+        self.writer
+            .write(&batch)
+            .map_err(|e| fmt_err(&self.path, e))
+    }
+
+    /// Closes the file and moves it into place.
+    pub fn finish(self) -> Result<(), StoreError> {
+        let file = self
+            .writer
+            .into_inner()
+            .map_err(|e| fmt_err(&self.path, e))?;
+        file.sync_all().map_err(io_err(&self.tmp))?;
+        std::fs::rename(&self.tmp, &self.path).map_err(io_err(&self.path))
+    }
+}
+
+/// A float column of any numeric type, cast to f64.
+pub fn f64_column(batch: &RecordBatch, name: &str) -> Option<Vec<Option<f64>>> {
+    let col = batch.column_by_name(name)?;
+    let cast = arrow::compute::cast(col, &DataType::Float64).ok()?;
+    let a = cast.as_any().downcast_ref::<Float64Array>()?;
+    Some(
+        (0..a.len())
+            .map(|i| a.is_valid(i).then(|| a.value(i)))
+            .collect(),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stats_match_a_hand_computation() {
+        let s = stats(&[1.0, 2.0, 3.0, 6.0]);
+        assert_eq!(s.mean, Some(3.0));
+        let std = (14.0f64 / 3.0).sqrt();
+        assert!((s.std.unwrap() - std).abs() < 1e-15);
+        assert!((s.sem.unwrap() - std / 2.0).abs() < 1e-15);
+        assert_eq!((s.min, s.max), (Some(1.0), Some(6.0)));
+        assert_eq!(stats(&[4.0]).std, None);
+        assert_eq!(stats(&[]).mean, None);
+    }
+}

@@ -1,0 +1,65 @@
+//! `flocksweep bench`: kernel and sweep throughput on this machine.
+
+use std::time::Instant;
+
+use clap::Args;
+use flocksweep_model::rng::STREAM_NOISE;
+use flocksweep_model::{Kernel, Params, Scratch, Seeds, State, step};
+
+use crate::exit;
+
+/// Flags of `flocksweep bench`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Agent counts to measure.
+    #[arg(long, value_delimiter = ',', default_values_t = vec![100usize, 1000])]
+    pub n: Vec<usize>,
+    /// Seconds to spend per measurement (at least).
+    #[arg(long, default_value_t = 1.0)]
+    pub seconds: f64,
+}
+
+/// Nanoseconds per pair and steps per second of one kernel at N agents.
+pub fn measure(kernel: Kernel, n: usize, seconds: f64) -> (f64, f64) {
+    let p = Params {
+        n_agents: n,
+        radius: 2.0,
+        ..Params::paper_defaults()
+    };
+    let mut state = State::random(&p, &Seeds::common(0, 0));
+    let mut scratch = Scratch::new(n);
+    let mut noise = Seeds::common(0, 0).stream(STREAM_NOISE);
+    for _ in 0..10 {
+        step(&p, kernel, &mut state, &mut scratch, &mut noise);
+    }
+    let mut steps = 0u64;
+    let start = Instant::now();
+    while start.elapsed().as_secs_f64() < seconds {
+        for _ in 0..16 {
+            step(&p, kernel, &mut state, &mut scratch, &mut noise);
+        }
+        steps += 16;
+    }
+    let per_step = start.elapsed().as_secs_f64() / steps as f64;
+    let pairs = (n * (n - 1) / 2) as f64;
+    (per_step / pairs * 1e9, 1.0 / per_step)
+}
+
+/// Runs `flocksweep bench`.
+pub fn bench(args: BenchArgs) -> anyhow::Result<u8> {
+    println!("detected kernel: {}", Kernel::detect().name());
+    println!(
+        "{:<10} {:>7} {:>12} {:>14}",
+        "kernel", "N", "ns/pair", "steps/s"
+    );
+    for &n in &args.n {
+        for kernel in [Kernel::Portable, Kernel::Avx2, Kernel::Avx512] {
+            if !kernel.is_supported() {
+                continue;
+            }
+            let (ns, sps) = measure(kernel, n, args.seconds);
+            println!("{:<10} {:>7} {:>12.3} {:>14.1}", kernel.name(), n, ns, sps);
+        }
+    }
+    Ok(exit::OK)
+}

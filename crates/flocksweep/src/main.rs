@@ -1,0 +1,108 @@
+//! The `flocksweep` command line: one run, sweeps, status, plots and benchmarks.
+
+mod bench;
+mod exit;
+mod progress;
+mod run_cmd;
+mod sweep_cmd;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand, ValueEnum};
+use flocksweep_model::Kernel;
+
+use crate::exit::{BadInput, bad};
+
+/// Parameter sweeps of the Sar & Ghosh (Chaos 2023) flocking–swarming model.
+#[derive(Debug, Parser)]
+#[command(name = "flocksweep", version, about, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run one simulation and write DIR/observables.json and DIR/states.parquet.
+    Run(run_cmd::RunArgs),
+    /// Run (or resume) a sweep spec on every core and write runs.parquet and summary.parquet.
+    Sweep(sweep_cmd::SweepArgs),
+    /// Print a spec's axes, job count and estimated cost, without running anything.
+    Plan(sweep_cmd::PlanArgs),
+    /// Show how far a sweep folder is: done/total, failed, last checkpoint, throughput, ETA.
+    Status(sweep_cmd::StatusArgs),
+    /// Check that every job of a (sharded) sweep folder is present and write the final files.
+    Merge(sweep_cmd::MergeArgs),
+    /// Measure the kernels (ns per pair, steps/s) and the sweep throughput on this machine.
+    Bench(bench::BenchArgs),
+}
+
+/// Which compiled pair loop to use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum KernelChoice {
+    /// The fastest one this CPU supports.
+    Auto,
+    /// Baseline instructions only (the fallback).
+    Portable,
+    /// AVX2 + FMA.
+    Avx2,
+    /// AVX-512F.
+    Avx512,
+}
+
+impl KernelChoice {
+    /// The kernel, or an error if this CPU cannot run it.
+    pub fn resolve(self) -> anyhow::Result<Kernel> {
+        let kernel = match self {
+            KernelChoice::Auto => return Ok(Kernel::detect()),
+            KernelChoice::Portable => Kernel::Portable,
+            KernelChoice::Avx2 => Kernel::Avx2,
+            KernelChoice::Avx512 => Kernel::Avx512,
+        };
+        if !kernel.is_supported() {
+            return Err(bad(anyhow::anyhow!(
+                "--kernel {}: this CPU does not support it",
+                kernel.name()
+            )));
+        }
+        Ok(kernel)
+    }
+}
+
+/// The version and git commit of this build.
+pub fn tool_info() -> (String, Option<String>) {
+    let commit = env!("FLOCKSWEEP_GIT_COMMIT");
+    (
+        format!("flocksweep {}", env!("CARGO_PKG_VERSION")),
+        (!commit.is_empty()).then(|| commit.to_string()),
+    )
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run(args) => run_cmd::run(args),
+        Command::Sweep(args) => sweep_cmd::sweep(args),
+        Command::Plan(args) => sweep_cmd::plan(args),
+        Command::Status(args) => sweep_cmd::status(args),
+        Command::Merge(args) => sweep_cmd::merge(args),
+        Command::Bench(args) => bench::bench(args),
+    };
+    match result {
+        Ok(code) => ExitCode::from(code),
+        Err(err) => {
+            if err.chain().any(|e| {
+                e.downcast_ref::<std::io::Error>()
+                    .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+            }) {
+                return ExitCode::from(exit::OK);
+            }
+            if let Some(b) = err.downcast_ref::<BadInput>() {
+                eprintln!("error: {b}");
+                return ExitCode::from(exit::BAD_INPUT);
+            }
+            eprintln!("error: {err:#}");
+            ExitCode::from(exit::FAILURE)
+        }
+    }
+}

@@ -1,0 +1,166 @@
+//! Progress on stderr: an indicatif bar on a terminal, a plain counter otherwise.
+
+use std::io::IsTerminal;
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use clap::ValueEnum;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+/// How progress is shown.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ProgressMode {
+    /// A bar when stderr is a terminal and not CI, else a counter.
+    Auto,
+    /// Always a bar.
+    Bar,
+    /// A line every few seconds.
+    Counter,
+    /// Nothing but the final summary.
+    None,
+}
+
+impl ProgressMode {
+    /// Resolves `auto`.
+    pub fn resolve(self) -> ProgressMode {
+        match self {
+            ProgressMode::Auto
+                if std::io::stderr().is_terminal() && std::env::var_os("CI").is_none() =>
+            {
+                ProgressMode::Bar
+            }
+            ProgressMode::Auto => ProgressMode::Counter,
+            m => m,
+        }
+    }
+}
+
+/// Sweep progress: done/total, failed, jobs/s, elapsed, ETA.
+pub struct SweepProgress {
+    mode: ProgressMode,
+    bar: ProgressBar,
+    state: Mutex<Counts>,
+}
+
+struct Counts {
+    total: u64,
+    done: u64,
+    failed: u64,
+    ran: u64,
+    started: Instant,
+    last_line: Instant,
+}
+
+impl SweepProgress {
+    /// A hidden bar until [`SweepProgress::start`].
+    pub fn new(mode: ProgressMode) -> SweepProgress {
+        let mode = mode.resolve();
+        let bar = ProgressBar::hidden();
+        if mode == ProgressMode::Bar {
+            bar.set_draw_target(ProgressDrawTarget::stderr());
+            bar.set_style(
+                ProgressStyle::with_template(
+                    "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} jobs, {msg} {per_sec} ETA {eta}",
+                )
+                .expect("valid template"),
+            );
+            bar.enable_steady_tick(Duration::from_millis(200));
+        }
+        let now = Instant::now();
+        SweepProgress {
+            mode,
+            bar,
+            state: Mutex::new(Counts {
+                total: 0,
+                done: 0,
+                failed: 0,
+                ran: 0,
+                started: now,
+                last_line: now,
+            }),
+        }
+    }
+
+    /// The jobs of this run are known.
+    pub fn start(&self, total: u64, done: u64, failed: u64) {
+        let mut s = self.state.lock().expect("progress lock");
+        s.total = total;
+        s.done = done;
+        s.failed = failed;
+        self.bar.set_length(total);
+        self.bar.set_position(done);
+        self.bar.reset_eta();
+        self.bar.set_message(format!("{failed} failed"));
+        if self.mode != ProgressMode::None && done > 0 {
+            self.bar.suspend(|| {
+                eprintln!("resuming: {done} of {total} jobs already done ({failed} failed)")
+            });
+        }
+    }
+
+    /// One job finished.
+    pub fn job(&self, ok: bool) {
+        let mut s = self.state.lock().expect("progress lock");
+        s.done += 1;
+        s.ran += 1;
+        s.failed += u64::from(!ok);
+        self.bar.set_position(s.done);
+        self.bar.set_message(format!("{} failed", s.failed));
+        if self.mode == ProgressMode::Counter
+            && (s.last_line.elapsed() >= Duration::from_secs(5) || s.done == s.total)
+        {
+            s.last_line = Instant::now();
+            eprintln!("{}", s.line());
+        }
+    }
+
+    /// Prints a message above the bar.
+    pub fn note(&self, message: &str) {
+        self.bar.suspend(|| eprintln!("{message}"));
+    }
+
+    /// Removes the bar and prints the one-line summary.
+    pub fn finish(&self) {
+        self.bar.finish_and_clear();
+        let s = self.state.lock().expect("progress lock");
+        eprintln!("{}", s.line());
+    }
+}
+
+impl Counts {
+    fn line(&self) -> String {
+        let elapsed = self.started.elapsed().as_secs_f64();
+        let rate = self.ran as f64 / elapsed.max(1e-9);
+        let left = self.total - self.done;
+        let eta = if rate > 0.0 {
+            format_secs(left as f64 / rate)
+        } else {
+            "-".into()
+        };
+        format!(
+            "{}/{} jobs done, {} failed, {:.1} jobs/s, elapsed {}, ETA {}",
+            self.done,
+            self.total,
+            self.failed,
+            rate,
+            format_secs(elapsed),
+            eta
+        )
+    }
+}
+
+/// Seconds as `1h02m03s`, `4m05s` or `6.7s`.
+pub fn format_secs(s: f64) -> String {
+    if s < 60.0 {
+        format!("{s:.1}s")
+    } else if s < 3600.0 {
+        format!("{}m{:02}s", (s / 60.0) as u64, (s % 60.0) as u64)
+    } else {
+        format!(
+            "{}h{:02}m{:02}s",
+            (s / 3600.0) as u64,
+            ((s % 3600.0) / 60.0) as u64,
+            (s % 60.0) as u64
+        )
+    }
+}

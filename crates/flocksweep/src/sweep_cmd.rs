@@ -1,0 +1,461 @@
+//! `flocksweep sweep`, `plan`, `status` and `merge`.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
+use std::time::{Duration, Instant, SystemTime};
+
+use anyhow::{Context, anyhow};
+use clap::Args;
+use flocksweep_model::{Kernel, Params, RunOptions, Seeds, run as run_model};
+use flocksweep_sweep::resume::{Prepared, load_completed, prepare_output};
+use flocksweep_sweep::runner::{collect_records, provenance, write_final};
+use flocksweep_sweep::spec::param_value;
+use flocksweep_sweep::status::status as read_status;
+use flocksweep_sweep::{RunnerConfig, RunnerEvent, Shard, Sweep, execute};
+
+use crate::exit::{self, bad};
+use crate::progress::{ProgressMode, SweepProgress, format_secs};
+use crate::{KernelChoice, tool_info};
+
+/// Flags of `flocksweep sweep`.
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    /// The sweep spec (TOML).
+    pub spec: PathBuf,
+    /// Output folder [default: results/<name>/].
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Worker threads [default: $SLURM_CPUS_PER_TASK, else every core].
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// Move an existing, incompatible output folder aside and start over.
+    #[arg(long)]
+    pub force: bool,
+    /// Run only shard I of N (counted from 1) [default: from $SLURM_ARRAY_TASK_ID, else 1/1].
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<String>,
+    /// Seconds between checkpoints while jobs finish.
+    #[arg(long, value_name = "SECS", default_value_t = 30.0)]
+    pub checkpoint_every: f64,
+    /// Also checkpoint whenever this many finished jobs are waiting.
+    #[arg(long, value_name = "JOBS", default_value_t = 4096)]
+    pub batch_size: usize,
+    /// Progress display on stderr.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub progress: ProgressMode,
+    /// Compiled pair loop.
+    #[arg(long, value_enum, default_value = "auto", env = "FLOCKSWEEP_KERNEL")]
+    pub kernel: KernelChoice,
+}
+
+/// Flags of `flocksweep plan`.
+#[derive(Debug, Args)]
+pub struct PlanArgs {
+    /// The sweep spec (TOML).
+    pub spec: PathBuf,
+    /// Threads to estimate the wall time for [default: every core].
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// Skip the calibration run and print the job count only.
+    #[arg(long)]
+    pub no_calibrate: bool,
+}
+
+/// Flags of `flocksweep status`.
+#[derive(Debug, Args)]
+pub struct StatusArgs {
+    /// A sweep output folder.
+    pub dir: PathBuf,
+}
+
+/// Flags of `flocksweep merge`.
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// A sweep output folder written by one or more shards.
+    pub dir: PathBuf,
+}
+
+fn load_spec(path: &Path) -> anyhow::Result<Sweep> {
+    Sweep::from_file(path).map_err(bad)
+}
+
+/// The thread count: the flag, else $SLURM_CPUS_PER_TASK, else every core.
+fn threads(flag: Option<usize>) -> anyhow::Result<usize> {
+    if let Some(t) = flag {
+        if t == 0 {
+            return Err(bad(anyhow!("--threads 0: give at least 1")));
+        }
+        return Ok(t);
+    }
+    if let Ok(v) = std::env::var("SLURM_CPUS_PER_TASK")
+        && let Ok(t) = v.trim().parse::<usize>()
+        && t > 0
+    {
+        return Ok(t);
+    }
+    Ok(std::thread::available_parallelism().map_or(1, |n| n.get()))
+}
+
+/// The shard: the flag, else the Slurm array task, else the whole sweep.
+fn shard(flag: Option<&str>) -> anyhow::Result<Shard> {
+    if let Some(text) = flag {
+        return Shard::parse(text).map_err(|e| bad(anyhow!(e)));
+    }
+    let var = |name: &str| {
+        std::env::var(name)
+            .ok()
+            .and_then(|v| v.trim().parse::<u32>().ok())
+    };
+    let Some(task) = var("SLURM_ARRAY_TASK_ID") else {
+        return Ok(Shard::WHOLE);
+    };
+    let min = var("SLURM_ARRAY_TASK_MIN").unwrap_or(0);
+    let count = var("SLURM_ARRAY_TASK_COUNT")
+        .or_else(|| var("SLURM_ARRAY_TASK_MAX").map(|max| max - min + 1))
+        .ok_or_else(|| bad(anyhow!("SLURM_ARRAY_TASK_ID is set but not SLURM_ARRAY_TASK_COUNT or _MAX: pass --shard I/N")))?;
+    let index = task.checked_sub(min).map(|i| i + 1).filter(|&i| i <= count);
+    let index = index.ok_or_else(|| {
+        bad(anyhow!(
+            "SLURM_ARRAY_TASK_ID {task} is outside {min}..{min}+{count}"
+        ))
+    })?;
+    Ok(Shard { index, count })
+}
+
+/// The default output folder of a sweep.
+pub fn default_out(sweep: &Sweep) -> PathBuf {
+    PathBuf::from("results").join(&sweep.name)
+}
+
+/// Runs `flocksweep sweep`.
+pub fn sweep(args: SweepArgs) -> anyhow::Result<u8> {
+    let sweep = load_spec(&args.spec)?;
+    let kernel = args.kernel.resolve()?;
+    let threads = threads(args.threads)?;
+    let shard = shard(args.shard.as_deref())?;
+    if !(args.checkpoint_every.is_finite() && args.checkpoint_every > 0.0) {
+        return Err(bad(anyhow!(
+            "--checkpoint-every {}: give a positive number of seconds",
+            args.checkpoint_every
+        )));
+    }
+    let dir = args.out.clone().unwrap_or_else(|| default_out(&sweep));
+    match prepare_output(&dir, &sweep, args.force).map_err(bad)? {
+        Prepared::MovedAside(old) => {
+            eprintln!("moved the earlier folder aside to {}", old.display())
+        }
+        Prepared::Resume | Prepared::Fresh => {}
+    }
+
+    let stop = Arc::new(AtomicBool::new(false));
+    let abandon = Arc::new(AtomicBool::new(false));
+    let signals = Arc::new(AtomicU32::new(0));
+    {
+        let (stop, abandon, signals) = (stop.clone(), abandon.clone(), signals.clone());
+        ctrlc::set_handler(move || {
+            let n = signals.fetch_add(1, Ordering::SeqCst) + 1;
+            stop.store(true, Ordering::SeqCst);
+            if n == 1 {
+                eprintln!(
+                    "\nstopping: running jobs finish and are saved (signal again to abandon them)"
+                );
+            } else {
+                abandon.store(true, Ordering::SeqCst);
+            }
+        })
+        .context("cannot install the signal handler")?;
+    }
+    let config = RunnerConfig {
+        threads,
+        kernel,
+        checkpoint_interval: Duration::from_secs_f64(args.checkpoint_every),
+        batch_size: args.batch_size.max(1),
+        stop: stop.clone(),
+        abandon,
+        shard,
+        tool: tool_info(),
+    };
+    let progress = SweepProgress::new(args.progress);
+    if !shard.is_whole() {
+        progress.note(&format!(
+            "shard {}/{} of {} jobs",
+            shard.index,
+            shard.count,
+            sweep.job_count()
+        ));
+    }
+    let outcome = execute(&sweep, &dir, &config, &|event| match event {
+        RunnerEvent::Started {
+            total,
+            done,
+            failed,
+        } => progress.start(total, done, failed),
+        RunnerEvent::JobFinished { ok } => progress.job(ok),
+        RunnerEvent::CorruptCheckpoint { path, reason } => progress.note(&format!(
+            "warning: unreadable checkpoint set aside as {} ({reason}); its jobs run again",
+            path.display()
+        )),
+        RunnerEvent::Checkpoint { .. } => {}
+    })?;
+    progress.finish();
+    let resume_cmd = format!(
+        "flocksweep sweep {}{}",
+        args.spec.display(),
+        args.out
+            .as_ref()
+            .map_or(String::new(), |o| format!(" --out {}", o.display()))
+    );
+    if outcome.interrupted {
+        eprintln!(
+            "interrupted: {} of {} jobs saved in {}; resume with: {resume_cmd}",
+            outcome.done,
+            outcome.total,
+            dir.display()
+        );
+        return Ok(exit::INTERRUPTED);
+    }
+    if outcome.finalized {
+        eprintln!(
+            "wrote {} and {}",
+            dir.join("runs.parquet").display(),
+            dir.join("summary.parquet").display()
+        );
+    } else {
+        eprintln!(
+            "shard {}/{} done; when every shard is done: flocksweep merge {}",
+            shard.index,
+            shard.count,
+            dir.display()
+        );
+    }
+    Ok(if outcome.failed > 0 {
+        exit::JOBS_FAILED
+    } else {
+        exit::OK
+    })
+}
+
+/// Seconds per pair evaluation and per agent update, from two short runs of this machine.
+fn calibrate(kernel: Kernel) -> (f64, f64) {
+    let time = |n: usize, steps: u64| {
+        let p = Params {
+            n_agents: n,
+            t_end: steps as f64 * 0.01,
+            ..Params::paper_defaults()
+        };
+        let start = Instant::now();
+        run_model(
+            &p,
+            &Seeds::common(0, 0),
+            RunOptions::new(kernel),
+            &mut |_| {},
+        )
+        .expect("calibration run");
+        start.elapsed().as_secs_f64() / steps as f64
+    };
+    let (small, large) = ((20usize, 4000u64), (400usize, 150u64));
+    let _ = time(50, 200); // warm-up
+    let (t1, t2) = (time(small.0, small.1), time(large.0, large.1));
+    let pairs = |n: usize| (n * (n - 1) / 2) as f64;
+    // t = c_pair·pairs + c_agent·n, solved from the two sizes.
+    let c_pair = ((t2 - t1 * large.0 as f64 / small.0 as f64)
+        / (pairs(large.0) - pairs(small.0) * large.0 as f64 / small.0 as f64))
+        .max(1e-12);
+    let c_agent = ((t1 - c_pair * pairs(small.0)) / small.0 as f64).max(0.0);
+    (c_pair, c_agent)
+}
+
+/// Runs `flocksweep plan`.
+pub fn plan(args: PlanArgs) -> anyhow::Result<u8> {
+    let sweep = load_spec(&args.spec)?;
+    let threads = threads(args.threads)?;
+    println!("sweep {:?}: {}", sweep.name, sweep.description.trim());
+    println!("axes (expansion order, last fastest):");
+    for &axis in &sweep.axes {
+        let mut values: Vec<String> = sweep
+            .points
+            .iter()
+            .map(|p| param_value(&p.params, axis))
+            .collect();
+        values.dedup();
+        let mut distinct = values.clone();
+        distinct.sort();
+        distinct.dedup();
+        let shown = if distinct.len() <= 6 {
+            distinct.join(", ")
+        } else {
+            format!("{} … {}", values[0], values[values.len() - 1])
+        };
+        println!("  {axis:<12} {:>6} values: {shown}", distinct.len());
+    }
+    let cases = sweep
+        .points
+        .iter()
+        .map(|p| p.case)
+        .max()
+        .map_or(1, |c| c + 1);
+    println!(
+        "points: {} ({} case{})",
+        sweep.points.len(),
+        cases,
+        if cases == 1 { "" } else { "s" }
+    );
+    println!(
+        "realizations: {} ({:?} seeding, seed {})",
+        sweep.realizations, sweep.seeding, sweep.seed
+    );
+    println!("jobs: {}", sweep.job_count());
+    if args.no_calibrate {
+        return Ok(exit::OK);
+    }
+    let kernel = Kernel::detect();
+    let (c_pair, c_agent) = calibrate(kernel);
+    let per_realization: f64 = sweep
+        .points
+        .iter()
+        .map(|p| {
+            let n = p.params.n_agents as f64;
+            p.params.steps() as f64 * (c_pair * n * (n - 1.0) / 2.0 + c_agent * n)
+        })
+        .sum();
+    let cpu_s = per_realization * sweep.realizations as f64;
+    println!(
+        "calibration ({} kernel): {:.3} ns per pair, {:.1} ns per agent-step",
+        kernel.name(),
+        c_pair * 1e9,
+        c_agent * 1e9
+    );
+    println!(
+        "estimated cost: {:.2} CPU-hours; {} on {threads} thread{}",
+        cpu_s / 3600.0,
+        format_secs(cpu_s / threads as f64),
+        if threads == 1 { "" } else { "s" }
+    );
+    Ok(exit::OK)
+}
+
+/// Runs `flocksweep status`.
+pub fn status(args: StatusArgs) -> anyhow::Result<u8> {
+    let spec = args.dir.join("spec.toml");
+    if !spec.exists() {
+        return Err(bad(anyhow!(
+            "{}: not a sweep folder (no spec.toml)",
+            args.dir.display()
+        )));
+    }
+    let sweep = load_spec(&spec)?;
+    let report = read_status(&args.dir, &sweep)?;
+    let pct = 100.0 * report.done as f64 / report.total.max(1) as f64;
+    println!(
+        "{}: {}/{} jobs done ({pct:.1} %), {} failed",
+        args.dir.display(),
+        report.done,
+        report.total,
+        report.failed
+    );
+    println!("checkpoints: {} files", report.parts);
+    for (tag, rows) in &report.rows_by_shard {
+        println!("  {tag}: {rows} rows");
+    }
+    if let Some(t) = report.last_checkpoint {
+        let ago = SystemTime::now()
+            .duration_since(t)
+            .map_or(0.0, |d| d.as_secs_f64());
+        println!(
+            "last checkpoint: {} ({} ago)",
+            humantime_rfc3339(t),
+            format_secs(ago)
+        );
+    }
+    match report.throughput {
+        Some(t) => println!(
+            "throughput: {t:.2} jobs/s; estimated time left: {}",
+            report.eta_secs().map_or("-".into(), format_secs)
+        ),
+        None => println!("throughput: not enough checkpoints to measure"),
+    }
+    println!(
+        "final files: {}",
+        if report.finalized {
+            "written"
+        } else {
+            "not yet"
+        }
+    );
+    Ok(exit::OK)
+}
+
+fn humantime_rfc3339(t: SystemTime) -> String {
+    let secs = t
+        .duration_since(SystemTime::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    format!("{secs} (unix seconds)")
+}
+
+/// Runs `flocksweep merge`.
+pub fn merge(args: MergeArgs) -> anyhow::Result<u8> {
+    let spec = args.dir.join("spec.toml");
+    if !spec.exists() {
+        return Err(bad(anyhow!(
+            "{}: not a sweep folder (no spec.toml)",
+            args.dir.display()
+        )));
+    }
+    let sweep = load_spec(&spec)?;
+    let completed = load_completed(&args.dir, &|e| {
+        if let RunnerEvent::CorruptCheckpoint { path, reason } = e {
+            eprintln!(
+                "warning: unreadable checkpoint set aside as {} ({reason})",
+                path.display()
+            );
+        }
+    })?;
+    let collected = collect_records(&sweep, &completed);
+    if collected.missing > 0 {
+        eprintln!(
+            "error: {} of {} jobs are missing, for example:",
+            collected.missing,
+            sweep.job_count()
+        );
+        for job in &collected.missing_sample {
+            eprintln!(
+                "  job {} (point {}, realization {}, key {})",
+                job.index, job.point, job.realization, job.key
+            );
+        }
+        eprintln!(
+            "run the missing shards (or `flocksweep sweep {}` there) and merge again",
+            spec.display()
+        );
+        return Ok(exit::JOBS_FAILED);
+    }
+    let config = RunnerConfig {
+        threads: 0,
+        kernel: Kernel::detect(),
+        checkpoint_interval: Duration::from_secs(30),
+        batch_size: 1,
+        stop: Arc::default(),
+        abandon: Arc::default(),
+        shard: Shard::WHOLE,
+        tool: tool_info(),
+    };
+    let started = SystemTime::now();
+    write_final(
+        &sweep,
+        &args.dir,
+        &collected.records,
+        &provenance(&sweep, &config, started),
+    )?;
+    let failed = collected.records.iter().filter(|r| !r.is_ok()).count();
+    eprintln!(
+        "merged {} jobs ({failed} failed) into {}",
+        collected.records.len(),
+        args.dir.display()
+    );
+    Ok(if failed > 0 {
+        exit::JOBS_FAILED
+    } else {
+        exit::OK
+    })
+}
