@@ -2,8 +2,10 @@
 
 mod bench;
 mod exit;
+mod plot;
 mod progress;
 mod run_cmd;
+mod slurm;
 mod sweep_cmd;
 
 use std::process::ExitCode;
@@ -33,6 +35,14 @@ enum Command {
     Status(sweep_cmd::StatusArgs),
     /// Check that every job of a (sharded) sweep folder is present and write the final files.
     Merge(sweep_cmd::MergeArgs),
+    /// Draw a sweep's figures (heatmaps or line plots) from its summary.parquet.
+    Plot(plot::PlotArgs),
+    /// Draw the agents of a run at one step, coloured by cluster.
+    Snapshot(plot::SnapshotArgs),
+    /// Render a recorded run as an animated GIF.
+    Animate(plot::AnimateArgs),
+    /// Write (and optionally submit) a Slurm array job and its merge job for a spec.
+    Slurm(slurm::SlurmArgs),
     /// Measure the kernels (ns per pair, steps/s) and the sweep throughput on this machine.
     Bench(bench::BenchArgs),
 }
@@ -86,6 +96,10 @@ fn main() -> ExitCode {
         Command::Plan(args) => sweep_cmd::plan(args),
         Command::Status(args) => sweep_cmd::status(args),
         Command::Merge(args) => sweep_cmd::merge(args),
+        Command::Plot(args) => plot::plot(args),
+        Command::Snapshot(args) => plot::snapshot(args),
+        Command::Animate(args) => plot::animate(args),
+        Command::Slurm(args) => slurm::slurm(args),
         Command::Bench(args) => bench::bench(args),
     };
     match result {
