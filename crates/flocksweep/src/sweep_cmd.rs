@@ -47,6 +47,9 @@ pub struct SweepArgs {
     /// Compiled pair loop.
     #[arg(long, value_enum, default_value = "auto", env = "FLOCKSWEEP_KERNEL")]
     pub kernel: KernelChoice,
+    /// Do not draw the default figures into DIR/figures/ when the sweep is complete.
+    #[arg(long)]
+    pub no_plot: bool,
 }
 
 /// Flags of `flocksweep plan`.
