@@ -224,6 +224,12 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<u8> {
             dir.join("runs.parquet").display(),
             dir.join("summary.parquet").display()
         );
+        if !args.no_plot {
+            match crate::plot::default_figures(&dir) {
+                Ok(paths) => paths.iter().for_each(|p| eprintln!("wrote {}", p.display())),
+                Err(e) => eprintln!("warning: the figures could not be drawn: {e:#}"),
+            }
+        }
     } else {
         eprintln!(
             "shard {}/{} done; when every shard is done: flocksweep merge {}",
