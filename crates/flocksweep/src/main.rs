@@ -26,6 +26,7 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Run one simulation and write DIR/observables.json and DIR/states.parquet.
+    #[command(allow_negative_numbers = true)]
     Run(run_cmd::RunArgs),
     /// Run (or resume) a sweep spec on every core and write runs.parquet and summary.parquet.
     Sweep(sweep_cmd::SweepArgs),

@@ -226,7 +226,9 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<u8> {
         );
         if !args.no_plot {
             match crate::plot::default_figures(&dir) {
-                Ok(paths) => paths.iter().for_each(|p| eprintln!("wrote {}", p.display())),
+                Ok(paths) => paths
+                    .iter()
+                    .for_each(|p| eprintln!("wrote {}", p.display())),
                 Err(e) => eprintln!("warning: the figures could not be drawn: {e:#}"),
             }
         }
@@ -245,9 +247,10 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<u8> {
     })
 }
 
-/// Seconds per pair evaluation and per agent update, from two short runs of this machine.
-fn calibrate(kernel: Kernel) -> (f64, f64) {
-    let time = |n: usize, steps: u64| {
+/// Seconds per step of a full run (pair loop, sampling and all) at `n` agents on this
+/// machine, measured over about a fifth of a second.
+fn seconds_per_step(kernel: Kernel, n: usize) -> f64 {
+    let time = |steps: u64| {
         let p = Params {
             n_agents: n,
             t_end: steps as f64 * 0.01,
@@ -261,18 +264,38 @@ fn calibrate(kernel: Kernel) -> (f64, f64) {
             &mut |_| {},
         )
         .expect("calibration run");
-        start.elapsed().as_secs_f64() / steps as f64
+        start.elapsed().as_secs_f64()
     };
-    let (small, large) = ((20usize, 4000u64), (400usize, 150u64));
-    let _ = time(50, 200); // warm-up
-    let (t1, t2) = (time(small.0, small.1), time(large.0, large.1));
-    let pairs = |n: usize| (n * (n - 1) / 2) as f64;
-    // t = c_pair·pairs + c_agent·n, solved from the two sizes.
-    let c_pair = ((t2 - t1 * large.0 as f64 / small.0 as f64)
-        / (pairs(large.0) - pairs(small.0) * large.0 as f64 / small.0 as f64))
-        .max(1e-12);
-    let c_agent = ((t1 - c_pair * pairs(small.0)) / small.0 as f64).max(0.0);
-    (c_pair, c_agent)
+    let probe = time(20).max(1e-6) / 20.0;
+    let steps = ((0.2 / probe) as u64).clamp(20, 200_000);
+    time(steps) / steps as f64
+}
+
+/// Estimated CPU seconds of every job: each point's steps times the measured cost of a step
+/// at its N (measured for up to three distinct N, otherwise scaled from N = 100 by pairs).
+fn estimate_cpu_seconds(sweep: &Sweep, kernel: Kernel) -> (f64, Vec<(usize, f64)>) {
+    let mut ns: Vec<usize> = sweep.points.iter().map(|p| p.params.n_agents).collect();
+    ns.sort_unstable();
+    ns.dedup();
+    let measured: Vec<(usize, f64)> = if ns.len() <= 3 {
+        ns.iter()
+            .map(|&n| (n, seconds_per_step(kernel, n)))
+            .collect()
+    } else {
+        vec![(100, seconds_per_step(kernel, 100))]
+    };
+    let cost = |n: usize| {
+        measured.iter().find(|m| m.0 == n).map_or_else(
+            || measured[0].1 * (n * (n - 1)) as f64 / (measured[0].0 * (measured[0].0 - 1)) as f64,
+            |m| m.1,
+        )
+    };
+    let per_realization: f64 = sweep
+        .points
+        .iter()
+        .map(|p| p.params.steps() as f64 * cost(p.params.n_agents))
+        .sum();
+    (per_realization * sweep.realizations as f64, measured)
 }
 
 /// Runs `flocksweep plan`.
@@ -319,22 +342,16 @@ pub fn plan(args: PlanArgs) -> anyhow::Result<u8> {
         return Ok(exit::OK);
     }
     let kernel = Kernel::detect();
-    let (c_pair, c_agent) = calibrate(kernel);
-    let per_realization: f64 = sweep
-        .points
-        .iter()
-        .map(|p| {
-            let n = p.params.n_agents as f64;
-            p.params.steps() as f64 * (c_pair * n * (n - 1.0) / 2.0 + c_agent * n)
-        })
-        .sum();
-    let cpu_s = per_realization * sweep.realizations as f64;
-    println!(
-        "calibration ({} kernel): {:.3} ns per pair, {:.1} ns per agent-step",
-        kernel.name(),
-        c_pair * 1e9,
-        c_agent * 1e9
-    );
+    let (cpu_s, measured) = estimate_cpu_seconds(&sweep, kernel);
+    for (n, per_step) in measured {
+        let pairs = (n * (n - 1) / 2) as f64;
+        println!(
+            "calibration ({} kernel, N = {n}): {:.2} µs per step, {:.3} ns per pair",
+            kernel.name(),
+            per_step * 1e6,
+            per_step / pairs * 1e9
+        );
+    }
     println!(
         "estimated cost: {:.2} CPU-hours; {} on {threads} thread{}",
         cpu_s / 3600.0,

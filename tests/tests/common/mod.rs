@@ -1,0 +1,80 @@
+//! Shared helpers of the end-to-end tests: the binary, temporary folders, Parquet tables.
+#![allow(dead_code)]
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use arrow::util::display::{ArrayFormatter, FormatOptions};
+use assert_cmd::Command;
+
+/// The `flocksweep` binary built by this workspace.
+pub fn flocksweep() -> Command {
+    let mut cmd = Command::cargo_bin("flocksweep")
+        .expect("the flocksweep binary is built with the workspace");
+    cmd.env_remove("SLURM_ARRAY_TASK_ID")
+        .env_remove("SLURM_CPUS_PER_TASK")
+        .env_remove("FLOCKSWEEP_KERNEL");
+    cmd
+}
+
+/// The root of the repository (for `sweeps/`).
+pub fn repo_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .unwrap()
+        .to_path_buf()
+}
+
+/// A whole Parquet file as column name → values rendered exactly (floats round-trip).
+pub fn table(path: &Path) -> BTreeMap<String, Vec<String>> {
+    let (batches, _) =
+        flocksweep_sweep::store::read_parquet(path).unwrap_or_else(|e| panic!("{e}"));
+    let mut out: BTreeMap<String, Vec<String>> = BTreeMap::new();
+    for batch in &batches {
+        let schema = batch.schema();
+        for (field, col) in schema.fields().iter().zip(batch.columns()) {
+            let fmt =
+                ArrayFormatter::try_new(col.as_ref(), &FormatOptions::default().with_null("null"))
+                    .unwrap();
+            let values = out.entry(field.name().clone()).or_default();
+            for i in 0..col.len() {
+                values.push(fmt.value(i).to_string());
+            }
+        }
+    }
+    out
+}
+
+/// A table without its timing column, for value-for-value comparisons.
+pub fn without_timing(mut t: BTreeMap<String, Vec<String>>) -> BTreeMap<String, Vec<String>> {
+    t.remove("wall_s");
+    t
+}
+
+/// Writes a spec into `dir` and returns its path.
+pub fn write_spec(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// Files under `dir`, recursively, relative to it.
+pub fn files_under(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    if let Ok(entries) = std::fs::read_dir(dir) {
+        for e in entries.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                out.extend(
+                    files_under(&p)
+                        .into_iter()
+                        .map(|f| Path::new(e.file_name().to_str().unwrap()).join(f)),
+                );
+            } else {
+                out.push(PathBuf::from(e.file_name()));
+            }
+        }
+    }
+    out.sort();
+    out
+}

@@ -1,0 +1,103 @@
+//! Every preset in `sweeps/` parses, and its design matches the paper's (MODEL.md §5).
+
+mod common;
+
+use flocksweep_sweep::Sweep;
+
+fn preset(name: &str) -> Sweep {
+    Sweep::from_file(&common::repo_root().join("sweeps").join(name))
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn distinct(s: &Sweep, get: fn(&flocksweep_model::Params) -> f64) -> Vec<f64> {
+    let mut v: Vec<f64> = s.points.iter().map(|p| get(&p.params)).collect();
+    v.sort_by(f64::total_cmp);
+    v.dedup();
+    v
+}
+
+#[test]
+fn every_preset_parses() {
+    let dir = common::repo_root().join("sweeps");
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .filter(|n| n.ends_with(".toml"))
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        [
+            "fig4_r.toml",
+            "fig5_k_r.toml",
+            "fig6_v_r.toml",
+            "fig8_noise_k.toml",
+            "quick.toml",
+            "spread_r.toml"
+        ]
+    );
+    for name in names {
+        let s = preset(&name);
+        assert_eq!(format!("{}.toml", s.name), name, "the name is the file's");
+        assert!(
+            s.points
+                .iter()
+                .all(|p| p.params.n_agents == 100 && p.params.dt == 0.01)
+        );
+    }
+}
+
+#[test]
+fn presets_follow_the_papers_design() {
+    let fig4 = preset("fig4_r.toml");
+    assert_eq!(distinct(&fig4, |p| p.coupling), [0.05, 0.2]);
+    assert_eq!(fig4.realizations, 20);
+    assert!(
+        fig4.points
+            .iter()
+            .all(|p| p.params.t_end == 500.0 && p.params.speed == 0.1)
+    );
+    assert_eq!(distinct(&fig4, |p| p.radius).len(), 46);
+    assert_eq!(fig4.job_count(), 2 * 46 * 20);
+
+    let spread = preset("spread_r.toml");
+    assert_eq!(distinct(&spread, |p| p.coupling), [0.05, 1.0, 2.0]);
+    assert_eq!(
+        (spread.realizations, spread.points[0].params.t_end),
+        (10, 300.0)
+    );
+    assert_eq!(spread.job_count(), 3 * 46 * 10);
+
+    let fig5 = preset("fig5_k_r.toml");
+    assert_eq!(distinct(&fig5, |p| p.coupling).len(), 100);
+    assert_eq!(distinct(&fig5, |p| p.radius).len(), 100);
+    assert_eq!(
+        (fig5.realizations, fig5.points[0].params.t_end),
+        (10, 500.0)
+    );
+    assert_eq!(fig5.job_count(), 100_000);
+
+    let fig6 = preset("fig6_v_r.toml");
+    assert_eq!(distinct(&fig6, |p| p.coupling), [1.0]);
+    assert!(distinct(&fig6, |p| p.speed).len() > 1 && distinct(&fig6, |p| p.radius).len() > 1);
+    assert_eq!(fig6.realizations, 10);
+    assert_eq!(fig6.job_count(), 20 * 19 * 10);
+
+    let fig8 = preset("fig8_noise_k.toml");
+    assert_eq!(distinct(&fig8, |p| p.noise), [0.01, 0.04, 0.08]);
+    assert_eq!(distinct(&fig8, |p| p.radius), [5.0]);
+    assert_eq!(
+        (fig8.realizations, fig8.points[0].params.t_end),
+        (20, 500.0)
+    );
+    let ks = distinct(&fig8, |p| p.coupling);
+    assert!(
+        ks.contains(&0.1) && ks.iter().any(|&k| (k - 1.5).abs() < 1e-12),
+        "the paper's snapshot K values"
+    );
+    assert_eq!(fig8.job_count(), 3 * 21 * 20);
+
+    let quick = preset("quick.toml");
+    assert_eq!(quick.axes, ["r", "k"]);
+    assert!(quick.job_count() <= 500);
+}

@@ -1,0 +1,264 @@
+//! `flocksweep run` end to end: its files, its flags and its refusals.
+
+mod common;
+
+use common::{files_under, flocksweep, table};
+
+#[test]
+fn run_writes_observables_and_recorded_states() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let output = flocksweep()
+        .args([
+            "run",
+            "--n",
+            "30",
+            "--t-end",
+            "2",
+            "--record-every",
+            "50",
+            "--seed",
+            "4",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let line: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    let file: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("observables.json")).unwrap())
+            .unwrap();
+    for key in [
+        "model",
+        "n",
+        "l",
+        "v",
+        "r",
+        "k",
+        "noise",
+        "dt",
+        "t_end",
+        "sample_every",
+        "a",
+        "b",
+        "seed",
+        "realization",
+        "steps",
+        "wall_s",
+        "lambda2_g0",
+        "clusters_g0",
+        "clusters",
+        "theta_err",
+        "theta_err_raw",
+        "synchronized",
+        "clusters_stable",
+        "spread",
+        "polarization",
+        "largest_cluster",
+        "min_distance",
+    ] {
+        assert!(file.get(key).is_some(), "observables.json lacks {key}");
+        if key != "wall_s" {
+            assert_eq!(file[key], line[key], "stdout and file disagree on {key}");
+        }
+    }
+    assert_eq!(file["steps"], 200);
+    assert_eq!(file["n"], 30);
+    assert_eq!(file["seed"], 4);
+    let states = table(&out.join("states.parquet"));
+    // Steps 0, 50, 100, 150, 200, each with 30 agents.
+    assert_eq!(states["step"].len(), 5 * 30);
+    let mut steps = states["step"].clone();
+    steps.dedup();
+    assert_eq!(steps, ["0", "50", "100", "150", "200"]);
+    let t_last: f64 = states["t"][120].parse().unwrap();
+    assert!((t_last - 2.0).abs() < 1e-12, "t of step 200 is {t_last}");
+    assert_eq!(states["agent"][..3], ["0", "1", "2"]);
+    // The final recorded state is the one the observables describe: same seed, same steps.
+    let again = flocksweep()
+        .args(["run", "--n", "30", "--t-end", "2", "--seed", "4", "--out"])
+        .arg(dir.path().join("again"))
+        .output()
+        .unwrap();
+    let second: serde_json::Value = serde_json::from_slice(&again.stdout).unwrap();
+    assert_eq!(
+        second["theta_err"], line["theta_err"],
+        "a repeated run gives the same bits"
+    );
+}
+
+#[test]
+fn aggregation_runs_report_the_disc() {
+    let dir = tempfile::tempdir().unwrap();
+    let output = flocksweep()
+        .args([
+            "run",
+            "--model",
+            "aggregation",
+            "--n",
+            "60",
+            "--t-end",
+            "5",
+            "--out",
+        ])
+        .arg(dir.path().join("agg"))
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let obs: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    assert_eq!(obs["model"], "aggregation");
+    assert!(obs["radius"].as_f64().unwrap() > 0.5);
+    assert!(obs["mean_nn_distance"].as_f64().unwrap() > 0.0);
+    assert!(obs["theta_err"].is_null());
+}
+
+#[test]
+fn bad_init_files_are_refused_with_exit_2_and_nothing_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases = [
+        (
+            "coincident.csv",
+            "x,y,theta\n1,1,0\n1,1,2\n3,4,1\n",
+            "agents 0 and 1 are at the same point",
+        ),
+        (
+            "nan.csv",
+            "x,y,theta\n1,1,0\n2,NaN,2\n3,4,1\n",
+            "column y, row 1",
+        ),
+        ("missing.csv", "x,y\n1,1\n2,2\n", "missing column theta"),
+        ("one.csv", "x,y,theta\n1,1,0\n", "1 agent(s) given"),
+        (
+            "text.csv",
+            "x,y,theta\n1,one,0\n2,2,2\n",
+            "\"one\" is not a number",
+        ),
+    ];
+    for (name, text, needle) in cases {
+        let init = dir.path().join(name);
+        std::fs::write(&init, text).unwrap();
+        let out = dir.path().join(format!("out-{name}"));
+        let output = flocksweep()
+            .args(["run", "--t-end", "1", "--init"])
+            .arg(&init)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert_eq!(output.status.code(), Some(2), "{name}: {stderr}");
+        assert!(
+            stderr.contains(name) && stderr.contains(needle),
+            "{name}: {stderr}"
+        );
+        assert!(!out.exists(), "{name}: the output folder was created");
+    }
+    let out = dir.path().join("unreadable");
+    let output = flocksweep()
+        .args(["run", "--init", "/nonexistent/init.csv", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(output.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&output.stderr).contains("/nonexistent/init.csv"));
+}
+
+#[test]
+fn init_sets_n_and_is_used_as_the_initial_state() {
+    let dir = tempfile::tempdir().unwrap();
+    let init = dir.path().join("init.csv");
+    std::fs::write(&init, "x,y,theta\n0,0,0\n100,0,1.5\n0,100,3\n").unwrap();
+    let out = dir.path().join("run");
+    let output = flocksweep()
+        .args(["run", "--k", "0", "--t-end", "1", "--r", "1", "--init"])
+        .arg(&init)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let obs: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    assert_eq!(obs["n"], 3);
+    assert_eq!(obs["clusters"], 3);
+    assert_eq!(obs["lambda2_g0"], 0.0);
+    let states = table(&out.join("states.parquet"));
+    assert_eq!(states["x"][..3], ["0.0", "100.0", "0.0"]);
+    // Isolated agents move straight on at speed v = 0.1 for t = 1.
+    let x_final: f64 = states["x"][4].parse().unwrap();
+    assert!(
+        (x_final - (100.0 + 0.1 * 1.5f64.cos())).abs() < 1e-12,
+        "{x_final}"
+    );
+    let clash = flocksweep()
+        .args(["run", "--n", "5", "--init"])
+        .arg(&init)
+        .arg("--out")
+        .arg(dir.path().join("clash"))
+        .output()
+        .unwrap();
+    assert_eq!(clash.status.code(), Some(2));
+}
+
+#[test]
+fn existing_results_are_not_overwritten_without_force() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let run = || {
+        flocksweep()
+            .args(["run", "--n", "10", "--t-end", "0.5", "--out"])
+            .arg(&out)
+            .output()
+            .unwrap()
+    };
+    assert!(run().status.success());
+    let before = std::fs::read(out.join("observables.json")).unwrap();
+    let refused = run();
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("--force"));
+    assert_eq!(std::fs::read(out.join("observables.json")).unwrap(), before);
+    let forced = flocksweep()
+        .args(["run", "--n", "10", "--t-end", "0.5", "--force", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(forced.status.success());
+    assert_eq!(files_under(&out).len(), 2);
+}
+
+#[test]
+fn bad_parameters_are_refused_with_exit_2() {
+    for (args, needle) in [
+        (vec!["--r", "-1"], "r = -1"),
+        (vec!["--n", "1"], "n = 1"),
+        (vec!["--t-end", "1.005"], "whole number"),
+        (vec!["--noise", "-0.1"], "noise = -0.1"),
+        (vec!["--dt", "0"], "dt = 0"),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("x");
+        let output = flocksweep()
+            .arg("run")
+            .args(&args)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert_eq!(output.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains(needle), "{args:?}: {stderr}");
+        assert!(!out.exists());
+    }
+}
