@@ -19,7 +19,17 @@ pub struct BenchArgs {
     pub seconds: f64,
 }
 
-/// Nanoseconds per pair and steps per second of one kernel at N agents.
+/// CPU seconds used by this thread: unlike wall time, it does not count time the thread spent
+/// waiting for a core, so measurements stay comparable on a busy machine.
+pub fn thread_cpu_seconds() -> f64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: clock_gettime writes one timespec through a valid pointer.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    assert_eq!(rc, 0, "CLOCK_THREAD_CPUTIME_ID is available on Linux");
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
+/// Nanoseconds per pair and steps per second (per CPU second) of one kernel at N agents.
 pub fn measure(kernel: Kernel, n: usize, seconds: f64) -> (f64, f64) {
     let p = Params {
         n_agents: n,
@@ -34,13 +44,14 @@ pub fn measure(kernel: Kernel, n: usize, seconds: f64) -> (f64, f64) {
     }
     let mut steps = 0u64;
     let start = Instant::now();
+    let cpu_start = thread_cpu_seconds();
     while start.elapsed().as_secs_f64() < seconds {
         for _ in 0..16 {
             step(&p, kernel, &mut state, &mut scratch, &mut noise);
         }
         steps += 16;
     }
-    let per_step = start.elapsed().as_secs_f64() / steps as f64;
+    let per_step = (thread_cpu_seconds() - cpu_start) / steps as f64;
     let pairs = (n * (n - 1) / 2) as f64;
     (per_step / pairs * 1e9, 1.0 / per_step)
 }
