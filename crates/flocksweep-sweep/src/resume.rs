@@ -9,7 +9,10 @@ use crate::job::JobKey;
 use crate::record::JobRecord;
 use crate::runner::RunnerEvent;
 use crate::spec::{PARAM_NAMES, Sweep, param_value};
-use crate::store::{StoreError, atomic_write, read_parquet, records_from_batch};
+use sha2::{Digest, Sha256};
+
+use crate::spec::hex;
+use crate::store::{StoreError, atomic_write, read_parquet_bytes, records_from_batch};
 
 /// Finished jobs by key.
 pub type Completed = HashMap<JobKey, JobRecord>;
@@ -41,23 +44,44 @@ pub fn part_files(dir: &Path) -> Result<Vec<PathBuf>, StoreError> {
     Ok(files)
 }
 
-/// Reads every checkpoint of `dir`. A part that cannot be read (as a crash mid-write could
-/// leave one, though parts are renamed into place only once complete) is renamed to
-/// `*.corrupt`, reported, and its jobs count as not done.
+/// The file name of checkpoint `seq` of shard `tag` with these bytes:
+/// `part-<tag>-<seq>-<first 16 hex digits of SHA-256(bytes)>.parquet`.
+pub fn part_name(tag: &str, seq: u64, bytes: &[u8]) -> String {
+    let digest = Sha256::digest(bytes);
+    format!("part-{tag}-{seq:06}-{}.parquet", &hex(&digest)[..16])
+}
+
+/// Reads a checkpoint whole and checks it against the hash in its name.
+pub fn read_part(path: &Path) -> Result<Vec<JobRecord>, StoreError> {
+    let bytes = std::fs::read(path).map_err(|source| StoreError::Io { path: path.to_path_buf(), source })?;
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
+    let want = name.strip_suffix(".parquet").and_then(|n| n.rsplit('-').next()).unwrap_or("");
+    let got = &hex(&Sha256::digest(&bytes))[..16];
+    if want != got {
+        return Err(StoreError::Format {
+            path: path.to_path_buf(),
+            message: format!("content hash {got} does not match the name's {want}: the file is damaged"),
+        });
+    }
+    let (batches, _) = read_parquet_bytes(bytes, path)?;
+    let mut all = Vec::new();
+    for b in &batches {
+        all.extend(records_from_batch(b, path)?);
+    }
+    Ok(all)
+}
+
+/// Reads every checkpoint of `dir`. A part that cannot be read or whose content does not match
+/// the hash in its name (a crash mid-write could leave one, though parts are renamed into place
+/// only once complete; a disk could damage one) is renamed to `*.corrupt`, reported, and its
+/// jobs count as not done.
 pub fn load_completed(
     dir: &Path,
     on_event: &(dyn Fn(RunnerEvent) + Sync),
 ) -> Result<Completed, StoreError> {
     let mut done = Completed::new();
     for path in part_files(dir)? {
-        let records = read_parquet(&path).and_then(|(batches, _)| {
-            let mut all = Vec::new();
-            for b in &batches {
-                all.extend(records_from_batch(b, &path)?);
-            }
-            Ok(all)
-        });
-        match records {
+        match read_part(&path) {
             Ok(records) => {
                 for r in records {
                     done.entry(r.key).or_insert(r);

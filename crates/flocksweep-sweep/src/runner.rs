@@ -16,8 +16,10 @@ use crate::record::{JobRecord, STATUS_OK};
 use crate::resume::{Completed, load_completed, parts_dir};
 use crate::shard::Shard;
 use crate::spec::Sweep;
+use crate::resume::part_name;
 use crate::store::{
-    StoreError, runs_batch, runs_schema, summary_batch, summary_schema, write_parquet,
+    StoreError, atomic_write, parquet_bytes, runs_batch, runs_schema, summary_batch, summary_schema,
+    write_parquet,
 };
 
 /// How to run a sweep.
@@ -39,6 +41,8 @@ pub struct RunnerConfig {
     pub shard: Shard,
     /// Tool name and version, git commit: written to the provenance record.
     pub tool: (String, Option<String>),
+    /// Testing aid: make checkpoint writes fail, as a full disk would, after this many.
+    pub fail_after_checkpoints: Option<u64>,
 }
 
 /// What the runner reports while it goes.
@@ -213,6 +217,7 @@ pub fn execute(
     let (tx, rx) = mpsc::channel::<JobRecord>();
     let mut ran = 0u64;
     let mut writer = PartWriter::new(sweep, dir, &config.shard)?;
+    writer.fail_after = config.fail_after_checkpoints;
     // The workers run on a detached thread so that an abandoning second signal can save what
     // has finished and return while jobs are still running.
     let worker = {
@@ -292,6 +297,8 @@ struct PartWriter<'a> {
     tag: String,
     seq: u64,
     pending: Vec<JobRecord>,
+    written: u64,
+    fail_after: Option<u64>,
 }
 
 impl<'a> PartWriter<'a> {
@@ -324,21 +331,35 @@ impl<'a> PartWriter<'a> {
             tag,
             seq,
             pending: Vec::new(),
+            written: 0,
+            fail_after: None,
         })
     }
 
     fn flush(&mut self) -> Result<usize, SweepError> {
         self.pending.sort_by_key(|r| (r.point, r.realization));
-        let path = self
-            .dir
-            .join(format!("part-{}-{:06}.parquet", self.tag, self.seq));
         let batch = runs_batch(self.sweep, &self.pending);
-        let meta = vec![(
-            "flocksweep.spec_hash".to_string(),
-            self.sweep.spec_hash.clone(),
-        )];
-        write_parquet(&path, runs_schema(), &[batch], &meta)?;
+        let meta = vec![("flocksweep.spec_hash".to_string(), self.sweep.spec_hash.clone())];
+        let provisional = self.dir.join(format!("part-{}-{:06}.parquet", self.tag, self.seq));
+        let bytes = parquet_bytes(&provisional, runs_schema(), &[batch], &meta)?;
+        // The name carries a hash of the content, so any damage to the file is detected.
+        let path = self.dir.join(part_name(&self.tag, self.seq, &bytes));
+        if self.fail_after.is_some_and(|limit| self.written >= limit) {
+            return Err(StoreError::Io {
+                path,
+                source: std::io::Error::new(
+                    std::io::ErrorKind::StorageFull,
+                    "no space left on device (injected by FLOCKSWEEP_FAIL_AFTER_CHECKPOINTS)",
+                ),
+            }
+            .into());
+        }
+        atomic_write(&path, |f| {
+            use std::io::Write;
+            f.write_all(&bytes).map_err(|source| StoreError::Io { path: path.clone(), source })
+        })?;
         self.seq += 1;
+        self.written += 1;
         let rows = self.pending.len();
         self.pending.clear();
         Ok(rows)

@@ -123,6 +123,36 @@ pub fn write_parquet(
     })
 }
 
+/// Encodes batches as the bytes of a Parquet file, in memory.
+pub fn parquet_bytes(
+    path: &Path,
+    schema: Arc<Schema>,
+    batches: &[RecordBatch],
+    metadata: &[(String, String)],
+) -> Result<Vec<u8>, StoreError> {
+    let mut writer =
+        ArrowWriter::try_new(Vec::new(), schema, Some(writer_props(metadata))).map_err(|e| fmt_err(path, e))?;
+    for b in batches {
+        writer.write(b).map_err(|e| fmt_err(path, e))?;
+    }
+    writer.into_inner().map_err(|e| fmt_err(path, e))
+}
+
+/// Reads Parquet file bytes already in memory; `path` names them in errors.
+pub fn read_parquet_bytes(bytes: Vec<u8>, path: &Path) -> Result<(Vec<RecordBatch>, Metadata), StoreError> {
+    let builder =
+        ParquetRecordBatchReaderBuilder::try_new(bytes::Bytes::from(bytes)).map_err(|e| fmt_err(path, e))?;
+    let kv = builder
+        .metadata()
+        .file_metadata()
+        .key_value_metadata()
+        .map(|kv| kv.iter().map(|k| (k.key.clone(), k.value.clone().unwrap_or_default())).collect())
+        .unwrap_or_default();
+    let reader = builder.with_batch_size(8192).build().map_err(|e| fmt_err(path, e))?;
+    let batches = reader.collect::<Result<Vec<_>, _>>().map_err(|e| fmt_err(path, e))?;
+    Ok((batches, kv))
+}
+
 /// Key-value metadata of a Parquet file.
 pub type Metadata = Vec<(String, String)>;
 

@@ -91,7 +91,7 @@ impl SweepProgress {
         self.bar.set_position(done);
         self.bar.reset_eta();
         self.bar.set_message(format!("{failed} failed"));
-        if self.mode != ProgressMode::None && done > 0 {
+        if done > 0 {
             self.bar.suspend(|| {
                 eprintln!("resuming: {done} of {total} jobs already done ({failed} failed)")
             });

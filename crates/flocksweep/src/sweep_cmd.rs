@@ -178,6 +178,7 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<u8> {
         abandon,
         shard,
         tool: tool_info(),
+        fail_after_checkpoints: std::env::var("FLOCKSWEEP_FAIL_AFTER_CHECKPOINTS").ok().and_then(|v| v.parse().ok()),
     };
     let progress = SweepProgress::new(args.progress);
     if !shard.is_whole() {
@@ -200,8 +201,14 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<u8> {
             path.display()
         )),
         RunnerEvent::Checkpoint { .. } => {}
-    })?;
+    });
     progress.finish();
+    let outcome = outcome.with_context(|| {
+        format!(
+            "the sweep stopped; every job up to the last checkpoint is saved in {}: fix the cause and rerun the same command to resume",
+            dir.display()
+        )
+    })?;
     let resume_cmd = format!(
         "flocksweep sweep {}{}",
         args.spec.display(),
@@ -465,6 +472,7 @@ pub fn merge(args: MergeArgs) -> anyhow::Result<u8> {
         abandon: Arc::default(),
         shard: Shard::WHOLE,
         tool: tool_info(),
+        fail_after_checkpoints: None,
     };
     let started = SystemTime::now();
     write_final(
