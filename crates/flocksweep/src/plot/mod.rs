@@ -1,47 +1,31 @@
 //! `flocksweep plot`, `snapshot` and `animate`: figures from Parquet files only.
+//!
+//! - `plot` reads a sweep's `summary.parquet` and draws heatmaps (two grid axes, paper Figs. 5
+//!   and 6) or line plots with error bars (one axis and a series parameter, Figs. 4 and 8 and
+//!   the spread figure), as PNG and SVG. Nothing is recomputed.
+//! - `snapshot` draws one recorded state of a `flocksweep run` folder: agents coloured by
+//!   cluster with heading arrows (Fig. 3), the proximity graph with λ2 (Fig. 2), or the
+//!   aggregation model's disc (Fig. 1).
+//! - `animate` renders every recorded state into an animated GIF.
+//!
+//! Figures are laid out in pixels by hand on plotters' drawing areas ([`canvas`], [`axes`]), so
+//! the PNG and the SVG come from one drawing function, and text is drawn in an embedded DejaVu
+//! Sans, since the ab_glyph backend reads no system fonts.
 
-use std::path::{Path, PathBuf};
+mod animate;
+mod axes;
+mod canvas;
+mod figures;
+mod header;
+mod heatmap;
+mod lines;
+mod snapshot;
+mod states;
+mod style;
+mod summary;
+#[cfg(test)]
+mod testutil;
 
-use clap::Args;
-
-/// Flags of `flocksweep plot`.
-#[derive(Debug, Args)]
-pub struct PlotArgs {
-    /// A sweep output folder (reads its summary.parquet).
-    pub dir: PathBuf,
-}
-
-/// Flags of `flocksweep snapshot`.
-#[derive(Debug, Args)]
-pub struct SnapshotArgs {
-    /// A `flocksweep run` output folder (reads its states.parquet).
-    pub run_dir: PathBuf,
-}
-
-/// Flags of `flocksweep animate`.
-#[derive(Debug, Args)]
-pub struct AnimateArgs {
-    /// A `flocksweep run` output folder recorded with --record-every.
-    pub run_dir: PathBuf,
-}
-
-/// Runs `flocksweep plot`.
-pub fn plot(_args: PlotArgs) -> anyhow::Result<u8> {
-    anyhow::bail!("flocksweep plot is not implemented yet")
-}
-
-/// Runs `flocksweep snapshot`.
-pub fn snapshot(_args: SnapshotArgs) -> anyhow::Result<u8> {
-    anyhow::bail!("flocksweep snapshot is not implemented yet")
-}
-
-/// Runs `flocksweep animate`.
-pub fn animate(_args: AnimateArgs) -> anyhow::Result<u8> {
-    anyhow::bail!("flocksweep animate is not implemented yet")
-}
-
-/// Draws the default figures of a finished sweep folder into `dir/figures/` and returns their
-/// paths; `flocksweep sweep` calls it after writing summary.parquet.
-pub fn default_figures(_dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
-    Ok(Vec::new())
-}
+pub use animate::{AnimateArgs, animate};
+pub use figures::{PlotArgs, default_figures, plot};
+pub use snapshot::{SnapshotArgs, snapshot};
