@@ -4,7 +4,7 @@ use std::time::Instant;
 
 use clap::Args;
 use flocksweep_model::rng::STREAM_NOISE;
-use flocksweep_model::{Kernel, Params, Scratch, Seeds, State, step};
+use flocksweep_model::{Kernel, Params, RunOptions, Scratch, Seeds, State, step};
 
 use crate::exit;
 
@@ -17,6 +17,11 @@ pub struct BenchArgs {
     /// Seconds to spend per measurement (at least).
     #[arg(long, default_value_t = 1.0)]
     pub seconds: f64,
+    /// Instead: run every job of SPEC on this thread, one after the other, with no engine (no
+    /// keys, no channel, no Parquet), and print the seconds they took: the bare compute that
+    /// `scripts/bench_sweep.py` compares a real sweep against.
+    #[arg(long, value_name = "SPEC")]
+    pub bare: Option<std::path::PathBuf>,
 }
 
 /// CPU seconds used by this thread: unlike wall time, it does not count time the thread spent
@@ -56,8 +61,30 @@ pub fn measure(kernel: Kernel, n: usize, seconds: f64) -> (f64, f64) {
     (per_step / pairs * 1e9, 1.0 / per_step)
 }
 
+/// Runs every job of a spec sequentially through the model alone and reports the time.
+fn bare(path: &std::path::Path) -> anyhow::Result<u8> {
+    let sweep = flocksweep_sweep::Sweep::from_file(path).map_err(crate::exit::bad)?;
+    let kernel = Kernel::detect();
+    let start = Instant::now();
+    let mut checksum = 0.0;
+    for i in 0..sweep.job_count() {
+        let point = (i / sweep.realizations as u64) as usize;
+        let realization = i % sweep.realizations as u64;
+        let params = &sweep.points[point].params;
+        let seed = flocksweep_sweep::job::point_seed(sweep.seed, sweep.seeding, params);
+        let obs = flocksweep_model::run(params, &Seeds::common(seed, realization), RunOptions::new(kernel), &mut |_| {});
+        checksum += obs.map_or(0.0, |o| o.spread);
+    }
+    let wall = start.elapsed().as_secs_f64();
+    println!("{{\"jobs\": {}, \"bare_s\": {wall}, \"checksum\": {checksum}}}", sweep.job_count());
+    Ok(exit::OK)
+}
+
 /// Runs `flocksweep bench`.
 pub fn bench(args: BenchArgs) -> anyhow::Result<u8> {
+    if let Some(spec) = &args.bare {
+        return bare(spec);
+    }
     println!("detected kernel: {}", Kernel::detect().name());
     println!(
         "{:<10} {:>7} {:>12} {:>14}",

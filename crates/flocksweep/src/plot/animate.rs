@@ -1,0 +1,258 @@
+//! `flocksweep animate`: a recorded run as an animated GIF (the paper's supplementary movies).
+//!
+//! The view box is fixed over the whole run by default (the square around every agent of every
+//! frame), so drift and separating clusters show as motion; `--view follow` keeps a box of that
+//! run's largest spread centred on each frame's centroid instead, for long runs where the flock
+//! travels far.
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+
+use anyhow::{Context, anyhow};
+use clap::{Args, ValueEnum};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rayon::prelude::*;
+
+use crate::exit::{self, bad};
+use crate::plot::canvas::{Figure, render_rgb};
+use crate::plot::snapshot::{Snapshot, View, style_of};
+use crate::plot::states::Run;
+
+/// How the view box moves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ViewMode {
+    /// One box around every agent of every frame.
+    Fixed,
+    /// A box of constant size centred on each frame's centroid.
+    Follow,
+}
+
+/// Flags of `flocksweep animate`.
+#[derive(Debug, Args)]
+pub struct AnimateArgs {
+    /// A `flocksweep run` output folder recorded with --record-every.
+    pub run_dir: PathBuf,
+    /// Output GIF [default: RUN_DIR/animation.gif].
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+    /// Frames per second.
+    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..=50))]
+    pub fps: u32,
+    /// Use every M-th recorded state (the final one is always shown).
+    #[arg(long, value_name = "M", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+    pub every: u64,
+    /// View box: fixed over the run, or following the centroid.
+    #[arg(long, value_enum, default_value = "fixed")]
+    pub view: ViewMode,
+    /// Draw the proximity graph instead of heading arrows.
+    #[arg(long)]
+    pub graph: bool,
+    /// Width of the frames in pixels.
+    #[arg(long, value_name = "PX", default_value_t = 600, value_parser = clap::value_parser!(u32).range(200..=2000))]
+    pub width: u32,
+}
+
+/// Frames rendered and quantized at once: enough to keep every core busy, few enough that
+/// memory stays small for long runs.
+const CHUNK: usize = 16;
+
+/// Runs `flocksweep animate`: prints the path written.
+pub fn animate(args: AnimateArgs) -> anyhow::Result<u8> {
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| args.run_dir.join("animation.gif"));
+    if !out
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("gif"))
+    {
+        return Err(bad(anyhow!("{}: name the animation .gif", out.display())));
+    }
+    let run = Run::read(&args.run_dir)?;
+    let last = run.frames.len() - 1;
+    let frames: Vec<&crate::plot::states::Frame> = run
+        .frames
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| *i as u64 % args.every == 0 || *i == last)
+        .map(|(_, f)| f)
+        .collect();
+    if frames.len() < 2 {
+        return Err(bad(anyhow!(
+            "{}: holds {} recorded state; record more with `flocksweep run --record-every M`",
+            run.states_path.display(),
+            run.frames.len()
+        )));
+    }
+    let fixed = View::around(frames.iter().copied());
+    // Following: the largest distance of any agent from its frame's centroid sets the box.
+    let centroid = |f: &crate::plot::states::Frame| {
+        let n = f.x.len().max(1) as f64;
+        (f.x.iter().sum::<f64>() / n, f.y.iter().sum::<f64>() / n)
+    };
+    let follow_half = frames
+        .iter()
+        .map(|f| {
+            let (cx, cy) = centroid(f);
+            f.x.iter()
+                .zip(&f.y)
+                .map(|(x, y)| (x - cx).abs().max((y - cy).abs()))
+                .filter(|d| d.is_finite())
+                .fold(1e-3, f64::max)
+        })
+        .fold(0.0, f64::max)
+        * 1.08;
+    let view_of = |f: &crate::plot::states::Frame| match args.view {
+        ViewMode::Fixed => fixed,
+        ViewMode::Follow => {
+            let (cx, cy) = centroid(f);
+            View {
+                cx,
+                cy,
+                half: follow_half,
+            }
+        }
+    };
+    let style = style_of(&run, args.graph);
+    let figure = |f: &crate::plot::states::Frame| {
+        Snapshot::of(&run, f, style, !args.graph, view_of(f), args.width)
+    };
+    // Every frame has the same size and frame: the same width and notes, and the title lines
+    // and left margin that the most demanding frame needs.
+    let (title_lines, min_left) = frames
+        .par_iter()
+        .map(|f| figure(f).needs())
+        .reduce(|| (1, 0.0), |a, b| (a.0.max(b.0), a.1.max(b.1)));
+    let figure = |f: &crate::plot::states::Frame| Snapshot {
+        title_lines,
+        min_left,
+        ..figure(f)
+    };
+    let (w, h) = figure(frames[0]).size();
+    if w > u16::MAX as u32 || h > u16::MAX as u32 {
+        return Err(bad(anyhow!("--width {}: too large for a GIF", args.width)));
+    }
+
+    let bar = ProgressBar::new(frames.len() as u64);
+    if std::io::stderr().is_terminal() {
+        bar.set_style(
+            ProgressStyle::with_template("rendering {bar:30} {pos}/{len} frames, ETA {eta}")
+                .expect("valid template"),
+        );
+    } else {
+        bar.set_draw_target(ProgressDrawTarget::hidden());
+    }
+    let delay = (100.0 / args.fps as f64).round() as u16;
+    let mut bytes: Vec<u8> = Vec::new();
+    {
+        let mut encoder = gif::Encoder::new(&mut bytes, w as u16, h as u16, &[])
+            .context("cannot start the GIF")?;
+        encoder
+            .set_repeat(gif::Repeat::Infinite)
+            .context("cannot start the GIF")?;
+        for chunk in frames.chunks(CHUNK) {
+            let encoded: Vec<anyhow::Result<gif::Frame<'static>>> = chunk
+                .par_iter()
+                .map(|f| {
+                    let fig = figure(f);
+                    let rgb = render_rgb(&fig)?;
+                    if fig.size() != (w, h) {
+                        return Err(anyhow!("frame at step {} has another size", f.step));
+                    }
+                    let mut frame = gif::Frame::from_rgb_speed(w as u16, h as u16, &rgb, 10);
+                    frame.delay = delay;
+                    bar.inc(1);
+                    Ok(frame)
+                })
+                .collect();
+            for frame in encoded {
+                encoder
+                    .write_frame(&frame?)
+                    .context("cannot encode a GIF frame")?;
+            }
+        }
+    }
+    bar.finish_and_clear();
+    flocksweep_sweep::store::atomic_write(&out, |file| {
+        use std::io::Write;
+        file.write_all(&bytes)
+            .map_err(|source| flocksweep_sweep::store::StoreError::Io {
+                path: out.clone(),
+                source,
+            })
+    })?;
+    println!("{}", out.display());
+    Ok(exit::OK)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plot::testutil::{bad_message, read_gif, write_run, write_run_sinking};
+    use flocksweep_model::ModelKind;
+
+    fn args(dir: &std::path::Path) -> AnimateArgs {
+        AnimateArgs {
+            run_dir: dir.to_path_buf(),
+            out: None,
+            fps: 10,
+            every: 1,
+            view: ViewMode::Fixed,
+            graph: false,
+            width: 420,
+        }
+    }
+
+    #[test]
+    fn every_recorded_state_becomes_a_frame() {
+        let dir = tempfile::tempdir().unwrap();
+        let steps: Vec<u64> = (0..=5).map(|i| i * 2000).collect();
+        write_run(dir.path(), ModelKind::Flocking, 40, &steps);
+        assert_eq!(animate(args(dir.path())).unwrap(), exit::OK);
+        let frames = read_gif(&dir.path().join("animation.gif"));
+        assert_eq!(frames.len(), 6);
+        for (i, f) in frames.iter().enumerate() {
+            f.assert_drawn(&format!("frame {i}"));
+        }
+        assert_ne!(frames[0].rgb, frames[5].rgb, "the agents move");
+
+        let out = dir.path().join("follow.gif");
+        let a = AnimateArgs {
+            out: Some(out.clone()),
+            view: ViewMode::Follow,
+            every: 2,
+            ..args(dir.path())
+        };
+        animate(a).unwrap();
+        assert_eq!(read_gif(&out).len(), 4, "states 0, 2, 4 and the final one");
+    }
+
+    /// Following a flock that travels far changes the tick labels (0 → −100) and the titles;
+    /// the frames must still share one size.
+    #[test]
+    fn frames_keep_one_size_when_labels_change_width() {
+        let dir = tempfile::tempdir().unwrap();
+        let steps: Vec<u64> = (0..=6).map(|i| i * 2_000).collect();
+        write_run_sinking(dir.path(), ModelKind::Flocking, 30, &steps, 10.0);
+        let a = AnimateArgs {
+            view: ViewMode::Follow,
+            ..args(dir.path())
+        };
+        animate(a).unwrap();
+        let frames = read_gif(&dir.path().join("animation.gif"));
+        assert_eq!(frames.len(), 7);
+    }
+
+    #[test]
+    fn one_recorded_state_is_not_an_animation() {
+        let dir = tempfile::tempdir().unwrap();
+        write_run(dir.path(), ModelKind::Flocking, 10, &[0]);
+        let msg = bad_message(animate(args(dir.path())).unwrap_err());
+        assert!(msg.contains("--record-every"), "{msg}");
+        let a = AnimateArgs {
+            out: Some(dir.path().join("a.png")),
+            ..args(dir.path())
+        };
+        assert!(bad_message(animate(a).unwrap_err()).contains("a.png: name the animation .gif"));
+    }
+}

@@ -1,0 +1,997 @@
+//! `flocksweep plot`: a sweep's figures from its `summary.parquet` alone, chosen by its axes.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::anyhow;
+use clap::{Args, ValueEnum};
+use flocksweep_model::SYNC_THRESHOLD;
+
+use crate::exit::{self, bad};
+use crate::plot::canvas::save;
+use crate::plot::heatmap::{Guide, Heatmap};
+use crate::plot::lines::{Lines, Series, reference_label};
+use crate::plot::style::{Cmap, fmt_num, param_label, param_symbol};
+use crate::plot::summary::{Axis, ErrorBars, Obs, Summary, index_of};
+
+/// Which kind of figure to draw.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Kind {
+    /// Heatmaps for two many-valued axes, else line plots.
+    Auto,
+    /// One heatmap per observable over --x and --y.
+    Heatmap,
+    /// One line per value of --series, against --x.
+    Lines,
+}
+
+/// Scale of the observable's axis or colour bar.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ScaleArg {
+    /// Logarithmic for θ_err (values span 10⁻¹⁵ to 1), linear otherwise.
+    Auto,
+    /// Logarithmic; values ≤ 0 are drawn at the bottom and counted in a note.
+    Log,
+    /// Linear.
+    Linear,
+}
+
+/// Flags of `flocksweep plot`.
+#[derive(Debug, Args)]
+pub struct PlotArgs {
+    /// A sweep output folder (reads its summary.parquet; nothing is recomputed).
+    pub dir: PathBuf,
+    /// Observables to draw, one figure each (repeat or separate with commas): theta_err,
+    /// clusters (C_a), spread, lambda2_g0, polarization, sync_fraction, …, or a statistic
+    /// column such as theta_err_max [default: theta_err,clusters; radius for aggregation].
+    #[arg(long, value_name = "OBS", value_delimiter = ',')]
+    pub z: Vec<String>,
+    /// Grid axis on the horizontal axis (r, k, v, noise, n, …) [default: the axis with the
+    /// most values; for heatmaps, the one that is not r].
+    #[arg(long, value_name = "PARAM")]
+    pub x: Option<String>,
+    /// Grid axis on the vertical axis of heatmaps (implies --kind heatmap) [default: r].
+    #[arg(long, value_name = "PARAM")]
+    pub y: Option<String>,
+    /// Grid axis drawn as one line per value (implies --kind lines) [default: the axis with
+    /// fewer values].
+    #[arg(long, value_name = "PARAM")]
+    pub series: Option<String>,
+    /// Figure kind; auto draws lines when one axis has at most 4 values and the other many.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub kind: Kind,
+    /// Scale of the observable.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub scale: ScaleArg,
+    /// Error bars of line plots.
+    #[arg(long, value_enum, default_value = "sem")]
+    pub errors: ErrorBars,
+    /// Observable on a right-hand axis of line plots, or "none" [default: lambda2_g0 when x
+    /// is r, as in the paper's Fig. 4].
+    #[arg(long, value_name = "OBS")]
+    pub right: Option<String>,
+    /// Hold a further grid axis at one of its values, e.g. --fix noise=0.04 (repeatable)
+    /// [default: its first value].
+    #[arg(long, value_name = "PARAM=VALUE")]
+    pub fix: Vec<String>,
+    /// Colour map of heatmaps.
+    #[arg(long, value_enum, default_value = "viridis")]
+    pub cmap: Cmap,
+    /// Output folder [default: DIR/figures].
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+}
+
+impl PlotArgs {
+    /// The flags of a plain `flocksweep plot DIR`.
+    pub fn defaults(dir: &Path) -> PlotArgs {
+        PlotArgs {
+            dir: dir.to_path_buf(),
+            z: Vec::new(),
+            x: None,
+            y: None,
+            series: None,
+            kind: Kind::Auto,
+            scale: ScaleArg::Auto,
+            errors: ErrorBars::Sem,
+            right: None,
+            fix: Vec::new(),
+            cmap: Cmap::Viridis,
+            out: None,
+        }
+    }
+}
+
+/// What a figure plots against what.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Layout {
+    /// A heatmap over x and y.
+    Heatmap {
+        /// Horizontal axis.
+        x: String,
+        /// Vertical axis.
+        y: String,
+    },
+    /// Lines against x, one per series value.
+    Lines {
+        /// Horizontal axis.
+        x: String,
+        /// Series parameter, if any.
+        series: Option<String>,
+    },
+}
+
+/// Runs `flocksweep plot`: prints the paths written, one a line.
+pub fn plot(args: PlotArgs) -> anyhow::Result<u8> {
+    for path in draw(&args)? {
+        println!("{}", path.display());
+    }
+    Ok(exit::OK)
+}
+
+/// Draws the default figures of a finished sweep folder into `dir/figures/` and returns their
+/// paths; `flocksweep sweep` calls it after writing summary.parquet. A sweep of a single
+/// point has no figure.
+pub fn default_figures(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
+    let summary = Summary::read(dir)?;
+    if summary.axes.is_empty() {
+        return Ok(Vec::new());
+    }
+    draw_summary(&summary, &PlotArgs::defaults(dir))
+}
+
+fn draw(args: &PlotArgs) -> anyhow::Result<Vec<PathBuf>> {
+    let summary = Summary::read(&args.dir)?;
+    draw_summary(&summary, args)
+}
+
+/// Chooses the layout from the axes and the flags (already resolved to axis names).
+pub fn choose_layout(
+    axes: &[Axis],
+    kind: Kind,
+    x: Option<&str>,
+    y: Option<&str>,
+    series: Option<&str>,
+) -> Result<Layout, String> {
+    let count = |n: &str| {
+        axes.iter()
+            .find(|a| a.name == n)
+            .map_or(0, |a| a.values.len())
+    };
+    // Axes by number of values, most first; ties keep canonical order.
+    let mut ranked: Vec<&str> = axes.iter().map(|a| a.name.as_str()).collect();
+    ranked.sort_by_key(|n| std::cmp::Reverse(count(n)));
+    let others = |taken: &[Option<&str>]| -> Vec<&str> {
+        ranked
+            .iter()
+            .copied()
+            .filter(|n| !taken.contains(&Some(*n)))
+            .collect()
+    };
+    let kind = match (kind, y, series) {
+        (Kind::Auto, Some(_), _) => Kind::Heatmap,
+        (Kind::Auto, None, Some(_)) => Kind::Lines,
+        (k, _, _) => k,
+    };
+    if kind == Kind::Heatmap && series.is_some() {
+        return Err("--series draws line plots; give --y (or --kind heatmap) without it".into());
+    }
+    if kind == Kind::Lines && y.is_some() {
+        return Err("--y draws heatmaps; use --series for line plots".into());
+    }
+    let kind = if kind == Kind::Auto {
+        if axes.len() < 2 {
+            Kind::Lines
+        } else {
+            let (a, b) = match x {
+                Some(x) => (x, others(&[Some(x)])[0]),
+                None => (ranked[0], ranked[1]),
+            };
+            let (big, small) = (count(a).max(count(b)), count(a).min(count(b)));
+            if small <= 4 && big >= (2 * small).max(5) {
+                Kind::Lines
+            } else {
+                Kind::Heatmap
+            }
+        }
+    } else {
+        kind
+    };
+    let same = |a: Option<&str>, b: Option<&str>| a.is_some() && a == b;
+    if same(x, y) || same(x, series) {
+        return Err("--x and --y/--series name the same axis".into());
+    }
+    match kind {
+        Kind::Heatmap => {
+            if axes.len() < 2 {
+                return Err(format!(
+                    "a heatmap needs two grid axes and this sweep has {}",
+                    axes.len()
+                ));
+            }
+            let (x, y) = match (x, y) {
+                (Some(x), Some(y)) => (x, y),
+                (Some(x), None) => (x, others(&[Some(x)])[0]),
+                (None, Some(y)) => (others(&[Some(y)])[0], y),
+                (None, None) => {
+                    let (a, b) = (ranked[0], ranked[1]);
+                    // The paper puts r on the vertical axis (Figs. 5 and 6).
+                    if a == "r" { (b, a) } else { (a, b) }
+                }
+            };
+            Ok(Layout::Heatmap {
+                x: x.to_string(),
+                y: y.to_string(),
+            })
+        }
+        _ => {
+            let x = match x {
+                Some(x) => x,
+                None => others(&[series])[0],
+            };
+            let series = match series {
+                Some(s) => Some(s),
+                // The other axis with the fewest values makes the fewest lines.
+                None => others(&[Some(x)]).last().copied(),
+            };
+            Ok(Layout::Lines {
+                x: x.to_string(),
+                series: series.map(str::to_string),
+            })
+        }
+    }
+}
+
+/// The observables drawn without --z.
+fn default_obs(summary: &Summary) -> Vec<String> {
+    let wanted: &[&str] = if summary.model == "aggregation" {
+        &["radius", "mean_nn_distance"]
+    } else {
+        &["theta_err", "clusters"]
+    };
+    wanted
+        .iter()
+        .filter(|o| {
+            summary
+                .column(&format!("{o}_mean"))
+                .is_some_and(|c| c.iter().any(Option::is_some))
+        })
+        .map(|o| o.to_string())
+        .collect()
+}
+
+/// Whether `obs` is drawn on a log scale.
+fn use_log(obs: &Obs, scale: ScaleArg) -> bool {
+    match scale {
+        ScaleArg::Log => true,
+        ScaleArg::Linear => false,
+        ScaleArg::Auto => obs.base.starts_with("theta_err"),
+    }
+}
+
+/// A grid axis that is not drawn, held at one value.
+#[derive(Debug, Clone, PartialEq)]
+struct Held {
+    name: String,
+    value: f64,
+    /// How many values the axis has.
+    count: usize,
+    /// Chosen with --fix (else its first value).
+    chosen: bool,
+}
+
+/// Values of the grid axes that are not drawn: from --fix, else each axis's first value.
+fn held_axes(summary: &Summary, drawn: &[&str], fix: &[String]) -> anyhow::Result<Vec<Held>> {
+    let file = summary.path.display();
+    let mut fixed: Vec<(String, f64)> = Vec::new();
+    for f in fix {
+        let (name, value) = f.split_once('=').ok_or_else(|| {
+            bad(anyhow!(
+                "{file}: --fix {f}: write PARAM=VALUE, e.g. noise=0.04"
+            ))
+        })?;
+        let name = summary.param(name.trim(), "--fix")?;
+        if drawn.contains(&name.as_str()) {
+            return Err(bad(anyhow!(
+                "{file}: --fix {f}: {name} is drawn on an axis"
+            )));
+        }
+        let v: f64 = value
+            .trim()
+            .parse()
+            .map_err(|_| bad(anyhow!("{file}: --fix {f}: {value:?} is not a number")))?;
+        let axis = summary.axis(&name).expect("resolved above");
+        // The value given on the command line is matched to the nearest grid value.
+        let tol = 1e-9 * v.abs().max(1e-12);
+        let Some(&exact) = axis.values.iter().find(|g| (*g - v).abs() <= tol) else {
+            let vals: Vec<String> = axis.values.iter().map(|g| fmt_num(*g, 6)).collect();
+            return Err(bad(anyhow!(
+                "{file}: --fix {f}: {name} takes the values {}",
+                vals.join(", ")
+            )));
+        };
+        fixed.push((name, exact));
+    }
+    Ok(summary
+        .axes
+        .iter()
+        .filter(|a| !drawn.contains(&a.name.as_str()))
+        .map(|a| {
+            let chosen = fixed.iter().find(|(n, _)| *n == a.name).map(|f| f.1);
+            Held {
+                name: a.name.clone(),
+                value: chosen.unwrap_or(a.values[0]),
+                count: a.values.len(),
+                chosen: chosen.is_some(),
+            }
+        })
+        .collect())
+}
+
+/// Rows where every held axis has its held value.
+fn selected_rows(summary: &Summary, held: &[Held]) -> Vec<usize> {
+    let cols: Vec<(&[Option<f64>], f64)> = held
+        .iter()
+        .filter_map(|h| Some((summary.column(&h.name)?, h.value)))
+        .collect();
+    (0..summary.rows)
+        .filter(|&i| cols.iter().all(|(c, v)| c[i] == Some(*v)))
+        .collect()
+}
+
+/// The subtitle: the sweep's name, the fixed parameters and the realization count.
+fn subtitle(summary: &Summary, held: &[Held], what: &str) -> String {
+    let mut parts = vec![format!("{}: {what}", summary.name)];
+    let mut fixed = Vec::new();
+    for p in ["n", "v", "r", "k", "noise", "t_end"] {
+        if summary.model == "aggregation" && ["v", "r", "k", "noise"].contains(&p) {
+            continue;
+        }
+        if let Some(v) = summary.fixed_value(p) {
+            fixed.push(Summary::describe(p, v));
+        }
+    }
+    fixed.extend(held.iter().map(|h| Summary::describe(&h.name, h.value)));
+    if !fixed.is_empty() {
+        parts.push(fixed.join(", "));
+    }
+    if let Some((lo, hi)) = summary.realizations() {
+        parts.push(if lo == hi {
+            format!("{lo} realization{}", if lo == 1.0 { "" } else { "s" })
+        } else {
+            format!("{lo}–{hi} realizations")
+        });
+    }
+    parts.join(" · ")
+}
+
+fn title(summary: &Summary) -> String {
+    if summary.description.is_empty() {
+        summary.name.clone()
+    } else {
+        summary.description.clone()
+    }
+}
+
+fn held_notes(held: &[Held]) -> Vec<String> {
+    held.iter()
+        .filter(|h| !h.chosen)
+        .map(|h| {
+            format!(
+                "{} held at {} (the first of its {} values; choose with --fix {}=VALUE)",
+                param_symbol(&h.name),
+                fmt_num(h.value, 4),
+                h.count,
+                h.name
+            )
+        })
+        .collect()
+}
+
+fn held_suffix(held: &[Held]) -> String {
+    held.iter()
+        .map(|h| format!("_{}{}", h.name, h.value))
+        .collect()
+}
+
+/// r_c, where the mean λ2(G0) first reaches 0.1 along r (paper Fig. 4), by linear
+/// interpolation; None if it never crosses.
+fn critical_radius(summary: &Summary, rows: &[usize]) -> Option<f64> {
+    let r = summary.column("r")?;
+    let l2 = summary.column("lambda2_g0_mean")?;
+    let rs = summary.axis("r")?;
+    let mut mean = vec![(0.0, 0usize); rs.values.len()];
+    for &i in rows {
+        if let (Some(rv), Some(lv)) = (r[i], l2[i])
+            && let Some(k) = index_of(&rs.values, rv)
+        {
+            mean[k].0 += lv;
+            mean[k].1 += 1;
+        }
+    }
+    let pts: Vec<(f64, f64)> = rs
+        .values
+        .iter()
+        .zip(&mean)
+        .filter(|(_, m)| m.1 > 0)
+        .map(|(r, m)| (*r, m.0 / m.1 as f64))
+        .collect();
+    const LEVEL: f64 = 0.1;
+    pts.windows(2).find_map(|w| {
+        let ((r0, a), (r1, b)) = (w[0], w[1]);
+        (a < LEVEL && b >= LEVEL).then(|| r0 + (LEVEL - a) / (b - a) * (r1 - r0))
+    })
+}
+
+fn draw_summary(summary: &Summary, args: &PlotArgs) -> anyhow::Result<Vec<PathBuf>> {
+    let file = summary.path.display().to_string();
+    if summary.axes.is_empty() {
+        return Err(bad(anyhow!(
+            "{file}: no parameter varies over this sweep, so there is nothing to plot against"
+        )));
+    }
+    let x = args
+        .x
+        .as_deref()
+        .map(|v| summary.param(v, "--x"))
+        .transpose()?;
+    let y = args
+        .y
+        .as_deref()
+        .map(|v| summary.param(v, "--y"))
+        .transpose()?;
+    let series = args
+        .series
+        .as_deref()
+        .map(|v| summary.param(v, "--series"))
+        .transpose()?;
+    let layout = choose_layout(
+        &summary.axes,
+        args.kind,
+        x.as_deref(),
+        y.as_deref(),
+        series.as_deref(),
+    )
+    .map_err(|m| bad(anyhow!("{file}: {m}")))?;
+    let obs_names = if args.z.is_empty() {
+        default_obs(summary)
+    } else {
+        args.z.clone()
+    };
+    if obs_names.is_empty() {
+        return Err(bad(anyhow!(
+            "{file}: no default observable found; choose one with --z ({})",
+            summary.observables().join(", ")
+        )));
+    }
+    let obs: Vec<Obs> = obs_names
+        .iter()
+        .map(|n| summary.obs(n.trim(), args.errors))
+        .collect::<anyhow::Result<_>>()?;
+    let out_dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| summary.path.with_file_name("figures"));
+    let mut paths = Vec::new();
+    let mut write = |stem: String, fig: &dyn Fn(&Path) -> anyhow::Result<()>| {
+        for ext in ["png", "svg"] {
+            let path = out_dir.join(format!("{stem}.{ext}"));
+            fig(&path)?;
+            paths.push(path);
+        }
+        anyhow::Ok(())
+    };
+    match &layout {
+        Layout::Heatmap { x, y } => {
+            let held = held_axes(summary, &[x, y], &args.fix)?;
+            let rows = selected_rows(summary, &held);
+            for o in &obs {
+                let map = heatmap(summary, args, o, x, y, &held, &rows);
+                let stem = format!("{}_{x}-{y}{}", stem_of(o), held_suffix(&held));
+                write(stem, &|p| save(&map, p))?;
+            }
+        }
+        Layout::Lines { x, series } => {
+            let mut drawn = vec![x.as_str()];
+            drawn.extend(series.as_deref());
+            let held = held_axes(summary, &drawn, &args.fix)?;
+            let rows = selected_rows(summary, &held);
+            let right = match args.right.as_deref() {
+                Some("none") => None,
+                Some(name) => Some(summary.obs(name, args.errors)?),
+                None if x == "r" && summary.column("lambda2_g0_mean").is_some() => {
+                    Some(summary.obs("lambda2_g0", args.errors)?)
+                }
+                None => None,
+            };
+            for o in &obs {
+                let right = right.as_ref().filter(|r| r.column != o.column);
+                let fig = lines(summary, args, o, right, x, series.as_deref(), &held, &rows);
+                let by = series
+                    .as_ref()
+                    .map_or(String::new(), |s| format!("_by_{s}"));
+                let stem = format!("{}_vs_{x}{by}{}", stem_of(o), held_suffix(&held));
+                write(stem, &|p| save(&fig, p))?;
+            }
+        }
+    }
+    Ok(paths)
+}
+
+fn stem_of(o: &Obs) -> String {
+    if o.column == format!("{}_mean", o.base) {
+        o.base.clone()
+    } else {
+        o.column.clone()
+    }
+}
+
+fn heatmap(
+    summary: &Summary,
+    args: &PlotArgs,
+    o: &Obs,
+    x: &str,
+    y: &str,
+    held: &[Held],
+    rows: &[usize],
+) -> Heatmap {
+    let xs = summary.axis(x).expect("an axis").values.clone();
+    let ys = summary.axis(y).expect("an axis").values.clone();
+    let (xc, yc) = (
+        summary.column(x).expect("axis column"),
+        summary.column(y).expect("axis column"),
+    );
+    let zc = summary.column(&o.column).expect("resolved column");
+    let mut z = vec![None; xs.len() * ys.len()];
+    for &i in rows {
+        if let (Some(xv), Some(yv)) = (xc[i], yc[i])
+            && let (Some(ix), Some(iy)) = (index_of(&xs, xv), index_of(&ys, yv))
+        {
+            z[iy * xs.len() + ix] = zc[i];
+        }
+    }
+    let log = use_log(o, args.scale);
+    let mut notes = Vec::new();
+    let threshold = (o.base.starts_with("theta_err") && summary.model != "aggregation")
+        .then_some(SYNC_THRESHOLD);
+    let guide = if summary.model != "aggregation" && (x == "r" || y == "r") {
+        critical_radius(summary, rows).map(|rc| Guide {
+            vertical: x == "r",
+            value: rc,
+            label: format!("r_c = {}", fmt_num(rc, 3)),
+        })
+    } else {
+        None
+    };
+    match (&threshold, &guide) {
+        (Some(t), Some(_)) => notes.push(format!(
+            "solid line: θ_err = θ_T = {}; dashed: r_c, where λ₂(G₀) reaches 0.1",
+            fmt_num(*t, 2)
+        )),
+        (Some(t), None) => notes.push(format!("white line: θ_err = θ_T = {}", fmt_num(*t, 2))),
+        (None, Some(_)) => notes.push("dashed line: r_c, where λ₂(G₀) reaches 0.1".into()),
+        (None, None) => {}
+    }
+    notes.extend(held_notes(held));
+    Heatmap {
+        title: title(summary),
+        subtitle: subtitle(summary, held, &o.symbol),
+        x_label: param_label(x),
+        y_label: param_label(y),
+        z_label: o.label.clone(),
+        xs,
+        ys,
+        z,
+        log,
+        cmap: args.cmap,
+        threshold,
+        guide,
+        notes,
+    }
+}
+
+/// Points (x, mean, error) of `o` over `rows`, ascending in x, nulls left out.
+fn points(summary: &Summary, o: &Obs, x: &str, rows: &[usize]) -> Vec<(f64, f64, Option<f64>)> {
+    let xc = summary.column(x).expect("axis column");
+    let yc = summary.column(&o.column).expect("resolved column");
+    let ec = o.err.as_deref().and_then(|e| summary.column(e));
+    let mut pts: Vec<(f64, f64, Option<f64>)> = rows
+        .iter()
+        .filter_map(|&i| Some((xc[i]?, yc[i]?, ec.and_then(|e| e[i]))))
+        .collect();
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    pts
+}
+
+#[allow(clippy::too_many_arguments)]
+fn lines(
+    summary: &Summary,
+    args: &PlotArgs,
+    o: &Obs,
+    right: Option<&Obs>,
+    x: &str,
+    series: Option<&str>,
+    held: &[Held],
+    rows: &[usize],
+) -> Lines {
+    let mut all = Vec::new();
+    match series.and_then(|s| Some((s, summary.axis(s)?, summary.column(s)?))) {
+        Some((name, axis, col)) => {
+            for &v in &axis.values {
+                let sub: Vec<usize> = rows
+                    .iter()
+                    .copied()
+                    .filter(|&i| col[i] == Some(v))
+                    .collect();
+                all.push(Series {
+                    label: Summary::describe(name, v),
+                    points: points(summary, o, x, &sub),
+                });
+            }
+        }
+        None => all.push(Series {
+            label: o.symbol.clone(),
+            points: points(summary, o, x, rows),
+        }),
+    }
+    // The right-hand observable is averaged over the series: λ2(G0) depends on the initial
+    // condition and r only, so with common seeding every series has the same values.
+    let right = right.map(|r| {
+        let pts = points(summary, r, x, rows);
+        let mut merged: Vec<(f64, f64, Option<f64>)> = Vec::new();
+        let mut counts: Vec<usize> = Vec::new();
+        for (px, py, pe) in pts {
+            match merged.last_mut() {
+                Some(last) if last.0 == px => {
+                    last.1 += py;
+                    last.2 = match (last.2, pe) {
+                        (Some(a), Some(b)) => Some(a + b),
+                        _ => None,
+                    };
+                    *counts.last_mut().expect("same length") += 1;
+                }
+                _ => {
+                    merged.push((px, py, pe));
+                    counts.push(1);
+                }
+            }
+        }
+        for (m, n) in merged.iter_mut().zip(&counts) {
+            m.1 /= *n as f64;
+            m.2 = m.2.map(|e| e / *n as f64);
+        }
+        (
+            r.label.clone(),
+            Series {
+                label: r.symbol.clone(),
+                points: merged,
+            },
+        )
+    });
+    let log = use_log(o, args.scale);
+    let reference = (o.base.starts_with("theta_err") && log && summary.model != "aggregation")
+        .then(|| (SYNC_THRESHOLD, reference_label("θ_T", SYNC_THRESHOLD)));
+    let mut notes = Vec::new();
+    if o.err.is_some() {
+        notes.push(format!(
+            "error bars: {} over realizations",
+            match args.errors {
+                ErrorBars::Std => "standard deviation",
+                _ => "standard error of the mean",
+            }
+        ));
+    }
+    notes.extend(held_notes(held));
+    Lines {
+        title: title(summary),
+        subtitle: subtitle(summary, held, &o.symbol),
+        x_label: param_label(x),
+        y_label: o.label.clone(),
+        log,
+        series: all,
+        right,
+        reference,
+        notes,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plot::testutil::{bad_message, read_png, write_summary};
+
+    fn linspace(a: f64, b: f64, n: usize) -> Vec<f64> {
+        (0..n)
+            .map(|i| a + (b - a) * i as f64 / (n - 1) as f64)
+            .collect()
+    }
+
+    fn names(paths: &[PathBuf]) -> Vec<String> {
+        paths
+            .iter()
+            .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+            .collect()
+    }
+
+    #[test]
+    fn two_many_valued_axes_give_heatmaps_of_theta_err_and_c_a() {
+        let dir = tempfile::tempdir().unwrap();
+        write_summary(
+            dir.path(),
+            &[("r", linspace(0.5, 5.0, 10)), ("k", linspace(0.0, 2.0, 8))],
+        );
+        let paths = default_figures(dir.path()).unwrap();
+        assert_eq!(
+            names(&paths),
+            [
+                "theta_err_k-r.png",
+                "theta_err_k-r.svg",
+                "clusters_k-r.png",
+                "clusters_k-r.svg"
+            ]
+        );
+        for p in &paths {
+            assert!(p.starts_with(dir.path().join("figures")), "{}", p.display());
+            if p.extension().unwrap() == "png" {
+                let img = read_png(p);
+                img.assert_drawn(&p.display().to_string());
+                // The title is text: dark pixels in the top rows show the font renders.
+                assert!(
+                    img.dark_in_rows(0, 45) > 300,
+                    "no title text in {}",
+                    p.display()
+                );
+            } else {
+                let svg = std::fs::read_to_string(p).unwrap();
+                assert!(svg.len() > 10_000, "{}: {} bytes", p.display(), svg.len());
+                assert!(
+                    svg.contains("A made-up sweep for tests"),
+                    "title in {}",
+                    p.display()
+                );
+                assert!(svg.contains("interaction radius r") && svg.contains("coupling K"));
+                assert!(
+                    svg.matches("<rect").count() >= 80,
+                    "cells in {}",
+                    p.display()
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn an_axis_with_few_values_becomes_the_series_of_line_plots() {
+        let dir = tempfile::tempdir().unwrap();
+        write_summary(
+            dir.path(),
+            &[("r", linspace(0.4, 5.0, 12)), ("k", vec![0.05, 0.2])],
+        );
+        let paths = default_figures(dir.path()).unwrap();
+        assert_eq!(
+            names(&paths),
+            [
+                "theta_err_vs_r_by_k.png",
+                "theta_err_vs_r_by_k.svg",
+                "clusters_vs_r_by_k.png",
+                "clusters_vs_r_by_k.svg"
+            ]
+        );
+        let img = read_png(&paths[0]);
+        img.assert_drawn("theta_err lines");
+        let svg = std::fs::read_to_string(&paths[1]).unwrap();
+        assert!(
+            svg.contains("K = 0.05") && svg.contains("K = 0.2"),
+            "legend"
+        );
+        assert!(svg.contains("λ₂(G₀)"), "the right-hand λ2 axis");
+    }
+
+    #[test]
+    fn flags_choose_observables_axes_and_the_output_folder() {
+        let dir = tempfile::tempdir().unwrap();
+        write_summary(
+            dir.path(),
+            &[
+                ("r", linspace(0.5, 3.0, 6)),
+                ("k", linspace(0.0, 2.0, 5)),
+                ("noise", vec![0.0, 0.04]),
+            ],
+        );
+        let out = dir.path().join("elsewhere");
+        let args = PlotArgs {
+            z: vec!["spread".into(), "polarization".into()],
+            x: Some("K".into()),
+            series: Some("D".into()),
+            fix: vec!["r=2".into()],
+            right: Some("none".into()),
+            out: Some(out.clone()),
+            ..PlotArgs::defaults(dir.path())
+        };
+        let paths = draw(&args).unwrap();
+        assert_eq!(
+            names(&paths),
+            [
+                "spread_vs_k_by_noise_r2.png",
+                "spread_vs_k_by_noise_r2.svg",
+                "polarization_vs_k_by_noise_r2.png",
+                "polarization_vs_k_by_noise_r2.svg"
+            ]
+        );
+        assert!(paths.iter().all(|p| p.starts_with(&out)));
+        read_png(&paths[0]).assert_drawn("spread lines");
+
+        // Without --fix the third axis is held at its first value, and the figure says so.
+        let args = PlotArgs {
+            z: vec!["theta_err_max".into()],
+            ..PlotArgs::defaults(dir.path())
+        };
+        let paths = draw(&args).unwrap();
+        assert_eq!(names(&paths)[0], "theta_err_max_k-r_noise0.png");
+        let svg = std::fs::read_to_string(&paths[1]).unwrap();
+        assert!(svg.contains("held at 0"), "note about the held axis");
+        read_png(&paths[0]).assert_drawn("theta_err_max heatmap");
+    }
+
+    #[test]
+    fn a_single_axis_gives_lines_and_a_single_point_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        write_summary(dir.path(), &[("k", linspace(0.0, 2.0, 9))]);
+        let paths = default_figures(dir.path()).unwrap();
+        assert_eq!(names(&paths)[0], "theta_err_vs_k.png");
+        read_png(&paths[0]).assert_drawn("single-axis lines");
+
+        let one = tempfile::tempdir().unwrap();
+        write_summary(one.path(), &[]);
+        assert!(default_figures(one.path()).unwrap().is_empty());
+        let msg = bad_message(draw(&PlotArgs::defaults(one.path())).unwrap_err());
+        assert!(msg.contains("no parameter varies"), "{msg}");
+    }
+
+    #[test]
+    fn bad_input_names_the_file_the_flag_and_the_value() {
+        let dir = tempfile::tempdir().unwrap();
+        let missing = bad_message(draw(&PlotArgs::defaults(dir.path())).unwrap_err());
+        assert!(missing.contains("summary.parquet: not found"), "{missing}");
+
+        write_summary(
+            dir.path(),
+            &[("r", linspace(0.5, 3.0, 6)), ("k", linspace(0.0, 2.0, 5))],
+        );
+        let try_args = |args: PlotArgs| bad_message(draw(&args).unwrap_err());
+        let msg = try_args(PlotArgs {
+            z: vec!["nope".into()],
+            ..PlotArgs::defaults(dir.path())
+        });
+        assert!(
+            msg.contains("summary.parquet: --z nope: no such observable"),
+            "{msg}"
+        );
+        assert!(
+            msg.contains("theta_err") && msg.contains("clusters"),
+            "{msg}"
+        );
+        let msg = try_args(PlotArgs {
+            x: Some("v".into()),
+            ..PlotArgs::defaults(dir.path())
+        });
+        assert!(msg.contains("--x v: v is fixed at 0.1"), "{msg}");
+        assert!(msg.contains("axes are: r, k"), "{msg}");
+        let msg = try_args(PlotArgs {
+            fix: vec!["r=2.2".into()],
+            kind: Kind::Lines,
+            x: Some("k".into()),
+            series: Some("r".into()),
+            ..PlotArgs::defaults(dir.path())
+        });
+        assert!(msg.contains("r is drawn on an axis"), "{msg}");
+        let three = tempfile::tempdir().unwrap();
+        write_summary(
+            three.path(),
+            &[
+                ("r", vec![1.0, 2.0]),
+                ("k", vec![0.0, 1.0]),
+                ("noise", vec![0.0, 0.04]),
+            ],
+        );
+        let msg = bad_message(
+            draw(&PlotArgs {
+                fix: vec!["noise=0.05".into()],
+                ..PlotArgs::defaults(three.path())
+            })
+            .unwrap_err(),
+        );
+        assert!(
+            msg.contains("--fix noise=0.05: noise takes the values 0, 0.04"),
+            "{msg}"
+        );
+    }
+
+    /// The paper's Fig. 5 is a 100 × 100 mesh: regenerating both heatmaps (PNG and SVG) must
+    /// stay interactive. The bound is loose so that slow machines pass; it catches a drawing
+    /// cost that grows faster than the cell count.
+    #[test]
+    fn a_100_by_100_diagram_is_drawn_quickly() {
+        let dir = tempfile::tempdir().unwrap();
+        write_summary(
+            dir.path(),
+            &[
+                ("r", linspace(0.5, 5.0, 100)),
+                ("k", linspace(0.0, 2.0, 100)),
+            ],
+        );
+        let start = std::time::Instant::now();
+        let paths = default_figures(dir.path()).unwrap();
+        let took = start.elapsed();
+        assert_eq!(paths.len(), 4);
+        read_png(&paths[0]).assert_drawn("100 × 100 heatmap");
+        assert!(took.as_secs_f64() < 10.0, "took {took:?}");
+    }
+
+    fn axes(spec: &[(&str, usize)]) -> Vec<Axis> {
+        spec.iter()
+            .map(|(n, k)| Axis {
+                name: n.to_string(),
+                values: (0..*k).map(|i| i as f64).collect(),
+            })
+            .collect()
+    }
+
+    fn heat(x: &str, y: &str) -> Layout {
+        Layout::Heatmap {
+            x: x.into(),
+            y: y.into(),
+        }
+    }
+
+    fn lines(x: &str, s: Option<&str>) -> Layout {
+        Layout::Lines {
+            x: x.into(),
+            series: s.map(Into::into),
+        }
+    }
+
+    #[test]
+    fn layouts_follow_the_axes() {
+        let auto = |a: &[(&str, usize)]| choose_layout(&axes(a), Kind::Auto, None, None, None);
+        assert_eq!(auto(&[("r", 12)]), Ok(lines("r", None)));
+        assert_eq!(auto(&[("r", 12), ("k", 10)]), Ok(heat("k", "r")));
+        assert_eq!(auto(&[("v", 20), ("r", 20)]), Ok(heat("v", "r")));
+        assert_eq!(auto(&[("r", 30), ("k", 2)]), Ok(lines("r", Some("k"))));
+        assert_eq!(
+            auto(&[("k", 40), ("noise", 3)]),
+            Ok(lines("k", Some("noise")))
+        );
+        assert_eq!(auto(&[("r", 3), ("k", 3)]), Ok(heat("k", "r")));
+        assert_eq!(auto(&[("k", 6), ("noise", 5)]), Ok(heat("k", "noise")));
+        assert_eq!(
+            choose_layout(
+                &axes(&[("r", 12), ("k", 10)]),
+                Kind::Auto,
+                None,
+                None,
+                Some("k")
+            ),
+            Ok(lines("r", Some("k")))
+        );
+        assert_eq!(
+            choose_layout(
+                &axes(&[("r", 12), ("k", 10)]),
+                Kind::Auto,
+                Some("r"),
+                Some("k"),
+                None
+            ),
+            Ok(heat("r", "k"))
+        );
+        assert_eq!(
+            choose_layout(
+                &axes(&[("r", 12), ("k", 2)]),
+                Kind::Lines,
+                Some("k"),
+                None,
+                None
+            ),
+            Ok(lines("k", Some("r")))
+        );
+        assert!(choose_layout(&axes(&[("r", 12)]), Kind::Heatmap, None, None, None).is_err());
+    }
+}

@@ -1,0 +1,182 @@
+//! The text around a figure's frame: the title (wrapped), the subtitle and the notes.
+
+use plotters::prelude::DrawingBackend;
+
+use crate::plot::canvas::{CAP, Canvas, HAlign, VAlign};
+use crate::plot::style::{GREY, INK, Sizes, text_width};
+
+/// Margin around the canvas edge.
+pub fn pad(sizes: &Sizes) -> f64 {
+    sizes.title * 0.6
+}
+
+/// Trims `text` with "…" to fit `width` pixels.
+pub fn fit(text: &str, size: f64, width: f64) -> String {
+    if text_width(text, size) <= width {
+        return text.to_string();
+    }
+    let mut chars: Vec<char> = text.chars().collect();
+    while !chars.is_empty() {
+        chars.pop();
+        let t: String = chars.iter().collect::<String>() + "…";
+        if text_width(&t, size) <= width {
+            return t;
+        }
+    }
+    String::new()
+}
+
+/// Breaks `text` at spaces into at most `max_lines` lines of `width` pixels; the last line is
+/// trimmed with "…" if the text is longer still.
+pub fn wrap(text: &str, size: f64, width: f64, max_lines: usize) -> Vec<String> {
+    let mut lines: Vec<String> = Vec::new();
+    let mut line = String::new();
+    let mut words = text.split(' ').peekable();
+    while let Some(word) = words.next() {
+        let candidate = if line.is_empty() {
+            word.to_string()
+        } else {
+            format!("{line} {word}")
+        };
+        if text_width(&candidate, size) <= width || line.is_empty() {
+            line = candidate;
+            continue;
+        }
+        if lines.len() + 1 == max_lines {
+            let rest: Vec<&str> = std::iter::once(word).chain(words.by_ref()).collect();
+            line = format!("{line} {}", rest.join(" "));
+            break;
+        }
+        lines.push(std::mem::take(&mut line));
+        line = word.to_string();
+    }
+    lines.push(line);
+    lines.into_iter().map(|l| fit(&l, size, width)).collect()
+}
+
+/// A title of one or two lines and a subtitle, centred over the canvas.
+#[derive(Debug, Clone)]
+pub struct Header {
+    title: Vec<String>,
+    subtitle: String,
+}
+
+impl Header {
+    /// The header for a canvas `width` pixels wide.
+    pub fn new(title: &str, subtitle: &str, sizes: &Sizes, width: f64) -> Header {
+        Header::with_lines(title, subtitle, sizes, width, 1)
+    }
+
+    /// The header with at least `min_lines` title lines (blank ones at the end), so that the
+    /// frames of an animation keep one height when their titles wrap differently.
+    pub fn with_lines(
+        title: &str,
+        subtitle: &str,
+        sizes: &Sizes,
+        width: f64,
+        min_lines: usize,
+    ) -> Header {
+        let room = width - 2.0 * pad(sizes);
+        let mut title = wrap(title, sizes.title, room, 2);
+        while title.len() < min_lines.min(2) {
+            title.push(String::new());
+        }
+        Header {
+            title,
+            subtitle: fit(subtitle, sizes.note, room),
+        }
+    }
+
+    /// Number of title lines.
+    pub fn title_lines(&self) -> usize {
+        self.title.len()
+    }
+
+    /// From the canvas top to the bottom of the subtitle.
+    pub fn height(&self, sizes: &Sizes) -> f64 {
+        pad(sizes) + self.title.len() as f64 * sizes.title * (CAP + 0.55) + sizes.note * CAP
+    }
+
+    /// Draws the header.
+    pub fn draw<DB: DrawingBackend>(
+        &self,
+        c: &Canvas<DB>,
+        sizes: &Sizes,
+        width: f64,
+    ) -> anyhow::Result<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        let mut y = pad(sizes);
+        for line in &self.title {
+            c.text(
+                line,
+                (width / 2.0, y),
+                sizes.title,
+                HAlign::Center,
+                VAlign::Top,
+                &INK,
+            )?;
+            y += sizes.title * (CAP + 0.55);
+        }
+        c.text(
+            &self.subtitle,
+            (width / 2.0, y),
+            sizes.note,
+            HAlign::Center,
+            VAlign::Top,
+            &GREY,
+        )
+    }
+}
+
+/// Height of `n` note lines.
+pub fn notes_height(n: usize, sizes: &Sizes) -> f64 {
+    n as f64 * sizes.note * 1.35
+}
+
+/// Draws note lines, centred, the first with its top at `top`.
+pub fn draw_notes<DB: DrawingBackend>(
+    c: &Canvas<DB>,
+    notes: &[String],
+    top: f64,
+    sizes: &Sizes,
+    width: f64,
+) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let mut y = top;
+    for note in notes {
+        c.text(
+            &fit(note, sizes.note, width - 2.0 * pad(sizes)),
+            (width / 2.0, y),
+            sizes.note,
+            HAlign::Center,
+            VAlign::Top,
+            &GREY,
+        )?;
+        y += sizes.note * 1.35;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn long_titles_wrap_into_two_lines_and_then_trim() {
+        let size = 20.0;
+        let one = wrap("short title", size, 500.0, 2);
+        assert_eq!(one, ["short title"]);
+        let long = "a rather long title that will not fit on one line of this width at all";
+        let two = wrap(long, size, 200.0, 2);
+        assert_eq!(two.len(), 2);
+        assert!(two.iter().all(|l| text_width(l, size) <= 200.0), "{two:?}");
+        assert!(two[1].ends_with('…'), "{two:?}");
+        let width = text_width("two short", size).max(text_width("lines here", size)) + 1.0;
+        let fits = wrap("two short lines here", size, width, 2);
+        assert_eq!(fits, ["two short", "lines here"]);
+    }
+}

@@ -1,0 +1,483 @@
+//! `flocksweep snapshot`: the agents of a run at one step, coloured by cluster, with heading
+//! arrows (paper Figs. 3, 8b–c); the proximity graph with λ2 (Fig. 2); the aggregation model's
+//! disc (Fig. 1).
+
+use std::path::PathBuf;
+
+use clap::Args;
+use flocksweep_model::graph::{Clusters, proximity_clusters, proximity_edges, proximity_lambda2};
+use flocksweep_model::observables::{disc_radius, theta_err_sample};
+use plotters::prelude::{Color, DrawingBackend, RGBColor, WHITE};
+
+use crate::exit;
+use crate::plot::axes::{Frame, Scale, bottom_margin, draw_frame, left_margin};
+use crate::plot::canvas::{Canvas, Figure, format_of, save};
+use crate::plot::header::{Header, draw_notes, notes_height, pad};
+use crate::plot::states::{Frame as State, Run};
+use crate::plot::style::{CLUSTERS, GREY, Sizes, fmt_num};
+
+/// Flags of `flocksweep snapshot`.
+#[derive(Debug, Args)]
+pub struct SnapshotArgs {
+    /// A `flocksweep run` output folder (reads its states.parquet and observables.json).
+    pub run_dir: PathBuf,
+    /// Recorded step to draw [default: the final step].
+    #[arg(long, value_name = "S")]
+    pub step: Option<u64>,
+    /// Draw the proximity graph G(t) (edges |d_ij| < r) and its λ2, as in the paper's Fig. 2.
+    #[arg(long)]
+    pub graph: bool,
+    /// Leave out the heading arrows (dots only).
+    #[arg(long)]
+    pub no_arrows: bool,
+    /// Output image, PNG or SVG by its extension [default: RUN_DIR/snapshot-<step>.png].
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+    /// Width of the image in pixels.
+    #[arg(long, value_name = "PX", default_value_t = 820, value_parser = clap::value_parser!(u32).range(200..=8000))]
+    pub width: u32,
+}
+
+/// What a snapshot shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Style {
+    /// Dots and heading arrows coloured by cluster.
+    Agents,
+    /// Red vertices and blue edges of the proximity graph.
+    Graph,
+    /// Dots only, with the N → ∞ disc radius √(B/A) as a circle (aggregation model).
+    Disc,
+}
+
+/// A square data window: centre and half side.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct View {
+    /// Centre x.
+    pub cx: f64,
+    /// Centre y.
+    pub cy: f64,
+    /// Half the side.
+    pub half: f64,
+}
+
+impl View {
+    /// The smallest square around every agent of `frames`, with a margin.
+    pub fn around<'a>(frames: impl IntoIterator<Item = &'a State>) -> View {
+        let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+        for f in frames {
+            for (&x, &y) in f.x.iter().zip(&f.y) {
+                if x.is_finite() && y.is_finite() {
+                    x0 = x0.min(x);
+                    x1 = x1.max(x);
+                    y0 = y0.min(y);
+                    y1 = y1.max(y);
+                }
+            }
+        }
+        if x0 > x1 {
+            return View {
+                cx: 0.0,
+                cy: 0.0,
+                half: 1.0,
+            };
+        }
+        let half = ((x1 - x0).max(y1 - y0) / 2.0).max(1e-3);
+        View {
+            cx: (x0 + x1) / 2.0,
+            cy: (y0 + y1) / 2.0,
+            half: half * 1.08,
+        }
+    }
+}
+
+/// A snapshot figure of one state.
+#[derive(Debug, Clone)]
+pub struct Snapshot {
+    /// Title line.
+    pub title: String,
+    /// Line under the title.
+    pub subtitle: String,
+    /// Positions x.
+    pub x: Vec<f64>,
+    /// Positions y.
+    pub y: Vec<f64>,
+    /// Headings, for arrows (None: dots only).
+    pub theta: Option<Vec<f64>>,
+    /// Colour of each agent.
+    pub colours: Vec<RGBColor>,
+    /// Graph edges to draw.
+    pub edges: Vec<(u32, u32)>,
+    /// A reference circle (centre, radius) in data units.
+    pub circle: Option<((f64, f64), f64)>,
+    /// Data window.
+    pub view: View,
+    /// Canvas width in pixels.
+    pub width: u32,
+    /// Note lines under the figure.
+    pub notes: Vec<String>,
+    /// Title lines reserved even if the title needs fewer (animation frames share a size).
+    pub title_lines: usize,
+    /// Left margin reserved even if the tick labels need less, for the same reason.
+    pub min_left: f64,
+}
+
+struct Layout {
+    sizes: Sizes,
+    header: Header,
+    size: (u32, u32),
+    frame: Frame,
+}
+
+impl Snapshot {
+    /// A snapshot of `state` of `run`, in window `view`.
+    pub fn of(
+        run: &Run,
+        state: &State,
+        style: Style,
+        arrows: bool,
+        view: View,
+        width: u32,
+    ) -> Snapshot {
+        let n = state.x.len();
+        let r = run.param("r").unwrap_or(f64::NAN);
+        let p = |k: &str| run.param(k).map_or("?".to_string(), |v| fmt_num(v, 4));
+        let t = fmt_num(state.t, 4);
+        let mut notes = Vec::new();
+        let mut snap = Snapshot {
+            title: String::new(),
+            subtitle: String::new(),
+            x: state.x.clone(),
+            y: state.y.clone(),
+            theta: None,
+            colours: vec![CLUSTERS[0]; n],
+            edges: Vec::new(),
+            circle: None,
+            view,
+            width,
+            notes: Vec::new(),
+            title_lines: 1,
+            min_left: 0.0,
+        };
+        match style {
+            Style::Disc => {
+                let radius = disc_radius(&state.x, &state.y);
+                let (a, b) = (run.param("a").unwrap_or(1.0), run.param("b").unwrap_or(1.0));
+                let limit = (b / a).sqrt();
+                let (cx, cy) = centroid(&state.x, &state.y);
+                snap.circle = Some(((cx, cy), limit));
+                // The reference circle stays whole inside the window.
+                let off = (cx - view.cx).abs().max((cy - view.cy).abs());
+                snap.view.half = view.half.max((off + limit) * 1.04);
+                snap.colours = vec![RGBColor(0, 70, 160); n];
+                snap.title = format!("t = {t} · N = {n} · radius R = {}", fmt_num(radius, 3));
+                snap.subtitle = format!(
+                    "aggregation model, A = {}, B = {} · step {}",
+                    fmt_num(a, 3),
+                    fmt_num(b, 3),
+                    state.step
+                );
+                notes.push(format!(
+                    "grey circle: radius √(B/A) = {}, the limit of R as N → ∞",
+                    fmt_num(limit, 3)
+                ));
+            }
+            Style::Graph => {
+                snap.edges = proximity_edges(&state.x, &state.y, r);
+                let l2 = proximity_lambda2(&state.x, &state.y, r);
+                let clusters = proximity_clusters(&state.x, &state.y, r);
+                snap.colours = vec![RGBColor(220, 30, 30); n];
+                let g = if state.step == 0 { "G₀" } else { "G(t)" };
+                snap.title = format!(
+                    "t = {t} · λ₂({g}) = {} · C = {}",
+                    fmt_num(l2, 3),
+                    clusters.count()
+                );
+                snap.subtitle = format!(
+                    "proximity graph, edges |d_ij| < r · N = {n}, r = {} · step {}",
+                    fmt_num(r, 4),
+                    state.step
+                );
+            }
+            Style::Agents => {
+                let clusters = proximity_clusters(&state.x, &state.y, r);
+                let err = theta_err_sample(&state.theta, &clusters, true);
+                snap.colours = cluster_colours(&clusters);
+                if arrows {
+                    snap.theta = Some(state.theta.clone());
+                }
+                snap.title = format!(
+                    "t = {t} · C = {} · θ_err(t) = {}",
+                    clusters.count(),
+                    fmt_num(err, 3)
+                );
+                snap.subtitle = format!(
+                    "N = {n}, r = {}, K = {}, v = {}, D_θ = {} · step {}",
+                    fmt_num(r, 4),
+                    p("k"),
+                    p("v"),
+                    p("noise"),
+                    state.step
+                );
+                notes.push(
+                    "colours: clusters (components of the proximity graph), largest first"
+                        .to_string(),
+                );
+            }
+        }
+        snap.notes = notes;
+        snap
+    }
+
+    fn layout(&self) -> Layout {
+        let sizes = Sizes::for_width(self.width);
+        let pad = pad(&sizes);
+        let header = Header::with_lines(
+            &self.title,
+            &self.subtitle,
+            &sizes,
+            self.width as f64,
+            self.title_lines,
+        );
+        let top = header.height(&sizes) + sizes.title * 0.7;
+        let scale = Scale::linear(self.view.cy - self.view.half, self.view.cy + self.view.half);
+        let left = (pad + left_margin(&scale, self.width as f64 * 0.8, &sizes)).max(self.min_left);
+        let side = (self.width as f64 - left - pad - sizes.tick).max(50.0);
+        let frame = Frame {
+            x0: left,
+            y0: top,
+            x1: left + side,
+            y1: top + side,
+            x: Scale::linear(self.view.cx - self.view.half, self.view.cx + self.view.half),
+            y: scale,
+        };
+        let height =
+            frame.y1 + bottom_margin(&sizes) + notes_height(self.notes.len(), &sizes) + pad;
+        Layout {
+            sizes,
+            header,
+            size: (self.width, height.ceil() as u32),
+            frame,
+        }
+    }
+}
+
+impl Snapshot {
+    /// The number of lines its title wraps to, and the left margin its tick labels need.
+    pub fn needs(&self) -> (usize, f64) {
+        let l = self.layout();
+        (l.header.title_lines(), l.frame.x0)
+    }
+}
+
+fn centroid(x: &[f64], y: &[f64]) -> (f64, f64) {
+    let n = x.len().max(1) as f64;
+    (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n)
+}
+
+/// A colour per agent: clusters ranked by size (largest first, ties by smallest index) take
+/// the palette in order, so the main flock keeps its colour from frame to frame.
+pub fn cluster_colours(clusters: &Clusters) -> Vec<RGBColor> {
+    let mut order: Vec<usize> = (0..clusters.count()).collect();
+    order.sort_by_key(|&k| (std::cmp::Reverse(clusters.sizes[k]), k));
+    let mut rank = vec![0; clusters.count()];
+    for (i, &k) in order.iter().enumerate() {
+        rank[k] = i;
+    }
+    clusters
+        .labels
+        .iter()
+        .map(|&l| CLUSTERS[rank[l as usize] % CLUSTERS.len()])
+        .collect()
+}
+
+impl Figure for Snapshot {
+    fn size(&self) -> (u32, u32) {
+        self.layout().size
+    }
+
+    fn draw<DB: DrawingBackend>(&self, c: &Canvas<DB>) -> anyhow::Result<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        let l = self.layout();
+        let (f, s) = (&l.frame, &l.sizes);
+        let w = l.size.0 as f64;
+        c.fill(&WHITE)?;
+        l.header.draw(c, s, w)?;
+        let n = self.x.len();
+        let px: Vec<(f64, f64)> = (0..n).map(|i| f.px(self.x[i], self.y[i])).collect();
+        let inside = |p: (f64, f64)| p.0 >= f.x0 && p.0 <= f.x1 && p.1 >= f.y0 && p.1 <= f.y1;
+        for &(i, j) in &self.edges {
+            let (a, b) = (px[i as usize], px[j as usize]);
+            if inside(a) && inside(b) {
+                c.line(&[a, b], &RGBColor(40, 80, 220).mix(0.55), 1)?;
+            }
+        }
+        if let Some(((cx, cy), radius)) = self.circle {
+            let centre = f.px(cx, cy);
+            let rp = radius * (f.x1 - f.x0) / (f.x.hi - f.x.lo);
+            let ring: Vec<(f64, f64)> = (0..=180)
+                .map(|k| {
+                    let a = k as f64 / 180.0 * std::f64::consts::TAU;
+                    (centre.0 + rp * a.cos(), centre.1 + rp * a.sin())
+                })
+                .filter(|&p| inside(p))
+                .collect();
+            c.line(&ring, &GREY, s.line.div_ceil(2))?;
+        }
+        // Dots shrink with N so that a 1000-agent disc still shows its lattice.
+        let dot = (s.marker * (100.0 / n.max(1) as f64).sqrt().min(1.0) * 0.8).max(1.5);
+        let arrow = s.marker * 3.5;
+        for i in 0..n {
+            let p = px[i];
+            if !inside(p) {
+                continue;
+            }
+            let colour = self.colours[i];
+            if let Some(theta) = &self.theta {
+                // Screen y points down, so the heading's y component flips.
+                let (dx, dy) = (theta[i].cos(), -theta[i].sin());
+                let tip = (p.0 + arrow * dx, p.1 + arrow * dy);
+                let head = arrow * 0.45;
+                let back = (tip.0 - head * dx, tip.1 - head * dy);
+                let (nx, ny) = (-dy * head * 0.5, dx * head * 0.5);
+                c.line(&[p, back], &colour, s.line.div_ceil(2))?;
+                c.polygon(
+                    &[tip, (back.0 + nx, back.1 + ny), (back.0 - nx, back.1 - ny)],
+                    &colour,
+                )?;
+            }
+            c.circle(p, dot, &colour, true)?;
+        }
+        draw_frame(c, f, s, "x", "y")?;
+        draw_notes(c, &self.notes, f.y1 + bottom_margin(s) + s.note * 0.2, s, w)?;
+        Ok(())
+    }
+}
+
+/// The style a run's figures use: the disc for the aggregation model.
+pub fn style_of(run: &Run, graph: bool) -> Style {
+    if run.model == "aggregation" {
+        Style::Disc
+    } else if graph {
+        Style::Graph
+    } else {
+        Style::Agents
+    }
+}
+
+/// Runs `flocksweep snapshot`: prints the path written.
+pub fn snapshot(args: SnapshotArgs) -> anyhow::Result<u8> {
+    if let Some(out) = &args.out {
+        format_of(out)?;
+    }
+    let run = Run::read(&args.run_dir)?;
+    let state = match args.step {
+        Some(step) => run.frame(step)?,
+        None => run.frames.last().expect("read checks for states"),
+    };
+    let style = style_of(&run, args.graph);
+    let fig = Snapshot::of(
+        &run,
+        state,
+        style,
+        !args.no_arrows,
+        View::around([state]),
+        args.width,
+    );
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| args.run_dir.join(format!("snapshot-{}.png", state.step)));
+    save(&fig, &out)?;
+    println!("{}", out.display());
+    Ok(exit::OK)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plot::testutil::{bad_message, read_png, write_run};
+    use flocksweep_model::ModelKind;
+
+    fn args(dir: &std::path::Path) -> SnapshotArgs {
+        SnapshotArgs {
+            run_dir: dir.to_path_buf(),
+            step: None,
+            graph: false,
+            no_arrows: false,
+            out: None,
+            width: 820,
+        }
+    }
+
+    #[test]
+    fn the_final_step_is_drawn_by_default_and_any_recorded_step_on_request() {
+        let dir = tempfile::tempdir().unwrap();
+        write_run(dir.path(), ModelKind::Flocking, 60, &[0, 500, 1000]);
+        assert_eq!(snapshot(args(dir.path())).unwrap(), exit::OK);
+        let img = read_png(&dir.path().join("snapshot-1000.png"));
+        img.assert_drawn("final snapshot");
+        assert!(img.dark_in_rows(0, 40) > 200, "title text");
+
+        let out = dir.path().join("graph.png");
+        let a = SnapshotArgs {
+            step: Some(0),
+            graph: true,
+            out: Some(out.clone()),
+            ..args(dir.path())
+        };
+        assert_eq!(snapshot(a).unwrap(), exit::OK);
+        read_png(&out).assert_drawn("graph snapshot");
+
+        let svg = dir.path().join("s.svg");
+        let a = SnapshotArgs {
+            step: Some(500),
+            out: Some(svg.clone()),
+            ..args(dir.path())
+        };
+        snapshot(a).unwrap();
+        let text = std::fs::read_to_string(&svg).unwrap();
+        assert!(
+            text.contains("t = 5") && text.contains("θ_err(t)"),
+            "title in the SVG"
+        );
+        assert!(text.matches("<circle").count() >= 60, "one dot per agent");
+    }
+
+    #[test]
+    fn an_unrecorded_step_lists_the_recorded_ones() {
+        let dir = tempfile::tempdir().unwrap();
+        let steps: Vec<u64> = (0..=20).map(|i| i * 100).collect();
+        write_run(dir.path(), ModelKind::Flocking, 10, &steps);
+        let a = SnapshotArgs {
+            step: Some(150),
+            ..args(dir.path())
+        };
+        let msg = bad_message(snapshot(a).unwrap_err());
+        assert!(
+            msg.contains("states.parquet: --step 150 was not recorded"),
+            "{msg}"
+        );
+        assert!(
+            msg.contains("0, 100, 200, 300, 400, 500, …, 2000 (21 in all)"),
+            "{msg}"
+        );
+        let a = SnapshotArgs {
+            out: Some(dir.path().join("x.jpg")),
+            ..args(dir.path())
+        };
+        assert!(bad_message(snapshot(a).unwrap_err()).contains("x.jpg: unknown image format"));
+        let empty = tempfile::tempdir().unwrap();
+        let msg = bad_message(snapshot(args(empty.path())).unwrap_err());
+        assert!(msg.contains("observables.json: cannot read it"), "{msg}");
+    }
+
+    #[test]
+    fn the_aggregation_model_draws_its_disc() {
+        let dir = tempfile::tempdir().unwrap();
+        write_run(dir.path(), ModelKind::Aggregation, 200, &[0, 10]);
+        snapshot(args(dir.path())).unwrap();
+        read_png(&dir.path().join("snapshot-10.png")).assert_drawn("aggregation disc");
+    }
+}

@@ -1,0 +1,315 @@
+//! A sweep's `summary.parquet` as figures need it: numeric columns, grid axes, title.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::anyhow;
+use arrow::array::{Array, StringArray};
+use flocksweep_sweep::Sweep;
+use flocksweep_sweep::spec::PARAM_NAMES;
+use flocksweep_sweep::store::{f64_column, read_parquet};
+
+use crate::exit::bad;
+use crate::plot::style::{obs_label, obs_symbol, param_symbol};
+
+/// A parameter that varies over the sweep.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Axis {
+    /// Column name (`r`, `k`, `noise`, …).
+    pub name: String,
+    /// Its distinct values, ascending.
+    pub values: Vec<f64>,
+}
+
+/// The contents of `summary.parquet`.
+#[derive(Debug, Clone)]
+pub struct Summary {
+    /// The file read.
+    pub path: PathBuf,
+    /// The spec's `name`.
+    pub name: String,
+    /// The spec's `description`.
+    pub description: String,
+    /// The model of the first row.
+    pub model: String,
+    /// Number of rows (grid points).
+    pub rows: usize,
+    /// Every numeric column, cast to f64.
+    columns: Vec<(String, Vec<Option<f64>>)>,
+    /// Varying parameters, in canonical order.
+    pub axes: Vec<Axis>,
+}
+
+/// Statistics stored per observable, in column-name order.
+pub const STATS: [&str; 5] = ["mean", "std", "sem", "min", "max"];
+
+/// Which error bars to draw.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ErrorBars {
+    /// Standard error of the mean over realizations.
+    Sem,
+    /// Standard deviation over realizations.
+    Std,
+    /// None.
+    None,
+}
+
+/// An observable to draw: the column with its values and the column of its error bars.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Obs {
+    /// Base name (`theta_err`), for symbols and scale choices.
+    pub base: String,
+    /// Column drawn (`theta_err_mean`).
+    pub column: String,
+    /// Column of the error bars (`theta_err_sem`), if any.
+    pub err: Option<String>,
+    /// Axis label.
+    pub label: String,
+    /// Short symbol.
+    pub symbol: String,
+}
+
+impl Summary {
+    /// Reads `DIR/summary.parquet` (or the file itself when given one).
+    pub fn read(dir: &Path) -> anyhow::Result<Summary> {
+        let path = if dir.extension().is_some_and(|e| e == "parquet") {
+            dir.to_path_buf()
+        } else {
+            dir.join("summary.parquet")
+        };
+        if !path.is_file() {
+            return Err(bad(anyhow!(
+                "{}: not found; give a finished sweep folder (see `flocksweep status {}`)",
+                path.display(),
+                dir.display()
+            )));
+        }
+        let (batches, meta) = read_parquet(&path).map_err(bad)?;
+        let rows: usize = batches.iter().map(|b| b.num_rows()).sum();
+        if rows == 0 {
+            return Err(bad(anyhow!("{}: holds no rows", path.display())));
+        }
+        let schema = batches[0].schema();
+        let mut columns = Vec::new();
+        for field in schema.fields() {
+            if !field.data_type().is_numeric() {
+                continue;
+            }
+            let mut all = Vec::with_capacity(rows);
+            for b in &batches {
+                let col = f64_column(b, field.name()).ok_or_else(|| {
+                    bad(anyhow!(
+                        "{}: column {} cannot be read as numbers",
+                        path.display(),
+                        field.name()
+                    ))
+                })?;
+                all.extend(col);
+            }
+            columns.push((field.name().clone(), all));
+        }
+        let model = batches[0]
+            .column_by_name("model")
+            .and_then(|c| c.as_any().downcast_ref::<StringArray>().cloned())
+            .filter(|a| !a.is_empty() && a.is_valid(0))
+            .map_or_else(|| "flocking".to_string(), |a| a.value(0).to_string());
+        let spec_text = meta
+            .iter()
+            .find(|(k, _)| k == "flocksweep.spec")
+            .map(|(_, v)| v.clone())
+            .or_else(|| std::fs::read_to_string(path.with_file_name("spec.toml")).ok());
+        let sweep = spec_text.and_then(|t| Sweep::from_str(&t, &path.display().to_string()).ok());
+        let folder = path
+            .parent()
+            .and_then(|p| p.file_name())
+            .map_or_else(|| "sweep".to_string(), |n| n.to_string_lossy().into_owned());
+        let (name, description) = match sweep {
+            Some(s) => (s.name, s.description),
+            None => (folder, String::new()),
+        };
+        let mut summary = Summary {
+            path,
+            name,
+            description,
+            model,
+            rows,
+            columns,
+            axes: Vec::new(),
+        };
+        summary.axes = PARAM_NAMES
+            .iter()
+            .filter_map(|&p| {
+                let values = distinct(summary.column(p)?);
+                (values.len() > 1).then(|| Axis {
+                    name: p.to_string(),
+                    values,
+                })
+            })
+            .collect();
+        Ok(summary)
+    }
+
+    /// A column by name.
+    pub fn column(&self, name: &str) -> Option<&[Option<f64>]> {
+        self.columns
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| v.as_slice())
+    }
+
+    /// A grid axis by name.
+    pub fn axis(&self, name: &str) -> Option<&Axis> {
+        self.axes.iter().find(|a| a.name == name)
+    }
+
+    /// Observables that have statistics columns (`theta_err`, `clusters`, …), then the other
+    /// per-point columns that are not parameters.
+    pub fn observables(&self) -> Vec<String> {
+        // Columns without a single value (the aggregation radius of a flocking sweep) are
+        // not offered.
+        let has_data = |v: &[Option<f64>]| v.iter().any(Option::is_some);
+        let mut out: Vec<String> = self
+            .columns
+            .iter()
+            .filter(|(_, v)| has_data(v))
+            .filter_map(|(n, _)| n.strip_suffix("_mean").map(str::to_string))
+            .collect();
+        for (n, v) in &self.columns {
+            let is_stat = STATS.iter().any(|s| {
+                n.strip_suffix(&format!("_{s}"))
+                    .is_some_and(|b| out.iter().any(|o| o == b))
+            });
+            if !is_stat && !PARAM_NAMES.contains(&n.as_str()) && n != "point" && has_data(v) {
+                out.push(n.clone());
+            }
+        }
+        out
+    }
+
+    /// The range of the `realizations` column, for notes.
+    pub fn realizations(&self) -> Option<(f64, f64)> {
+        let vals: Vec<f64> = self
+            .column("realizations")?
+            .iter()
+            .flatten()
+            .copied()
+            .collect();
+        let lo = vals.iter().copied().reduce(f64::min)?;
+        let hi = vals.iter().copied().reduce(f64::max)?;
+        Some((lo, hi))
+    }
+
+    /// A value of parameter `name` that is the same on every row, for subtitles.
+    pub fn fixed_value(&self, name: &str) -> Option<f64> {
+        let values = distinct(self.column(name)?);
+        (values.len() == 1).then(|| values[0])
+    }
+
+    /// Resolves an observable given on the command line: a base name (`theta_err`, with the
+    /// aliases `C_a` and `lambda2`), or a column such as `theta_err_max` or `sync_fraction`.
+    pub fn obs(&self, name: &str, errors: ErrorBars) -> anyhow::Result<Obs> {
+        let lower = name.to_ascii_lowercase();
+        let base = match lower.as_str() {
+            "c_a" | "ca" | "c" => "clusters",
+            "lambda2" | "λ2" | "lambda_2" | "λ₂" => "lambda2_g0",
+            "theta" | "θ_err" => "theta_err",
+            other => other,
+        };
+        if self.column(&format!("{base}_mean")).is_some() {
+            let err = match errors {
+                ErrorBars::Sem => Some(format!("{base}_sem")),
+                ErrorBars::Std => Some(format!("{base}_std")),
+                ErrorBars::None => None,
+            }
+            .filter(|c| self.column(c).is_some());
+            return Ok(Obs {
+                base: base.to_string(),
+                column: format!("{base}_mean"),
+                err,
+                label: obs_label(base),
+                symbol: obs_symbol(base).to_string(),
+            });
+        }
+        if self.column(base).is_some() && !PARAM_NAMES.contains(&base) {
+            let (stem, stat) = STATS
+                .iter()
+                .find_map(|s| base.strip_suffix(&format!("_{s}")).map(|b| (b, *s)))
+                .unwrap_or((base, ""));
+            let what = match stat {
+                "std" => " (std. dev.)",
+                "sem" => " (s.e.m.)",
+                "min" => " (min.)",
+                "max" => " (max.)",
+                _ => "",
+            };
+            return Ok(Obs {
+                base: stem.to_string(),
+                column: base.to_string(),
+                err: None,
+                label: format!("{}{what}", obs_label(stem)),
+                symbol: format!("{}{what}", obs_symbol(stem)),
+            });
+        }
+        Err(bad(anyhow!(
+            "{}: --z {name}: no such observable; known: {}",
+            self.path.display(),
+            self.observables().join(", ")
+        )))
+    }
+
+    /// Resolves a parameter given on the command line (`r`, `K`, `D`, `noise`, …) to a grid
+    /// axis; `flag` names the option in the error.
+    pub fn param(&self, name: &str, flag: &str) -> anyhow::Result<String> {
+        let lower = name.to_ascii_lowercase();
+        let p = match lower.as_str() {
+            "d" | "d_theta" | "dθ" | "d_θ" => "noise",
+            "radius" => "r",
+            "coupling" => "k",
+            "speed" => "v",
+            other => other,
+        };
+        if self.axis(p).is_some() {
+            return Ok(p.to_string());
+        }
+        let axes: Vec<&str> = self.axes.iter().map(|a| a.name.as_str()).collect();
+        let why = match self.fixed_value(p) {
+            Some(v) => format!("{p} is fixed at {v} in this sweep"),
+            None => "no such parameter".to_string(),
+        };
+        Err(bad(anyhow!(
+            "{}: {flag} {name}: {why}; the grid axes are: {}",
+            self.path.display(),
+            if axes.is_empty() {
+                "none".to_string()
+            } else {
+                axes.join(", ")
+            }
+        )))
+    }
+
+    /// "K = 0.2" for a parameter value.
+    pub fn describe(name: &str, v: f64) -> String {
+        format!(
+            "{} = {}",
+            param_symbol(name),
+            crate::plot::style::fmt_num(v, 4)
+        )
+    }
+}
+
+/// Distinct non-null values, ascending.
+pub fn distinct(col: &[Option<f64>]) -> Vec<f64> {
+    let mut v: Vec<f64> = col
+        .iter()
+        .flatten()
+        .copied()
+        .filter(|x| !x.is_nan())
+        .collect();
+    v.sort_by(f64::total_cmp);
+    v.dedup();
+    v
+}
+
+/// Index of `v` in ascending `values` (exact match, as grid values are computed once).
+pub fn index_of(values: &[f64], v: f64) -> Option<usize> {
+    values.binary_search_by(|x| x.total_cmp(&v)).ok()
+}

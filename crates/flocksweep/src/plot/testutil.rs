@@ -1,0 +1,267 @@
+//! Test inputs (hand-built `summary.parquet` files and run folders) and image checks.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use arrow::array::{ArrayRef, Float64Array, StringArray, UInt32Array, UInt64Array};
+use arrow::datatypes::DataType;
+use arrow::record_batch::RecordBatch;
+use flocksweep_model::{ModelKind, Params, Seeds, State};
+use flocksweep_sweep::store::{StatesWriter, summary_schema, write_parquet};
+
+/// Writes `dir/summary.parquet` for the product of `axes` (name, values; the last varies
+/// fastest), with smooth made-up observables, and the spec as metadata.
+pub fn write_summary(dir: &Path, axes: &[(&str, Vec<f64>)]) {
+    std::fs::create_dir_all(dir).unwrap();
+    let mut points: Vec<Vec<(String, f64)>> = vec![Vec::new()];
+    for (name, values) in axes {
+        points = points
+            .into_iter()
+            .flat_map(|p| {
+                values.iter().map(move |v| {
+                    let mut q = p.clone();
+                    q.push((name.to_string(), *v));
+                    q
+                })
+            })
+            .collect();
+    }
+    let defaults = [
+        ("n", 100.0),
+        ("l", 10.0),
+        ("v", 0.1),
+        ("r", 2.0),
+        ("k", 1.0),
+        ("noise", 0.0),
+        ("dt", 0.01),
+        ("t_end", 500.0),
+        ("sample_every", 10.0),
+        ("a", 1.0),
+        ("b", 1.0),
+    ];
+    let param = |p: &[(String, f64)], name: &str| {
+        p.iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| *v)
+            .unwrap_or_else(|| defaults.iter().find(|(n, _)| *n == name).unwrap().1)
+    };
+    // Synchronized (θ_err ~ 1e-12) where K and r are large, 0 where r is tiny, ~1 elsewhere.
+    let obs = |p: &[(String, f64)], name: &str| -> Option<f64> {
+        let (r, k, d) = (param(p, "r"), param(p, "k"), param(p, "noise"));
+        let base = name.rsplit_once('_').map_or(name, |b| b.0);
+        let stat = name.rsplit_once('_').map_or("", |b| b.1);
+        let mean = match base {
+            "theta_err" | "theta_err_raw" => {
+                if r < 0.6 {
+                    0.0
+                } else if k * r > 2.0 && d == 0.0 {
+                    1e-12 * (1.0 + r)
+                } else {
+                    (0.5 + d * 5.0) / (1.0 + k * r)
+                }
+            }
+            "clusters" => 1.0 + 30.0 * (-(r - 0.5) * 2.0).exp(),
+            "lambda2_g0" => (r - 1.5).max(0.0).powi(2),
+            "spread" => (6.0 - r).max(0.0),
+            "polarization" => 1.0 - 1.0 / (1.0 + k * r),
+            _ => 1.0,
+        };
+        match stat {
+            "mean" | "min" | "max" => Some(mean),
+            "std" => Some(mean * 0.2),
+            "sem" => Some(mean * 0.1),
+            _ => Some(mean),
+        }
+    };
+    let schema = summary_schema();
+    let n = points.len();
+    let columns: Vec<ArrayRef> = schema
+        .fields()
+        .iter()
+        .map(|f| -> ArrayRef {
+            let name = f.name().as_str();
+            match (name, f.data_type()) {
+                ("model", _) => Arc::new(StringArray::from_iter_values((0..n).map(|_| "flocking"))),
+                ("point", _) => Arc::new(UInt32Array::from_iter_values(0..n as u32)),
+                ("realizations", _) => Arc::new(UInt32Array::from_iter_values((0..n).map(|_| 4))),
+                ("failed", _) => Arc::new(UInt32Array::from_iter_values((0..n).map(|_| 0))),
+                (_, DataType::UInt32) => Arc::new(UInt32Array::from_iter_values(
+                    points.iter().map(|p| param(p, name) as u32),
+                )),
+                (_, DataType::UInt64) => Arc::new(UInt64Array::from_iter_values(
+                    points.iter().map(|p| param(p, name) as u64),
+                )),
+                _ if defaults.iter().any(|(d, _)| *d == name) => Arc::new(
+                    Float64Array::from_iter_values(points.iter().map(|p| param(p, name))),
+                ),
+                _ => Arc::new(Float64Array::from(
+                    points.iter().map(|p| obs(p, name)).collect::<Vec<_>>(),
+                )),
+            }
+        })
+        .collect();
+    let batch = RecordBatch::try_new(schema.clone(), columns).unwrap();
+    let grid: Vec<String> = axes
+        .iter()
+        .map(|(name, values)| {
+            let list: Vec<String> = values.iter().map(|v| format!("{v:?}")).collect();
+            format!("{name} = [{}]", list.join(", "))
+        })
+        .collect();
+    let spec = format!(
+        "version = 1\nname = \"test-sweep\"\ndescription = \"A made-up sweep for tests\"\n\
+         realizations = 4\n\n[grid]\n{}\n",
+        grid.join("\n")
+    );
+    write_parquet(
+        &dir.join("summary.parquet"),
+        schema,
+        &[batch],
+        &[("flocksweep.spec".to_string(), spec)],
+    )
+    .unwrap();
+}
+
+/// Writes a run folder: `observables.json` and `states.parquet` with the given steps, the
+/// agents drifting with their headings from a random start.
+pub fn write_run(dir: &Path, model: ModelKind, n: usize, steps: &[u64]) {
+    write_run_sinking(dir, model, n, steps, 0.0)
+}
+
+/// [`write_run`] with every agent also moving down at speed `sink`, so the flock travels.
+pub fn write_run_sinking(dir: &Path, model: ModelKind, n: usize, steps: &[u64], sink: f64) {
+    std::fs::create_dir_all(dir).unwrap();
+    let params = Params {
+        model,
+        n_agents: n,
+        ..Params::paper_defaults()
+    };
+    let start = State::random(&params, &Seeds::common(0, 0));
+    let mut w = StatesWriter::create(&dir.join("states.parquet"), params.dt, &[]).unwrap();
+    for &s in steps {
+        let t = s as f64 * params.dt;
+        let theta: Vec<f64> = start.theta().to_vec();
+        let x: Vec<f64> = start
+            .x()
+            .iter()
+            .zip(&theta)
+            .map(|(x, th)| x + 0.1 * t * th.cos())
+            .collect();
+        let y: Vec<f64> = start
+            .y()
+            .iter()
+            .zip(&theta)
+            .map(|(y, th)| y + 0.1 * t * th.sin() - sink * t)
+            .collect();
+        w.write(s, &State::from_columns(x, y, theta).unwrap())
+            .unwrap();
+    }
+    w.finish().unwrap();
+    let info = serde_json::json!({
+        "model": model.name(), "n": n, "l": params.box_side, "v": params.speed,
+        "r": params.radius, "k": params.coupling, "noise": params.noise, "dt": params.dt,
+        "t_end": params.t_end, "a": params.attraction, "b": params.repulsion, "status": "ok",
+    });
+    std::fs::write(dir.join("observables.json"), info.to_string()).unwrap();
+}
+
+/// What a rendered image holds.
+#[derive(Debug)]
+pub struct Pixels {
+    /// Width.
+    pub width: u32,
+    /// Height.
+    pub height: u32,
+    /// RGB bytes, row-major.
+    pub rgb: Vec<u8>,
+}
+
+impl Pixels {
+    /// Pixels that differ from the top-left (background) pixel.
+    pub fn non_background(&self) -> usize {
+        let bg = &self.rgb[..3];
+        self.rgb.chunks(3).filter(|p| *p != bg).count()
+    }
+
+    /// Distinct colours.
+    pub fn colours(&self) -> usize {
+        let mut set: Vec<[u8; 3]> = self.rgb.chunks(3).map(|p| [p[0], p[1], p[2]]).collect();
+        set.sort();
+        set.dedup();
+        set.len()
+    }
+
+    /// Dark pixels (text, frames) in the rows [y0, y1).
+    pub fn dark_in_rows(&self, y0: u32, y1: u32) -> usize {
+        let w = self.width as usize * 3;
+        self.rgb[y0 as usize * w..y1.min(self.height) as usize * w]
+            .chunks(3)
+            .filter(|p| p.iter().all(|&c| c < 100))
+            .count()
+    }
+
+    /// Asserts the image is a real figure: big enough, not blank, not one colour.
+    pub fn assert_drawn(&self, what: &str) {
+        assert!(
+            self.width >= 400 && self.height >= 300,
+            "{what}: {}×{}",
+            self.width,
+            self.height
+        );
+        let area = (self.width * self.height) as usize;
+        let drawn = self.non_background();
+        assert!(
+            drawn > area / 50,
+            "{what}: only {drawn} of {area} pixels drawn"
+        );
+        assert!(self.colours() > 8, "{what}: {} colours", self.colours());
+    }
+}
+
+/// Decodes a PNG file to RGB.
+pub fn read_png(path: &Path) -> Pixels {
+    let decoder = png::Decoder::new(std::fs::File::open(path).unwrap());
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    assert_eq!(info.color_type, png::ColorType::Rgb, "{}", path.display());
+    buf.truncate(info.buffer_size());
+    Pixels {
+        width: info.width,
+        height: info.height,
+        rgb: buf,
+    }
+}
+
+/// Decodes every frame of a GIF to RGB.
+pub fn read_gif(path: &Path) -> Vec<Pixels> {
+    let mut options = gif::DecodeOptions::new();
+    options.set_color_output(gif::ColorOutput::RGBA);
+    let mut decoder = options
+        .read_info(std::fs::File::open(path).unwrap())
+        .unwrap();
+    let (w, h) = (decoder.width() as u32, decoder.height() as u32);
+    let mut frames = Vec::new();
+    while let Some(frame) = decoder.read_next_frame().unwrap() {
+        assert_eq!((frame.width as u32, frame.height as u32), (w, h));
+        let rgb = frame
+            .buffer
+            .chunks(4)
+            .flat_map(|p| [p[0], p[1], p[2]])
+            .collect();
+        frames.push(Pixels {
+            width: w,
+            height: h,
+            rgb,
+        });
+    }
+    frames
+}
+
+/// The message of a bad-input error, or a panic if the error is of another kind.
+pub fn bad_message(e: anyhow::Error) -> String {
+    match e.downcast_ref::<crate::exit::BadInput>() {
+        Some(b) => b.to_string(),
+        None => panic!("expected bad input, got: {e:#}"),
+    }
+}
