@@ -154,9 +154,10 @@ fn common_seeding_shares_initial_conditions_across_k_and_independent_does_not() 
     sweep(&independent, &b, &[]);
     for (out, shared) in [(&a, true), (&b, false)] {
         let runs = table(&out.join("runs.parquet"));
-        // Points 0 and 1 have the same r and different K; compare realization by realization.
+        // Points 4 and 5 have r = 3 (a connected G0, so λ2 > 0) and different K; compare
+        // realization by realization.
         for real in 0..3 {
-            let (i, j) = (real, 3 + real);
+            let (i, j) = (12 + real, 15 + real);
             assert_eq!(runs["r"][i], runs["r"][j]);
             assert_ne!(runs["k"][i], runs["k"][j]);
             let same_seed = runs["seed"][i] == runs["seed"][j];
@@ -169,7 +170,7 @@ fn common_seeding_shares_initial_conditions_across_k_and_independent_does_not() 
         }
         if !shared {
             let differ = (0..3)
-                .filter(|&r| runs["lambda2_g0"][r] != runs["lambda2_g0"][3 + r])
+                .filter(|&r| runs["lambda2_g0"][12 + r] != runs["lambda2_g0"][15 + r])
                 .count();
             assert!(
                 differ >= 2,
@@ -206,7 +207,7 @@ fn common_seeding_shares_initial_conditions_across_k_and_independent_does_not() 
             assert!(st.status.success());
             table(&out.join("states.parquet"))["x"][..24].to_vec()
         };
-        assert_eq!(ic(0) == ic(3), shared);
+        assert_eq!(ic(12) == ic(15), shared);
     }
 }
 
