@@ -130,8 +130,8 @@ pub fn parquet_bytes(
     batches: &[RecordBatch],
     metadata: &[(String, String)],
 ) -> Result<Vec<u8>, StoreError> {
-    let mut writer =
-        ArrowWriter::try_new(Vec::new(), schema, Some(writer_props(metadata))).map_err(|e| fmt_err(path, e))?;
+    let mut writer = ArrowWriter::try_new(Vec::new(), schema, Some(writer_props(metadata)))
+        .map_err(|e| fmt_err(path, e))?;
     for b in batches {
         writer.write(b).map_err(|e| fmt_err(path, e))?;
     }
@@ -139,27 +139,12 @@ pub fn parquet_bytes(
 }
 
 /// Reads Parquet file bytes already in memory; `path` names them in errors.
-pub fn read_parquet_bytes(bytes: Vec<u8>, path: &Path) -> Result<(Vec<RecordBatch>, Metadata), StoreError> {
-    let builder =
-        ParquetRecordBatchReaderBuilder::try_new(bytes::Bytes::from(bytes)).map_err(|e| fmt_err(path, e))?;
-    let kv = builder
-        .metadata()
-        .file_metadata()
-        .key_value_metadata()
-        .map(|kv| kv.iter().map(|k| (k.key.clone(), k.value.clone().unwrap_or_default())).collect())
-        .unwrap_or_default();
-    let reader = builder.with_batch_size(8192).build().map_err(|e| fmt_err(path, e))?;
-    let batches = reader.collect::<Result<Vec<_>, _>>().map_err(|e| fmt_err(path, e))?;
-    Ok((batches, kv))
-}
-
-/// Key-value metadata of a Parquet file.
-pub type Metadata = Vec<(String, String)>;
-
-/// Reads a whole Parquet file: its batches and its key-value metadata.
-pub fn read_parquet(path: &Path) -> Result<(Vec<RecordBatch>, Metadata), StoreError> {
-    let file = File::open(path).map_err(io_err(path))?;
-    let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| fmt_err(path, e))?;
+pub fn read_parquet_bytes(
+    bytes: Vec<u8>,
+    path: &Path,
+) -> Result<(Vec<RecordBatch>, Metadata), StoreError> {
+    let builder = ParquetRecordBatchReaderBuilder::try_new(bytes::Bytes::from(bytes))
+        .map_err(|e| fmt_err(path, e))?;
     let kv = builder
         .metadata()
         .file_metadata()
@@ -178,6 +163,15 @@ pub fn read_parquet(path: &Path) -> Result<(Vec<RecordBatch>, Metadata), StoreEr
         .collect::<Result<Vec<_>, _>>()
         .map_err(|e| fmt_err(path, e))?;
     Ok((batches, kv))
+}
+
+/// Key-value metadata of a Parquet file.
+pub type Metadata = Vec<(String, String)>;
+
+/// Reads a whole Parquet file: its batches and its key-value metadata.
+pub fn read_parquet(path: &Path) -> Result<(Vec<RecordBatch>, Metadata), StoreError> {
+    let bytes = std::fs::read(path).map_err(io_err(path))?;
+    read_parquet_bytes(bytes, path)
 }
 
 /// The parameter columns, one per parameter, in canonical order.
