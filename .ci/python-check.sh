@@ -10,7 +10,7 @@ if [ ! -x "$venv/bin/python" ]; then
 fi
 "$venv/bin/pip" install --quiet --disable-pip-version-check pyarrow pandas polars matplotlib
 bin="${CARGO_TARGET_DIR:-target}/release/flocksweep"
-[ -x "$bin" ] || cargo build --release -p flocksweep
+cargo build --release -q -p flocksweep
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 set +e

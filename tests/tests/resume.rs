@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use common::{files_under, flocksweep, table, without_timing, write_spec};
+use common::{binary, files_under, flocksweep, table, without_timing, write_spec};
 
 /// 400 short jobs (about 15 ms each) with checkpoints every 0.1 s or 8 jobs, so that an
 /// interruption at any moment finds some jobs saved and some not.
@@ -35,10 +35,6 @@ fn reference() -> &'static Path {
         run_to_end(&spec, &out);
         out
     })
-}
-
-fn binary() -> PathBuf {
-    assert_cmd::cargo::cargo_bin("flocksweep")
 }
 
 fn spawn_sweep(spec: &Path, out: &Path) -> Child {

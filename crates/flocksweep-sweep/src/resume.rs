@@ -14,8 +14,8 @@ use sha2::{Digest, Sha256};
 use crate::spec::hex;
 use crate::store::{StoreError, atomic_write, read_parquet_bytes, records_from_batch};
 
-/// Finished jobs by key.
-pub type Completed = HashMap<JobKey, JobRecord>;
+/// Finished jobs by key, and whether each succeeded.
+pub type Completed = HashMap<JobKey, bool>;
 
 /// The checkpoint folder of an output folder.
 pub fn parts_dir(dir: &Path) -> PathBuf {
@@ -53,14 +53,22 @@ pub fn part_name(tag: &str, seq: u64, bytes: &[u8]) -> String {
 
 /// Reads a checkpoint whole and checks it against the hash in its name.
 pub fn read_part(path: &Path) -> Result<Vec<JobRecord>, StoreError> {
-    let bytes = std::fs::read(path).map_err(|source| StoreError::Io { path: path.to_path_buf(), source })?;
+    let bytes = std::fs::read(path).map_err(|source| StoreError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
     let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
-    let want = name.strip_suffix(".parquet").and_then(|n| n.rsplit('-').next()).unwrap_or("");
+    let want = name
+        .strip_suffix(".parquet")
+        .and_then(|n| n.rsplit('-').next())
+        .unwrap_or("");
     let got = &hex(&Sha256::digest(&bytes))[..16];
     if want != got {
         return Err(StoreError::Format {
             path: path.to_path_buf(),
-            message: format!("content hash {got} does not match the name's {want}: the file is damaged"),
+            message: format!(
+                "content hash {got} does not match the name's {want}: the file is damaged"
+            ),
         });
     }
     let (batches, _) = read_parquet_bytes(bytes, path)?;
@@ -71,22 +79,18 @@ pub fn read_part(path: &Path) -> Result<Vec<JobRecord>, StoreError> {
     Ok(all)
 }
 
-/// Reads every checkpoint of `dir`. A part that cannot be read or whose content does not match
-/// the hash in its name (a crash mid-write could leave one, though parts are renamed into place
-/// only once complete; a disk could damage one) is renamed to `*.corrupt`, reported, and its
-/// jobs count as not done.
-pub fn load_completed(
+/// Calls `each` with the records of every checkpoint of `dir`, one part at a time. A part that
+/// cannot be read or whose content does not match the hash in its name (a crash mid-write
+/// could leave one, though parts are renamed into place only once complete; a disk could damage
+/// one) is renamed to `*.corrupt`, reported, and skipped: its jobs count as not done.
+pub fn for_each_part(
     dir: &Path,
     on_event: &(dyn Fn(RunnerEvent) + Sync),
-) -> Result<Completed, StoreError> {
-    let mut done = Completed::new();
+    mut each: impl FnMut(Vec<JobRecord>),
+) -> Result<(), StoreError> {
     for path in part_files(dir)? {
         match read_part(&path) {
-            Ok(records) => {
-                for r in records {
-                    done.entry(r.key).or_insert(r);
-                }
-            }
+            Ok(records) => each(records),
             Err(e) => {
                 let aside = path.with_extension("parquet.corrupt");
                 std::fs::rename(&path, &aside).map_err(|source| StoreError::Io {
@@ -100,6 +104,20 @@ pub fn load_completed(
             }
         }
     }
+    Ok(())
+}
+
+/// The finished jobs of `dir`: key and success only, so memory stays small however many.
+pub fn load_completed(
+    dir: &Path,
+    on_event: &(dyn Fn(RunnerEvent) + Sync),
+) -> Result<Completed, StoreError> {
+    let mut done = Completed::new();
+    for_each_part(dir, on_event, |records| {
+        for r in records {
+            done.entry(r.key).or_insert(r.is_ok());
+        }
+    })?;
     Ok(done)
 }
 

@@ -12,14 +12,15 @@ use rayon::prelude::*;
 use thiserror::Error;
 
 use crate::job::Job;
+use crate::job::JobKey;
 use crate::record::{JobRecord, STATUS_OK};
-use crate::resume::{Completed, load_completed, parts_dir};
+use crate::resume::part_name;
+use crate::resume::{for_each_part, load_completed, parts_dir};
 use crate::shard::Shard;
 use crate::spec::Sweep;
-use crate::resume::part_name;
 use crate::store::{
-    StoreError, atomic_write, parquet_bytes, runs_batch, runs_schema, summary_batch, summary_schema,
-    write_parquet,
+    StoreError, atomic_write, parquet_bytes, runs_batch, runs_schema, summary_batch,
+    summary_schema, write_parquet,
 };
 
 /// How to run a sweep.
@@ -193,9 +194,9 @@ pub fn execute(
         }
         total += 1;
         match completed.get(&job.key) {
-            Some(rec) => {
+            Some(&ok) => {
                 done += 1;
-                failed += u64::from(!rec.is_ok());
+                failed += u64::from(!ok);
             }
             None => outstanding.push(job.index),
         }
@@ -214,7 +215,8 @@ pub fn execute(
             threads: config.threads,
             message: e.to_string(),
         })?;
-    let (tx, rx) = mpsc::channel::<JobRecord>();
+    // Bounded, so that workers wait rather than pile up results if the writer falls behind.
+    let (tx, rx) = mpsc::sync_channel::<JobRecord>(2 * config.batch_size);
     let mut ran = 0u64;
     let mut writer = PartWriter::new(sweep, dir, &config.shard)?;
     writer.fail_after = config.fail_after_checkpoints;
@@ -339,8 +341,13 @@ impl<'a> PartWriter<'a> {
     fn flush(&mut self) -> Result<usize, SweepError> {
         self.pending.sort_by_key(|r| (r.point, r.realization));
         let batch = runs_batch(self.sweep, &self.pending);
-        let meta = vec![("flocksweep.spec_hash".to_string(), self.sweep.spec_hash.clone())];
-        let provisional = self.dir.join(format!("part-{}-{:06}.parquet", self.tag, self.seq));
+        let meta = vec![(
+            "flocksweep.spec_hash".to_string(),
+            self.sweep.spec_hash.clone(),
+        )];
+        let provisional = self
+            .dir
+            .join(format!("part-{}-{:06}.parquet", self.tag, self.seq));
         let bytes = parquet_bytes(&provisional, runs_schema(), &[batch], &meta)?;
         // The name carries a hash of the content, so any damage to the file is detected.
         let path = self.dir.join(part_name(&self.tag, self.seq, &bytes));
@@ -356,7 +363,10 @@ impl<'a> PartWriter<'a> {
         }
         atomic_write(&path, |f| {
             use std::io::Write;
-            f.write_all(&bytes).map_err(|source| StoreError::Io { path: path.clone(), source })
+            f.write_all(&bytes).map_err(|source| StoreError::Io {
+                path: path.clone(),
+                source,
+            })
         })?;
         self.seq += 1;
         self.written += 1;
@@ -377,28 +387,50 @@ pub struct Collected {
     pub missing_sample: Vec<Job>,
 }
 
-/// Gathers the record of every job of `sweep` from `completed`, in expansion order.
-pub fn collect_records(sweep: &Sweep, completed: &Completed) -> Collected {
+/// Gathers the record of every job of `sweep` from the checkpoints of `dir`, in expansion
+/// order, with point and realization of the current expansion. Memory: one record per job
+/// plus a key index, never a second copy.
+pub fn collect_records(
+    sweep: &Sweep,
+    dir: &Path,
+    on_event: &(dyn Fn(RunnerEvent) + Sync),
+) -> Result<Collected, StoreError> {
+    let index: HashMap<JobKey, u64> = sweep.jobs().map(|j| (j.key, j.index)).collect();
+    let mut found: Vec<(u64, JobRecord)> = Vec::with_capacity(index.len());
+    for_each_part(dir, on_event, |records| {
+        found.extend(
+            records
+                .into_iter()
+                .filter_map(|r| index.get(&r.key).map(|&i| (i, r))),
+        );
+    })?;
+    drop(index);
+    found.sort_unstable_by_key(|(i, _)| *i);
+    found.dedup_by_key(|(i, _)| *i);
     let mut out = Collected {
-        records: Vec::with_capacity(completed.len()),
+        missing: sweep.job_count() - found.len() as u64,
         ..Collected::default()
     };
-    for job in sweep.jobs() {
-        match completed.get(&job.key) {
-            Some(rec) => out.records.push(JobRecord {
-                point: job.point,
-                realization: job.realization,
-                ..rec.clone()
-            }),
-            None => {
-                out.missing += 1;
-                if out.missing_sample.len() < 10 {
-                    out.missing_sample.push(job);
-                }
+    if out.missing > 0 {
+        let mut present = found.iter().map(|(i, _)| *i).peekable();
+        for i in 0..sweep.job_count() {
+            if present.peek() == Some(&i) {
+                present.next();
+            } else if out.missing_sample.len() < 10 {
+                out.missing_sample.push(sweep.job(i));
             }
         }
     }
-    out
+    let r = sweep.realizations as u64;
+    out.records = found
+        .into_iter()
+        .map(|(i, rec)| JobRecord {
+            point: (i / r) as u32,
+            realization: (i % r) as u32,
+            ..rec
+        })
+        .collect();
+    Ok(out)
 }
 
 /// The provenance record written into every final Parquet file.
@@ -432,8 +464,7 @@ pub fn finalize(
     config: &RunnerConfig,
     started: SystemTime,
 ) -> Result<(), SweepError> {
-    let completed = load_completed(dir, &|_| {})?;
-    let collected = collect_records(sweep, &completed);
+    let collected = collect_records(sweep, dir, &|_| {})?;
     debug_assert_eq!(collected.missing, 0, "finalize runs once every job is done");
     write_final(
         sweep,
@@ -459,15 +490,13 @@ pub fn write_final(
         ("flocksweep.spec_hash".to_string(), sweep.spec_hash.clone()),
         ("flocksweep.provenance".to_string(), provenance.to_string()),
     ];
-    let batches: Vec<_> = records
-        .chunks(65_536)
-        .map(|c| runs_batch(sweep, c))
-        .collect();
-    write_parquet(&dir.join("runs.parquet"), runs_schema(), &batches, &meta)?;
+    // Batches are built one at a time as the writer asks for them.
+    let batches = records.chunks(65_536).map(|c| runs_batch(sweep, c));
+    write_parquet(&dir.join("runs.parquet"), runs_schema(), batches, &meta)?;
     write_parquet(
         &dir.join("summary.parquet"),
         summary_schema(),
-        &[summary_batch(sweep, records)],
+        [summary_batch(sweep, records)],
         &meta,
     )?;
     Ok(())

@@ -105,7 +105,7 @@ fn writer_props(metadata: &[(String, String)]) -> WriterProperties {
 pub fn write_parquet(
     path: &Path,
     schema: Arc<Schema>,
-    batches: &[RecordBatch],
+    batches: impl IntoIterator<Item = RecordBatch>,
     metadata: &[(String, String)],
 ) -> Result<(), StoreError> {
     atomic_write(path, |file| {
@@ -116,7 +116,7 @@ pub fn write_parquet(
         )
         .map_err(|e| fmt_err(path, e))?;
         for b in batches {
-            writer.write(b).map_err(|e| fmt_err(path, e))?;
+            writer.write(&b).map_err(|e| fmt_err(path, e))?;
         }
         writer.close().map_err(|e| fmt_err(path, e))?;
         Ok(())

@@ -27,7 +27,10 @@ pub struct BenchArgs {
 /// CPU seconds used by this thread: unlike wall time, it does not count time the thread spent
 /// waiting for a core, so measurements stay comparable on a busy machine.
 pub fn thread_cpu_seconds() -> f64 {
-    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
     // SAFETY: clock_gettime writes one timespec through a valid pointer.
     let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
     assert_eq!(rc, 0, "CLOCK_THREAD_CPUTIME_ID is available on Linux");
@@ -72,11 +75,19 @@ fn bare(path: &std::path::Path) -> anyhow::Result<u8> {
         let realization = i % sweep.realizations as u64;
         let params = &sweep.points[point].params;
         let seed = flocksweep_sweep::job::point_seed(sweep.seed, sweep.seeding, params);
-        let obs = flocksweep_model::run(params, &Seeds::common(seed, realization), RunOptions::new(kernel), &mut |_| {});
+        let obs = flocksweep_model::run(
+            params,
+            &Seeds::common(seed, realization),
+            RunOptions::new(kernel),
+            &mut |_| {},
+        );
         checksum += obs.map_or(0.0, |o| o.spread);
     }
     let wall = start.elapsed().as_secs_f64();
-    println!("{{\"jobs\": {}, \"bare_s\": {wall}, \"checksum\": {checksum}}}", sweep.job_count());
+    println!(
+        "{{\"jobs\": {}, \"bare_s\": {wall}, \"checksum\": {checksum}}}",
+        sweep.job_count()
+    );
     Ok(exit::OK)
 }
 

@@ -8,7 +8,7 @@ use std::time::{Duration, Instant, SystemTime};
 use anyhow::{Context, anyhow};
 use clap::Args;
 use flocksweep_model::{Kernel, Params, RunOptions, Seeds, run as run_model};
-use flocksweep_sweep::resume::{Prepared, load_completed, prepare_output};
+use flocksweep_sweep::resume::{Prepared, prepare_output};
 use flocksweep_sweep::runner::{collect_records, provenance, write_final};
 use flocksweep_sweep::spec::param_value;
 use flocksweep_sweep::status::status as read_status;
@@ -178,7 +178,9 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<u8> {
         abandon,
         shard,
         tool: tool_info(),
-        fail_after_checkpoints: std::env::var("FLOCKSWEEP_FAIL_AFTER_CHECKPOINTS").ok().and_then(|v| v.parse().ok()),
+        fail_after_checkpoints: std::env::var("FLOCKSWEEP_FAIL_AFTER_CHECKPOINTS")
+            .ok()
+            .and_then(|v| v.parse().ok()),
     };
     let progress = SweepProgress::new(args.progress);
     if !shard.is_whole() {
@@ -436,7 +438,7 @@ pub fn merge(args: MergeArgs) -> anyhow::Result<u8> {
         )));
     }
     let sweep = load_spec(&spec)?;
-    let completed = load_completed(&args.dir, &|e| {
+    let collected = collect_records(&sweep, &args.dir, &|e| {
         if let RunnerEvent::CorruptCheckpoint { path, reason } = e {
             eprintln!(
                 "warning: unreadable checkpoint set aside as {} ({reason})",
@@ -444,7 +446,6 @@ pub fn merge(args: MergeArgs) -> anyhow::Result<u8> {
             );
         }
     })?;
-    let collected = collect_records(&sweep, &completed);
     if collected.missing > 0 {
         eprintln!(
             "error: {} of {} jobs are missing, for example:",

@@ -7,10 +7,47 @@ use std::path::{Path, PathBuf};
 use arrow::util::display::{ArrayFormatter, FormatOptions};
 use assert_cmd::Command;
 
-/// The `flocksweep` binary built by this workspace.
+/// The path of the `flocksweep` binary of this workspace, built (or brought up to date) once
+/// per test process with the same profile as the tests: this package is not the binary's own,
+/// so cargo neither builds it for these tests nor sets `CARGO_BIN_EXE_flocksweep`.
+pub fn binary() -> PathBuf {
+    static BINARY: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    BINARY
+        .get_or_init(|| {
+            if let Some(path) = std::env::var_os("CARGO_BIN_EXE_flocksweep") {
+                return PathBuf::from(path);
+            }
+            // target/<profile>/deps/<test binary> → target/<profile>/flocksweep
+            let exe = std::env::current_exe().unwrap();
+            let profile_dir = exe.parent().and_then(Path::parent).unwrap().to_path_buf();
+            let release = profile_dir.file_name().is_some_and(|n| n == "release");
+            let target_dir = profile_dir.parent().unwrap();
+            let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+            let mut build = std::process::Command::new(cargo);
+            build
+                .args([
+                    "build",
+                    "--quiet",
+                    "-p",
+                    "flocksweep",
+                    "--bin",
+                    "flocksweep",
+                ])
+                .arg("--target-dir")
+                .arg(target_dir);
+            if release {
+                build.arg("--release");
+            }
+            let status = build.current_dir(repo_root()).status().expect("cargo runs");
+            assert!(status.success(), "building the flocksweep binary failed");
+            profile_dir.join(format!("flocksweep{}", std::env::consts::EXE_SUFFIX))
+        })
+        .clone()
+}
+
+/// The `flocksweep` binary, with the environment variables it reads cleared.
 pub fn flocksweep() -> Command {
-    let mut cmd = Command::cargo_bin("flocksweep")
-        .expect("the flocksweep binary is built with the workspace");
+    let mut cmd = Command::new(binary());
     cmd.env_remove("SLURM_ARRAY_TASK_ID")
         .env_remove("SLURM_CPUS_PER_TASK")
         .env_remove("FLOCKSWEEP_KERNEL");

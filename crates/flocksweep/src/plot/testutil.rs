@@ -116,7 +116,7 @@ pub fn write_summary(dir: &Path, axes: &[(&str, Vec<f64>)]) {
     write_parquet(
         &dir.join("summary.parquet"),
         schema,
-        &[batch],
+        [batch],
         &[("flocksweep.spec".to_string(), spec)],
     )
     .unwrap();
