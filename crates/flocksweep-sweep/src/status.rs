@@ -90,8 +90,8 @@ pub fn status(dir: &Path, sweep: &Sweep) -> Result<StatusReport, StoreError> {
         let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
         let tag = name
             .strip_prefix("part-")
-            .and_then(|n| n.rsplit_once('-'))
-            .map_or("?", |(t, _)| t);
+            .and_then(|n| n.split('-').next())
+            .unwrap_or("?");
         *by_shard.entry(tag.to_string()).or_default() += rows;
     }
     let (mut done, mut failed) = (0, 0);

@@ -405,7 +405,7 @@ pub fn status(args: StatusArgs) -> anyhow::Result<u8> {
     }
     match report.throughput {
         Some(t) => println!(
-            "throughput: {t:.2} jobs/s; estimated time left: {}",
+            "throughput: {t:.2} jobs/s (first to last checkpoint); estimated time left: {}",
             report.eta_secs().map_or("-".into(), format_secs)
         ),
         None => println!("throughput: not enough checkpoints to measure"),
@@ -422,10 +422,7 @@ pub fn status(args: StatusArgs) -> anyhow::Result<u8> {
 }
 
 fn humantime_rfc3339(t: SystemTime) -> String {
-    let secs = t
-        .duration_since(SystemTime::UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs());
-    format!("{secs} (unix seconds)")
+    humantime::format_rfc3339_seconds(t).to_string()
 }
 
 /// Runs `flocksweep merge`.
