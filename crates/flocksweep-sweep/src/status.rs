@@ -8,6 +8,7 @@ use std::time::SystemTime;
 use arrow::array::{Array, StringArray};
 use parquet::arrow::ProjectionMask;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use rayon::prelude::*;
 
 use crate::job::JobKey;
 use crate::record::STATUS_OK;
@@ -94,13 +95,15 @@ pub fn status(dir: &Path, sweep: &Sweep) -> Result<StatusReport, StoreError> {
             .unwrap_or("?");
         *by_shard.entry(tag.to_string()).or_default() += rows;
     }
-    let (mut done, mut failed) = (0, 0);
-    for job in sweep.jobs() {
-        if let Some(&ok) = statuses.get(&job.key) {
-            done += 1;
-            failed += u64::from(!ok);
-        }
-    }
+    // Hashing every job's key dominates for large sweeps: spread it over the cores.
+    let (done, failed) = (0..sweep.job_count())
+        .into_par_iter()
+        .map(|i| match statuses.get(&sweep.job(i).key) {
+            Some(true) => (1u64, 0u64),
+            Some(false) => (1, 1),
+            None => (0, 0),
+        })
+        .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
     times.sort();
     let throughput = match (times.first(), times.last()) {
         (Some(first), Some(last)) if times.len() >= 2 => {
