@@ -44,7 +44,7 @@ enum Command {
     Animate(plot::AnimateArgs),
     /// Write (and optionally submit) a Slurm array job and its merge job for a spec.
     Slurm(slurm::SlurmArgs),
-    /// Measure the kernels (ns per pair, steps/s) and the sweep throughput on this machine.
+    /// Measure the kernels (ns per pair, steps/s) on this machine; --bare SPEC times a spec's jobs without the engine.
     Bench(bench::BenchArgs),
 }
 
