@@ -10,6 +10,7 @@ use flocksweep_model::{
     Event, ModelKind, Observables, Params, RunOptions, Seeds, run as run_model,
 };
 use flocksweep_sweep::init::read_initial_state;
+use flocksweep_sweep::record::{OBSERVABLE_COLUMNS, ObsColumn};
 use flocksweep_sweep::store::{StatesWriter, atomic_write};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde_json::{Value, json};
@@ -160,21 +161,19 @@ pub fn params_json(p: &Params) -> serde_json::Map<String, Value> {
 
 /// The observables under the names used by `observables.json` and `runs.parquet`.
 pub fn observables_json(o: &Observables, m: &mut serde_json::Map<String, Value>) {
-    m.insert("steps".into(), json!(o.steps));
-    m.insert("lambda2_g0".into(), json!(o.lambda2_g0));
-    m.insert("clusters_g0".into(), json!(o.clusters_g0));
-    m.insert("clusters".into(), json!(o.clusters));
-    m.insert("theta_err".into(), json!(o.theta_err));
-    m.insert("theta_err_raw".into(), json!(o.theta_err_raw));
-    m.insert("synchronized".into(), json!(o.synchronized));
-    m.insert("clusters_stable".into(), json!(o.clusters_stable));
-    m.insert("spread".into(), json!(o.spread));
-    m.insert("polarization".into(), json!(o.polarization));
-    m.insert("largest_cluster".into(), json!(o.largest_cluster));
-    m.insert("min_distance".into(), json!(o.min_distance));
-    if o.radius.is_some() {
-        m.insert("radius".into(), json!(o.radius));
-        m.insert("mean_nn_distance".into(), json!(o.mean_nn_distance));
+    // The same table names the Parquet columns, so the two outputs cannot drift apart.
+    for (name, col) in OBSERVABLE_COLUMNS {
+        let value = match *col {
+            ObsColumn::F64(get, _) => json!(get(o)),
+            ObsColumn::U32(get, _) => json!(get(o)),
+            ObsColumn::U64(get, _) => json!(get(o)),
+            ObsColumn::Bool(get, _) => json!(get(o)),
+        };
+        // The disc observables exist for the aggregation model only.
+        let aggregation_only = matches!(*name, "radius" | "mean_nn_distance");
+        if !(aggregation_only && o.radius.is_none()) {
+            m.insert((*name).into(), value);
+        }
     }
 }
 
