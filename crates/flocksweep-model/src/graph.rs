@@ -2,8 +2,35 @@
 
 use nalgebra::{DMatrix, SymmetricEigen};
 
-/// The edges (i, j), i < j, of the proximity graph: |x_j − x_i| < r (strict).
+use crate::spectral::CsrLaplacian;
+
+/// Above this many agents [`proximity_edges`] buckets the agents into a grid of cells instead
+/// of testing all N(N − 1)/2 pairs; below it the pair loop is as fast.
+pub const GRID_MIN_AGENTS: usize = 512;
+
+/// The grid is used only while every finite coordinate is within this many radii of the
+/// origin, so that the cell keys ⌊x/side⌋ are exact integers and the rounding margin of
+/// [`grid_cell_side`] stays below a cell; beyond it the pair loop runs.
+pub const GRID_MAX_CELL_COORD: f64 = (1u64 << 50) as f64;
+
+/// The edges (i, j), i < j, of the proximity graph: |x_j − x_i| < r (strict), sorted by
+/// (i, j).
+///
+/// The test is exactly `dx * dx + dy * dy < r * r` with `dx = x[j] - x[i]` (an agent with a
+/// non-finite coordinate has no edges). Above [`GRID_MIN_AGENTS`] agents the candidate pairs
+/// come from a uniform grid (see [`proximity_edges_grid`]), which returns the same edges in the
+/// same order, so callers cannot tell the two apart except by speed.
 pub fn proximity_edges(x: &[f64], y: &[f64], radius: f64) -> Vec<(u32, u32)> {
+    let grid = if x.len() > GRID_MIN_AGENTS {
+        proximity_edges_grid(x, y, radius)
+    } else {
+        None
+    };
+    grid.unwrap_or_else(|| proximity_edges_all_pairs(x, y, radius))
+}
+
+/// [`proximity_edges`] by testing every pair: O(N²), the reference.
+pub fn proximity_edges_all_pairs(x: &[f64], y: &[f64], radius: f64) -> Vec<(u32, u32)> {
     let r2 = radius * radius;
     let mut edges = Vec::new();
     for i in 0..x.len() {
@@ -15,6 +42,109 @@ pub fn proximity_edges(x: &[f64], y: &[f64], radius: f64) -> Vec<(u32, u32)> {
         }
     }
     edges
+}
+
+/// Side of the grid cells for radius |r| when no finite coordinate exceeds `max_coord` in
+/// absolute value: r·(1 + η) with η a rounding margin.
+///
+/// Why a margin: an agent's cell is ⌊fl(x/side)⌋, and fl(x/side) is off by up to
+/// u·|x|/side (u = 2⁻⁵³). Two agents two or more cells apart in x are then more than
+/// side·(1 − 2u·max_coord/side) apart, and with η = 1e-12 + 8u·(max_coord/r + 2) that is
+/// enough for fl(dx)² ≥ fl(r²) even after the roundings of the test itself, so such a pair can
+/// never be an edge and only the 3 × 3 cells around an agent need to be searched.
+pub fn grid_cell_side(radius: f64, max_coord: f64) -> f64 {
+    let r = radius.abs();
+    let eta = 1e-12 + 8.0 * (f64::EPSILON / 2.0) * (max_coord / r + 2.0);
+    r * (1.0 + eta)
+}
+
+/// [`proximity_edges`] through a uniform grid of cells of side ≈ r: `None` when the grid does
+/// not apply (r² infinite, or agents farther than [`GRID_MAX_CELL_COORD`] radii from the
+/// origin), and then the caller tests all pairs.
+///
+/// The plane is unbounded and agents may be spread very far apart, so there is no array over
+/// the bounding box: the agents are sorted by cell key (column, row, index), which makes each
+/// occupied cell a contiguous run and each column's three cells (row − 1, row, row + 1) one
+/// contiguous stretch, found by binary search. Agent i then tests only the agents j > i of the
+/// 3 × 3 cells around it, with the very same arithmetic as the pair loop, and its edges are
+/// sorted by j before the next agent, so the output equals [`proximity_edges_all_pairs`]
+/// exactly, order included. O(N log N + number of candidate pairs).
+pub fn proximity_edges_grid(x: &[f64], y: &[f64], radius: f64) -> Option<Vec<(u32, u32)>> {
+    let n = x.len();
+    let r2 = radius * radius;
+    // No pair can satisfy d² < r² ≤ 0 (NaN compares false as well).
+    if r2.is_nan() || r2 <= 0.0 {
+        return Some(Vec::new());
+    }
+    if r2.is_infinite() {
+        return None;
+    }
+    // An agent with a non-finite coordinate gives a non-finite d² with anyone: no edges.
+    let finite = |i: usize| x[i].is_finite() && y[i].is_finite();
+    let max_coord = (0..n)
+        .filter(|&i| finite(i))
+        .fold(0.0f64, |m, i| m.max(x[i].abs()).max(y[i].abs()));
+    if max_coord / radius.abs() > GRID_MAX_CELL_COORD {
+        return None;
+    }
+    let side = grid_cell_side(radius, max_coord);
+    let key = |v: f64| (v / side).floor() as i64;
+
+    // Agents sorted by (column, row, index), with copies of their coordinates in that order.
+    let mut sorted: Vec<(i64, i64, u32)> = (0..n)
+        .filter(|&i| finite(i))
+        .map(|i| (key(x[i]), key(y[i]), i as u32))
+        .collect();
+    sorted.sort_unstable();
+    let sx: Vec<f64> = sorted.iter().map(|s| x[s.2 as usize]).collect();
+    let sy: Vec<f64> = sorted.iter().map(|s| y[s.2 as usize]).collect();
+
+    // Occupied cells: key and first position in `sorted`; cell of each agent.
+    let mut cell_key: Vec<(i64, i64)> = Vec::new();
+    let mut cell_start: Vec<usize> = Vec::new();
+    let mut cell_of = vec![u32::MAX; n];
+    for (pos, &(cx, cy, i)) in sorted.iter().enumerate() {
+        if cell_key.last() != Some(&(cx, cy)) {
+            cell_key.push((cx, cy));
+            cell_start.push(pos);
+        }
+        cell_of[i as usize] = (cell_key.len() - 1) as u32;
+    }
+    cell_start.push(sorted.len());
+
+    // For each occupied cell, the three stretches of `sorted` covering its 3 × 3 neighbourhood.
+    let stretch = |cx: i64, cy: i64| {
+        let lo = cell_key.partition_point(|&k| k < (cx, cy - 1));
+        let hi = cell_key.partition_point(|&k| k <= (cx, cy + 1));
+        (cell_start[lo], cell_start[hi])
+    };
+    let shells: Vec<[(usize, usize); 3]> = cell_key
+        .iter()
+        .map(|&(cx, cy)| [stretch(cx - 1, cy), stretch(cx, cy), stretch(cx + 1, cy)])
+        .collect();
+
+    let mut edges = Vec::new();
+    let mut neighbours: Vec<u32> = Vec::new();
+    for i in 0..n {
+        let cell = cell_of[i];
+        if cell == u32::MAX {
+            continue;
+        }
+        neighbours.clear();
+        let (xi, yi) = (x[i], y[i]);
+        for &(lo, hi) in &shells[cell as usize] {
+            for pos in lo..hi {
+                let j = sorted[pos].2;
+                let (dx, dy) = (sx[pos] - xi, sy[pos] - yi);
+                if j as usize > i && dx * dx + dy * dy < r2 {
+                    neighbours.push(j);
+                }
+            }
+        }
+        neighbours.sort_unstable();
+        edges.extend(neighbours.iter().map(|&j| (i as u32, j)));
+    }
+    Some(edges)
 }
 
 /// Connected components of a graph.
@@ -96,15 +226,29 @@ pub fn proximity_clusters(x: &[f64], y: &[f64], radius: f64) -> Clusters {
     components(x.len(), &proximity_edges(x, y, radius))
 }
 
+/// Up to this many vertices [`lambda2`] uses nalgebra's dense symmetric eigensolver; above it,
+/// the sparse Lanczos solver of [`crate::spectral`], whose memory and time grow with the number
+/// of edges instead of n² and n³.
+///
+/// The dense solver is the reference the sparse one was checked against, kept where it is
+/// affordable. Measured (release, one core): a random geometric graph of N = 1000 takes 1.0 s
+/// dense and 8 ms sparse, N = 2000 takes 10.5 s dense (a 32 MB matrix) and 21 ms sparse, both
+/// agreeing to ~1e-14; so this threshold is conservative.
+pub const DENSE_LAMBDA2_MAX: usize = 500;
+
 /// λ2, the second-smallest eigenvalue of the Laplacian L = D − A of the graph on `n` vertices
-/// with `edges` (simple, undirected; duplicates are ignored).
+/// with `edges` (simple, undirected; duplicates and self-loops are ignored).
 ///
 /// **Decision (MODEL.md §3):** exactly 0 when the graph is disconnected, decided from its
 /// connected components, never from a rounded eigenvalue. Otherwise nalgebra's dense symmetric
-/// eigensolver (fine for N in the hundreds to a few thousand).
+/// eigensolver up to [`DENSE_LAMBDA2_MAX`] vertices, and [`lambda2_sparse`] above (relative
+/// accuracy about 1e-10).
 pub fn lambda2(n: usize, edges: &[(u32, u32)]) -> f64 {
     if n < 2 || components(n, edges).count() > 1 {
         return 0.0;
+    }
+    if n > DENSE_LAMBDA2_MAX {
+        return crate::spectral::lanczos_lambda2(&CsrLaplacian::from_edges(n, edges)).value;
     }
     let mut lap = DMatrix::<f64>::zeros(n, n);
     for &(a, b) in edges {
@@ -122,18 +266,252 @@ pub fn lambda2(n: usize, edges: &[(u32, u32)]) -> f64 {
     eigen[1]
 }
 
+/// [`lambda2`] forced onto the sparse path whatever n: Lanczos on the CSR Laplacian in the
+/// complement of the all-ones vector ([`crate::spectral::lanczos_lambda2`]). Same Decision:
+/// exactly 0 for a disconnected graph (or fewer than 2 vertices). For tests and comparisons;
+/// [`lambda2`] picks the path itself.
+pub fn lambda2_sparse(n: usize, edges: &[(u32, u32)]) -> f64 {
+    if n < 2 || components(n, edges).count() > 1 {
+        return 0.0;
+    }
+    crate::spectral::lanczos_lambda2(&CsrLaplacian::from_edges(n, edges)).value
+}
+
 /// λ2 of the proximity graph of the agents at (x, y) with radius r.
 pub fn proximity_lambda2(x: &[f64], y: &[f64], radius: f64) -> f64 {
     lambda2(x.len(), &proximity_edges(x, y, radius))
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
+    use crate::rng::splitmix64;
     use std::f64::consts::PI;
+    use std::time::Instant;
 
     fn path(n: u32) -> Vec<(u32, u32)> {
         (0..n - 1).map(|i| (i, i + 1)).collect()
+    }
+
+    fn cycle(n: u32) -> Vec<(u32, u32)> {
+        let mut edges = path(n);
+        edges.push((n - 1, 0));
+        edges
+    }
+
+    /// The a × b grid graph (vertex i·b + j); λ2 = 4 sin²(π / (2 max(a, b))).
+    pub(crate) fn grid_graph(a: u32, b: u32) -> Vec<(u32, u32)> {
+        let mut edges = Vec::new();
+        for i in 0..a {
+            for j in 0..b {
+                let v = i * b + j;
+                if i + 1 < a {
+                    edges.push((v, v + b));
+                }
+                if j + 1 < b {
+                    edges.push((v, v + 1));
+                }
+            }
+        }
+        edges
+    }
+
+    /// A uniform f64 in [0, 1) from a SplitMix64 state.
+    fn unit(state: &mut u64) -> f64 {
+        *state = splitmix64(*state);
+        (*state >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// N agents uniform in [0, side)².
+    fn uniform_square(n: usize, side: f64, seed: u64) -> (Vec<f64>, Vec<f64>) {
+        let mut state = seed;
+        let x = (0..n).map(|_| side * unit(&mut state)).collect();
+        let y = (0..n).map(|_| side * unit(&mut state)).collect();
+        (x, y)
+    }
+
+    fn rel(a: f64, b: f64) -> f64 {
+        (a - b).abs() / b.abs()
+    }
+
+    #[test]
+    fn grid_edge_search_equals_all_pairs_exactly() {
+        let mut state = 99u64;
+        let mut configs: Vec<(String, Vec<f64>, Vec<f64>)> = Vec::new();
+        for (k, &n) in [600usize, 1000, 3000].iter().enumerate() {
+            let (x, y) = uniform_square(n, 10.0, 1000 + k as u64);
+            configs.push((format!("square {n}"), x, y));
+        }
+        // Clusters of ~1-wide blobs scattered over a 1e6-wide area, plus loners.
+        {
+            let (mut x, mut y) = (Vec::new(), Vec::new());
+            let centres: Vec<(f64, f64)> = (0..12)
+                .map(|_| (1e6 * unit(&mut state) - 5e5, 1e6 * unit(&mut state)))
+                .collect();
+            for i in 0..2000 {
+                let (cx, cy) = centres[i % centres.len()];
+                let spread = if i % 7 == 0 { 3e5 } else { 1.5 };
+                x.push(cx + spread * (unit(&mut state) - 0.5));
+                y.push(cy + spread * (unit(&mut state) - 0.5));
+            }
+            configs.push(("clusters over 1e6".into(), x, y));
+        }
+        // A lattice of spacing 0.25 far from the origin: many distances exactly at r = 0.25,
+        // 0.5, and many agents exactly on cell boundaries.
+        {
+            let (mut x, mut y) = (Vec::new(), Vec::new());
+            for i in 0..40 {
+                for j in 0..30 {
+                    x.push(1e7 + 0.25 * i as f64);
+                    y.push(-3e6 + 0.25 * j as f64);
+                }
+            }
+            configs.push(("lattice".into(), x, y));
+        }
+        // Coincident agents and non-finite coordinates (which have no edges).
+        {
+            let (mut x, mut y) = uniform_square(900, 3.0, 5);
+            for i in 0..50 {
+                x[i + 100] = x[i];
+                y[i + 100] = y[i];
+            }
+            x[7] = f64::NAN;
+            y[8] = f64::INFINITY;
+            x[9] = f64::NEG_INFINITY;
+            configs.push(("coincident and non-finite".into(), x, y));
+        }
+        for (name, x, y) in &configs {
+            assert!(x.len() > GRID_MIN_AGENTS);
+            for radius in [
+                1e-9,
+                0.05,
+                0.25,
+                0.5,
+                1.0,
+                1.5,
+                3.7,
+                1e9,
+                -0.5,
+                0.0,
+                f64::NAN,
+            ] {
+                let want = proximity_edges_all_pairs(x, y, radius);
+                match proximity_edges_grid(x, y, radius) {
+                    Some(got) => assert!(
+                        got == want,
+                        "{name}, r = {radius}: {} vs {} edges",
+                        got.len(),
+                        want.len()
+                    ),
+                    // Only where the coordinates are too many radii from the origin.
+                    None => {
+                        let far = x.iter().chain(y).filter(|v| v.is_finite());
+                        let max = far.fold(0.0f64, |m, v| m.max(v.abs()));
+                        assert!(
+                            max / radius.abs() > GRID_MAX_CELL_COORD,
+                            "{name}, r = {radius}"
+                        );
+                    }
+                }
+                assert!(
+                    proximity_edges(x, y, radius) == want,
+                    "{name}, r = {radius}"
+                );
+            }
+        }
+        // A huge radius connects every finite pair; a tiny one none.
+        let (_, x, y) = &configs[0];
+        assert_eq!(proximity_edges(x, y, 1e9).len(), 600 * 599 / 2);
+        assert!(proximity_edges(x, y, 1e-9).is_empty());
+        // Beyond the grid's exact range (and for an infinite r²) it declines, and the public
+        // function falls back to all pairs.
+        let (mut x, mut y) = uniform_square(700, 2.0, 8);
+        x[0] = 1e300;
+        y[1] = -1e300;
+        assert_eq!(proximity_edges_grid(&x, &y, 0.5), None);
+        assert_eq!(proximity_edges_grid(&x, &y, 1e200), None);
+        assert_eq!(
+            proximity_edges(&x, &y, 0.5),
+            proximity_edges_all_pairs(&x, &y, 0.5)
+        );
+    }
+
+    #[test]
+    fn sparse_lambda2_matches_dense_on_random_geometric_graphs() {
+        for &(n, r, seed) in &[(1000usize, 1.0, 11u64), (700, 1.5, 12)] {
+            let (x, y) = uniform_square(n, 10.0, seed);
+            let edges = proximity_edges(&x, &y, r);
+            assert_eq!(components(n, &edges).count(), 1, "N={n} r={r}");
+            let dense = lambda2(n, &edges);
+            let sparse = lambda2_sparse(n, &edges);
+            assert!(
+                rel(sparse, dense) < 1e-9,
+                "N={n} r={r}: {sparse} vs {dense}"
+            );
+        }
+    }
+
+    #[test]
+    fn sparse_lambda2_matches_analytic_values() {
+        // Path (the Krylov space fills all of 1⊥) and cycle (λ2 = λ3 exactly), forced sparse.
+        let want = |m: f64| 4.0 * (PI / (2.0 * m)).sin().powi(2);
+        let l2 = lambda2_sparse(600, &path(600));
+        assert!(rel(l2, want(600.0)) < 1e-9, "path: {l2}");
+        let l2 = lambda2_sparse(1000, &cycle(1000));
+        assert!(rel(l2, want(500.0)) < 1e-9, "cycle: {l2}");
+        // Grids above DENSE_LAMBDA2_MAX, through lambda2 itself: 50 × 50 has λ2 = λ3.
+        for (a, b) in [(50u32, 50u32), (100, 30), (300, 10)] {
+            let n = (a * b) as usize;
+            assert!(n > DENSE_LAMBDA2_MAX);
+            let l2 = lambda2(n, &grid_graph(a, b));
+            assert!(rel(l2, want(a.max(b) as f64)) < 1e-9, "grid {a}x{b}: {l2}");
+        }
+        // Small dense-size graphs forced sparse: K_n, a path of 2, a star.
+        let complete: Vec<_> = (0..30u32)
+            .flat_map(|i| (i + 1..30).map(move |j| (i, j)))
+            .collect();
+        assert!(rel(lambda2_sparse(30, &complete), 30.0) < 1e-12);
+        assert!(rel(lambda2_sparse(2, &[(0, 1)]), 2.0) < 1e-12);
+        let star: Vec<_> = (1..50u32).map(|i| (0, i)).collect();
+        assert!(rel(lambda2_sparse(50, &star), 1.0) < 1e-12);
+    }
+
+    #[test]
+    fn sparse_lambda2_is_exactly_zero_when_disconnected() {
+        let mut edges = grid_graph(60, 40);
+        edges.extend(path(10).into_iter().map(|(a, b)| (a + 2400, b + 2400)));
+        assert_eq!(lambda2(2410, &edges), 0.0);
+        assert_eq!(lambda2_sparse(2410, &edges), 0.0);
+        assert_eq!(lambda2_sparse(1, &[]), 0.0);
+    }
+
+    /// Not a check: prints the time of `proximity_edges` at N = 10,000.
+    /// `CARGO_TARGET_DIR=/work/target-helper cargo test --release -p flocksweep-model --lib --
+    /// --ignored --nocapture proximity_edges_timings`
+    #[test]
+    #[ignore]
+    fn proximity_edges_timings() {
+        let (x, y) = uniform_square(10_000, 10.0, 7);
+        // Best of 5, as the machine may be shared.
+        let best = |f: &dyn Fn() -> Vec<(u32, u32)>| {
+            (0..5)
+                .map(|_| {
+                    let t = Instant::now();
+                    let edges = f();
+                    (t.elapsed().as_secs_f64(), edges)
+                })
+                .min_by(|a, b| a.0.total_cmp(&b.0))
+                .unwrap()
+        };
+        for r in [0.2, 0.5, 1.0, 2.0] {
+            let (t_grid, grid) = best(&|| proximity_edges(&x, &y, r));
+            let (t_all, all) = best(&|| proximity_edges_all_pairs(&x, &y, r));
+            assert!(grid == all);
+            println!(
+                "N=10000 L=10 r={r}: {} edges; grid {t_grid:.4} s, all pairs {t_all:.4} s",
+                grid.len()
+            );
+        }
     }
 
     #[test]

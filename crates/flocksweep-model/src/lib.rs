@@ -20,13 +20,16 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod cells;
 pub mod graph;
 pub mod observables;
 pub mod params;
 pub mod rng;
 mod run;
+pub mod spectral;
 pub mod state;
 pub mod step;
+pub mod trig;
 
 pub use params::{ModelKind, Params, ParamsError};
 pub use rng::Seeds;
@@ -34,4 +37,4 @@ pub use run::{
     Event, InitialGraph, Observables, RunError, RunOptions, SYNC_THRESHOLD, is_sample_step, run,
 };
 pub use state::{State, StateError};
-pub use step::{Kernel, Scratch, step};
+pub use step::{Kernel, Neighbours, Scratch, step};

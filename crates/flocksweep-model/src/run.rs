@@ -10,7 +10,7 @@ use crate::observables::{
 use crate::params::{ModelKind, Params, ParamsError};
 use crate::rng::{STREAM_NOISE, Seeds};
 use crate::state::State;
-use crate::step::{Kernel, Scratch, step};
+use crate::step::{Kernel, Neighbours, Scratch, step};
 
 /// θ_T: a run is synchronized when θ_err < θ_T (MODEL.md §3).
 pub const SYNC_THRESHOLD: f64 = 1e-5;
@@ -49,6 +49,8 @@ pub struct RunOptions {
     pub initial_state: Option<State>,
     /// λ2(G0) computed elsewhere for the same initial condition and r.
     pub initial_graph: Option<InitialGraph>,
+    /// How the flocking step finds neighbours (all-pairs, cell list, or chosen per step).
+    pub neighbours: Neighbours,
 }
 
 impl RunOptions {
@@ -59,6 +61,7 @@ impl RunOptions {
             record_every: None,
             initial_state: None,
             initial_graph: None,
+            neighbours: Neighbours::Auto,
         }
     }
 }
@@ -175,7 +178,7 @@ pub fn run(
     let steps = params.steps();
     let flocking = params.model == ModelKind::Flocking;
     let mut noise = seeds.stream(STREAM_NOISE);
-    let mut scratch = Scratch::new(params.n_agents);
+    let mut scratch = Scratch::with_neighbours(params.n_agents, options.neighbours);
     on_event(Event::State {
         step: 0,
         state: &state,

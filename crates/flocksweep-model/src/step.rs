@@ -85,28 +85,172 @@ impl Kernel {
     }
 }
 
-/// Per-agent buffers of a step, allocated once per run.
-#[derive(Debug, Clone, Default)]
-pub struct Scratch {
-    cos: Vec<f64>,
-    sin: Vec<f64>,
-    fx: Vec<f64>,
-    fy: Vec<f64>,
-    ftheta: Vec<f64>,
-    count: Vec<f64>,
+/// How the flocking step finds each agent's neighbours. Both give the same sums up to the
+/// order of summation (agreement to about 1e-15 per step); each is deterministic.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Neighbours {
+    /// The cell list where it visits clearly fewer pairs than all-pairs, else all-pairs: decided
+    /// each step from the state, so the same run makes the same choices everywhere.
+    #[default]
+    Auto,
+    /// Every pair i < j.
+    AllPairs,
+    /// A uniform grid of cells of side r ([`crate::cells`]).
+    Cells,
 }
 
-impl Scratch {
-    /// Buffers for `n` agents.
-    pub fn new(n: usize) -> Scratch {
-        Scratch {
-            cos: vec![0.0; n],
-            sin: vec![0.0; n],
-            fx: vec![0.0; n],
-            fy: vec![0.0; n],
-            ftheta: vec![0.0; n],
-            count: vec![0.0; n],
+impl Neighbours {
+    /// Lower-case name (`auto`, `all-pairs`, `cells`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Neighbours::Auto => "auto",
+            Neighbours::AllPairs => "all-pairs",
+            Neighbours::Cells => "cells",
         }
+    }
+
+    /// Parses [`Neighbours::name`].
+    pub fn from_name(name: &str) -> Option<Neighbours> {
+        match name {
+            "auto" => Some(Neighbours::Auto),
+            "all-pairs" => Some(Neighbours::AllPairs),
+            "cells" => Some(Neighbours::Cells),
+            _ => None,
+        }
+    }
+}
+
+/// A buffer of f64 whose first element sits on a 64-byte boundary, so that every block of
+/// [`LANES`] is one cache line and one aligned AVX-512 load (unaligned, every load and store
+/// of a block straddles two lines).
+#[derive(Debug, Default)]
+pub struct Aligned {
+    data: Vec<f64>,
+    offset: usize,
+    len: usize,
+}
+
+impl Aligned {
+    /// `len` copies of `value`.
+    pub fn new(len: usize, value: f64) -> Aligned {
+        let data = vec![value; len + LANES];
+        let offset = data.as_ptr().align_offset(64);
+        assert!(offset < LANES, "f64 buffers are 8-byte aligned");
+        Aligned { data, offset, len }
+    }
+
+    /// Resizes to `len`; new elements are `value`.
+    pub fn resize(&mut self, len: usize, value: f64) {
+        if len != self.len {
+            let mut new = Aligned::new(len, value);
+            let keep = len.min(self.len);
+            new[..keep].copy_from_slice(&self[..keep]);
+            *self = new;
+        }
+    }
+}
+
+impl Clone for Aligned {
+    fn clone(&self) -> Aligned {
+        let mut new = Aligned::new(self.len, 0.0);
+        new.copy_from_slice(self);
+        new
+    }
+}
+
+impl std::ops::Deref for Aligned {
+    type Target = [f64];
+    fn deref(&self) -> &[f64] {
+        &self.data[self.offset..self.offset + self.len]
+    }
+}
+
+impl std::ops::DerefMut for Aligned {
+    fn deref_mut(&mut self) -> &mut [f64] {
+        &mut self.data[self.offset..self.offset + self.len]
+    }
+}
+
+/// The eight per-agent arrays of the pair loop (x, y, cos θ, sin θ, and the four sums), in
+/// one cache-line-aligned allocation, `len` each. Consecutive arrays start 512 bytes apart
+/// modulo 4 KiB: arrays whose addresses agree in their low 12 bits make the CPU mistake a load
+/// of one for a load of a just-stored other ("4K aliasing") and stall the pair loop.
+#[derive(Debug, Clone, Default)]
+pub struct Buffers {
+    data: Aligned,
+    stride: usize,
+    len: usize,
+}
+
+impl Buffers {
+    /// Eight arrays of `len`: x and y filled with `ghost`, the others with 0.
+    pub fn new(len: usize, ghost: f64) -> Buffers {
+        // A whole number of 4 KiB pages (512 f64) plus 512 bytes.
+        let stride = len.div_ceil(512) * 512 + 64;
+        let mut data = Aligned::new(8 * stride, 0.0);
+        data[..2 * stride].fill(ghost);
+        Buffers { data, stride, len }
+    }
+
+    /// Length of each array.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether the arrays are empty.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// The arrays [x, y, cos, sin, fx, fy, ft, count].
+    pub fn parts(&mut self) -> [&mut [f64]; 8] {
+        let len = self.len;
+        let mut it = self.data.chunks_exact_mut(self.stride);
+        std::array::from_fn(|_| &mut it.next().expect("eight arrays")[..len])
+    }
+}
+
+/// `n` rounded up to whole blocks of [`LANES`].
+pub fn padded(n: usize) -> usize {
+    n.div_ceil(LANES) * LANES
+}
+
+/// Per-agent buffers of a step, allocated once per run. The pair buffers are padded to whole
+/// blocks of [`LANES`]; the padding holds far-away, never-counted ghosts.
+#[derive(Debug, Clone, Default)]
+pub struct Scratch {
+    /// Neighbour search of the flocking step.
+    pub neighbours: Neighbours,
+    pub(crate) bufs: Buffers,
+    all_rows: Vec<[u32; 4]>,
+    pub(crate) cells: crate::cells::CellList,
+}
+
+/// Where the padding ghosts sit: far from everyone (so d² is large and normal, never
+/// subnormal), and masked out of every sum anyway.
+pub(crate) const GHOST: f64 = 1e10;
+
+impl Scratch {
+    /// Buffers for `n` agents, neighbours found automatically.
+    pub fn new(n: usize) -> Scratch {
+        Scratch::with_neighbours(n, Neighbours::Auto)
+    }
+
+    /// Buffers for `n` agents with a chosen neighbour search.
+    pub fn with_neighbours(n: usize, neighbours: Neighbours) -> Scratch {
+        let m = padded(n);
+        let n32 = u32::try_from(n).expect("at most 2^32 − 1 agents");
+        Scratch {
+            neighbours,
+            bufs: Buffers::new(m, GHOST),
+            all_rows: (0..n32).map(|i| [i + 1, n32, n32, n32]).collect(),
+            cells: crate::cells::CellList::default(),
+        }
+    }
+
+    /// Whether the last flocking step used the cell list.
+    pub fn used_cells(&self) -> bool {
+        self.cells.in_use
     }
 }
 
@@ -118,7 +262,8 @@ impl Scratch {
 /// θ_i += dt·(K/|N_i|) Σ_{j∈N_i} sin(θ_j − θ_i) + √(2 D dt)·ξ_i.
 /// **Decision:** when N_i is empty both sums are 0 and the agent moves straight on.
 /// sin(θ_j − θ_i) is evaluated as sin θ_j cos θ_i − cos θ_j sin θ_i, with sin and cos once per
-/// agent per step. The noise draws N standard normals per step, in agent order, only when D > 0.
+/// agent per step ([`crate::trig::sin_cos`]). The noise draws N standard normals per step, in
+/// agent order, only when D > 0.
 ///
 /// Aggregation (MODEL.md §2): x_i += dt·(1/N) Σ_{j≠i} [A d_ij − B d_ij/|d_ij|²].
 ///
@@ -134,37 +279,36 @@ pub fn step(
     let n = state.len();
     let (x, y, theta) = state.columns_mut();
     let s = scratch;
+    assert!(s.all_rows.len() == n, "scratch made for {n} agents");
     match params.model {
         ModelKind::Flocking => {
-            for i in 0..n {
-                let (sn, cs) = theta[i].sin_cos();
-                s.sin[i] = sn;
-                s.cos[i] = cs;
+            {
+                let [_, _, cos, sin, ..] = s.bufs.parts();
+                crate::trig::sin_cos(theta, &mut sin[..n], &mut cos[..n]);
             }
-            let min_d2 = flocking_pairs(
-                kernel,
-                x,
-                y,
-                &s.cos,
-                &s.sin,
-                r2,
-                &mut s.fx,
-                &mut s.fy,
-                &mut s.ftheta,
-                &mut s.count,
-            );
+            let use_cells = match s.neighbours {
+                Neighbours::AllPairs => false,
+                Neighbours::Cells => s.cells.build(x, y, params.radius),
+                Neighbours::Auto => crate::cells::worthwhile(&mut s.cells, x, y, params.radius),
+            };
+            let min_d2 = if use_cells {
+                crate::cells::flocking_pairs(kernel, x, y, params.radius, s)
+            } else {
+                s.cells.in_use = false;
+                let [px, py, cos, sin, fx, fy, ft, count] = s.bufs.parts();
+                px[..n].copy_from_slice(x);
+                py[..n].copy_from_slice(y);
+                flocking_pairs(kernel, px, py, cos, sin, &s.all_rows, r2, fx, fy, ft, count)
+            };
             let dt = params.dt;
             let (v, k) = (params.speed, params.coupling);
             let sigma = (2.0 * params.noise * dt).sqrt();
+            let [_, _, cos, sin, fx, fy, ft, count] = s.bufs.parts();
             for i in 0..n {
-                let inv = if s.count[i] > 0.0 {
-                    1.0 / s.count[i]
-                } else {
-                    0.0
-                };
-                x[i] += dt * (v * s.cos[i] + s.fx[i] * inv);
-                y[i] += dt * (v * s.sin[i] + s.fy[i] * inv);
-                theta[i] += dt * (k * s.ftheta[i] * inv);
+                let inv = if count[i] > 0.0 { 1.0 / count[i] } else { 0.0 };
+                x[i] += dt * (v * cos[i] + fx[i] * inv);
+                y[i] += dt * (v * sin[i] + fy[i] * inv);
+                theta[i] += dt * (k * ft[i] * inv);
             }
             if params.noise > 0.0 {
                 for t in theta.iter_mut() {
@@ -175,6 +319,7 @@ pub fn step(
             min_d2
         }
         ModelKind::Aggregation => {
+            let [_, _, _, _, fx, fy, ..] = s.bufs.parts();
             let min_d2 = aggregation_pairs(
                 kernel,
                 x,
@@ -182,22 +327,24 @@ pub fn step(
                 params.attraction,
                 params.repulsion,
                 r2,
-                &mut s.fx,
-                &mut s.fy,
+                &mut fx[..n],
+                &mut fy[..n],
             );
             let scale = params.dt / n as f64;
             for i in 0..n {
-                x[i] += scale * s.fx[i];
-                y[i] += scale * s.fy[i];
+                x[i] += scale * fx[i];
+                y[i] += scale * fy[i];
             }
             min_d2
         }
     }
 }
 
-/// The flocking pair sums: for every agent i, Σ_j d_ij (1/|d| − 1/|d|²), Σ_j sin(θ_j − θ_i) and
-/// |N_i| over its neighbours, written into `fx`, `fy`, `ft`, `count`. Returns the smallest
-/// squared neighbour distance (∞ if no pair is closer than r).
+/// The flocking pair sums over `rows` (see [`flocking_lanes`]) with the chosen compiled
+/// version: for every agent i, Σ_j d_ij (1/|d| − 1/|d|²), Σ_j sin(θ_j − θ_i) and |N_i| over
+/// its neighbours, written into `fx`, `fy`, `ft`, `count`. Returns the smallest squared
+/// neighbour distance (∞ if no pair is closer than r). All buffers are padded
+/// ([`padded`]) beyond the largest index the rows name.
 #[allow(clippy::too_many_arguments)]
 pub fn flocking_pairs(
     kernel: Kernel,
@@ -205,27 +352,34 @@ pub fn flocking_pairs(
     y: &[f64],
     cos: &[f64],
     sin: &[f64],
+    rows: &[[u32; 4]],
     r2: f64,
     fx: &mut [f64],
     fy: &mut [f64],
     ft: &mut [f64],
     count: &mut [f64],
 ) -> f64 {
-    let n = x.len();
-    assert!(y.len() == n && cos.len() == n && sin.len() == n);
-    assert!(fx.len() == n && fy.len() == n && ft.len() == n && count.len() == n);
+    let m = x.len();
+    assert!(m % LANES == 0 && rows.len() <= m);
+    assert!(y.len() == m && cos.len() == m && sin.len() == m);
+    assert!(fx.len() == m && fy.len() == m && ft.len() == m && count.len() == m);
+    assert!(
+        rows.iter()
+            .all(|r| r[1] as usize <= m && r[3] as usize <= m),
+        "rows stay inside the buffers"
+    );
     match kernel {
         #[cfg(target_arch = "x86_64")]
         Kernel::Avx512 if Kernel::Avx512.is_supported() => {
             // SAFETY: the CPU supports AVX-512F (checked just above).
-            unsafe { x86::flocking_avx512(x, y, cos, sin, r2, fx, fy, ft, count) }
+            unsafe { x86::flocking_avx512(x, y, cos, sin, rows, r2, fx, fy, ft, count) }
         }
         #[cfg(target_arch = "x86_64")]
         Kernel::Avx2 if Kernel::Avx2.is_supported() => {
             // SAFETY: the CPU supports AVX2 and FMA (checked just above).
-            unsafe { x86::flocking_avx2(x, y, cos, sin, r2, fx, fy, ft, count) }
+            unsafe { x86::flocking_avx2(x, y, cos, sin, rows, r2, fx, fy, ft, count) }
         }
-        _ => flocking_lanes(x, y, cos, sin, r2, fx, fy, ft, count),
+        _ => flocking_lanes(x, y, cos, sin, rows, r2, fx, fy, ft, count),
     }
 }
 
@@ -270,13 +424,14 @@ mod x86 {
         y: &[f64],
         cos: &[f64],
         sin: &[f64],
+        rows: &[[u32; 4]],
         r2: f64,
         fx: &mut [f64],
         fy: &mut [f64],
         ft: &mut [f64],
         count: &mut [f64],
     ) -> f64 {
-        super::flocking_lanes(x, y, cos, sin, r2, fx, fy, ft, count)
+        super::flocking_lanes(x, y, cos, sin, rows, r2, fx, fy, ft, count)
     }
 
     #[target_feature(enable = "avx512f")]
@@ -285,13 +440,14 @@ mod x86 {
         y: &[f64],
         cos: &[f64],
         sin: &[f64],
+        rows: &[[u32; 4]],
         r2: f64,
         fx: &mut [f64],
         fy: &mut [f64],
         ft: &mut [f64],
         count: &mut [f64],
     ) -> f64 {
-        super::flocking_lanes(x, y, cos, sin, r2, fx, fy, ft, count)
+        super::flocking_lanes(x, y, cos, sin, rows, r2, fx, fy, ft, count)
     }
 
     #[target_feature(enable = "avx2,fma")]
@@ -321,35 +477,356 @@ mod x86 {
     }
 }
 
-/// One flocking pair (i, j): (coef·dx, coef·dy, sin(θ_j − θ_i), 1, d²) if |d| < r, else zeros
-/// and ∞. Coincident agents within r give NaN, which the runner reports as a failure.
+/// The magic constant of the reciprocal-square-root estimate (Lomont's f64 constant): the
+/// bits of `d²` shifted right by one, subtracted from it, give 1/√d² to within 3.5 %.
+const RSQRT_MAGIC: u64 = 0x5fe6_eb50_c7b5_37a9;
+
+/// a·b + c with a single rounding (IEEE fused multiply–add). One instruction in the AVX2 and
+/// AVX-512 builds; a call to the correctly rounded libm `fma` in the portable build on x86-64
+/// CPUs without FMA (slow, but the same bits), one instruction on AArch64.
+#[inline(always)]
+fn fma(a: f64, b: f64, c: f64) -> f64 {
+    a.mul_add(b, c)
+}
+
+/// 1/√d² without the divider: the bit-level estimate refined by four Newton steps
+/// y ← y + y·(1/2 − (d²/2)·y·y) (fused), each of which squares the relative error
+/// (3.5e-2 → 1.8e-3 → 4.6e-6 → 3.2e-11 → rounding). Only fused and plain `+ − ×` and integer
+/// bit operations, so the result is the same on every CPU and instruction set (unlike the
+/// hardware estimates `rsqrt14` or `rsqrtps`, whose bits differ between vendors). Within a
+/// few ulp of `1/d2.sqrt()` for normal positive `d2`; the caller discards the value for
+/// d² ≥ r².
+#[inline(always)]
+pub fn inv_sqrt(d2: f64) -> f64 {
+    let (mut y, h) = (rsqrt_seed(d2), 0.5 * d2);
+    for _ in 0..4 {
+        y = newton(y, h);
+    }
+    y
+}
+
+#[inline(always)]
+fn lanes(s: &[f64]) -> &[f64; LANES] {
+    s.try_into().unwrap()
+}
+
+#[inline(always)]
+fn lanes_mut(s: &mut [f64]) -> &mut [f64; LANES] {
+    s.try_into().unwrap()
+}
+
+/// The first guess of 1/√d² (bit-level, 3.5 % error), refined by [`newton`].
+#[inline(always)]
+fn rsqrt_seed(d2: f64) -> f64 {
+    f64::from_bits(RSQRT_MAGIC.wrapping_sub(d2.to_bits() >> 1))
+}
+
+/// One Newton step for y ≈ 1/√d², given h = d²/2: y + y·(1/2 − h·y·y), fused; squares the
+/// relative error.
+#[inline(always)]
+fn newton(y: f64, h: f64) -> f64 {
+    fma(y, fma(-(h * y), y, 0.5), y)
+}
+
+/// Pass 3 of a block of pairs (i, j): with near = d²/2 < r²/2 (the same test as d² < r²,
+/// halving is exact) and coef = 1/|d| − 1/|d|², adds (coef·dx, coef·dy,
+/// sin θ_j cos θ_i − cos θ_j sin θ_i, 1) if near (else zeros) to agent i's lanes and subtracts
+/// it from the j agents' sums; keeps the smallest d²/2. Coincident agents within r give NaN,
+/// which the runner reports as a failure. Lanes outside the row's range carry d²/2 = ∞.
+#[inline(always)]
+fn interaction_block(
+    half_r2: f64,
+    j: [&[f64; LANES]; 6],
+    out: [&mut [f64; LANES]; 4],
+    a: &mut RowAcc,
+) {
+    let (ci, si) = (a.ci, a.si);
+    let [fx, fy, ft, count] = out;
+    let (acc, mins) = (&mut a.acc, &mut a.mins);
+    let [dx, dy, h, inv, cj, sj] = j;
+    for l in 0..LANES {
+        mins[l] = if h[l] < mins[l] { h[l] } else { mins[l] };
+        let near = h[l] < half_r2;
+        let coef = fma(-inv[l], inv[l], inv[l]);
+        let coef = if near { coef } else { 0.0 };
+        let sn = fma(sj[l], ci, -(cj[l] * si));
+        let px = coef * dx[l];
+        let py = coef * dy[l];
+        let pt = if near { sn } else { 0.0 };
+        let pn = if near { 1.0 } else { 0.0 };
+        acc[0][l] += px;
+        acc[1][l] += py;
+        acc[2][l] += pt;
+        acc[3][l] += pn;
+        fx[l] -= px;
+        fy[l] -= py;
+        ft[l] -= pt;
+        count[l] += pn;
+    }
+}
+
+/// The pass buffers of a chunk for two rows, each on a cache-line boundary and 512 bytes
+/// longer than a chunk, so that they start at different offsets modulo 4 KiB (see
+/// [`Buffers`]).
+#[repr(C, align(64))]
+struct ChunkBuffers([[f64; CHUNK + 64]; 8]);
+
+/// Agents j per chunk: the pass results stay in L1.
+const CHUNK: usize = 32 * LANES;
+
+/// Passes 1 and 2 of one row over the chunk [c0, c1) (aligned to blocks): d = x_j − x_i,
+/// h = d²/2 and 1/|d| into `out` = [dx, dy, h, inv]; h = ∞ for j outside [lo, hi).
+///
+/// The four Newton steps are split two and two between the passes: one chain of ~20
+/// dependent operations per pair fills the out-of-order window with waiting work; passes of
+/// short chains keep it busy (measured: 25 % faster). The loops are plain element loops:
+/// LLVM vectorizes them with contiguous loads (written over blocks of lanes, the AVX-512
+/// build vectorized across blocks with gathers, six times slower).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn flocking_pair(
+fn prepare_row(
     xi: f64,
     yi: f64,
-    ci: f64,
-    si: f64,
+    (lo, hi): (usize, usize),
+    (c0, c1): (usize, usize),
+    x: &[f64],
+    y: &[f64],
+    out: [&mut [f64]; 4],
+) {
+    let len = c1 - c0;
+    let [bdx, bdy, bh, binv] = out;
+    let (bdx, bdy, bh, binv) = (
+        &mut bdx[..len],
+        &mut bdy[..len],
+        &mut bh[..len],
+        &mut binv[..len],
+    );
+    let pass1 = x[c0..c1]
+        .iter()
+        .zip(&y[c0..c1])
+        .zip(bdx.iter_mut())
+        .zip(bdy.iter_mut())
+        .zip(bh.iter_mut())
+        .zip(binv.iter_mut());
+    for (((((xj, yj), dx), dy), h), inv) in pass1 {
+        pass1_pair(xi, yi, *xj, *yj, dx, dy, h, inv);
+    }
+    for (inv, h) in binv.iter_mut().zip(bh.iter()) {
+        *inv = newton(newton(*inv, *h), *h);
+    }
+    mask_ends(bh, (lo, hi), (c0, c1));
+}
+
+/// [`prepare_row`] for rows i and i + 1 over the same chunk, in shared loops.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn prepare_two(
+    (xa, ya, xb, yb): (f64, f64, f64, f64),
+    (lo_a, lo_b, hi): (usize, usize, usize),
+    (c0, c1): (usize, usize),
+    x: &[f64],
+    y: &[f64],
+    out: [&mut [f64]; 8],
+) {
+    let len = c1 - c0;
+    let [adx, ady, ah, ainv, bdx, bdy, bh, binv] = out;
+    let (adx, ady, ah, ainv) = (
+        &mut adx[..len],
+        &mut ady[..len],
+        &mut ah[..len],
+        &mut ainv[..len],
+    );
+    let (bdx, bdy, bh, binv) = (
+        &mut bdx[..len],
+        &mut bdy[..len],
+        &mut bh[..len],
+        &mut binv[..len],
+    );
+    let pass1 = x[c0..c1]
+        .iter()
+        .zip(&y[c0..c1])
+        .zip(adx.iter_mut())
+        .zip(ady.iter_mut())
+        .zip(ah.iter_mut())
+        .zip(ainv.iter_mut())
+        .zip(bdx.iter_mut())
+        .zip(bdy.iter_mut())
+        .zip(bh.iter_mut())
+        .zip(binv.iter_mut());
+    for (((((((((xj, yj), adx), ady), ah), ainv), bdx), bdy), bh), binv) in pass1 {
+        pass1_pair(xa, ya, *xj, *yj, adx, ady, ah, ainv);
+        pass1_pair(xb, yb, *xj, *yj, bdx, bdy, bh, binv);
+    }
+    let pass2 = ainv
+        .iter_mut()
+        .zip(ah.iter())
+        .zip(binv.iter_mut())
+        .zip(bh.iter());
+    for (((ainv, ah), binv), bh) in pass2 {
+        *ainv = newton(newton(*ainv, *ah), *ah);
+        *binv = newton(newton(*binv, *bh), *bh);
+    }
+    mask_ends(ah, (lo_a, hi), (c0, c1));
+    mask_ends(bh, (lo_b, hi), (c0, c1));
+}
+
+/// Pass 1 of one pair: d = x_j − x_i, h = d²/2, and 1/|d| after two Newton steps.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn pass1_pair(
+    xi: f64,
+    yi: f64,
     xj: f64,
     yj: f64,
-    cj: f64,
-    sj: f64,
-    r2: f64,
-) -> [f64; 5] {
-    let dx = xj - xi;
-    let dy = yj - yi;
-    let d2 = dx * dx + dy * dy;
-    let near = d2 < r2;
-    let inv_d = 1.0 / d2.sqrt();
-    let coef = if near { inv_d - inv_d * inv_d } else { 0.0 };
-    let sn = sj * ci - cj * si;
-    [
-        coef * dx,
-        coef * dy,
-        if near { sn } else { 0.0 },
-        if near { 1.0 } else { 0.0 },
-        if near { d2 } else { f64::INFINITY },
-    ]
+    dx: &mut f64,
+    dy: &mut f64,
+    h: &mut f64,
+    inv: &mut f64,
+) {
+    *dx = xj - xi;
+    *dy = yj - yi;
+    let d2 = fma(*dx, *dx, *dy * *dy);
+    *h = 0.5 * d2;
+    *inv = newton(newton(rsqrt_seed(d2), *h), *h);
+}
+
+/// Sets h = ∞ in the lanes before lo (first block) and from hi on (last block) of a chunk's
+/// buffer: they are not pairs of this row, and h = ∞ takes them out of every sum and of the
+/// minimum. Straight-line selects over one block each, no loops of varying length.
+#[inline(always)]
+fn mask_ends(bh: &mut [f64], (lo, hi): (usize, usize), (c0, c1): (usize, usize)) {
+    let len = c1 - c0;
+    if lo >= c0 {
+        let k = lo - c0;
+        let first = lanes_mut(&mut bh[..LANES]);
+        for (l, h) in first.iter_mut().enumerate() {
+            *h = if l < k { f64::INFINITY } else { *h };
+        }
+    }
+    if hi <= c1 {
+        let k = hi + LANES - c1;
+        let last = lanes_mut(&mut bh[len - LANES..len]);
+        for (l, h) in last.iter_mut().enumerate() {
+            *h = if l >= k { f64::INFINITY } else { *h };
+        }
+    }
+}
+
+/// Per-row state of the pair loop: agent i's lanes of the four sums and of the smallest h.
+struct RowAcc {
+    ci: f64,
+    si: f64,
+    acc: [[f64; LANES]; 4],
+    mins: [f64; LANES],
+}
+
+impl RowAcc {
+    fn new(ci: f64, si: f64) -> RowAcc {
+        RowAcc {
+            ci,
+            si,
+            acc: [[0.0; LANES]; 4],
+            mins: [f64::INFINITY; LANES],
+        }
+    }
+}
+
+/// Pass 3 of one row over a chunk: the sums, on both sides of each pair.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn sums_one(
+    half_r2: f64,
+    row: [&[f64]; 4],
+    (c0, c1): (usize, usize),
+    cos: &[f64],
+    sin: &[f64],
+    js: [&mut [f64]; 4],
+    a: &mut RowAcc,
+) {
+    let len = c1 - c0;
+    let [dx, dy, h, inv] = row;
+    let [fx, fy, ft, count] = js;
+    let pass3 = dx[..len]
+        .chunks_exact(LANES)
+        .zip(dy[..len].chunks_exact(LANES))
+        .zip(h[..len].chunks_exact(LANES))
+        .zip(inv[..len].chunks_exact(LANES))
+        .zip(cos[c0..c1].chunks_exact(LANES))
+        .zip(sin[c0..c1].chunks_exact(LANES))
+        .zip(fx[c0..c1].chunks_exact_mut(LANES))
+        .zip(fy[c0..c1].chunks_exact_mut(LANES))
+        .zip(ft[c0..c1].chunks_exact_mut(LANES))
+        .zip(count[c0..c1].chunks_exact_mut(LANES));
+    for (((((((((dx, dy), h), inv), cj), sj), fxj), fyj), ftj), nj) in pass3 {
+        let j = [
+            lanes(dx),
+            lanes(dy),
+            lanes(h),
+            lanes(inv),
+            lanes(cj),
+            lanes(sj),
+        ];
+        let out = [
+            lanes_mut(fxj),
+            lanes_mut(fyj),
+            lanes_mut(ftj),
+            lanes_mut(nj),
+        ];
+        interaction_block(half_r2, j, out, a);
+    }
+}
+
+/// Pass 3 of two consecutive rows over the same chunk: as two [`sums_one`] calls, block by
+/// block (row a's contribution to each j before row b's, exactly the order of two separate
+/// calls), sharing the loads and stores of the j side.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn sums_two(
+    half_r2: f64,
+    rows: [&[f64]; 8],
+    (c0, c1): (usize, usize),
+    cos: &[f64],
+    sin: &[f64],
+    js: [&mut [f64]; 4],
+    a: &mut RowAcc,
+    b: &mut RowAcc,
+) {
+    let len = c1 - c0;
+    let [adx, ady, ah, ainv, bdx, bdy, bh, binv] = rows;
+    let [fx, fy, ft, count] = js;
+    let rows_a = adx[..len]
+        .chunks_exact(LANES)
+        .zip(ady[..len].chunks_exact(LANES))
+        .zip(ah[..len].chunks_exact(LANES))
+        .zip(ainv[..len].chunks_exact(LANES));
+    let rows_b = bdx[..len]
+        .chunks_exact(LANES)
+        .zip(bdy[..len].chunks_exact(LANES))
+        .zip(bh[..len].chunks_exact(LANES))
+        .zip(binv[..len].chunks_exact(LANES));
+    let pass3 = rows_a
+        .zip(rows_b)
+        .zip(cos[c0..c1].chunks_exact(LANES))
+        .zip(sin[c0..c1].chunks_exact(LANES))
+        .zip(fx[c0..c1].chunks_exact_mut(LANES))
+        .zip(fy[c0..c1].chunks_exact_mut(LANES))
+        .zip(ft[c0..c1].chunks_exact_mut(LANES))
+        .zip(count[c0..c1].chunks_exact_mut(LANES));
+    for (((((((ra, rb), cj), sj), fxj), fyj), ftj), nj) in pass3 {
+        let (cj, sj) = (lanes(cj), lanes(sj));
+        let (((adx, ady), ah), ainv) = ra;
+        let (((bdx, bdy), bh), binv) = rb;
+        let (fxj, fyj, ftj, nj) = (
+            lanes_mut(fxj),
+            lanes_mut(fyj),
+            lanes_mut(ftj),
+            lanes_mut(nj),
+        );
+        let ja = [lanes(adx), lanes(ady), lanes(ah), lanes(ainv), cj, sj];
+        interaction_block(half_r2, ja, [&mut *fxj, &mut *fyj, &mut *ftj, &mut *nj], a);
+        let jb = [lanes(bdx), lanes(bdy), lanes(bh), lanes(binv), cj, sj];
+        interaction_block(half_r2, jb, [fxj, fyj, ftj, nj], b);
+    }
 }
 
 /// Sums lanes in a fixed tree order: ((0+1)+(2+3))+((4+5)+(6+7)).
@@ -364,6 +841,15 @@ fn lane_min(a: &[f64; LANES]) -> f64 {
         .fold(f64::INFINITY, |m, &v| if v < m { v } else { m })
 }
 
+/// The flocking pair loop over padded buffers (length a multiple of [`LANES`], at least the
+/// largest range end rounded up). Row i pairs agent i with every j of `rows[i]`'s two
+/// half-open ranges [lo₁, hi₁) and [lo₂, hi₂), all of them > i, so each pair is visited once:
+/// the all-pairs rows are (i+1, n, n, n); the cell list's are the rest of i's cell and the
+/// neighbouring cells after it (see [`crate::cells`]).
+///
+/// Blocks are aligned to multiples of [`LANES`], so pair (i, j) always falls in lane j mod 8
+/// and every sum has an order fixed by the source alone: agent j receives the pairs of rows
+/// i < j in row order, then its own row's lanes in the [`lane_sum`] tree order.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn flocking_lanes(
@@ -371,70 +857,78 @@ fn flocking_lanes(
     y: &[f64],
     cos: &[f64],
     sin: &[f64],
+    rows: &[[u32; 4]],
     r2: f64,
     fx: &mut [f64],
     fy: &mut [f64],
     ft: &mut [f64],
     count: &mut [f64],
 ) -> f64 {
-    let n = x.len();
     fx.fill(0.0);
     fy.fill(0.0);
     ft.fill(0.0);
     count.fill(0.0);
-    let mut min_d2 = f64::INFINITY;
-    for i in 0..n {
-        let (xi, yi, ci, si) = (x[i], y[i], cos[i], sin[i]);
-        let mut acc = [[0.0f64; LANES]; 4];
-        let mut mins = [f64::INFINITY; LANES];
-        let start = i + 1;
-        let full_end = start + (n - start) / LANES * LANES;
-        let mut base = start;
-        while base < full_end {
-            let xj: &[f64; LANES] = x[base..base + LANES].try_into().unwrap();
-            let yj: &[f64; LANES] = y[base..base + LANES].try_into().unwrap();
-            let cj: &[f64; LANES] = cos[base..base + LANES].try_into().unwrap();
-            let sj: &[f64; LANES] = sin[base..base + LANES].try_into().unwrap();
-            let fxj: &mut [f64; LANES] = (&mut fx[base..base + LANES]).try_into().unwrap();
-            let fyj: &mut [f64; LANES] = (&mut fy[base..base + LANES]).try_into().unwrap();
-            let ftj: &mut [f64; LANES] = (&mut ft[base..base + LANES]).try_into().unwrap();
-            let nj: &mut [f64; LANES] = (&mut count[base..base + LANES]).try_into().unwrap();
-            for l in 0..LANES {
-                let [px, py, pt, pn, pd] =
-                    flocking_pair(xi, yi, ci, si, xj[l], yj[l], cj[l], sj[l], r2);
-                acc[0][l] += px;
-                acc[1][l] += py;
-                acc[2][l] += pt;
-                acc[3][l] += pn;
-                mins[l] = if pd < mins[l] { pd } else { mins[l] };
-                fxj[l] -= px;
-                fyj[l] -= py;
-                ftj[l] -= pt;
-                nj[l] += pn;
+    let mut min_h = f64::INFINITY;
+    let mut chunk = ChunkBuffers([[0.0; CHUNK + 64]; 8]);
+    let half_r2 = 0.5 * r2;
+    let mut i = 0;
+    while i < rows.len() {
+        let row = rows[i];
+        // Rows i and i + 1 go together when they cover the same j's (all-pairs rows always,
+        // the cell list's within a cell).
+        let two = rows.get(i + 1).is_some_and(|next| {
+            next[0] == row[0] + 1 && next[0] <= row[1] && next[1..] == row[1..]
+        });
+        let mut a = RowAcc::new(cos[i], sin[i]);
+        let mut b = RowAcc::new(
+            cos.get(i + 1).copied().unwrap_or(0.0),
+            sin.get(i + 1).copied().unwrap_or(0.0),
+        );
+        for (k, (lo, hi)) in [(row[0], row[1]), (row[2], row[3])].into_iter().enumerate() {
+            let (lo, hi) = (lo as usize, hi as usize);
+            if lo >= hi {
+                continue;
             }
-            base += LANES;
+            let end = (hi - 1) / LANES * LANES + LANES;
+            let mut c0 = lo / LANES * LANES;
+            while c0 < end {
+                let c1 = end.min(c0 + CHUNK);
+                let [a0, a1, a2, a3, b0, b1, b2, b3] = &mut chunk.0;
+                let js = [&mut *fx, &mut *fy, &mut *ft, &mut *count];
+                if two {
+                    let lo_b = if k == 0 { lo + 1 } else { lo };
+                    let agents = (x[i], y[i], x[i + 1], y[i + 1]);
+                    let out = [&mut a0[..], a1, a2, a3, b0, b1, b2, b3];
+                    prepare_two(agents, (lo, lo_b, hi), (c0, c1), x, y, out);
+                    let bufs = [&a0[..], a1, a2, a3, b0, b1, b2, b3];
+                    sums_two(half_r2, bufs, (c0, c1), cos, sin, js, &mut a, &mut b);
+                } else {
+                    prepare_row(x[i], y[i], (lo, hi), (c0, c1), x, y, [a0, a1, a2, a3]);
+                    sums_one(
+                        half_r2,
+                        [&a0[..], a1, a2, a3],
+                        (c0, c1),
+                        cos,
+                        sin,
+                        js,
+                        &mut a,
+                    );
+                }
+                c0 = c1;
+            }
         }
-        for (l, j) in (full_end..n).enumerate() {
-            let [px, py, pt, pn, pd] =
-                flocking_pair(xi, yi, ci, si, x[j], y[j], cos[j], sin[j], r2);
-            acc[0][l] += px;
-            acc[1][l] += py;
-            acc[2][l] += pt;
-            acc[3][l] += pn;
-            mins[l] = if pd < mins[l] { pd } else { mins[l] };
-            fx[j] -= px;
-            fy[j] -= py;
-            ft[j] -= pt;
-            count[j] += pn;
+        for (agent, acc) in [(i, &a), (i + 1, &b)].into_iter().take(1 + two as usize) {
+            fx[agent] += lane_sum(&acc.acc[0]);
+            fy[agent] += lane_sum(&acc.acc[1]);
+            ft[agent] += lane_sum(&acc.acc[2]);
+            count[agent] += lane_sum(&acc.acc[3]);
+            let m = lane_min(&acc.mins);
+            min_h = if m < min_h { m } else { min_h };
         }
-        fx[i] += lane_sum(&acc[0]);
-        fy[i] += lane_sum(&acc[1]);
-        ft[i] += lane_sum(&acc[2]);
-        count[i] += lane_sum(&acc[3]);
-        let m = lane_min(&mins);
-        min_d2 = if m < min_d2 { m } else { min_d2 };
+        i += 1 + two as usize;
     }
-    min_d2
+    let min_d2 = 2.0 * min_h;
+    if min_d2 < r2 { min_d2 } else { f64::INFINITY }
 }
 
 #[inline(always)]

@@ -344,3 +344,136 @@ fn aggregation_settles_into_a_disc_of_radius_sqrt_b_over_a() {
     assert!((radius - 1.0).abs() < 0.05, "disc radius {radius}");
     assert!(obs.theta_err.is_none() && obs.mean_nn_distance.unwrap() > 0.0);
 }
+
+/// A state of `clusters` tight groups (radius `spread`) scattered over [0, side)², plus a few
+/// isolated agents far from everyone.
+fn clustered(n: usize, clusters: usize, spread: f64, side: f64, seed: u64) -> State {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
+    let centres: Vec<(f64, f64)> = (0..clusters)
+        .map(|_| (side * rng.random::<f64>(), side * rng.random::<f64>()))
+        .collect();
+    let (mut x, mut y, mut t) = (vec![], vec![], vec![]);
+    for i in 0..n {
+        let (cx, cy) = if i % 10 == 9 {
+            (-50.0 - 10.0 * i as f64, 3.0 * i as f64)
+        } else {
+            centres[i % clusters]
+        };
+        x.push(cx + spread * (rng.random::<f64>() - 0.5));
+        y.push(cy + spread * (rng.random::<f64>() - 0.5));
+        t.push(TAU * rng.random::<f64>());
+    }
+    State::from_columns(x, y, t).unwrap()
+}
+
+fn worst_relative(a: &State, b: (&[f64], &[f64], &[f64])) -> f64 {
+    (0..a.len())
+        .flat_map(|i| {
+            [
+                (a.x()[i] - b.0[i]).abs() / b.0[i].abs().max(1.0),
+                (a.y()[i] - b.1[i]).abs() / b.1[i].abs().max(1.0),
+                (a.theta()[i] - b.2[i]).abs() / b.2[i].abs().max(1.0),
+            ]
+        })
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn cell_list_matches_the_plain_reference_after_1000_steps() {
+    use flocksweep_model::Neighbours;
+    let uniform = |n, r| State::random(&params(n, r), &Seeds::common(3, 1));
+    // Uniform agents (r = 0.6 leaves some without neighbours), dense clusters with isolated
+    // stragglers, and one cluster bigger than a cell.
+    let cases = [
+        ("uniform", 150, 0.6, uniform(150, 0.6)),
+        ("uniform", 150, 1.5, uniform(150, 1.5)),
+        ("uniform", 90, 3.0, uniform(90, 3.0)),
+        ("clusters", 120, 1.0, clustered(120, 4, 1.2, 30.0, 9)),
+        ("one big cluster", 100, 0.8, clustered(100, 1, 3.0, 5.0, 4)),
+    ];
+    for (name, n, radius, init) in cases {
+        let p = params(n, radius);
+        let (mut rx, mut ry, mut rt) =
+            (init.x().to_vec(), init.y().to_vec(), init.theta().to_vec());
+        for _ in 0..1000 {
+            reference_step(&p, &mut rx, &mut ry, &mut rt);
+        }
+        for kernel in kernels() {
+            let mut s = init.clone();
+            let mut scratch = Scratch::with_neighbours(n, Neighbours::Cells);
+            let mut noise = Seeds::common(0, 0).stream(STREAM_NOISE);
+            for _ in 0..1000 {
+                step(&p, kernel, &mut s, &mut scratch, &mut noise);
+                assert!(scratch.used_cells(), "{name}: the cell list was not used");
+            }
+            let worst = worst_relative(&s, (&rx, &ry, &rt));
+            assert!(
+                worst < 1e-12,
+                "{name}, r = {radius}, {kernel:?}: worst relative difference {worst:e}"
+            );
+        }
+    }
+}
+
+#[test]
+fn cell_list_equals_all_pairs_at_ten_thousand_agents() {
+    use flocksweep_model::Neighbours;
+    // Density 1 per unit area (L = 100), r = 1.5: about 7 neighbours each, so the cell list
+    // visits a few hundredths of the pairs.
+    let p = Params {
+        box_side: 100.0,
+        ..params(10_000, 1.5)
+    };
+    let init = State::random(&p, &Seeds::common(8, 0));
+    let kernel = Kernel::detect();
+    let mut finals = vec![];
+    for neighbours in [Neighbours::AllPairs, Neighbours::Cells, Neighbours::Auto] {
+        let mut s = init.clone();
+        let mut scratch = Scratch::with_neighbours(10_000, neighbours);
+        let mut noise = Seeds::common(0, 0).stream(STREAM_NOISE);
+        for _ in 0..5 {
+            step(&p, kernel, &mut s, &mut scratch, &mut noise);
+        }
+        assert_eq!(scratch.used_cells(), neighbours != Neighbours::AllPairs);
+        finals.push(s);
+    }
+    let all = &finals[0];
+    for s in &finals[1..] {
+        let worst = worst_relative(s, (all.x(), all.y(), all.theta()));
+        assert!(worst < 1e-12, "worst relative difference {worst:e}");
+    }
+    assert_eq!(
+        finals[1], finals[2],
+        "auto chose the cell list, with the same bits"
+    );
+}
+
+#[test]
+fn every_kernel_gives_the_same_bits_through_the_cell_list() {
+    use flocksweep_model::Neighbours;
+    let p = Params {
+        noise: 0.05,
+        ..params(200, 1.2)
+    };
+    let finals: Vec<State> = kernels()
+        .into_iter()
+        .map(|kernel| {
+            let mut last = None;
+            let options = RunOptions {
+                neighbours: Neighbours::Cells,
+                ..RunOptions::new(kernel)
+            };
+            run(&p, &Seeds::common(5, 1), options, &mut |e| {
+                if let Event::State { state, .. } = e {
+                    last = Some(state.clone());
+                }
+            })
+            .unwrap();
+            last.unwrap()
+        })
+        .collect();
+    for f in &finals[1..] {
+        assert_eq!(f, &finals[0]);
+    }
+}

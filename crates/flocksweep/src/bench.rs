@@ -4,7 +4,7 @@ use std::time::Instant;
 
 use clap::Args;
 use flocksweep_model::rng::STREAM_NOISE;
-use flocksweep_model::{Kernel, Params, RunOptions, Scratch, Seeds, State, step};
+use flocksweep_model::{Kernel, Neighbours, Params, RunOptions, Scratch, Seeds, State, step};
 
 use crate::exit;
 
@@ -14,6 +14,13 @@ pub struct BenchArgs {
     /// Agent counts to measure.
     #[arg(long, value_delimiter = ',', default_values_t = vec![100usize, 1000])]
     pub n: Vec<usize>,
+    /// Kernels to measure (default: every one this CPU supports).
+    #[arg(long, value_delimiter = ',', value_parser = parse_kernel)]
+    pub kernels: Vec<Kernel>,
+    /// Neighbour searches to measure.
+    #[arg(long, value_delimiter = ',', value_parser = parse_neighbours,
+          default_values = ["all-pairs", "cells", "auto"])]
+    pub pairs: Vec<Neighbours>,
     /// Seconds to spend per measurement (at least).
     #[arg(long, default_value_t = 1.0)]
     pub seconds: f64,
@@ -22,6 +29,15 @@ pub struct BenchArgs {
     /// `scripts/bench_sweep.py` compares a real sweep against.
     #[arg(long, value_name = "SPEC")]
     pub bare: Option<std::path::PathBuf>,
+}
+
+fn parse_kernel(s: &str) -> Result<Kernel, String> {
+    Kernel::from_name(s).ok_or_else(|| format!("unknown kernel {s:?} (portable, avx2, avx512)"))
+}
+
+fn parse_neighbours(s: &str) -> Result<Neighbours, String> {
+    Neighbours::from_name(s)
+        .ok_or_else(|| format!("unknown neighbour search {s:?} (all-pairs, cells, auto)"))
 }
 
 /// CPU seconds used by this thread: unlike wall time, it does not count time the thread spent
@@ -38,14 +54,14 @@ pub fn thread_cpu_seconds() -> f64 {
 }
 
 /// Nanoseconds per pair and steps per second (per CPU second) of one kernel at N agents.
-pub fn measure(kernel: Kernel, n: usize, seconds: f64) -> (f64, f64) {
+pub fn measure(kernel: Kernel, neighbours: Neighbours, n: usize, seconds: f64) -> (f64, f64) {
     let p = Params {
         n_agents: n,
         radius: 2.0,
         ..Params::paper_defaults()
     };
     let mut state = State::random(&p, &Seeds::common(0, 0));
-    let mut scratch = Scratch::new(n);
+    let mut scratch = Scratch::with_neighbours(n, neighbours);
     let mut noise = Seeds::common(0, 0).stream(STREAM_NOISE);
     for _ in 0..10 {
         step(&p, kernel, &mut state, &mut scratch, &mut noise);
@@ -98,16 +114,27 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<u8> {
     }
     println!("detected kernel: {}", Kernel::detect().name());
     println!(
-        "{:<10} {:>7} {:>12} {:>14}",
-        "kernel", "N", "ns/pair", "steps/s"
+        "{:<10} {:<10} {:>7} {:>12} {:>14}",
+        "kernel", "pairs", "N", "ns/pair", "steps/s"
     );
     for &n in &args.n {
         for kernel in [Kernel::Portable, Kernel::Avx2, Kernel::Avx512] {
-            if !kernel.is_supported() {
+            if !kernel.is_supported()
+                || !(args.kernels.is_empty() || args.kernels.contains(&kernel))
+            {
                 continue;
             }
-            let (ns, sps) = measure(kernel, n, args.seconds);
-            println!("{:<10} {:>7} {:>12.3} {:>14.1}", kernel.name(), n, ns, sps);
+            for &nb in &args.pairs {
+                let (ns, sps) = measure(kernel, nb, n, args.seconds);
+                println!(
+                    "{:<10} {:<10} {:>7} {:>12.3} {:>14.1}",
+                    kernel.name(),
+                    nb.name(),
+                    n,
+                    ns,
+                    sps
+                );
+            }
         }
     }
     Ok(exit::OK)

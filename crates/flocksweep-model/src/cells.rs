@@ -1,0 +1,194 @@
+//! The cell list: a uniform grid of square cells of side r (a hair more, see [`CELL_SLACK`]),
+//! so that each agent meets only the agents of its own and the neighbouring cells.
+//!
+//! The plane is unbounded, so the grid is not an array over a bounding box: agents are sorted
+//! by cell key (row, column), which makes every occupied cell a contiguous run and every row
+//! of cells a contiguous stretch. Each pair is visited once through the half shell of a cell:
+//! the rest of its own cell plus the cell to its right (contiguous when occupied), and the
+//! three cells above it (contiguous too). Both are ranges of later positions, which is exactly
+//! what the pair loop of [`crate::step`] takes, so the cell list runs the same compiled
+//! kernels as all-pairs on sorted copies of the buffers, then scatters the sums back.
+//!
+//! Results equal all-pairs up to the order of summation. Everything here is integer or
+//! exactly rounded arithmetic on the state, so the same state gives the same bits everywhere.
+
+use crate::step::{Buffers, Kernel, LANES, Scratch, padded};
+
+/// The cell side is r·(1 + CELL_SLACK), so that rounding in ⌊x/side⌋ can never put two
+/// agents closer than r two cells apart (for |x|/r below [`MAX_CELL_COORD`]).
+pub const CELL_SLACK: f64 = 1e-9;
+
+/// Agents farther than this many cells from the origin make the step use all-pairs.
+pub const MAX_CELL_COORD: f64 = 1e6;
+
+/// Below this N, [`crate::step::Neighbours::Auto`] never tries the cell list: building it
+/// costs more than the pairs it saves.
+pub const AUTO_MIN_AGENTS: usize = 64;
+
+/// Sorted copies and the row ranges of the last build; reused from step to step.
+#[derive(Debug, Clone, Default)]
+pub struct CellList {
+    pub(crate) in_use: bool,
+    order: Vec<(u64, u32)>,
+    cells: Vec<(u64, u32, u32)>,
+    rows: Vec<[u32; 4]>,
+    bufs: Buffers,
+}
+
+fn key(cx: i64, cy: i64) -> u64 {
+    const OFFSET: i64 = 1 << 31;
+    (((cy + OFFSET) as u64) << 32) | ((cx + OFFSET) as u64)
+}
+
+/// Blocks of [`LANES`] the pair loop visits for the range [lo, hi).
+fn blocks(lo: u32, hi: u32) -> u64 {
+    if lo >= hi {
+        0
+    } else {
+        ((hi as usize - 1) / LANES - lo as usize / LANES + 1) as u64
+    }
+}
+
+/// Blocks of [`LANES`] the all-pairs loop visits for `n` agents.
+pub fn all_pairs_blocks(n: usize) -> u64 {
+    (0..n as u32).map(|i| blocks(i + 1, n as u32)).sum()
+}
+
+impl CellList {
+    /// Sorts the agents into cells and computes every row's ranges. Returns false (and builds
+    /// nothing) when the cell list cannot be used: r not finite and positive, or an agent
+    /// farther than [`MAX_CELL_COORD`] cells from the origin (or not finite).
+    pub fn build(&mut self, x: &[f64], y: &[f64], radius: f64) -> bool {
+        let n = x.len();
+        if !(radius > 0.0 && radius.is_finite()) {
+            return false;
+        }
+        let side = radius * (1.0 + CELL_SLACK);
+        self.order.clear();
+        for (i, (&xi, &yi)) in x.iter().zip(y).enumerate() {
+            let (cx, cy) = ((xi / side).floor(), (yi / side).floor());
+            if !(cx.abs() < MAX_CELL_COORD && cy.abs() < MAX_CELL_COORD) {
+                return false;
+            }
+            self.order.push((key(cx as i64, cy as i64), i as u32));
+        }
+        self.order.sort_unstable();
+        self.cells.clear();
+        for (p, &(k, _)) in self.order.iter().enumerate() {
+            match self.cells.last_mut() {
+                Some(last) if last.0 == k => last.2 = p as u32 + 1,
+                _ => self.cells.push((k, p as u32, p as u32 + 1)),
+            }
+        }
+        let n32 = n as u32;
+        self.rows.clear();
+        for (c, &(k, start, end)) in self.cells.iter().enumerate() {
+            let right = match self.cells.get(c + 1) {
+                Some(&(k2, _, end2)) if k2 == k + 1 => end2,
+                _ => end,
+            };
+            // The three cells above: row + 1, columns − 1 ..= + 1.
+            let above_lo = k + (1 << 32) - 1;
+            let above_hi = k + (1 << 32) + 1;
+            let a = self.cells.partition_point(|cell| cell.0 < above_lo);
+            let b = self.cells.partition_point(|cell| cell.0 <= above_hi);
+            let (lo2, hi2) = if a < b {
+                (self.cells[a].1, self.cells[b - 1].2)
+            } else {
+                (n32, n32)
+            };
+            for p in start..end {
+                self.rows.push([p + 1, right, lo2, hi2]);
+            }
+        }
+        true
+    }
+
+    /// Blocks of [`LANES`] the pair loop visits over the last build.
+    pub fn blocks(&self) -> u64 {
+        self.rows
+            .iter()
+            .map(|r| blocks(r[0], r[1]) + blocks(r[2], r[3]))
+            .sum()
+    }
+
+    /// The agent at each sorted position, and its row ranges (positions), of the last build.
+    pub fn rows(&self) -> impl Iterator<Item = (usize, [u32; 4])> + '_ {
+        self.order
+            .iter()
+            .zip(&self.rows)
+            .map(|(&(_, agent), &row)| (agent as usize, row))
+    }
+}
+
+/// Whether [`crate::step::Neighbours::Auto`] should use the cell list for this state: builds it
+/// (kept for [`flocking_pairs`]) unless the agents span too few cells to gain anything, and
+/// takes it when it visits fewer than half the blocks of all-pairs.
+pub(crate) fn worthwhile(cells: &mut CellList, x: &[f64], y: &[f64], radius: f64) -> bool {
+    let n = x.len();
+    if n < AUTO_MIN_AGENTS {
+        return false;
+    }
+    let (mut x0, mut x1, mut y0, mut y1) = (x[0], x[0], y[0], y[0]);
+    for (&a, &b) in x.iter().zip(y) {
+        x0 = x0.min(a);
+        x1 = x1.max(a);
+        y0 = y0.min(b);
+        y1 = y1.max(b);
+    }
+    // Fewer than 4 × 4 cells spanned: every agent's half shell is most of the others.
+    if (x1 - x0) < 4.0 * radius && (y1 - y0) < 4.0 * radius {
+        return false;
+    }
+    cells.build(x, y, radius) && 2 * cells.blocks() < all_pairs_blocks(n)
+}
+
+/// The flocking pair sums of [`crate::step::flocking_pairs`] through the cell list built last
+/// (by [`CellList::build`] on this `x`, `y`): gathers sorted copies of positions and headings
+/// from `s`, runs the kernel on the cells' ranges, scatters the sums back into `s` in agent
+/// order. Returns the smallest squared neighbour distance (∞ if none).
+pub(crate) fn flocking_pairs(
+    kernel: Kernel,
+    x: &[f64],
+    y: &[f64],
+    radius: f64,
+    s: &mut Scratch,
+) -> f64 {
+    let n = x.len();
+    let m = padded(n);
+    let c = &mut s.cells;
+    if c.bufs.len() != m {
+        c.bufs = Buffers::new(m, crate::step::GHOST);
+    }
+    let [_, _, cos, sin, sfx, sfy, sft, scount] = s.bufs.parts();
+    let [cx, cy, ccos, csin, fx, fy, ft, count] = c.bufs.parts();
+    for (p, &(_, a)) in c.order.iter().enumerate() {
+        let a = a as usize;
+        cx[p] = x[a];
+        cy[p] = y[a];
+        ccos[p] = cos[a];
+        csin[p] = sin[a];
+    }
+    let min_d2 = crate::step::flocking_pairs(
+        kernel,
+        cx,
+        cy,
+        ccos,
+        csin,
+        &c.rows,
+        radius * radius,
+        fx,
+        fy,
+        ft,
+        count,
+    );
+    for (p, &(_, a)) in c.order.iter().enumerate() {
+        let a = a as usize;
+        sfx[a] = fx[p];
+        sfy[a] = fy[p];
+        sft[a] = ft[p];
+        scount[a] = count[p];
+    }
+    c.in_use = true;
+    min_d2
+}
