@@ -29,6 +29,8 @@ pub const AUTO_MIN_AGENTS: usize = 64;
 #[derive(Debug, Clone, Default)]
 pub struct CellList {
     pub(crate) in_use: bool,
+    /// Steps for which [`worthwhile`] answers no without building, after a build it rejected.
+    skip: u32,
     order: Vec<(u64, u32)>,
     cells: Vec<(u64, u32, u32)>,
     rows: Vec<[u32; 4]>,
@@ -52,6 +54,12 @@ fn blocks(lo: u32, hi: u32) -> u64 {
 /// Blocks of [`LANES`] the all-pairs loop visits for `n` agents.
 pub fn all_pairs_blocks(n: usize) -> u64 {
     (0..n as u32).map(|i| blocks(i + 1, n as u32)).sum()
+}
+
+/// Estimated cost of an all-pairs step, in units of one block of pairs: the blocks plus
+/// about three blocks' worth per row (measured).
+pub fn all_pairs_cost(n: usize) -> u64 {
+    all_pairs_blocks(n) + 3 * n as u64
 }
 
 impl CellList {
@@ -112,6 +120,19 @@ impl CellList {
             .sum()
     }
 
+    /// Estimated cost of a step through this cell list, in the units of [`all_pairs_cost`]:
+    /// blocks, four per non-empty range (each runs the passes over a short stretch; rows of
+    /// different cells do not pair up), and five per agent (its row, sorting, gathering and
+    /// scattering). Fitted to `flocksweep bench --radius 0.5,1,2` at N = 100 and 300 (AVX-512).
+    pub fn cost(&self) -> u64 {
+        let ranges: u64 = self
+            .rows
+            .iter()
+            .map(|r| (r[0] < r[1]) as u64 + (r[2] < r[3]) as u64)
+            .sum();
+        self.blocks() + 4 * ranges + 5 * self.rows.len() as u64
+    }
+
     /// The agent at each sorted position, and its row ranges (positions), of the last build.
     pub fn rows(&self) -> impl Iterator<Item = (usize, [u32; 4])> + '_ {
         self.order
@@ -122,8 +143,10 @@ impl CellList {
 }
 
 /// Whether [`crate::step::Neighbours::Auto`] should use the cell list for this state: builds it
-/// (kept for [`flocking_pairs`]) unless the agents span too few cells to gain anything, and
-/// takes it when it visits fewer than half the blocks of all-pairs.
+/// (kept for [`flocking_pairs`]) unless N is small or an estimate from the bounding box says
+/// it cannot pay, and takes it when its [`CellList::cost`] is below [`all_pairs_cost`].
+/// Decided from the run's states alone (and after a rejected build, not again for
+/// [`RETRY_AFTER`] steps), so a run makes the same choices everywhere.
 pub(crate) fn worthwhile(cells: &mut CellList, x: &[f64], y: &[f64], radius: f64) -> bool {
     let n = x.len();
     if n < AUTO_MIN_AGENTS {
@@ -136,12 +159,32 @@ pub(crate) fn worthwhile(cells: &mut CellList, x: &[f64], y: &[f64], radius: f64
         y0 = y0.min(b);
         y1 = y1.max(b);
     }
-    // Fewer than 4 × 4 cells spanned: every agent's half shell is most of the others.
-    if (x1 - x0) < 4.0 * radius && (y1 - y0) < 4.0 * radius {
+    // Before paying for the build, estimate its cost as if the agents filled their bounding
+    // box evenly, with ρ agents per cell: a range of μ expected agents is non-empty with
+    // probability 1 − e^−μ and then costs 4 + 1 + μ/8 blocks (see [`CellList::cost`]); the
+    // own-and-right range holds about 2ρ, the range above 3ρ. Clustered states make this an
+    // underestimate, and the build's exact count below then decides.
+    let area = (x1 - x0).max(radius) * (y1 - y0).max(radius);
+    let rho = n as f64 * radius * radius / area;
+    let range = |mu: f64| (1.0 - (-mu).exp()) * (5.0 + mu / 8.0);
+    let estimate = n as f64 * (5.0 + range(2.0 * rho) + range(3.0 * rho));
+    if !(estimate < all_pairs_cost(n) as f64) {
         return false;
     }
-    cells.build(x, y, radius) && 2 * cells.blocks() < all_pairs_blocks(n)
+    if cells.skip > 0 {
+        cells.skip -= 1;
+        return false;
+    }
+    let take = cells.build(x, y, radius) && cells.cost() < all_pairs_cost(n);
+    if !take {
+        // A build it did not pay for: states change slowly, so try again in 16 steps.
+        cells.skip = RETRY_AFTER - 1;
+    }
+    take
 }
+
+/// After [`worthwhile`] built a cell list and rejected it, the steps until it tries again.
+pub const RETRY_AFTER: u32 = 16;
 
 /// The flocking pair sums of [`crate::step::flocking_pairs`] through the cell list built last
 /// (by [`CellList::build`] on this `x`, `y`): gathers sorted copies of positions and headings

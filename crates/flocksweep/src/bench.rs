@@ -21,6 +21,12 @@ pub struct BenchArgs {
     #[arg(long, value_delimiter = ',', value_parser = parse_neighbours,
           default_values = ["all-pairs", "cells", "auto"])]
     pub pairs: Vec<Neighbours>,
+    /// Sensing radius r of the measured runs.
+    #[arg(long, default_value_t = 2.0)]
+    pub radius: f64,
+    /// Side L of the square the agents start in.
+    #[arg(long, default_value_t = 10.0)]
+    pub side: f64,
     /// Seconds to spend per measurement (at least).
     #[arg(long, default_value_t = 1.0)]
     pub seconds: f64,
@@ -54,24 +60,20 @@ pub fn thread_cpu_seconds() -> f64 {
 }
 
 /// Nanoseconds per pair and steps per second (per CPU second) of one kernel at N agents.
-pub fn measure(kernel: Kernel, neighbours: Neighbours, n: usize, seconds: f64) -> (f64, f64) {
-    let p = Params {
-        n_agents: n,
-        radius: 2.0,
-        ..Params::paper_defaults()
-    };
-    let mut state = State::random(&p, &Seeds::common(0, 0));
+pub fn measure(kernel: Kernel, neighbours: Neighbours, p: &Params, seconds: f64) -> (f64, f64) {
+    let n = p.n_agents;
+    let mut state = State::random(p, &Seeds::common(0, 0));
     let mut scratch = Scratch::with_neighbours(n, neighbours);
     let mut noise = Seeds::common(0, 0).stream(STREAM_NOISE);
     for _ in 0..10 {
-        step(&p, kernel, &mut state, &mut scratch, &mut noise);
+        step(p, kernel, &mut state, &mut scratch, &mut noise);
     }
     let mut steps = 0u64;
     let start = Instant::now();
     let cpu_start = thread_cpu_seconds();
     while start.elapsed().as_secs_f64() < seconds {
         for _ in 0..16 {
-            step(&p, kernel, &mut state, &mut scratch, &mut noise);
+            step(p, kernel, &mut state, &mut scratch, &mut noise);
         }
         steps += 16;
     }
@@ -125,7 +127,13 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<u8> {
                 continue;
             }
             for &nb in &args.pairs {
-                let (ns, sps) = measure(kernel, nb, n, args.seconds);
+                let p = Params {
+                    n_agents: n,
+                    radius: args.radius,
+                    box_side: args.side,
+                    ..Params::paper_defaults()
+                };
+                let (ns, sps) = measure(kernel, nb, &p, args.seconds);
                 println!(
                     "{:<10} {:<10} {:>7} {:>12.3} {:>14.1}",
                     kernel.name(),
