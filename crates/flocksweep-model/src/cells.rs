@@ -168,7 +168,7 @@ pub(crate) fn worthwhile(cells: &mut CellList, x: &[f64], y: &[f64], radius: f64
     let rho = n as f64 * radius * radius / area;
     let range = |mu: f64| (1.0 - (-mu).exp()) * (5.0 + mu / 8.0);
     let estimate = n as f64 * (5.0 + range(2.0 * rho) + range(3.0 * rho));
-    if !(estimate < all_pairs_cost(n) as f64) {
+    if estimate.is_nan() || estimate >= all_pairs_cost(n) as f64 {
         return false;
     }
     if cells.skip > 0 {
