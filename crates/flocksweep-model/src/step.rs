@@ -657,14 +657,11 @@ fn prepare_two(
         pass1_pair(xa, ya, *xj, *yj, adx, ady, ah, ainv);
         pass1_pair(xb, yb, *xj, *yj, bdx, bdy, bh, binv);
     }
-    let pass2 = ainv
-        .iter_mut()
-        .zip(ah.iter())
-        .zip(binv.iter_mut())
-        .zip(bh.iter());
-    for (((ainv, ah), binv), bh) in pass2 {
-        *ainv = newton(newton(*ainv, *ah), *ah);
-        *binv = newton(newton(*binv, *bh), *bh);
+    for (inv, h) in ainv.iter_mut().zip(ah.iter()) {
+        *inv = newton(newton(*inv, *h), *h);
+    }
+    for (inv, h) in binv.iter_mut().zip(bh.iter()) {
+        *inv = newton(newton(*inv, *h), *h);
     }
     mask_ends(ah, (lo_a, hi), (c0, c1));
     mask_ends(bh, (lo_b, hi), (c0, c1));
