@@ -262,3 +262,86 @@ fn bad_parameters_are_refused_with_exit_2() {
         assert!(!out.exists());
     }
 }
+
+/// Runs one small flocking job with extra flags and environment, returning its
+/// observables (without the timing and the kernel's name) and its recorded states.
+fn run_with(
+    env: &[(&str, &str)],
+    flags: &[&str],
+) -> (
+    serde_json::Value,
+    std::collections::BTreeMap<String, Vec<String>>,
+) {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let mut cmd = flocksweep();
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    // N = 120 at r = 0.7 in L = 10 with noise: the cell list pays, so `auto` takes it.
+    let output = cmd
+        .args([
+            "run", "--n", "120", "--r", "0.7", "--k", "1.5", "--noise", "0.02",
+        ])
+        .args([
+            "--t-end",
+            "5",
+            "--record-every",
+            "100",
+            "--seed",
+            "9",
+            "--out",
+        ])
+        .arg(&out)
+        .args(flags)
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let mut obs: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("observables.json")).unwrap())
+            .unwrap();
+    obs.as_object_mut().unwrap().remove("wall_s");
+    let kernel = obs.as_object_mut().unwrap().remove("kernel").unwrap();
+    if env.contains(&("FLOCKSWEEP_KERNEL", "portable")) || flags.contains(&"portable") {
+        assert_eq!(kernel, "portable");
+    }
+    (obs, table(&out.join("states.parquet")))
+}
+
+#[test]
+fn the_forced_fallback_kernel_gives_the_same_bits_as_the_default() {
+    let default = run_with(&[], &[]);
+    let portable = run_with(&[("FLOCKSWEEP_KERNEL", "portable")], &[]);
+    assert_eq!(default, portable);
+    // And the flag does what the variable does.
+    assert_eq!(default, run_with(&[], &["--kernel", "portable"]));
+}
+
+#[test]
+fn all_pairs_and_the_cell_list_agree_to_1e_12() {
+    let all = run_with(&[], &["--neighbours", "all-pairs"]);
+    let cells = run_with(&[("FLOCKSWEEP_NEIGHBOURS", "cells")], &[]);
+    assert_eq!(all.0["clusters"], cells.0["clusters"]);
+    assert_eq!(all.0["clusters_g0"], cells.0["clusters_g0"]);
+    for column in ["x", "y", "theta"] {
+        let (a, c) = (&all.1[column], &cells.1[column]);
+        assert_eq!(a.len(), c.len());
+        for (a, c) in a.iter().zip(c) {
+            let (a, c): (f64, f64) = (a.parse().unwrap(), c.parse().unwrap());
+            assert!(
+                (a - c).abs() <= 1e-12 * a.abs().max(1.0),
+                "{column}: {a} vs {c}"
+            );
+        }
+    }
+    let bad = flocksweep()
+        .args(["run", "--neighbours", "grid", "--out", "/nonexistent/x"])
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("unknown neighbour search \"grid\""));
+}

@@ -284,7 +284,7 @@ pub fn step(
         ModelKind::Flocking => {
             {
                 let [_, _, cos, sin, ..] = s.bufs.parts();
-                crate::trig::sin_cos(theta, &mut sin[..n], &mut cos[..n]);
+                crate::trig::sin_cos_with(kernel, theta, &mut sin[..n], &mut cos[..n]);
             }
             let use_cells = match s.neighbours {
                 Neighbours::AllPairs => false,

@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, anyhow};
 use clap::{Args, ValueEnum};
 use flocksweep_model::{
-    Event, ModelKind, Observables, Params, RunOptions, Seeds, run as run_model,
+    Event, ModelKind, Neighbours, Observables, Params, RunOptions, Seeds, run as run_model,
 };
 use flocksweep_sweep::init::read_initial_state;
 use flocksweep_sweep::record::{OBSERVABLE_COLUMNS, ObsColumn};
@@ -94,6 +94,22 @@ pub struct RunArgs {
         help_heading = "Performance"
     )]
     pub kernel: KernelChoice,
+    /// Neighbour search of the flocking step: `auto` (the cell list where it is cheaper,
+    /// decided from the state), `all-pairs` or `cells`. All give the same results up to the
+    /// order of summation.
+    #[arg(
+        long,
+        value_parser = parse_neighbours,
+        default_value = "auto",
+        env = "FLOCKSWEEP_NEIGHBOURS",
+        help_heading = "Performance"
+    )]
+    pub neighbours: Neighbours,
+}
+
+fn parse_neighbours(s: &str) -> Result<Neighbours, String> {
+    Neighbours::from_name(s)
+        .ok_or_else(|| format!("unknown neighbour search {s:?} (auto, all-pairs, cells)"))
 }
 
 impl RunArgs {
@@ -228,6 +244,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<u8> {
     let options = RunOptions {
         record_every: args.record_every,
         initial_state: initial,
+        neighbours: args.neighbours,
         ..RunOptions::new(kernel)
     };
     let result = run_model(&params, &seeds, options, &mut |event| match event {

@@ -50,7 +50,8 @@ pub fn flocksweep() -> Command {
     let mut cmd = Command::new(binary());
     cmd.env_remove("SLURM_ARRAY_TASK_ID")
         .env_remove("SLURM_CPUS_PER_TASK")
-        .env_remove("FLOCKSWEEP_KERNEL");
+        .env_remove("FLOCKSWEEP_KERNEL")
+        .env_remove("FLOCKSWEEP_NEIGHBOURS");
     cmd
 }
 
