@@ -18,16 +18,32 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=False, fastmath=False)
-def step(x, y, th, r2, v, k, dt, fx, fy, ft, cnt, c, s):
-    n = x.shape[0]
-    for i in range(n):
+@njit(cache=False)
+def prologue(th, fx, fy, ft, cnt, c, s):
+    """sin and cos once per agent; the sums zeroed."""
+    for i in range(th.shape[0]):
         c[i] = np.cos(th[i])
         s[i] = np.sin(th[i])
         fx[i] = 0.0
         fy[i] = 0.0
         ft[i] = 0.0
         cnt[i] = 0.0
+
+
+@njit(cache=False)
+def update(x, y, th, v, k, dt, fx, fy, ft, cnt, c, s):
+    """Explicit Euler from the sums (MODEL.md §1; no neighbours: the sums count 0)."""
+    for i in range(x.shape[0]):
+        inv = 1.0 / cnt[i] if cnt[i] > 0.0 else 0.0
+        x[i] += dt * (v * c[i] + fx[i] * inv)
+        y[i] += dt * (v * s[i] + fy[i] * inv)
+        th[i] += dt * (k * ft[i] * inv)
+
+
+@njit(cache=False, fastmath=False)
+def step(x, y, th, r2, v, k, dt, fx, fy, ft, cnt, c, s):
+    n = x.shape[0]
+    prologue(th, fx, fy, ft, cnt, c, s)
     for i in range(n):
         xi, yi, ci, si = x[i], y[i], c[i], s[i]
         ax = 0.0
@@ -56,24 +72,14 @@ def step(x, y, th, r2, v, k, dt, fx, fy, ft, cnt, c, s):
         fy[i] += ay
         ft[i] += at
         cnt[i] += an
-    for i in range(n):
-        inv = 1.0 / cnt[i] if cnt[i] > 0.0 else 0.0
-        x[i] += dt * (v * c[i] + fx[i] * inv)
-        y[i] += dt * (v * s[i] + fy[i] * inv)
-        th[i] += dt * (k * ft[i] * inv)
+    update(x, y, th, v, k, dt, fx, fy, ft, cnt, c, s)
 
 
 @njit(cache=False, fastmath=True)
 def step_branch_free(x, y, th, r2, v, k, dt, fx, fy, ft, cnt, c, s):
     """The same step written for SIMD: no branch in the pair loop, fastmath reductions."""
     n = x.shape[0]
-    for i in range(n):
-        c[i] = np.cos(th[i])
-        s[i] = np.sin(th[i])
-        fx[i] = 0.0
-        fy[i] = 0.0
-        ft[i] = 0.0
-        cnt[i] = 0.0
+    prologue(th, fx, fy, ft, cnt, c, s)
     for i in range(n):
         xi, yi, ci, si = x[i], y[i], c[i], s[i]
         ax = 0.0
@@ -102,11 +108,7 @@ def step_branch_free(x, y, th, r2, v, k, dt, fx, fy, ft, cnt, c, s):
         fy[i] += ay
         ft[i] += at
         cnt[i] += an
-    for i in range(n):
-        inv = 1.0 / cnt[i] if cnt[i] > 0.0 else 0.0
-        x[i] += dt * (v * c[i] + fx[i] * inv)
-        y[i] += dt * (v * s[i] + fy[i] * inv)
-        th[i] += dt * (k * ft[i] * inv)
+    update(x, y, th, v, k, dt, fx, fy, ft, cnt, c, s)
 
 
 def numpy_step(x, y, th, r, v, k, dt):

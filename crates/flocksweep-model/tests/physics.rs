@@ -86,15 +86,7 @@ fn fast_kernel_matches_the_plain_reference_after_1000_steps() {
             for _ in 0..1000 {
                 step(&p, kernel, &mut s, &mut scratch, &mut noise);
             }
-            let worst = (0..50)
-                .flat_map(|i| {
-                    [
-                        (s.x()[i] - rx[i]).abs() / rx[i].abs().max(1.0),
-                        (s.y()[i] - ry[i]).abs() / ry[i].abs().max(1.0),
-                        (s.theta()[i] - rt[i]).abs() / rt[i].abs().max(1.0),
-                    ]
-                })
-                .fold(0.0, f64::max);
+            let worst = worst_relative(&s, (&rx, &ry, &rt));
             assert!(
                 worst < 1e-12,
                 "r = {radius}, {kernel:?}: worst relative difference {worst:e}"
@@ -103,30 +95,34 @@ fn fast_kernel_matches_the_plain_reference_after_1000_steps() {
     }
 }
 
+/// The final state of the same noisy run with every kernel this CPU supports.
+fn final_state_per_kernel(p: &Params, neighbours: flocksweep_model::Neighbours) -> Vec<State> {
+    kernels()
+        .into_iter()
+        .map(|kernel| {
+            let mut last = None;
+            let options = RunOptions {
+                neighbours,
+                ..RunOptions::new(kernel)
+            };
+            run(p, &Seeds::common(5, 1), options, &mut |e| {
+                if let Event::State { state, .. } = e {
+                    last = Some(state.clone());
+                }
+            })
+            .unwrap();
+            last.unwrap()
+        })
+        .collect()
+}
+
 #[test]
 fn every_kernel_version_gives_the_same_bits() {
     let p = Params {
         noise: 0.05,
         ..params(37, 2.5)
     };
-    let finals: Vec<State> = kernels()
-        .into_iter()
-        .map(|kernel| {
-            let mut last = None;
-            run(
-                &p,
-                &Seeds::common(5, 1),
-                RunOptions::new(kernel),
-                &mut |e| {
-                    if let Event::State { state, .. } = e {
-                        last = Some(state.clone());
-                    }
-                },
-            )
-            .unwrap();
-            last.unwrap()
-        })
-        .collect();
+    let finals = final_state_per_kernel(&p, flocksweep_model::Neighbours::AllPairs);
     for f in &finals[1..] {
         assert_eq!(f, &finals[0]);
     }
@@ -451,28 +447,11 @@ fn cell_list_equals_all_pairs_at_ten_thousand_agents() {
 
 #[test]
 fn every_kernel_gives_the_same_bits_through_the_cell_list() {
-    use flocksweep_model::Neighbours;
     let p = Params {
         noise: 0.05,
         ..params(200, 1.2)
     };
-    let finals: Vec<State> = kernels()
-        .into_iter()
-        .map(|kernel| {
-            let mut last = None;
-            let options = RunOptions {
-                neighbours: Neighbours::Cells,
-                ..RunOptions::new(kernel)
-            };
-            run(&p, &Seeds::common(5, 1), options, &mut |e| {
-                if let Event::State { state, .. } = e {
-                    last = Some(state.clone());
-                }
-            })
-            .unwrap();
-            last.unwrap()
-        })
-        .collect();
+    let finals = final_state_per_kernel(&p, flocksweep_model::Neighbours::Cells);
     for f in &finals[1..] {
         assert_eq!(f, &finals[0]);
     }
