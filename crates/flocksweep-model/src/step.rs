@@ -826,10 +826,19 @@ fn sums_two(
     }
 }
 
-/// Sums lanes in a fixed tree order: ((0+1)+(2+3))+((4+5)+(6+7)).
+/// Sums lanes in a fixed tree order, ((0+4)+(2+6))+((1+5)+(3+7)): halves of the register
+/// first, which is three shuffles and three adds in SIMD code.
 #[inline(always)]
 fn lane_sum(a: &[f64; LANES]) -> f64 {
-    ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]))
+    ((a[0] + a[4]) + (a[2] + a[6])) + ((a[1] + a[5]) + (a[3] + a[7]))
+}
+
+/// Lane-wise minimum of two lane arrays.
+#[inline(always)]
+fn lanes_min(a: &mut [f64; LANES], b: &[f64; LANES]) {
+    for l in 0..LANES {
+        a[l] = if b[l] < a[l] { b[l] } else { a[l] };
+    }
 }
 
 #[inline(always)]
@@ -865,7 +874,7 @@ fn flocking_lanes(
     fy.fill(0.0);
     ft.fill(0.0);
     count.fill(0.0);
-    let mut min_h = f64::INFINITY;
+    let mut mins = [f64::INFINITY; LANES];
     let mut chunk = ChunkBuffers([[0.0; CHUNK + 64]; 8]);
     let half_r2 = 0.5 * r2;
     let mut i = 0;
@@ -919,11 +928,12 @@ fn flocking_lanes(
             fy[agent] += lane_sum(&acc.acc[1]);
             ft[agent] += lane_sum(&acc.acc[2]);
             count[agent] += lane_sum(&acc.acc[3]);
-            let m = lane_min(&acc.mins);
-            min_h = if m < min_h { m } else { min_h };
+            // The minimum is exact in any order: kept lane-wise, reduced once at the end.
+            lanes_min(&mut mins, &acc.mins);
         }
         i += 1 + two as usize;
     }
+    let min_h = lane_min(&mins);
     let min_d2 = 2.0 * min_h;
     if min_d2 < r2 { min_d2 } else { f64::INFINITY }
 }
