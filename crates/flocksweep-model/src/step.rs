@@ -528,8 +528,8 @@ fn newton(y: f64, h: f64) -> f64 {
     fma(y, fma(-(h * y), y, 0.5), y)
 }
 
-/// Pass 3 of a block of pairs (i, j): with near = d²/2 < r²/2 (the same test as d² < r²,
-/// halving is exact) and coef = 1/|d| − 1/|d|², adds (coef·dx, coef·dy,
+/// The sums of a block of pairs (i, j): finishes 1/|d| with its last two Newton steps; with
+/// near = d²/2 < r²/2 (the same test as d² < r², halving is exact) and coef = 1/|d| − 1/|d|², adds (coef·dx, coef·dy,
 /// sin θ_j cos θ_i − cos θ_j sin θ_i, 1) if near (else zeros) to agent i's lanes and subtracts
 /// it from the j agents' sums; keeps the smallest d²/2. Coincident agents within r give NaN,
 /// which the runner reports as a failure. Lanes outside the row's range carry d²/2 = ∞.
@@ -547,7 +547,8 @@ fn interaction_block(
     for l in 0..LANES {
         mins[l] = if h[l] < mins[l] { h[l] } else { mins[l] };
         let near = h[l] < half_r2;
-        let coef = fma(-inv[l], inv[l], inv[l]);
+        let y = newton(newton(inv[l], h[l]), h[l]);
+        let coef = fma(-y, y, y);
         let coef = if near { coef } else { 0.0 };
         let sn = fma(sj[l], ci, -(cj[l] * si));
         let px = coef * dx[l];
@@ -574,13 +575,16 @@ struct ChunkBuffers([[f64; CHUNK + 64]; 8]);
 /// Agents j per chunk: the pass results stay in L1.
 const CHUNK: usize = 32 * LANES;
 
-/// Passes 1 and 2 of one row over the chunk [c0, c1) (aligned to blocks): d = x_j − x_i,
-/// h = d²/2 and 1/|d| into `out` = [dx, dy, h, inv]; h = ∞ for j outside [lo, hi).
+/// Pass 1 of one row over the chunk [c0, c1) (aligned to blocks): d = x_j − x_i, h = d²/2
+/// and 1/|d| after two of its four Newton steps into `out` = [dx, dy, h, inv]; h = ∞ for j
+/// outside [lo, hi).
 ///
-/// The four Newton steps are split two and two between the passes: one chain of ~20
-/// dependent operations per pair fills the out-of-order window with waiting work; passes of
-/// short chains keep it busy (measured: 25 % faster). The loops are plain element loops:
-/// LLVM vectorizes them with contiguous loads (written over blocks of lanes, the AVX-512
+/// The four Newton steps are split two and two between this pass and the sums
+/// ([`interaction_block`]): one chain of ~25 dependent operations per pair fills the
+/// out-of-order window with waiting work; two shorter chains, with two rows' independent
+/// sums beside the second, keep it busy (measured: 1.59 → 1.42 ns per pair at N = 100 against
+/// a separate Newton pass, and better than 4 + 0, 1 + 3 or 3 + 1). The loop is a plain element
+/// loop: LLVM vectorizes it with contiguous loads (written over blocks of lanes, the AVX-512
 /// build vectorized across blocks with gathers, six times slower).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
@@ -610,9 +614,6 @@ fn prepare_row(
         .zip(binv.iter_mut());
     for (((((xj, yj), dx), dy), h), inv) in pass1 {
         pass1_pair(xi, yi, *xj, *yj, dx, dy, h, inv);
-    }
-    for (inv, h) in binv.iter_mut().zip(bh.iter()) {
-        *inv = newton(newton(*inv, *h), *h);
     }
     mask_ends(bh, (lo, hi), (c0, c1));
 }
@@ -656,12 +657,6 @@ fn prepare_two(
     for (((((((((xj, yj), adx), ady), ah), ainv), bdx), bdy), bh), binv) in pass1 {
         pass1_pair(xa, ya, *xj, *yj, adx, ady, ah, ainv);
         pass1_pair(xb, yb, *xj, *yj, bdx, bdy, bh, binv);
-    }
-    for (inv, h) in ainv.iter_mut().zip(ah.iter()) {
-        *inv = newton(newton(*inv, *h), *h);
-    }
-    for (inv, h) in binv.iter_mut().zip(bh.iter()) {
-        *inv = newton(newton(*inv, *h), *h);
     }
     mask_ends(ah, (lo_a, hi), (c0, c1));
     mask_ends(bh, (lo_b, hi), (c0, c1));
@@ -728,7 +723,7 @@ impl RowAcc {
     }
 }
 
-/// Pass 3 of one row over a chunk: the sums, on both sides of each pair.
+/// Pass 2 of one row over a chunk: the sums, on both sides of each pair.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn sums_one(
@@ -773,7 +768,7 @@ fn sums_one(
     }
 }
 
-/// Pass 3 of two consecutive rows over the same chunk: as two [`sums_one`] calls, block by
+/// Pass 2 of two consecutive rows over the same chunk: as two [`sums_one`] calls, block by
 /// block (row a's contribution to each j before row b's, exactly the order of two separate
 /// calls), sharing the loads and stores of the j side.
 #[inline(always)]
