@@ -529,9 +529,9 @@ fn newton(y: f64, h: f64) -> f64 {
 }
 
 /// The sums of a block of pairs (i, j): finishes 1/|d| with its last two Newton steps; with
-/// near = d²/2 < r²/2 (the same test as d² < r², halving is exact) and coef = 1/|d| − 1/|d|², adds (coef·dx, coef·dy,
-/// sin θ_j cos θ_i − cos θ_j sin θ_i, 1) if near (else zeros) to agent i's lanes and subtracts
-/// it from the j agents' sums; keeps the smallest d²/2. Coincident agents within r give NaN,
+/// near = d²/2 < r²/2 (the same test as d² < r², halving is exact) and
+/// coef = 1/|d| − 1/|d|², adds (coef·dx, coef·dy, sin θ_j cos θ_i − cos θ_j sin θ_i, 1) if near
+/// (else zeros) to agent i's lanes and subtracts it from the j agents' sums; keeps the smallest d²/2. Coincident agents within r give NaN,
 /// which the runner reports as a failure. Lanes outside the row's range carry d²/2 = ∞.
 #[inline(always)]
 fn interaction_block(
