@@ -235,3 +235,79 @@ pub(crate) fn flocking_pairs(
     c.in_use = true;
     min_d2
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+    use rand_xoshiro::Xoshiro256PlusPlus;
+    use std::collections::BTreeSet;
+
+    /// Every pair (a, b), a < b by agent index, that the rows of a build visit.
+    fn visited(c: &CellList) -> Vec<(usize, usize)> {
+        let agents: Vec<usize> = c.order.iter().map(|&(_, a)| a as usize).collect();
+        let mut pairs = vec![];
+        for (p, row) in c.rows.iter().enumerate() {
+            for (lo, hi) in [(row[0], row[1]), (row[2], row[3])] {
+                for q in lo..hi {
+                    let (a, b) = (agents[p], agents[q as usize]);
+                    pairs.push((a.min(b), a.max(b)));
+                }
+            }
+        }
+        pairs
+    }
+
+    #[test]
+    fn the_half_shells_visit_every_close_pair_exactly_once() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
+        // Uniform, clustered (many agents per cell) and spread over a huge area.
+        for (n, spread, radius) in [(300, 10.0, 1.0), (200, 0.5, 0.3), (250, 1e5, 2.0)] {
+            let centres: Vec<(f64, f64)> = (0..5)
+                .map(|_| (spread * rng.random::<f64>(), spread * rng.random::<f64>()))
+                .collect();
+            let (mut x, mut y) = (vec![], vec![]);
+            for i in 0..n {
+                let (cx, cy) = if i % 2 == 0 {
+                    centres[i % 5]
+                } else {
+                    (0.0, 0.0)
+                };
+                x.push(cx + spread * 0.1 * rng.random::<f64>());
+                y.push(cy + spread * 0.1 * rng.random::<f64>() - 3.0);
+            }
+            let mut c = CellList::default();
+            assert!(c.build(&x, &y, radius));
+            let pairs = visited(&c);
+            let unique: BTreeSet<_> = pairs.iter().copied().collect();
+            assert_eq!(unique.len(), pairs.len(), "a pair visited twice");
+            assert!(
+                pairs.iter().all(|&(a, b)| a != b),
+                "an agent paired with itself"
+            );
+            let r2 = radius * radius;
+            for a in 0..n {
+                for b in a + 1..n {
+                    let (dx, dy) = (x[b] - x[a], y[b] - y[a]);
+                    if dx * dx + dy * dy < r2 {
+                        assert!(unique.contains(&(a, b)), "close pair ({a}, {b}) missed");
+                    }
+                }
+            }
+            // Rows only name later positions, which the kernel relies on.
+            for (p, row) in c.rows.iter().enumerate() {
+                assert!(row[0] as usize > p && (row[2] as usize > p || row[2] >= row[3]));
+            }
+        }
+    }
+
+    #[test]
+    fn far_or_non_finite_agents_or_a_bad_radius_refuse_the_build() {
+        let mut c = CellList::default();
+        assert!(!c.build(&[0.0, 2e7], &[0.0, 0.0], 1.0));
+        assert!(!c.build(&[0.0, f64::NAN], &[0.0, 0.0], 1.0));
+        assert!(!c.build(&[0.0, 1.0], &[0.0, 0.0], 0.0));
+        assert!(!c.build(&[0.0, 1.0], &[0.0, 0.0], f64::INFINITY));
+        assert!(c.build(&[0.0, 1.0], &[0.0, 0.0], 1.0));
+    }
+}
