@@ -30,6 +30,7 @@ fn every_preset_parses() {
         [
             "fig4_r.toml",
             "fig5_k_r.toml",
+            "fig5_k_r_25.toml",
             "fig6_v_r.toml",
             "fig8_noise_k.toml",
             "quick.toml",
@@ -76,6 +77,29 @@ fn presets_follow_the_papers_design() {
         (10, 500.0)
     );
     assert_eq!(fig5.job_count(), 100_000);
+
+    // The reduced Fig. 5 of docs/REPRODUCTION.md: the same ranges and settings, 25 × 25.
+    let fig5_25 = preset("fig5_k_r_25.toml");
+    for (get, full) in [
+        (
+            (|p| p.coupling) as fn(&flocksweep_model::Params) -> f64,
+            100,
+        ),
+        (|p| p.radius, 100),
+    ] {
+        let (a, b) = (distinct(&fig5_25, get), distinct(&fig5, get));
+        assert_eq!((a.len(), b.len()), (25, full));
+        assert_eq!((a[0], a[24]), (b[0], b[99]), "the same range");
+    }
+    assert_eq!(
+        (
+            fig5_25.realizations,
+            fig5_25.seed,
+            fig5_25.points[0].params.t_end
+        ),
+        (fig5.realizations, fig5.seed, 500.0)
+    );
+    assert_eq!(fig5_25.job_count(), 6_250);
 
     let fig6 = preset("fig6_v_r.toml");
     assert_eq!(distinct(&fig6, |p| p.coupling), [1.0]);
