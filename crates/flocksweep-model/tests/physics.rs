@@ -4,8 +4,8 @@
 use std::f64::consts::TAU;
 
 use flocksweep_model::{
-    Event, Kernel, ModelKind, Params, RunOptions, Scratch, Seeds, State, rng::STREAM_NOISE, run,
-    step,
+    Event, Kernel, ModelKind, Neighbours, Params, RunOptions, Scratch, Seeds, State,
+    rng::STREAM_NOISE, run, step,
 };
 
 fn params(n: usize, radius: f64) -> Params {
@@ -16,6 +16,25 @@ fn params(n: usize, radius: f64) -> Params {
         t_end: 10.0,
         ..Params::paper_defaults()
     }
+}
+
+/// `init` after `steps` steps of `step` without noise, and how many of them used the cell list.
+fn stepped(
+    init: &State,
+    p: &Params,
+    kernel: Kernel,
+    neighbours: Neighbours,
+    steps: usize,
+) -> (State, usize) {
+    let mut s = init.clone();
+    let mut scratch = Scratch::with_neighbours(s.len(), neighbours);
+    let mut noise = Seeds::common(0, 0).stream(STREAM_NOISE);
+    let mut cells = 0;
+    for _ in 0..steps {
+        step(p, kernel, &mut s, &mut scratch, &mut noise);
+        cells += scratch.used_cells() as usize;
+    }
+    (s, cells)
 }
 
 /// Explicit Euler written as plainly as possible: j ≠ i, sin per pair, no symmetry tricks.
@@ -80,12 +99,7 @@ fn fast_kernel_matches_the_plain_reference_after_1000_steps() {
             reference_step(&p, &mut rx, &mut ry, &mut rt);
         }
         for kernel in kernels() {
-            let mut s = init.clone();
-            let mut scratch = Scratch::new(50);
-            let mut noise = Seeds::common(0, 0).stream(STREAM_NOISE);
-            for _ in 0..1000 {
-                step(&p, kernel, &mut s, &mut scratch, &mut noise);
-            }
+            let (s, _) = stepped(&init, &p, kernel, Neighbours::AllPairs, 1000);
             let worst = worst_relative(&s, (&rx, &ry, &rt));
             assert!(
                 worst < 1e-12,
@@ -122,7 +136,7 @@ fn every_kernel_version_gives_the_same_bits() {
         noise: 0.05,
         ..params(37, 2.5)
     };
-    let finals = final_state_per_kernel(&p, flocksweep_model::Neighbours::AllPairs);
+    let finals = final_state_per_kernel(&p, Neighbours::AllPairs);
     for f in &finals[1..] {
         assert_eq!(f, &finals[0]);
     }
@@ -377,7 +391,6 @@ fn worst_relative(a: &State, b: (&[f64], &[f64], &[f64])) -> f64 {
 
 #[test]
 fn cell_list_matches_the_plain_reference_after_1000_steps() {
-    use flocksweep_model::Neighbours;
     let uniform = |n, r| State::random(&params(n, r), &Seeds::common(3, 1));
     // Uniform agents (r = 0.6 leaves some without neighbours), dense clusters with isolated
     // stragglers, and one cluster bigger than a cell.
@@ -396,13 +409,11 @@ fn cell_list_matches_the_plain_reference_after_1000_steps() {
             reference_step(&p, &mut rx, &mut ry, &mut rt);
         }
         for kernel in kernels() {
-            let mut s = init.clone();
-            let mut scratch = Scratch::with_neighbours(n, Neighbours::Cells);
-            let mut noise = Seeds::common(0, 0).stream(STREAM_NOISE);
-            for _ in 0..1000 {
-                step(&p, kernel, &mut s, &mut scratch, &mut noise);
-                assert!(scratch.used_cells(), "{name}: the cell list was not used");
-            }
+            let (s, cells) = stepped(&init, &p, kernel, Neighbours::Cells, 1000);
+            assert_eq!(
+                cells, 1000,
+                "{name}: the cell list was not used at every step"
+            );
             let worst = worst_relative(&s, (&rx, &ry, &rt));
             assert!(
                 worst < 1e-12,
@@ -414,7 +425,6 @@ fn cell_list_matches_the_plain_reference_after_1000_steps() {
 
 #[test]
 fn cell_list_equals_all_pairs_at_ten_thousand_agents() {
-    use flocksweep_model::Neighbours;
     // Density 1 per unit area (L = 100), r = 1.5: about 7 neighbours each, so the cell list
     // visits a few hundredths of the pairs.
     let p = Params {
@@ -425,13 +435,8 @@ fn cell_list_equals_all_pairs_at_ten_thousand_agents() {
     let kernel = Kernel::detect();
     let mut finals = vec![];
     for neighbours in [Neighbours::AllPairs, Neighbours::Cells, Neighbours::Auto] {
-        let mut s = init.clone();
-        let mut scratch = Scratch::with_neighbours(10_000, neighbours);
-        let mut noise = Seeds::common(0, 0).stream(STREAM_NOISE);
-        for _ in 0..5 {
-            step(&p, kernel, &mut s, &mut scratch, &mut noise);
-        }
-        assert_eq!(scratch.used_cells(), neighbours != Neighbours::AllPairs);
+        let (s, cells) = stepped(&init, &p, kernel, neighbours, 5);
+        assert_eq!(cells > 0, neighbours != Neighbours::AllPairs);
         finals.push(s);
     }
     let all = &finals[0];
@@ -451,7 +456,7 @@ fn every_kernel_gives_the_same_bits_through_the_cell_list() {
         noise: 0.05,
         ..params(200, 1.2)
     };
-    let finals = final_state_per_kernel(&p, flocksweep_model::Neighbours::Cells);
+    let finals = final_state_per_kernel(&p, Neighbours::Cells);
     for f in &finals[1..] {
         assert_eq!(f, &finals[0]);
     }
