@@ -132,14 +132,6 @@ impl CellList {
             .sum();
         self.blocks() + 4 * ranges + 5 * self.rows.len() as u64
     }
-
-    /// The agent at each sorted position, and its row ranges (positions), of the last build.
-    pub fn rows(&self) -> impl Iterator<Item = (usize, [u32; 4])> + '_ {
-        self.order
-            .iter()
-            .zip(&self.rows)
-            .map(|(&(_, agent), &row)| (agent as usize, row))
-    }
 }
 
 /// Whether [`crate::step::Neighbours::Auto`] should use the cell list for this state: builds it

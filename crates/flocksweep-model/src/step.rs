@@ -85,6 +85,15 @@ impl Kernel {
     }
 }
 
+impl std::str::FromStr for Kernel {
+    type Err = String;
+
+    /// [`Kernel::from_name`], with an error that names the value and the choices.
+    fn from_str(s: &str) -> Result<Kernel, String> {
+        Kernel::from_name(s).ok_or_else(|| format!("unknown kernel {s:?} (portable, avx2, avx512)"))
+    }
+}
+
 /// How the flocking step finds each agent's neighbours. Both give the same sums up to the
 /// order of summation (agreement to about 1e-15 per step); each is deterministic.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -120,6 +129,16 @@ impl Neighbours {
     }
 }
 
+impl std::str::FromStr for Neighbours {
+    type Err = String;
+
+    /// [`Neighbours::from_name`], with an error that names the value and the choices.
+    fn from_str(s: &str) -> Result<Neighbours, String> {
+        Neighbours::from_name(s)
+            .ok_or_else(|| format!("unknown neighbour search {s:?} (auto, all-pairs, cells)"))
+    }
+}
+
 /// A buffer of f64 whose first element sits on a 64-byte boundary, so that every block of
 /// [`LANES`] is one cache line and one aligned AVX-512 load (unaligned, every load and store
 /// of a block straddles two lines).
@@ -137,16 +156,6 @@ impl Aligned {
         let offset = data.as_ptr().align_offset(64);
         assert!(offset < LANES, "f64 buffers are 8-byte aligned");
         Aligned { data, offset, len }
-    }
-
-    /// Resizes to `len`; new elements are `value`.
-    pub fn resize(&mut self, len: usize, value: f64) {
-        if len != self.len {
-            let mut new = Aligned::new(len, value);
-            let keep = len.min(self.len);
-            new[..keep].copy_from_slice(&self[..keep]);
-            *self = new;
-        }
     }
 }
 
@@ -363,11 +372,8 @@ pub fn flocking_pairs(
     assert!(m % LANES == 0 && rows.len() <= m);
     assert!(y.len() == m && cos.len() == m && sin.len() == m);
     assert!(fx.len() == m && fy.len() == m && ft.len() == m && count.len() == m);
-    assert!(
-        rows.iter()
-            .all(|r| r[1] as usize <= m && r[3] as usize <= m),
-        "rows stay inside the buffers"
-    );
+    // A row naming j ≥ m panics in the kernel's (checked) slicing; no need for an O(N) pass
+    // over the rows at every step.
     match kernel {
         #[cfg(target_arch = "x86_64")]
         Kernel::Avx512 if Kernel::Avx512.is_supported() => {
@@ -489,22 +495,6 @@ fn fma(a: f64, b: f64, c: f64) -> f64 {
     a.mul_add(b, c)
 }
 
-/// 1/√d² without the divider: the bit-level estimate refined by four Newton steps
-/// y ← y + y·(1/2 − (d²/2)·y·y) (fused), each of which squares the relative error
-/// (3.5e-2 → 1.8e-3 → 4.6e-6 → 3.2e-11 → rounding). Only fused and plain `+ − ×` and integer
-/// bit operations, so the result is the same on every CPU and instruction set (unlike the
-/// hardware estimates `rsqrt14` or `rsqrtps`, whose bits differ between vendors). Within a
-/// few ulp of `1/d2.sqrt()` for normal positive `d2`; the caller discards the value for
-/// d² ≥ r².
-#[inline(always)]
-pub fn inv_sqrt(d2: f64) -> f64 {
-    let (mut y, h) = (rsqrt_seed(d2), 0.5 * d2);
-    for _ in 0..4 {
-        y = newton(y, h);
-    }
-    y
-}
-
 #[inline(always)]
 fn lanes(s: &[f64]) -> &[f64; LANES] {
     s.try_into().unwrap()
@@ -515,7 +505,12 @@ fn lanes_mut(s: &mut [f64]) -> &mut [f64; LANES] {
     s.try_into().unwrap()
 }
 
-/// The first guess of 1/√d² (bit-level, 3.5 % error), refined by [`newton`].
+/// The first guess of 1/√d² (bit-level, 3.5 % error), refined by four [`newton`] steps (two in
+/// pass 1, two in the sums), each of which squares the relative error (3.5e-2 → 1.8e-3 →
+/// 4.6e-6 → 3.2e-11 → rounding). Only fused and plain `+ − ×` and integer bit operations, so the
+/// result is the same on every CPU and instruction set (unlike the hardware estimates
+/// `rsqrt14` or `rsqrtps`, whose bits differ between vendors); within a few ulp of
+/// `1/d2.sqrt()` for normal positive `d2` (tested below). Values for d² ≥ r² are discarded.
 #[inline(always)]
 fn rsqrt_seed(d2: f64) -> f64 {
     f64::from_bits(RSQRT_MAGIC.wrapping_sub(d2.to_bits() >> 1))
@@ -997,4 +992,35 @@ fn aggregation_lanes(
         min_d2 = if m < min_d2 { m } else { min_d2 };
     }
     min_d2
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+    use rand_xoshiro::Xoshiro256PlusPlus;
+
+    /// What the pair loop computes for 1/|d|, in one place.
+    fn inv_sqrt(d2: f64) -> f64 {
+        let (mut y, h) = (rsqrt_seed(d2), 0.5 * d2);
+        for _ in 0..4 {
+            y = newton(y, h);
+        }
+        y
+    }
+
+    #[test]
+    fn four_newton_steps_from_the_bit_level_guess_give_1_over_sqrt_to_a_few_ulp() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+        let mut worst: f64 = 0.0;
+        for _ in 0..200_000 {
+            // d² over 24 decades, every mantissa and both exponent parities.
+            let d2 = 10f64.powf(24.0 * rng.random::<f64>() - 12.0);
+            let exact = 1.0 / d2.sqrt();
+            worst = worst.max((inv_sqrt(d2) - exact).abs() / exact);
+        }
+        assert!(worst < 4.0 * f64::EPSILON, "worst relative error {worst:e}");
+        assert_eq!(inv_sqrt(1.0), 1.0);
+        assert_eq!(inv_sqrt(4.0), 0.5);
+    }
 }

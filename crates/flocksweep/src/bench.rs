@@ -15,11 +15,10 @@ pub struct BenchArgs {
     #[arg(long, value_delimiter = ',', default_values_t = vec![100usize, 1000])]
     pub n: Vec<usize>,
     /// Kernels to measure (default: every one this CPU supports).
-    #[arg(long, value_delimiter = ',', value_parser = parse_kernel)]
+    #[arg(long, value_delimiter = ',')]
     pub kernels: Vec<Kernel>,
     /// Neighbour searches to measure.
-    #[arg(long, value_delimiter = ',', value_parser = parse_neighbours,
-          default_values = ["all-pairs", "cells", "auto"])]
+    #[arg(long, value_delimiter = ',', default_values = ["all-pairs", "cells", "auto"])]
     pub pairs: Vec<Neighbours>,
     /// Sensing radius r of the measured runs.
     #[arg(long, default_value_t = 2.0)]
@@ -35,15 +34,6 @@ pub struct BenchArgs {
     /// `scripts/bench_sweep.py` compares a real sweep against.
     #[arg(long, value_name = "SPEC")]
     pub bare: Option<std::path::PathBuf>,
-}
-
-fn parse_kernel(s: &str) -> Result<Kernel, String> {
-    Kernel::from_name(s).ok_or_else(|| format!("unknown kernel {s:?} (portable, avx2, avx512)"))
-}
-
-fn parse_neighbours(s: &str) -> Result<Neighbours, String> {
-    Neighbours::from_name(s)
-        .ok_or_else(|| format!("unknown neighbour search {s:?} (all-pairs, cells, auto)"))
 }
 
 /// CPU seconds used by this thread: unlike wall time, it does not count time the thread spent

@@ -99,17 +99,11 @@ pub struct RunArgs {
     /// order of summation.
     #[arg(
         long,
-        value_parser = parse_neighbours,
         default_value = "auto",
         env = "FLOCKSWEEP_NEIGHBOURS",
         help_heading = "Performance"
     )]
     pub neighbours: Neighbours,
-}
-
-fn parse_neighbours(s: &str) -> Result<Neighbours, String> {
-    Neighbours::from_name(s)
-        .ok_or_else(|| format!("unknown neighbour search {s:?} (auto, all-pairs, cells)"))
 }
 
 impl RunArgs {
