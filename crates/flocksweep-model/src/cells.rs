@@ -175,7 +175,7 @@ pub(crate) fn worthwhile(cells: &mut CellList, x: &[f64], y: &[f64], radius: f64
     take
 }
 
-/// After [`worthwhile`] built a cell list and rejected it, the steps until it tries again.
+/// After `worthwhile` built a cell list and rejected it, the steps until it tries again.
 pub const RETRY_AFTER: u32 = 16;
 
 /// The flocking pair sums of [`crate::step::flocking_pairs`] through the cell list built last

@@ -8,8 +8,8 @@
 //! into SIMD code; the lane count and the order of every sum are fixed by the source, never by
 //! the instruction set, so the portable, AVX2 and AVX-512 builds of the same loop give the same
 //! bits: IEEE `+ − ×` and fused multiply–add are correctly rounded everywhere, Rust never
-//! contracts `a·b + c` on its own, and every fused operation is written out ([`fma`]). The pair
-//! loop uses no `÷` or `√` (see [`rsqrt_seed`]).
+//! contracts `a·b + c` on its own, and every fused operation is written out (`fma`). The pair
+//! loop uses no `÷` or `√` (see `rsqrt_seed`).
 
 use rand_distr::{Distribution, StandardNormal};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -28,7 +28,7 @@ pub type NoiseStream = Xoshiro256PlusPlus;
 pub enum Kernel {
     /// Baseline x86-64 (SSE2) or any other target.
     Portable,
-    /// x86-64 with AVX2 and FMA enabled (FMA only where the source writes [`fma`]).
+    /// x86-64 with AVX2 and FMA enabled (FMA only where the source writes `fma`).
     Avx2,
     /// x86-64 with AVX-512F enabled.
     Avx512,
