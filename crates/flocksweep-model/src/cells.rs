@@ -6,7 +6,7 @@
 //! of cells a contiguous stretch. Each pair is visited once through the half shell of a cell:
 //! the rest of its own cell plus the cell to its right (contiguous when occupied), and the
 //! three cells above it (contiguous too). Both are ranges of later positions, which is exactly
-//! what the pair loop of [`crate::step`] takes, so the cell list runs the same compiled
+//! what the pair loop of [`crate::step`](mod@crate::step) takes, so the cell list runs the same compiled
 //! kernels as all-pairs on sorted copies of the buffers, then scatters the sums back.
 //!
 //! Results equal all-pairs up to the order of summation. Everything here is integer or

@@ -351,7 +351,7 @@ pub fn step(
     }
 }
 
-/// The flocking pair sums over `rows` (see [`flocking_lanes`]) with the chosen compiled
+/// The flocking pair sums over `rows` (see `flocking_lanes`) with the chosen compiled
 /// version: for every agent i, Σ_j d_ij (1/|d| − 1/|d|²), Σ_j sin(θ_j − θ_i) and |N_i| over
 /// its neighbours, written into `fx`, `fy`, `ft`, `count`. Returns the smallest squared
 /// neighbour distance (∞ if no pair is closer than r). All buffers are padded
