@@ -5,7 +5,7 @@
 //!
 //! - [`Params`], [`ModelKind`]: what is integrated (MODEL.md §1–2).
 //! - [`State`]: positions and headings as a structure of arrays.
-//! - [`step`]: one Euler–Maruyama step, the hot loop, with its [`Kernel`] versions.
+//! - [`step`](mod@step): one Euler–Maruyama step, the hot loop, with its [`Kernel`] versions.
 //! - [`graph`]: proximity graph, clusters (union–find), λ2 (nalgebra).
 //! - [`observables`]: θ_err, polarization, spread, disc radius, …
 //! - [`run`]: a whole run.
