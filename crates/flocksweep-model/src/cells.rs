@@ -212,10 +212,8 @@ pub(crate) fn flocking_pairs(
         csin,
         &c.rows,
         radius * radius,
-        fx,
-        fy,
-        ft,
-        count,
+        [&mut *fx, &mut *fy, &mut *ft, &mut *count],
+        &mut s.chunk,
     );
     for (p, &(_, a)) in c.order.iter().enumerate() {
         let a = a as usize;

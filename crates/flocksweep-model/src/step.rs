@@ -233,6 +233,7 @@ pub struct Scratch {
     /// Neighbour search of the flocking step.
     pub neighbours: Neighbours,
     pub(crate) bufs: Buffers,
+    pub(crate) chunk: PairBuffers,
     all_rows: Vec<[u32; 4]>,
     pub(crate) cells: crate::cells::CellList,
 }
@@ -254,6 +255,7 @@ impl Scratch {
         Scratch {
             neighbours,
             bufs: Buffers::new(m, GHOST),
+            chunk: PairBuffers::default(),
             all_rows: (0..n32).map(|i| [i + 1, n32, n32, n32]).collect(),
             cells: crate::cells::CellList::default(),
         }
@@ -309,7 +311,18 @@ pub fn step(
                 let [px, py, cos, sin, fx, fy, ft, count] = s.bufs.parts();
                 px[..n].copy_from_slice(x);
                 py[..n].copy_from_slice(y);
-                flocking_pairs(kernel, px, py, cos, sin, &s.all_rows, r2, fx, fy, ft, count)
+                let sums = [fx, fy, ft, count];
+                flocking_pairs(
+                    kernel,
+                    px,
+                    py,
+                    cos,
+                    sin,
+                    &s.all_rows,
+                    r2,
+                    sums,
+                    &mut s.chunk,
+                )
             };
             let dt = params.dt;
             let (v, k) = (params.speed, params.coupling);
@@ -355,7 +368,7 @@ pub fn step(
 /// version: for every agent i, Σ_j d_ij (1/|d| − 1/|d|²), Σ_j sin(θ_j − θ_i) and |N_i| over
 /// its neighbours, written into `fx`, `fy`, `ft`, `count`. Returns the smallest squared
 /// neighbour distance (∞ if no pair is closer than r). All buffers are padded
-/// ([`padded`]) beyond the largest index the rows name.
+/// ([`padded`]) beyond the largest index the rows name. `chunk` is the loop's scratch space.
 #[allow(clippy::too_many_arguments)]
 pub fn flocking_pairs(
     kernel: Kernel,
@@ -365,11 +378,10 @@ pub fn flocking_pairs(
     sin: &[f64],
     rows: &[[u32; 4]],
     r2: f64,
-    fx: &mut [f64],
-    fy: &mut [f64],
-    ft: &mut [f64],
-    count: &mut [f64],
+    [fx, fy, ft, count]: [&mut [f64]; 4],
+    chunk: &mut PairBuffers,
 ) -> f64 {
+    let chunk = &mut *chunk.0;
     let m = x.len();
     assert!(m % LANES == 0 && rows.len() <= m);
     assert!(y.len() == m && cos.len() == m && sin.len() == m);
@@ -380,14 +392,14 @@ pub fn flocking_pairs(
         #[cfg(target_arch = "x86_64")]
         Kernel::Avx512 if Kernel::Avx512.is_supported() => {
             // SAFETY: the CPU supports AVX-512F (checked just above).
-            unsafe { x86::flocking_avx512(x, y, cos, sin, rows, r2, fx, fy, ft, count) }
+            unsafe { x86::flocking_avx512(x, y, cos, sin, rows, r2, fx, fy, ft, count, chunk) }
         }
         #[cfg(target_arch = "x86_64")]
         Kernel::Avx2 if Kernel::Avx2.is_supported() => {
             // SAFETY: the CPU supports AVX2 and FMA (checked just above).
-            unsafe { x86::flocking_avx2(x, y, cos, sin, rows, r2, fx, fy, ft, count) }
+            unsafe { x86::flocking_avx2(x, y, cos, sin, rows, r2, fx, fy, ft, count, chunk) }
         }
-        _ => flocking_lanes(x, y, cos, sin, rows, r2, fx, fy, ft, count),
+        _ => flocking_lanes(x, y, cos, sin, rows, r2, fx, fy, ft, count, chunk),
     }
 }
 
@@ -438,8 +450,9 @@ mod x86 {
         fy: &mut [f64],
         ft: &mut [f64],
         count: &mut [f64],
+        chunk: &mut super::ChunkBuffers,
     ) -> f64 {
-        super::flocking_lanes(x, y, cos, sin, rows, r2, fx, fy, ft, count)
+        super::flocking_lanes(x, y, cos, sin, rows, r2, fx, fy, ft, count, chunk)
     }
 
     #[target_feature(enable = "avx512f")]
@@ -454,8 +467,9 @@ mod x86 {
         fy: &mut [f64],
         ft: &mut [f64],
         count: &mut [f64],
+        chunk: &mut super::ChunkBuffers,
     ) -> f64 {
-        super::flocking_lanes(x, y, cos, sin, rows, r2, fx, fy, ft, count)
+        super::flocking_lanes(x, y, cos, sin, rows, r2, fx, fy, ft, count, chunk)
     }
 
     #[target_feature(enable = "avx2,fma")]
@@ -567,7 +581,25 @@ fn interaction_block(
 /// longer than a chunk, so that they start at different offsets modulo 4 KiB (see
 /// [`Buffers`]).
 #[repr(C, align(64))]
+#[derive(Clone)]
 struct ChunkBuffers([[f64; CHUNK + 64]; 8]);
+
+/// The pass buffers of the pair loop (20 KiB), allocated once per run with the [`Scratch`]
+/// rather than cleared on the stack at every step (2 % of a step at N = 100).
+#[derive(Clone)]
+pub struct PairBuffers(Box<ChunkBuffers>);
+
+impl Default for PairBuffers {
+    fn default() -> PairBuffers {
+        PairBuffers(Box::new(ChunkBuffers([[0.0; CHUNK + 64]; 8])))
+    }
+}
+
+impl std::fmt::Debug for PairBuffers {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("PairBuffers")
+    }
+}
 
 /// Agents j per chunk: the pass results stay in L1.
 const CHUNK: usize = 32 * LANES;
@@ -861,13 +893,13 @@ fn flocking_lanes(
     fy: &mut [f64],
     ft: &mut [f64],
     count: &mut [f64],
+    chunk: &mut ChunkBuffers,
 ) -> f64 {
     fx.fill(0.0);
     fy.fill(0.0);
     ft.fill(0.0);
     count.fill(0.0);
     let mut mins = [f64::INFINITY; LANES];
-    let mut chunk = ChunkBuffers([[0.0; CHUNK + 64]; 8]);
     let half_r2 = 0.5 * r2;
     let mut i = 0;
     while i < rows.len() {
