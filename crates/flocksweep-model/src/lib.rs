@@ -29,6 +29,7 @@ mod run;
 pub mod spectral;
 pub mod state;
 pub mod step;
+pub mod tiles;
 pub mod trig;
 
 pub use params::{ModelKind, Params, ParamsError};

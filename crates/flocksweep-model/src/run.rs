@@ -150,7 +150,7 @@ pub struct Observables {
 /// Whether step s (of S, stride e) is a sample of the averaging window: s = S, S − e, S − 2e, …
 /// while s > 0.95·S (MODEL.md §3). Decided in integers: 20·s > 19·S.
 pub fn is_sample_step(s: u64, steps: u64, every: u64) -> bool {
-    s <= steps && 20 * s as u128 > 19 * steps as u128 && (steps - s) % every == 0
+    s <= steps && 20 * s as u128 > 19 * steps as u128 && (steps - s).is_multiple_of(every)
 }
 
 /// Runs one simulation. Its results depend only on (params, seeds, initial state): no clock,

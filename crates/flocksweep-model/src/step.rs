@@ -234,7 +234,7 @@ pub struct Scratch {
     pub neighbours: Neighbours,
     pub(crate) bufs: Buffers,
     pub(crate) chunk: PairBuffers,
-    all_rows: Vec<[u32; 4]>,
+    n: usize,
     pub(crate) cells: crate::cells::CellList,
 }
 
@@ -251,12 +251,13 @@ impl Scratch {
     /// Buffers for `n` agents with a chosen neighbour search.
     pub fn with_neighbours(n: usize, neighbours: Neighbours) -> Scratch {
         let m = padded(n);
-        let n32 = u32::try_from(n).expect("at most 2^32 − 1 agents");
+        assert!(u32::try_from(n).is_ok(), "at most 2^32 − 1 agents");
         Scratch {
             neighbours,
-            bufs: Buffers::new(m, GHOST),
+            // NaN ghosts: the all-pairs tiles need no masks (see [`crate::tiles`]).
+            bufs: Buffers::new(m, f64::NAN),
             chunk: PairBuffers::default(),
-            all_rows: (0..n32).map(|i| [i + 1, n32, n32, n32]).collect(),
+            n,
             cells: crate::cells::CellList::default(),
         }
     }
@@ -292,7 +293,7 @@ pub fn step(
     let n = state.len();
     let (x, y, theta) = state.columns_mut();
     let s = scratch;
-    assert!(s.all_rows.len() == n, "scratch made for {n} agents");
+    assert!(s.n == n, "scratch made for {} agents, not {n}", s.n);
     match params.model {
         ModelKind::Flocking => {
             {
@@ -311,18 +312,7 @@ pub fn step(
                 let [px, py, cos, sin, fx, fy, ft, count] = s.bufs.parts();
                 px[..n].copy_from_slice(x);
                 py[..n].copy_from_slice(y);
-                let sums = [fx, fy, ft, count];
-                flocking_pairs(
-                    kernel,
-                    px,
-                    py,
-                    cos,
-                    sin,
-                    &s.all_rows,
-                    r2,
-                    sums,
-                    &mut s.chunk,
-                )
+                crate::tiles::flocking_all_pairs(kernel, px, py, cos, sin, r2, fx, fy, ft, count)
             };
             let dt = params.dt;
             let (v, k) = (params.speed, params.coupling);
@@ -383,7 +373,7 @@ pub fn flocking_pairs(
 ) -> f64 {
     let chunk = &mut *chunk.0;
     let m = x.len();
-    assert!(m % LANES == 0 && rows.len() <= m);
+    assert!(m.is_multiple_of(LANES) && rows.len() <= m);
     assert!(y.len() == m && cos.len() == m && sin.len() == m);
     assert!(fx.len() == m && fy.len() == m && ft.len() == m && count.len() == m);
     // A row naming j ≥ m panics in the kernel's (checked) slicing; no need for an O(N) pass
@@ -501,13 +491,13 @@ mod x86 {
 
 /// The magic constant of the reciprocal-square-root estimate (Lomont's f64 constant): the
 /// bits of `d²` shifted right by one, subtracted from it, give 1/√d² to within 3.5 %.
-const RSQRT_MAGIC: u64 = 0x5fe6_eb50_c7b5_37a9;
+pub(crate) const RSQRT_MAGIC: u64 = 0x5fe6_eb50_c7b5_37a9;
 
 /// a·b + c with a single rounding (IEEE fused multiply–add). One instruction in the AVX2 and
 /// AVX-512 builds; a call to the correctly rounded libm `fma` in the portable build on x86-64
 /// CPUs without FMA (slow, but the same bits), one instruction on AArch64.
 #[inline(always)]
-fn fma(a: f64, b: f64, c: f64) -> f64 {
+pub(crate) fn fma(a: f64, b: f64, c: f64) -> f64 {
     a.mul_add(b, c)
 }
 
@@ -528,14 +518,14 @@ fn lanes_mut(s: &mut [f64]) -> &mut [f64; LANES] {
 /// `rsqrt14` or `rsqrtps`, whose bits differ between vendors); within a few ulp of
 /// `1/d2.sqrt()` for normal positive `d2` (tested below). Values for d² ≥ r² are discarded.
 #[inline(always)]
-fn rsqrt_seed(d2: f64) -> f64 {
+pub(crate) fn rsqrt_seed(d2: f64) -> f64 {
     f64::from_bits(RSQRT_MAGIC.wrapping_sub(d2.to_bits() >> 1))
 }
 
 /// One Newton step for y ≈ 1/√d², given h = d²/2: y + y·(1/2 − h·y·y), fused; squares the
 /// relative error.
 #[inline(always)]
-fn newton(y: f64, h: f64) -> f64 {
+pub(crate) fn newton(y: f64, h: f64) -> f64 {
     fma(y, fma(-(h * y), y, 0.5), y)
 }
 

@@ -74,7 +74,7 @@ pub fn animate(args: AnimateArgs) -> anyhow::Result<u8> {
         .frames
         .iter()
         .enumerate()
-        .filter(|(i, _)| *i as u64 % args.every == 0 || *i == last)
+        .filter(|(i, _)| (*i as u64).is_multiple_of(args.every) || *i == last)
         .map(|(_, f)| f)
         .collect();
     if frames.len() < 2 {

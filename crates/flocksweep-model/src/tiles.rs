@@ -1,0 +1,534 @@
+//! The all-pairs flocking sums in tiles of 8 × 8 agents: the hot loop at small and moderate N.
+//!
+//! The agents are split into blocks of [`LANES`] (the last one padded with NaN ghosts). For
+//! every pair of blocks I < J the tile pairs block J's lane l with agent 8I + (l + k) mod 8 of
+//! block I, for the eight rotations k = 0..8: 64 pairs in eight full registers, with no masked
+//! row ends, no per-row loop starts and no lane reductions. A diagonal tile (I, I) takes the
+//! rotations k = 1, 2, 3 and the first half of k = 4, which is each pair of the block once.
+//!
+//! Block J's side of its sums stays in registers through a tile; block I's side is kept per
+//! rotation (in the lanes it was computed in) and rotated back once, after all J. Each tile
+//! runs in two passes, as the row loop of [`crate::step`] does: d, d²/2 and two of the four
+//! Newton steps of 1/|d| for all eight rotations, then the last two Newton steps and the sums.
+//!
+//! Every sum has an order fixed by the source alone (agent a of block B receives: the tiles
+//! (I, B) of the blocks I < B in order of I, each rotation in order; then the diagonal tile;
+//! then its own block's rotations, each summed over J in order and the eight rotations added
+//! in order 0..8), so the portable, AVX2 and AVX-512 builds give the same bits.
+//!
+//! Ghost lanes hold NaN positions: every comparison with NaN is false, so a pair with a ghost
+//! is never near, never the smallest distance, and its terms are selected away (each term is
+//! computed first and selected after, so NaN never reaches a sum).
+
+use crate::step::{Kernel, LANES, fma, newton, rsqrt_seed};
+
+type Block = [f64; LANES];
+
+/// The per-block-I buffers of the tile loop, on cache lines (2 KiB each, the last one offset
+/// by 512 bytes so that it does not sit 4 KiB from the first, see [`crate::step::Buffers`]).
+#[repr(C, align(64))]
+struct Tile {
+    /// Block I rotated: `rot[q][k][l]` is quantity q (x, y, cos θ, sin θ) of agent
+    /// 8I + (l + k) mod 8.
+    rot: [[Block; LANES]; 4],
+    /// Block I's sums per rotation, in the lanes of `rot`: Σ coef·dx, Σ coef·dy, Σ sin, |N|.
+    acc: [[Block; LANES]; 4],
+    _gap: [f64; 32],
+    /// Pass 1 of the current tile per rotation: dx, dy, h = d²/2 and 1/|d| after two Newton
+    /// steps.
+    pass: [[Block; LANES]; 4],
+}
+
+/// `a` rotated by `k` lanes: lane l gets `a[(l + k) mod 8]`. With a constant `k` (every
+/// caller below) this is one shuffle.
+#[inline(always)]
+fn rotated(a: &Block, k: usize) -> Block {
+    std::array::from_fn(|l| a[(l + k) % LANES])
+}
+
+#[inline(always)]
+fn block(s: &[f64], b: usize) -> &Block {
+    s[b * LANES..(b + 1) * LANES].try_into().unwrap()
+}
+
+#[inline(always)]
+fn block_mut(s: &mut [f64], b: usize) -> &mut Block {
+    (&mut s[b * LANES..(b + 1) * LANES]).try_into().unwrap()
+}
+
+/// Runs `$body` with `$k` bound to each of the constants listed (so every rotation index is a
+/// compile-time constant and every rotation one shuffle, whatever LLVM decides to unroll).
+macro_rules! each {
+    ($k:ident in [$($v:literal),*] $body:block) => {
+        $({
+            const $k: usize = $v;
+            $body
+        })*
+    };
+}
+
+/// Pass 1 of rotation `k`: d = x_j − x_i (j in block J's lane, i rotated), h = d²/2 and 1/|d|
+/// after two Newton steps, into `pass[..][k]`.
+///
+/// `lanes` is [`LANES`], passed as a value the compiler cannot see (`black_box`): with a known
+/// trip count of 8, LLVM unrolls this loop and its SLP vectorizer splits the Newton chain into
+/// pieces of registers (2.5 times slower); as a loop of unknown length it is vectorized whole,
+/// eight lanes at a time, as the row loop's pass 1 is.
+#[inline(always)]
+fn pass1(t: &mut Tile, k: usize, lanes: usize, xj: &Block, yj: &Block) {
+    let (xr, yr) = (&t.rot[0][k][..lanes], &t.rot[1][k][..lanes]);
+    let [pdx, pdy, ph, pinv] = &mut t.pass;
+    let it = xj[..lanes]
+        .iter()
+        .zip(&yj[..lanes])
+        .zip(xr)
+        .zip(yr)
+        .zip(&mut pdx[k][..lanes])
+        .zip(&mut pdy[k][..lanes])
+        .zip(&mut ph[k][..lanes])
+        .zip(&mut pinv[k][..lanes]);
+    for (((((((xj, yj), xi), yi), pdx), pdy), ph), pinv) in it {
+        let dx = xj - xi;
+        let dy = yj - yi;
+        let d2 = fma(dx, dx, dy * dy);
+        let h = 0.5 * d2;
+        *pdx = dx;
+        *pdy = dy;
+        *ph = h;
+        *pinv = newton(newton(rsqrt_seed(d2), h), h);
+    }
+}
+
+/// Pass 2 of rotation `k`: the last two Newton steps, then, where near = h < r²/2, the terms
+/// (coef·dx, coef·dy, sin θ_j cos θ_i − cos θ_j sin θ_i, 1) with coef = 1/|d| − 1/|d|², added to
+/// block I's rotated sums and subtracted from block J's (`jf`); the smallest h lane-wise.
+#[inline(always)]
+fn pass2(
+    t: &mut Tile,
+    k: usize,
+    half_r2: f64,
+    (cj, sj): (&Block, &Block),
+    jf: &mut [Block; 4],
+    mins: &mut Block,
+) {
+    let [dx, dy, h, inv] = &t.pass;
+    let (ci, si) = (&t.rot[2][k], &t.rot[3][k]);
+    let [ax, ay, at, an] = &mut t.acc;
+    let [jx, jy, jt, jn] = jf;
+    for l in 0..LANES {
+        let hh = h[k][l];
+        mins[l] = if hh < mins[l] { hh } else { mins[l] };
+        let near = hh < half_r2;
+        let y = newton(newton(inv[k][l], hh), hh);
+        let coef = fma(-y, y, y);
+        let px = if near { coef * dx[k][l] } else { 0.0 };
+        let py = if near { coef * dy[k][l] } else { 0.0 };
+        let sn = fma(sj[l], ci[l], -(cj[l] * si[l]));
+        let pt = if near { sn } else { 0.0 };
+        let pn = if near { 1.0 } else { 0.0 };
+        ax[k][l] += px;
+        ay[k][l] += py;
+        at[k][l] += pt;
+        an[k][l] += pn;
+        jx[l] -= px;
+        jy[l] -= py;
+        jt[l] -= pt;
+        jn[l] += pn;
+    }
+}
+
+/// The flocking pair sums over all pairs of the `x.len()` agents (a multiple of
+/// [`LANES`]; ghosts beyond the real agents hold NaN positions): for every agent i,
+/// Σ_j d_ij (1/|d| − 1/|d|²), Σ_j sin(θ_j − θ_i) and |N_i| over its neighbours, written into
+/// `fx`, `fy`, `ft`, `count`. Returns the smallest squared neighbour distance (∞ if none).
+#[allow(clippy::too_many_arguments)]
+pub fn flocking_all_pairs(
+    kernel: Kernel,
+    x: &[f64],
+    y: &[f64],
+    cos: &[f64],
+    sin: &[f64],
+    r2: f64,
+    fx: &mut [f64],
+    fy: &mut [f64],
+    ft: &mut [f64],
+    count: &mut [f64],
+) -> f64 {
+    match kernel {
+        #[cfg(target_arch = "x86_64")]
+        Kernel::Avx512 if Kernel::Avx512.is_supported() => {
+            // SAFETY: the CPU supports AVX-512F (checked just above).
+            unsafe { x86::tiles_avx512(x, y, cos, sin, r2, fx, fy, ft, count) }
+        }
+        #[cfg(target_arch = "x86_64")]
+        Kernel::Avx2 if Kernel::Avx2.is_supported() => {
+            // SAFETY: the CPU supports AVX2 and FMA (checked just above).
+            unsafe { x86::tiles_avx2(x, y, cos, sin, r2, fx, fy, ft, count) }
+        }
+        _ => flocking_tiles(x, y, cos, sin, r2, fx, fy, ft, count),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    //! [`super::flocking_tiles`] compiled with wider instruction sets enabled.
+    #![allow(clippy::too_many_arguments)]
+
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) fn tiles_avx2(
+        x: &[f64],
+        y: &[f64],
+        cos: &[f64],
+        sin: &[f64],
+        r2: f64,
+        fx: &mut [f64],
+        fy: &mut [f64],
+        ft: &mut [f64],
+        count: &mut [f64],
+    ) -> f64 {
+        super::flocking_tiles(x, y, cos, sin, r2, fx, fy, ft, count)
+    }
+
+    #[target_feature(enable = "avx512f")]
+    pub(super) fn tiles_avx512(
+        x: &[f64],
+        y: &[f64],
+        cos: &[f64],
+        sin: &[f64],
+        r2: f64,
+        fx: &mut [f64],
+        fy: &mut [f64],
+        ft: &mut [f64],
+        count: &mut [f64],
+    ) -> f64 {
+        super::avx512::flocking_tiles(x, y, cos, sin, r2, fx, fy, ft, count)
+    }
+}
+
+/// [`flocking_tiles`] written out in AVX-512 intrinsics, operation for operation (the same
+/// sums in the same order, so the same bits). LLVM's vectorizers make poor code of the tile
+/// loop in its lane form (partial registers, general-purpose register spills); here each
+/// block of eight lanes is one register and each lane operation one instruction.
+#[cfg(target_arch = "x86_64")]
+mod avx512 {
+    #![allow(clippy::too_many_arguments)]
+    use super::{Block, LANES, block, block_mut};
+
+    /// The per-block-I buffers: block I twice over, so that rotation k of it is the eight
+    /// values from position k (an unaligned load instead of a shuffle and a copy per
+    /// rotation), and block I's sums per rotation, as in [`super::Tile`].
+    #[repr(C, align(64))]
+    struct Tile {
+        rot: [[f64; 2 * LANES]; 4],
+        acc: [[Block; LANES]; 4],
+    }
+
+    /// Rotation `k` of quantity `q` of block I.
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn rot(t: &Tile, q: usize, k: usize) -> __m512d {
+        let r: &Block = t.rot[q][k..k + LANES].try_into().unwrap();
+        ld(r)
+    }
+    use crate::step::RSQRT_MAGIC;
+    use std::arch::x86_64::*;
+
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn ld(p: &Block) -> __m512d {
+        // SAFETY: a Block is eight f64, the width of the load.
+        unsafe { _mm512_loadu_pd(p.as_ptr()) }
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn st(p: &mut Block, v: __m512d) {
+        // SAFETY: a Block is eight f64, the width of the store.
+        unsafe { _mm512_storeu_pd(p.as_mut_ptr(), v) }
+    }
+
+    /// [`crate::step::newton`]: y + y·(1/2 − h·y·y), fused.
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn newton(y: __m512d, h: __m512d) -> __m512d {
+        let hy = _mm512_mul_pd(h, y);
+        let u = _mm512_fnmadd_pd(hy, y, _mm512_set1_pd(0.5));
+        _mm512_fmadd_pd(y, u, y)
+    }
+
+    /// `rotated(b, k)` of every lane: lane l gets `b[(l + k) mod 8]`.
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn rotate(b: __m512d, k: usize) -> __m512d {
+        let iota = _mm512_set_epi64(7, 6, 5, 4, 3, 2, 1, 0);
+        let idx = _mm512_and_si512(
+            _mm512_add_epi64(iota, _mm512_set1_epi64(k as i64)),
+            _mm512_set1_epi64(LANES as i64 - 1),
+        );
+        _mm512_permutexvar_pd(idx, b)
+    }
+
+    /// [`super::pass1`] of rotation `k`, kept in registers: [dx, dy, h, 1/|d| after two
+    /// Newton steps].
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn pass1(t: &Tile, k: usize, xj: __m512d, yj: __m512d) -> [__m512d; 4] {
+        let dx = _mm512_sub_pd(xj, rot(t, 0, k));
+        let dy = _mm512_sub_pd(yj, rot(t, 1, k));
+        let d2 = _mm512_fmadd_pd(dx, dx, _mm512_mul_pd(dy, dy));
+        let h = _mm512_mul_pd(_mm512_set1_pd(0.5), d2);
+        let bits = _mm512_srli_epi64::<1>(_mm512_castpd_si512(d2));
+        let seed = _mm512_castsi512_pd(_mm512_sub_epi64(
+            _mm512_set1_epi64(RSQRT_MAGIC as i64),
+            bits,
+        ));
+        [dx, dy, h, newton(newton(seed, h), h)]
+    }
+
+    /// [`super::pass2`] of rotation `k`, given its [`pass1`].
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn pass2(
+        t: &mut Tile,
+        k: usize,
+        [dx, dy, h, inv]: [__m512d; 4],
+        half_r2: __m512d,
+        (cj, sj): (__m512d, __m512d),
+        jf: &mut [__m512d; 4],
+        mins: &mut __m512d,
+    ) {
+        *mins = _mm512_min_pd(h, *mins);
+        let near = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(h, half_r2);
+        let y = newton(newton(inv, h), h);
+        let coef = _mm512_fnmadd_pd(y, y, y);
+        let px = _mm512_maskz_mul_pd(near, coef, dx);
+        let py = _mm512_maskz_mul_pd(near, coef, dy);
+        let (ci, si) = (rot(t, 2, k), rot(t, 3, k));
+        let pt = _mm512_maskz_fmsub_pd(near, sj, ci, _mm512_mul_pd(cj, si));
+        let pn = _mm512_maskz_mov_pd(near, _mm512_set1_pd(1.0));
+        for (q, p) in [px, py, pt, pn].into_iter().enumerate() {
+            let a = _mm512_add_pd(ld(&t.acc[q][k]), p);
+            st(&mut t.acc[q][k], a);
+        }
+        jf[0] = _mm512_sub_pd(jf[0], px);
+        jf[1] = _mm512_sub_pd(jf[1], py);
+        jf[2] = _mm512_sub_pd(jf[2], pt);
+        jf[3] = _mm512_add_pd(jf[3], pn);
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn load_sums(sums: &[&mut [f64]; 4], b: usize) -> [__m512d; 4] {
+        std::array::from_fn(|q| ld(block(sums[q], b)))
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn store_sums(sums: &mut [&mut [f64]; 4], b: usize, v: [__m512d; 4]) {
+        for (s, v) in sums.iter_mut().zip(v) {
+            st(block_mut(s, b), v);
+        }
+    }
+
+    /// [`super::flocking_tiles`].
+    #[target_feature(enable = "avx512f")]
+    pub(super) fn flocking_tiles(
+        x: &[f64],
+        y: &[f64],
+        cos: &[f64],
+        sin: &[f64],
+        r2: f64,
+        fx: &mut [f64],
+        fy: &mut [f64],
+        ft: &mut [f64],
+        count: &mut [f64],
+    ) -> f64 {
+        let m = x.len();
+        assert!(m.is_multiple_of(LANES));
+        assert!(y.len() == m && cos.len() == m && sin.len() == m);
+        assert!(fx.len() == m && fy.len() == m && ft.len() == m && count.len() == m);
+        let nb = m / LANES;
+        let mut sums = [fx, fy, ft, count];
+        for s in sums.iter_mut() {
+            s.fill(0.0);
+        }
+        let half_r2 = _mm512_set1_pd(0.5 * r2);
+        let mut mins = _mm512_set1_pd(f64::INFINITY);
+        let mut t = Tile {
+            rot: [[0.0; 2 * LANES]; 4],
+            acc: [[[0.0; LANES]; LANES]; 4],
+        };
+        for bi in 0..nb {
+            for (q, src) in [x, y, cos, sin].into_iter().enumerate() {
+                let b = *block(src, bi);
+                t.rot[q][..LANES].copy_from_slice(&b);
+                t.rot[q][LANES..].copy_from_slice(&b);
+            }
+            let zero = _mm512_setzero_pd();
+            for acc in t.acc.iter_mut().flatten() {
+                st(acc, zero);
+            }
+
+            let (xj, yj) = (ld(block(x, bi)), ld(block(y, bi)));
+            let cs_j = (ld(block(cos, bi)), ld(block(sin, bi)));
+            let mut jf = load_sums(&sums, bi);
+            // Pass 1 of the next rotation beside pass 2 of this one, in registers.
+            let mut cur = pass1(&t, 1, xj, yj);
+            for k in 1..LANES / 2 {
+                let mut next = pass1(&t, k + 1, xj, yj);
+                if k + 1 == LANES / 2 {
+                    next[2] = _mm512_mask_mov_pd(next[2], 0xf0, _mm512_set1_pd(f64::INFINITY));
+                }
+                pass2(&mut t, k, cur, half_r2, cs_j, &mut jf, &mut mins);
+                cur = next;
+            }
+            pass2(&mut t, LANES / 2, cur, half_r2, cs_j, &mut jf, &mut mins);
+            store_sums(&mut sums, bi, jf);
+
+            for bj in bi + 1..nb {
+                let (xj, yj) = (ld(block(x, bj)), ld(block(y, bj)));
+                let cs_j = (ld(block(cos, bj)), ld(block(sin, bj)));
+                let mut jf = load_sums(&sums, bj);
+                let mut cur = pass1(&t, 0, xj, yj);
+                for k in 0..LANES - 1 {
+                    let next = pass1(&t, k + 1, xj, yj);
+                    pass2(&mut t, k, cur, half_r2, cs_j, &mut jf, &mut mins);
+                    cur = next;
+                }
+                pass2(&mut t, LANES - 1, cur, half_r2, cs_j, &mut jf, &mut mins);
+                store_sums(&mut sums, bj, jf);
+            }
+
+            for (q, dst) in sums.iter_mut().enumerate() {
+                let mut total = ld(&t.acc[q][0]);
+                for k in 1..LANES {
+                    total = _mm512_add_pd(total, rotate(ld(&t.acc[q][k]), LANES - k));
+                }
+                let own = _mm512_add_pd(ld(block(dst, bi)), total);
+                st(block_mut(dst, bi), own);
+            }
+        }
+        let mut lanes = [0.0; LANES];
+        st(&mut lanes, mins);
+        let min_h = lanes
+            .iter()
+            .fold(f64::INFINITY, |m, &v| if v < m { v } else { m });
+        let min_d2 = 2.0 * min_h;
+        if min_d2 < r2 { min_d2 } else { f64::INFINITY }
+    }
+}
+
+/// The tile loop itself, inlined into each compiled version.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn flocking_tiles(
+    x: &[f64],
+    y: &[f64],
+    cos: &[f64],
+    sin: &[f64],
+    r2: f64,
+    fx: &mut [f64],
+    fy: &mut [f64],
+    ft: &mut [f64],
+    count: &mut [f64],
+) -> f64 {
+    let m = x.len();
+    assert!(m.is_multiple_of(LANES));
+    assert!(y.len() == m && cos.len() == m && sin.len() == m);
+    assert!(fx.len() == m && fy.len() == m && ft.len() == m && count.len() == m);
+    let nb = m / LANES;
+    fx.fill(0.0);
+    fy.fill(0.0);
+    ft.fill(0.0);
+    count.fill(0.0);
+    let half_r2 = 0.5 * r2;
+    let mut mins = [f64::INFINITY; LANES];
+    let lanes = std::hint::black_box(LANES);
+    let mut t = Tile {
+        rot: [[[0.0; LANES]; LANES]; 4],
+        acc: [[[0.0; LANES]; LANES]; 4],
+        _gap: [0.0; 32],
+        pass: [[[0.0; LANES]; LANES]; 4],
+    };
+    for bi in 0..nb {
+        for (q, src) in [x, y, cos, sin].into_iter().enumerate() {
+            let b = block(src, bi);
+            each!(K in [0, 1, 2, 3, 4, 5, 6, 7] {
+                t.rot[q][K] = rotated(b, K);
+            });
+        }
+        t.acc = [[[0.0; LANES]; LANES]; 4];
+
+        // The diagonal tile: rotations 1, 2, 3 pair every lane with the lane k after it; the
+        // first four lanes of rotation 4 pair l with l + 4.
+        {
+            let (xj, yj) = (*block(x, bi), *block(y, bi));
+            let (cj, sj) = (*block(cos, bi), *block(sin, bi));
+            let mut jf = [
+                *block(fx, bi),
+                *block(fy, bi),
+                *block(ft, bi),
+                *block(count, bi),
+            ];
+            each!(K in [1, 2, 3, 4] {
+                pass1(&mut t, K, lanes, &xj, &yj);
+            });
+            for l in LANES / 2..LANES {
+                t.pass[2][4][l] = f64::INFINITY;
+            }
+            each!(K in [1, 2, 3, 4] {
+                pass2(&mut t, K, half_r2, (&cj, &sj), &mut jf, &mut mins);
+            });
+            *block_mut(fx, bi) = jf[0];
+            *block_mut(fy, bi) = jf[1];
+            *block_mut(ft, bi) = jf[2];
+            *block_mut(count, bi) = jf[3];
+        }
+
+        for bj in bi + 1..nb {
+            let (xj, yj) = (block(x, bj), block(y, bj));
+            let (cj, sj) = (block(cos, bj), block(sin, bj));
+            let mut jf = [
+                *block(fx, bj),
+                *block(fy, bj),
+                *block(ft, bj),
+                *block(count, bj),
+            ];
+            // Pass 1 one rotation ahead of pass 2, in one loop (which also keeps LLVM from
+            // vectorizing pass 1 across rotations, with gathers).
+            for k in 0..LANES {
+                pass1(&mut t, k, lanes, xj, yj);
+            }
+            for k in 0..LANES {
+                pass2(&mut t, k, half_r2, (cj, sj), &mut jf, &mut mins);
+            }
+            *block_mut(fx, bj) = jf[0];
+            *block_mut(fy, bj) = jf[1];
+            *block_mut(ft, bj) = jf[2];
+            *block_mut(count, bj) = jf[3];
+        }
+
+        // Block I's own sums, rotated back: acc[q][k][l] belongs to agent 8I + (l + k) mod 8.
+        for (q, dst) in [&mut *fx, &mut *fy, &mut *ft, &mut *count]
+            .into_iter()
+            .enumerate()
+        {
+            let mut total = t.acc[q][0];
+            each!(K in [1, 2, 3, 4, 5, 6, 7] {
+                let back = rotated(&t.acc[q][K], LANES - K);
+                for l in 0..LANES {
+                    total[l] += back[l];
+                }
+            });
+            let own = block_mut(dst, bi);
+            for l in 0..LANES {
+                own[l] += total[l];
+            }
+        }
+    }
+    let min_h = mins
+        .iter()
+        .fold(f64::INFINITY, |m, &v| if v < m { v } else { m });
+    let min_d2 = 2.0 * min_h;
+    if min_d2 < r2 { min_d2 } else { f64::INFINITY }
+}
