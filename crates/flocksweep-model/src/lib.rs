@@ -25,6 +25,7 @@ pub mod graph;
 pub mod observables;
 pub mod params;
 pub mod rng;
+pub mod rsqrt14;
 mod run;
 pub mod spectral;
 pub mod state;

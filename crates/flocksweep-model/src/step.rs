@@ -23,7 +23,9 @@ pub const LANES: usize = 8;
 /// The generator of the noise stream.
 pub type NoiseStream = Xoshiro256PlusPlus;
 
-/// Which compiled version of the pair loop runs. All give identical results.
+/// Which compiled version of the pair loop runs. The portable and AVX2 builds give identical
+/// results; the AVX-512 build's all-pairs loop seeds 1/|d| with `vrsqrt14pd` and agrees with
+/// them to rounding (identical bits among AVX-512 CPUs; see [`crate::tiles`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Kernel {
     /// Baseline x86-64 (SSE2) or any other target.
@@ -39,7 +41,7 @@ impl Kernel {
     pub fn detect() -> Kernel {
         #[cfg(target_arch = "x86_64")]
         {
-            if std::arch::is_x86_feature_detected!("avx512f") {
+            if Kernel::Avx512.is_supported() {
                 return Kernel::Avx512;
             }
             if std::arch::is_x86_feature_detected!("avx2")
@@ -60,8 +62,10 @@ impl Kernel {
                 std::arch::is_x86_feature_detected!("avx2")
                     && std::arch::is_x86_feature_detected!("fma")
             }
+            // AVX-512F, and the estimate `vrsqrt14pd` exactly as Intel specifies it (checked
+            // once against [`crate::rsqrt14::rsqrt14`]): the AVX-512 results depend on it.
             #[cfg(target_arch = "x86_64")]
-            Kernel::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
+            Kernel::Avx512 => crate::rsqrt14::hardware_matches(),
             #[cfg(not(target_arch = "x86_64"))]
             _ => false,
         }

@@ -7,19 +7,32 @@
 //! rotations k = 1, 2, 3 and the first half of k = 4, which is each pair of the block once.
 //!
 //! Block J's side of its sums stays in registers through a tile; block I's side is kept per
-//! rotation (in the lanes it was computed in) and rotated back once, after all J. Each tile
-//! runs in two passes, as the row loop of [`crate::step`] does: d, d²/2 and two of the four
-//! Newton steps of 1/|d| for all eight rotations, then the last two Newton steps and the sums.
+//! rotation (in the lanes it was computed in) and rotated back once, after all J. Each
+//! rotation runs in two passes, as the row loop of [`crate::step`](mod@crate::step) does: d,
+//! d²/2 and the first part of 1/|d|, then the rest of 1/|d| and the sums.
 //!
-//! Every sum has an order fixed by the source alone (agent a of block B receives: the tiles
-//! (I, B) of the blocks I < B in order of I, each rotation in order; then the diagonal tile;
-//! then its own block's rotations, each summed over J in order and the eight rotations added
-//! in order 0..8), so the portable, AVX2 and AVX-512 builds give the same bits.
+//! 1/|d| comes in two arithmetics (two "families" of bits):
+//! - the **AVX-512 build** starts from the hardware estimate `vrsqrt14pd` (relative error
+//!   below 2⁻¹⁴, specified bit for bit by Intel, emulated in [`crate::rsqrt14`]) and refines
+//!   it with two Newton steps: 28 operations per block of 8 pairs instead of 35;
+//! - the **portable and AVX2 builds** start from the bit-level guess of
+//!   [`crate::step`](mod@crate::step) and take four Newton steps (emulating the estimate
+//!   costs the AVX2 build more than the two steps it saves: it has no fast table lookup).
+//!
+//! Both are within a few ulp of 1/|d|. Every sum has an order fixed by the source alone
+//! (agent a of block B receives: the tiles (I, B) of the blocks I < B in order of I, each
+//! rotation in order; then the diagonal tile; then its own block's rotations, each summed over
+//! J in order and the eight rotations added in order 0..8), so builds of one family give the
+//! same bits: the portable and AVX2 builds always, the AVX-512 build and its emulation (the
+//! `R14` lane code, tested against each other bit for bit). The AVX-512 build is written in
+//! intrinsics, operation for operation as that lane code: LLVM's vectorizers make poor code
+//! of the tile loop in its lane form.
 //!
 //! Ghost lanes hold NaN positions: every comparison with NaN is false, so a pair with a ghost
 //! is never near, never the smallest distance, and its terms are selected away (each term is
 //! computed first and selected after, so NaN never reaches a sum).
 
+use crate::rsqrt14::rsqrt14_lane;
 use crate::step::{Kernel, LANES, fma, newton, rsqrt_seed};
 
 type Block = [f64; LANES];
@@ -68,14 +81,16 @@ macro_rules! each {
 }
 
 /// Pass 1 of rotation `k`: d = x_j − x_i (j in block J's lane, i rotated), h = d²/2 and 1/|d|
-/// after two Newton steps, into `pass[..][k]`.
+/// partly refined, into `pass[..][k]`: with `R14`, the estimate [`crate::rsqrt14::rsqrt14`]
+/// and the first of two Newton steps (the AVX-512 family); without, the bit-level guess of
+/// [`crate::step`](mod@crate::step) and the first two of four.
 ///
 /// `lanes` is [`LANES`], passed as a value the compiler cannot see (`black_box`): with a known
 /// trip count of 8, LLVM unrolls this loop and its SLP vectorizer splits the Newton chain into
 /// pieces of registers (2.5 times slower); as a loop of unknown length it is vectorized whole,
 /// eight lanes at a time, as the row loop's pass 1 is.
 #[inline(always)]
-fn pass1(t: &mut Tile, k: usize, lanes: usize, xj: &Block, yj: &Block) {
+fn pass1<const R14: bool>(t: &mut Tile, k: usize, lanes: usize, xj: &Block, yj: &Block) {
     let (xr, yr) = (&t.rot[0][k][..lanes], &t.rot[1][k][..lanes]);
     let [pdx, pdy, ph, pinv] = &mut t.pass;
     let it = xj[..lanes]
@@ -95,7 +110,11 @@ fn pass1(t: &mut Tile, k: usize, lanes: usize, xj: &Block, yj: &Block) {
         *pdx = dx;
         *pdy = dy;
         *ph = h;
-        *pinv = newton(newton(rsqrt_seed(d2), h), h);
+        *pinv = if R14 {
+            newton(rsqrt14_lane(d2), h)
+        } else {
+            newton(newton(rsqrt_seed(d2), h), h)
+        };
     }
 }
 
@@ -103,7 +122,7 @@ fn pass1(t: &mut Tile, k: usize, lanes: usize, xj: &Block, yj: &Block) {
 /// (coef·dx, coef·dy, sin θ_j cos θ_i − cos θ_j sin θ_i, 1) with coef = 1/|d| − 1/|d|², added to
 /// block I's rotated sums and subtracted from block J's (`jf`); the smallest h lane-wise.
 #[inline(always)]
-fn pass2(
+fn pass2<const R14: bool>(
     t: &mut Tile,
     k: usize,
     half_r2: f64,
@@ -119,7 +138,11 @@ fn pass2(
         let hh = h[k][l];
         mins[l] = if hh < mins[l] { hh } else { mins[l] };
         let near = hh < half_r2;
-        let y = newton(newton(inv[k][l], hh), hh);
+        let y = if R14 {
+            newton(inv[k][l], hh)
+        } else {
+            newton(newton(inv[k][l], hh), hh)
+        };
         let coef = fma(-y, y, y);
         let px = if near { coef * dx[k][l] } else { 0.0 };
         let py = if near { coef * dy[k][l] } else { 0.0 };
@@ -165,7 +188,10 @@ pub fn flocking_all_pairs(
             // SAFETY: the CPU supports AVX2 and FMA (checked just above).
             unsafe { x86::tiles_avx2(x, y, cos, sin, r2, fx, fy, ft, count) }
         }
-        _ => flocking_tiles(x, y, cos, sin, r2, fx, fy, ft, count),
+        // The AVX-512 family's arithmetic where the instruction is missing (or differs from
+        // Intel's): the same bits, slowly.
+        Kernel::Avx512 => flocking_tiles::<true>(x, y, cos, sin, r2, fx, fy, ft, count),
+        _ => flocking_tiles::<false>(x, y, cos, sin, r2, fx, fy, ft, count),
     }
 }
 
@@ -186,7 +212,7 @@ mod x86 {
         ft: &mut [f64],
         count: &mut [f64],
     ) -> f64 {
-        super::flocking_tiles(x, y, cos, sin, r2, fx, fy, ft, count)
+        super::flocking_tiles::<false>(x, y, cos, sin, r2, fx, fy, ft, count)
     }
 
     #[target_feature(enable = "avx512f")]
@@ -205,10 +231,11 @@ mod x86 {
     }
 }
 
-/// [`flocking_tiles`] written out in AVX-512 intrinsics, operation for operation (the same
-/// sums in the same order, so the same bits). LLVM's vectorizers make poor code of the tile
-/// loop in its lane form (partial registers, general-purpose register spills); here each
-/// block of eight lanes is one register and each lane operation one instruction.
+/// [`flocking_tiles`]`::<true>` written out in AVX-512 intrinsics, operation for operation
+/// (the same sums in the same order, so the same bits). LLVM's vectorizers make poor code of
+/// the tile loop in its lane form (partial registers, general-purpose register spills); here
+/// each block of eight lanes is one register and each lane operation one instruction, and
+/// pass 1 of the next rotation runs beside pass 2 of this one, in registers.
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
     #![allow(clippy::too_many_arguments)]
@@ -230,7 +257,6 @@ mod avx512 {
         let r: &Block = t.rot[q][k..k + LANES].try_into().unwrap();
         ld(r)
     }
-    use crate::step::RSQRT_MAGIC;
     use std::arch::x86_64::*;
 
     #[inline]
@@ -268,8 +294,8 @@ mod avx512 {
         _mm512_permutexvar_pd(idx, b)
     }
 
-    /// [`super::pass1`] of rotation `k`, kept in registers: [dx, dy, h, 1/|d| after two
-    /// Newton steps].
+    /// [`super::pass1`] of rotation `k`, kept in registers: [dx, dy, h, 1/|d| after the
+    /// estimate `vrsqrt14pd` and one Newton step].
     #[inline]
     #[target_feature(enable = "avx512f")]
     fn pass1(t: &Tile, k: usize, xj: __m512d, yj: __m512d) -> [__m512d; 4] {
@@ -277,15 +303,11 @@ mod avx512 {
         let dy = _mm512_sub_pd(yj, rot(t, 1, k));
         let d2 = _mm512_fmadd_pd(dx, dx, _mm512_mul_pd(dy, dy));
         let h = _mm512_mul_pd(_mm512_set1_pd(0.5), d2);
-        let bits = _mm512_srli_epi64::<1>(_mm512_castpd_si512(d2));
-        let seed = _mm512_castsi512_pd(_mm512_sub_epi64(
-            _mm512_set1_epi64(RSQRT_MAGIC as i64),
-            bits,
-        ));
-        [dx, dy, h, newton(newton(seed, h), h)]
+        [dx, dy, h, newton(_mm512_rsqrt14_pd(d2), h)]
     }
 
-    /// [`super::pass2`] of rotation `k`, given its [`pass1`].
+    /// [`super::pass2`] of rotation `k`, given its [`pass1`]: the second Newton step and the
+    /// sums.
     #[inline]
     #[target_feature(enable = "avx512f")]
     fn pass2(
@@ -299,7 +321,7 @@ mod avx512 {
     ) {
         *mins = _mm512_min_pd(h, *mins);
         let near = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(h, half_r2);
-        let y = newton(newton(inv, h), h);
+        let y = newton(inv, h);
         let coef = _mm512_fnmadd_pd(y, y, y);
         let px = _mm512_maskz_mul_pd(near, coef, dx);
         let py = _mm512_maskz_mul_pd(near, coef, dy);
@@ -389,6 +411,7 @@ mod avx512 {
                 let (xj, yj) = (ld(block(x, bj)), ld(block(y, bj)));
                 let cs_j = (ld(block(cos, bj)), ld(block(sin, bj)));
                 let mut jf = load_sums(&sums, bj);
+                // Pass 1 of the next rotation beside pass 2 of this one, in registers.
                 let mut cur = pass1(&t, 0, xj, yj);
                 for k in 0..LANES - 1 {
                     let next = pass1(&t, k + 1, xj, yj);
@@ -418,10 +441,12 @@ mod avx512 {
     }
 }
 
-/// The tile loop itself, inlined into each compiled version.
+/// The tile loop itself, inlined into each compiled version. `R14`: 1/|d| from the estimate
+/// `vrsqrt14pd` (emulated) and two Newton steps, the arithmetic of the AVX-512 build; else the
+/// bit-level guess and four Newton steps, that of the portable and AVX2 builds.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn flocking_tiles(
+fn flocking_tiles<const R14: bool>(
     x: &[f64],
     y: &[f64],
     cos: &[f64],
@@ -471,13 +496,13 @@ fn flocking_tiles(
                 *block(count, bi),
             ];
             each!(K in [1, 2, 3, 4] {
-                pass1(&mut t, K, lanes, &xj, &yj);
+                pass1::<R14>(&mut t, K, lanes, &xj, &yj);
             });
             for l in LANES / 2..LANES {
                 t.pass[2][4][l] = f64::INFINITY;
             }
             each!(K in [1, 2, 3, 4] {
-                pass2(&mut t, K, half_r2, (&cj, &sj), &mut jf, &mut mins);
+                pass2::<R14>(&mut t, K, half_r2, (&cj, &sj), &mut jf, &mut mins);
             });
             *block_mut(fx, bi) = jf[0];
             *block_mut(fy, bi) = jf[1];
@@ -497,10 +522,10 @@ fn flocking_tiles(
             // Pass 1 one rotation ahead of pass 2, in one loop (which also keeps LLVM from
             // vectorizing pass 1 across rotations, with gathers).
             for k in 0..LANES {
-                pass1(&mut t, k, lanes, xj, yj);
+                pass1::<R14>(&mut t, k, lanes, xj, yj);
             }
             for k in 0..LANES {
-                pass2(&mut t, k, half_r2, (cj, sj), &mut jf, &mut mins);
+                pass2::<R14>(&mut t, k, half_r2, (cj, sj), &mut jf, &mut mins);
             }
             *block_mut(fx, bj) = jf[0];
             *block_mut(fy, bj) = jf[1];
@@ -531,4 +556,130 @@ fn flocking_tiles(
         .fold(f64::INFINITY, |m, &v| if v < m { v } else { m });
     let min_d2 = 2.0 * min_h;
     if min_d2 < r2 { min_d2 } else { f64::INFINITY }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+    use rand_xoshiro::Xoshiro256PlusPlus;
+
+    /// Padded positions and headings of `n` agents in a square of side `side` (NaN ghosts),
+    /// with a few agents placed on top of each other's neighbourhoods.
+    fn agents(n: usize, side: f64, seed: u64) -> [Vec<f64>; 4] {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+        let m = n.div_ceil(LANES) * LANES;
+        let mut a = [
+            vec![f64::NAN; m],
+            vec![f64::NAN; m],
+            vec![0.0; m],
+            vec![0.0; m],
+        ];
+        for i in 0..n {
+            a[0][i] = side * rng.random::<f64>();
+            a[1][i] = side * rng.random::<f64>();
+            let theta: f64 = 6.0 * rng.random::<f64>();
+            a[2][i] = theta.cos();
+            a[3][i] = theta.sin();
+        }
+        a
+    }
+
+    fn sums(kernel: Kernel, r14: Option<bool>, a: &[Vec<f64>; 4], r2: f64) -> (f64, Vec<u64>) {
+        let m = a[0].len();
+        let mut s = [vec![0.0; m], vec![0.0; m], vec![0.0; m], vec![0.0; m]];
+        let [fx, fy, ft, count] = &mut s;
+        let (x, y, c, sn) = (&a[0][..], &a[1][..], &a[2][..], &a[3][..]);
+        let min = match r14 {
+            None => flocking_all_pairs(kernel, x, y, c, sn, r2, fx, fy, ft, count),
+            Some(true) => flocking_tiles::<true>(x, y, c, sn, r2, fx, fy, ft, count),
+            Some(false) => flocking_tiles::<false>(x, y, c, sn, r2, fx, fy, ft, count),
+        };
+        (min, s.iter().flatten().map(|v| v.to_bits()).collect())
+    }
+
+    /// The plain double loop over i < j: the sums the tiles must reproduce.
+    fn reference(a: &[Vec<f64>; 4], n: usize, r2: f64) -> (f64, [Vec<f64>; 4]) {
+        let mut s = [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]];
+        let mut min = f64::INFINITY;
+        for i in 0..n {
+            for j in i + 1..n {
+                let (dx, dy) = (a[0][j] - a[0][i], a[1][j] - a[1][i]);
+                let d2 = dx * dx + dy * dy;
+                if d2 < r2 {
+                    min = min.min(d2);
+                    let d = d2.sqrt();
+                    let coef = 1.0 / d - 1.0 / d2;
+                    let sn = a[3][j] * a[2][i] - a[2][j] * a[3][i];
+                    for (q, v) in [coef * dx, coef * dy, sn, 1.0].into_iter().enumerate() {
+                        s[q][i] += v;
+                        s[q][j] -= if q == 3 { -v } else { v };
+                    }
+                }
+            }
+        }
+        (min, s)
+    }
+
+    #[test]
+    fn tiles_match_the_plain_double_loop() {
+        for (n, side, r) in [
+            (1, 1.0, 2.0),
+            (5, 1.0, 0.7),
+            (8, 3.0, 1.0),
+            (9, 3.0, 1.5),
+            (37, 5.0, 2.0),
+            (64, 8.0, 1.0),
+            (100, 10.0, 2.0),
+        ] {
+            let a = agents(n, side, n as u64);
+            let (rmin, rs) = reference(&a, n, r * r);
+            for (r14, kernel) in [
+                (Some(false), Kernel::Portable),
+                (Some(true), Kernel::Portable),
+                (None, Kernel::detect()),
+            ] {
+                let (min, bits) = sums(kernel, r14, &a, r * r);
+                let m = a[0].len();
+                assert_eq!(min == f64::INFINITY, rmin == f64::INFINITY);
+                assert!(
+                    min == rmin || (min - rmin).abs() <= 1e-14 * rmin,
+                    "n = {n}: {min} vs {rmin}"
+                );
+                for q in 0..4 {
+                    for i in 0..n {
+                        let v = f64::from_bits(bits[q * m + i]);
+                        let w = rs[q][i];
+                        assert!(
+                            (v - w).abs() <= 1e-12 * w.abs().max(1.0),
+                            "n = {n}, q = {q}, i = {i}: {v} vs {w}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn avx512_tiles_give_the_bits_of_their_emulation() {
+        if !Kernel::Avx512.is_supported() {
+            eprintln!("no AVX-512 (with Intel's vrsqrt14pd) on this CPU");
+            return;
+        }
+        for (n, side, r) in [
+            (1, 1.0, 2.0),
+            (7, 1.0, 0.7),
+            (8, 3.0, 1.0),
+            (9, 3.0, 1.5),
+            (37, 5.0, 2.0),
+            (100, 10.0, 2.0),
+            (250, 10.0, 0.5),
+        ] {
+            let a = agents(n, side, 7 * n as u64);
+            let hardware = sums(Kernel::Avx512, None, &a, r * r);
+            let emulated = sums(Kernel::Portable, Some(true), &a, r * r);
+            assert_eq!(hardware.0.to_bits(), emulated.0.to_bits(), "n = {n}");
+            assert!(hardware.1 == emulated.1, "n = {n}: sums differ");
+        }
+    }
 }

@@ -131,14 +131,25 @@ fn final_state_per_kernel(p: &Params, neighbours: flocksweep_model::Neighbours) 
 }
 
 #[test]
-fn every_kernel_version_gives_the_same_bits() {
+fn kernel_versions_of_one_family_give_the_same_bits() {
+    // All-pairs: the portable and AVX2 builds share their arithmetic (bit-level guess of 1/|d|
+    // and four Newton steps), so give the same bits; the AVX-512 build starts from
+    // `vrsqrt14pd` and agrees with them to rounding (the reference test above), and with its
+    // own emulation bit for bit (`tiles::tests`).
     let p = Params {
         noise: 0.05,
         ..params(37, 2.5)
     };
+    let kernels = kernels();
     let finals = final_state_per_kernel(&p, Neighbours::AllPairs);
-    for f in &finals[1..] {
-        assert_eq!(f, &finals[0]);
+    let portable = &finals[0];
+    for (kernel, f) in kernels.iter().zip(&finals) {
+        if *kernel != Kernel::Avx512 {
+            assert_eq!(f, portable, "{kernel:?}");
+        } else {
+            let worst = worst_relative(f, (portable.x(), portable.y(), portable.theta()));
+            assert!(worst > 0.0 && worst < 1e-9, "{kernel:?}: {worst:e}");
+        }
     }
 }
 
