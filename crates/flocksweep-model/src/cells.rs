@@ -22,14 +22,15 @@ pub const CELL_SLACK: f64 = 1e-9;
 pub const MAX_CELL_COORD: f64 = 1e6;
 
 /// Below this N, [`crate::step::Neighbours::Auto`] never tries the cell list: building it
-/// costs more than the pairs it saves.
-pub const AUTO_MIN_AGENTS: usize = 64;
+/// costs more than the pairs it saves (measured with the all-pairs tiles, AVX-512: at N = 150
+/// all-pairs is faster at every r from 0.5 to 2, at N = 300 the cell list by 16 % at r = 0.5).
+pub const AUTO_MIN_AGENTS: usize = 256;
 
 /// Sorted copies and the row ranges of the last build; reused from step to step.
 #[derive(Debug, Clone, Default)]
 pub struct CellList {
     pub(crate) in_use: bool,
-    /// Steps for which [`worthwhile`] answers no without building, after a build it rejected.
+    /// Steps for which [`worthwhile`] answers no without looking, after it last said no.
     skip: u32,
     order: Vec<(u64, u32)>,
     cells: Vec<(u64, u32, u32)>,
@@ -51,15 +52,14 @@ fn blocks(lo: u32, hi: u32) -> u64 {
     }
 }
 
-/// Blocks of [`LANES`] the all-pairs loop visits for `n` agents.
-pub fn all_pairs_blocks(n: usize) -> u64 {
-    (0..n as u32).map(|i| blocks(i + 1, n as u32)).sum()
-}
-
-/// Estimated cost of an all-pairs step, in units of one block of pairs: the blocks plus
-/// about three blocks' worth per row (measured).
+/// Estimated cost of an all-pairs step (the tiles of [`crate::tiles`]), in the units of
+/// [`CellList::cost`] (blocks of the row loop): a tile rotation costs about 0.85 of a row
+/// block, and each block of agents about eight more (fitted to `flocksweep bench --pairs
+/// all-pairs,cells` at N = 100, 300 and 1000, r = 0.5, 1, 2, AVX-512). O(1).
 pub fn all_pairs_cost(n: usize) -> u64 {
-    all_pairs_blocks(n) + 3 * n as u64
+    let nb = n.div_ceil(LANES) as u64;
+    let rotations = 8 * nb * nb.saturating_sub(1) / 2 + 4 * nb;
+    rotations * 17 / 20 + 8 * nb
 }
 
 impl CellList {
@@ -137,11 +137,15 @@ impl CellList {
 /// Whether [`crate::step::Neighbours::Auto`] should use the cell list for this state: builds it
 /// (kept for [`flocking_pairs`]) unless N is small or an estimate from the bounding box says
 /// it cannot pay, and takes it when its [`CellList::cost`] is below [`all_pairs_cost`].
-/// Decided from the run's states alone (and after a rejected build, not again for
-/// [`RETRY_AFTER`] steps), so a run makes the same choices everywhere.
+/// Decided from the run's states alone (and after a no, not again for [`RETRY_AFTER`]
+/// steps), so a run makes the same choices everywhere.
 pub(crate) fn worthwhile(cells: &mut CellList, x: &[f64], y: &[f64], radius: f64) -> bool {
     let n = x.len();
     if n < AUTO_MIN_AGENTS {
+        return false;
+    }
+    if cells.skip > 0 {
+        cells.skip -= 1;
         return false;
     }
     let (mut x0, mut x1, mut y0, mut y1) = (x[0], x[0], y[0], y[0]);
@@ -160,22 +164,22 @@ pub(crate) fn worthwhile(cells: &mut CellList, x: &[f64], y: &[f64], radius: f64
     let rho = n as f64 * radius * radius / area;
     let range = |mu: f64| (1.0 - (-mu).exp()) * (5.0 + mu / 8.0);
     let estimate = n as f64 * (5.0 + range(2.0 * rho) + range(3.0 * rho));
-    if estimate.is_nan() || estimate >= all_pairs_cost(n) as f64 {
+    // States change slowly: after a no (from the estimate or from a build it did not pay
+    // for), ask again in 16 steps.
+    if estimate.is_nan() || 1.25 * estimate >= all_pairs_cost(n) as f64 {
+        cells.skip = RETRY_AFTER - 1;
         return false;
     }
-    if cells.skip > 0 {
-        cells.skip -= 1;
-        return false;
-    }
-    let take = cells.build(x, y, radius) && cells.cost() < all_pairs_cost(n);
+    // The cell list's short rows cost about a quarter more than its count says next to the
+    // tiles (measured at N = 150 and 300, r = 0.5 to 2): it must promise a quarter less.
+    let take = cells.build(x, y, radius) && cells.cost() * 5 / 4 < all_pairs_cost(n);
     if !take {
-        // A build it did not pay for: states change slowly, so try again in 16 steps.
         cells.skip = RETRY_AFTER - 1;
     }
     take
 }
 
-/// After `worthwhile` built a cell list and rejected it, the steps until it tries again.
+/// After `worthwhile` said no, the steps until it asks again.
 pub const RETRY_AFTER: u32 = 16;
 
 /// The flocking pair sums of [`crate::step::flocking_pairs`] through the cell list built last
