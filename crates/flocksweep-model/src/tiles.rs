@@ -327,15 +327,19 @@ mod avx512 {
         let py = _mm512_maskz_mul_pd(near, coef, dy);
         let (ci, si) = (rot(t, 2, k), rot(t, 3, k));
         let pt = _mm512_maskz_fmsub_pd(near, sj, ci, _mm512_mul_pd(cj, si));
-        let pn = _mm512_maskz_mov_pd(near, _mm512_set1_pd(1.0));
-        for (q, p) in [px, py, pt, pn].into_iter().enumerate() {
+        for (q, p) in [px, py, pt].into_iter().enumerate() {
             let a = _mm512_add_pd(ld(&t.acc[q][k]), p);
             st(&mut t.acc[q][k], a);
         }
+        // The count: + 1 where near (the lane code adds 1 or 0; a count is never −0, so
+        // adding 0 leaves its bits alone).
+        let one = _mm512_set1_pd(1.0);
+        let n = ld(&t.acc[3][k]);
+        st(&mut t.acc[3][k], _mm512_mask_add_pd(n, near, n, one));
         jf[0] = _mm512_sub_pd(jf[0], px);
         jf[1] = _mm512_sub_pd(jf[1], py);
         jf[2] = _mm512_sub_pd(jf[2], pt);
-        jf[3] = _mm512_add_pd(jf[3], pn);
+        jf[3] = _mm512_mask_add_pd(jf[3], near, jf[3], one);
     }
 
     #[inline]
