@@ -322,12 +322,14 @@ pub fn step(
             let (v, k) = (params.speed, params.coupling);
             let sigma = (2.0 * params.noise * dt).sqrt();
             let [_, _, cos, sin, fx, fy, ft, count] = s.bufs.parts();
-            for i in 0..n {
-                let inv = if count[i] > 0.0 { 1.0 / count[i] } else { 0.0 };
-                x[i] += dt * (v * cos[i] + fx[i] * inv);
-                y[i] += dt * (v * sin[i] + fy[i] * inv);
-                theta[i] += dt * (k * ft[i] * inv);
-            }
+            let sums = [&fx[..n], &fy[..n], &ft[..n], &count[..n]];
+            update(
+                kernel,
+                (dt, v, k),
+                [x, y, theta],
+                [&cos[..n], &sin[..n]],
+                sums,
+            );
             if params.noise > 0.0 {
                 for t in theta.iter_mut() {
                     let xi: f64 = StandardNormal.sample(noise);
@@ -355,6 +357,56 @@ pub fn step(
             }
             min_d2
         }
+    }
+}
+
+/// The flocking update of every agent from its sums (see [`step`]), compiled per kernel (at
+/// N = 100 the baseline build of this loop was 3 % of a step); the same operations in every
+/// build.
+fn update(
+    kernel: Kernel,
+    dvk: (f64, f64, f64),
+    state: [&mut [f64]; 3],
+    cs: [&[f64]; 2],
+    sums: [&[f64]; 4],
+) {
+    match kernel {
+        #[cfg(target_arch = "x86_64")]
+        Kernel::Avx512 if std::arch::is_x86_feature_detected!("avx512f") => {
+            // SAFETY: the CPU supports AVX-512F (checked just above).
+            unsafe { x86::update_avx512(dvk, state, cs, sums) }
+        }
+        #[cfg(target_arch = "x86_64")]
+        Kernel::Avx2 if Kernel::Avx2.is_supported() => {
+            // SAFETY: the CPU supports AVX2 and FMA (checked just above).
+            unsafe { x86::update_avx2(dvk, state, cs, sums) }
+        }
+        _ => update_lanes(dvk, state, cs, sums),
+    }
+}
+
+#[inline(always)]
+fn update_lanes(
+    (dt, v, k): (f64, f64, f64),
+    [x, y, theta]: [&mut [f64]; 3],
+    [cos, sin]: [&[f64]; 2],
+    [fx, fy, ft, count]: [&[f64]; 4],
+) {
+    let n = x.len();
+    let (y, theta) = (&mut y[..n], &mut theta[..n]);
+    let (cos, sin, fx, fy, ft, count) = (
+        &cos[..n],
+        &sin[..n],
+        &fx[..n],
+        &fy[..n],
+        &ft[..n],
+        &count[..n],
+    );
+    for i in 0..n {
+        let inv = if count[i] > 0.0 { 1.0 / count[i] } else { 0.0 };
+        x[i] += dt * (v * cos[i] + fx[i] * inv);
+        y[i] += dt * (v * sin[i] + fy[i] * inv);
+        theta[i] += dt * (k * ft[i] * inv);
     }
 }
 
@@ -464,6 +516,26 @@ mod x86 {
         chunk: &mut super::ChunkBuffers,
     ) -> f64 {
         super::flocking_lanes(x, y, cos, sin, rows, r2, fx, fy, ft, count, chunk)
+    }
+
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) fn update_avx2(
+        dvk: (f64, f64, f64),
+        state: [&mut [f64]; 3],
+        cs: [&[f64]; 2],
+        sums: [&[f64]; 4],
+    ) {
+        super::update_lanes(dvk, state, cs, sums)
+    }
+
+    #[target_feature(enable = "avx512f")]
+    pub(super) fn update_avx512(
+        dvk: (f64, f64, f64),
+        state: [&mut [f64]; 3],
+        cs: [&[f64]; 2],
+        sums: [&[f64]; 4],
+    ) {
+        super::update_lanes(dvk, state, cs, sums)
     }
 
     #[target_feature(enable = "avx2,fma")]
