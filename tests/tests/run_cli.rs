@@ -278,7 +278,7 @@ fn run_with(
     for (k, v) in env {
         cmd.env(k, v);
     }
-    // N = 120 at r = 0.7 in L = 10 with noise: the cell list pays, so `auto` takes it.
+    // N = 120 at r = 0.7 in L = 10 with noise (`auto` is all-pairs below N = 256).
     let output = cmd
         .args([
             "run", "--n", "120", "--r", "0.7", "--k", "1.5", "--noise", "0.02",
@@ -312,13 +312,55 @@ fn run_with(
     (obs, table(&out.join("states.parquet")))
 }
 
+/// The recorded states of two runs agree to `tol` relative, value by value.
+fn assert_close(
+    a: &std::collections::BTreeMap<String, Vec<String>>,
+    b: &std::collections::BTreeMap<String, Vec<String>>,
+    tol: f64,
+) {
+    for column in ["x", "y", "theta"] {
+        let (a, b) = (&a[column], &b[column]);
+        assert_eq!(a.len(), b.len());
+        for (a, b) in a.iter().zip(b) {
+            let (a, b): (f64, f64) = (a.parse().unwrap(), b.parse().unwrap());
+            assert!(
+                (a - b).abs() <= tol * a.abs().max(1.0),
+                "{column}: {a} vs {b}"
+            );
+        }
+    }
+}
+
 #[test]
-fn the_forced_fallback_kernel_gives_the_same_bits_as_the_default() {
+fn the_forced_fallback_kernel_and_the_dispatched_one() {
     let default = run_with(&[], &[]);
     let portable = run_with(&[("FLOCKSWEEP_KERNEL", "portable")], &[]);
-    assert_eq!(default, portable);
-    // And the flag does what the variable does.
-    assert_eq!(default, run_with(&[], &["--kernel", "portable"]));
+    // The flag does what the variable does.
+    assert_eq!(portable, run_with(&[], &["--kernel", "portable"]));
+    // AVX2 computes the portable build's bits; the AVX-512 build (the default where the CPU
+    // has it) starts 1/|d| from `vrsqrt14pd` and agrees to rounding.
+    let avx2 = flocksweep()
+        .args(["run", "--kernel", "avx2", "--t-end", "0.01", "--out"])
+        .arg(tempfile::tempdir().unwrap().path().join("probe"))
+        .output()
+        .unwrap();
+    if avx2.status.success() {
+        assert_eq!(portable, run_with(&[("FLOCKSWEEP_KERNEL", "avx2")], &[]));
+    }
+    for (key, a) in default.0.as_object().unwrap() {
+        let b = &portable.0[key];
+        match (a.as_f64(), b.as_f64()) {
+            (Some(a), Some(b)) => assert!((a - b).abs() <= 1e-9 * a.abs().max(1e-3), "{key}"),
+            _ => assert_eq!(a, b, "{key}"),
+        }
+    }
+    assert_close(&default.1, &portable.1, 1e-12);
+    // Through the cell list every build computes the same bits.
+    let cells = ["--neighbours", "cells"];
+    assert_eq!(
+        run_with(&[], &cells),
+        run_with(&[("FLOCKSWEEP_KERNEL", "portable")], &cells)
+    );
 }
 
 #[test]
@@ -327,17 +369,7 @@ fn all_pairs_and_the_cell_list_agree_to_1e_12() {
     let cells = run_with(&[("FLOCKSWEEP_NEIGHBOURS", "cells")], &[]);
     assert_eq!(all.0["clusters"], cells.0["clusters"]);
     assert_eq!(all.0["clusters_g0"], cells.0["clusters_g0"]);
-    for column in ["x", "y", "theta"] {
-        let (a, c) = (&all.1[column], &cells.1[column]);
-        assert_eq!(a.len(), c.len());
-        for (a, c) in a.iter().zip(c) {
-            let (a, c): (f64, f64) = (a.parse().unwrap(), c.parse().unwrap());
-            assert!(
-                (a - c).abs() <= 1e-12 * a.abs().max(1.0),
-                "{column}: {a} vs {c}"
-            );
-        }
-    }
+    assert_close(&all.1, &cells.1, 1e-12);
     let bad = flocksweep()
         .args(["run", "--neighbours", "grid", "--out", "/nonexistent/x"])
         .output()
