@@ -301,6 +301,26 @@ mod tests {
     }
 
     #[test]
+    fn the_estimate_and_two_newton_steps_give_1_over_sqrt_to_a_few_ulp() {
+        use crate::step::newton;
+        let mut worst: f64 = 0.0;
+        let mut state = 1u64;
+        for _ in 0..200_000 {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            // d² over 24 decades.
+            let u = (state >> 11) as f64 / (1u64 << 53) as f64;
+            let d2 = 10f64.powf(24.0 * u - 12.0);
+            let h = 0.5 * d2;
+            let y = newton(newton(rsqrt14(d2), h), h);
+            let exact = 1.0 / d2.sqrt();
+            worst = worst.max((y - exact).abs() / exact);
+        }
+        assert!(worst < 4.0 * f64::EPSILON, "worst relative error {worst:e}");
+    }
+
+    #[test]
     fn the_branch_free_form_gives_the_same_bits_as_the_scalar_form() {
         let inputs: Vec<f64> = probe_inputs().filter(|x| x.is_nan() || *x >= 0.0).collect();
         for c in inputs.chunks(8) {

@@ -231,7 +231,8 @@ pub fn padded(n: usize) -> usize {
 }
 
 /// Per-agent buffers of a step, allocated once per run. The pair buffers are padded to whole
-/// blocks of [`LANES`]; the padding holds far-away, never-counted ghosts.
+/// blocks of [`LANES`]; the padding holds never-counted ghosts (NaN for the all-pairs tiles,
+/// far away for the cell list's row loop).
 #[derive(Debug, Clone, Default)]
 pub struct Scratch {
     /// Neighbour search of the flocking step.
@@ -242,8 +243,8 @@ pub struct Scratch {
     pub(crate) cells: crate::cells::CellList,
 }
 
-/// Where the padding ghosts sit: far from everyone (so d² is large and normal, never
-/// subnormal), and masked out of every sum anyway.
+/// Where the cell list's padding ghosts sit: far from everyone (so d² is large and normal,
+/// never subnormal), and masked out of every sum anyway.
 pub(crate) const GHOST: f64 = 1e10;
 
 impl Scratch {
@@ -567,7 +568,7 @@ mod x86 {
 
 /// The magic constant of the reciprocal-square-root estimate (Lomont's f64 constant): the
 /// bits of `d²` shifted right by one, subtracted from it, give 1/√d² to within 3.5 %.
-pub(crate) const RSQRT_MAGIC: u64 = 0x5fe6_eb50_c7b5_37a9;
+const RSQRT_MAGIC: u64 = 0x5fe6_eb50_c7b5_37a9;
 
 /// a·b + c with a single rounding (IEEE fused multiply–add). One instruction in the AVX2 and
 /// AVX-512 builds; a call to the correctly rounded libm `fma` in the portable build on x86-64
