@@ -105,6 +105,22 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<u8> {
         return bare(spec);
     }
     println!("detected kernel: {}", Kernel::detect().name());
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx512f") {
+        println!(
+            "AVX-512: this CPU's vrsqrt14pd {} Intel's specification{}",
+            if Kernel::Avx512.is_supported() {
+                "matches"
+            } else {
+                "differs from"
+            },
+            if Kernel::Avx512.is_supported() {
+                ""
+            } else {
+                " (the AVX-512 build is not used)"
+            }
+        );
+    }
     println!(
         "{:<10} {:<10} {:>7} {:>12} {:>14}",
         "kernel", "pairs", "N", "ns/pair", "steps/s"

@@ -72,8 +72,13 @@ impl KernelChoice {
         };
         if !kernel.is_supported() {
             return Err(bad(anyhow::anyhow!(
-                "--kernel {}: this CPU does not support it",
-                kernel.name()
+                "--kernel {}: this CPU does not support it{}",
+                kernel.name(),
+                if kernel == Kernel::Avx512 {
+                    " (AVX-512F, with a vrsqrt14pd that matches Intel's specification)"
+                } else {
+                    ""
+                }
             )));
         }
         Ok(kernel)
