@@ -568,7 +568,7 @@ mod x86 {
 
 /// The magic constant of the reciprocal-square-root estimate (Lomont's f64 constant): the
 /// bits of `d²` shifted right by one, subtracted from it, give 1/√d² to within 3.5 %.
-const RSQRT_MAGIC: u64 = 0x5fe6_eb50_c7b5_37a9;
+pub(crate) const RSQRT_MAGIC: u64 = 0x5fe6_eb50_c7b5_37a9;
 
 /// a·b + c with a single rounding (IEEE fused multiply–add). One instruction in the AVX2 and
 /// AVX-512 builds; a call to the correctly rounded libm `fma` in the portable build on x86-64

@@ -90,7 +90,19 @@ macro_rules! each {
 /// pieces of registers (2.5 times slower); as a loop of unknown length it is vectorized whole,
 /// eight lanes at a time, as the row loop's pass 1 is.
 #[inline(always)]
-fn pass1<const R14: bool>(t: &mut Tile, k: usize, lanes: usize, xj: &Block, yj: &Block) {
+fn pass1<const R14: bool, const AVX2: bool>(
+    t: &mut Tile,
+    k: usize,
+    lanes: usize,
+    xj: &Block,
+    yj: &Block,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if AVX2 && !R14 {
+        // SAFETY: only the AVX2 build sets AVX2 (`x86::tiles_avx2`).
+        unsafe { x86::pass1_avx2(t, k, xj, yj) };
+        return;
+    }
     let (xr, yr) = (&t.rot[0][k][..lanes], &t.rot[1][k][..lanes]);
     let [pdx, pdy, ph, pinv] = &mut t.pass;
     let it = xj[..lanes]
@@ -122,7 +134,7 @@ fn pass1<const R14: bool>(t: &mut Tile, k: usize, lanes: usize, xj: &Block, yj: 
 /// (coef·dx, coef·dy, sin θ_j cos θ_i − cos θ_j sin θ_i, 1) with coef = 1/|d| − 1/|d|², added to
 /// block I's rotated sums and subtracted from block J's (`jf`); the smallest h lane-wise.
 #[inline(always)]
-fn pass2<const R14: bool>(
+fn pass2<const R14: bool, const AVX2: bool>(
     t: &mut Tile,
     k: usize,
     half_r2: f64,
@@ -130,6 +142,12 @@ fn pass2<const R14: bool>(
     jf: &mut [Block; 4],
     mins: &mut Block,
 ) {
+    #[cfg(target_arch = "x86_64")]
+    if AVX2 && !R14 {
+        // SAFETY: only the AVX2 build sets AVX2 (`x86::tiles_avx2`).
+        unsafe { x86::pass2_avx2(t, k, half_r2, (cj, sj), jf, mins) };
+        return;
+    }
     let [dx, dy, h, inv] = &t.pass;
     let (ci, si) = (&t.rot[2][k], &t.rot[3][k]);
     let [ax, ay, at, an] = &mut t.acc;
@@ -190,15 +208,97 @@ pub fn flocking_all_pairs(
         }
         // The AVX-512 family's arithmetic where the instruction is missing (or differs from
         // Intel's): the same bits, slowly.
-        Kernel::Avx512 => flocking_tiles::<true>(x, y, cos, sin, r2, fx, fy, ft, count),
-        _ => flocking_tiles::<false>(x, y, cos, sin, r2, fx, fy, ft, count),
+        Kernel::Avx512 => flocking_tiles::<true, false>(x, y, cos, sin, r2, fx, fy, ft, count),
+        _ => flocking_tiles::<false, false>(x, y, cos, sin, r2, fx, fy, ft, count),
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 mod x86 {
-    //! [`super::flocking_tiles`] compiled with wider instruction sets enabled.
+    //! [`super::flocking_tiles`] compiled with wider instruction sets enabled, and the AVX2
+    //! build's two passes in intrinsics (the lane code's selects became `vmaskmovpd` loads).
     #![allow(clippy::too_many_arguments)]
+    use super::{Block, Tile};
+    use std::arch::x86_64::*;
+
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    fn ld(b: &Block, half: usize) -> __m256d {
+        // SAFETY: four f64 of the eight.
+        unsafe { _mm256_loadu_pd(b[4 * half..].as_ptr()) }
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    fn st(b: &mut Block, half: usize, v: __m256d) {
+        // SAFETY: four f64 of the eight.
+        unsafe { _mm256_storeu_pd(b[4 * half..].as_mut_ptr(), v) }
+    }
+
+    /// [`crate::step::newton`].
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    fn newton(y: __m256d, h: __m256d) -> __m256d {
+        let hy = _mm256_mul_pd(h, y);
+        let u = _mm256_fnmadd_pd(hy, y, _mm256_set1_pd(0.5));
+        _mm256_fmadd_pd(y, u, y)
+    }
+
+    /// [`super::pass1`] without `R14`, operation for operation.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) fn pass1_avx2(t: &mut Tile, k: usize, xj: &Block, yj: &Block) {
+        for half in 0..2 {
+            let dx = _mm256_sub_pd(ld(xj, half), ld(&t.rot[0][k], half));
+            let dy = _mm256_sub_pd(ld(yj, half), ld(&t.rot[1][k], half));
+            let d2 = _mm256_fmadd_pd(dx, dx, _mm256_mul_pd(dy, dy));
+            let h = _mm256_mul_pd(_mm256_set1_pd(0.5), d2);
+            let bits = _mm256_srli_epi64::<1>(_mm256_castpd_si256(d2));
+            let magic = _mm256_set1_epi64x(crate::step::RSQRT_MAGIC as i64);
+            let seed = _mm256_castsi256_pd(_mm256_sub_epi64(magic, bits));
+            st(&mut t.pass[0][k], half, dx);
+            st(&mut t.pass[1][k], half, dy);
+            st(&mut t.pass[2][k], half, h);
+            st(&mut t.pass[3][k], half, newton(newton(seed, h), h));
+        }
+    }
+
+    /// [`super::pass2`] without `R14`, operation for operation.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) fn pass2_avx2(
+        t: &mut Tile,
+        k: usize,
+        half_r2: f64,
+        (cj, sj): (&Block, &Block),
+        jf: &mut [Block; 4],
+        mins: &mut Block,
+    ) {
+        for half in 0..2 {
+            let h = ld(&t.pass[2][k], half);
+            let m = _mm256_min_pd(h, ld(mins, half));
+            st(mins, half, m);
+            let near = _mm256_cmp_pd::<_CMP_LT_OQ>(h, _mm256_set1_pd(half_r2));
+            let y = newton(newton(ld(&t.pass[3][k], half), h), h);
+            let coef = _mm256_fnmadd_pd(y, y, y);
+            let px = _mm256_and_pd(_mm256_mul_pd(coef, ld(&t.pass[0][k], half)), near);
+            let py = _mm256_and_pd(_mm256_mul_pd(coef, ld(&t.pass[1][k], half)), near);
+            let (ci, si) = (ld(&t.rot[2][k], half), ld(&t.rot[3][k], half));
+            let cjsi = _mm256_mul_pd(ld(cj, half), si);
+            let pt = _mm256_and_pd(_mm256_fmsub_pd(ld(sj, half), ci, cjsi), near);
+            let pn = _mm256_and_pd(_mm256_set1_pd(1.0), near);
+            for (q, p) in [px, py, pt, pn].into_iter().enumerate() {
+                let a = _mm256_add_pd(ld(&t.acc[q][k], half), p);
+                st(&mut t.acc[q][k], half, a);
+            }
+            for (q, p) in [px, py, pt].into_iter().enumerate() {
+                let v = _mm256_sub_pd(ld(&jf[q], half), p);
+                st(&mut jf[q], half, v);
+            }
+            let n = _mm256_add_pd(ld(&jf[3], half), pn);
+            st(&mut jf[3], half, n);
+        }
+    }
 
     #[target_feature(enable = "avx2,fma")]
     pub(super) fn tiles_avx2(
@@ -212,7 +312,7 @@ mod x86 {
         ft: &mut [f64],
         count: &mut [f64],
     ) -> f64 {
-        super::flocking_tiles::<false>(x, y, cos, sin, r2, fx, fy, ft, count)
+        super::flocking_tiles::<false, true>(x, y, cos, sin, r2, fx, fy, ft, count)
     }
 
     #[target_feature(enable = "avx512f")]
@@ -450,7 +550,7 @@ mod avx512 {
 /// bit-level guess and four Newton steps, that of the portable and AVX2 builds.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn flocking_tiles<const R14: bool>(
+fn flocking_tiles<const R14: bool, const AVX2: bool>(
     x: &[f64],
     y: &[f64],
     cos: &[f64],
@@ -500,13 +600,13 @@ fn flocking_tiles<const R14: bool>(
                 *block(count, bi),
             ];
             each!(K in [1, 2, 3, 4] {
-                pass1::<R14>(&mut t, K, lanes, &xj, &yj);
+                pass1::<R14, AVX2>(&mut t, K, lanes, &xj, &yj);
             });
             for l in LANES / 2..LANES {
                 t.pass[2][4][l] = f64::INFINITY;
             }
             each!(K in [1, 2, 3, 4] {
-                pass2::<R14>(&mut t, K, half_r2, (&cj, &sj), &mut jf, &mut mins);
+                pass2::<R14, AVX2>(&mut t, K, half_r2, (&cj, &sj), &mut jf, &mut mins);
             });
             *block_mut(fx, bi) = jf[0];
             *block_mut(fy, bi) = jf[1];
@@ -526,10 +626,10 @@ fn flocking_tiles<const R14: bool>(
             // Pass 1 one rotation ahead of pass 2, in one loop (which also keeps LLVM from
             // vectorizing pass 1 across rotations, with gathers).
             for k in 0..LANES {
-                pass1::<R14>(&mut t, k, lanes, xj, yj);
+                pass1::<R14, AVX2>(&mut t, k, lanes, xj, yj);
             }
             for k in 0..LANES {
-                pass2::<R14>(&mut t, k, half_r2, (cj, sj), &mut jf, &mut mins);
+                pass2::<R14, AVX2>(&mut t, k, half_r2, (cj, sj), &mut jf, &mut mins);
             }
             *block_mut(fx, bj) = jf[0];
             *block_mut(fy, bj) = jf[1];
@@ -596,8 +696,8 @@ mod tests {
         let (x, y, c, sn) = (&a[0][..], &a[1][..], &a[2][..], &a[3][..]);
         let min = match r14 {
             None => flocking_all_pairs(kernel, x, y, c, sn, r2, fx, fy, ft, count),
-            Some(true) => flocking_tiles::<true>(x, y, c, sn, r2, fx, fy, ft, count),
-            Some(false) => flocking_tiles::<false>(x, y, c, sn, r2, fx, fy, ft, count),
+            Some(true) => flocking_tiles::<true, false>(x, y, c, sn, r2, fx, fy, ft, count),
+            Some(false) => flocking_tiles::<false, false>(x, y, c, sn, r2, fx, fy, ft, count),
         };
         (min, s.iter().flatten().map(|v| v.to_bits()).collect())
     }
@@ -641,6 +741,7 @@ mod tests {
             for (r14, kernel) in [
                 (Some(false), Kernel::Portable),
                 (Some(true), Kernel::Portable),
+                (None, Kernel::Avx2),
                 (None, Kernel::detect()),
             ] {
                 let (min, bits) = sums(kernel, r14, &a, r * r);
@@ -661,6 +762,27 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    #[test]
+    fn avx2_tiles_give_the_bits_of_the_portable_ones() {
+        if !Kernel::Avx2.is_supported() {
+            eprintln!("no AVX2 on this CPU");
+            return;
+        }
+        for (n, side, r) in [
+            (1, 1.0, 2.0),
+            (7, 1.0, 0.7),
+            (9, 3.0, 1.5),
+            (37, 5.0, 2.0),
+            (100, 10.0, 2.0),
+        ] {
+            let a = agents(n, side, 3 * n as u64);
+            let avx2 = sums(Kernel::Avx2, None, &a, r * r);
+            let portable = sums(Kernel::Portable, None, &a, r * r);
+            assert_eq!(avx2.0.to_bits(), portable.0.to_bits(), "n = {n}");
+            assert!(avx2.1 == portable.1, "n = {n}: sums differ");
         }
     }
 
