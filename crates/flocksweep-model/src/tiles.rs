@@ -37,8 +37,9 @@ use crate::step::{Kernel, LANES, fma, newton, rsqrt_seed};
 
 type Block = [f64; LANES];
 
-/// The per-block-I buffers of the tile loop, on cache lines (2 KiB each, the last one offset
-/// by 512 bytes so that it does not sit 4 KiB from the first, see [`crate::step::Buffers`]).
+/// The per-block-I buffers of the lane tile loop, on cache lines (2 KiB each; the pass buffer
+/// 256 bytes further on, so that a rotation's pass-1 stores do not alias, modulo 4 KiB, the
+/// rotated block and sums that pass 2 loads next; see [`crate::step::Buffers`]).
 #[repr(C, align(64))]
 struct Tile {
     /// Block I rotated: `rot[q][k][l]` is quantity q (x, y, cos θ, sin θ) of agent
@@ -47,8 +48,8 @@ struct Tile {
     /// Block I's sums per rotation, in the lanes of `rot`: Σ coef·dx, Σ coef·dy, Σ sin, |N|.
     acc: [[Block; LANES]; 4],
     _gap: [f64; 32],
-    /// Pass 1 of the current tile per rotation: dx, dy, h = d²/2 and 1/|d| after two Newton
-    /// steps.
+    /// Pass 1 of the current tile per rotation: dx, dy, h = d²/2 and 1/|d| partly refined
+    /// ([`pass1`]).
     pass: [[Block; LANES]; 4],
 }
 
@@ -623,8 +624,8 @@ fn flocking_tiles<const R14: bool, const AVX2: bool>(
                 *block(ft, bj),
                 *block(count, bj),
             ];
-            // Pass 1 one rotation ahead of pass 2, in one loop (which also keeps LLVM from
-            // vectorizing pass 1 across rotations, with gathers).
+            // Pass 1 for the eight rotations, then pass 2 (measured faster than interleaving
+            // them, in this lane form; the AVX-512 build interleaves, in registers).
             for k in 0..LANES {
                 pass1::<R14, AVX2>(&mut t, k, lanes, xj, yj);
             }
