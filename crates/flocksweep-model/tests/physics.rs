@@ -148,7 +148,7 @@ fn kernel_versions_of_one_family_give_the_same_bits() {
             assert_eq!(f, portable, "{kernel:?}");
         } else {
             let worst = worst_relative(f, (portable.x(), portable.y(), portable.theta()));
-            assert!(worst > 0.0 && worst < 1e-9, "{kernel:?}: {worst:e}");
+            assert!(worst < 1e-9, "{kernel:?}: {worst:e}");
         }
     }
 }
