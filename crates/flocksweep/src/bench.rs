@@ -29,6 +29,10 @@ pub struct BenchArgs {
     /// Seconds to spend per measurement (at least).
     #[arg(long, default_value_t = 1.0)]
     pub seconds: f64,
+    /// Jobs of the sweep-throughput measurement at the end (N = 100, t = 5, through the whole
+    /// sweep engine on 1 and on 2 worker threads); 0 skips it.
+    #[arg(long, default_value_t = 400)]
+    pub sweep_jobs: u64,
     /// Instead: run every job of SPEC on this thread, one after the other, with no engine (no
     /// keys, no channel, no Parquet), and print the seconds they took: the bare compute that
     /// `scripts/bench_sweep.py` compares a real sweep against.
@@ -70,6 +74,47 @@ pub fn measure(kernel: Kernel, neighbours: Neighbours, p: &Params, seconds: f64)
     let per_step = (thread_cpu_seconds() - cpu_start) / steps as f64;
     let pairs = (n * (n - 1) / 2) as f64;
     (per_step / pairs * 1e9, 1.0 / per_step)
+}
+
+/// Throughput of the sweep engine (keys, channel, checkpoints, Parquet): `jobs` jobs of
+/// N = 100, t = 5 into a temporary folder, on 1 and on 2 worker threads (wall time).
+fn sweep_throughput(jobs: u64) -> anyhow::Result<()> {
+    use flocksweep_sweep::runner::{RunnerConfig, execute};
+    use std::sync::{Arc, atomic::AtomicBool};
+    let points = jobs.div_ceil(10).max(1);
+    let spec = format!(
+        "version = 1\nname = \"bench\"\nseed = 1\nrealizations = 10\n[model]\nn = 100\n\
+         t_end = 5.0\n[grid]\nr = {{ linspace = [0.5, 4.0, {points}] }}\n"
+    );
+    let sweep = flocksweep_sweep::Sweep::from_str(&spec, "flocksweep bench")?;
+    let mut rates = Vec::new();
+    for threads in [1, 2] {
+        let dir = tempfile::tempdir()?;
+        let config = RunnerConfig {
+            threads,
+            kernel: Kernel::detect(),
+            checkpoint_interval: std::time::Duration::from_secs(60),
+            batch_size: 1000,
+            stop: Arc::new(AtomicBool::new(false)),
+            abandon: Arc::new(AtomicBool::new(false)),
+            shard: flocksweep_sweep::shard::Shard::WHOLE,
+            tool: crate::tool_info(),
+            fail_after_checkpoints: None,
+        };
+        let start = Instant::now();
+        let outcome = execute(&sweep, dir.path(), &config, &|_| {})?;
+        let wall = start.elapsed().as_secs_f64();
+        anyhow::ensure!(outcome.finalized, "the benchmark sweep did not finish");
+        let rate = outcome.ran as f64 / wall;
+        println!(
+            "sweep, {threads} thread{}: {} jobs (N = 100, t = 5) in {wall:.2} s, {rate:.0} jobs/s",
+            if threads == 1 { "" } else { "s" },
+            outcome.ran
+        );
+        rates.push(rate);
+    }
+    println!("sweep, 2 threads / 1 thread: {:.2}×", rates[1] / rates[0]);
+    Ok(())
 }
 
 /// Runs every job of a spec sequentially through the model alone and reports the time.
@@ -150,6 +195,9 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<u8> {
                 );
             }
         }
+    }
+    if args.sweep_jobs > 0 {
+        sweep_throughput(args.sweep_jobs)?;
     }
     Ok(exit::OK)
 }
