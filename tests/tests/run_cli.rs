@@ -377,3 +377,28 @@ fn all_pairs_and_the_cell_list_agree_to_1e_12() {
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("unknown neighbour search \"grid\""));
 }
+
+#[test]
+fn bench_measures_every_supported_kernel_and_the_sweep_engine() {
+    let out = flocksweep()
+        .args([
+            "bench",
+            "--n",
+            "20",
+            "--seconds",
+            "0.02",
+            "--sweep-jobs",
+            "20",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("portable   all-pairs"), "{text}");
+    assert!(text.contains("sweep, 1 thread: 20 jobs"), "{text}");
+    assert!(text.contains("sweep, 2 threads / 1 thread:"), "{text}");
+}
