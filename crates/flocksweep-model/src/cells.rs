@@ -166,17 +166,22 @@ pub(crate) fn worthwhile(cells: &mut CellList, x: &[f64], y: &[f64], radius: f64
     let estimate = n as f64 * (5.0 + range(2.0 * rho) + range(3.0 * rho));
     // States change slowly: after a no (from the estimate or from a build it did not pay
     // for), ask again in 16 steps.
-    if estimate.is_nan() || 1.25 * estimate >= all_pairs_cost(n) as f64 {
+    if !cells_pay(estimate, n) {
         cells.skip = RETRY_AFTER - 1;
         return false;
     }
-    // The cell list's short rows cost about a quarter more than its count says next to the
-    // tiles (measured at N = 150 and 300, r = 0.5 to 2): it must promise a quarter less.
-    let take = cells.build(x, y, radius) && cells.cost() * 5 / 4 < all_pairs_cost(n);
+    let take = cells.build(x, y, radius) && cells_pay(cells.cost() as f64, n);
     if !take {
         cells.skip = RETRY_AFTER - 1;
     }
     take
+}
+
+/// Whether a cell-list step of estimated `cost` beats all-pairs: the cell list's short rows
+/// cost about a quarter more than its count says next to the tiles (measured at N = 150 and
+/// 300, r = 0.5 to 2), so it must promise a quarter less. False for a NaN cost.
+fn cells_pay(cost: f64, n: usize) -> bool {
+    1.25 * cost < all_pairs_cost(n) as f64
 }
 
 /// After `worthwhile` said no, the steps until it asks again.

@@ -429,10 +429,8 @@ pub fn flocking_pairs(
     chunk: &mut PairBuffers,
 ) -> f64 {
     let chunk = &mut *chunk.0;
-    let m = x.len();
-    assert!(m.is_multiple_of(LANES) && rows.len() <= m);
-    assert!(y.len() == m && cos.len() == m && sin.len() == m);
-    assert!(fx.len() == m && fy.len() == m && ft.len() == m && count.len() == m);
+    // The lengths are checked by the loop itself (`check_and_clear`).
+    assert!(rows.len() <= x.len());
     // A row naming j ≥ m panics in the kernel's (checked) slicing; no need for an O(N) pass
     // over the rows at every step.
     match kernel {
@@ -962,10 +960,10 @@ fn flocking_lanes(
     count: &mut [f64],
     chunk: &mut ChunkBuffers,
 ) -> f64 {
-    fx.fill(0.0);
-    fy.fill(0.0);
-    ft.fill(0.0);
-    count.fill(0.0);
+    check_and_clear(
+        [x, y, cos, sin],
+        [&mut *fx, &mut *fy, &mut *ft, &mut *count],
+    );
     let mut mins = [f64::INFINITY; LANES];
     let half_r2 = 0.5 * r2;
     let mut i = 0;
@@ -1024,9 +1022,27 @@ fn flocking_lanes(
         }
         i += 1 + two as usize;
     }
-    let min_h = lane_min(&mins);
-    let min_d2 = 2.0 * min_h;
+    smallest_neighbour_d2(&mins, r2)
+}
+
+/// The pair loops' result from their lane-wise smallest h = d²/2: the smallest squared
+/// distance of a pair closer than r (∞ if none).
+#[inline(always)]
+pub(crate) fn smallest_neighbour_d2(mins: &[f64; LANES], r2: f64) -> f64 {
+    let min_d2 = 2.0 * lane_min(mins);
     if min_d2 < r2 { min_d2 } else { f64::INFINITY }
+}
+
+/// Checks that the pair loops' buffers are padded alike (lengths equal, whole blocks of
+/// [`LANES`]), zeroes the four sums and returns the number of blocks.
+pub(crate) fn check_and_clear(pos: [&[f64]; 4], sums: [&mut [f64]; 4]) -> usize {
+    let m = pos[0].len();
+    assert!(m.is_multiple_of(LANES));
+    assert!(pos.iter().all(|p| p.len() == m) && sums.iter().all(|s| s.len() == m));
+    for s in sums {
+        s.fill(0.0);
+    }
+    m / LANES
 }
 
 #[inline(always)]

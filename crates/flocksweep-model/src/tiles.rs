@@ -33,7 +33,7 @@
 //! computed first and selected after, so NaN never reaches a sum).
 
 use crate::rsqrt14::rsqrt14_lane;
-use crate::step::{Kernel, LANES, fma, newton, rsqrt_seed};
+use crate::step::{Kernel, LANES, check_and_clear, fma, newton, rsqrt_seed, smallest_neighbour_d2};
 
 type Block = [f64; LANES];
 
@@ -340,7 +340,7 @@ mod x86 {
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
     #![allow(clippy::too_many_arguments)]
-    use super::{Block, LANES, block, block_mut};
+    use super::{Block, LANES, block, block_mut, check_and_clear, smallest_neighbour_d2};
 
     /// The per-block-I buffers: block I twice over, so that rotation k of it is the eight
     /// values from position k (an unaligned load instead of a shuffle and a copy per
@@ -470,15 +470,11 @@ mod avx512 {
         ft: &mut [f64],
         count: &mut [f64],
     ) -> f64 {
-        let m = x.len();
-        assert!(m.is_multiple_of(LANES));
-        assert!(y.len() == m && cos.len() == m && sin.len() == m);
-        assert!(fx.len() == m && fy.len() == m && ft.len() == m && count.len() == m);
-        let nb = m / LANES;
+        let nb = check_and_clear(
+            [x, y, cos, sin],
+            [&mut *fx, &mut *fy, &mut *ft, &mut *count],
+        );
         let mut sums = [fx, fy, ft, count];
-        for s in sums.iter_mut() {
-            s.fill(0.0);
-        }
         let half_r2 = _mm512_set1_pd(0.5 * r2);
         let mut mins = _mm512_set1_pd(f64::INFINITY);
         let mut t = Tile {
@@ -538,11 +534,7 @@ mod avx512 {
         }
         let mut lanes = [0.0; LANES];
         st(&mut lanes, mins);
-        let min_h = lanes
-            .iter()
-            .fold(f64::INFINITY, |m, &v| if v < m { v } else { m });
-        let min_d2 = 2.0 * min_h;
-        if min_d2 < r2 { min_d2 } else { f64::INFINITY }
+        smallest_neighbour_d2(&lanes, r2)
     }
 }
 
@@ -562,15 +554,10 @@ fn flocking_tiles<const R14: bool, const AVX2: bool>(
     ft: &mut [f64],
     count: &mut [f64],
 ) -> f64 {
-    let m = x.len();
-    assert!(m.is_multiple_of(LANES));
-    assert!(y.len() == m && cos.len() == m && sin.len() == m);
-    assert!(fx.len() == m && fy.len() == m && ft.len() == m && count.len() == m);
-    let nb = m / LANES;
-    fx.fill(0.0);
-    fy.fill(0.0);
-    ft.fill(0.0);
-    count.fill(0.0);
+    let nb = check_and_clear(
+        [x, y, cos, sin],
+        [&mut *fx, &mut *fy, &mut *ft, &mut *count],
+    );
     let half_r2 = 0.5 * r2;
     let mut mins = [f64::INFINITY; LANES];
     let lanes = std::hint::black_box(LANES);
@@ -656,11 +643,7 @@ fn flocking_tiles<const R14: bool, const AVX2: bool>(
             }
         }
     }
-    let min_h = mins
-        .iter()
-        .fold(f64::INFINITY, |m, &v| if v < m { v } else { m });
-    let min_d2 = 2.0 * min_h;
-    if min_d2 < r2 { min_d2 } else { f64::INFINITY }
+    smallest_neighbour_d2(&mins, r2)
 }
 
 #[cfg(test)]
