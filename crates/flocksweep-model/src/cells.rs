@@ -6,29 +6,29 @@
 //! of cells a contiguous stretch. Each pair is visited once through the half shell of a cell:
 //! the rest of its own cell plus the cell to its right (contiguous when occupied), and the
 //! three cells above it (contiguous too). Both are ranges of later positions, which is exactly
-//! what the pair loop of [`crate::step`](mod@crate::step) takes, so the cell list runs the same compiled
-//! kernels as all-pairs on sorted copies of the buffers, then scatters the sums back.
+//! what the row loop of [`crate::rows`] takes, so the cell list runs that loop, in the compiled
+//! version of the step's kernel, on sorted copies of the buffers, then scatters the sums back.
 //!
 //! Results equal all-pairs up to the order of summation. Everything here is integer or
 //! exactly rounded arithmetic on the state, so the same state gives the same bits everywhere.
 
-use crate::step::{Buffers, Kernel, LANES, Scratch, padded};
+use crate::kernel::{Buffers, Kernel, LANES, PairBuffers, padded};
 
 /// The cell side is r·(1 + CELL_SLACK), so that rounding in ⌊x/side⌋ can never put two
 /// agents closer than r two cells apart (for |x|/r below [`MAX_CELL_COORD`]).
-pub const CELL_SLACK: f64 = 1e-9;
+pub(crate) const CELL_SLACK: f64 = 1e-9;
 
 /// Agents farther than this many cells from the origin make the step use all-pairs.
-pub const MAX_CELL_COORD: f64 = 1e6;
+pub(crate) const MAX_CELL_COORD: f64 = 1e6;
 
-/// Below this N, [`crate::step::Neighbours::Auto`] never tries the cell list: building it
+/// Below this N, [`crate::Neighbours::Auto`] never tries the cell list: building it
 /// costs more than the pairs it saves (measured with the all-pairs tiles, AVX-512: at N = 150
 /// all-pairs is faster at every r from 0.5 to 2, at N = 300 the cell list by 16 % at r = 0.5).
-pub const AUTO_MIN_AGENTS: usize = 256;
+pub(crate) const AUTO_MIN_AGENTS: usize = 256;
 
 /// Sorted copies and the row ranges of the last build; reused from step to step.
 #[derive(Debug, Clone, Default)]
-pub struct CellList {
+pub(crate) struct CellList {
     pub(crate) in_use: bool,
     /// Steps for which [`worthwhile`] answers no without looking, after it last said no.
     skip: u32,
@@ -56,7 +56,7 @@ fn blocks(lo: u32, hi: u32) -> u64 {
 /// [`CellList::cost`] (blocks of the row loop): a tile rotation costs about 0.85 of a row
 /// block, and each block of agents about eight more (fitted to `flocksweep bench --pairs
 /// all-pairs,cells` at N = 100, 300 and 1000, r = 0.5, 1, 2, AVX-512). O(1).
-pub fn all_pairs_cost(n: usize) -> u64 {
+pub(crate) fn all_pairs_cost(n: usize) -> u64 {
     let nb = n.div_ceil(LANES) as u64;
     let rotations = 8 * nb * nb.saturating_sub(1) / 2 + 4 * nb;
     rotations * 17 / 20 + 8 * nb
@@ -66,7 +66,7 @@ impl CellList {
     /// Sorts the agents into cells and computes every row's ranges. Returns false (and builds
     /// nothing) when the cell list cannot be used: r not finite and positive, or an agent
     /// farther than [`MAX_CELL_COORD`] cells from the origin (or not finite).
-    pub fn build(&mut self, x: &[f64], y: &[f64], radius: f64) -> bool {
+    pub(crate) fn build(&mut self, x: &[f64], y: &[f64], radius: f64) -> bool {
         let n = x.len();
         if !(radius > 0.0 && radius.is_finite()) {
             return false;
@@ -113,7 +113,7 @@ impl CellList {
     }
 
     /// Blocks of [`LANES`] the pair loop visits over the last build.
-    pub fn blocks(&self) -> u64 {
+    pub(crate) fn blocks(&self) -> u64 {
         self.rows
             .iter()
             .map(|r| blocks(r[0], r[1]) + blocks(r[2], r[3]))
@@ -124,7 +124,7 @@ impl CellList {
     /// blocks, four per non-empty range (each runs the passes over a short stretch; rows of
     /// different cells do not pair up), and five per agent (its row, sorting, gathering and
     /// scattering). Fitted to `flocksweep bench --radius 0.5,1,2` at N = 100 and 300 (AVX-512).
-    pub fn cost(&self) -> u64 {
+    pub(crate) fn cost(&self) -> u64 {
         let ranges: u64 = self
             .rows
             .iter()
@@ -134,11 +134,11 @@ impl CellList {
     }
 }
 
-/// Whether [`crate::step::Neighbours::Auto`] should use the cell list for this state: builds it
-/// (kept for [`flocking_pairs`]) unless N is small or an estimate from the bounding box says
-/// it cannot pay, and takes it when its [`CellList::cost`] is below [`all_pairs_cost`].
-/// Decided from the run's states alone (and after a no, not again for [`RETRY_AFTER`]
-/// steps), so a run makes the same choices everywhere.
+/// Whether [`crate::Neighbours::Auto`] should use the cell list for this state: builds it
+/// (kept for [`CellList::flocking_pairs`]) unless N is small or an estimate from the bounding
+/// box says it cannot pay, and takes it when its [`CellList::cost`] is below
+/// [`all_pairs_cost`]. Decided from the run's states alone (and after a no, not again for
+/// [`RETRY_AFTER`] steps), so a run makes the same choices everywhere.
 pub(crate) fn worthwhile(cells: &mut CellList, x: &[f64], y: &[f64], radius: f64) -> bool {
     let n = x.len();
     if n < AUTO_MIN_AGENTS {
@@ -185,54 +185,63 @@ fn cells_pay(cost: f64, n: usize) -> bool {
 }
 
 /// After `worthwhile` said no, the steps until it asks again.
-pub const RETRY_AFTER: u32 = 16;
+pub(crate) const RETRY_AFTER: u32 = 16;
 
-/// The flocking pair sums of [`crate::step::flocking_pairs`] through the cell list built last
-/// (by [`CellList::build`] on this `x`, `y`): gathers sorted copies of positions and headings
-/// from `s`, runs the kernel on the cells' ranges, scatters the sums back into `s` in agent
-/// order. Returns the smallest squared neighbour distance (∞ if none).
-pub(crate) fn flocking_pairs(
-    kernel: Kernel,
-    x: &[f64],
-    y: &[f64],
-    radius: f64,
-    s: &mut Scratch,
-) -> f64 {
-    let n = x.len();
-    let m = padded(n);
-    let c = &mut s.cells;
-    if c.bufs.len() != m {
-        c.bufs = Buffers::new(m, crate::step::GHOST);
+/// Where the padding ghosts of the sorted copies sit: far from everyone (so d² is large and
+/// normal, never subnormal), and masked out of every sum anyway.
+const GHOST: f64 = 1e10;
+
+impl CellList {
+    /// The flocking pair sums of [`crate::rows::flocking_pairs`] through the cell list built
+    /// last (by [`CellList::build`] on this `x`, `y`): gathers sorted copies of positions and
+    /// headings (`cos`, `sin` in agent order), runs the row loop on the cells' ranges with the
+    /// pass buffers `chunk`, scatters the sums back into `sums` = [fx, fy, ft, count] in agent
+    /// order. Returns the smallest squared neighbour distance (∞ if none).
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn flocking_pairs(
+        &mut self,
+        kernel: Kernel,
+        x: &[f64],
+        y: &[f64],
+        [cos, sin]: [&[f64]; 2],
+        radius: f64,
+        [sfx, sfy, sft, scount]: [&mut [f64]; 4],
+        chunk: &mut PairBuffers,
+    ) -> f64 {
+        let n = x.len();
+        let m = padded(n);
+        if self.bufs.len() != m {
+            self.bufs = Buffers::new(m, GHOST);
+        }
+        let [cx, cy, ccos, csin, fx, fy, ft, count] = self.bufs.parts();
+        for (p, &(_, a)) in self.order.iter().enumerate() {
+            let a = a as usize;
+            cx[p] = x[a];
+            cy[p] = y[a];
+            ccos[p] = cos[a];
+            csin[p] = sin[a];
+        }
+        let min_d2 = crate::rows::flocking_pairs(
+            kernel,
+            cx,
+            cy,
+            ccos,
+            csin,
+            &self.rows,
+            radius * radius,
+            [&mut *fx, &mut *fy, &mut *ft, &mut *count],
+            chunk,
+        );
+        for (p, &(_, a)) in self.order.iter().enumerate() {
+            let a = a as usize;
+            sfx[a] = fx[p];
+            sfy[a] = fy[p];
+            sft[a] = ft[p];
+            scount[a] = count[p];
+        }
+        self.in_use = true;
+        min_d2
     }
-    let [_, _, cos, sin, sfx, sfy, sft, scount] = s.bufs.parts();
-    let [cx, cy, ccos, csin, fx, fy, ft, count] = c.bufs.parts();
-    for (p, &(_, a)) in c.order.iter().enumerate() {
-        let a = a as usize;
-        cx[p] = x[a];
-        cy[p] = y[a];
-        ccos[p] = cos[a];
-        csin[p] = sin[a];
-    }
-    let min_d2 = crate::step::flocking_pairs(
-        kernel,
-        cx,
-        cy,
-        ccos,
-        csin,
-        &c.rows,
-        radius * radius,
-        [&mut *fx, &mut *fy, &mut *ft, &mut *count],
-        &mut s.chunk,
-    );
-    for (p, &(_, a)) in c.order.iter().enumerate() {
-        let a = a as usize;
-        sfx[a] = fx[p];
-        sfy[a] = fy[p];
-        sft[a] = ft[p];
-        scount[a] = count[p];
-    }
-    c.in_use = true;
-    min_d2
 }
 
 #[cfg(test)]

@@ -3,12 +3,29 @@
 //! This crate does no I/O: it turns [`Params`] and [`Seeds`] into [`Observables`] (and, through
 //! [`Event`], into recorded states). The contract is `MODEL.md` of the project.
 //!
-//! - [`Params`], [`ModelKind`]: what is integrated (MODEL.md §1–2).
+//! The public modules and items:
+//! - [`Params`], [`ModelKind`] ([`params`]): what is integrated (MODEL.md §1–2).
 //! - [`State`]: positions and headings as a structure of arrays.
-//! - [`step`](mod@step): one Euler–Maruyama step, the hot loop, with its [`Kernel`] versions.
-//! - [`graph`]: proximity graph, clusters (union–find), λ2 (nalgebra).
+//! - [`step()`]: one Euler–Maruyama step, the hot loop, in the compiled version a [`Kernel`]
+//!   names, with the neighbour search a [`Neighbours`] names and its buffers in [`Scratch`].
+//! - [`graph`]: proximity graph, clusters (union–find), λ2 (nalgebra; [`spectral`] above a
+//!   few hundred agents).
 //! - [`observables`]: θ_err, polarization, spread, disc radius, …
-//! - [`run`]: a whole run.
+//! - [`rng`]: the seeding rules and random streams.
+//! - [`run()`]: a whole run.
+//!
+//! Inside, the step is built in one-way layers; each module imports only those listed before
+//! it (no module imports one that imports it back):
+//! 1. `rsqrt14`: the AVX-512 estimate `vrsqrt14pd`, emulated bit for bit, and the check that
+//!    this CPU's instruction matches it.
+//! 2. `kernel`: [`Kernel`] and its detection, the lane primitives (`fma`, `newton`,
+//!    `rsqrt_seed`, lane sums and minima), the aligned buffers, and `dispatch!`, the one
+//!    `match kernel` that compiles a loop per instruction set. `neighbours`: [`Neighbours`].
+//! 3. `rows`: the row loop (flocking pairs over ranges of later agents, aggregation pairs).
+//! 4. `trig` (sin and cos of the headings), `tiles` (the all-pairs flocking tiles) and `cells`
+//!    (the cell list, which runs the row loop on its sorted copies).
+//! 5. `step`: [`Scratch`] and [`step()`], on top of all of them.
+//! 6. `run`: a whole run, above `step` and the observables.
 //!
 //! ```
 //! use flocksweep_model::{Params, Seeds, Kernel, RunOptions, run};
@@ -19,24 +36,30 @@
 //! # Ok::<(), flocksweep_model::RunError>(())
 //! ```
 #![warn(missing_docs)]
+#![warn(unreachable_pub)]
 
-pub mod cells;
+mod cells;
 pub mod graph;
+mod kernel;
+mod neighbours;
 pub mod observables;
 pub mod params;
 pub mod rng;
-pub mod rsqrt14;
+mod rows;
+mod rsqrt14;
 mod run;
 pub mod spectral;
-pub mod state;
-pub mod step;
-pub mod tiles;
-pub mod trig;
+mod state;
+mod step;
+mod tiles;
+mod trig;
 
+pub use kernel::Kernel;
+pub use neighbours::Neighbours;
 pub use params::{ModelKind, Params, ParamsError};
 pub use rng::Seeds;
 pub use run::{
     Event, InitialGraph, Observables, RunError, RunOptions, SYNC_THRESHOLD, is_sample_step, run,
 };
 pub use state::{State, StateError};
-pub use step::{Kernel, Neighbours, Scratch, step};
+pub use step::{NoiseStream, Scratch, step};

@@ -1,10 +1,10 @@
 //! The AVX-512 reciprocal-square-root estimate `vrsqrt14pd`, bit for bit, on every CPU.
 //!
 //! The all-pairs tiles ([`crate::tiles`]) seed 1/|d| with this estimate (relative error below
-//! 2⁻¹⁴) and refine it with two Newton steps, where the bit-level guess of [`crate::step`](mod@crate::step)
-//! needs four. The AVX-512 build uses the instruction; the portable and AVX2 builds use
-//! [`rsqrt14`] (branch-free: `rsqrt14_lane`), which compute the same bits, so that every build still
-//! gives the same results.
+//! 2⁻¹⁴) and refine it with two Newton steps, where the bit-level guess of
+//! [`crate::kernel::rsqrt_seed`] needs four. The AVX-512 build uses the instruction; the
+//! portable and AVX2 builds use [`rsqrt14`] (branch-free: `rsqrt14_lane`), which compute the
+//! same bits, so that every build still gives the same results.
 //!
 //! Intel specifies the instruction exactly (its reference implementation of the "14-bit"
 //! approximation instructions): for x scaled by 4ⁿ into [1, 4), segment i of the top five
@@ -143,7 +143,7 @@ fn normal(e: u64, f: u64) -> u64 {
 
 /// `vrsqrt14pd` of one value, for every input: NaN → the same NaN made quiet, x < 0 → the
 /// default NaN, +∞ → +0, ±0 → ±∞, subnormals as their normalized value.
-pub fn rsqrt14(x: f64) -> f64 {
+pub(crate) fn rsqrt14(x: f64) -> f64 {
     let b = x.to_bits();
     let sign = b & (1 << 63);
     let e = (b >> 52) & 0x7ff;
@@ -201,7 +201,7 @@ pub(crate) fn rsqrt14_lane(x: f64) -> f64 {
 /// Inputs that cover every class of the estimate: both exponent parities, every value of the
 /// sixteen fraction bits that can matter, low bits set and clear, a spread of exponents, and
 /// the special values.
-pub fn probe_inputs() -> impl Iterator<Item = f64> {
+pub(crate) fn probe_inputs() -> impl Iterator<Item = f64> {
     let classes = (0..2u64).flat_map(|odd| {
         (0..1u64 << 16).map(move |top| {
             let low = if top % 3 == 0 {
@@ -235,7 +235,7 @@ pub fn probe_inputs() -> impl Iterator<Item = f64> {
 
 /// Whether this CPU's `vrsqrt14pd` agrees with [`rsqrt14`] on every [`probe_inputs`] value
 /// (false without AVX-512). Checked once per process.
-pub fn hardware_matches() -> bool {
+pub(crate) fn hardware_matches() -> bool {
     static MATCHES: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
     *MATCHES.get_or_init(|| {
         #[cfg(target_arch = "x86_64")]
@@ -302,7 +302,7 @@ mod tests {
 
     #[test]
     fn the_estimate_and_two_newton_steps_give_1_over_sqrt_to_a_few_ulp() {
-        use crate::step::newton;
+        use crate::kernel::newton;
         let mut worst: f64 = 0.0;
         let mut state = 1u64;
         for _ in 0..200_000 {

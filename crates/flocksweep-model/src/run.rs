@@ -3,6 +3,8 @@
 use thiserror::Error;
 
 use crate::graph::{Clusters, components, lambda2, proximity_clusters, proximity_edges};
+use crate::kernel::Kernel;
+use crate::neighbours::Neighbours;
 use crate::observables::{
     disc_radius, mean_nearest_neighbour_distance, min_neighbour_distance_sq, polarization, spread,
     theta_err_sample,
@@ -10,7 +12,7 @@ use crate::observables::{
 use crate::params::{ModelKind, Params, ParamsError};
 use crate::rng::{STREAM_NOISE, Seeds};
 use crate::state::State;
-use crate::step::{Kernel, Neighbours, Scratch, step};
+use crate::step::{Scratch, step};
 
 /// θ_T: a run is synchronized when θ_err < θ_T (MODEL.md §3).
 pub const SYNC_THRESHOLD: f64 = 1e-5;

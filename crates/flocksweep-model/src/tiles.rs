@@ -8,7 +8,7 @@
 //!
 //! Block J's side of its sums stays in registers through a tile; block I's side is kept per
 //! rotation (in the lanes it was computed in) and rotated back once, after all J. Each
-//! rotation runs in two passes, as the row loop of [`crate::step`](mod@crate::step) does: d,
+//! rotation runs in two passes, as the row loop of [`crate::rows`] does: d,
 //! d²/2 and the first part of 1/|d|, then the rest of 1/|d| and the sums.
 //!
 //! 1/|d| comes in two arithmetics (two "families" of bits):
@@ -16,7 +16,7 @@
 //!   below 2⁻¹⁴, specified bit for bit by Intel, emulated in [`crate::rsqrt14`]) and refines
 //!   it with two Newton steps: 28 operations per block of 8 pairs instead of 35;
 //! - the **portable and AVX2 builds** start from the bit-level guess of
-//!   [`crate::step`](mod@crate::step) and take four Newton steps (emulating the estimate
+//!   [`crate::kernel::rsqrt_seed`] and take four Newton steps (emulating the estimate
 //!   costs the AVX2 build more than the two steps it saves: it has no fast table lookup).
 //!
 //! Both are within a few ulp of 1/|d|. Every sum has an order fixed by the source alone
@@ -32,14 +32,16 @@
 //! is never near, never the smallest distance, and its terms are selected away (each term is
 //! computed first and selected after, so NaN never reaches a sum).
 
+use crate::kernel::{
+    Kernel, LANES, check_and_clear, dispatch, fma, newton, rsqrt_seed, smallest_neighbour_d2,
+};
 use crate::rsqrt14::rsqrt14_lane;
-use crate::step::{Kernel, LANES, check_and_clear, fma, newton, rsqrt_seed, smallest_neighbour_d2};
 
 type Block = [f64; LANES];
 
 /// The per-block-I buffers of the lane tile loop, on cache lines (2 KiB each; the pass buffer
 /// 256 bytes further on, so that a rotation's pass-1 stores do not alias, modulo 4 KiB, the
-/// rotated block and sums that pass 2 loads next; see [`crate::step::Buffers`]).
+/// rotated block and sums that pass 2 loads next; see [`crate::kernel::Buffers`]).
 #[repr(C, align(64))]
 struct Tile {
     /// Block I rotated: `rot[q][k][l]` is quantity q (x, y, cos θ, sin θ) of agent
@@ -84,7 +86,7 @@ macro_rules! each {
 /// Pass 1 of rotation `k`: d = x_j − x_i (j in block J's lane, i rotated), h = d²/2 and 1/|d|
 /// partly refined, into `pass[..][k]`: with `R14`, the estimate [`crate::rsqrt14::rsqrt14`]
 /// and the first of two Newton steps (the AVX-512 family); without, the bit-level guess of
-/// [`crate::step`](mod@crate::step) and the first two of four.
+/// [`crate::kernel::rsqrt_seed`] and the first two of four.
 ///
 /// `lanes` is [`LANES`], passed as a value the compiler cannot see (`black_box`): with a known
 /// trip count of 8, LLVM unrolls this loop and its SLP vectorizer splits the Newton chain into
@@ -100,7 +102,8 @@ fn pass1<const R14: bool, const AVX2: bool>(
 ) {
     #[cfg(target_arch = "x86_64")]
     if AVX2 && !R14 {
-        // SAFETY: only the AVX2 build sets AVX2 (`x86::tiles_avx2`).
+        // SAFETY: only the AVX2 build sets AVX2 (the `avx2` trampoline of
+        // `flocking_all_pairs`, compiled with AVX2 and FMA).
         unsafe { x86::pass1_avx2(t, k, xj, yj) };
         return;
     }
@@ -145,7 +148,8 @@ fn pass2<const R14: bool, const AVX2: bool>(
 ) {
     #[cfg(target_arch = "x86_64")]
     if AVX2 && !R14 {
-        // SAFETY: only the AVX2 build sets AVX2 (`x86::tiles_avx2`).
+        // SAFETY: only the AVX2 build sets AVX2 (the `avx2` trampoline of
+        // `flocking_all_pairs`, compiled with AVX2 and FMA).
         unsafe { x86::pass2_avx2(t, k, half_r2, (cj, sj), jf, mins) };
         return;
     }
@@ -184,7 +188,7 @@ fn pass2<const R14: bool, const AVX2: bool>(
 /// Σ_j d_ij (1/|d| − 1/|d|²), Σ_j sin(θ_j − θ_i) and |N_i| over its neighbours, written into
 /// `fx`, `fy`, `ft`, `count`. Returns the smallest squared neighbour distance (∞ if none).
 #[allow(clippy::too_many_arguments)]
-pub fn flocking_all_pairs(
+pub(crate) fn flocking_all_pairs(
     kernel: Kernel,
     x: &[f64],
     y: &[f64],
@@ -196,29 +200,31 @@ pub fn flocking_all_pairs(
     ft: &mut [f64],
     count: &mut [f64],
 ) -> f64 {
-    match kernel {
-        #[cfg(target_arch = "x86_64")]
-        Kernel::Avx512 if Kernel::Avx512.is_supported() => {
-            // SAFETY: the CPU supports AVX-512F (checked just above).
-            unsafe { x86::tiles_avx512(x, y, cos, sin, r2, fx, fy, ft, count) }
-        }
-        #[cfg(target_arch = "x86_64")]
-        Kernel::Avx2 if Kernel::Avx2.is_supported() => {
-            // SAFETY: the CPU supports AVX2 and FMA (checked just above).
-            unsafe { x86::tiles_avx2(x, y, cos, sin, r2, fx, fy, ft, count) }
-        }
+    dispatch!(kernel;
+        fn(
+            x: &[f64],
+            y: &[f64],
+            cos: &[f64],
+            sin: &[f64],
+            r2: f64,
+            fx: &mut [f64],
+            fy: &mut [f64],
+            ft: &mut [f64],
+            count: &mut [f64],
+        ) -> f64;
+        avx512: avx512::flocking_tiles,
+        avx2: flocking_tiles::<false, true>,
         // The AVX-512 family's arithmetic where the instruction is missing (or differs from
         // Intel's): the same bits, slowly.
-        Kernel::Avx512 => flocking_tiles::<true, false>(x, y, cos, sin, r2, fx, fy, ft, count),
-        _ => flocking_tiles::<false, false>(x, y, cos, sin, r2, fx, fy, ft, count),
-    }
+        emulated: flocking_tiles::<true, false>,
+        portable: flocking_tiles::<false, false>,
+    )
 }
 
 #[cfg(target_arch = "x86_64")]
 mod x86 {
-    //! [`super::flocking_tiles`] compiled with wider instruction sets enabled, and the AVX2
-    //! build's two passes in intrinsics (the lane code's selects became `vmaskmovpd` loads).
-    #![allow(clippy::too_many_arguments)]
+    //! The AVX2 build's two passes of [`super::flocking_tiles`] in intrinsics (the lane code's
+    //! selects became `vmaskmovpd` loads).
     use super::{Block, Tile};
     use std::arch::x86_64::*;
 
@@ -236,7 +242,7 @@ mod x86 {
         unsafe { _mm256_storeu_pd(b[4 * half..].as_mut_ptr(), v) }
     }
 
-    /// [`crate::step::newton`].
+    /// [`crate::kernel::newton`].
     #[inline]
     #[target_feature(enable = "avx2,fma")]
     fn newton(y: __m256d, h: __m256d) -> __m256d {
@@ -255,7 +261,7 @@ mod x86 {
             let d2 = _mm256_fmadd_pd(dx, dx, _mm256_mul_pd(dy, dy));
             let h = _mm256_mul_pd(_mm256_set1_pd(0.5), d2);
             let bits = _mm256_srli_epi64::<1>(_mm256_castpd_si256(d2));
-            let magic = _mm256_set1_epi64x(crate::step::RSQRT_MAGIC as i64);
+            let magic = _mm256_set1_epi64x(crate::kernel::RSQRT_MAGIC as i64);
             let seed = _mm256_castsi256_pd(_mm256_sub_epi64(magic, bits));
             st(&mut t.pass[0][k], half, dx);
             st(&mut t.pass[1][k], half, dy);
@@ -299,36 +305,6 @@ mod x86 {
             let n = _mm256_add_pd(ld(&jf[3], half), pn);
             st(&mut jf[3], half, n);
         }
-    }
-
-    #[target_feature(enable = "avx2,fma")]
-    pub(super) fn tiles_avx2(
-        x: &[f64],
-        y: &[f64],
-        cos: &[f64],
-        sin: &[f64],
-        r2: f64,
-        fx: &mut [f64],
-        fy: &mut [f64],
-        ft: &mut [f64],
-        count: &mut [f64],
-    ) -> f64 {
-        super::flocking_tiles::<false, true>(x, y, cos, sin, r2, fx, fy, ft, count)
-    }
-
-    #[target_feature(enable = "avx512f")]
-    pub(super) fn tiles_avx512(
-        x: &[f64],
-        y: &[f64],
-        cos: &[f64],
-        sin: &[f64],
-        r2: f64,
-        fx: &mut [f64],
-        fy: &mut [f64],
-        ft: &mut [f64],
-        count: &mut [f64],
-    ) -> f64 {
-        super::avx512::flocking_tiles(x, y, cos, sin, r2, fx, fy, ft, count)
     }
 }
 
@@ -374,7 +350,7 @@ mod avx512 {
         unsafe { _mm512_storeu_pd(p.as_mut_ptr(), v) }
     }
 
-    /// [`crate::step::newton`]: y + y·(1/2 − h·y·y), fused.
+    /// [`crate::kernel::newton`]: y + y·(1/2 − h·y·y), fused.
     #[inline]
     #[target_feature(enable = "avx512f")]
     fn newton(y: __m512d, h: __m512d) -> __m512d {

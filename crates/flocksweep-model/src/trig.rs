@@ -13,10 +13,10 @@
 // The constants are quoted with the digits Cephes publishes; each parses to the intended f64.
 #![allow(clippy::excessive_precision)]
 
-use crate::step::Kernel;
+use crate::kernel::{Kernel, dispatch};
 
 /// Above this |θ| the three-part reduction is no longer exact and `f64::sin_cos` is used.
-pub const REDUCTION_LIMIT: f64 = 1.0e8;
+pub(crate) const REDUCTION_LIMIT: f64 = 1.0e8;
 
 // π/2 = P1 + P2 + P3; P1 has 24 significant bits, so q·P1 is exact for q < 2^29.
 const P1: f64 = 1.570_796_251_296_997_070_31;
@@ -76,39 +76,17 @@ fn in_range(theta: f64) -> bool {
 
 /// Writes sin θ_i and cos θ_i of every heading into `sin` and `cos`, with the instruction set of
 /// `kernel` (all give the same bits: the same operations, lane by lane).
-pub fn sin_cos_with(kernel: Kernel, theta: &[f64], sin: &mut [f64], cos: &mut [f64]) {
-    match kernel {
-        #[cfg(target_arch = "x86_64")]
-        Kernel::Avx512 if Kernel::Avx512.is_supported() => {
-            // SAFETY: the CPU supports AVX-512F (checked just above).
-            unsafe { x86::sin_cos_avx512(theta, sin, cos) }
-        }
-        #[cfg(target_arch = "x86_64")]
-        Kernel::Avx2 if Kernel::Avx2.is_supported() => {
-            // SAFETY: the CPU supports AVX2 and FMA (checked just above).
-            unsafe { x86::sin_cos_avx2(theta, sin, cos) }
-        }
-        _ => sin_cos(theta, sin, cos),
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-mod x86 {
-    //! [`super::sin_cos`] compiled with wider instruction sets enabled.
-
-    #[target_feature(enable = "avx2,fma")]
-    pub(super) fn sin_cos_avx2(theta: &[f64], sin: &mut [f64], cos: &mut [f64]) {
-        super::sin_cos_inline(theta, sin, cos)
-    }
-
-    #[target_feature(enable = "avx512f")]
-    pub(super) fn sin_cos_avx512(theta: &[f64], sin: &mut [f64], cos: &mut [f64]) {
-        super::sin_cos_inline(theta, sin, cos)
-    }
+pub(crate) fn sin_cos_with(kernel: Kernel, theta: &[f64], sin: &mut [f64], cos: &mut [f64]) {
+    dispatch!(kernel;
+        fn(theta: &[f64], sin: &mut [f64], cos: &mut [f64]);
+        avx512: sin_cos_inline,
+        avx2: sin_cos_inline,
+        portable: sin_cos,
+    )
 }
 
 /// Writes sin θ_i and cos θ_i of every heading into `sin` and `cos` (baseline instructions).
-pub fn sin_cos(theta: &[f64], sin: &mut [f64], cos: &mut [f64]) {
+pub(crate) fn sin_cos(theta: &[f64], sin: &mut [f64], cos: &mut [f64]) {
     sin_cos_inline(theta, sin, cos)
 }
 
