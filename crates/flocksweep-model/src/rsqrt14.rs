@@ -337,7 +337,7 @@ mod tests {
         #[cfg(target_arch = "x86_64")]
         {
             if !std::arch::is_x86_feature_detected!("avx512f") {
-                eprintln!("no AVX-512 on this CPU: nothing to compare against");
+                eprintln!("skipped: this CPU lacks AVX-512F (no instruction to compare against)");
                 return;
             }
             let inputs: Vec<f64> = probe_inputs().collect();
@@ -352,5 +352,7 @@ mod tests {
             }
             assert!(hardware_matches());
         }
+        #[cfg(not(target_arch = "x86_64"))]
+        eprintln!("skipped: this CPU lacks AVX-512F (not x86-64)");
     }
 }

@@ -728,7 +728,7 @@ mod tests {
     #[test]
     fn avx2_tiles_give_the_bits_of_the_portable_ones() {
         if !Kernel::Avx2.is_supported() {
-            eprintln!("no AVX2 on this CPU");
+            eprintln!("skipped: this CPU lacks AVX2 and FMA");
             return;
         }
         for (n, side, r) in [
@@ -749,7 +749,7 @@ mod tests {
     #[test]
     fn avx512_tiles_give_the_bits_of_their_emulation() {
         if !Kernel::Avx512.is_supported() {
-            eprintln!("no AVX-512 (with Intel's vrsqrt14pd) on this CPU");
+            eprintln!("skipped: this CPU lacks AVX-512F with Intel's vrsqrt14pd");
             return;
         }
         for (n, side, r) in [

@@ -67,10 +67,17 @@ fn reference_step(p: &Params, x: &mut [f64], y: &mut [f64], th: &mut [f64]) {
     }
 }
 
+/// Every kernel this CPU supports; the others are named on stderr, so that a machine without
+/// them shows what it did not check.
 fn kernels() -> Vec<Kernel> {
     [Kernel::Portable, Kernel::Avx2, Kernel::Avx512]
         .into_iter()
-        .filter(|k| k.is_supported())
+        .filter(|k| {
+            if !k.is_supported() {
+                eprintln!("skipped: this CPU lacks the {} kernel", k.name());
+            }
+            k.is_supported()
+        })
         .collect()
 }
 
