@@ -1,11 +1,9 @@
 //! Every preset in `sweeps/` parses, and its design matches the paper's (MODEL.md §5).
 
-mod common;
-
 use flocksweep_sweep::Sweep;
 
 fn preset(name: &str) -> Sweep {
-    Sweep::from_file(&common::repo_root().join("sweeps").join(name))
+    Sweep::from_file(&crate::common::repo_root().join("sweeps").join(name))
         .unwrap_or_else(|e| panic!("{e}"))
 }
 
@@ -18,7 +16,7 @@ fn distinct(s: &Sweep, get: fn(&flocksweep_model::Params) -> f64) -> Vec<f64> {
 
 #[test]
 fn every_preset_parses() {
-    let dir = common::repo_root().join("sweeps");
+    let dir = crate::common::repo_root().join("sweeps");
     let mut names: Vec<String> = std::fs::read_dir(&dir)
         .unwrap()
         .filter_map(|e| e.ok()?.file_name().into_string().ok())

@@ -2,13 +2,15 @@
 //! and extended specs, bad input, write failures. Every resumed result is compared value for
 //! value with an uninterrupted run.
 
-mod common;
-
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use common::{binary, files_under, flocksweep, table, without_timing, write_spec};
+use assert_cmd::assert::OutputAssertExt;
+
+use crate::common::{
+    binary, exits, files_under, flocksweep, ok, stderr_of, table, without_timing, write_spec,
+};
 
 /// 400 short jobs (about 15 ms each) with checkpoints every 0.1 s or 8 jobs, so that an
 /// interruption at any moment finds some jobs saved and some not.
@@ -63,9 +65,7 @@ fn spawn_sweep(spec: &Path, out: &Path) -> Child {
 
 fn run_to_end(spec: &Path, out: &Path) -> String {
     let output = spawn_sweep(spec, out).wait_with_output().unwrap();
-    let stderr = String::from_utf8_lossy(&output.stderr).to_string();
-    assert!(output.status.success(), "{stderr}");
-    stderr
+    stderr_of(&output.assert().success())
 }
 
 fn assert_same_results(a: &Path, b: &Path) {
@@ -138,9 +138,8 @@ fn sigint_and_sigterm_stop_cleanly_and_resume() {
         let child = spawn_sweep(&spec, &out);
         std::thread::sleep(Duration::from_millis(300));
         signal(&child, sig);
-        let output = child.wait_with_output().unwrap();
-        let stderr = String::from_utf8_lossy(&output.stderr);
-        assert_eq!(output.status.code(), Some(130), "{name}: {stderr}");
+        let stopped = child.wait_with_output().unwrap().assert().code(130);
+        let stderr = stderr_of(&stopped);
         assert!(
             stderr.contains("resume with: flocksweep sweep"),
             "{name}: {stderr}"
@@ -211,15 +210,15 @@ fn changed_specs_are_refused_and_extensions_run_only_new_jobs() {
         "changed",
         &SPEC.replace("t_end = 20.0", "t_end = 19.0"),
     );
-    let output = flocksweep()
-        .arg("sweep")
-        .arg(&changed)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert_eq!(output.status.code(), Some(2), "{stderr}");
+    let refused = exits(
+        flocksweep()
+            .arg("sweep")
+            .arg(&changed)
+            .arg("--out")
+            .arg(&out),
+        2,
+    );
+    let stderr = stderr_of(&refused);
     assert!(
         stderr.contains("parameter t_end changed from 20 to 19") && stderr.contains("--force"),
         "{stderr}"
@@ -234,15 +233,15 @@ fn changed_specs_are_refused_and_extensions_run_only_new_jobs() {
         "reseeded",
         &SPEC.replace("seed = 3", "seed = 4"),
     );
-    let output = flocksweep()
-        .arg("sweep")
-        .arg(&reseeded)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert_eq!(output.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&output.stderr).contains("seed changed from 3 to 4"));
+    let refused = exits(
+        flocksweep()
+            .arg("sweep")
+            .arg(&reseeded)
+            .arg("--out")
+            .arg(&out),
+        2,
+    );
+    assert!(stderr_of(&refused).contains("seed changed from 3 to 4"));
 
     // More realizations and a new K column: only the new jobs run.
     let extended_text = SPEC
@@ -259,15 +258,12 @@ fn changed_specs_are_refused_and_extensions_run_only_new_jobs() {
     assert_same_results(&fresh, &out);
 
     // --force moves the folder aside and starts over.
-    let output = flocksweep()
+    ok(flocksweep()
         .arg("sweep")
         .arg(&changed)
         .arg("--out")
         .arg(&out)
-        .args(["--force", "--no-plot", "--progress", "none"])
-        .output()
-        .unwrap();
-    assert!(output.status.success());
+        .args(["--force", "--no-plot", "--progress", "none"]));
     let aside: Vec<_> = std::fs::read_dir(dir.path())
         .unwrap()
         .filter_map(|e| e.ok()?.file_name().into_string().ok())
@@ -282,17 +278,17 @@ fn a_write_failure_is_reported_and_the_folder_resumes() {
     let dir = tempfile::tempdir().unwrap();
     let spec = write_spec(dir.path(), "resume", SPEC);
     let (reference, out) = (reference(), dir.path().join("out"));
-    let output = flocksweep()
-        .arg("sweep")
-        .arg(&spec)
-        .arg("--out")
-        .arg(&out)
-        .args(["--progress", "none", "--no-plot", "--batch-size", "16"])
-        .env("FLOCKSWEEP_FAIL_AFTER_CHECKPOINTS", "3")
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert_eq!(output.status.code(), Some(1), "{stderr}");
+    let failed = exits(
+        flocksweep()
+            .arg("sweep")
+            .arg(&spec)
+            .arg("--out")
+            .arg(&out)
+            .args(["--progress", "none", "--no-plot", "--batch-size", "16"])
+            .env("FLOCKSWEEP_FAIL_AFTER_CHECKPOINTS", "3"),
+        1,
+    );
+    let stderr = stderr_of(&failed);
     assert!(
         stderr.contains("no space left on device")
             && stderr.contains("rerun the same command to resume"),
@@ -323,16 +319,16 @@ fn failed_jobs_are_recorded_counted_and_left_out_of_averages() {
     );
     let spec = write_spec(dir.path(), "failing", &text);
     let out = dir.path().join("out");
-    let output = flocksweep()
-        .arg("sweep")
-        .arg(&spec)
-        .arg("--out")
-        .arg(&out)
-        .args(["--progress", "none", "--no-plot"])
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert_eq!(output.status.code(), Some(3), "{stderr}");
+    let finished = exits(
+        flocksweep()
+            .arg("sweep")
+            .arg(&spec)
+            .arg("--out")
+            .arg(&out)
+            .args(["--progress", "none", "--no-plot"]),
+        3,
+    );
+    let stderr = stderr_of(&finished);
     assert!(stderr.contains("80 failed"), "{stderr}");
     let runs = table(&out.join("runs.parquet"));
     let failed: Vec<usize> = (0..runs["status"].len())
@@ -476,15 +472,11 @@ fn a_table_of_bad_inputs_exits_2_and_writes_nothing() {
     for (name, text, needle) in &spec_cases {
         let spec = write_spec(dir.path(), name, text);
         let out = dir.path().join(format!("out-{name}"));
-        let output = flocksweep()
-            .arg("sweep")
-            .arg(&spec)
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .unwrap();
-        let stderr = String::from_utf8_lossy(&output.stderr);
-        assert_eq!(output.status.code(), Some(2), "{name}: {stderr}");
+        let refused = exits(
+            flocksweep().arg("sweep").arg(&spec).arg("--out").arg(&out),
+            2,
+        );
+        let stderr = stderr_of(&refused);
         assert!(
             stderr.contains(&format!("{name}.toml")),
             "{name}: no file name in {stderr}"
@@ -554,9 +546,7 @@ fn a_table_of_bad_inputs_exits_2_and_writes_nothing() {
         if !args.iter().any(|a| a == "--out") {
             cmd.arg("--out").arg(&out);
         }
-        let output = cmd.output().unwrap();
-        let stderr = String::from_utf8_lossy(&output.stderr);
-        assert_eq!(output.status.code(), Some(2), "{name}: {stderr}");
+        let stderr = stderr_of(&exits(&mut cmd, 2));
         assert!(
             stderr.contains(needle),
             "{name}: {needle:?} not in {stderr}"
@@ -570,14 +560,14 @@ fn a_table_of_bad_inputs_exits_2_and_writes_nothing() {
     let foreign = dir.path().join("foreign");
     std::fs::create_dir(&foreign).unwrap();
     std::fs::write(foreign.join("thesis.tex"), "precious").unwrap();
-    let output = flocksweep()
-        .arg("sweep")
-        .arg(&good)
-        .arg("--out")
-        .arg(&foreign)
-        .output()
-        .unwrap();
-    assert_eq!(output.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&output.stderr).contains("holds no flocksweep sweep"));
+    let refused = exits(
+        flocksweep()
+            .arg("sweep")
+            .arg(&good)
+            .arg("--out")
+            .arg(&foreign),
+        2,
+    );
+    assert!(stderr_of(&refused).contains("holds no flocksweep sweep"));
     assert_eq!(files_under(&foreign), [PathBuf::from("thesis.tex")]);
 }

@@ -1,14 +1,12 @@
 //! `flocksweep run` end to end: its files, its flags and its refusals.
 
-mod common;
-
-use common::{files_under, flocksweep, table};
+use crate::common::{exits, files_under, flocksweep, ok, stderr_of, stdout_of, table};
 
 #[test]
 fn run_writes_observables_and_recorded_states() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
-    let output = flocksweep()
+    let first = ok(flocksweep()
         .args([
             "run",
             "--n",
@@ -21,15 +19,8 @@ fn run_writes_observables_and_recorded_states() {
             "4",
             "--out",
         ])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    let line: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+        .arg(&out));
+    let line: serde_json::Value = serde_json::from_slice(&first.get_output().stdout).unwrap();
     let file: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("observables.json")).unwrap())
             .unwrap();
@@ -95,7 +86,7 @@ fn run_writes_observables_and_recorded_states() {
 #[test]
 fn aggregation_runs_report_the_disc() {
     let dir = tempfile::tempdir().unwrap();
-    let output = flocksweep()
+    let run = ok(flocksweep()
         .args([
             "run",
             "--model",
@@ -106,15 +97,8 @@ fn aggregation_runs_report_the_disc() {
             "5",
             "--out",
         ])
-        .arg(dir.path().join("agg"))
-        .output()
-        .unwrap();
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    let obs: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+        .arg(dir.path().join("agg")));
+    let obs: serde_json::Value = serde_json::from_slice(&run.get_output().stdout).unwrap();
     assert_eq!(obs["model"], "aggregation");
     assert!(obs["radius"].as_f64().unwrap() > 0.5);
     assert!(obs["mean_nn_distance"].as_f64().unwrap() > 0.0);
@@ -147,15 +131,15 @@ fn bad_init_files_are_refused_with_exit_2_and_nothing_written() {
         let init = dir.path().join(name);
         std::fs::write(&init, text).unwrap();
         let out = dir.path().join(format!("out-{name}"));
-        let output = flocksweep()
-            .args(["run", "--t-end", "1", "--init"])
-            .arg(&init)
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .unwrap();
-        let stderr = String::from_utf8_lossy(&output.stderr);
-        assert_eq!(output.status.code(), Some(2), "{name}: {stderr}");
+        let refused = exits(
+            flocksweep()
+                .args(["run", "--t-end", "1", "--init"])
+                .arg(&init)
+                .arg("--out")
+                .arg(&out),
+            2,
+        );
+        let stderr = stderr_of(&refused);
         assert!(
             stderr.contains(name) && stderr.contains(needle),
             "{name}: {stderr}"
@@ -163,13 +147,13 @@ fn bad_init_files_are_refused_with_exit_2_and_nothing_written() {
         assert!(!out.exists(), "{name}: the output folder was created");
     }
     let out = dir.path().join("unreadable");
-    let output = flocksweep()
-        .args(["run", "--init", "/nonexistent/init.csv", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert_eq!(output.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&output.stderr).contains("/nonexistent/init.csv"));
+    let refused = exits(
+        flocksweep()
+            .args(["run", "--init", "/nonexistent/init.csv", "--out"])
+            .arg(&out),
+        2,
+    );
+    assert!(stderr_of(&refused).contains("/nonexistent/init.csv"));
 }
 
 #[test]
@@ -178,19 +162,12 @@ fn init_sets_n_and_is_used_as_the_initial_state() {
     let init = dir.path().join("init.csv");
     std::fs::write(&init, "x,y,theta\n0,0,0\n100,0,1.5\n0,100,3\n").unwrap();
     let out = dir.path().join("run");
-    let output = flocksweep()
+    let run = ok(flocksweep()
         .args(["run", "--k", "0", "--t-end", "1", "--r", "1", "--init"])
         .arg(&init)
         .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    let obs: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+        .arg(&out));
+    let obs: serde_json::Value = serde_json::from_slice(&run.get_output().stdout).unwrap();
     assert_eq!(obs["n"], 3);
     assert_eq!(obs["clusters"], 3);
     assert_eq!(obs["lambda2_g0"], 0.0);
@@ -202,14 +179,14 @@ fn init_sets_n_and_is_used_as_the_initial_state() {
         (x_final - (100.0 + 0.1 * 1.5f64.cos())).abs() < 1e-12,
         "{x_final}"
     );
-    let clash = flocksweep()
-        .args(["run", "--n", "5", "--init"])
-        .arg(&init)
-        .arg("--out")
-        .arg(dir.path().join("clash"))
-        .output()
-        .unwrap();
-    assert_eq!(clash.status.code(), Some(2));
+    exits(
+        flocksweep()
+            .args(["run", "--n", "5", "--init"])
+            .arg(&init)
+            .arg("--out")
+            .arg(dir.path().join("clash")),
+        2,
+    );
 }
 
 #[test]
@@ -217,24 +194,19 @@ fn existing_results_are_not_overwritten_without_force() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
     let run = || {
-        flocksweep()
-            .args(["run", "--n", "10", "--t-end", "0.5", "--out"])
-            .arg(&out)
-            .output()
-            .unwrap()
+        let mut cmd = flocksweep();
+        cmd.args(["run", "--n", "10", "--t-end", "0.5", "--out"])
+            .arg(&out);
+        cmd
     };
-    assert!(run().status.success());
+    ok(&mut run());
     let before = std::fs::read(out.join("observables.json")).unwrap();
-    let refused = run();
-    assert_eq!(refused.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&refused.stderr).contains("--force"));
+    let refused = exits(&mut run(), 2);
+    assert!(stderr_of(&refused).contains("--force"));
     assert_eq!(std::fs::read(out.join("observables.json")).unwrap(), before);
-    let forced = flocksweep()
+    ok(flocksweep()
         .args(["run", "--n", "10", "--t-end", "0.5", "--force", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(forced.status.success());
+        .arg(&out));
     assert_eq!(files_under(&out).len(), 2);
 }
 
@@ -249,15 +221,11 @@ fn bad_parameters_are_refused_with_exit_2() {
     ] {
         let dir = tempfile::tempdir().unwrap();
         let out = dir.path().join("x");
-        let output = flocksweep()
-            .arg("run")
-            .args(&args)
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .unwrap();
-        let stderr = String::from_utf8_lossy(&output.stderr);
-        assert_eq!(output.status.code(), Some(2), "{args:?}: {stderr}");
+        let refused = exits(
+            flocksweep().arg("run").args(&args).arg("--out").arg(&out),
+            2,
+        );
+        let stderr = stderr_of(&refused);
         assert!(stderr.contains(needle), "{args:?}: {stderr}");
         assert!(!out.exists());
     }
@@ -279,7 +247,7 @@ fn run_with(
         cmd.env(k, v);
     }
     // N = 120 at r = 0.7 in L = 10 with noise (`auto` is all-pairs below N = 256).
-    let output = cmd
+    ok(cmd
         .args([
             "run", "--n", "120", "--r", "0.7", "--k", "1.5", "--noise", "0.02",
         ])
@@ -293,14 +261,7 @@ fn run_with(
             "--out",
         ])
         .arg(&out)
-        .args(flags)
-        .output()
-        .unwrap();
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
+        .args(flags));
     let mut obs: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("observables.json")).unwrap())
             .unwrap();
@@ -346,6 +307,12 @@ fn the_forced_fallback_kernel_and_the_dispatched_one() {
         .unwrap();
     if avx2.status.success() {
         assert_eq!(portable, run_with(&[("FLOCKSWEEP_KERNEL", "avx2")], &[]));
+    } else {
+        // The probe fails where the CPU lacks AVX2; say so rather than pass in silence.
+        eprintln!(
+            "skipped: the AVX2 kernel against the portable one (`--kernel avx2` refused: {})",
+            String::from_utf8_lossy(&avx2.stderr).trim()
+        );
     }
     for (key, a) in default.0.as_object().unwrap() {
         let b = &portable.0[key];
@@ -370,34 +337,25 @@ fn all_pairs_and_the_cell_list_agree_to_1e_12() {
     assert_eq!(all.0["clusters"], cells.0["clusters"]);
     assert_eq!(all.0["clusters_g0"], cells.0["clusters_g0"]);
     assert_close(&all.1, &cells.1, 1e-12);
-    let bad = flocksweep()
-        .args(["run", "--neighbours", "grid", "--out", "/nonexistent/x"])
-        .output()
-        .unwrap();
-    assert_eq!(bad.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&bad.stderr).contains("unknown neighbour search \"grid\""));
+    let bad = exits(
+        flocksweep().args(["run", "--neighbours", "grid", "--out", "/nonexistent/x"]),
+        2,
+    );
+    assert!(stderr_of(&bad).contains("unknown neighbour search \"grid\""));
 }
 
 #[test]
 fn bench_measures_every_supported_kernel_and_the_sweep_engine() {
-    let out = flocksweep()
-        .args([
-            "bench",
-            "--n",
-            "20",
-            "--seconds",
-            "0.02",
-            "--sweep-jobs",
-            "20",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let text = String::from_utf8_lossy(&out.stdout);
+    let bench = ok(flocksweep().args([
+        "bench",
+        "--n",
+        "20",
+        "--seconds",
+        "0.02",
+        "--sweep-jobs",
+        "20",
+    ]));
+    let text = stdout_of(&bench);
     assert!(text.contains("portable   all-pairs"), "{text}");
     assert!(text.contains("sweep, 1 thread: 20 jobs"), "{text}");
     assert!(text.contains("sweep, 2 threads / 1 thread:"), "{text}");

@@ -1,28 +1,28 @@
 //! Shards: the quick sweep run as 4 shards by hand and merged equals a single run, value for
 //! value; merge names missing jobs; status reads a sharded folder.
 
-mod common;
+use assert_cmd::assert::Assert;
 
-use common::{flocksweep, table, without_timing, write_spec};
+use crate::common::{exits, flocksweep, ok, stderr_of, table, without_timing, write_spec};
 
 /// sweeps/quick.toml with t_end cut from 200 to 20 so the test stays quick; the grid, the
 /// realizations and the seed are the preset's.
 fn quick_spec(dir: &std::path::Path) -> std::path::PathBuf {
-    let text = std::fs::read_to_string(common::repo_root().join("sweeps/quick.toml")).unwrap();
+    let text =
+        std::fs::read_to_string(crate::common::repo_root().join("sweeps/quick.toml")).unwrap();
     assert!(text.contains("t_end = 200.0"));
     write_spec(dir, "quick", &text.replace("t_end = 200.0", "t_end = 20.0"))
 }
 
-fn sweep(args: &[&str], spec: &std::path::Path, out: &std::path::Path) -> std::process::Output {
-    flocksweep()
+/// Runs a sweep that must succeed.
+fn sweep(args: &[&str], spec: &std::path::Path, out: &std::path::Path) -> Assert {
+    ok(flocksweep()
         .arg("sweep")
         .arg(spec)
         .arg("--out")
         .arg(out)
         .args(["--progress", "none", "--no-plot"])
-        .args(args)
-        .output()
-        .unwrap()
+        .args(args))
 }
 
 #[test]
@@ -30,7 +30,7 @@ fn four_shards_merged_equal_a_single_run() {
     let dir = tempfile::tempdir().unwrap();
     let spec = quick_spec(dir.path());
     let (single, sharded) = (dir.path().join("single"), dir.path().join("sharded"));
-    assert!(sweep(&["--threads", "2"], &spec, &single).status.success());
+    sweep(&["--threads", "2"], &spec, &single);
 
     // Three of four shards: merge refuses and names what is missing.
     for i in 1..=3 {
@@ -39,17 +39,15 @@ fn four_shards_merged_equal_a_single_run() {
             &spec,
             &sharded,
         );
-        let stderr = String::from_utf8_lossy(&out.stderr);
-        assert!(out.status.success(), "{stderr}");
+        let stderr = stderr_of(&out);
         assert!(stderr.contains(&format!("shard {i}/4 done")), "{stderr}");
         assert!(
             !sharded.join("runs.parquet").exists(),
             "a shard must not write the final files"
         );
     }
-    let merge = flocksweep().arg("merge").arg(&sharded).output().unwrap();
-    let stderr = String::from_utf8_lossy(&merge.stderr);
-    assert_eq!(merge.status.code(), Some(3), "{stderr}");
+    let merge = exits(flocksweep().arg("merge").arg(&sharded), 3);
+    let stderr = stderr_of(&merge);
     assert!(
         stderr.contains("jobs are missing") && stderr.contains("key "),
         "{stderr}"
@@ -62,7 +60,7 @@ fn four_shards_merged_equal_a_single_run() {
     );
 
     // The fourth shard, taken from the Slurm array variables, then the merge.
-    let out = flocksweep()
+    let out = ok(flocksweep()
         .arg("sweep")
         .arg(&spec)
         .arg("--out")
@@ -71,14 +69,9 @@ fn four_shards_merged_equal_a_single_run() {
         .env("SLURM_ARRAY_TASK_ID", "3")
         .env("SLURM_ARRAY_TASK_COUNT", "4")
         .env("SLURM_ARRAY_TASK_MIN", "0")
-        .env("SLURM_CPUS_PER_TASK", "1")
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        out.status.success() && stderr.contains("shard 4/4 done"),
-        "{stderr}"
-    );
+        .env("SLURM_CPUS_PER_TASK", "1"));
+    let stderr = stderr_of(&out);
+    assert!(stderr.contains("shard 4/4 done"), "{stderr}");
     let files: Vec<String> = std::fs::read_dir(sharded.join("parts"))
         .unwrap()
         .filter_map(|e| e.ok()?.file_name().into_string().ok())
@@ -91,12 +84,7 @@ fn four_shards_merged_equal_a_single_run() {
             "{files:?}"
         );
     }
-    let merge = flocksweep().arg("merge").arg(&sharded).output().unwrap();
-    assert!(
-        merge.status.success(),
-        "{}",
-        String::from_utf8_lossy(&merge.stderr)
-    );
+    ok(flocksweep().arg("merge").arg(&sharded));
     for file in ["runs.parquet", "summary.parquet"] {
         assert_eq!(
             without_timing(table(&single.join(file))),

@@ -1,10 +1,8 @@
 //! `flocksweep sweep` end to end: rows equal single runs, thread counts agree, seeding modes.
 
-mod common;
-
 use std::collections::BTreeMap;
 
-use common::{flocksweep, table, without_timing, write_spec};
+use crate::common::{exits, flocksweep, ok, stderr_of, table, without_timing, write_spec};
 
 const SPEC: &str = r#"
 version = 1
@@ -22,20 +20,13 @@ k = [0.0, 1.5]
 "#;
 
 fn sweep(spec: &std::path::Path, out: &std::path::Path, extra: &[&str]) {
-    let output = flocksweep()
+    ok(flocksweep()
         .arg("sweep")
         .arg(spec)
         .arg("--out")
         .arg(out)
         .args(["--progress", "none", "--no-plot"])
-        .args(extra)
-        .output()
-        .unwrap();
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
+        .args(extra));
 }
 
 fn row(t: &BTreeMap<String, Vec<String>>, i: usize) -> BTreeMap<String, String> {
@@ -65,7 +56,7 @@ fn sweep_rows_equal_single_runs_and_thread_counts_agree() {
     for i in [0, 5, 10, 17] {
         let r = row(&runs, i);
         let out = dir.path().join(format!("run{i}"));
-        let output = flocksweep()
+        let run = ok(flocksweep()
             .arg("run")
             .args([
                 "--n", &r["n"], "--l", &r["l"], "--v", &r["v"], "--r", &r["r"], "--k", &r["k"],
@@ -87,15 +78,8 @@ fn sweep_rows_equal_single_runs_and_thread_counts_agree() {
                 &r["realization"],
             ])
             .arg("--out")
-            .arg(&out)
-            .output()
-            .unwrap();
-        assert!(
-            output.status.success(),
-            "{}",
-            String::from_utf8_lossy(&output.stderr)
-        );
-        let obs: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+            .arg(&out));
+        let obs: serde_json::Value = serde_json::from_slice(&run.get_output().stdout).unwrap();
         for name in [
             "lambda2_g0",
             "clusters_g0",
@@ -180,7 +164,7 @@ fn common_seeding_shares_initial_conditions_across_k_and_independent_does_not() 
         // Initial conditions themselves: rerun step 0 of two jobs and compare positions.
         let ic = |i: usize| {
             let out = out.join(format!("ic{i}"));
-            let st = flocksweep()
+            ok(flocksweep()
                 .args([
                     "run",
                     "--n",
@@ -201,10 +185,7 @@ fn common_seeding_shares_initial_conditions_across_k_and_independent_does_not() 
                     &runs["realization"][i],
                     "--out",
                 ])
-                .arg(&out)
-                .output()
-                .unwrap();
-            assert!(st.status.success());
+                .arg(&out));
             table(&out.join("states.parquet"))["x"][..24].to_vec()
         };
         assert_eq!(ic(12) == ic(15), shared);
@@ -256,15 +237,11 @@ fn bad_specs_exit_2_and_write_nothing() {
     for (name, text, needle) in cases {
         let spec = write_spec(dir.path(), name, &text);
         let out = dir.path().join(format!("out-{name}"));
-        let output = flocksweep()
-            .arg("sweep")
-            .arg(&spec)
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .unwrap();
-        let stderr = String::from_utf8_lossy(&output.stderr);
-        assert_eq!(output.status.code(), Some(2), "{name}: {stderr}");
+        let refused = exits(
+            flocksweep().arg("sweep").arg(&spec).arg("--out").arg(&out),
+            2,
+        );
+        let stderr = stderr_of(&refused);
         assert!(
             stderr.contains(&format!("{name}.toml")) && stderr.contains(needle),
             "{name}: {stderr}"

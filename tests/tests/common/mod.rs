@@ -1,16 +1,17 @@
-//! Shared helpers of the end-to-end tests: the binary, temporary folders, Parquet tables.
-#![allow(dead_code)]
+//! Shared helpers of the end-to-end tests: the binary, its exit checks, temporary folders,
+//! Parquet tables.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use arrow::util::display::{ArrayFormatter, FormatOptions};
 use assert_cmd::Command;
+use assert_cmd::assert::{Assert, OutputAssertExt};
 
 /// The path of the `flocksweep` binary of this workspace, built (or brought up to date) once
 /// per test process with the same profile as the tests: this package is not the binary's own,
 /// so cargo neither builds it for these tests nor sets `CARGO_BIN_EXE_flocksweep`.
-pub fn binary() -> PathBuf {
+pub(crate) fn binary() -> PathBuf {
     static BINARY: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
     BINARY
         .get_or_init(|| {
@@ -38,15 +39,14 @@ pub fn binary() -> PathBuf {
             if release {
                 build.arg("--release");
             }
-            let status = build.current_dir(repo_root()).status().expect("cargo runs");
-            assert!(status.success(), "building the flocksweep binary failed");
+            build.current_dir(repo_root()).assert().success();
             profile_dir.join(format!("flocksweep{}", std::env::consts::EXE_SUFFIX))
         })
         .clone()
 }
 
 /// The `flocksweep` binary, with the environment variables it reads cleared.
-pub fn flocksweep() -> Command {
+pub(crate) fn flocksweep() -> Command {
     let mut cmd = Command::new(binary());
     cmd.env_remove("SLURM_ARRAY_TASK_ID")
         .env_remove("SLURM_CPUS_PER_TASK")
@@ -55,8 +55,30 @@ pub fn flocksweep() -> Command {
     cmd
 }
 
+/// Runs `cmd` and checks that it exits 0. When it does not, assert_cmd's panic message shows
+/// the command line, the exit status, stdout and stderr, so no test has to print them itself.
+pub(crate) fn ok(cmd: &mut Command) -> Assert {
+    cmd.assert().success()
+}
+
+/// Runs `cmd` and checks that it exits with `code` (2 for bad input, 3 for failed or missing
+/// jobs, 130 for an interruption), with the same panic message as [`ok`] when it does not.
+pub(crate) fn exits(cmd: &mut Command, code: i32) -> Assert {
+    cmd.assert().code(code)
+}
+
+/// What a finished command wrote to stdout, as text.
+pub(crate) fn stdout_of(assert: &Assert) -> String {
+    String::from_utf8_lossy(&assert.get_output().stdout).into_owned()
+}
+
+/// What a finished command wrote to stderr, as text.
+pub(crate) fn stderr_of(assert: &Assert) -> String {
+    String::from_utf8_lossy(&assert.get_output().stderr).into_owned()
+}
+
 /// The root of the repository (for `sweeps/`).
-pub fn repo_root() -> PathBuf {
+pub(crate) fn repo_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .parent()
         .unwrap()
@@ -64,7 +86,7 @@ pub fn repo_root() -> PathBuf {
 }
 
 /// A whole Parquet file as column name → values rendered exactly (floats round-trip).
-pub fn table(path: &Path) -> BTreeMap<String, Vec<String>> {
+pub(crate) fn table(path: &Path) -> BTreeMap<String, Vec<String>> {
     let (batches, _) =
         flocksweep_sweep::store::read_parquet(path).unwrap_or_else(|e| panic!("{e}"));
     let mut out: BTreeMap<String, Vec<String>> = BTreeMap::new();
@@ -84,20 +106,20 @@ pub fn table(path: &Path) -> BTreeMap<String, Vec<String>> {
 }
 
 /// A table without its timing column, for value-for-value comparisons.
-pub fn without_timing(mut t: BTreeMap<String, Vec<String>>) -> BTreeMap<String, Vec<String>> {
+pub(crate) fn without_timing(mut t: BTreeMap<String, Vec<String>>) -> BTreeMap<String, Vec<String>> {
     t.remove("wall_s");
     t
 }
 
 /// Writes a spec into `dir` and returns its path.
-pub fn write_spec(dir: &Path, name: &str, text: &str) -> PathBuf {
+pub(crate) fn write_spec(dir: &Path, name: &str, text: &str) -> PathBuf {
     let path = dir.join(format!("{name}.toml"));
     std::fs::write(&path, text).unwrap();
     path
 }
 
 /// Files under `dir`, recursively, relative to it.
-pub fn files_under(dir: &Path) -> Vec<PathBuf> {
+pub(crate) fn files_under(dir: &Path) -> Vec<PathBuf> {
     let mut out = Vec::new();
     if let Ok(entries) = std::fs::read_dir(dir) {
         for e in entries.flatten() {
