@@ -3,6 +3,7 @@
 #![warn(unreachable_pub)]
 
 mod common;
+mod layers;
 mod presets;
 mod resume;
 mod run_cli;
