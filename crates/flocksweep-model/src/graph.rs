@@ -287,7 +287,6 @@ pub(crate) mod tests {
     use super::*;
     use crate::rng::splitmix64;
     use std::f64::consts::PI;
-    use std::time::Instant;
 
     fn path(n: u32) -> Vec<(u32, u32)> {
         (0..n - 1).map(|i| (i, i + 1)).collect()
@@ -483,35 +482,6 @@ pub(crate) mod tests {
         assert_eq!(lambda2(2410, &edges), 0.0);
         assert_eq!(lambda2_sparse(2410, &edges), 0.0);
         assert_eq!(lambda2_sparse(1, &[]), 0.0);
-    }
-
-    /// Not a check: prints the time of `proximity_edges` at N = 10,000.
-    /// `CARGO_TARGET_DIR=/work/target-helper cargo test --release -p flocksweep-model --lib --
-    /// --ignored --nocapture proximity_edges_timings`
-    #[test]
-    #[ignore]
-    fn proximity_edges_timings() {
-        let (x, y) = uniform_square(10_000, 10.0, 7);
-        // Best of 5, as the machine may be shared.
-        let best = |f: &dyn Fn() -> Vec<(u32, u32)>| {
-            (0..5)
-                .map(|_| {
-                    let t = Instant::now();
-                    let edges = f();
-                    (t.elapsed().as_secs_f64(), edges)
-                })
-                .min_by(|a, b| a.0.total_cmp(&b.0))
-                .unwrap()
-        };
-        for r in [0.2, 0.5, 1.0, 2.0] {
-            let (t_grid, grid) = best(&|| proximity_edges(&x, &y, r));
-            let (t_all, all) = best(&|| proximity_edges_all_pairs(&x, &y, r));
-            assert!(grid == all);
-            println!(
-                "N=10000 L=10 r={r}: {} edges; grid {t_grid:.4} s, all pairs {t_all:.4} s",
-                grid.len()
-            );
-        }
     }
 
     #[test]

@@ -569,7 +569,6 @@ mod tests {
     use super::*;
     use crate::graph::{components, proximity_edges};
     use std::f64::consts::PI;
-    use std::time::Instant;
 
     /// N agents uniform in [0, side)² from a SplitMix64 stream.
     fn uniform_square(n: usize, side: f64, seed: u64) -> (Vec<f64>, Vec<f64>) {
@@ -636,69 +635,5 @@ mod tests {
         let want = 4.0 * (PI / n as f64).sin().powi(2);
         assert!(est.restarts > 0, "{est:?}");
         assert!((est.value - want).abs() < 1e-9 * want, "{est:?} vs {want}");
-    }
-
-    /// Not a check: prints λ2 timings and iteration counts.
-    /// `CARGO_TARGET_DIR=/work/target-helper cargo test --release -p flocksweep-model --lib --
-    /// --ignored --nocapture lambda2_timings`
-    #[test]
-    #[ignore]
-    fn lambda2_timings() {
-        for &(n, side, r) in &[
-            (10_000usize, 10.0, 1.0),
-            (10_000, 10.0, 2.0),
-            (10_000, 10.0, 0.5),
-            (10_000, 10.0, 0.3),
-            (10_000, 10.0, 0.2),
-            (10_000, 100.0, 2.5),
-            (1000, 10.0, 1.0),
-            (2000, 10.0, 1.0),
-        ] {
-            let (x, y) = uniform_square(n, side, 7);
-            let t = Instant::now();
-            let edges = proximity_edges(&x, &y, r);
-            let t_edges = t.elapsed().as_secs_f64();
-            let t = Instant::now();
-            let l2 = crate::graph::lambda2(n, &edges);
-            let t_l2 = t.elapsed().as_secs_f64();
-            let t = Instant::now();
-            let lap = CsrLaplacian::from_edges(n, &edges);
-            let est = lanczos_lambda2(&lap);
-            let t_sparse = t.elapsed().as_secs_f64();
-            println!(
-                "N={n} L={side} r={r}: {} edges (mean degree {:.1}, max {}); proximity_edges \
-                 {t_edges:.3} s; graph::lambda2 {t_l2:.3} s = {l2}; CSR + Lanczos {t_sparse:.3} s \
-                 (rel diff {:.1e}): {est:?}",
-                edges.len(),
-                2.0 * edges.len() as f64 / n as f64,
-                lap.max_degree(),
-                (l2 - est.value).abs() / l2,
-            );
-        }
-        let report = |name: String, n: usize, edges: &[(u32, u32)], want: f64| {
-            let t = Instant::now();
-            let est = lanczos_lambda2(&CsrLaplacian::from_edges(n, edges));
-            println!(
-                "{name}: {:.3} s, rel err {:.1e}: {est:?}",
-                t.elapsed().as_secs_f64(),
-                (est.value - want).abs() / want
-            );
-        };
-        for n in [1000u32, 3000] {
-            let path: Vec<_> = (0..n - 1).map(|i| (i, i + 1)).collect();
-            let want = 4.0 * (PI / (2.0 * n as f64)).sin().powi(2);
-            report(format!("path {n}"), n as usize, &path, want);
-        }
-        for n in [1000u32, 2000, 3000] {
-            let mut cycle: Vec<_> = (0..n - 1).map(|i| (i, i + 1)).collect();
-            cycle.push((n - 1, 0));
-            let want = 4.0 * (PI / n as f64).sin().powi(2);
-            report(format!("cycle {n}"), n as usize, &cycle, want);
-        }
-        for (a, b) in [(50u32, 50u32), (100, 30), (300, 10)] {
-            let grid = crate::graph::tests::grid_graph(a, b);
-            let want = 4.0 * (PI / (2.0 * a.max(b) as f64)).sin().powi(2);
-            report(format!("grid {a}x{b}"), (a * b) as usize, &grid, want);
-        }
     }
 }
