@@ -4,6 +4,11 @@
 //! [`execute`], which runs the outstanding jobs on a rayon pool, checkpoints them into
 //! `parts/`, and writes `runs.parquet` and `summary.parquet` when all are done.
 //!
+//! The modules of the output folder import one way: [`RunnerEvent`] (what is reported) at the
+//! bottom; [`checkpoint`] (the part format: names, hashes, reading, writing, corrupt parts)
+//! on it; [`finalize`] (merging the parts into the final files) and [`status`] on that;
+//! the runner on all of them. [`resume`] decides only whether a folder may be used for a spec.
+//!
 //! ```
 //! let sweep = flocksweep_sweep::Sweep::from_str(r#"
 //!     version = 1
@@ -16,20 +21,26 @@
 //! # Ok::<(), flocksweep_sweep::SpecError>(())
 //! ```
 #![warn(missing_docs)]
+#![warn(unreachable_pub)]
 
+pub mod checkpoint;
+mod events;
+pub mod finalize;
 pub mod grid;
 pub mod init;
 pub mod job;
 pub mod record;
 pub mod resume;
-pub mod runner;
-pub mod shard;
+mod runner;
+mod shard;
 pub mod spec;
 pub mod status;
 pub mod store;
 
+pub use checkpoint::FaultInjection;
+pub use events::RunnerEvent;
 pub use job::{Job, JobKey};
 pub use record::JobRecord;
-pub use runner::{Outcome, RunnerConfig, RunnerEvent, SweepError, execute};
+pub use runner::{Outcome, RunnerConfig, SweepError, execute, execute_with_faults};
 pub use shard::Shard;
 pub use spec::{Seeding, SpecError, Sweep, SweepSpec};

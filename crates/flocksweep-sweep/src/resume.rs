@@ -1,125 +1,17 @@
-//! The output folder: what is already done, and whether a spec may resume it.
+//! The output folder: a fresh one, or an existing sweep that this spec may resume or extend
+//! (refused when the spec changed, moved aside with `--force`).
 
-use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use thiserror::Error;
 
-use crate::job::JobKey;
-use crate::record::JobRecord;
-use crate::runner::RunnerEvent;
+use crate::checkpoint::parts_dir;
 use crate::spec::{PARAM_NAMES, Sweep, param_value};
-use sha2::{Digest, Sha256};
+use crate::store::{StoreError, atomic_write};
 
-use crate::spec::hex;
-use crate::store::{StoreError, atomic_write, read_parquet_bytes, records_from_batch};
-
-/// Finished jobs by key, and whether each succeeded.
-pub type Completed = HashMap<JobKey, bool>;
-
-/// The checkpoint folder of an output folder.
-pub fn parts_dir(dir: &Path) -> PathBuf {
-    dir.join("parts")
-}
-
-/// The checkpoint parts of `dir`, sorted by name. Temporary files (hidden) are not parts.
-pub fn part_files(dir: &Path) -> Result<Vec<PathBuf>, StoreError> {
-    let parts = parts_dir(dir);
-    if !parts.exists() {
-        return Ok(Vec::new());
-    }
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&parts)
-        .map_err(|source| StoreError::Io {
-            path: parts.clone(),
-            source,
-        })?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| {
-            p.file_name()
-                .and_then(|n| n.to_str())
-                .is_some_and(|n| n.starts_with("part-") && n.ends_with(".parquet"))
-        })
-        .collect();
-    files.sort();
-    Ok(files)
-}
-
-/// The file name of checkpoint `seq` of shard `tag` with these bytes:
-/// `part-<tag>-<seq>-<first 16 hex digits of SHA-256(bytes)>.parquet`.
-pub fn part_name(tag: &str, seq: u64, bytes: &[u8]) -> String {
-    let digest = Sha256::digest(bytes);
-    format!("part-{tag}-{seq:06}-{}.parquet", &hex(&digest)[..16])
-}
-
-/// Reads a checkpoint whole and checks it against the hash in its name.
-pub fn read_part(path: &Path) -> Result<Vec<JobRecord>, StoreError> {
-    let bytes = std::fs::read(path).map_err(|source| StoreError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
-    let want = name
-        .strip_suffix(".parquet")
-        .and_then(|n| n.rsplit('-').next())
-        .unwrap_or("");
-    let got = &hex(&Sha256::digest(&bytes))[..16];
-    if want != got {
-        return Err(StoreError::Format {
-            path: path.to_path_buf(),
-            message: format!(
-                "content hash {got} does not match the name's {want}: the file is damaged"
-            ),
-        });
-    }
-    let (batches, _) = read_parquet_bytes(bytes, path)?;
-    let mut all = Vec::new();
-    for b in &batches {
-        all.extend(records_from_batch(b, path)?);
-    }
-    Ok(all)
-}
-
-/// Calls `each` with the records of every checkpoint of `dir`, one part at a time. A part that
-/// cannot be read or whose content does not match the hash in its name (a crash mid-write
-/// could leave one, though parts are renamed into place only once complete; a disk could damage
-/// one) is renamed to `*.corrupt`, reported, and skipped: its jobs count as not done.
-pub fn for_each_part(
-    dir: &Path,
-    on_event: &(dyn Fn(RunnerEvent) + Sync),
-    mut each: impl FnMut(Vec<JobRecord>),
-) -> Result<(), StoreError> {
-    for path in part_files(dir)? {
-        match read_part(&path) {
-            Ok(records) => each(records),
-            Err(e) => {
-                let aside = path.with_extension("parquet.corrupt");
-                std::fs::rename(&path, &aside).map_err(|source| StoreError::Io {
-                    path: path.clone(),
-                    source,
-                })?;
-                on_event(RunnerEvent::CorruptCheckpoint {
-                    path: aside,
-                    reason: e.to_string(),
-                });
-            }
-        }
-    }
-    Ok(())
-}
-
-/// The finished jobs of `dir`: key and success only, so memory stays small however many.
-pub fn load_completed(
-    dir: &Path,
-    on_event: &(dyn Fn(RunnerEvent) + Sync),
-) -> Result<Completed, StoreError> {
-    let mut done = Completed::new();
-    for_each_part(dir, on_event, |records| {
-        for r in records {
-            done.entry(r.key).or_insert(r.is_ok());
-        }
-    })?;
-    Ok(done)
-}
+// The checkpoint format lives in `checkpoint`; the end-to-end suites still name these by their
+// older path here, so they stay reachable from it.
+pub use crate::checkpoint::{load_completed, part_files, read_part};
 
 /// Why an output folder cannot be used.
 #[derive(Debug, Error)]

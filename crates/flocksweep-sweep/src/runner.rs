@@ -2,7 +2,7 @@
 
 use std::collections::HashMap;
 use std::panic::{AssertUnwindSafe, catch_unwind};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, OnceLock, mpsc};
 use std::time::{Duration, Instant, SystemTime};
@@ -11,17 +11,14 @@ use flocksweep_model::{InitialGraph, Kernel, ModelKind, Params, RunOptions, Stat
 use rayon::prelude::*;
 use thiserror::Error;
 
+use crate::checkpoint::{FaultInjection, PartWriter, load_completed};
+use crate::events::RunnerEvent;
+use crate::finalize::{RunInfo, finalize};
 use crate::job::Job;
-use crate::job::JobKey;
 use crate::record::{JobRecord, STATUS_OK};
-use crate::resume::part_name;
-use crate::resume::{for_each_part, load_completed, parts_dir};
 use crate::shard::Shard;
 use crate::spec::Sweep;
-use crate::store::{
-    StoreError, atomic_write, parquet_bytes, runs_batch, runs_schema, summary_batch,
-    summary_schema, write_parquet,
-};
+use crate::store::StoreError;
 
 /// How to run a sweep.
 #[derive(Debug, Clone)]
@@ -42,39 +39,6 @@ pub struct RunnerConfig {
     pub shard: Shard,
     /// Tool name and version, git commit: written to the provenance record.
     pub tool: (String, Option<String>),
-    /// Testing aid: make checkpoint writes fail, as a full disk would, after this many.
-    pub fail_after_checkpoints: Option<u64>,
-}
-
-/// What the runner reports while it goes.
-#[derive(Debug, Clone)]
-pub enum RunnerEvent {
-    /// Jobs known before starting: `total` in this shard, `done` of them already finished.
-    Started {
-        /// Jobs of this shard.
-        total: u64,
-        /// Already finished (from earlier checkpoints).
-        done: u64,
-        /// Of those, failed.
-        failed: u64,
-    },
-    /// A checkpoint file that could not be read; its jobs run again.
-    CorruptCheckpoint {
-        /// The file, renamed aside to `*.corrupt`.
-        path: PathBuf,
-        /// Why it was refused.
-        reason: String,
-    },
-    /// One job finished.
-    JobFinished {
-        /// Whether it succeeded.
-        ok: bool,
-    },
-    /// A checkpoint was written.
-    Checkpoint {
-        /// Rows in it.
-        rows: usize,
-    },
 }
 
 /// How a sweep ended.
@@ -142,7 +106,12 @@ impl G0Cache {
 }
 
 /// Runs one job to a record; a panic or a non-finite state becomes its status.
-pub fn run_job(sweep: &Sweep, job: &Job, kernel: Kernel, g0: Option<InitialGraph>) -> JobRecord {
+pub(crate) fn run_job(
+    sweep: &Sweep,
+    job: &Job,
+    kernel: Kernel,
+    g0: Option<InitialGraph>,
+) -> JobRecord {
     let params = &sweep.points[job.point as usize].params;
     let started = Instant::now();
     let options = RunOptions {
@@ -183,6 +152,18 @@ pub fn execute(
     config: &RunnerConfig,
     on_event: &(dyn Fn(RunnerEvent) + Sync),
 ) -> Result<Outcome, SweepError> {
+    execute_with_faults(sweep, dir, config, FaultInjection::NONE, on_event)
+}
+
+/// [`execute`], with checkpoint writes that fail on purpose as `faults` asks: the testing path
+/// of `flocksweep sweep` (see [`FaultInjection`]).
+pub fn execute_with_faults(
+    sweep: &Sweep,
+    dir: &Path,
+    config: &RunnerConfig,
+    faults: FaultInjection,
+    on_event: &(dyn Fn(RunnerEvent) + Sync),
+) -> Result<Outcome, SweepError> {
     let started_at = SystemTime::now();
     let completed = load_completed(dir, on_event)?;
     let mut total = 0u64;
@@ -218,8 +199,7 @@ pub fn execute(
     // Bounded, so that workers wait rather than pile up results if the writer falls behind.
     let (tx, rx) = mpsc::sync_channel::<JobRecord>(2 * config.batch_size);
     let mut ran = 0u64;
-    let mut writer = PartWriter::new(sweep, dir, &config.shard)?;
-    writer.fail_after = config.fail_after_checkpoints;
+    let mut writer = PartWriter::new(sweep, dir, &config.shard, faults)?;
     // The workers run on a detached thread so that an abandoning second signal can save what
     // has finished and return while jobs are still running.
     let worker = {
@@ -249,7 +229,7 @@ pub fn execute(
                 done += 1;
                 failed += u64::from(!rec.is_ok());
                 on_event(RunnerEvent::JobFinished { ok: rec.is_ok() });
-                writer.pending.push(rec);
+                writer.push(rec);
             }
             Err(mpsc::RecvTimeoutError::Timeout) => {}
             Err(mpsc::RecvTimeoutError::Disconnected) => break,
@@ -258,15 +238,15 @@ pub fn execute(
             abandoned = true;
             break;
         }
-        let due = last.elapsed() >= config.checkpoint_interval
-            || writer.pending.len() >= config.batch_size;
-        if due && !writer.pending.is_empty() {
+        let due =
+            last.elapsed() >= config.checkpoint_interval || writer.pending() >= config.batch_size;
+        if due && writer.pending() > 0 {
             let rows = writer.flush()?;
             on_event(RunnerEvent::Checkpoint { rows });
             last = Instant::now();
         }
     }
-    if !writer.pending.is_empty() {
+    if writer.pending() > 0 {
         let rows = writer.flush()?;
         on_event(RunnerEvent::Checkpoint { rows });
     }
@@ -286,218 +266,14 @@ pub fn execute(
         finalized: false,
     };
     if !interrupted && config.shard.is_whole() {
-        finalize(sweep, dir, config, started_at)?;
+        let run = RunInfo {
+            tool: config.tool.clone(),
+            threads: config.threads,
+            kernel: config.kernel,
+            started: started_at,
+        };
+        finalize(sweep, dir, &run)?;
         outcome.finalized = true;
     }
     Ok(outcome)
-}
-
-/// Buffers finished jobs and writes them as checkpoint parts.
-struct PartWriter<'a> {
-    sweep: &'a Sweep,
-    dir: PathBuf,
-    tag: String,
-    seq: u64,
-    pending: Vec<JobRecord>,
-    written: u64,
-    fail_after: Option<u64>,
-}
-
-impl<'a> PartWriter<'a> {
-    fn new(sweep: &'a Sweep, dir: &Path, shard: &Shard) -> Result<PartWriter<'a>, SweepError> {
-        let parts = parts_dir(dir);
-        std::fs::create_dir_all(&parts).map_err(|source| StoreError::Io {
-            path: parts.clone(),
-            source,
-        })?;
-        let tag = shard.tag();
-        let prefix = format!("part-{tag}-");
-        let seq = std::fs::read_dir(&parts)
-            .map_err(|source| StoreError::Io {
-                path: parts.clone(),
-                source,
-            })?
-            .filter_map(|e| e.ok()?.file_name().into_string().ok())
-            .filter_map(|n| {
-                n.strip_prefix(&prefix)?
-                    .split('.')
-                    .next()?
-                    .parse::<u64>()
-                    .ok()
-            })
-            .max()
-            .map_or(0, |m| m + 1);
-        Ok(PartWriter {
-            sweep,
-            dir: parts,
-            tag,
-            seq,
-            pending: Vec::new(),
-            written: 0,
-            fail_after: None,
-        })
-    }
-
-    fn flush(&mut self) -> Result<usize, SweepError> {
-        self.pending.sort_by_key(|r| (r.point, r.realization));
-        let batch = runs_batch(self.sweep, &self.pending);
-        let meta = vec![(
-            "flocksweep.spec_hash".to_string(),
-            self.sweep.spec_hash.clone(),
-        )];
-        let provisional = self
-            .dir
-            .join(format!("part-{}-{:06}.parquet", self.tag, self.seq));
-        let bytes = parquet_bytes(&provisional, runs_schema(), &[batch], &meta)?;
-        // The name carries a hash of the content, so any damage to the file is detected.
-        let path = self.dir.join(part_name(&self.tag, self.seq, &bytes));
-        if self.fail_after.is_some_and(|limit| self.written >= limit) {
-            return Err(StoreError::Io {
-                path,
-                source: std::io::Error::new(
-                    std::io::ErrorKind::StorageFull,
-                    "no space left on device (injected by FLOCKSWEEP_FAIL_AFTER_CHECKPOINTS)",
-                ),
-            }
-            .into());
-        }
-        atomic_write(&path, |f| {
-            use std::io::Write;
-            f.write_all(&bytes).map_err(|source| StoreError::Io {
-                path: path.clone(),
-                source,
-            })
-        })?;
-        self.seq += 1;
-        self.written += 1;
-        let rows = self.pending.len();
-        self.pending.clear();
-        Ok(rows)
-    }
-}
-
-/// The sweep's finished jobs, with point and realization of the current expansion.
-#[derive(Debug, Clone, Default)]
-pub struct Collected {
-    /// Records in expansion order (point, then realization).
-    pub records: Vec<JobRecord>,
-    /// Jobs of the spec with no record.
-    pub missing: u64,
-    /// The first few missing jobs.
-    pub missing_sample: Vec<Job>,
-}
-
-/// Gathers the record of every job of `sweep` from the checkpoints of `dir`, in expansion
-/// order, with point and realization of the current expansion. Memory: one record per job
-/// plus a key index, never a second copy.
-pub fn collect_records(
-    sweep: &Sweep,
-    dir: &Path,
-    on_event: &(dyn Fn(RunnerEvent) + Sync),
-) -> Result<Collected, StoreError> {
-    let index: HashMap<JobKey, u64> = sweep.jobs().map(|j| (j.key, j.index)).collect();
-    let mut found: Vec<(u64, JobRecord)> = Vec::with_capacity(index.len());
-    for_each_part(dir, on_event, |records| {
-        found.extend(
-            records
-                .into_iter()
-                .filter_map(|r| index.get(&r.key).map(|&i| (i, r))),
-        );
-    })?;
-    drop(index);
-    found.sort_unstable_by_key(|(i, _)| *i);
-    found.dedup_by_key(|(i, _)| *i);
-    let mut out = Collected {
-        missing: sweep.job_count() - found.len() as u64,
-        ..Collected::default()
-    };
-    if out.missing > 0 {
-        let mut present = found.iter().map(|(i, _)| *i).peekable();
-        for i in 0..sweep.job_count() {
-            if present.peek() == Some(&i) {
-                present.next();
-            } else if out.missing_sample.len() < 10 {
-                out.missing_sample.push(sweep.job(i));
-            }
-        }
-    }
-    let r = sweep.realizations as u64;
-    out.records = found
-        .into_iter()
-        .map(|(i, rec)| JobRecord {
-            point: (i / r) as u32,
-            realization: (i % r) as u32,
-            ..rec
-        })
-        .collect();
-    Ok(out)
-}
-
-/// The provenance record written into every final Parquet file.
-pub fn provenance(sweep: &Sweep, config: &RunnerConfig, started: SystemTime) -> String {
-    let cpu = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("model name"))
-                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
-        })
-        .unwrap_or_else(|| std::env::consts::ARCH.to_string());
-    serde_json::json!({
-        "tool": config.tool.0,
-        "git_commit": config.tool.1,
-        "spec_hash": sweep.spec_hash,
-        "started": humantime::format_rfc3339_seconds(started).to_string(),
-        "finished": humantime::format_rfc3339_seconds(SystemTime::now()).to_string(),
-        "threads": config.threads,
-        "host": gethostname::gethostname().to_string_lossy(),
-        "cpu": cpu,
-        "kernel": config.kernel.name(),
-    })
-    .to_string()
-}
-
-/// Writes `runs.parquet` and `summary.parquet` from every checkpoint of `dir`.
-pub fn finalize(
-    sweep: &Sweep,
-    dir: &Path,
-    config: &RunnerConfig,
-    started: SystemTime,
-) -> Result<(), SweepError> {
-    let collected = collect_records(sweep, dir, &|_| {})?;
-    debug_assert_eq!(collected.missing, 0, "finalize runs once every job is done");
-    write_final(
-        sweep,
-        dir,
-        &collected.records,
-        &provenance(sweep, config, started),
-    )
-}
-
-/// Writes the two final files from sorted records.
-pub fn write_final(
-    sweep: &Sweep,
-    dir: &Path,
-    records: &[JobRecord],
-    provenance: &str,
-) -> Result<(), SweepError> {
-    let meta = vec![
-        (
-            "flocksweep.schema_version".to_string(),
-            crate::store::SCHEMA_VERSION.to_string(),
-        ),
-        ("flocksweep.spec".to_string(), sweep.spec_text.clone()),
-        ("flocksweep.spec_hash".to_string(), sweep.spec_hash.clone()),
-        ("flocksweep.provenance".to_string(), provenance.to_string()),
-    ];
-    // Batches are built one at a time as the writer asks for them.
-    let batches = records.chunks(65_536).map(|c| runs_batch(sweep, c));
-    write_parquet(&dir.join("runs.parquet"), runs_schema(), batches, &meta)?;
-    write_parquet(
-        &dir.join("summary.parquet"),
-        summary_schema(),
-        [summary_batch(sweep, records)],
-        &meta,
-    )?;
-    Ok(())
 }

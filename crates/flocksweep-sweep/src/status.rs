@@ -10,9 +10,9 @@ use parquet::arrow::ProjectionMask;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use rayon::prelude::*;
 
+use crate::checkpoint::part_files;
 use crate::job::JobKey;
 use crate::record::STATUS_OK;
-use crate::resume::part_files;
 use crate::spec::Sweep;
 use crate::store::StoreError;
 

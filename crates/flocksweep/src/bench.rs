@@ -79,7 +79,7 @@ pub fn measure(kernel: Kernel, neighbours: Neighbours, p: &Params, seconds: f64)
 /// Throughput of the sweep engine (keys, channel, checkpoints, Parquet): `jobs` jobs of
 /// N = 100, t = 5 into a temporary folder, on 1 and on 2 worker threads (wall time).
 fn sweep_throughput(jobs: u64) -> anyhow::Result<()> {
-    use flocksweep_sweep::runner::{RunnerConfig, execute};
+    use flocksweep_sweep::{RunnerConfig, execute};
     use std::sync::{Arc, atomic::AtomicBool};
     let points = jobs.div_ceil(10).max(1);
     let spec = format!(
@@ -97,9 +97,8 @@ fn sweep_throughput(jobs: u64) -> anyhow::Result<()> {
             batch_size: 1000,
             stop: Arc::new(AtomicBool::new(false)),
             abandon: Arc::new(AtomicBool::new(false)),
-            shard: flocksweep_sweep::shard::Shard::WHOLE,
+            shard: flocksweep_sweep::Shard::WHOLE,
             tool: crate::tool_info(),
-            fail_after_checkpoints: None,
         };
         let start = Instant::now();
         let outcome = execute(&sweep, dir.path(), &config, &|_| {})?;

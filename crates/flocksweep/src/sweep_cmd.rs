@@ -8,11 +8,13 @@ use std::time::{Duration, Instant, SystemTime};
 use anyhow::{Context, anyhow};
 use clap::Args;
 use flocksweep_model::{Kernel, Params, RunOptions, Seeds, run as run_model};
+use flocksweep_sweep::finalize::{RunInfo, collect_records, provenance, write_final};
 use flocksweep_sweep::resume::{Prepared, prepare_output};
-use flocksweep_sweep::runner::{collect_records, provenance, write_final};
 use flocksweep_sweep::spec::param_value;
 use flocksweep_sweep::status::status as read_status;
-use flocksweep_sweep::{RunnerConfig, RunnerEvent, Shard, Sweep, execute};
+use flocksweep_sweep::{
+    FaultInjection, RunnerConfig, RunnerEvent, Shard, Sweep, execute_with_faults,
+};
 
 use crate::exit::{self, bad};
 use crate::progress::{ProgressMode, SweepProgress, format_secs};
@@ -178,9 +180,6 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<u8> {
         abandon,
         shard,
         tool: tool_info(),
-        fail_after_checkpoints: std::env::var("FLOCKSWEEP_FAIL_AFTER_CHECKPOINTS")
-            .ok()
-            .and_then(|v| v.parse().ok()),
     };
     let progress = SweepProgress::new(args.progress);
     if !shard.is_whole() {
@@ -191,7 +190,9 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<u8> {
             sweep.job_count()
         ));
     }
-    let outcome = execute(&sweep, &dir, &config, &|event| match event {
+    // FLOCKSWEEP_FAIL_AFTER_CHECKPOINTS: the e2e tests' way to simulate a full disk.
+    let faults = FaultInjection::from_env();
+    let outcome = execute_with_faults(&sweep, &dir, &config, faults, &|event| match event {
         RunnerEvent::Started {
             total,
             done,
@@ -461,23 +462,17 @@ pub fn merge(args: MergeArgs) -> anyhow::Result<u8> {
         );
         return Ok(exit::JOBS_FAILED);
     }
-    let config = RunnerConfig {
+    let run = RunInfo {
+        tool: tool_info(),
         threads: 0,
         kernel: Kernel::detect(),
-        checkpoint_interval: Duration::from_secs(30),
-        batch_size: 1,
-        stop: Arc::default(),
-        abandon: Arc::default(),
-        shard: Shard::WHOLE,
-        tool: tool_info(),
-        fail_after_checkpoints: None,
+        started: SystemTime::now(),
     };
-    let started = SystemTime::now();
     write_final(
         &sweep,
         &args.dir,
         &collected.records,
-        &provenance(&sweep, &config, started),
+        &provenance(&sweep, &run),
     )?;
     let failed = collected.records.iter().filter(|r| !r.is_ok()).count();
     eprintln!(

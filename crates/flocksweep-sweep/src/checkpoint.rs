@@ -1,0 +1,272 @@
+//! The checkpoint parts of an output folder: their names, writing, reading, and what happens
+//! to a part that cannot be trusted.
+//!
+//! A part is a Parquet file of `runs.parquet` rows in `<out>/parts/`, named
+//! `part-<shard tag>-<seq>-<hash>.parquet`, where the hash is the first 16 hex digits of the
+//! SHA-256 of the file's bytes. Parts are written whole to a temporary file and renamed into
+//! place, so a crash leaves no half part under a part's name; the hash catches what a disk
+//! damages later. A part that fails either check is renamed to `*.corrupt` and its jobs count
+//! as not done, so the next run computes them again.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use sha2::{Digest, Sha256};
+
+use crate::events::RunnerEvent;
+use crate::job::JobKey;
+use crate::record::JobRecord;
+use crate::shard::Shard;
+use crate::spec::{Sweep, hex};
+use crate::store::{
+    StoreError, atomic_write, parquet_bytes, read_parquet_bytes, records_from_batch, runs_batch,
+    runs_schema,
+};
+
+/// Finished jobs by key, and whether each succeeded.
+pub type Completed = HashMap<JobKey, bool>;
+
+/// The checkpoint folder of an output folder.
+pub fn parts_dir(dir: &Path) -> PathBuf {
+    dir.join("parts")
+}
+
+/// The checkpoint parts of `dir`, sorted by name. Temporary files (hidden) are not parts.
+pub fn part_files(dir: &Path) -> Result<Vec<PathBuf>, StoreError> {
+    let parts = parts_dir(dir);
+    if !parts.exists() {
+        return Ok(Vec::new());
+    }
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&parts)
+        .map_err(|source| StoreError::Io {
+            path: parts.clone(),
+            source,
+        })?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.starts_with("part-") && n.ends_with(".parquet"))
+        })
+        .collect();
+    files.sort();
+    Ok(files)
+}
+
+/// The file name of checkpoint `seq` of shard `tag` with these bytes:
+/// `part-<tag>-<seq>-<first 16 hex digits of SHA-256(bytes)>.parquet`.
+pub fn part_name(tag: &str, seq: u64, bytes: &[u8]) -> String {
+    let digest = Sha256::digest(bytes);
+    format!("part-{tag}-{seq:06}-{}.parquet", &hex(&digest)[..16])
+}
+
+/// Reads a checkpoint whole and checks it against the hash in its name.
+pub fn read_part(path: &Path) -> Result<Vec<JobRecord>, StoreError> {
+    let bytes = std::fs::read(path).map_err(|source| StoreError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
+    let want = name
+        .strip_suffix(".parquet")
+        .and_then(|n| n.rsplit('-').next())
+        .unwrap_or("");
+    let got = &hex(&Sha256::digest(&bytes))[..16];
+    if want != got {
+        return Err(StoreError::Format {
+            path: path.to_path_buf(),
+            message: format!(
+                "content hash {got} does not match the name's {want}: the file is damaged"
+            ),
+        });
+    }
+    let (batches, _) = read_parquet_bytes(bytes, path)?;
+    let mut all = Vec::new();
+    for b in &batches {
+        all.extend(records_from_batch(b, path)?);
+    }
+    Ok(all)
+}
+
+/// Calls `each` with the records of every checkpoint of `dir`, one part at a time. A part that
+/// cannot be read or whose content does not match the hash in its name (a crash mid-write
+/// could leave one, though parts are renamed into place only once complete; a disk could damage
+/// one) is renamed to `*.corrupt`, reported, and skipped: its jobs count as not done.
+pub fn for_each_part(
+    dir: &Path,
+    on_event: &(dyn Fn(RunnerEvent) + Sync),
+    mut each: impl FnMut(Vec<JobRecord>),
+) -> Result<(), StoreError> {
+    for path in part_files(dir)? {
+        match read_part(&path) {
+            Ok(records) => each(records),
+            Err(e) => {
+                let aside = path.with_extension("parquet.corrupt");
+                std::fs::rename(&path, &aside).map_err(|source| StoreError::Io {
+                    path: path.clone(),
+                    source,
+                })?;
+                on_event(RunnerEvent::CorruptCheckpoint {
+                    path: aside,
+                    reason: e.to_string(),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The finished jobs of `dir`: key and success only, so memory stays small however many.
+pub fn load_completed(
+    dir: &Path,
+    on_event: &(dyn Fn(RunnerEvent) + Sync),
+) -> Result<Completed, StoreError> {
+    let mut done = Completed::new();
+    for_each_part(dir, on_event, |records| {
+        for r in records {
+            done.entry(r.key).or_insert(r.is_ok());
+        }
+    })?;
+    Ok(done)
+}
+
+/// Testing aid: checkpoint writes that fail on purpose, as a full disk would, so that the
+/// end-to-end tests can check that such a failure is reported and the folder resumes.
+///
+/// It is kept out of [`RunnerConfig`](crate::RunnerConfig) so that production code never
+/// carries it: only `flocksweep sweep` reads it, from the environment (the name is part of the
+/// e2e tests' contract), and passes it to [`execute_with_faults`](crate::execute_with_faults).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct FaultInjection {
+    /// Make every checkpoint write after this many fail with "no space left on device".
+    pub fail_after_checkpoints: Option<u64>,
+}
+
+impl FaultInjection {
+    /// The environment variable that [`FaultInjection::from_env`] reads.
+    pub const ENV_VAR: &str = "FLOCKSWEEP_FAIL_AFTER_CHECKPOINTS";
+
+    /// No injected failures.
+    pub const NONE: FaultInjection = FaultInjection {
+        fail_after_checkpoints: None,
+    };
+
+    /// The failures asked for by `FLOCKSWEEP_FAIL_AFTER_CHECKPOINTS=<count>`; none when it is
+    /// unset or not a number.
+    pub fn from_env() -> FaultInjection {
+        FaultInjection {
+            fail_after_checkpoints: std::env::var(Self::ENV_VAR)
+                .ok()
+                .and_then(|v| v.parse().ok()),
+        }
+    }
+}
+
+/// Buffers finished jobs and writes them as checkpoint parts of one shard.
+pub(crate) struct PartWriter<'a> {
+    sweep: &'a Sweep,
+    dir: PathBuf,
+    tag: String,
+    seq: u64,
+    pending: Vec<JobRecord>,
+    written: u64,
+    faults: FaultInjection,
+}
+
+impl<'a> PartWriter<'a> {
+    /// A writer into `dir/parts/` that numbers its parts after the shard's existing ones, so
+    /// that a resumed run never replaces a part of an earlier one.
+    pub(crate) fn new(
+        sweep: &'a Sweep,
+        dir: &Path,
+        shard: &Shard,
+        faults: FaultInjection,
+    ) -> Result<PartWriter<'a>, StoreError> {
+        let parts = parts_dir(dir);
+        std::fs::create_dir_all(&parts).map_err(|source| StoreError::Io {
+            path: parts.clone(),
+            source,
+        })?;
+        let tag = shard.tag();
+        let prefix = format!("part-{tag}-");
+        let seq = std::fs::read_dir(&parts)
+            .map_err(|source| StoreError::Io {
+                path: parts.clone(),
+                source,
+            })?
+            .filter_map(|e| e.ok()?.file_name().into_string().ok())
+            .filter_map(|n| {
+                n.strip_prefix(&prefix)?
+                    .split('.')
+                    .next()?
+                    .parse::<u64>()
+                    .ok()
+            })
+            .max()
+            .map_or(0, |m| m + 1);
+        Ok(PartWriter {
+            sweep,
+            dir: parts,
+            tag,
+            seq,
+            pending: Vec::new(),
+            written: 0,
+            faults,
+        })
+    }
+
+    /// Adds a finished job to the next part.
+    pub(crate) fn push(&mut self, record: JobRecord) {
+        self.pending.push(record);
+    }
+
+    /// Jobs waiting for the next part.
+    pub(crate) fn pending(&self) -> usize {
+        self.pending.len()
+    }
+
+    /// Writes the waiting jobs as one part, in expansion order; returns how many.
+    pub(crate) fn flush(&mut self) -> Result<usize, StoreError> {
+        self.pending.sort_by_key(|r| (r.point, r.realization));
+        let batch = runs_batch(self.sweep, &self.pending);
+        let meta = vec![(
+            "flocksweep.spec_hash".to_string(),
+            self.sweep.spec_hash.clone(),
+        )];
+        let provisional = self
+            .dir
+            .join(format!("part-{}-{:06}.parquet", self.tag, self.seq));
+        let bytes = parquet_bytes(&provisional, runs_schema(), &[batch], &meta)?;
+        // The name carries a hash of the content, so any damage to the file is detected.
+        let path = self.dir.join(part_name(&self.tag, self.seq, &bytes));
+        // Testing path: fail as a full disk would, before anything reaches the folder.
+        if self
+            .faults
+            .fail_after_checkpoints
+            .is_some_and(|limit| self.written >= limit)
+        {
+            return Err(StoreError::Io {
+                path,
+                source: std::io::Error::new(
+                    std::io::ErrorKind::StorageFull,
+                    format!(
+                        "no space left on device (injected by {})",
+                        FaultInjection::ENV_VAR
+                    ),
+                ),
+            });
+        }
+        atomic_write(&path, |f| {
+            use std::io::Write;
+            f.write_all(&bytes).map_err(|source| StoreError::Io {
+                path: path.clone(),
+                source,
+            })
+        })?;
+        self.seq += 1;
+        self.written += 1;
+        let rows = self.pending.len();
+        self.pending.clear();
+        Ok(rows)
+    }
+}

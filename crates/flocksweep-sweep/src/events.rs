@@ -1,0 +1,38 @@
+//! What the runner and the checkpoint reader report while they go, for the CLI to draw.
+//!
+//! The events live apart from the runner so that the checkpoint reader, which reports corrupt
+//! parts, and the runner, which uses the reader, both depend on them without depending on each
+//! other.
+
+use std::path::PathBuf;
+
+/// What the runner reports while it goes.
+#[derive(Debug, Clone)]
+pub enum RunnerEvent {
+    /// Jobs known before starting: `total` in this shard, `done` of them already finished.
+    Started {
+        /// Jobs of this shard.
+        total: u64,
+        /// Already finished (from earlier checkpoints).
+        done: u64,
+        /// Of those, failed.
+        failed: u64,
+    },
+    /// A checkpoint file that could not be read; its jobs run again.
+    CorruptCheckpoint {
+        /// The file, renamed aside to `*.corrupt`.
+        path: PathBuf,
+        /// Why it was refused.
+        reason: String,
+    },
+    /// One job finished.
+    JobFinished {
+        /// Whether it succeeded.
+        ok: bool,
+    },
+    /// A checkpoint was written.
+    Checkpoint {
+        /// Rows in it.
+        rows: usize,
+    },
+}
