@@ -196,8 +196,10 @@ impl<'a> PartWriter<'a> {
             })?
             .filter_map(|e| e.ok()?.file_name().into_string().ok())
             .filter_map(|n| {
+                // The number ends at the hash that follows it (or, in names without one, at
+                // the extension).
                 n.strip_prefix(&prefix)?
-                    .split('.')
+                    .split(['-', '.'])
                     .next()?
                     .parse::<u64>()
                     .ok()
