@@ -272,3 +272,244 @@ impl<'a> PartWriter<'a> {
         Ok(rows)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Mutex;
+
+    use super::*;
+    use crate::testutil::{record, tiny_sweep, write_part};
+
+    /// The name of a part file, as text.
+    fn name(path: &Path) -> &str {
+        path.file_name().unwrap().to_str().unwrap()
+    }
+
+    #[test]
+    fn a_part_is_written_named_by_its_hash_and_read_back() {
+        let sweep = tiny_sweep();
+        let dir = tempfile::tempdir().unwrap();
+        // Out of order on purpose: a part holds its rows in expansion order.
+        let written = vec![
+            record(&sweep, 4, true),
+            record(&sweep, 1, false),
+            record(&sweep, 0, true),
+        ];
+        write_part(&sweep, dir.path(), Shard::WHOLE, written.clone());
+        write_part(
+            &sweep,
+            dir.path(),
+            Shard::WHOLE,
+            vec![record(&sweep, 5, true)],
+        );
+
+        let parts = part_files(dir.path()).unwrap();
+        assert_eq!(parts.len(), 2);
+        let bytes = std::fs::read(&parts[0]).unwrap();
+        assert_eq!(name(&parts[0]), part_name("all", 0, &bytes));
+        assert!(name(&parts[0]).starts_with("part-all-000000-"));
+        assert!(name(&parts[1]).starts_with("part-all-000001-"));
+        let hash = name(&parts[0])
+            .strip_prefix("part-all-000000-")
+            .and_then(|n| n.strip_suffix(".parquet"))
+            .unwrap();
+        assert_eq!(hash, &hex(&Sha256::digest(&bytes))[..16]);
+
+        let mut expected = written;
+        expected.sort_by_key(|r| (r.point, r.realization));
+        assert_eq!(read_part(&parts[0]).unwrap(), expected);
+        assert_eq!(read_part(&parts[1]).unwrap(), vec![record(&sweep, 5, true)]);
+
+        let completed = load_completed(dir.path(), &|_| panic!("no event expected")).unwrap();
+        let want: Completed = [(0, true), (1, false), (4, true), (5, true)]
+            .into_iter()
+            .map(|(i, ok)| (sweep.job(i).key, ok))
+            .collect();
+        assert_eq!(completed, want);
+    }
+
+    #[test]
+    fn a_resumed_writer_numbers_after_the_existing_parts_of_its_shard() {
+        let sweep = tiny_sweep();
+        let dir = tempfile::tempdir().unwrap();
+        let half = Shard { index: 2, count: 2 };
+        for i in 0..3 {
+            write_part(&sweep, dir.path(), half, vec![record(&sweep, i, true)]);
+        }
+        write_part(
+            &sweep,
+            dir.path(),
+            Shard::WHOLE,
+            vec![record(&sweep, 3, true)],
+        );
+        let files = part_files(dir.path()).unwrap();
+        let prefixes = [
+            "part-all-000000-",
+            "part-s0002of0002-000000-",
+            "part-s0002of0002-000001-",
+            "part-s0002of0002-000002-",
+        ];
+        assert_eq!(files.len(), prefixes.len(), "{files:?}");
+        for (file, prefix) in files.iter().zip(prefixes) {
+            assert!(name(file).starts_with(prefix), "{file:?} is not {prefix}…");
+        }
+        assert_eq!(load_completed(dir.path(), &|_| {}).unwrap().len(), 4);
+    }
+
+    #[test]
+    fn temporary_and_set_aside_files_are_not_parts() {
+        let sweep = tiny_sweep();
+        let dir = tempfile::tempdir().unwrap();
+        write_part(
+            &sweep,
+            dir.path(),
+            Shard::WHOLE,
+            vec![record(&sweep, 0, true)],
+        );
+        let parts = parts_dir(dir.path());
+        std::fs::write(parts.join(".part-all-000001-x.parquet.tmp-1"), b"half").unwrap();
+        std::fs::write(parts.join("part-all-000002-0123.parquet.corrupt"), b"bad").unwrap();
+        let files = part_files(dir.path()).unwrap();
+        assert_eq!(files.len(), 1, "{files:?}");
+        assert!(name(&files[0]).starts_with("part-all-000000-"));
+        assert!(part_files(&dir.path().join("absent")).unwrap().is_empty());
+    }
+
+    #[test]
+    fn a_part_whose_bytes_do_not_match_its_name_is_refused() {
+        let sweep = tiny_sweep();
+        let dir = tempfile::tempdir().unwrap();
+        write_part(
+            &sweep,
+            dir.path(),
+            Shard::WHOLE,
+            vec![record(&sweep, 2, true)],
+        );
+        let path = part_files(dir.path()).unwrap().remove(0);
+        let bytes = std::fs::read(&path).unwrap();
+
+        // Intact bytes under another hash.
+        let renamed = parts_dir(dir.path()).join("part-all-000000-0000000000000000.parquet");
+        std::fs::rename(&path, &renamed).unwrap();
+        let e = read_part(&renamed).unwrap_err().to_string();
+        assert!(
+            e.contains("does not match the name's 0000000000000000"),
+            "{e}"
+        );
+
+        // One byte changed under the right name: still a readable Parquet file, perhaps, but
+        // not the one that was written.
+        let mut damaged = bytes.clone();
+        let mid = damaged.len() / 2;
+        damaged[mid] ^= 0x01;
+        std::fs::remove_file(&renamed).unwrap();
+        std::fs::write(&path, &damaged).unwrap();
+        let e = read_part(&path).unwrap_err().to_string();
+        assert!(e.contains("the file is damaged"), "{e}");
+
+        std::fs::write(&path, &bytes).unwrap();
+        assert_eq!(read_part(&path).unwrap(), vec![record(&sweep, 2, true)]);
+    }
+
+    #[test]
+    fn a_damaged_part_is_set_aside_and_its_jobs_count_as_missing() {
+        let sweep = tiny_sweep();
+        let dir = tempfile::tempdir().unwrap();
+        write_part(
+            &sweep,
+            dir.path(),
+            Shard::WHOLE,
+            vec![record(&sweep, 0, true), record(&sweep, 1, true)],
+        );
+        write_part(
+            &sweep,
+            dir.path(),
+            Shard::WHOLE,
+            vec![record(&sweep, 2, true), record(&sweep, 3, false)],
+        );
+        let parts = part_files(dir.path()).unwrap();
+        // A crash mid-write, as the rename would never allow: the first half of the file.
+        let bytes = std::fs::read(&parts[0]).unwrap();
+        std::fs::write(&parts[0], &bytes[..bytes.len() / 2]).unwrap();
+
+        let events = Mutex::new(Vec::new());
+        let completed = load_completed(dir.path(), &|e| events.lock().unwrap().push(e)).unwrap();
+        let want: Completed = [(2, true), (3, false)]
+            .into_iter()
+            .map(|(i, ok)| (sweep.job(i).key, ok))
+            .collect();
+        assert_eq!(completed, want, "jobs 0 and 1 are not done");
+
+        let aside = parts[0].with_extension("parquet.corrupt");
+        assert!(aside.exists() && !parts[0].exists());
+        let events = events.into_inner().unwrap();
+        assert_eq!(events.len(), 1, "{events:?}");
+        match &events[0] {
+            RunnerEvent::CorruptCheckpoint { path, reason } => {
+                assert_eq!(path, &aside);
+                assert!(reason.contains("does not match"), "{reason}");
+            }
+            other => panic!("unexpected {other:?}"),
+        }
+        // Set aside once: the next reading finds only the good part, and says nothing.
+        assert_eq!(part_files(dir.path()).unwrap(), vec![parts[1].clone()]);
+        let again = load_completed(dir.path(), &|e| panic!("{e:?}")).unwrap();
+        assert_eq!(again, want);
+    }
+
+    #[test]
+    fn the_first_record_of_a_job_decides_whether_it_succeeded() {
+        let sweep = tiny_sweep();
+        let dir = tempfile::tempdir().unwrap();
+        write_part(
+            &sweep,
+            dir.path(),
+            Shard::WHOLE,
+            vec![record(&sweep, 0, false)],
+        );
+        write_part(
+            &sweep,
+            dir.path(),
+            Shard::WHOLE,
+            vec![record(&sweep, 0, true)],
+        );
+        let completed = load_completed(dir.path(), &|_| {}).unwrap();
+        assert_eq!(completed.len(), 1);
+        assert!(
+            !completed[&sweep.job(0).key],
+            "the later success does not count"
+        );
+    }
+
+    #[test]
+    fn injected_write_failures_start_after_the_given_count_and_leave_nothing_behind() {
+        let sweep = tiny_sweep();
+        let dir = tempfile::tempdir().unwrap();
+        let faults = FaultInjection {
+            fail_after_checkpoints: Some(1),
+        };
+        let mut writer = PartWriter::new(&sweep, dir.path(), &Shard::WHOLE, faults).unwrap();
+        writer.push(record(&sweep, 0, true));
+        writer.push(record(&sweep, 1, true));
+        assert_eq!(writer.pending(), 2);
+        assert_eq!(writer.flush().unwrap(), 2);
+        assert_eq!(writer.pending(), 0);
+        writer.push(record(&sweep, 2, true));
+        let e = writer.flush().unwrap_err();
+        match &e {
+            StoreError::Io { path, source } => {
+                assert_eq!(source.kind(), std::io::ErrorKind::StorageFull);
+                assert!(name(path).starts_with("part-all-000001-"), "{path:?}");
+            }
+            other => panic!("unexpected {other:?}"),
+        }
+        assert!(e.to_string().contains("no space left on device"), "{e}");
+        let files: Vec<_> = std::fs::read_dir(parts_dir(dir.path()))
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(files.len(), 1, "only the first part: {files:?}");
+        assert_eq!(load_completed(dir.path(), &|_| {}).unwrap().len(), 2);
+        assert_eq!(FaultInjection::default(), FaultInjection::NONE);
+    }
+}

@@ -44,3 +44,6 @@ pub use record::JobRecord;
 pub use runner::{Outcome, RunnerConfig, SweepError, execute, execute_with_faults};
 pub use shard::Shard;
 pub use spec::{Seeding, SpecError, Sweep, SweepSpec};
+
+#[cfg(test)]
+mod testutil;

@@ -129,3 +129,118 @@ pub fn status(dir: &Path, sweep: &Sweep) -> Result<StatusReport, StoreError> {
         finalized: dir.join("runs.parquet").exists() && dir.join("summary.parquet").exists(),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Shard;
+    use crate::checkpoint::parts_dir;
+    use crate::testutil::{record, tiny_sweep, write_part};
+
+    #[test]
+    fn counts_done_and_failed_jobs_from_the_parts() {
+        let sweep = tiny_sweep();
+        let dir = tempfile::tempdir().unwrap();
+        let empty = status(dir.path(), &sweep).unwrap();
+        assert_eq!(
+            (empty.total, empty.done, empty.failed, empty.parts),
+            (6, 0, 0, 0)
+        );
+        assert_eq!(empty.throughput, None);
+        assert_eq!(empty.last_checkpoint, None);
+
+        write_part(
+            &sweep,
+            dir.path(),
+            Shard::WHOLE,
+            vec![record(&sweep, 0, true), record(&sweep, 1, false)],
+        );
+        let half = Shard { index: 2, count: 2 };
+        write_part(
+            &sweep,
+            dir.path(),
+            half,
+            vec![
+                record(&sweep, 3, true),
+                record(&sweep, 4, false),
+                record(&sweep, 5, true),
+            ],
+        );
+        // A job saved twice counts once.
+        write_part(&sweep, dir.path(), half, vec![record(&sweep, 3, true)]);
+        let report = status(dir.path(), &sweep).unwrap();
+        assert_eq!(report.total, 6);
+        assert_eq!(report.done, 5);
+        assert_eq!(report.failed, 2);
+        assert_eq!(report.parts, 3);
+        assert_eq!(
+            report.rows_by_shard,
+            [("all".to_string(), 2), ("s0002of0002".to_string(), 4)]
+        );
+        assert!(report.last_checkpoint.is_some());
+        assert!(!report.finalized);
+        if let Some(eta) = report.eta_secs() {
+            assert!(eta >= 0.0 && eta.is_finite(), "{eta}");
+        }
+    }
+
+    #[test]
+    fn an_unreadable_part_counts_as_not_done_and_is_left_in_place() {
+        let sweep = tiny_sweep();
+        let dir = tempfile::tempdir().unwrap();
+        write_part(
+            &sweep,
+            dir.path(),
+            Shard::WHOLE,
+            vec![record(&sweep, 0, true)],
+        );
+        let junk = parts_dir(dir.path()).join("part-all-000001-0123456789abcdef.parquet");
+        std::fs::write(&junk, b"not parquet").unwrap();
+        let report = status(dir.path(), &sweep).unwrap();
+        assert_eq!((report.done, report.failed, report.parts), (1, 0, 2));
+        assert_eq!(report.rows_by_shard, [("all".to_string(), 1)]);
+        assert!(
+            junk.exists(),
+            "status only reads; the next run sets it aside"
+        );
+    }
+
+    #[test]
+    fn a_folder_with_both_final_files_is_finalized() {
+        let sweep = tiny_sweep();
+        let dir = tempfile::tempdir().unwrap();
+        write_part(
+            &sweep,
+            dir.path(),
+            Shard::WHOLE,
+            (0..6).map(|i| record(&sweep, i, true)).collect(),
+        );
+        std::fs::write(dir.path().join("runs.parquet"), b"").unwrap();
+        assert!(!status(dir.path(), &sweep).unwrap().finalized);
+        std::fs::write(dir.path().join("summary.parquet"), b"").unwrap();
+        let report = status(dir.path(), &sweep).unwrap();
+        assert!(report.finalized);
+        assert_eq!((report.done, report.failed), (6, 0));
+        assert_eq!(report.eta_secs().unwrap_or(0.0), 0.0);
+    }
+
+    #[test]
+    fn the_eta_is_the_jobs_left_at_the_measured_throughput() {
+        let report = StatusReport {
+            total: 100,
+            done: 40,
+            failed: 0,
+            parts: 2,
+            rows_by_shard: Vec::new(),
+            last_checkpoint: None,
+            throughput: Some(4.0),
+            finalized: false,
+        };
+        assert_eq!(report.eta_secs(), Some(15.0));
+        let stalled = StatusReport {
+            throughput: Some(0.0),
+            ..report
+        };
+        assert_eq!(stalled.eta_secs(), None);
+    }
+}
