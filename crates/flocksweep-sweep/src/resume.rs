@@ -9,10 +9,6 @@ use crate::checkpoint::parts_dir;
 use crate::spec::{PARAM_NAMES, Sweep, param_value};
 use crate::store::{StoreError, atomic_write};
 
-// The checkpoint format lives in `checkpoint`; the end-to-end suites still name these by their
-// older path here, so they stay reachable from it.
-pub use crate::checkpoint::{load_completed, part_files, read_part};
-
 /// Why an output folder cannot be used.
 #[derive(Debug, Error)]
 pub enum OutputError {
