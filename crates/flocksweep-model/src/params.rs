@@ -1,4 +1,12 @@
-//! Model parameters (MODEL.md §1 and §2) and their validation.
+//! Model parameters (MODEL.md §1 and §2), their validation, and [`PARAMS`], the one table that
+//! names them.
+//!
+//! Every other place that needs a parameter's name, type, default or label (sweep specs, job
+//! keys, Parquet columns, `flocksweep run`'s flags, plot labels) reads it from [`PARAMS`], so
+//! adding a parameter is one row there, a field of [`Params`] and its check in the row's
+//! [`Domain`].
+
+use std::fmt;
 
 use thiserror::Error;
 
@@ -12,6 +20,9 @@ pub enum ModelKind {
 }
 
 impl ModelKind {
+    /// Every model kind, in the order they are listed to users.
+    pub const ALL: [ModelKind; 2] = [ModelKind::Flocking, ModelKind::Aggregation];
+
     /// The name used on the command line, in specs and in output files.
     pub fn name(self) -> &'static str {
         match self {
@@ -22,10 +33,14 @@ impl ModelKind {
 
     /// Parses the name written by [`ModelKind::name`].
     pub fn from_name(name: &str) -> Option<ModelKind> {
-        match name {
-            "flocking" => Some(ModelKind::Flocking),
-            "aggregation" => Some(ModelKind::Aggregation),
-            _ => None,
+        ModelKind::ALL.into_iter().find(|m| m.name() == name)
+    }
+
+    /// One line saying which equations the kind integrates, for help texts.
+    pub fn summary(self) -> &'static str {
+        match self {
+            ModelKind::Flocking => "Flocking–swarming, paper eqs. 12–13",
+            ModelKind::Aggregation => "All-to-all aggregation, paper eq. 2",
         }
     }
 }
@@ -84,6 +99,17 @@ pub enum ParamsError {
     },
 }
 
+impl ParamsError {
+    /// The parameter at fault, named as in [`PARAMS`]; a step count that is not whole blames
+    /// t_end, the value a user picks to be a multiple of dt.
+    pub fn field(&self) -> &'static str {
+        match self {
+            ParamsError::OutOfRange { field, .. } => field,
+            ParamsError::NotWholeSteps { .. } => T_END.name,
+        }
+    }
+}
+
 impl Params {
     /// The paper's defaults (§II–III: N = 100, L = 10, v = 0.1, dt = 0.01, D = 0), with
     /// r = 2, K = 1 and t_end = 500 (the paper's usual run length), A = B = 1, e = 10.
@@ -109,52 +135,22 @@ impl Params {
         (self.t_end / self.dt).round() as u64
     }
 
-    /// Checks every field against its domain.
+    /// Checks every field against its row's [`Domain`] in [`PARAMS`], then that t_end is a
+    /// whole number of steps.
     pub fn validate(&self) -> Result<(), ParamsError> {
-        fn bad(
-            field: &'static str,
-            value: impl ToString,
-            requirement: &'static str,
-        ) -> ParamsError {
-            ParamsError::OutOfRange {
-                field,
-                value: value.to_string(),
-                requirement,
-            }
-        }
-        if self.n_agents < 2 {
-            return Err(bad("n", self.n_agents, "need at least 2 agents"));
-        }
-        if self.n_agents > u32::MAX as usize {
-            return Err(bad("n", self.n_agents, "must fit in 32 bits"));
-        }
-        let positive = [
-            ("l", self.box_side),
-            ("r", self.radius),
-            ("dt", self.dt),
-            ("t_end", self.t_end),
+        // The first failing check is the one reported, so the domains are visited in a fixed
+        // order (counts, then reals from the strictest requirement down), each in table order.
+        const ORDER: [Domain; 5] = [
+            Domain::Agents,
+            Domain::Positive,
+            Domain::NonNegative,
+            Domain::Finite,
+            Domain::AtLeastOne,
         ];
-        for (field, value) in positive {
-            if !(value.is_finite() && value > 0.0) {
-                return Err(bad(field, value, "must be finite and > 0"));
+        for domain in ORDER {
+            for def in PARAMS.iter().filter(|d| d.domain == domain) {
+                def.check(self)?;
             }
-        }
-        let non_negative = [
-            ("v", self.speed),
-            ("noise", self.noise),
-            ("a", self.attraction),
-            ("b", self.repulsion),
-        ];
-        for (field, value) in non_negative {
-            if !(value.is_finite() && value >= 0.0) {
-                return Err(bad(field, value, "must be finite and >= 0"));
-            }
-        }
-        if !self.coupling.is_finite() {
-            return Err(bad("k", self.coupling, "must be finite"));
-        }
-        if self.sample_every == 0 {
-            return Err(bad("sample_every", 0, "must be >= 1"));
         }
         let steps = (self.t_end / self.dt).round();
         if !(1.0..=1e15).contains(&steps)
@@ -167,6 +163,351 @@ impl Params {
         }
         Ok(())
     }
+}
+
+/// One value of a parameter, of the type its [`ParamField`] holds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ParamValue {
+    /// A model kind.
+    Model(ModelKind),
+    /// A whole number (agents, a stride in steps).
+    Count(u64),
+    /// A real number.
+    Real(f64),
+}
+
+impl fmt::Display for ParamValue {
+    /// The value as messages and specs spell it: the model's name, the count, or the shortest
+    /// decimal that reads back as the same f64.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ParamValue::Model(m) => f.write_str(m.name()),
+            ParamValue::Count(n) => write!(f, "{n}"),
+            ParamValue::Real(x) => write!(f, "{x}"),
+        }
+    }
+}
+
+/// How a parameter is read from and written to [`Params`], and so its type.
+///
+/// Counts are read and written as u64 whatever the field's width, so that a value too large
+/// for the field reaches [`Params::validate`] and is refused there with its name, not cut.
+#[derive(Clone, Copy)]
+pub enum ParamField {
+    /// The model kind.
+    Model(fn(&Params) -> ModelKind, fn(&mut Params, ModelKind)),
+    /// A whole number that [`Params::validate`] keeps within 32 bits.
+    U32(fn(&Params) -> u64, fn(&mut Params, u64)),
+    /// A whole number of 64 bits.
+    U64(fn(&Params) -> u64, fn(&mut Params, u64)),
+    /// A real number.
+    F64(fn(&Params) -> f64, fn(&mut Params, f64)),
+}
+
+/// The values a parameter may take; [`Params::validate`] checks each row's domain.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Domain {
+    /// Every value of the type (the model kind).
+    Any,
+    /// A number of agents: at least 2, since the observables compare pairs.
+    Agents,
+    /// A whole number >= 1.
+    AtLeastOne,
+    /// A finite real > 0.
+    Positive,
+    /// A finite real >= 0.
+    NonNegative,
+    /// A finite real.
+    Finite,
+}
+
+impl Domain {
+    /// What a value of the domain must satisfy, as error messages say it.
+    pub fn requirement(self) -> &'static str {
+        match self {
+            Domain::Any => "any value",
+            Domain::Agents => "need at least 2 agents",
+            Domain::AtLeastOne => "must be >= 1",
+            Domain::Positive => "must be finite and > 0",
+            Domain::NonNegative => "must be finite and >= 0",
+            Domain::Finite => "must be finite",
+        }
+    }
+}
+
+/// One parameter: everything the rest of the project needs to name, read, write, check and
+/// describe it.
+#[derive(Clone, Copy)]
+pub struct ParamDef {
+    /// The name in specs, on the command line (`_` written `-`), in Parquet columns, in
+    /// `observables.json` and in job keys. Never rename one: job keys hash it.
+    pub name: &'static str,
+    /// The field of [`Params`] it reads and writes, and so its type.
+    pub field: ParamField,
+    /// The values it may take.
+    pub domain: Domain,
+    /// The model it acts on; `None` where both models use it.
+    pub only_for: Option<ModelKind>,
+    /// A human label for plot axes, e.g. "coupling K".
+    pub label: &'static str,
+    /// The paper's symbol, for legends and titles, e.g. "K".
+    pub symbol: &'static str,
+    /// Its unit; the model is dimensionless, so only strides in steps have one.
+    pub unit: Option<&'static str>,
+    /// One line of help, for `flocksweep run --help`.
+    pub help: &'static str,
+    /// Other spellings a user may type for it in plot options (compared in lower case).
+    pub aliases: &'static [&'static str],
+}
+
+impl fmt::Debug for ParamDef {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("ParamDef")
+            .field("name", &self.name)
+            .finish_non_exhaustive()
+    }
+}
+
+impl ParamDef {
+    /// The value of this parameter in `p`.
+    pub fn get(&self, p: &Params) -> ParamValue {
+        match self.field {
+            ParamField::Model(get, _) => ParamValue::Model(get(p)),
+            ParamField::U32(get, _) | ParamField::U64(get, _) => ParamValue::Count(get(p)),
+            ParamField::F64(get, _) => ParamValue::Real(get(p)),
+        }
+    }
+
+    /// Sets this parameter of `p` to `value`.
+    ///
+    /// # Panics
+    /// If `value` is not of the parameter's type: values come from [`ParamDef::get`] or from a
+    /// parser that checked the type against [`ParamDef::field`], so a mismatch is a bug.
+    pub fn set(&self, p: &mut Params, value: ParamValue) {
+        match (self.field, value) {
+            (ParamField::Model(_, set), ParamValue::Model(m)) => set(p, m),
+            (ParamField::U32(_, set) | ParamField::U64(_, set), ParamValue::Count(n)) => set(p, n),
+            (ParamField::F64(_, set), ParamValue::Real(x)) => set(p, x),
+            (_, value) => panic!("parameter {} cannot hold {value:?}", self.name),
+        }
+    }
+
+    /// The default, read from [`Params::paper_defaults`].
+    pub fn default_value(&self) -> ParamValue {
+        self.get(&Params::paper_defaults())
+    }
+
+    /// The label with its unit, for an axis: "sampling stride (steps)".
+    pub fn axis_label(&self) -> String {
+        match self.unit {
+            Some(unit) => format!("{} ({unit})", self.label),
+            None => self.label.to_string(),
+        }
+    }
+
+    /// Whether `p` holds a value of this parameter's domain (and, for a 32-bit count, width).
+    fn check(&self, p: &Params) -> Result<(), ParamsError> {
+        let bad = |requirement: &'static str| ParamsError::OutOfRange {
+            field: self.name,
+            value: self.get(p).to_string(),
+            requirement,
+        };
+        let ok = match (self.domain, self.get(p)) {
+            (Domain::Any, _) => true,
+            (Domain::Agents, ParamValue::Count(n)) => n >= 2,
+            (Domain::AtLeastOne, ParamValue::Count(n)) => n >= 1,
+            (Domain::Positive, ParamValue::Real(x)) => x.is_finite() && x > 0.0,
+            (Domain::NonNegative, ParamValue::Real(x)) => x.is_finite() && x >= 0.0,
+            (Domain::Finite, ParamValue::Real(x)) => x.is_finite(),
+            (domain, value) => panic!("parameter {}: {domain:?} cannot hold {value:?}", self.name),
+        };
+        if !ok {
+            return Err(bad(self.domain.requirement()));
+        }
+        if let ParamField::U32(get, _) = self.field
+            && get(p) > u32::MAX as u64
+        {
+            return Err(bad("must fit in 32 bits"));
+        }
+        Ok(())
+    }
+}
+
+/// The t_end row, which [`ParamsError::NotWholeSteps`] blames.
+const T_END: ParamDef = PARAMS[row("t_end")];
+
+/// The index of the row called `name`; a name not in the table stops the build.
+const fn row(name: &str) -> usize {
+    let mut i = 0;
+    while i < PARAMS.len() {
+        let (a, b) = (PARAMS[i].name.as_bytes(), name.as_bytes());
+        let mut same = a.len() == b.len();
+        let mut j = 0;
+        while same && j < a.len() {
+            same = a[j] == b[j];
+            j += 1;
+        }
+        if same {
+            return i;
+        }
+        i += 1;
+    }
+    panic!("no such parameter")
+}
+
+/// Every parameter, in canonical order: the order of spec grids' expansion (the last axis
+/// varying fastest), of Parquet columns, of `observables.json` and of `flocksweep run --help`.
+/// Reordering rows reorders existing sweeps' jobs; append new parameters at the end.
+pub const PARAMS: [ParamDef; 12] = [
+    ParamDef {
+        name: "model",
+        field: ParamField::Model(|p| p.model, |p, v| p.model = v),
+        domain: Domain::Any,
+        only_for: None,
+        label: "model",
+        symbol: "model",
+        unit: None,
+        help: "Model",
+        aliases: &[],
+    },
+    ParamDef {
+        name: "n",
+        field: ParamField::U32(|p| p.n_agents as u64, |p, v| p.n_agents = v as usize),
+        domain: Domain::Agents,
+        only_for: None,
+        label: "agents N",
+        symbol: "N",
+        unit: None,
+        help: "Number of agents N",
+        aliases: &[],
+    },
+    ParamDef {
+        name: "l",
+        field: ParamField::F64(|p| p.box_side, |p, v| p.box_side = v),
+        domain: Domain::Positive,
+        only_for: Some(ModelKind::Flocking),
+        label: "initial square side L",
+        symbol: "L",
+        unit: None,
+        help: "Side L of the initial square",
+        aliases: &[],
+    },
+    ParamDef {
+        name: "v",
+        field: ParamField::F64(|p| p.speed, |p, v| p.speed = v),
+        domain: Domain::NonNegative,
+        only_for: Some(ModelKind::Flocking),
+        label: "speed v",
+        symbol: "v",
+        unit: None,
+        help: "Speed v",
+        aliases: &["speed"],
+    },
+    ParamDef {
+        name: "r",
+        field: ParamField::F64(|p| p.radius, |p, v| p.radius = v),
+        domain: Domain::Positive,
+        // The aggregation model ignores r in its motion, but its graph observables use it.
+        only_for: None,
+        label: "interaction radius r",
+        symbol: "r",
+        unit: None,
+        help: "Sensing radius r (neighbours: |d| < r)",
+        aliases: &["radius"],
+    },
+    ParamDef {
+        name: "k",
+        field: ParamField::F64(|p| p.coupling, |p, v| p.coupling = v),
+        domain: Domain::Finite,
+        only_for: Some(ModelKind::Flocking),
+        label: "coupling K",
+        symbol: "K",
+        unit: None,
+        help: "Directional coupling K",
+        aliases: &["coupling"],
+    },
+    ParamDef {
+        name: "noise",
+        field: ParamField::F64(|p| p.noise, |p, v| p.noise = v),
+        domain: Domain::NonNegative,
+        only_for: Some(ModelKind::Flocking),
+        label: "noise strength D_θ",
+        symbol: "D_θ",
+        unit: None,
+        help: "Rotational noise strength D",
+        aliases: &["d", "d_theta", "dθ", "d_θ"],
+    },
+    ParamDef {
+        name: "dt",
+        field: ParamField::F64(|p| p.dt, |p, v| p.dt = v),
+        domain: Domain::Positive,
+        only_for: None,
+        label: "time step dt",
+        symbol: "dt",
+        unit: None,
+        help: "Euler step dt",
+        aliases: &[],
+    },
+    ParamDef {
+        name: "t_end",
+        field: ParamField::F64(|p| p.t_end, |p, v| p.t_end = v),
+        domain: Domain::Positive,
+        only_for: None,
+        label: "final time t",
+        symbol: "t",
+        unit: None,
+        help: "Final time; t_end/dt must be a whole number",
+        aliases: &[],
+    },
+    ParamDef {
+        name: "sample_every",
+        field: ParamField::U64(|p| p.sample_every, |p, v| p.sample_every = v),
+        domain: Domain::AtLeastOne,
+        only_for: None,
+        label: "sampling stride",
+        symbol: "sample_every",
+        unit: Some("steps"),
+        help: "Sampling stride (steps) of the averages over the last 5 % of the run",
+        aliases: &[],
+    },
+    ParamDef {
+        name: "a",
+        field: ParamField::F64(|p| p.attraction, |p, v| p.attraction = v),
+        domain: Domain::NonNegative,
+        only_for: Some(ModelKind::Aggregation),
+        label: "attraction A",
+        symbol: "A",
+        unit: None,
+        help: "Aggregation attraction A",
+        aliases: &[],
+    },
+    ParamDef {
+        name: "b",
+        field: ParamField::F64(|p| p.repulsion, |p, v| p.repulsion = v),
+        domain: Domain::NonNegative,
+        only_for: Some(ModelKind::Aggregation),
+        label: "repulsion B",
+        symbol: "B",
+        unit: None,
+        help: "Aggregation repulsion B",
+        aliases: &[],
+    },
+];
+
+/// The names of [`PARAMS`], in its order.
+pub const PARAM_NAMES: [&str; PARAMS.len()] = {
+    let mut names = [""; PARAMS.len()];
+    let mut i = 0;
+    while i < PARAMS.len() {
+        names[i] = PARAMS[i].name;
+        i += 1;
+    }
+    names
+};
+
+/// The row of the parameter called `name` (spec spelling), if there is one.
+pub fn param(name: &str) -> Option<&'static ParamDef> {
+    PARAMS.iter().find(|d| d.name == name)
 }
 
 #[cfg(test)]
@@ -237,6 +578,166 @@ mod tests {
         for (p, needle) in cases {
             let msg = p.validate().unwrap_err().to_string();
             assert!(msg.contains(needle), "{msg:?} should mention {needle:?}");
+        }
+    }
+
+    #[test]
+    fn the_table_names_every_field_once_in_canonical_order() {
+        assert_eq!(
+            PARAM_NAMES,
+            [
+                "model",
+                "n",
+                "l",
+                "v",
+                "r",
+                "k",
+                "noise",
+                "dt",
+                "t_end",
+                "sample_every",
+                "a",
+                "b"
+            ]
+        );
+        assert_eq!(T_END.name, "t_end");
+        // Setting one row to a value other than its default must change that row alone, so
+        // no two rows share a field and no row misses its own.
+        let base = Params::paper_defaults();
+        for def in &PARAMS {
+            let other = match def.default_value() {
+                ParamValue::Model(_) => ParamValue::Model(ModelKind::Aggregation),
+                ParamValue::Count(n) => ParamValue::Count(n + 7),
+                ParamValue::Real(x) => ParamValue::Real(x + 0.25),
+            };
+            assert_ne!(other, def.default_value(), "{}", def.name);
+            let mut p = base.clone();
+            def.set(&mut p, other);
+            for d in &PARAMS {
+                let want = if d.name == def.name {
+                    other
+                } else {
+                    d.default_value()
+                };
+                assert_eq!(d.get(&p), want, "setting {} touched {}", def.name, d.name);
+            }
+            assert_eq!(param(def.name).map(|d| d.name), Some(def.name));
+        }
+        assert!(param("bogus").is_none());
+    }
+
+    #[test]
+    fn values_print_as_specs_write_them_and_labels_carry_units() {
+        let p = Params::paper_defaults();
+        let text: Vec<String> = PARAMS.iter().map(|d| d.get(&p).to_string()).collect();
+        assert_eq!(
+            text,
+            [
+                "flocking", "100", "10", "0.1", "2", "1", "0", "0.01", "500", "10", "1", "1"
+            ]
+        );
+        let stride = param("sample_every").unwrap();
+        assert_eq!(stride.axis_label(), "sampling stride (steps)");
+        assert_eq!(param("k").unwrap().axis_label(), "coupling K");
+    }
+
+    #[test]
+    fn agent_counts_beyond_32_bits_are_refused_not_cut() {
+        let p = Params {
+            n_agents: u32::MAX as usize + 1,
+            ..Params::paper_defaults()
+        };
+        let msg = p.validate().unwrap_err().to_string();
+        assert_eq!(msg, "n = 4294967296 is invalid: must fit in 32 bits");
+    }
+
+    /// `Params::validate` as it was written before the table, field by field.
+    fn validate_before_the_table(p: &Params) -> Result<(), ParamsError> {
+        fn bad(
+            field: &'static str,
+            value: impl ToString,
+            requirement: &'static str,
+        ) -> ParamsError {
+            ParamsError::OutOfRange {
+                field,
+                value: value.to_string(),
+                requirement,
+            }
+        }
+        if p.n_agents < 2 {
+            return Err(bad("n", p.n_agents, "need at least 2 agents"));
+        }
+        if p.n_agents > u32::MAX as usize {
+            return Err(bad("n", p.n_agents, "must fit in 32 bits"));
+        }
+        for (field, value) in [
+            ("l", p.box_side),
+            ("r", p.radius),
+            ("dt", p.dt),
+            ("t_end", p.t_end),
+        ] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(bad(field, value, "must be finite and > 0"));
+            }
+        }
+        for (field, value) in [
+            ("v", p.speed),
+            ("noise", p.noise),
+            ("a", p.attraction),
+            ("b", p.repulsion),
+        ] {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(bad(field, value, "must be finite and >= 0"));
+            }
+        }
+        if !p.coupling.is_finite() {
+            return Err(bad("k", p.coupling, "must be finite"));
+        }
+        if p.sample_every == 0 {
+            return Err(bad("sample_every", 0, "must be >= 1"));
+        }
+        let steps = (p.t_end / p.dt).round();
+        if !(1.0..=1e15).contains(&steps) || (steps * p.dt - p.t_end).abs() > 1e-9 * p.t_end {
+            return Err(ParamsError::NotWholeSteps {
+                t_end: p.t_end,
+                dt: p.dt,
+            });
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn validation_reports_the_same_first_error_as_before_the_table() {
+        // One bad value per parameter (the model has none), tried alone and in every pair, so
+        // the order in which fields are checked is pinned down too.
+        let bad = |name: &str| match name {
+            "n" => vec![ParamValue::Count(1), ParamValue::Count(u32::MAX as u64 + 1)],
+            "sample_every" => vec![ParamValue::Count(0)],
+            "k" => vec![ParamValue::Real(f64::INFINITY)],
+            "model" => vec![],
+            _ => vec![ParamValue::Real(-1.0), ParamValue::Real(f64::NAN)],
+        };
+        let mut cases = vec![Params::paper_defaults()];
+        for a in &PARAMS {
+            for va in bad(a.name) {
+                let mut p = Params::paper_defaults();
+                a.set(&mut p, va);
+                cases.push(p.clone());
+                for b in &PARAMS {
+                    for vb in bad(b.name) {
+                        let mut q = p.clone();
+                        b.set(&mut q, vb);
+                        cases.push(q);
+                    }
+                }
+            }
+        }
+        cases.push(Params {
+            t_end: 1.005,
+            ..Params::paper_defaults()
+        });
+        for p in &cases {
+            assert_eq!(p.validate(), validate_before_the_table(p), "{p:?}");
         }
     }
 }
