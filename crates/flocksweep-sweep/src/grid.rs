@@ -1,6 +1,7 @@
 //! Axis values: lists, `linspace`, `logspace` and `range`, each value computed from its index.
-
-use crate::spec::SpecError;
+//!
+//! This module knows TOML values, not spec files: its errors say what is wrong with a value,
+//! and the spec adds the file and key.
 
 /// The most values one axis may have; larger ones are almost certainly a typo.
 pub const MAX_AXIS_LEN: usize = 10_000_000;
@@ -23,6 +24,24 @@ impl std::fmt::Display for Value {
     }
 }
 
+/// A value that is not a usable axis: the value at fault, as written, and what is wrong.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GridError {
+    /// The value at fault (the whole axis, or the one item of a list that is wrong).
+    pub value: String,
+    /// What is wrong and what to do.
+    pub message: String,
+}
+
+impl GridError {
+    fn new(value: impl std::fmt::Display, message: &str) -> GridError {
+        GridError {
+            value: value.to_string(),
+            message: message.to_string(),
+        }
+    }
+}
+
 fn number(value: &toml::Value) -> Option<f64> {
     match value {
         toml::Value::Integer(i) => Some(*i as f64),
@@ -32,12 +51,12 @@ fn number(value: &toml::Value) -> Option<f64> {
 }
 
 /// A scalar TOML value as a parameter value.
-pub fn scalar(value: &toml::Value, file: &str, key: &str) -> Result<Value, SpecError> {
+pub fn scalar(value: &toml::Value) -> Result<Value, GridError> {
     match value {
         toml::Value::String(s) => Ok(Value::Text(s.clone())),
         other => number(other)
             .map(Value::Number)
-            .ok_or_else(|| SpecError::at(file, key, other, "expected a number or a string")),
+            .ok_or_else(|| GridError::new(other, "expected a number or a string")),
     }
 }
 
@@ -49,17 +68,12 @@ pub fn is_axis(value: &toml::Value) -> bool {
 /// The values of an axis: a list, `{ linspace = [start, stop, num] }`,
 /// `{ logspace = [start, stop, num] }` (10^linspace) or `{ range = [start, stop, step] }`
 /// (start + i·step for every i with start + i·step ≤ stop, up to a 1e-9·step tolerance).
-pub fn axis_values(value: &toml::Value, file: &str, key: &str) -> Result<Vec<Value>, SpecError> {
+pub fn axis_values(value: &toml::Value) -> Result<Vec<Value>, GridError> {
     let values = match value {
-        toml::Value::Array(items) => items
-            .iter()
-            .map(|item| scalar(item, file, key))
-            .collect::<Result<Vec<_>, _>>()?,
+        toml::Value::Array(items) => items.iter().map(scalar).collect::<Result<Vec<_>, _>>()?,
         toml::Value::Table(table) => {
             if table.len() != 1 {
-                return Err(SpecError::at(
-                    file,
-                    key,
+                return Err(GridError::new(
                     value,
                     "an axis table needs exactly one of linspace, logspace or range",
                 ));
@@ -71,29 +85,20 @@ pub fn axis_values(value: &toml::Value, file: &str, key: &str) -> Result<Vec<Val
             {
                 Some(Some(a)) if a.len() == 3 => a,
                 _ => {
-                    return Err(SpecError::at(
-                        file,
-                        key,
+                    return Err(GridError::new(
                         value,
                         "expected three numbers, e.g. [start, stop, num]",
                     ));
                 }
             };
             if args.iter().any(|a| !a.is_finite()) {
-                return Err(SpecError::at(
-                    file,
-                    key,
-                    value,
-                    "axis bounds must be finite",
-                ));
+                return Err(GridError::new(value, "axis bounds must be finite"));
             }
             let [start, stop, third] = [args[0], args[1], args[2]];
             match kind.as_str() {
                 "linspace" | "logspace" => {
                     if third < 1.0 || third.fract() != 0.0 || third > MAX_AXIS_LEN as f64 {
-                        return Err(SpecError::at(
-                            file,
-                            key,
+                        return Err(GridError::new(
                             value,
                             "num must be a whole number from 1 to 10000000",
                         ));
@@ -109,51 +114,37 @@ pub fn axis_values(value: &toml::Value, file: &str, key: &str) -> Result<Vec<Val
                 "range" => {
                     if third.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) || stop < start
                     {
-                        return Err(SpecError::at(
-                            file,
-                            key,
+                        return Err(GridError::new(
                             value,
                             "range needs step > 0 and stop >= start",
                         ));
                     }
                     let count = ((stop - start) / third + 1e-9).floor() + 1.0;
                     if count > MAX_AXIS_LEN as f64 {
-                        return Err(SpecError::at(
-                            file,
-                            key,
-                            value,
-                            "range has more than 10000000 values",
-                        ));
+                        return Err(GridError::new(value, "range has more than 10000000 values"));
                     }
                     (0..count as usize)
                         .map(|i| Value::Number(start + i as f64 * third))
                         .collect()
                 }
                 _ => {
-                    return Err(SpecError::at(
-                        file,
-                        key,
+                    return Err(GridError::new(
                         value,
                         "unknown axis kind: use linspace, logspace or range",
                     ));
                 }
             }
         }
-        other => vec![scalar(other, file, key)?],
+        other => vec![scalar(other)?],
     };
     if values.is_empty() {
-        return Err(SpecError::at(file, key, value, "the axis is empty"));
+        return Err(GridError::new(value, "the axis is empty"));
     }
     if let Some(bad) = values
         .iter()
         .find(|v| matches!(v, Value::Number(x) if !x.is_finite()))
     {
-        return Err(SpecError::at(
-            file,
-            key,
-            value,
-            &format!("value {bad} is not finite"),
-        ));
+        return Err(GridError::new(value, &format!("value {bad} is not finite")));
     }
     Ok(values)
 }
@@ -179,9 +170,9 @@ pub fn linspace(start: f64, stop: f64, num: usize) -> Vec<f64> {
 mod tests {
     use super::*;
 
-    fn parse(text: &str) -> Result<Vec<f64>, SpecError> {
+    fn parse(text: &str) -> Result<Vec<f64>, GridError> {
         let table: toml::Table = toml::from_str(&format!("x = {text}")).unwrap();
-        axis_values(&table["x"], "t.toml", "grid.x").map(|v| {
+        axis_values(&table["x"]).map(|v| {
             v.into_iter()
                 .map(|v| match v {
                     Value::Number(x) => x,
@@ -210,23 +201,13 @@ mod tests {
     }
 
     #[test]
-    fn bad_axes_are_refused_with_the_key() {
-        for (text, needle) in [
-            ("[]", "empty"),
-            ("{ linspace = [0, 1, 0] }", "num"),
-            ("{ linspace = [0, 1, 2.5] }", "num"),
-            ("{ range = [0, 1, 0] }", "step > 0"),
-            ("{ range = [2, 1, 0.5] }", "stop >= start"),
-            ("{ steps = [0, 1, 2] }", "unknown axis kind"),
-            ("{ linspace = [0, 1] }", "three numbers"),
-            ("{ logspace = [0, 400, 2] }", "not finite"),
-            ("[true]", "expected a number"),
-        ] {
-            let err = parse(text).unwrap_err().to_string();
-            assert!(
-                err.contains("t.toml") && err.contains("grid.x") && err.contains(needle),
-                "{text}: {err}"
-            );
-        }
+    fn a_bad_list_item_is_named_alone_and_a_bad_table_whole() {
+        let table: toml::Table =
+            toml::from_str("x = [1, true]\ny = { range = [0, 1, 0] }").unwrap();
+        let item = axis_values(&table["x"]).unwrap_err();
+        assert_eq!(item.value, "true");
+        assert_eq!(item.message, "expected a number or a string");
+        let whole = axis_values(&table["y"]).unwrap_err();
+        assert_eq!(whole.value.trim(), "{ range = [0, 1, 0] }");
     }
 }

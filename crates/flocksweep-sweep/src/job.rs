@@ -1,5 +1,6 @@
 //! Jobs (grid point × realization), their stable keys and their seeds.
 
+use flocksweep_model::params::{PARAMS, ParamValue};
 use flocksweep_model::{Params, Seeds};
 use sha2::{Digest, Sha256};
 
@@ -41,26 +42,25 @@ impl std::str::FromStr for JobKey {
     }
 }
 
-/// The canonical text of a parameter set: sorted names, exact f64 bits (−0 as +0), the model
-/// kind and the key schema version. Never built from rounded decimal strings.
+/// The canonical text of a parameter set: every parameter of the model's table, sorted by
+/// name, with exact f64 bits (−0 as +0), the model kind by name and the key schema version.
+/// Never built from rounded decimal strings. Existing folders' job keys hash this text, so it
+/// must stay byte for byte what it is; a test holds it to a copy written out by hand.
 pub fn canonical_params(p: &Params) -> String {
-    let bits = |v: f64| format!("{:016x}", if v == 0.0 { 0u64 } else { v.to_bits() });
-    let mut fields = [
-        ("a", bits(p.attraction)),
-        ("b", bits(p.repulsion)),
-        ("dt", bits(p.dt)),
-        ("k", bits(p.coupling)),
-        ("l", bits(p.box_side)),
-        ("model", p.model.name().to_string()),
-        ("n", p.n_agents.to_string()),
-        ("noise", bits(p.noise)),
-        ("r", bits(p.radius)),
-        ("sample_every", p.sample_every.to_string()),
-        ("t_end", bits(p.t_end)),
-        ("v", bits(p.speed)),
-    ];
-    fields.sort();
-    let body: Vec<String> = fields.iter().map(|(k, v)| format!("{k}={v}")).collect();
+    let mut rows: Vec<_> = PARAMS.iter().collect();
+    rows.sort_by_key(|def| def.name);
+    let body: Vec<String> = rows
+        .iter()
+        .map(|def| {
+            let value = match def.get(p) {
+                ParamValue::Real(v) => {
+                    format!("{:016x}", if v == 0.0 { 0u64 } else { v.to_bits() })
+                }
+                other => other.to_string(),
+            };
+            format!("{}={value}", def.name)
+        })
+        .collect();
     format!("flocksweep-params/v{KEY_SCHEMA};{}", body.join(";"))
 }
 
@@ -165,6 +165,69 @@ mod tests {
         assert_ne!(
             point_seed(5, Seeding::Independent, &p),
             point_seed(5, Seeding::Independent, &q)
+        );
+    }
+
+    /// `canonical_params` as it was written before the parameter table, field by field.
+    fn canonical_params_before_the_table(p: &Params) -> String {
+        let bits = |v: f64| format!("{:016x}", if v == 0.0 { 0u64 } else { v.to_bits() });
+        let mut fields = [
+            ("a", bits(p.attraction)),
+            ("b", bits(p.repulsion)),
+            ("dt", bits(p.dt)),
+            ("k", bits(p.coupling)),
+            ("l", bits(p.box_side)),
+            ("model", p.model.name().to_string()),
+            ("n", p.n_agents.to_string()),
+            ("noise", bits(p.noise)),
+            ("r", bits(p.radius)),
+            ("sample_every", p.sample_every.to_string()),
+            ("t_end", bits(p.t_end)),
+            ("v", bits(p.speed)),
+        ];
+        fields.sort();
+        let body: Vec<String> = fields.iter().map(|(k, v)| format!("{k}={v}")).collect();
+        format!("flocksweep-params/v{KEY_SCHEMA};{}", body.join(";"))
+    }
+
+    #[test]
+    fn the_key_text_is_byte_for_byte_the_text_before_the_table() {
+        let d = Params::paper_defaults();
+        let sets = [
+            d.clone(),
+            Params {
+                noise: -0.0,
+                coupling: -0.0,
+                attraction: 0.0,
+                ..d.clone()
+            },
+            Params {
+                model: flocksweep_model::ModelKind::Aggregation,
+                n_agents: 1000,
+                attraction: 2.5,
+                repulsion: 0.1 + 0.2,
+                t_end: 20.0,
+                ..d.clone()
+            },
+            Params {
+                n_agents: usize::MAX,
+                sample_every: u64::MAX,
+                radius: f64::from_bits(2f64.to_bits() + 1),
+                speed: -1e-300,
+                dt: f64::MIN_POSITIVE / 2.0,
+                box_side: f64::INFINITY,
+                coupling: f64::NAN,
+                ..d.clone()
+            },
+        ];
+        for p in &sets {
+            assert_eq!(canonical_params(p), canonical_params_before_the_table(p));
+        }
+        assert_eq!(
+            canonical_params(&d),
+            "flocksweep-params/v1;a=3ff0000000000000;b=3ff0000000000000;dt=3f847ae147ae147b;\
+             k=3ff0000000000000;l=4024000000000000;model=flocking;n=100;noise=0000000000000000;\
+             r=4000000000000000;sample_every=10;t_end=407f400000000000;v=3fb999999999999a"
         );
     }
 }

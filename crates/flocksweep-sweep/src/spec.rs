@@ -3,29 +3,17 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use flocksweep_model::{ModelKind, Params, ParamsError};
+use flocksweep_model::params::{PARAMS, ParamDef, ParamField, ParamValue, param};
+use flocksweep_model::{ModelKind, Params};
 use serde::Deserialize;
 use sha2::{Digest, Sha256};
 use thiserror::Error;
 
-use crate::grid::{Value, axis_values, is_axis, scalar};
+use crate::grid::{GridError, Value, axis_values, is_axis, scalar};
 
-/// The parameters a spec may set or sweep, in canonical order. The grid expands axes in this
-/// order, the last one varying fastest.
-pub const PARAM_NAMES: [&str; 12] = [
-    "model",
-    "n",
-    "l",
-    "v",
-    "r",
-    "k",
-    "noise",
-    "dt",
-    "t_end",
-    "sample_every",
-    "a",
-    "b",
-];
+/// The parameters a spec may set or sweep, in canonical order (the rows of the model's
+/// parameter table). The grid expands axes in this order, the last one varying fastest.
+pub use flocksweep_model::params::PARAM_NAMES;
 
 /// The most jobs one spec may expand to.
 pub const MAX_JOBS: u64 = 1_000_000_000;
@@ -76,6 +64,14 @@ impl SpecError {
             value: value.to_string().trim().to_string(),
             message: message.to_string(),
         }
+    }
+
+    /// Adds the file and key to an axis that cannot be expanded.
+    pub(crate) fn located<'a>(
+        file: &'a str,
+        key: &'a str,
+    ) -> impl FnOnce(GridError) -> SpecError + 'a {
+        move |e| SpecError::at(file, key, e.value, &e.message)
     }
 }
 
@@ -222,9 +218,11 @@ impl Sweep {
                     "[model] holds fixed values; put axes in [grid]",
                 ));
             }
-            set_param(&mut base, key, &scalar(value, file, &loc)?)
+            let def = param(key).expect("check_names let only known names through");
+            let typed = typed_value(def, &scalar(value).map_err(SpecError::located(file, &loc))?)
                 .map_err(|m| SpecError::at(file, &loc, value, &m))?;
-            base_source.insert(canonical(key), loc);
+            def.set(&mut base, typed);
+            base_source.insert(def.name, loc);
         }
         let cases = if spec.cases.is_empty() {
             vec![toml::Table::new()]
@@ -238,9 +236,10 @@ impl Sweep {
             check_names(case, file, &prefix)?;
             let mut params = base.clone();
             let mut source = base_source.clone();
-            // (name, location, values) per axis, in canonical order.
-            let mut axes: Vec<(&'static str, String, Vec<Value>)> = Vec::new();
-            for name in PARAM_NAMES {
+            // (parameter, typed values) per axis, in canonical order.
+            let mut axes: Vec<(&'static ParamDef, Vec<ParamValue>)> = Vec::new();
+            for def in &PARAMS {
+                let name = def.name;
                 let in_grid = spec.grid.get(name);
                 let in_case = case.get(name);
                 if let (Some(_), Some(v)) = (in_grid, in_case) {
@@ -256,20 +255,21 @@ impl Sweep {
                     (None, Some(v)) => (format!("{prefix}.{name}"), v),
                     _ => continue,
                 };
-                let values = axis_values(value, file, &loc)?;
-                for v in &values {
-                    let mut probe = params.clone();
-                    set_param(&mut probe, name, v).map_err(|m| SpecError::at(file, &loc, v, &m))?;
-                }
+                // Each value is read and type-checked here, once; the points below only copy
+                // typed values in.
+                let values = axis_values(value)
+                    .map_err(SpecError::located(file, &loc))?
+                    .iter()
+                    .map(|v| typed_value(def, v).map_err(|m| SpecError::at(file, &loc, v, &m)))
+                    .collect::<Result<Vec<_>, _>>()?;
                 if values.len() == 1 && !is_axis(value) {
-                    set_param(&mut params, name, &values[0]).expect("checked above");
-                    source.insert(name, loc);
+                    def.set(&mut params, values[0]);
                 } else {
-                    source.insert(name, loc.clone());
-                    axes.push((name, loc, values));
+                    axes.push((def, values));
                 }
+                source.insert(name, loc);
             }
-            let count: f64 = axes.iter().map(|a| a.2.len() as f64).product();
+            let count: f64 = axes.iter().map(|a| a.1.len() as f64).product();
             if count * spec.realizations as f64 > MAX_JOBS as f64 {
                 return Err(SpecError::at(
                     file,
@@ -278,7 +278,7 @@ impl Sweep {
                     "more than 1e9 jobs: split the sweep",
                 ));
             }
-            for name in axes.iter().map(|a| a.0) {
+            for name in axes.iter().map(|a| a.0.name) {
                 if !all_axes.contains(&name) {
                     all_axes.push(name);
                 }
@@ -288,18 +288,15 @@ impl Sweep {
                 let mut rest = flat;
                 let mut index = vec![0usize; axes.len()];
                 for (d, a) in axes.iter().enumerate().rev() {
-                    index[d] = (rest % a.2.len() as u64) as usize;
-                    rest /= a.2.len() as u64;
+                    index[d] = (rest % a.1.len() as u64) as usize;
+                    rest /= a.1.len() as u64;
                 }
                 let mut p = params.clone();
-                for (a, &i) in axes.iter().zip(&index) {
-                    set_param(&mut p, a.0, &a.2[i]).expect("checked above");
+                for ((def, values), &i) in axes.iter().zip(&index) {
+                    def.set(&mut p, values[i]);
                 }
                 if let Err(e) = p.validate() {
-                    let field = match &e {
-                        ParamsError::OutOfRange { field, .. } => *field,
-                        ParamsError::NotWholeSteps { .. } => "t_end",
-                    };
+                    let field = e.field();
                     let loc = source
                         .get(field)
                         .cloned()
@@ -307,7 +304,9 @@ impl Sweep {
                     let at_point: Vec<String> = axes
                         .iter()
                         .zip(&index)
-                        .map(|(a, &i)| format!("{} = {}", a.0, a.2[i]))
+                        .map(|((def, values), &i)| {
+                            format!("{} = {}", def.name, as_written(&values[i]))
+                        })
                         .collect();
                     let value = param_value(&p, field);
                     let mut message = e.to_string();
@@ -350,14 +349,6 @@ pub fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
-fn canonical(name: &str) -> &'static str {
-    PARAM_NAMES
-        .iter()
-        .find(|&&p| p == name)
-        .copied()
-        .unwrap_or("?")
-}
-
 fn check_names(table: &toml::Table, file: &str, prefix: &str) -> Result<(), SpecError> {
     for (key, value) in table {
         if !PARAM_NAMES.contains(&key.as_str()) {
@@ -372,61 +363,49 @@ fn check_names(table: &toml::Table, file: &str, prefix: &str) -> Result<(), Spec
     Ok(())
 }
 
-/// Sets parameter `name` of `p` to `value`; the message says why not.
-pub fn set_param(p: &mut Params, name: &str, value: &Value) -> Result<(), String> {
-    let num = |v: &Value| match v {
-        Value::Number(x) => Ok(*x),
-        Value::Text(_) => Err(format!("{name} takes a number")),
-    };
-    let whole = |v: &Value| -> Result<u64, String> {
-        let x = num(v)?;
-        if x >= 0.0 && x.fract() == 0.0 && x <= 9.007_199_254_740_992e15 {
-            Ok(x as u64)
-        } else {
-            Err(format!("{name} takes a whole number >= 0"))
+/// The value of parameter `def` that a spec writes as `value`, checked against the
+/// parameter's type; the message says why not.
+pub fn typed_value(def: &ParamDef, value: &Value) -> Result<ParamValue, String> {
+    let name = def.name;
+    match (def.field, value) {
+        (ParamField::Model(..), value) => match value {
+            Value::Text(s) => ModelKind::from_name(s),
+            Value::Number(_) => None,
         }
-    };
-    match name {
-        "model" => match value {
-            Value::Text(s) => {
-                p.model = ModelKind::from_name(s)
-                    .ok_or_else(|| "model is \"flocking\" or \"aggregation\"".to_string())?;
+        .map(ParamValue::Model)
+        .ok_or_else(|| {
+            let names: Vec<String> = ModelKind::ALL
+                .iter()
+                .map(|m| format!("{:?}", m.name()))
+                .collect();
+            format!("{name} is {}", names.join(" or "))
+        }),
+        (_, Value::Text(_)) => Err(format!("{name} takes a number")),
+        (ParamField::U32(..) | ParamField::U64(..), &Value::Number(x)) => {
+            // Up to 2^53, where every whole f64 is exactly the count it says.
+            if x >= 0.0 && x.fract() == 0.0 && x <= 9.007_199_254_740_992e15 {
+                Ok(ParamValue::Count(x as u64))
+            } else {
+                Err(format!("{name} takes a whole number >= 0"))
             }
-            Value::Number(_) => return Err("model is \"flocking\" or \"aggregation\"".into()),
-        },
-        "n" => p.n_agents = whole(value)? as usize,
-        "sample_every" => p.sample_every = whole(value)?,
-        "l" => p.box_side = num(value)?,
-        "v" => p.speed = num(value)?,
-        "r" => p.radius = num(value)?,
-        "k" => p.coupling = num(value)?,
-        "noise" => p.noise = num(value)?,
-        "dt" => p.dt = num(value)?,
-        "t_end" => p.t_end = num(value)?,
-        "a" => p.attraction = num(value)?,
-        "b" => p.repulsion = num(value)?,
-        other => return Err(format!("unknown parameter {other}")),
+        }
+        (ParamField::F64(..), &Value::Number(x)) => Ok(ParamValue::Real(x)),
     }
-    Ok(())
+}
+
+/// A typed value as the spec writes it: model names quoted, numbers as they read back.
+fn as_written(value: &ParamValue) -> String {
+    match value {
+        ParamValue::Model(m) => format!("{:?}", m.name()),
+        other => other.to_string(),
+    }
 }
 
 /// The value of parameter `name` in `p`, for messages and output.
 pub fn param_value(p: &Params, name: &str) -> String {
-    match name {
-        "model" => p.model.name().to_string(),
-        "n" => p.n_agents.to_string(),
-        "sample_every" => p.sample_every.to_string(),
-        "l" => p.box_side.to_string(),
-        "v" => p.speed.to_string(),
-        "r" => p.radius.to_string(),
-        "k" => p.coupling.to_string(),
-        "noise" => p.noise.to_string(),
-        "dt" => p.dt.to_string(),
-        "t_end" => p.t_end.to_string(),
-        "a" => p.attraction.to_string(),
-        "b" => p.repulsion.to_string(),
-        _ => String::new(),
-    }
+    param(name)
+        .map(|def| def.get(p).to_string())
+        .unwrap_or_default()
 }
 
 #[cfg(test)]
@@ -504,6 +483,32 @@ mod tests {
             ]
         );
         assert_eq!(s.axes, vec!["v", "r"]);
+    }
+
+    fn parse(text: &str) -> Result<Vec<Value>, SpecError> {
+        let table: toml::Table = toml::from_str(&format!("x = {text}")).unwrap();
+        axis_values(&table["x"]).map_err(SpecError::located("t.toml", "grid.x"))
+    }
+
+    #[test]
+    fn bad_axes_are_refused_with_the_key() {
+        for (text, needle) in [
+            ("[]", "empty"),
+            ("{ linspace = [0, 1, 0] }", "num"),
+            ("{ linspace = [0, 1, 2.5] }", "num"),
+            ("{ range = [0, 1, 0] }", "step > 0"),
+            ("{ range = [2, 1, 0.5] }", "stop >= start"),
+            ("{ steps = [0, 1, 2] }", "unknown axis kind"),
+            ("{ linspace = [0, 1] }", "three numbers"),
+            ("{ logspace = [0, 400, 2] }", "not finite"),
+            ("[true]", "expected a number"),
+        ] {
+            let err = parse(text).unwrap_err().to_string();
+            assert!(
+                err.contains("t.toml") && err.contains("grid.x") && err.contains(needle),
+                "{text}: {err}"
+            );
+        }
     }
 
     #[test]

@@ -12,6 +12,7 @@ use arrow::array::{
 };
 use arrow::datatypes::{DataType, Field, Schema};
 use arrow::record_batch::RecordBatch;
+use flocksweep_model::params::{PARAMS, ParamField};
 use flocksweep_model::{Params, State};
 use parquet::arrow::ArrowWriter;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
@@ -174,46 +175,45 @@ pub fn read_parquet(path: &Path) -> Result<(Vec<RecordBatch>, Metadata), StoreEr
     read_parquet_bytes(bytes, path)
 }
 
-/// The parameter columns, one per parameter, in canonical order.
-pub fn param_fields() -> Vec<Field> {
-    let mut fields = vec![
-        Field::new("model", DataType::Utf8, false),
-        Field::new("n", DataType::UInt32, false),
-    ];
-    for name in ["l", "v", "r", "k", "noise", "dt", "t_end"] {
-        fields.push(Field::new(name, DataType::Float64, false));
+/// The Arrow type of a parameter's column.
+fn param_type(field: ParamField) -> DataType {
+    match field {
+        ParamField::Model(..) => DataType::Utf8,
+        ParamField::U32(..) => DataType::UInt32,
+        ParamField::U64(..) => DataType::UInt64,
+        ParamField::F64(..) => DataType::Float64,
     }
-    fields.push(Field::new("sample_every", DataType::UInt64, false));
-    fields.push(Field::new("a", DataType::Float64, false));
-    fields.push(Field::new("b", DataType::Float64, false));
-    fields
 }
 
-/// The parameter columns for a sequence of parameter sets.
+/// The parameter columns, one per row of the model's parameter table, in its order.
+pub fn param_fields() -> Vec<Field> {
+    PARAMS
+        .iter()
+        .map(|def| Field::new(def.name, param_type(def.field), false))
+        .collect()
+}
+
+/// The parameter columns for a sequence of parameter sets, typed as [`param_fields`] says.
 pub fn param_arrays<'a>(params: impl Iterator<Item = &'a Params> + Clone) -> Vec<ArrayRef> {
-    let f = |get: fn(&Params) -> f64| -> ArrayRef {
-        Arc::new(Float64Array::from_iter_values(params.clone().map(get)))
-    };
-    vec![
-        Arc::new(StringArray::from_iter_values(
-            params.clone().map(|p| p.model.name()),
-        )),
-        Arc::new(UInt32Array::from_iter_values(
-            params.clone().map(|p| p.n_agents as u32),
-        )),
-        f(|p| p.box_side),
-        f(|p| p.speed),
-        f(|p| p.radius),
-        f(|p| p.coupling),
-        f(|p| p.noise),
-        f(|p| p.dt),
-        f(|p| p.t_end),
-        Arc::new(UInt64Array::from_iter_values(
-            params.clone().map(|p| p.sample_every),
-        )),
-        f(|p| p.attraction),
-        f(|p| p.repulsion),
-    ]
+    PARAMS
+        .iter()
+        .map(|def| -> ArrayRef {
+            let values = params.clone();
+            match def.field {
+                ParamField::Model(get, _) => {
+                    Arc::new(StringArray::from_iter_values(values.map(|p| get(p).name())))
+                }
+                // Validated parameters fit in 32 bits, so the cast cuts nothing.
+                ParamField::U32(get, _) => {
+                    Arc::new(UInt32Array::from_iter_values(values.map(|p| get(p) as u32)))
+                }
+                ParamField::U64(get, _) => Arc::new(UInt64Array::from_iter_values(values.map(get))),
+                ParamField::F64(get, _) => {
+                    Arc::new(Float64Array::from_iter_values(values.map(get)))
+                }
+            }
+        })
+        .collect()
 }
 
 /// The schema of `runs.parquet` and of its checkpoint parts.
@@ -600,5 +600,42 @@ mod tests {
         assert_eq!((s.min, s.max), (Some(1.0), Some(6.0)));
         assert_eq!(stats(&[4.0]).std, None);
         assert_eq!(stats(&[]).mean, None);
+    }
+
+    #[test]
+    fn parameter_columns_keep_the_names_types_and_values_written_before_the_table() {
+        let mut before = vec![
+            Field::new("model", DataType::Utf8, false),
+            Field::new("n", DataType::UInt32, false),
+        ];
+        for name in ["l", "v", "r", "k", "noise", "dt", "t_end"] {
+            before.push(Field::new(name, DataType::Float64, false));
+        }
+        before.push(Field::new("sample_every", DataType::UInt64, false));
+        before.push(Field::new("a", DataType::Float64, false));
+        before.push(Field::new("b", DataType::Float64, false));
+        assert_eq!(param_fields(), before);
+
+        let p = Params {
+            model: flocksweep_model::ModelKind::Aggregation,
+            n_agents: 37,
+            noise: -0.0,
+            sample_every: 3,
+            ..Params::paper_defaults()
+        };
+        let arrays = param_arrays([&p].into_iter());
+        let batch = RecordBatch::try_new(Arc::new(Schema::new(before)), arrays).unwrap();
+        let text = |name: &str| {
+            arrow::util::display::array_value_to_string(batch.column_by_name(name).unwrap(), 0)
+                .unwrap()
+        };
+        assert_eq!(text("model"), "aggregation");
+        assert_eq!(text("n"), "37");
+        assert_eq!(text("sample_every"), "3");
+        assert_eq!(text("a"), "1.0");
+        let noise = column::<Float64Array>(&batch, "noise", Path::new("t")).unwrap();
+        assert_eq!(noise.value(0).to_bits(), (-0.0f64).to_bits());
+        let r = column::<Float64Array>(&batch, "r", Path::new("t")).unwrap();
+        assert_eq!(r.value(0), 2.0);
     }
 }
