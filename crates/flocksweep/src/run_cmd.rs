@@ -5,7 +5,9 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, anyhow};
-use clap::{Args, ValueEnum};
+use clap::builder::{PossibleValue, PossibleValuesParser};
+use clap::{Arg, ArgMatches, Args, Command, FromArgMatches};
+use flocksweep_model::params::{PARAMS, ParamDef, ParamField, ParamValue, param};
 use flocksweep_model::{
     Event, ModelKind, Neighbours, Observables, Params, RunOptions, Seeds, run as run_model,
 };
@@ -18,60 +20,126 @@ use serde_json::{Value, json};
 use crate::exit::{self, bad};
 use crate::{KernelChoice, tool_info};
 
-/// The model to integrate.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum ModelArg {
-    /// Flocking–swarming, paper eqs. 12–13.
-    Flocking,
-    /// All-to-all aggregation, paper eq. 2.
-    Aggregation,
+/// The parameter that `--init` sets from its number of rows.
+const SET_BY_INIT: &str = "n";
+
+/// The flag of a parameter: its name with `-` for `_`, as clap spells long options.
+fn flag(name: &str) -> String {
+    name.replace('_', "-")
+}
+
+/// A name for clap, which holds option names as `&'static str` (its `string` feature is off).
+/// The command is built once per process, so this leaks a few bytes per flag, once.
+fn leak(name: String) -> &'static str {
+    Box::leak(name.into_boxed_str())
+}
+
+/// The model parameters of `flocksweep run`: one flag per row of the parameter table, named,
+/// typed, described and defaulted from it. Unset flags take the paper's defaults.
+#[derive(Debug, Clone, Default)]
+pub struct ParamFlags {
+    /// The values given on the command line, in table order.
+    given: Vec<(&'static ParamDef, ParamValue)>,
+}
+
+impl ParamFlags {
+    /// The value given for the parameter `name`, if its flag was used.
+    pub fn given(&self, name: &str) -> Option<ParamValue> {
+        self.given
+            .iter()
+            .find(|(def, _)| def.name == name)
+            .map(|&(_, v)| v)
+    }
+
+    /// The paper's defaults with every value given on the command line set; not validated.
+    pub fn to_params(&self) -> Params {
+        let mut p = Params::paper_defaults();
+        for &(def, value) in &self.given {
+            def.set(&mut p, value);
+        }
+        p
+    }
+
+    /// The flag of one parameter. Defaults are shown in the help line rather than given to
+    /// clap, so that an unset flag stays unset (N then comes from `--init`).
+    fn arg(def: &'static ParamDef) -> Arg {
+        let default = if def.name == SET_BY_INIT {
+            format!("{}, or the rows of --init", def.default_value())
+        } else {
+            def.default_value().to_string()
+        };
+        let arg = Arg::new(def.name)
+            .long(leak(flag(def.name)))
+            .value_name(leak(def.name.to_uppercase()))
+            .help(format!("{} [default: {default}]", def.help))
+            .help_heading("Model");
+        match def.field {
+            ParamField::Model(..) => arg.value_parser(PossibleValuesParser::new(
+                ModelKind::ALL.map(|m| PossibleValue::new(m.name()).help(m.summary())),
+            )),
+            ParamField::U32(..) | ParamField::U64(..) => arg.value_parser(clap::value_parser!(u64)),
+            ParamField::F64(..) => arg.value_parser(clap::value_parser!(f64)),
+        }
+    }
+}
+
+impl Args for ParamFlags {
+    fn augment_args(cmd: Command) -> Command {
+        PARAMS
+            .iter()
+            .fold(cmd, |cmd, def| cmd.arg(ParamFlags::arg(def)))
+    }
+
+    fn augment_args_for_update(cmd: Command) -> Command {
+        ParamFlags::augment_args(cmd)
+    }
+}
+
+impl FromArgMatches for ParamFlags {
+    fn from_arg_matches(matches: &ArgMatches) -> Result<Self, clap::Error> {
+        let mut flags = ParamFlags::default();
+        flags.update_from_arg_matches(matches)?;
+        Ok(flags)
+    }
+
+    fn update_from_arg_matches(&mut self, matches: &ArgMatches) -> Result<(), clap::Error> {
+        for def in &PARAMS {
+            let value = match def.field {
+                ParamField::Model(..) => matches.get_one::<String>(def.name).map(|name| {
+                    ParamValue::Model(ModelKind::from_name(name).expect("clap checked the name"))
+                }),
+                ParamField::U32(..) | ParamField::U64(..) => matches
+                    .get_one::<u64>(def.name)
+                    .copied()
+                    .map(ParamValue::Count),
+                ParamField::F64(..) => matches
+                    .get_one::<f64>(def.name)
+                    .copied()
+                    .map(ParamValue::Real),
+            };
+            if let Some(value) = value {
+                self.given.retain(|(d, _)| d.name != def.name);
+                self.given.push((def, value));
+            }
+        }
+        self.given
+            .sort_by_key(|(def, _)| PARAMS.iter().position(|d| d.name == def.name));
+        Ok(())
+    }
 }
 
 /// Flags of `flocksweep run`. Unset parameters take the paper's defaults (MODEL.md §1).
 #[derive(Debug, Args)]
 pub struct RunArgs {
-    /// Model.
-    #[arg(long, value_enum, default_value = "flocking", help_heading = "Model")]
-    pub model: ModelArg,
-    /// Number of agents N [default: 100, or the rows of --init].
-    #[arg(long, help_heading = "Model")]
-    pub n: Option<usize>,
-    /// Side L of the initial square [default: 10].
-    #[arg(long, help_heading = "Model")]
-    pub l: Option<f64>,
-    /// Speed v [default: 0.1].
-    #[arg(long, help_heading = "Model")]
-    pub v: Option<f64>,
-    /// Sensing radius r (neighbours: |d| < r) [default: 2].
-    #[arg(long, help_heading = "Model")]
-    pub r: Option<f64>,
-    /// Directional coupling K [default: 1].
-    #[arg(long, help_heading = "Model")]
-    pub k: Option<f64>,
-    /// Rotational noise strength D [default: 0].
-    #[arg(long, help_heading = "Model")]
-    pub noise: Option<f64>,
-    /// Euler step dt [default: 0.01].
-    #[arg(long, help_heading = "Model")]
-    pub dt: Option<f64>,
-    /// Final time; t_end/dt must be a whole number [default: 500].
-    #[arg(long, help_heading = "Model")]
-    pub t_end: Option<f64>,
-    /// Aggregation attraction A [default: 1].
-    #[arg(long, help_heading = "Model")]
-    pub a: Option<f64>,
-    /// Aggregation repulsion B [default: 1].
-    #[arg(long, help_heading = "Model")]
-    pub b: Option<f64>,
+    /// The model parameters, one flag per row of the parameter table.
+    #[command(flatten)]
+    pub params: ParamFlags,
     /// Seed of the random streams.
     #[arg(long, default_value_t = 0, help_heading = "Randomness")]
     pub seed: u64,
     /// Realization index (selects the initial condition and noise with the seed).
     #[arg(long, default_value_t = 0, help_heading = "Randomness")]
     pub realization: u64,
-    /// Sampling stride (steps) of the averages over the last 5 % of the run.
-    #[arg(long, default_value_t = 10, help_heading = "Output")]
-    pub sample_every: u64,
     /// Also record the state every M steps (step 0 and the final step are always recorded).
     #[arg(long, value_name = "M", help_heading = "Output")]
     pub record_every: Option<u64>,
@@ -109,43 +177,26 @@ pub struct RunArgs {
 impl RunArgs {
     /// The run's parameters; N comes from `init_rows` when an initial condition is given.
     pub fn params(&self, init_rows: Option<usize>) -> anyhow::Result<Params> {
-        let d = Params::paper_defaults();
-        let n = match (self.n, init_rows) {
-            (Some(n), Some(rows)) if n != rows => {
+        let mut p = self.params.to_params();
+        if let Some(rows) = init_rows {
+            if let Some(n) = self.params.given(SET_BY_INIT)
+                && n != ParamValue::Count(rows as u64)
+            {
                 return Err(anyhow!(
-                    "--n {n} disagrees with --init, which has {rows} agents: drop --n"
+                    "--{} {n} disagrees with --init, which has {rows} agents: drop --{}",
+                    flag(SET_BY_INIT),
+                    flag(SET_BY_INIT)
                 ));
             }
-            (_, Some(rows)) => rows,
-            (Some(n), None) => n,
-            (None, None) => d.n_agents,
-        };
-        let p = Params {
-            model: match self.model {
-                ModelArg::Flocking => ModelKind::Flocking,
-                ModelArg::Aggregation => ModelKind::Aggregation,
-            },
-            n_agents: n,
-            box_side: self.l.unwrap_or(d.box_side),
-            speed: self.v.unwrap_or(d.speed),
-            radius: self.r.unwrap_or(d.radius),
-            coupling: self.k.unwrap_or(d.coupling),
-            noise: self.noise.unwrap_or(d.noise),
-            dt: self.dt.unwrap_or(d.dt),
-            t_end: self.t_end.unwrap_or(d.t_end),
-            sample_every: self.sample_every,
-            attraction: self.a.unwrap_or(d.attraction),
-            repulsion: self.b.unwrap_or(d.repulsion),
-        };
+            param(SET_BY_INIT)
+                .expect("a parameter of the table")
+                .set(&mut p, ParamValue::Count(rows as u64));
+        }
         p.validate().map_err(|e| {
-            anyhow!(
-                "--{}",
-                e.to_string().replacen("t_end", "t-end", 1).replacen(
-                    "sample_every",
-                    "sample-every",
-                    1
-                )
-            )
+            // The message starts with the parameter's name; spell it as its flag.
+            let field = e.field();
+            let message = e.to_string();
+            anyhow!("--{}{}", flag(field), &message[field.len()..])
         })?;
         Ok(p)
     }
@@ -153,20 +204,17 @@ impl RunArgs {
 
 /// Every parameter, named as in specs and Parquet columns.
 pub fn params_json(p: &Params) -> serde_json::Map<String, Value> {
-    let mut m = serde_json::Map::new();
-    m.insert("model".into(), json!(p.model.name()));
-    m.insert("n".into(), json!(p.n_agents));
-    m.insert("l".into(), json!(p.box_side));
-    m.insert("v".into(), json!(p.speed));
-    m.insert("r".into(), json!(p.radius));
-    m.insert("k".into(), json!(p.coupling));
-    m.insert("noise".into(), json!(p.noise));
-    m.insert("dt".into(), json!(p.dt));
-    m.insert("t_end".into(), json!(p.t_end));
-    m.insert("sample_every".into(), json!(p.sample_every));
-    m.insert("a".into(), json!(p.attraction));
-    m.insert("b".into(), json!(p.repulsion));
-    m
+    PARAMS
+        .iter()
+        .map(|def| {
+            let value = match def.get(p) {
+                ParamValue::Model(m) => json!(m.name()),
+                ParamValue::Count(n) => json!(n),
+                ParamValue::Real(x) => json!(x),
+            };
+            (def.name.to_string(), value)
+        })
+        .collect()
 }
 
 /// The observables under the names used by `observables.json` and `runs.parquet`.
@@ -191,10 +239,9 @@ pub fn observables_json(o: &Observables, m: &mut serde_json::Map<String, Value>)
 pub fn run(args: RunArgs) -> anyhow::Result<u8> {
     // Everything is checked before anything is written.
     let kernel = args.kernel.resolve()?;
+    let flocking = args.params.to_params().model == ModelKind::Flocking;
     let initial = match &args.init {
-        Some(path) => {
-            Some(read_initial_state(path, args.model == ModelArg::Flocking).map_err(bad)?)
-        }
+        Some(path) => Some(read_initial_state(path, flocking).map_err(bad)?),
         None => None,
     };
     let params = args
