@@ -28,12 +28,6 @@ fn flag(name: &str) -> String {
     name.replace('_', "-")
 }
 
-/// A name for clap, which holds option names as `&'static str` (its `string` feature is off).
-/// The command is built once per process, so this leaks a few bytes per flag, once.
-fn leak(name: String) -> &'static str {
-    Box::leak(name.into_boxed_str())
-}
-
 /// The model parameters of `flocksweep run`: one flag per row of the parameter table, named,
 /// typed, described and defaulted from it. Unset flags take the paper's defaults.
 #[derive(Debug, Clone, Default)]
@@ -69,8 +63,8 @@ impl ParamFlags {
             def.default_value().to_string()
         };
         let arg = Arg::new(def.name)
-            .long(leak(flag(def.name)))
-            .value_name(leak(def.name.to_uppercase()))
+            .long(flag(def.name))
+            .value_name(def.name.to_uppercase())
             .help(format!("{} [default: {default}]", def.help))
             .help_heading("Model");
         match def.field {

@@ -106,7 +106,9 @@ pub(crate) fn table(path: &Path) -> BTreeMap<String, Vec<String>> {
 }
 
 /// A table without its timing column, for value-for-value comparisons.
-pub(crate) fn without_timing(mut t: BTreeMap<String, Vec<String>>) -> BTreeMap<String, Vec<String>> {
+pub(crate) fn without_timing(
+    mut t: BTreeMap<String, Vec<String>>,
+) -> BTreeMap<String, Vec<String>> {
     t.remove("wall_s");
     t
 }
