@@ -258,6 +258,22 @@ pub struct ParamDef {
     pub help: &'static str,
     /// Other spellings a user may type for it in plot options (compared in lower case).
     pub aliases: &'static [&'static str],
+    /// Whether the job key's text holds it always or only away from its default.
+    pub in_key: InKey,
+}
+
+/// How a parameter enters the canonical text that job keys hash.
+///
+/// The twelve parameters of the first release are always in it. A parameter added later is
+/// left out while it holds its default: a run that does not set it is the run an older
+/// release made, so every existing folder's job keys stay valid and it resumes; a run that
+/// sets it gets a new key.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InKey {
+    /// Always written.
+    Always,
+    /// Written only when the value differs from [`ParamDef::default_value`].
+    UnlessDefault,
 }
 
 impl fmt::Debug for ParamDef {
@@ -369,6 +385,7 @@ pub const PARAMS: [ParamDef; 12] = [
         unit: None,
         help: "Model",
         aliases: &[],
+        in_key: InKey::Always,
     },
     ParamDef {
         name: "n",
@@ -380,6 +397,7 @@ pub const PARAMS: [ParamDef; 12] = [
         unit: None,
         help: "Number of agents N",
         aliases: &[],
+        in_key: InKey::Always,
     },
     ParamDef {
         name: "l",
@@ -391,6 +409,7 @@ pub const PARAMS: [ParamDef; 12] = [
         unit: None,
         help: "Side L of the initial square",
         aliases: &[],
+        in_key: InKey::Always,
     },
     ParamDef {
         name: "v",
@@ -402,6 +421,7 @@ pub const PARAMS: [ParamDef; 12] = [
         unit: None,
         help: "Speed v",
         aliases: &["speed"],
+        in_key: InKey::Always,
     },
     ParamDef {
         name: "r",
@@ -414,6 +434,7 @@ pub const PARAMS: [ParamDef; 12] = [
         unit: None,
         help: "Sensing radius r (neighbours: |d| < r)",
         aliases: &["radius"],
+        in_key: InKey::Always,
     },
     ParamDef {
         name: "k",
@@ -425,6 +446,7 @@ pub const PARAMS: [ParamDef; 12] = [
         unit: None,
         help: "Directional coupling K",
         aliases: &["coupling"],
+        in_key: InKey::Always,
     },
     ParamDef {
         name: "noise",
@@ -436,6 +458,7 @@ pub const PARAMS: [ParamDef; 12] = [
         unit: None,
         help: "Rotational noise strength D",
         aliases: &["d", "d_theta", "dθ", "d_θ"],
+        in_key: InKey::Always,
     },
     ParamDef {
         name: "dt",
@@ -447,6 +470,7 @@ pub const PARAMS: [ParamDef; 12] = [
         unit: None,
         help: "Euler step dt",
         aliases: &[],
+        in_key: InKey::Always,
     },
     ParamDef {
         name: "t_end",
@@ -458,6 +482,7 @@ pub const PARAMS: [ParamDef; 12] = [
         unit: None,
         help: "Final time; t_end/dt must be a whole number",
         aliases: &[],
+        in_key: InKey::Always,
     },
     ParamDef {
         name: "sample_every",
@@ -469,6 +494,7 @@ pub const PARAMS: [ParamDef; 12] = [
         unit: Some("steps"),
         help: "Sampling stride (steps) of the averages over the last 5 % of the run",
         aliases: &[],
+        in_key: InKey::Always,
     },
     ParamDef {
         name: "a",
@@ -480,6 +506,7 @@ pub const PARAMS: [ParamDef; 12] = [
         unit: None,
         help: "Aggregation attraction A",
         aliases: &[],
+        in_key: InKey::Always,
     },
     ParamDef {
         name: "b",
@@ -491,6 +518,7 @@ pub const PARAMS: [ParamDef; 12] = [
         unit: None,
         help: "Aggregation repulsion B",
         aliases: &[],
+        in_key: InKey::Always,
     },
 ];
 

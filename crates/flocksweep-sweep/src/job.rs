@@ -1,6 +1,6 @@
 //! Jobs (grid point × realization), their stable keys and their seeds.
 
-use flocksweep_model::params::{PARAMS, ParamValue};
+use flocksweep_model::params::{InKey, PARAMS, ParamValue};
 use flocksweep_model::{Params, Seeds};
 use sha2::{Digest, Sha256};
 
@@ -45,9 +45,14 @@ impl std::str::FromStr for JobKey {
 /// The canonical text of a parameter set: every parameter of the model's table, sorted by
 /// name, with exact f64 bits (−0 as +0), the model kind by name and the key schema version.
 /// Never built from rounded decimal strings. Existing folders' job keys hash this text, so it
-/// must stay byte for byte what it is; a test holds it to a copy written out by hand.
+/// must stay byte for byte what it is; a test holds it to a copy written out by hand. A
+/// parameter marked [`InKey::UnlessDefault`] is left out while it holds its default, so adding
+/// one to the table keeps every existing key.
 pub fn canonical_params(p: &Params) -> String {
-    let mut rows: Vec<_> = PARAMS.iter().collect();
+    let mut rows: Vec<_> = PARAMS
+        .iter()
+        .filter(|def| def.in_key == InKey::Always || def.get(p) != def.default_value())
+        .collect();
     rows.sort_by_key(|def| def.name);
     let body: Vec<String> = rows
         .iter()
