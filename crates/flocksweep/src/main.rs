@@ -2,7 +2,6 @@
 
 mod bench;
 mod exit;
-mod plot;
 mod progress;
 mod run_cmd;
 mod slurm;
@@ -37,11 +36,11 @@ enum Command {
     /// Check that every job of a (sharded) sweep folder is present and write the final files.
     Merge(sweep_cmd::MergeArgs),
     /// Draw a sweep's figures (heatmaps or line plots) from its summary.parquet.
-    Plot(plot::PlotArgs),
+    Plot(flocksweep_plot::PlotArgs),
     /// Draw the agents of a run at one step, coloured by cluster.
-    Snapshot(plot::SnapshotArgs),
+    Snapshot(flocksweep_plot::SnapshotArgs),
     /// Render a recorded run as an animated GIF.
-    Animate(plot::AnimateArgs),
+    Animate(flocksweep_plot::AnimateArgs),
     /// Write (and optionally submit) a Slurm array job and its merge job for a spec.
     Slurm(slurm::SlurmArgs),
     /// Measure the kernels (ns per pair, steps/s) on this machine; --bare SPEC times a spec's jobs without the engine.
@@ -94,6 +93,40 @@ pub fn tool_info() -> (String, Option<String>) {
     )
 }
 
+/// A figure error as the command line reports it: bad input (exit code 2) or a failure.
+fn plot_error(e: flocksweep_plot::PlotError) -> anyhow::Error {
+    if e.is_bad_input() { bad(e) } else { e.into() }
+}
+
+/// Prints the files a figure command wrote, one a line.
+fn print_paths(paths: Vec<std::path::PathBuf>) -> u8 {
+    paths.iter().for_each(|p| println!("{}", p.display()));
+    exit::OK
+}
+
+/// `flocksweep animate`, with a progress bar on a terminal.
+fn animate(
+    args: &flocksweep_plot::AnimateArgs,
+) -> Result<std::path::PathBuf, flocksweep_plot::PlotError> {
+    use std::io::IsTerminal;
+    let bar = indicatif::ProgressBar::hidden();
+    if std::io::stderr().is_terminal() {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "rendering {bar:30} {pos}/{len} frames, ETA {eta}",
+            )
+            .expect("valid template"),
+        );
+    }
+    let path = flocksweep_plot::animate(args, |total| {
+        bar.set_length(total as u64);
+        bar.inc(1);
+    });
+    bar.finish_and_clear();
+    path
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -102,9 +135,15 @@ fn main() -> ExitCode {
         Command::Plan(args) => sweep_cmd::plan(args),
         Command::Status(args) => sweep_cmd::status(args),
         Command::Merge(args) => sweep_cmd::merge(args),
-        Command::Plot(args) => plot::plot(args),
-        Command::Snapshot(args) => plot::snapshot(args),
-        Command::Animate(args) => plot::animate(args),
+        Command::Plot(args) => flocksweep_plot::plot(&args)
+            .map(print_paths)
+            .map_err(plot_error),
+        Command::Snapshot(args) => flocksweep_plot::snapshot(&args)
+            .map(|p| print_paths(vec![p]))
+            .map_err(plot_error),
+        Command::Animate(args) => animate(&args)
+            .map(|p| print_paths(vec![p]))
+            .map_err(plot_error),
         Command::Slurm(args) => slurm::slurm(args),
         Command::Bench(args) => bench::bench(args),
     };

@@ -234,7 +234,7 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<u8> {
             dir.join("summary.parquet").display()
         );
         if !args.no_plot {
-            match crate::plot::default_figures(&dir) {
+            match flocksweep_plot::default_figures(&dir) {
                 Ok(paths) => paths
                     .iter()
                     .for_each(|p| eprintln!("wrote {}", p.display())),

@@ -5,18 +5,15 @@
 //! run's largest spread centred on each frame's centroid instead, for long runs where the flock
 //! travels far.
 
-use std::io::IsTerminal;
 use std::path::PathBuf;
 
-use anyhow::{Context, anyhow};
 use clap::{Args, ValueEnum};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 
-use crate::exit::{self, bad};
-use crate::plot::canvas::{Figure, render_rgb};
-use crate::plot::snapshot::{Snapshot, View, style_of};
-use crate::plot::states::Run;
+use crate::error::{PlotError, Result};
+use crate::render::{Figure, render_rgb, write_file};
+use crate::snapshot::{Snapshot, View, style_of};
+use crate::states::{Frame, Run};
 
 /// How the view box moves.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -56,8 +53,9 @@ pub struct AnimateArgs {
 /// memory stays small for long runs.
 const CHUNK: usize = 16;
 
-/// Runs `flocksweep animate`: prints the path written.
-pub fn animate(args: AnimateArgs) -> anyhow::Result<u8> {
+/// Runs `flocksweep animate`: renders the GIF and returns the path written. `on_frame` is
+/// called once per rendered frame, from the rendering threads, with the number of frames.
+pub fn animate(args: &AnimateArgs, on_frame: impl Fn(usize) + Sync) -> Result<PathBuf> {
     let out = args
         .out
         .clone()
@@ -66,11 +64,14 @@ pub fn animate(args: AnimateArgs) -> anyhow::Result<u8> {
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("gif"))
     {
-        return Err(bad(anyhow!("{}: name the animation .gif", out.display())));
+        return Err(PlotError::OutputFormat {
+            path: out,
+            expected: "name the animation .gif",
+        });
     }
     let run = Run::read(&args.run_dir)?;
     let last = run.frames.len() - 1;
-    let frames: Vec<&crate::plot::states::Frame> = run
+    let frames: Vec<&Frame> = run
         .frames
         .iter()
         .enumerate()
@@ -78,15 +79,14 @@ pub fn animate(args: AnimateArgs) -> anyhow::Result<u8> {
         .map(|(_, f)| f)
         .collect();
     if frames.len() < 2 {
-        return Err(bad(anyhow!(
-            "{}: holds {} recorded state; record more with `flocksweep run --record-every M`",
-            run.states_path.display(),
-            run.frames.len()
-        )));
+        return Err(PlotError::TooFewStates {
+            path: run.states_path.clone(),
+            count: run.frames.len(),
+        });
     }
     let fixed = View::around(frames.iter().copied());
     // Following: the largest distance of any agent from its frame's centroid sets the box.
-    let centroid = |f: &crate::plot::states::Frame| {
+    let centroid = |f: &Frame| {
         let n = f.x.len().max(1) as f64;
         (f.x.iter().sum::<f64>() / n, f.y.iter().sum::<f64>() / n)
     };
@@ -102,7 +102,7 @@ pub fn animate(args: AnimateArgs) -> anyhow::Result<u8> {
         })
         .fold(0.0, f64::max)
         * 1.08;
-    let view_of = |f: &crate::plot::states::Frame| match args.view {
+    let view_of = |f: &Frame| match args.view {
         ViewMode::Fixed => fixed,
         ViewMode::Follow => {
             let (cx, cy) = centroid(f);
@@ -114,81 +114,65 @@ pub fn animate(args: AnimateArgs) -> anyhow::Result<u8> {
         }
     };
     let style = style_of(&run, args.graph);
-    let figure = |f: &crate::plot::states::Frame| {
-        Snapshot::of(&run, f, style, !args.graph, view_of(f), args.width)
-    };
+    let figure = |f: &Frame| Snapshot::of(&run, f, style, !args.graph, view_of(f), args.width);
     // Every frame has the same size and frame: the same width and notes, and the title lines
     // and left margin that the most demanding frame needs.
     let (title_lines, min_left) = frames
         .par_iter()
         .map(|f| figure(f).needs())
         .reduce(|| (1, 0.0), |a, b| (a.0.max(b.0), a.1.max(b.1)));
-    let figure = |f: &crate::plot::states::Frame| Snapshot {
+    let figure = |f: &Frame| Snapshot {
         title_lines,
         min_left,
         ..figure(f)
     };
     let (w, h) = figure(frames[0]).size();
     if w > u16::MAX as u32 || h > u16::MAX as u32 {
-        return Err(bad(anyhow!("--width {}: too large for a GIF", args.width)));
+        return Err(PlotError::TooWide { width: args.width });
     }
 
-    let bar = ProgressBar::new(frames.len() as u64);
-    if std::io::stderr().is_terminal() {
-        bar.set_style(
-            ProgressStyle::with_template("rendering {bar:30} {pos}/{len} frames, ETA {eta}")
-                .expect("valid template"),
-        );
-    } else {
-        bar.set_draw_target(ProgressDrawTarget::hidden());
-    }
     let delay = (100.0 / args.fps as f64).round() as u16;
+    let gif_err = |what: &str, e: gif::EncodingError| PlotError::render(what, e);
     let mut bytes: Vec<u8> = Vec::new();
     {
         let mut encoder = gif::Encoder::new(&mut bytes, w as u16, h as u16, &[])
-            .context("cannot start the GIF")?;
+            .map_err(|e| gif_err("cannot start the GIF", e))?;
         encoder
             .set_repeat(gif::Repeat::Infinite)
-            .context("cannot start the GIF")?;
+            .map_err(|e| gif_err("cannot start the GIF", e))?;
         for chunk in frames.chunks(CHUNK) {
-            let encoded: Vec<anyhow::Result<gif::Frame<'static>>> = chunk
+            let encoded: Vec<Result<gif::Frame<'static>>> = chunk
                 .par_iter()
                 .map(|f| {
                     let fig = figure(f);
                     let rgb = render_rgb(&fig)?;
                     if fig.size() != (w, h) {
-                        return Err(anyhow!("frame at step {} has another size", f.step));
+                        return Err(PlotError::render(
+                            "cannot encode a GIF frame",
+                            format!("frame at step {} has another size", f.step),
+                        ));
                     }
                     let mut frame = gif::Frame::from_rgb_speed(w as u16, h as u16, &rgb, 10);
                     frame.delay = delay;
-                    bar.inc(1);
+                    on_frame(frames.len());
                     Ok(frame)
                 })
                 .collect();
             for frame in encoded {
                 encoder
                     .write_frame(&frame?)
-                    .context("cannot encode a GIF frame")?;
+                    .map_err(|e| gif_err("cannot encode a GIF frame", e))?;
             }
         }
     }
-    bar.finish_and_clear();
-    flocksweep_sweep::store::atomic_write(&out, |file| {
-        use std::io::Write;
-        file.write_all(&bytes)
-            .map_err(|source| flocksweep_sweep::store::StoreError::Io {
-                path: out.clone(),
-                source,
-            })
-    })?;
-    println!("{}", out.display());
-    Ok(exit::OK)
+    write_file(&out, &bytes)?;
+    Ok(out)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plot::testutil::{bad_message, read_gif, write_run, write_run_sinking};
+    use crate::testutil::{bad_message, read_gif, write_run, write_run_sinking};
     use flocksweep_model::ModelKind;
 
     fn args(dir: &std::path::Path) -> AnimateArgs {
@@ -208,7 +192,8 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let steps: Vec<u64> = (0..=5).map(|i| i * 2000).collect();
         write_run(dir.path(), ModelKind::Flocking, 40, &steps);
-        assert_eq!(animate(args(dir.path())).unwrap(), exit::OK);
+        let gif = dir.path().join("animation.gif");
+        assert_eq!(animate(&args(dir.path()), |_| {}).unwrap(), gif);
         let frames = read_gif(&dir.path().join("animation.gif"));
         assert_eq!(frames.len(), 6);
         for (i, f) in frames.iter().enumerate() {
@@ -223,7 +208,7 @@ mod tests {
             every: 2,
             ..args(dir.path())
         };
-        animate(a).unwrap();
+        animate(&a, |_| {}).unwrap();
         assert_eq!(read_gif(&out).len(), 4, "states 0, 2, 4 and the final one");
     }
 
@@ -238,7 +223,7 @@ mod tests {
             view: ViewMode::Follow,
             ..args(dir.path())
         };
-        animate(a).unwrap();
+        animate(&a, |_| {}).unwrap();
         let frames = read_gif(&dir.path().join("animation.gif"));
         assert_eq!(frames.len(), 7);
     }
@@ -247,12 +232,15 @@ mod tests {
     fn one_recorded_state_is_not_an_animation() {
         let dir = tempfile::tempdir().unwrap();
         write_run(dir.path(), ModelKind::Flocking, 10, &[0]);
-        let msg = bad_message(animate(args(dir.path())).unwrap_err());
+        let msg = bad_message(animate(&args(dir.path()), |_| {}).unwrap_err());
         assert!(msg.contains("--record-every"), "{msg}");
         let a = AnimateArgs {
             out: Some(dir.path().join("a.png")),
             ..args(dir.path())
         };
-        assert!(bad_message(animate(a).unwrap_err()).contains("a.png: name the animation .gif"));
+        assert!(
+            bad_message(animate(&a, |_| {}).unwrap_err())
+                .contains("a.png: name the animation .gif")
+        );
     }
 }

@@ -7,14 +7,16 @@ use std::path::PathBuf;
 use clap::Args;
 use flocksweep_model::graph::{Clusters, proximity_clusters, proximity_edges, proximity_lambda2};
 use flocksweep_model::observables::{disc_radius, theta_err_sample};
-use plotters::prelude::{Color, DrawingBackend, RGBColor, WHITE};
+use plotters::coord::Shift;
+use plotters::element::{Circle, EmptyElement, PathElement, Polygon};
+use plotters::prelude::{Color, DrawingArea, DrawingBackend, LineSeries, RGBColor, WHITE};
 
-use crate::exit;
-use crate::plot::axes::{Frame, Scale, bottom_margin, draw_frame, left_margin};
-use crate::plot::canvas::{Canvas, Figure, format_of, save};
-use crate::plot::header::{Header, draw_notes, notes_height, pad};
-use crate::plot::states::{Frame as State, Run};
-use crate::plot::style::{CLUSTERS, GREY, Sizes, fmt_num};
+use crate::axes::{Axis, Scale, build, draw_mesh, max_ticks, x_label_area, y_label_area};
+use crate::error::Result;
+use crate::header::{Header, draw_notes, notes_height, pad};
+use crate::render::{Figure, draw_err, format_of, save};
+use crate::states::{Frame as State, Run};
+use crate::style::{CLUSTERS, GREY, INK, Sizes, fmt_num};
 
 /// Flags of `flocksweep snapshot`.
 #[derive(Debug, Args)]
@@ -40,7 +42,7 @@ pub struct SnapshotArgs {
 
 /// What a snapshot shows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Style {
+pub(crate) enum Style {
     /// Dots and heading arrows coloured by cluster.
     Agents,
     /// Red vertices and blue edges of the proximity graph.
@@ -51,18 +53,18 @@ pub enum Style {
 
 /// A square data window: centre and half side.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct View {
+pub(crate) struct View {
     /// Centre x.
-    pub cx: f64,
+    pub(crate) cx: f64,
     /// Centre y.
-    pub cy: f64,
+    pub(crate) cy: f64,
     /// Half the side.
-    pub half: f64,
+    pub(crate) half: f64,
 }
 
 impl View {
     /// The smallest square around every agent of `frames`, with a margin.
-    pub fn around<'a>(frames: impl IntoIterator<Item = &'a State>) -> View {
+    pub(crate) fn around<'a>(frames: impl IntoIterator<Item = &'a State>) -> View {
         let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
         for f in frames {
             for (&x, &y) in f.x.iter().zip(&f.y) {
@@ -92,45 +94,52 @@ impl View {
 
 /// A snapshot figure of one state.
 #[derive(Debug, Clone)]
-pub struct Snapshot {
+pub(crate) struct Snapshot {
     /// Title line.
-    pub title: String,
+    pub(crate) title: String,
     /// Line under the title.
-    pub subtitle: String,
+    pub(crate) subtitle: String,
     /// Positions x.
-    pub x: Vec<f64>,
+    pub(crate) x: Vec<f64>,
     /// Positions y.
-    pub y: Vec<f64>,
+    pub(crate) y: Vec<f64>,
     /// Headings, for arrows (None: dots only).
-    pub theta: Option<Vec<f64>>,
+    pub(crate) theta: Option<Vec<f64>>,
     /// Colour of each agent.
-    pub colours: Vec<RGBColor>,
+    pub(crate) colours: Vec<RGBColor>,
     /// Graph edges to draw.
-    pub edges: Vec<(u32, u32)>,
+    pub(crate) edges: Vec<(u32, u32)>,
     /// A reference circle (centre, radius) in data units.
-    pub circle: Option<((f64, f64), f64)>,
+    pub(crate) circle: Option<((f64, f64), f64)>,
     /// Data window.
-    pub view: View,
+    pub(crate) view: View,
     /// Canvas width in pixels.
-    pub width: u32,
+    pub(crate) width: u32,
     /// Note lines under the figure.
-    pub notes: Vec<String>,
+    pub(crate) notes: Vec<String>,
     /// Title lines reserved even if the title needs fewer (animation frames share a size).
-    pub title_lines: usize,
+    pub(crate) title_lines: usize,
     /// Left margin reserved even if the tick labels need less, for the same reason.
-    pub min_left: f64,
+    pub(crate) min_left: f64,
 }
 
 struct Layout {
     sizes: Sizes,
     header: Header,
     size: (u32, u32),
-    frame: Frame,
+    /// Space above the plot box.
+    top: f64,
+    /// From the canvas's left edge to the plot box.
+    left: f64,
+    /// Side of the square plot box.
+    side: f64,
+    x: Scale,
+    y: Scale,
 }
 
 impl Snapshot {
     /// A snapshot of `state` of `run`, in window `view`.
-    pub fn of(
+    pub(crate) fn of(
         run: &Run,
         state: &State,
         style: Style,
@@ -239,33 +248,31 @@ impl Snapshot {
             self.title_lines,
         );
         let top = header.height(&sizes) + sizes.title * 0.7;
-        let scale = Scale::linear(self.view.cy - self.view.half, self.view.cy + self.view.half);
-        let left = (pad + left_margin(&scale, self.width as f64 * 0.8, &sizes)).max(self.min_left);
+        let y = Scale::linear(self.view.cy - self.view.half, self.view.cy + self.view.half);
+        let x = Scale::linear(self.view.cx - self.view.half, self.view.cx + self.view.half);
+        let y_axis = Axis::new(y, max_ticks(self.width as f64 * 0.8, &sizes));
+        let left = (pad + y_label_area(&y_axis, &sizes)).max(self.min_left);
         let side = (self.width as f64 - left - pad - sizes.tick).max(50.0);
-        let frame = Frame {
-            x0: left,
-            y0: top,
-            x1: left + side,
-            y1: top + side,
-            x: Scale::linear(self.view.cx - self.view.half, self.view.cx + self.view.half),
-            y: scale,
-        };
         let height =
-            frame.y1 + bottom_margin(&sizes) + notes_height(self.notes.len(), &sizes) + pad;
+            top + side + x_label_area(&sizes) + notes_height(self.notes.len(), &sizes) + pad;
         Layout {
             sizes,
             header,
             size: (self.width, height.ceil() as u32),
-            frame,
+            top,
+            left,
+            side,
+            x,
+            y,
         }
     }
 }
 
 impl Snapshot {
     /// The number of lines its title wraps to, and the left margin its tick labels need.
-    pub fn needs(&self) -> (usize, f64) {
+    pub(crate) fn needs(&self) -> (usize, f64) {
         let l = self.layout();
-        (l.header.title_lines(), l.frame.x0)
+        (l.header.title_lines(), l.left)
     }
 }
 
@@ -276,7 +283,7 @@ fn centroid(x: &[f64], y: &[f64]) -> (f64, f64) {
 
 /// A colour per agent: clusters ranked by size (largest first, ties by smallest index) take
 /// the palette in order, so the main flock keeps its colour from frame to frame.
-pub fn cluster_colours(clusters: &Clusters) -> Vec<RGBColor> {
+pub(crate) fn cluster_colours(clusters: &Clusters) -> Vec<RGBColor> {
     let mut order: Vec<usize> = (0..clusters.count()).collect();
     order.sort_by_key(|&k| (std::cmp::Reverse(clusters.sizes[k]), k));
     let mut rank = vec![0; clusters.count()];
@@ -295,68 +302,93 @@ impl Figure for Snapshot {
         self.layout().size
     }
 
-    fn draw<DB: DrawingBackend>(&self, c: &Canvas<DB>) -> anyhow::Result<()>
-    where
-        DB::ErrorType: 'static,
-    {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()> {
         let l = self.layout();
-        let (f, s) = (&l.frame, &l.sizes);
+        let s = &l.sizes;
         let w = l.size.0 as f64;
-        c.fill(&WHITE)?;
-        l.header.draw(c, s, w)?;
+        root.fill(&WHITE).map_err(draw_err)?;
+        l.header.draw(root, s, w)?;
+        let pad = pad(s);
+        let area = root.clone().shrink(
+            (pad.round() as i32, 0),
+            (
+                (l.left - pad + l.side).round() as u32,
+                (l.top + l.side + x_label_area(s)).round() as u32,
+            ),
+        );
+        let ticks = max_ticks(l.side, s);
+        let mut chart = build(
+            &area,
+            (l.left - pad, l.top, 0.0, x_label_area(s)),
+            Axis::new(l.x, ticks),
+            Axis::new(l.y, max_ticks(self.width as f64 * 0.8, s)),
+        )?;
         let n = self.x.len();
-        let px: Vec<(f64, f64)> = (0..n).map(|i| f.px(self.x[i], self.y[i])).collect();
-        let inside = |p: (f64, f64)| p.0 >= f.x0 && p.0 <= f.x1 && p.1 >= f.y0 && p.1 <= f.y1;
-        for &(i, j) in &self.edges {
-            let (a, b) = (px[i as usize], px[j as usize]);
-            if inside(a) && inside(b) {
-                c.line(&[a, b], &RGBColor(40, 80, 220).mix(0.55), 1)?;
-            }
-        }
+        let inside = |x: f64, y: f64| x >= l.x.lo && x <= l.x.hi && y >= l.y.lo && y <= l.y.hi;
+        let edge = RGBColor(40, 80, 220).mix(0.55).stroke_width(1);
+        chart
+            .draw_series(self.edges.iter().filter_map(|&(i, j)| {
+                let (a, b) = (i as usize, j as usize);
+                let (pa, pb) = ((self.x[a], self.y[a]), (self.x[b], self.y[b]));
+                (inside(pa.0, pa.1) && inside(pb.0, pb.1))
+                    .then(|| PathElement::new(vec![pa, pb], edge))
+            }))
+            .map_err(draw_err)?;
         if let Some(((cx, cy), radius)) = self.circle {
-            let centre = f.px(cx, cy);
-            let rp = radius * (f.x1 - f.x0) / (f.x.hi - f.x.lo);
             let ring: Vec<(f64, f64)> = (0..=180)
                 .map(|k| {
                     let a = k as f64 / 180.0 * std::f64::consts::TAU;
-                    (centre.0 + rp * a.cos(), centre.1 + rp * a.sin())
+                    (cx + radius * a.cos(), cy + radius * a.sin())
                 })
-                .filter(|&p| inside(p))
+                .filter(|&(x, y)| inside(x, y))
                 .collect();
-            c.line(&ring, &GREY, s.line.div_ceil(2))?;
+            let style = GREY.stroke_width(s.line.div_ceil(2));
+            chart
+                .draw_series(LineSeries::new(ring, style))
+                .map_err(draw_err)?;
         }
         // Dots shrink with N so that a 1000-agent disc still shows its lattice.
         let dot = (s.marker * (100.0 / n.max(1) as f64).sqrt().min(1.0) * 0.8).max(1.5);
+        let dot = dot.round().max(1.0) as i32;
         let arrow = s.marker * 3.5;
-        for i in 0..n {
-            let p = px[i];
-            if !inside(p) {
-                continue;
-            }
+        let px = |x: f64, y: f64| (x.round() as i32, y.round() as i32);
+        let agents = (0..n).filter(|&i| inside(self.x[i], self.y[i])).map(|i| {
             let colour = self.colours[i];
-            if let Some(theta) = &self.theta {
-                // Screen y points down, so the heading's y component flips.
-                let (dx, dy) = (theta[i].cos(), -theta[i].sin());
-                let tip = (p.0 + arrow * dx, p.1 + arrow * dy);
-                let head = arrow * 0.45;
-                let back = (tip.0 - head * dx, tip.1 - head * dy);
-                let (nx, ny) = (-dy * head * 0.5, dx * head * 0.5);
-                c.line(&[p, back], &colour, s.line.div_ceil(2))?;
-                c.polygon(
-                    &[tip, (back.0 + nx, back.1 + ny), (back.0 - nx, back.1 - ny)],
-                    &colour,
-                )?;
-            }
-            c.circle(p, dot, &colour, true)?;
-        }
-        draw_frame(c, f, s, "x", "y")?;
-        draw_notes(c, &self.notes, f.y1 + bottom_margin(s) + s.note * 0.2, s, w)?;
+            let at = EmptyElement::at((self.x[i], self.y[i]));
+            // Arrows are drawn in pixels from the agent: a shaft and a head along θ (screen
+            // y points down, so its y component flips), then the dot on top.
+            let (shaft, head) = match &self.theta {
+                Some(theta) => {
+                    let (dx, dy) = (theta[i].cos(), -theta[i].sin());
+                    let tip = (arrow * dx, arrow * dy);
+                    let h = arrow * 0.45;
+                    let back = (tip.0 - h * dx, tip.1 - h * dy);
+                    let (nx, ny) = (-dy * h * 0.5, dx * h * 0.5);
+                    (
+                        vec![(0, 0), px(back.0, back.1)],
+                        vec![
+                            px(tip.0, tip.1),
+                            px(back.0 + nx, back.1 + ny),
+                            px(back.0 - nx, back.1 - ny),
+                        ],
+                    )
+                }
+                None => (Vec::new(), Vec::new()),
+            };
+            at + PathElement::new(shaft, colour.stroke_width(s.line.div_ceil(2)))
+                + Polygon::new(head, colour.filled())
+                + Circle::new((0, 0), dot, colour.filled())
+        });
+        chart.draw_series(agents).map_err(draw_err)?;
+        draw_mesh(&mut chart, s, Some("x"), "y", &INK)?;
+        let notes_top = l.top + l.side + x_label_area(s) + s.note * 0.2;
+        draw_notes(root, &self.notes, notes_top, s, w)?;
         Ok(())
     }
 }
 
 /// The style a run's figures use: the disc for the aggregation model.
-pub fn style_of(run: &Run, graph: bool) -> Style {
+pub(crate) fn style_of(run: &Run, graph: bool) -> Style {
     if run.model == "aggregation" {
         Style::Disc
     } else if graph {
@@ -366,8 +398,8 @@ pub fn style_of(run: &Run, graph: bool) -> Style {
     }
 }
 
-/// Runs `flocksweep snapshot`: prints the path written.
-pub fn snapshot(args: SnapshotArgs) -> anyhow::Result<u8> {
+/// Runs `flocksweep snapshot`: draws the state the flags ask for and returns the path written.
+pub fn snapshot(args: &SnapshotArgs) -> Result<PathBuf> {
     if let Some(out) = &args.out {
         format_of(out)?;
     }
@@ -390,14 +422,13 @@ pub fn snapshot(args: SnapshotArgs) -> anyhow::Result<u8> {
         .clone()
         .unwrap_or_else(|| args.run_dir.join(format!("snapshot-{}.png", state.step)));
     save(&fig, &out)?;
-    println!("{}", out.display());
-    Ok(exit::OK)
+    Ok(out)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plot::testutil::{bad_message, read_png, write_run};
+    use crate::testutil::{bad_message, read_png, write_run};
     use flocksweep_model::ModelKind;
 
     fn args(dir: &std::path::Path) -> SnapshotArgs {
@@ -415,7 +446,8 @@ mod tests {
     fn the_final_step_is_drawn_by_default_and_any_recorded_step_on_request() {
         let dir = tempfile::tempdir().unwrap();
         write_run(dir.path(), ModelKind::Flocking, 60, &[0, 500, 1000]);
-        assert_eq!(snapshot(args(dir.path())).unwrap(), exit::OK);
+        let path = dir.path().join("snapshot-1000.png");
+        assert_eq!(snapshot(&args(dir.path())).unwrap(), path);
         let img = read_png(&dir.path().join("snapshot-1000.png"));
         img.assert_drawn("final snapshot");
         assert!(img.dark_in_rows(0, 40) > 200, "title text");
@@ -427,7 +459,7 @@ mod tests {
             out: Some(out.clone()),
             ..args(dir.path())
         };
-        assert_eq!(snapshot(a).unwrap(), exit::OK);
+        assert_eq!(snapshot(&a).unwrap(), out);
         read_png(&out).assert_drawn("graph snapshot");
 
         let svg = dir.path().join("s.svg");
@@ -436,7 +468,7 @@ mod tests {
             out: Some(svg.clone()),
             ..args(dir.path())
         };
-        snapshot(a).unwrap();
+        snapshot(&a).unwrap();
         let text = std::fs::read_to_string(&svg).unwrap();
         assert!(
             text.contains("t = 5") && text.contains("θ_err(t)"),
@@ -454,7 +486,7 @@ mod tests {
             step: Some(150),
             ..args(dir.path())
         };
-        let msg = bad_message(snapshot(a).unwrap_err());
+        let msg = bad_message(snapshot(&a).unwrap_err());
         assert!(
             msg.contains("states.parquet: --step 150 was not recorded"),
             "{msg}"
@@ -467,9 +499,9 @@ mod tests {
             out: Some(dir.path().join("x.jpg")),
             ..args(dir.path())
         };
-        assert!(bad_message(snapshot(a).unwrap_err()).contains("x.jpg: unknown image format"));
+        assert!(bad_message(snapshot(&a).unwrap_err()).contains("x.jpg: unknown image format"));
         let empty = tempfile::tempdir().unwrap();
-        let msg = bad_message(snapshot(args(empty.path())).unwrap_err());
+        let msg = bad_message(snapshot(&args(empty.path())).unwrap_err());
         assert!(msg.contains("observables.json: cannot read it"), "{msg}");
     }
 
@@ -477,7 +509,7 @@ mod tests {
     fn the_aggregation_model_draws_its_disc() {
         let dir = tempfile::tempdir().unwrap();
         write_run(dir.path(), ModelKind::Aggregation, 200, &[0, 10]);
-        snapshot(args(dir.path())).unwrap();
+        snapshot(&args(dir.path())).unwrap();
         read_png(&dir.path().join("snapshot-10.png")).assert_drawn("aggregation disc");
     }
 }

@@ -3,61 +3,58 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::anyhow;
 use arrow::array::{Array, UInt64Array};
 use flocksweep_sweep::store::{f64_column, read_parquet};
 use serde_json::{Map, Value};
 
-use crate::exit::bad;
+use crate::error::{PlotError, Result};
 
 /// The agents at one recorded step.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Frame {
+pub(crate) struct Frame {
     /// Step index.
-    pub step: u64,
+    pub(crate) step: u64,
     /// Time t = step · dt.
-    pub t: f64,
+    pub(crate) t: f64,
     /// Positions x, by agent index.
-    pub x: Vec<f64>,
+    pub(crate) x: Vec<f64>,
     /// Positions y.
-    pub y: Vec<f64>,
+    pub(crate) y: Vec<f64>,
     /// Headings θ (unwrapped).
-    pub theta: Vec<f64>,
+    pub(crate) theta: Vec<f64>,
 }
 
 /// A run folder.
 #[derive(Debug, Clone)]
-pub struct Run {
+pub(crate) struct Run {
     /// Its states file.
-    pub states_path: PathBuf,
+    pub(crate) states_path: PathBuf,
     /// `observables.json` as written by `flocksweep run`.
-    pub info: Map<String, Value>,
+    pub(crate) info: Map<String, Value>,
     /// Model name (`flocking` or `aggregation`).
-    pub model: String,
+    pub(crate) model: String,
     /// Recorded states, ascending in step.
-    pub frames: Vec<Frame>,
+    pub(crate) frames: Vec<Frame>,
 }
 
 impl Run {
     /// Reads `dir/observables.json` and `dir/states.parquet`.
-    pub fn read(dir: &Path) -> anyhow::Result<Run> {
+    pub(crate) fn read(dir: &Path) -> Result<Run> {
         let info_path = dir.join("observables.json");
         let states_path = dir.join("states.parquet");
+        let info_error = |problem: String| PlotError::RunInfo {
+            path: info_path.clone(),
+            problem,
+        };
         let text = std::fs::read_to_string(&info_path).map_err(|e| {
-            bad(anyhow!(
-                "{}: cannot read it ({e}); give a folder written by `flocksweep run`",
-                info_path.display()
+            info_error(format!(
+                "cannot read it ({e}); give a folder written by `flocksweep run`"
             ))
         })?;
         let info = match serde_json::from_str::<Value>(&text) {
             Ok(Value::Object(m)) => m,
-            Ok(_) => {
-                return Err(bad(anyhow!(
-                    "{}: is not a JSON object",
-                    info_path.display()
-                )));
-            }
-            Err(e) => return Err(bad(anyhow!("{}: {e}", info_path.display()))),
+            Ok(_) => return Err(info_error("is not a JSON object".into())),
+            Err(e) => return Err(info_error(e.to_string())),
         };
         let model = info
             .get("model")
@@ -65,14 +62,14 @@ impl Run {
             .unwrap_or("flocking")
             .to_string();
         if !states_path.is_file() {
-            return Err(bad(anyhow!(
-                "{}: not found; give a folder written by `flocksweep run`",
-                states_path.display()
-            )));
+            return Err(PlotError::NoStates { path: states_path });
         }
         let frames = read_frames(&states_path)?;
         if frames.is_empty() {
-            return Err(bad(anyhow!("{}: holds no states", states_path.display())));
+            return Err(PlotError::Empty {
+                path: states_path,
+                what: "states",
+            });
         }
         let run = Run {
             states_path,
@@ -81,21 +78,20 @@ impl Run {
             frames,
         };
         if run.model != "aggregation" && run.param("r").is_none() {
-            return Err(bad(anyhow!(
-                "{}: key r (the sensing radius) is missing or not a number",
-                info_path.display()
-            )));
+            return Err(info_error(
+                "key r (the sensing radius) is missing or not a number".into(),
+            ));
         }
         Ok(run)
     }
 
     /// A numeric parameter or observable of `observables.json`.
-    pub fn param(&self, key: &str) -> Option<f64> {
+    pub(crate) fn param(&self, key: &str) -> Option<f64> {
         self.info.get(key).and_then(Value::as_f64)
     }
 
     /// The frame at `step`, or a bad-input error listing the recorded steps.
-    pub fn frame(&self, step: u64) -> anyhow::Result<&Frame> {
+    pub(crate) fn frame(&self, step: u64) -> Result<&Frame> {
         if let Ok(i) = self.frames.binary_search_by_key(&step, |f| f.step) {
             return Ok(&self.frames[i]);
         }
@@ -110,22 +106,22 @@ impl Run {
         } else {
             steps.join(", ")
         };
-        Err(bad(anyhow!(
-            "{}: --step {step} was not recorded; recorded steps: {shown}",
-            self.states_path.display()
-        )))
+        Err(PlotError::NoSuchStep {
+            path: self.states_path.clone(),
+            step,
+            recorded: shown,
+        })
     }
 }
 
-fn read_frames(path: &Path) -> anyhow::Result<Vec<Frame>> {
-    let (batches, _) = read_parquet(path).map_err(bad)?;
+fn read_frames(path: &Path) -> Result<Vec<Frame>> {
+    let (batches, _) = read_parquet(path).map_err(PlotError::Read)?;
     let mut rows: Vec<(u64, u32, f64, f64, f64, f64)> = Vec::new();
     for b in &batches {
-        let missing = |name: &str| {
-            bad(anyhow!(
-                "{}: column {name} is missing or not numeric",
-                path.display()
-            ))
+        let missing = |name: &str| PlotError::Column {
+            path: path.to_path_buf(),
+            column: name.to_string(),
+            problem: "is missing or not numeric",
         };
         let steps: Vec<u64> = match b
             .column_by_name("step")

@@ -1,17 +1,40 @@
-//! The text around a figure's frame: the title (wrapped), the subtitle and the notes.
+//! The text around a figure's chart: the title (wrapped), the subtitle and the notes.
+//!
+//! plotters' chart caption is a single line, so titles that wrap, subtitles and notes are
+//! laid out here and drawn as plain text on the figure's drawing area.
 
-use plotters::prelude::DrawingBackend;
+use plotters::coord::Shift;
+use plotters::prelude::{DrawingArea, DrawingBackend, RGBColor};
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use crate::plot::canvas::{CAP, Canvas, HAlign, VAlign};
-use crate::plot::style::{GREY, INK, Sizes, text_width};
+use crate::axes::font;
+use crate::error::Result;
+use crate::render::draw_err;
+use crate::style::{GREY, INK, Sizes, text_width};
+
+/// Cap height of DejaVu Sans as a fraction of the font size.
+pub(crate) const CAP: f64 = 0.6;
+
+/// Draws one line of text centred on `x`, its top at `y`.
+pub(crate) fn centred_text<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    text: &str,
+    (x, y): (f64, f64),
+    size: f64,
+    color: &RGBColor,
+) -> Result<()> {
+    let style = font(size, color).pos(Pos::new(HPos::Center, VPos::Top));
+    area.draw_text(text, &style, (x.round() as i32, y.round() as i32))
+        .map_err(draw_err)
+}
 
 /// Margin around the canvas edge.
-pub fn pad(sizes: &Sizes) -> f64 {
+pub(crate) fn pad(sizes: &Sizes) -> f64 {
     sizes.title * 0.6
 }
 
 /// Trims `text` with "…" to fit `width` pixels.
-pub fn fit(text: &str, size: f64, width: f64) -> String {
+pub(crate) fn fit(text: &str, size: f64, width: f64) -> String {
     if text_width(text, size) <= width {
         return text.to_string();
     }
@@ -28,7 +51,7 @@ pub fn fit(text: &str, size: f64, width: f64) -> String {
 
 /// Breaks `text` at spaces into at most `max_lines` lines of `width` pixels; the last line is
 /// trimmed with "…" if the text is longer still.
-pub fn wrap(text: &str, size: f64, width: f64, max_lines: usize) -> Vec<String> {
+pub(crate) fn wrap(text: &str, size: f64, width: f64, max_lines: usize) -> Vec<String> {
     let mut lines: Vec<String> = Vec::new();
     let mut line = String::new();
     let mut words = text.split(' ').peekable();
@@ -56,20 +79,20 @@ pub fn wrap(text: &str, size: f64, width: f64, max_lines: usize) -> Vec<String> 
 
 /// A title of one or two lines and a subtitle, centred over the canvas.
 #[derive(Debug, Clone)]
-pub struct Header {
+pub(crate) struct Header {
     title: Vec<String>,
     subtitle: String,
 }
 
 impl Header {
     /// The header for a canvas `width` pixels wide.
-    pub fn new(title: &str, subtitle: &str, sizes: &Sizes, width: f64) -> Header {
+    pub(crate) fn new(title: &str, subtitle: &str, sizes: &Sizes, width: f64) -> Header {
         Header::with_lines(title, subtitle, sizes, width, 1)
     }
 
     /// The header with at least `min_lines` title lines (blank ones at the end), so that the
     /// frames of an animation keep one height when their titles wrap differently.
-    pub fn with_lines(
+    pub(crate) fn with_lines(
         title: &str,
         subtitle: &str,
         sizes: &Sizes,
@@ -88,74 +111,48 @@ impl Header {
     }
 
     /// Number of title lines.
-    pub fn title_lines(&self) -> usize {
+    pub(crate) fn title_lines(&self) -> usize {
         self.title.len()
     }
 
     /// From the canvas top to the bottom of the subtitle.
-    pub fn height(&self, sizes: &Sizes) -> f64 {
+    pub(crate) fn height(&self, sizes: &Sizes) -> f64 {
         pad(sizes) + self.title.len() as f64 * sizes.title * (CAP + 0.55) + sizes.note * CAP
     }
 
     /// Draws the header.
-    pub fn draw<DB: DrawingBackend>(
+    pub(crate) fn draw<DB: DrawingBackend>(
         &self,
-        c: &Canvas<DB>,
+        area: &DrawingArea<DB, Shift>,
         sizes: &Sizes,
         width: f64,
-    ) -> anyhow::Result<()>
-    where
-        DB::ErrorType: 'static,
-    {
+    ) -> Result<()> {
         let mut y = pad(sizes);
         for line in &self.title {
-            c.text(
-                line,
-                (width / 2.0, y),
-                sizes.title,
-                HAlign::Center,
-                VAlign::Top,
-                &INK,
-            )?;
+            centred_text(area, line, (width / 2.0, y), sizes.title, &INK)?;
             y += sizes.title * (CAP + 0.55);
         }
-        c.text(
-            &self.subtitle,
-            (width / 2.0, y),
-            sizes.note,
-            HAlign::Center,
-            VAlign::Top,
-            &GREY,
-        )
+        centred_text(area, &self.subtitle, (width / 2.0, y), sizes.note, &GREY)
     }
 }
 
 /// Height of `n` note lines.
-pub fn notes_height(n: usize, sizes: &Sizes) -> f64 {
+pub(crate) fn notes_height(n: usize, sizes: &Sizes) -> f64 {
     n as f64 * sizes.note * 1.35
 }
 
 /// Draws note lines, centred, the first with its top at `top`.
-pub fn draw_notes<DB: DrawingBackend>(
-    c: &Canvas<DB>,
+pub(crate) fn draw_notes<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
     notes: &[String],
     top: f64,
     sizes: &Sizes,
     width: f64,
-) -> anyhow::Result<()>
-where
-    DB::ErrorType: 'static,
-{
+) -> Result<()> {
     let mut y = top;
     for note in notes {
-        c.text(
-            &fit(note, sizes.note, width - 2.0 * pad(sizes)),
-            (width / 2.0, y),
-            sizes.note,
-            HAlign::Center,
-            VAlign::Top,
-            &GREY,
-        )?;
+        let line = fit(note, sizes.note, width - 2.0 * pad(sizes));
+        centred_text(area, &line, (width / 2.0, y), sizes.note, &GREY)?;
         y += sizes.note * 1.35;
     }
     Ok(())

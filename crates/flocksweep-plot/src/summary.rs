@@ -2,45 +2,44 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::anyhow;
 use arrow::array::{Array, StringArray};
 use flocksweep_sweep::Sweep;
 use flocksweep_sweep::spec::PARAM_NAMES;
 use flocksweep_sweep::store::{f64_column, read_parquet};
 
-use crate::exit::bad;
-use crate::plot::style::{obs_label, obs_symbol, param_symbol};
+use crate::error::{PlotError, Result};
+use crate::style::{fmt_num, obs_label, obs_symbol, param_symbol};
 
 /// A parameter that varies over the sweep.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Axis {
+pub(crate) struct Axis {
     /// Column name (`r`, `k`, `noise`, …).
-    pub name: String,
+    pub(crate) name: String,
     /// Its distinct values, ascending.
-    pub values: Vec<f64>,
+    pub(crate) values: Vec<f64>,
 }
 
 /// The contents of `summary.parquet`.
 #[derive(Debug, Clone)]
-pub struct Summary {
+pub(crate) struct Summary {
     /// The file read.
-    pub path: PathBuf,
+    pub(crate) path: PathBuf,
     /// The spec's `name`.
-    pub name: String,
+    pub(crate) name: String,
     /// The spec's `description`.
-    pub description: String,
+    pub(crate) description: String,
     /// The model of the first row.
-    pub model: String,
+    pub(crate) model: String,
     /// Number of rows (grid points).
-    pub rows: usize,
+    pub(crate) rows: usize,
     /// Every numeric column, cast to f64.
     columns: Vec<(String, Vec<Option<f64>>)>,
     /// Varying parameters, in canonical order.
-    pub axes: Vec<Axis>,
+    pub(crate) axes: Vec<Axis>,
 }
 
 /// Statistics stored per observable, in column-name order.
-pub const STATS: [&str; 5] = ["mean", "std", "sem", "min", "max"];
+pub(crate) const STATS: [&str; 5] = ["mean", "std", "sem", "min", "max"];
 
 /// Which error bars to draw.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -55,38 +54,37 @@ pub enum ErrorBars {
 
 /// An observable to draw: the column with its values and the column of its error bars.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Obs {
+pub(crate) struct Obs {
     /// Base name (`theta_err`), for symbols and scale choices.
-    pub base: String,
+    pub(crate) base: String,
     /// Column drawn (`theta_err_mean`).
-    pub column: String,
+    pub(crate) column: String,
     /// Column of the error bars (`theta_err_sem`), if any.
-    pub err: Option<String>,
+    pub(crate) err: Option<String>,
     /// Axis label.
-    pub label: String,
+    pub(crate) label: String,
     /// Short symbol.
-    pub symbol: String,
+    pub(crate) symbol: String,
 }
 
 impl Summary {
     /// Reads `DIR/summary.parquet` (or the file itself when given one).
-    pub fn read(dir: &Path) -> anyhow::Result<Summary> {
+    pub(crate) fn read(dir: &Path) -> Result<Summary> {
         let path = if dir.extension().is_some_and(|e| e == "parquet") {
             dir.to_path_buf()
         } else {
             dir.join("summary.parquet")
         };
         if !path.is_file() {
-            return Err(bad(anyhow!(
-                "{}: not found; give a finished sweep folder (see `flocksweep status {}`)",
-                path.display(),
-                dir.display()
-            )));
+            return Err(PlotError::NoSummary {
+                path,
+                dir: dir.to_path_buf(),
+            });
         }
-        let (batches, meta) = read_parquet(&path).map_err(bad)?;
+        let (batches, meta) = read_parquet(&path).map_err(PlotError::Read)?;
         let rows: usize = batches.iter().map(|b| b.num_rows()).sum();
         if rows == 0 {
-            return Err(bad(anyhow!("{}: holds no rows", path.display())));
+            return Err(PlotError::Empty { path, what: "rows" });
         }
         let schema = batches[0].schema();
         let mut columns = Vec::new();
@@ -96,12 +94,10 @@ impl Summary {
             }
             let mut all = Vec::with_capacity(rows);
             for b in &batches {
-                let col = f64_column(b, field.name()).ok_or_else(|| {
-                    bad(anyhow!(
-                        "{}: column {} cannot be read as numbers",
-                        path.display(),
-                        field.name()
-                    ))
+                let col = f64_column(b, field.name()).ok_or_else(|| PlotError::Column {
+                    path: path.clone(),
+                    column: field.name().clone(),
+                    problem: "cannot be read as numbers",
                 })?;
                 all.extend(col);
             }
@@ -149,7 +145,7 @@ impl Summary {
     }
 
     /// A column by name.
-    pub fn column(&self, name: &str) -> Option<&[Option<f64>]> {
+    pub(crate) fn column(&self, name: &str) -> Option<&[Option<f64>]> {
         self.columns
             .iter()
             .find(|(n, _)| n == name)
@@ -157,13 +153,13 @@ impl Summary {
     }
 
     /// A grid axis by name.
-    pub fn axis(&self, name: &str) -> Option<&Axis> {
+    pub(crate) fn axis(&self, name: &str) -> Option<&Axis> {
         self.axes.iter().find(|a| a.name == name)
     }
 
     /// Observables that have statistics columns (`theta_err`, `clusters`, …), then the other
     /// per-point columns that are not parameters.
-    pub fn observables(&self) -> Vec<String> {
+    pub(crate) fn observables(&self) -> Vec<String> {
         // Columns without a single value (the aggregation radius of a flocking sweep) are
         // not offered.
         let has_data = |v: &[Option<f64>]| v.iter().any(Option::is_some);
@@ -186,7 +182,7 @@ impl Summary {
     }
 
     /// The range of the `realizations` column, for notes.
-    pub fn realizations(&self) -> Option<(f64, f64)> {
+    pub(crate) fn realizations(&self) -> Option<(f64, f64)> {
         let vals: Vec<f64> = self
             .column("realizations")?
             .iter()
@@ -199,14 +195,14 @@ impl Summary {
     }
 
     /// A value of parameter `name` that is the same on every row, for subtitles.
-    pub fn fixed_value(&self, name: &str) -> Option<f64> {
+    pub(crate) fn fixed_value(&self, name: &str) -> Option<f64> {
         let values = distinct(self.column(name)?);
         (values.len() == 1).then(|| values[0])
     }
 
     /// Resolves an observable given on the command line: a base name (`theta_err`, with the
     /// aliases `C_a` and `lambda2`), or a column such as `theta_err_max` or `sync_fraction`.
-    pub fn obs(&self, name: &str, errors: ErrorBars) -> anyhow::Result<Obs> {
+    pub(crate) fn obs(&self, name: &str, errors: ErrorBars) -> Result<Obs> {
         let lower = name.to_ascii_lowercase();
         let base = match lower.as_str() {
             "c_a" | "ca" | "c" => "clusters",
@@ -249,16 +245,16 @@ impl Summary {
                 symbol: format!("{}{what}", obs_symbol(stem)),
             });
         }
-        Err(bad(anyhow!(
-            "{}: --z {name}: no such observable; known: {}",
-            self.path.display(),
-            self.observables().join(", ")
-        )))
+        Err(PlotError::UnknownObservable {
+            path: self.path.clone(),
+            name: name.to_string(),
+            known: self.observables(),
+        })
     }
 
     /// Resolves a parameter given on the command line (`r`, `K`, `D`, `noise`, …) to a grid
     /// axis; `flag` names the option in the error.
-    pub fn param(&self, name: &str, flag: &str) -> anyhow::Result<String> {
+    pub(crate) fn param(&self, name: &str, flag: &str) -> Result<String> {
         let lower = name.to_ascii_lowercase();
         let p = match lower.as_str() {
             "d" | "d_theta" | "dθ" | "d_θ" => "noise",
@@ -275,29 +271,27 @@ impl Summary {
             Some(v) => format!("{p} is fixed at {v} in this sweep"),
             None => "no such parameter".to_string(),
         };
-        Err(bad(anyhow!(
-            "{}: {flag} {name}: {why}; the grid axes are: {}",
-            self.path.display(),
-            if axes.is_empty() {
+        Err(PlotError::NotAnAxis {
+            path: self.path.clone(),
+            flag: flag.to_string(),
+            name: name.to_string(),
+            why,
+            axes: if axes.is_empty() {
                 "none".to_string()
             } else {
                 axes.join(", ")
-            }
-        )))
+            },
+        })
     }
 
     /// "K = 0.2" for a parameter value.
-    pub fn describe(name: &str, v: f64) -> String {
-        format!(
-            "{} = {}",
-            param_symbol(name),
-            crate::plot::style::fmt_num(v, 4)
-        )
+    pub(crate) fn describe(name: &str, v: f64) -> String {
+        format!("{} = {}", param_symbol(name), fmt_num(v, 4))
     }
 }
 
 /// Distinct non-null values, ascending.
-pub fn distinct(col: &[Option<f64>]) -> Vec<f64> {
+pub(crate) fn distinct(col: &[Option<f64>]) -> Vec<f64> {
     let mut v: Vec<f64> = col
         .iter()
         .flatten()
@@ -310,6 +304,6 @@ pub fn distinct(col: &[Option<f64>]) -> Vec<f64> {
 }
 
 /// Index of `v` in ascending `values` (exact match, as grid values are computed once).
-pub fn index_of(values: &[f64], v: f64) -> Option<usize> {
+pub(crate) fn index_of(values: &[f64], v: f64) -> Option<usize> {
     values.binary_search_by(|x| x.total_cmp(&v)).ok()
 }

@@ -3,17 +3,18 @@
 use std::sync::Once;
 
 use clap::ValueEnum;
+use plotters::style::colors::colormaps::{ColorMap, ViridisRGB};
 use plotters::style::{FontDesc, FontStyle, RGBColor, register_font};
 
 /// DejaVu Sans (Bitstream Vera licence, `assets/DejaVuSans-LICENSE.txt`). It is embedded because
 /// the ab_glyph text backend reads no system fonts, and it covers Greek, sub- and superscripts.
-static DEJAVU_SANS: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
+static DEJAVU_SANS: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
 
 /// The family every text is drawn in; SVG files name it, so viewers use their sans-serif.
-pub const FONT: &str = "sans-serif";
+pub(crate) const FONT: &str = "sans-serif";
 
 /// Registers the embedded font once; every function that measures or draws text calls it.
-pub fn init_fonts() {
+pub(crate) fn init_fonts() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         assert!(
@@ -24,7 +25,7 @@ pub fn init_fonts() {
 }
 
 /// Width in pixels of `text` at font size `size`.
-pub fn text_width(text: &str, size: f64) -> f64 {
+pub(crate) fn text_width(text: &str, size: f64) -> f64 {
     init_fonts();
     FontDesc::new(FONT.into(), size, FontStyle::Normal)
         .box_size(text)
@@ -33,26 +34,26 @@ pub fn text_width(text: &str, size: f64) -> f64 {
 
 /// Text sizes in pixels, scaled with the canvas so a figure reads the same at any size.
 #[derive(Debug, Clone, Copy)]
-pub struct Sizes {
+pub(crate) struct Sizes {
     /// Tick labels.
-    pub tick: f64,
+    pub(crate) tick: f64,
     /// Axis labels.
-    pub label: f64,
+    pub(crate) label: f64,
     /// The title line.
-    pub title: f64,
+    pub(crate) title: f64,
     /// Subtitles, legends and notes.
-    pub note: f64,
+    pub(crate) note: f64,
     /// Line width of data lines.
-    pub line: u32,
+    pub(crate) line: u32,
     /// Marker radius.
-    pub marker: f64,
+    pub(crate) marker: f64,
 }
 
 impl Sizes {
     /// Sizes for a canvas `width` pixels wide. At the 900 px reference printed one paper
     /// column wide (8.6 cm, so 1 px ≈ 0.27 pt), tick labels are 6 pt and axis labels 7 pt, the
     /// smallest sizes journals accept.
-    pub fn for_width(width: u32) -> Sizes {
+    pub(crate) fn for_width(width: u32) -> Sizes {
         let s = width as f64 / 900.0;
         Sizes {
             tick: (26.0 * s).max(10.0),
@@ -66,16 +67,16 @@ impl Sizes {
 }
 
 /// Black, for frames and text.
-pub const INK: RGBColor = RGBColor(0, 0, 0);
+pub(crate) const INK: RGBColor = RGBColor(0, 0, 0);
 /// Grey, for secondary text and missing cells.
-pub const GREY: RGBColor = RGBColor(110, 110, 110);
+pub(crate) const GREY: RGBColor = RGBColor(110, 110, 110);
 /// Light grey: cells without data.
-pub const NO_DATA: RGBColor = RGBColor(215, 215, 215);
+pub(crate) const NO_DATA: RGBColor = RGBColor(215, 215, 215);
 /// The paper: λ2(G0) in pink.
-pub const PINK: RGBColor = RGBColor(231, 41, 138);
+pub(crate) const PINK: RGBColor = RGBColor(231, 41, 138);
 
 /// Line colours, in MATLAB's default order as in the paper's figures (blue, red, yellow, …).
-pub const SERIES: [RGBColor; 7] = [
+pub(crate) const SERIES: [RGBColor; 7] = [
     RGBColor(0, 114, 189),
     RGBColor(217, 83, 25),
     RGBColor(237, 177, 32),
@@ -86,7 +87,7 @@ pub const SERIES: [RGBColor; 7] = [
 ];
 
 /// Cluster colours of snapshots (tab10), assigned by cluster size, largest first.
-pub const CLUSTERS: [RGBColor; 10] = [
+pub(crate) const CLUSTERS: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
@@ -108,38 +109,17 @@ pub enum Cmap {
     Jet,
 }
 
-/// Viridis at 0, 0.1, …, 1 (matplotlib's table, subsampled); linear in between.
-const VIRIDIS: [(u8, u8, u8); 11] = [
-    (68, 1, 84),
-    (72, 36, 117),
-    (65, 68, 135),
-    (53, 95, 141),
-    (42, 120, 142),
-    (33, 145, 140),
-    (34, 168, 132),
-    (68, 191, 112),
-    (122, 209, 81),
-    (189, 223, 38),
-    (253, 231, 37),
-];
-
 impl Cmap {
-    /// The colour at `t` ∈ [0, 1] (clamped).
-    pub fn at(self, t: f64) -> RGBColor {
+    /// The colour at `t` ∈ [0, 1] (clamped; NaN gives the lowest colour).
+    pub(crate) fn at(self, t: f64) -> RGBColor {
         let t = if t.is_finite() {
             t.clamp(0.0, 1.0)
         } else {
             0.0
         };
         match self {
-            Cmap::Viridis => {
-                let pos = t * 10.0;
-                let i = (pos.floor() as usize).min(9);
-                let f = pos - i as f64;
-                let (a, b) = (VIRIDIS[i], VIRIDIS[i + 1]);
-                let mix = |p: u8, q: u8| (p as f64 + (q as f64 - p as f64) * f).round() as u8;
-                RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
-            }
+            Cmap::Viridis => ViridisRGB.get_color(t),
+            // plotters has no jet; this is MATLAB's piecewise-linear definition.
             Cmap::Jet => {
                 let ch = |c: f64| ((1.5 - (4.0 * t - c).abs()).clamp(0.0, 1.0) * 255.0) as u8;
                 RGBColor(ch(3.0), ch(2.0), ch(1.0))
@@ -149,7 +129,7 @@ impl Cmap {
 }
 
 /// The paper's symbol of a parameter column, with its name: "interaction radius r".
-pub fn param_label(name: &str) -> String {
+pub(crate) fn param_label(name: &str) -> String {
     match name {
         "r" => "interaction radius r".into(),
         "k" => "coupling K".into(),
@@ -167,7 +147,7 @@ pub fn param_label(name: &str) -> String {
 }
 
 /// The short symbol of a parameter, for legends and titles: "K", "D_θ".
-pub fn param_symbol(name: &str) -> &str {
+pub(crate) fn param_symbol(name: &str) -> &str {
     match name {
         "r" => "r",
         "k" => "K",
@@ -185,7 +165,7 @@ pub fn param_symbol(name: &str) -> &str {
 /// The paper's symbol of an observable (a `summary.parquet` base name).
 ///
 /// The spread is the paper's script 𝒟, which DejaVu Sans lacks, so it is a plain D.
-pub fn obs_symbol(base: &str) -> &str {
+pub(crate) fn obs_symbol(base: &str) -> &str {
     match base {
         "lambda2_g0" => "λ₂(G₀)",
         "clusters_g0" => "C(G₀)",
@@ -205,7 +185,7 @@ pub fn obs_symbol(base: &str) -> &str {
 }
 
 /// The axis label of an observable: its name and symbol, e.g. "synchronization error θ_err".
-pub fn obs_label(base: &str) -> String {
+pub(crate) fn obs_label(base: &str) -> String {
     match base {
         "lambda2_g0" => "algebraic connectivity λ₂(G₀)".into(),
         "clusters_g0" => "clusters of G₀, C(G₀)".into(),
@@ -227,7 +207,7 @@ pub fn obs_label(base: &str) -> String {
 }
 
 /// Exponent `e` in superscript digits: "⁻¹⁵".
-pub fn superscript(e: i32) -> String {
+pub(crate) fn superscript(e: i32) -> String {
     e.to_string()
         .chars()
         .map(|c| match c {
@@ -242,7 +222,7 @@ pub fn superscript(e: i32) -> String {
 
 /// A number for titles and labels: `sig` significant digits, trailing zeros dropped, a true
 /// minus sign, and m×10ⁿ outside [10⁻³, 10⁵).
-pub fn fmt_num(v: f64, sig: usize) -> String {
+pub(crate) fn fmt_num(v: f64, sig: usize) -> String {
     if v == 0.0 {
         return "0".into();
     }
@@ -304,7 +284,7 @@ mod tests {
     #[test]
     fn colour_maps_run_from_end_to_end() {
         assert_eq!(Cmap::Viridis.at(0.0), RGBColor(68, 1, 84));
-        assert_eq!(Cmap::Viridis.at(1.0), RGBColor(253, 231, 37));
+        assert_eq!(Cmap::Viridis.at(1.0), RGBColor(254, 232, 37));
         assert_eq!(Cmap::Viridis.at(f64::NAN), RGBColor(68, 1, 84));
         let (lo, hi) = (Cmap::Jet.at(0.0), Cmap::Jet.at(1.0));
         assert!(lo.2 > 100 && lo.0 == 0, "jet starts blue: {lo:?}");

@@ -2,16 +2,15 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::anyhow;
 use clap::{Args, ValueEnum};
 use flocksweep_model::SYNC_THRESHOLD;
 
-use crate::exit::{self, bad};
-use crate::plot::canvas::save;
-use crate::plot::heatmap::{Guide, Heatmap};
-use crate::plot::lines::{Lines, Series, reference_label};
-use crate::plot::style::{Cmap, fmt_num, param_label, param_symbol};
-use crate::plot::summary::{Axis, ErrorBars, Obs, Summary, index_of};
+use crate::error::{PlotError, Result};
+use crate::heatmap::{Guide, Heatmap};
+use crate::lines::{Lines, Series, reference_label};
+use crate::render::save;
+use crate::style::{Cmap, fmt_num, param_label, param_symbol};
+use crate::summary::{Axis, ErrorBars, Obs, Summary, index_of};
 
 /// Which kind of figure to draw.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -103,7 +102,7 @@ impl PlotArgs {
 
 /// What a figure plots against what.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub enum Layout {
+pub(crate) enum Layout {
     /// A heatmap over x and y.
     Heatmap {
         /// Horizontal axis.
@@ -120,18 +119,15 @@ pub enum Layout {
     },
 }
 
-/// Runs `flocksweep plot`: prints the paths written, one a line.
-pub fn plot(args: PlotArgs) -> anyhow::Result<u8> {
-    for path in draw(&args)? {
-        println!("{}", path.display());
-    }
-    Ok(exit::OK)
+/// Runs `flocksweep plot`: draws the figures the flags ask for and returns the paths written.
+pub fn plot(args: &PlotArgs) -> Result<Vec<PathBuf>> {
+    draw(args)
 }
 
 /// Draws the default figures of a finished sweep folder into `dir/figures/` and returns their
 /// paths; `flocksweep sweep` calls it after writing summary.parquet. A sweep of a single
 /// point has no figure.
-pub fn default_figures(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
+pub fn default_figures(dir: &Path) -> Result<Vec<PathBuf>> {
     let summary = Summary::read(dir)?;
     if summary.axes.is_empty() {
         return Ok(Vec::new());
@@ -139,13 +135,13 @@ pub fn default_figures(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
     draw_summary(&summary, &PlotArgs::defaults(dir))
 }
 
-fn draw(args: &PlotArgs) -> anyhow::Result<Vec<PathBuf>> {
+fn draw(args: &PlotArgs) -> Result<Vec<PathBuf>> {
     let summary = Summary::read(&args.dir)?;
     draw_summary(&summary, args)
 }
 
 /// Chooses the layout from the axes and the flags (already resolved to axis names).
-pub fn choose_layout(
+pub(crate) fn choose_layout(
     axes: &[Axis],
     kind: Kind,
     x: Option<&str>,
@@ -280,32 +276,32 @@ struct Held {
 }
 
 /// Values of the grid axes that are not drawn: from --fix, else each axis's first value.
-fn held_axes(summary: &Summary, drawn: &[&str], fix: &[String]) -> anyhow::Result<Vec<Held>> {
-    let file = summary.path.display();
+fn held_axes(summary: &Summary, drawn: &[&str], fix: &[String]) -> Result<Vec<Held>> {
     let mut fixed: Vec<(String, f64)> = Vec::new();
     for f in fix {
-        let (name, value) = f.split_once('=').ok_or_else(|| {
-            bad(anyhow!(
-                "{file}: --fix {f}: write PARAM=VALUE, e.g. noise=0.04"
-            ))
-        })?;
+        let fix_error = |problem: String| PlotError::Fix {
+            path: summary.path.clone(),
+            fix: f.clone(),
+            problem,
+        };
+        let (name, value) = f
+            .split_once('=')
+            .ok_or_else(|| fix_error("write PARAM=VALUE, e.g. noise=0.04".into()))?;
         let name = summary.param(name.trim(), "--fix")?;
         if drawn.contains(&name.as_str()) {
-            return Err(bad(anyhow!(
-                "{file}: --fix {f}: {name} is drawn on an axis"
-            )));
+            return Err(fix_error(format!("{name} is drawn on an axis")));
         }
         let v: f64 = value
             .trim()
             .parse()
-            .map_err(|_| bad(anyhow!("{file}: --fix {f}: {value:?} is not a number")))?;
+            .map_err(|_| fix_error(format!("{value:?} is not a number")))?;
         let axis = summary.axis(&name).expect("resolved above");
         // The value given on the command line is matched to the nearest grid value.
         let tol = 1e-9 * v.abs().max(1e-12);
         let Some(&exact) = axis.values.iter().find(|g| (*g - v).abs() <= tol) else {
             let vals: Vec<String> = axis.values.iter().map(|g| fmt_num(*g, 6)).collect();
-            return Err(bad(anyhow!(
-                "{file}: --fix {f}: {name} takes the values {}",
+            return Err(fix_error(format!(
+                "{name} takes the values {}",
                 vals.join(", ")
             )));
         };
@@ -422,12 +418,11 @@ fn critical_radius(summary: &Summary, rows: &[usize]) -> Option<f64> {
     })
 }
 
-fn draw_summary(summary: &Summary, args: &PlotArgs) -> anyhow::Result<Vec<PathBuf>> {
-    let file = summary.path.display().to_string();
+fn draw_summary(summary: &Summary, args: &PlotArgs) -> Result<Vec<PathBuf>> {
     if summary.axes.is_empty() {
-        return Err(bad(anyhow!(
-            "{file}: no parameter varies over this sweep, so there is nothing to plot against"
-        )));
+        return Err(PlotError::NothingVaries {
+            path: summary.path.clone(),
+        });
     }
     let x = args
         .x
@@ -451,34 +446,37 @@ fn draw_summary(summary: &Summary, args: &PlotArgs) -> anyhow::Result<Vec<PathBu
         y.as_deref(),
         series.as_deref(),
     )
-    .map_err(|m| bad(anyhow!("{file}: {m}")))?;
+    .map_err(|message| PlotError::Layout {
+        path: summary.path.clone(),
+        message,
+    })?;
     let obs_names = if args.z.is_empty() {
         default_obs(summary)
     } else {
         args.z.clone()
     };
     if obs_names.is_empty() {
-        return Err(bad(anyhow!(
-            "{file}: no default observable found; choose one with --z ({})",
-            summary.observables().join(", ")
-        )));
+        return Err(PlotError::NoDefaultObservable {
+            path: summary.path.clone(),
+            known: summary.observables(),
+        });
     }
     let obs: Vec<Obs> = obs_names
         .iter()
         .map(|n| summary.obs(n.trim(), args.errors))
-        .collect::<anyhow::Result<_>>()?;
+        .collect::<Result<_>>()?;
     let out_dir = args
         .out
         .clone()
         .unwrap_or_else(|| summary.path.with_file_name("figures"));
     let mut paths = Vec::new();
-    let mut write = |stem: String, fig: &dyn Fn(&Path) -> anyhow::Result<()>| {
+    let mut write = |stem: String, fig: &dyn Fn(&Path) -> Result<()>| {
         for ext in ["png", "svg"] {
             let path = out_dir.join(format!("{stem}.{ext}"));
             fig(&path)?;
             paths.push(path);
         }
-        anyhow::Ok(())
+        Ok::<(), PlotError>(())
     };
     match &layout {
         Layout::Heatmap { x, y } => {
@@ -697,7 +695,7 @@ fn lines(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plot::testutil::{bad_message, read_png, write_summary};
+    use crate::testutil::{bad_message, read_png, write_summary};
 
     fn linspace(a: f64, b: f64, n: usize) -> Vec<f64> {
         (0..n)

@@ -11,7 +11,7 @@ use flocksweep_sweep::store::{StatesWriter, summary_schema, write_parquet};
 
 /// Writes `dir/summary.parquet` for the product of `axes` (name, values; the last varies
 /// fastest), with smooth made-up observables, and the spec as metadata.
-pub fn write_summary(dir: &Path, axes: &[(&str, Vec<f64>)]) {
+pub(crate) fn write_summary(dir: &Path, axes: &[(&str, Vec<f64>)]) {
     std::fs::create_dir_all(dir).unwrap();
     let mut points: Vec<Vec<(String, f64)>> = vec![Vec::new()];
     for (name, values) in axes {
@@ -124,12 +124,12 @@ pub fn write_summary(dir: &Path, axes: &[(&str, Vec<f64>)]) {
 
 /// Writes a run folder: `observables.json` and `states.parquet` with the given steps, the
 /// agents drifting with their headings from a random start.
-pub fn write_run(dir: &Path, model: ModelKind, n: usize, steps: &[u64]) {
+pub(crate) fn write_run(dir: &Path, model: ModelKind, n: usize, steps: &[u64]) {
     write_run_sinking(dir, model, n, steps, 0.0)
 }
 
 /// [`write_run`] with every agent also moving down at speed `sink`, so the flock travels.
-pub fn write_run_sinking(dir: &Path, model: ModelKind, n: usize, steps: &[u64], sink: f64) {
+pub(crate) fn write_run_sinking(dir: &Path, model: ModelKind, n: usize, steps: &[u64], sink: f64) {
     std::fs::create_dir_all(dir).unwrap();
     let params = Params {
         model,
@@ -167,24 +167,24 @@ pub fn write_run_sinking(dir: &Path, model: ModelKind, n: usize, steps: &[u64], 
 
 /// What a rendered image holds.
 #[derive(Debug)]
-pub struct Pixels {
+pub(crate) struct Pixels {
     /// Width.
-    pub width: u32,
+    pub(crate) width: u32,
     /// Height.
-    pub height: u32,
+    pub(crate) height: u32,
     /// RGB bytes, row-major.
-    pub rgb: Vec<u8>,
+    pub(crate) rgb: Vec<u8>,
 }
 
 impl Pixels {
     /// Pixels that differ from the top-left (background) pixel.
-    pub fn non_background(&self) -> usize {
+    pub(crate) fn non_background(&self) -> usize {
         let bg = &self.rgb[..3];
         self.rgb.chunks(3).filter(|p| *p != bg).count()
     }
 
     /// Distinct colours.
-    pub fn colours(&self) -> usize {
+    pub(crate) fn colours(&self) -> usize {
         let mut set: Vec<[u8; 3]> = self.rgb.chunks(3).map(|p| [p[0], p[1], p[2]]).collect();
         set.sort();
         set.dedup();
@@ -192,7 +192,7 @@ impl Pixels {
     }
 
     /// Dark pixels (text, frames) in the rows [y0, y1).
-    pub fn dark_in_rows(&self, y0: u32, y1: u32) -> usize {
+    pub(crate) fn dark_in_rows(&self, y0: u32, y1: u32) -> usize {
         let w = self.width as usize * 3;
         self.rgb[y0 as usize * w..y1.min(self.height) as usize * w]
             .chunks(3)
@@ -201,7 +201,7 @@ impl Pixels {
     }
 
     /// Asserts the image is a real figure: big enough, not blank, not one colour.
-    pub fn assert_drawn(&self, what: &str) {
+    pub(crate) fn assert_drawn(&self, what: &str) {
         assert!(
             self.width >= 400 && self.height >= 300,
             "{what}: {}×{}",
@@ -219,7 +219,7 @@ impl Pixels {
 }
 
 /// Decodes a PNG file to RGB.
-pub fn read_png(path: &Path) -> Pixels {
+pub(crate) fn read_png(path: &Path) -> Pixels {
     let decoder = png::Decoder::new(std::fs::File::open(path).unwrap());
     let mut reader = decoder.read_info().unwrap();
     let mut buf = vec![0; reader.output_buffer_size()];
@@ -234,7 +234,7 @@ pub fn read_png(path: &Path) -> Pixels {
 }
 
 /// Decodes every frame of a GIF to RGB.
-pub fn read_gif(path: &Path) -> Vec<Pixels> {
+pub(crate) fn read_gif(path: &Path) -> Vec<Pixels> {
     let mut options = gif::DecodeOptions::new();
     options.set_color_output(gif::ColorOutput::RGBA);
     let mut decoder = options
@@ -259,9 +259,7 @@ pub fn read_gif(path: &Path) -> Vec<Pixels> {
 }
 
 /// The message of a bad-input error, or a panic if the error is of another kind.
-pub fn bad_message(e: anyhow::Error) -> String {
-    match e.downcast_ref::<crate::exit::BadInput>() {
-        Some(b) => b.to_string(),
-        None => panic!("expected bad input, got: {e:#}"),
-    }
+pub(crate) fn bad_message(e: crate::PlotError) -> String {
+    assert!(e.is_bad_input(), "expected bad input, got: {e}");
+    e.to_string()
 }

@@ -1,0 +1,202 @@
+//! What can go wrong while drawing figures: each message names the file, flag or value and
+//! says what to do next.
+
+use std::path::PathBuf;
+
+use flocksweep_sweep::store::StoreError;
+
+/// An error of `plot`, `snapshot` or `animate`.
+///
+/// Most variants are bad input (a missing file, a flag that does not fit the data); see
+/// [`PlotError::is_bad_input`]. The others are failures while writing or encoding.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    /// A Parquet file that cannot be read.
+    #[error(transparent)]
+    Read(StoreError),
+    /// A figure or animation that cannot be written.
+    #[error(transparent)]
+    Write(StoreError),
+    /// The sweep folder has no `summary.parquet`.
+    #[error(
+        "{path}: not found; give a finished sweep folder (see `flocksweep status {dir}`)",
+        path = path.display(),
+        dir = dir.display()
+    )]
+    NoSummary {
+        /// The file looked for.
+        path: PathBuf,
+        /// The folder given.
+        dir: PathBuf,
+    },
+    /// A file without rows or states.
+    #[error("{}: holds no {what}", path.display())]
+    Empty {
+        /// The file.
+        path: PathBuf,
+        /// "rows" or "states".
+        what: &'static str,
+    },
+    /// A column that is missing or not numeric.
+    #[error("{}: column {column} {problem}", path.display())]
+    Column {
+        /// The file.
+        path: PathBuf,
+        /// The column.
+        column: String,
+        /// "cannot be read as numbers", "is missing or not numeric".
+        problem: &'static str,
+    },
+    /// `--z` names no column of the summary.
+    #[error("{}: --z {name}: no such observable; known: {}", path.display(), known.join(", "))]
+    UnknownObservable {
+        /// The summary file.
+        path: PathBuf,
+        /// The name given.
+        name: String,
+        /// The observables the file has.
+        known: Vec<String>,
+    },
+    /// Neither `--z` nor the defaults name an observable of the summary.
+    #[error(
+        "{}: no default observable found; choose one with --z ({})",
+        path.display(),
+        known.join(", ")
+    )]
+    NoDefaultObservable {
+        /// The summary file.
+        path: PathBuf,
+        /// The observables the file has.
+        known: Vec<String>,
+    },
+    /// `--x`, `--y`, `--series` or `--fix` names no grid axis.
+    #[error("{}: {flag} {name}: {why}; the grid axes are: {axes}", path.display())]
+    NotAnAxis {
+        /// The summary file.
+        path: PathBuf,
+        /// The flag.
+        flag: String,
+        /// The name given.
+        name: String,
+        /// Why: fixed at a value, or unknown.
+        why: String,
+        /// The grid axes, comma separated, or "none".
+        axes: String,
+    },
+    /// A sweep of a single point.
+    #[error(
+        "{}: no parameter varies over this sweep, so there is nothing to plot against",
+        path.display()
+    )]
+    NothingVaries {
+        /// The summary file.
+        path: PathBuf,
+    },
+    /// Flags that ask for a figure the axes cannot make.
+    #[error("{}: {message}", path.display())]
+    Layout {
+        /// The summary file.
+        path: PathBuf,
+        /// What does not fit, and what to give instead.
+        message: String,
+    },
+    /// A `--fix PARAM=VALUE` that cannot be used.
+    #[error("{}: --fix {fix}: {problem}", path.display())]
+    Fix {
+        /// The summary file.
+        path: PathBuf,
+        /// The flag's value.
+        fix: String,
+        /// What is wrong with it, and what would do.
+        problem: String,
+    },
+    /// A run folder's `observables.json` that cannot be used.
+    #[error("{}: {problem}", path.display())]
+    RunInfo {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        problem: String,
+    },
+    /// A run folder without `states.parquet`.
+    #[error("{}: not found; give a folder written by `flocksweep run`", path.display())]
+    NoStates {
+        /// The file looked for.
+        path: PathBuf,
+    },
+    /// `--step` names a step that was not recorded.
+    #[error(
+        "{}: --step {step} was not recorded; recorded steps: {recorded}",
+        path.display()
+    )]
+    NoSuchStep {
+        /// The states file.
+        path: PathBuf,
+        /// The step asked for.
+        step: u64,
+        /// The recorded steps, abbreviated.
+        recorded: String,
+    },
+    /// An animation of fewer than two states.
+    #[error(
+        "{}: holds {count} recorded state; record more with `flocksweep run --record-every M`",
+        path.display()
+    )]
+    TooFewStates {
+        /// The states file.
+        path: PathBuf,
+        /// The states it holds.
+        count: usize,
+    },
+    /// An output file whose extension names no format that can be written.
+    #[error("{}: {expected}", path.display())]
+    OutputFormat {
+        /// The output path.
+        path: PathBuf,
+        /// What to name it instead.
+        expected: &'static str,
+    },
+    /// `--width` too large for the image format.
+    #[error("--width {width}: too large for a GIF")]
+    TooWide {
+        /// The width given.
+        width: u32,
+    },
+    /// An output folder that cannot be created.
+    #[error("{}: cannot create the folder: {source}", path.display())]
+    CreateDir {
+        /// The folder.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// plotters, the PNG or the GIF encoder failed.
+    #[error("{what}: {message}")]
+    Render {
+        /// What was being made ("drawing", "cannot encode the PNG", …).
+        what: String,
+        /// The encoder's or backend's message.
+        message: String,
+    },
+}
+
+impl PlotError {
+    /// Whether the error is the user's input (exit code 2 in the CLI), not a failure.
+    pub fn is_bad_input(&self) -> bool {
+        !matches!(
+            self,
+            PlotError::Write(_) | PlotError::CreateDir { .. } | PlotError::Render { .. }
+        )
+    }
+
+    /// A rendering failure of `what`.
+    pub(crate) fn render(what: impl Into<String>, message: impl std::fmt::Display) -> PlotError {
+        PlotError::Render {
+            what: what.into(),
+            message: message.to_string(),
+        }
+    }
+}
+
+/// Results of this crate.
+pub type Result<T, E = PlotError> = std::result::Result<T, E>;

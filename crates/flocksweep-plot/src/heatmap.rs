@@ -1,0 +1,370 @@
+//! Heatmaps of one observable over two grid axes, with a colour bar (paper Figs. 5 and 6).
+
+use plotters::coord::Shift;
+use plotters::element::{EmptyElement, PathElement, Rectangle, Text};
+use plotters::prelude::{Color, DashedLineSeries, DrawingArea, DrawingBackend, RGBColor, WHITE};
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+
+use crate::axes::{Axis, Scale, build, draw_mesh, font, max_ticks, x_label_area, y_label_area};
+use crate::error::Result;
+use crate::header::{CAP, Header, draw_notes, notes_height, pad};
+use crate::render::{Figure, draw_err};
+use crate::style::{Cmap, INK, NO_DATA, Sizes, superscript, text_width};
+
+/// A line drawn across the map at a fixed value of one axis, e.g. r = r_c.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Guide {
+    /// True: a vertical line at x = value; false: horizontal at y = value.
+    pub(crate) vertical: bool,
+    /// Where.
+    pub(crate) value: f64,
+    /// Label drawn beside it.
+    pub(crate) label: String,
+}
+
+/// A heatmap figure.
+#[derive(Debug, Clone)]
+pub(crate) struct Heatmap {
+    /// Title line.
+    pub(crate) title: String,
+    /// Line under the title.
+    pub(crate) subtitle: String,
+    /// Label of the horizontal axis.
+    pub(crate) x_label: String,
+    /// Label of the vertical axis.
+    pub(crate) y_label: String,
+    /// Label of the colour bar.
+    pub(crate) z_label: String,
+    /// Grid values along x (ascending), the centres of the cells.
+    pub(crate) xs: Vec<f64>,
+    /// Grid values along y (ascending).
+    pub(crate) ys: Vec<f64>,
+    /// Values, row-major: `z[iy * xs.len() + ix]`; None draws a grey cell.
+    pub(crate) z: Vec<Option<f64>>,
+    /// Logarithmic colour scale.
+    pub(crate) log: bool,
+    /// Colour map.
+    pub(crate) cmap: Cmap,
+    /// A contour drawn between cells below and at-or-above this value (θ_T).
+    pub(crate) threshold: Option<f64>,
+    /// A guide line (r_c).
+    pub(crate) guide: Option<Guide>,
+    /// Lines of notes under the figure (what the lines mean, clamped values).
+    pub(crate) notes: Vec<String>,
+}
+
+/// Plot box size in pixels.
+const PLOT: (f64, f64) = (560.0, 500.0);
+
+/// Pixel layout of a heatmap.
+struct Layout {
+    sizes: Sizes,
+    header: Header,
+    size: (u32, u32),
+    /// Space above the plot box.
+    top: f64,
+    /// Width of the y label area, left of the plot box.
+    left: f64,
+    /// Left edge of the colour bar and its width.
+    bar: (f64, f64),
+    /// Width of the colour bar's label area.
+    bar_labels: f64,
+    x: Scale,
+    y: Scale,
+    z: Scale,
+    bottom_label: Option<String>,
+    notes: Vec<String>,
+}
+
+/// Cell edges around ascending centres: midpoints (geometric on a log axis), half a step
+/// beyond the ends.
+pub(crate) fn edges(values: &[f64], log: bool) -> Vec<f64> {
+    let t: Vec<f64> = if log {
+        values.iter().map(|v| v.ln()).collect()
+    } else {
+        values.to_vec()
+    };
+    let n = t.len();
+    let mut e = Vec::with_capacity(n + 1);
+    if n == 1 {
+        e.extend([t[0] - 0.5, t[0] + 0.5]);
+    } else {
+        e.push(t[0] - (t[1] - t[0]) / 2.0);
+        for i in 0..n - 1 {
+            e.push((t[i] + t[i + 1]) / 2.0);
+        }
+        e.push(t[n - 1] + (t[n - 1] - t[n - 2]) / 2.0);
+    }
+    if log {
+        e.iter().map(|v| v.exp()).collect()
+    } else {
+        e
+    }
+}
+
+/// Whether ascending `values` are evenly spaced in log but not in linear terms (a `logspace`
+/// axis), so the axis is drawn logarithmic.
+pub(crate) fn is_geometric(values: &[f64]) -> bool {
+    if values.len() < 3 || values[0] <= 0.0 {
+        return false;
+    }
+    let even = |v: &[f64]| {
+        let d0 = v[1] - v[0];
+        v.windows(2)
+            .all(|w| ((w[1] - w[0]) - d0).abs() <= 1e-6 * d0.abs().max(1e-300))
+    };
+    let logs: Vec<f64> = values.iter().map(|v| v.ln()).collect();
+    even(&logs) && !even(values)
+}
+
+impl Heatmap {
+    fn layout(&self) -> Layout {
+        let sizes = Sizes::for_width(900);
+        let mut notes = self.notes.clone();
+        let values: Vec<f64> = self.z.iter().flatten().copied().collect();
+        let positive: Vec<f64> = values.iter().copied().filter(|v| *v > 0.0).collect();
+        let mut bottom_label = None;
+        let z = if self.log && !positive.is_empty() {
+            let lo = positive.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = positive.iter().copied().fold(0.0, f64::max);
+            let clamped = values.len() - positive.len();
+            // Zeros get the decade below the smallest value, so they stay distinguishable.
+            let floor = if clamped > 0 { lo / 10.0 } else { lo };
+            let s = Scale::log_decades(floor, hi);
+            if clamped > 0 {
+                let label = format!("≤10{}", superscript(s.lo.log10().round() as i32));
+                notes.push(format!(
+                    "{clamped} cell{} with value 0 drawn in the lowest colour ({label})",
+                    if clamped == 1 { "" } else { "s" },
+                ));
+                bottom_label = Some(label);
+            }
+            s
+        } else {
+            let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            if values.is_empty() {
+                Scale::linear(0.0, 1.0)
+            } else {
+                Scale::linear(lo, hi)
+            }
+        };
+        if self.z.iter().any(|v| v.is_none()) {
+            notes.push(
+                "grey cells: no data (every realization failed or the point is missing)".into(),
+            );
+        }
+        let (xlog, ylog) = (is_geometric(&self.xs), is_geometric(&self.ys));
+        let xe = edges(&self.xs, xlog);
+        let ye = edges(&self.ys, ylog);
+        let x = Scale {
+            lo: xe[0],
+            hi: xe[xe.len() - 1],
+            log: xlog,
+        };
+        let y = Scale {
+            lo: ye[0],
+            hi: ye[ye.len() - 1],
+            log: ylog,
+        };
+        let (pw, ph) = PLOT;
+        let pad = pad(&sizes);
+        let left = y_label_area(&Axis::new(y, max_ticks(ph, &sizes)), &sizes);
+        let bar_x0 = pad + left + pw + sizes.label * 0.8;
+        let bar_w = sizes.tick * 1.3;
+        let bar_labels = y_label_area(&self.z_axis(z, &bottom_label, &sizes), &sizes);
+        let width = bar_x0 + bar_w + bar_labels + pad;
+        let header = Header::new(&self.title, &self.subtitle, &sizes, width);
+        let top = header.height(&sizes) + sizes.title * 0.9;
+        let height = top + ph + x_label_area(&sizes) + notes_height(notes.len(), &sizes) + pad;
+        Layout {
+            sizes,
+            header,
+            size: (width.ceil() as u32, height.ceil() as u32),
+            top,
+            left,
+            bar: (bar_x0, bar_w),
+            bar_labels,
+            x,
+            y,
+            z,
+            bottom_label,
+            notes,
+        }
+    }
+
+    /// The colour bar's axis, its lowest tick relabelled when zeros are clamped to it.
+    fn z_axis(&self, z: Scale, bottom_label: &Option<String>, sizes: &Sizes) -> Axis {
+        let axis = Axis::new(z, max_ticks(PLOT.1, sizes));
+        match bottom_label {
+            Some(label) => axis.relabel(z.lo, label),
+            None => axis,
+        }
+    }
+
+    fn colour(&self, z: &Scale, v: f64) -> RGBColor {
+        let v = if z.log { v.max(z.lo) } else { v };
+        self.cmap.at(z.frac(v))
+    }
+}
+
+impl Figure for Heatmap {
+    fn size(&self) -> (u32, u32) {
+        self.layout().size
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()> {
+        let l = self.layout();
+        let s = &l.sizes;
+        let (pw, ph) = PLOT;
+        let w = l.size.0 as f64;
+        root.fill(&WHITE).map_err(draw_err)?;
+        l.header.draw(root, s, w)?;
+        let pad = pad(s);
+        let chart_h = l.top + ph + x_label_area(s);
+        let area = root.clone().shrink(
+            (pad.round() as i32, 0),
+            ((l.left + pw).round() as u32, chart_h.round() as u32),
+        );
+        let margins = (l.left, l.top, 0.0, x_label_area(s));
+        let mut chart = build(
+            &area,
+            margins,
+            Axis::new(l.x, max_ticks(pw, s)),
+            Axis::new(l.y, max_ticks(ph, s)),
+        )?;
+
+        let xe = edges(&self.xs, l.x.log);
+        let ye = edges(&self.ys, l.y.log);
+        let nx = self.xs.len();
+        // Neighbouring cells share their edge values, which map to the same pixel: no seams.
+        let cells = self.z.chunks(nx).enumerate().flat_map(|(iy, row)| {
+            let (xe, ye) = (&xe, &ye);
+            row.iter().enumerate().map(move |(ix, v)| {
+                let colour = v.map_or(NO_DATA, |v| self.colour(&l.z, v));
+                Rectangle::new(
+                    [(xe[ix], ye[iy]), (xe[ix + 1], ye[iy + 1])],
+                    colour.filled(),
+                )
+            })
+        });
+        chart.draw_series(cells).map_err(draw_err)?;
+
+        if let Some(t) = self.threshold {
+            let below = |v: &Option<f64>| v.map(|v| v < t);
+            let mut segments = Vec::new();
+            for iy in 0..self.ys.len() {
+                for ix in 0..nx {
+                    let here = below(&self.z[iy * nx + ix]);
+                    if ix + 1 < nx {
+                        let right = below(&self.z[iy * nx + ix + 1]);
+                        if here.is_some() && right.is_some() && here != right {
+                            segments.push([(xe[ix + 1], ye[iy]), (xe[ix + 1], ye[iy + 1])]);
+                        }
+                    }
+                    if iy + 1 < self.ys.len() {
+                        let up = below(&self.z[(iy + 1) * nx + ix]);
+                        if here.is_some() && up.is_some() && here != up {
+                            segments.push([(xe[ix], ye[iy + 1]), (xe[ix + 1], ye[iy + 1])]);
+                        }
+                    }
+                }
+            }
+            // A white line with a black rim stays visible on every colour of the map.
+            for (color, width) in [(INK, s.line + 2), (WHITE, s.line)] {
+                chart
+                    .draw_series(
+                        segments
+                            .iter()
+                            .map(|seg| PathElement::new(seg.to_vec(), color.stroke_width(width))),
+                    )
+                    .map_err(draw_err)?;
+            }
+        }
+
+        if let Some(g) = &self.guide {
+            let (a, b) = if g.vertical {
+                ((g.value, l.y.lo), (g.value, l.y.hi))
+            } else {
+                ((l.x.lo, g.value), (l.x.hi, g.value))
+            };
+            let dash = (s.tick * 0.6).round() as i32;
+            for (color, width) in [(INK, s.line + 2), (WHITE, s.line)] {
+                chart
+                    .draw_series(DashedLineSeries::new(
+                        [a, b],
+                        dash,
+                        dash,
+                        color.stroke_width(width),
+                    ))
+                    .map_err(draw_err)?;
+            }
+            // The label sits on a pale box at the line's far end: inside the top edge beside a
+            // vertical line, above a horizontal one at the right edge.
+            let tw = text_width(&g.label, s.note);
+            let (anchor, (bx, by)) = if g.vertical {
+                (b, (s.note * 0.4, s.note * 0.6))
+            } else {
+                (b, (-s.note * 0.5 - tw, -s.note * (0.5 + CAP)))
+            };
+            let (bx, by) = (bx.round() as i32, by.round() as i32);
+            let (tw, th) = (tw.round() as i32, (s.note * CAP).round() as i32);
+            let label = EmptyElement::at(anchor)
+                + Rectangle::new(
+                    [(bx - 3, by - 3), (bx + tw + 3, by + th + 4)],
+                    WHITE.mix(0.8).filled(),
+                )
+                + Text::new(
+                    g.label.clone(),
+                    (bx, by),
+                    font(s.note, &INK).pos(Pos::new(HPos::Left, VPos::Top)),
+                );
+            chart.plotting_area().draw(&label).map_err(draw_err)?;
+        }
+        draw_mesh(&mut chart, s, Some(&self.x_label), &self.y_label, &INK)?;
+
+        // The colour bar is a chart of its own: x spans the bar's width, y is the colour scale,
+        // with its ticks and label on the right.
+        let (bar_x0, bar_w) = l.bar;
+        let bar_area = root.clone().shrink(
+            (bar_x0.round() as i32, 0),
+            (
+                (bar_w + l.bar_labels).round() as u32,
+                chart_h.round() as u32,
+            ),
+        );
+        let z_axis = self.z_axis(l.z, &l.bottom_label, s);
+        let mut bar = build(
+            &bar_area,
+            (0.0, l.top, l.bar_labels, x_label_area(s)),
+            Axis::new(Scale::linear(0.0, 1.0), 2),
+            z_axis,
+        )?;
+        let rows = ph.round() as usize;
+        bar.draw_series((0..rows).map(|i| {
+            let (t0, t1) = (i as f64 / rows as f64, (i + 1) as f64 / rows as f64);
+            let colour = self.cmap.at((t0 + t1) / 2.0);
+            Rectangle::new([(0.0, l.z.at(t0)), (1.0, l.z.at(t1))], colour.filled())
+        }))
+        .map_err(draw_err)?;
+        draw_mesh(&mut bar, s, None, &self.z_label, &INK)?;
+
+        let notes_top = l.top + ph + x_label_area(s) + s.note * 0.2;
+        draw_notes(root, &l.notes, notes_top, s, w)?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cells_span_midpoints() {
+        assert_eq!(edges(&[0.0, 1.0, 2.0], false), [-0.5, 0.5, 1.5, 2.5]);
+        let e = edges(&[1.0, 10.0, 100.0], true);
+        assert!((e[1] - 10f64.sqrt()).abs() < 1e-9);
+        assert!(is_geometric(&[1.0, 10.0, 100.0]));
+        assert!(!is_geometric(&[1.0, 2.0, 3.0]));
+    }
+}

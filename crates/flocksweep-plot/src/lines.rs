@@ -1,0 +1,508 @@
+//! Line plots of one observable against one grid axis, a line per value of a series
+//! parameter, with error bars and an optional right-hand axis (paper Figs. 4, 8 and the
+//! spread figure).
+
+use plotters::coord::Shift;
+use plotters::element::{EmptyElement, PathElement, Polygon, Text};
+use plotters::prelude::{
+    Color, DashedLineSeries, DrawingArea, DrawingBackend, ErrorBar, LineSeries, PointSeries,
+    RGBColor, SeriesLabelPosition, ShapeStyle, WHITE,
+};
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+
+use crate::axes::{
+    Axis, Chart, Scale, build, draw_mesh, font, frame_style, max_ticks, tick_len, x_label_area,
+    y_label_area,
+};
+use crate::error::Result;
+use crate::header::{Header, draw_notes, notes_height, pad};
+use crate::heatmap::is_geometric;
+use crate::render::{Figure, draw_err};
+use crate::style::{GREY, INK, PINK, SERIES, Sizes, fmt_num, text_width};
+
+/// One line: points (x, y, error bar half-length).
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Series {
+    /// Legend text.
+    pub(crate) label: String,
+    /// Points, ascending in x.
+    pub(crate) points: Vec<(f64, f64, Option<f64>)>,
+}
+
+/// A line-plot figure.
+#[derive(Debug, Clone)]
+pub(crate) struct Lines {
+    /// Title line.
+    pub(crate) title: String,
+    /// Line under the title.
+    pub(crate) subtitle: String,
+    /// Label of the horizontal axis.
+    pub(crate) x_label: String,
+    /// Label of the left axis.
+    pub(crate) y_label: String,
+    /// Logarithmic left axis.
+    pub(crate) log: bool,
+    /// The lines on the left axis.
+    pub(crate) series: Vec<Series>,
+    /// A line on a right-hand axis, with its axis label.
+    pub(crate) right: Option<(String, Series)>,
+    /// A dashed horizontal reference line on the left axis, with its label (θ_T).
+    pub(crate) reference: Option<(f64, String)>,
+    /// Lines of notes under the figure.
+    pub(crate) notes: Vec<String>,
+}
+
+/// Plot box size in pixels.
+const PLOT: (f64, f64) = (600.0, 440.0);
+
+struct Layout {
+    sizes: Sizes,
+    header: Header,
+    size: (u32, u32),
+    /// Space above the plot box.
+    top: f64,
+    /// Width of the y label area.
+    left: f64,
+    /// Width of the right-hand axis's label area (0 without one).
+    right_w: f64,
+    x: Scale,
+    y: Scale,
+    right: Option<Scale>,
+    /// Legend entries (marker shape, colour, text): the series, then the right-hand one.
+    legend: Vec<(usize, RGBColor, String)>,
+    notes: Vec<String>,
+}
+
+/// A y scale for points with error bars; on a log scale, values ≤ 0 are left out of the
+/// range (and drawn at its bottom) and the count is returned.
+fn y_scale(series: &[&Series], log: bool, extra: Option<f64>) -> (Scale, usize) {
+    let mut lo = f64::INFINITY;
+    let mut hi = f64::NEG_INFINITY;
+    let mut clamped = 0;
+    for s in series {
+        for &(_, y, e) in &s.points {
+            let e = e.unwrap_or(0.0).abs();
+            if log {
+                if y <= 0.0 {
+                    clamped += 1;
+                    continue;
+                }
+                lo = lo.min(if y - e > 0.0 { y - e } else { y });
+            } else {
+                lo = lo.min(y - e);
+            }
+            hi = hi.max(y + e);
+        }
+    }
+    if let Some(v) = extra.filter(|v| !log || *v > 0.0) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() || !hi.is_finite() {
+        return (
+            if log {
+                Scale::log_decades(0.1, 1.0)
+            } else {
+                Scale::linear(0.0, 1.0)
+            },
+            clamped,
+        );
+    }
+    if log {
+        // Whole decades, then a margin, so points and a reference line at a decade stay off
+        // the frame.
+        let d = Scale::log_decades(lo, hi);
+        let pad = 10f64.powf((d.hi / d.lo).log10() * 0.04);
+        (
+            Scale {
+                lo: d.lo / pad,
+                hi: d.hi * pad,
+                log: true,
+            },
+            clamped,
+        )
+    } else {
+        (Scale::padded(lo, hi, 0.05), clamped)
+    }
+}
+
+fn x_scale(series: &[&Series]) -> Scale {
+    let mut xs: Vec<f64> = series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.0))
+        .collect();
+    xs.sort_by(f64::total_cmp);
+    xs.dedup();
+    if xs.is_empty() {
+        return Scale::linear(0.0, 1.0);
+    }
+    let (lo, hi) = (xs[0], xs[xs.len() - 1]);
+    if is_geometric(&xs) {
+        let pad = (hi / lo).powf(0.04);
+        Scale {
+            lo: lo / pad,
+            hi: hi * pad,
+            log: true,
+        }
+    } else {
+        Scale::padded(lo, hi, 0.04)
+    }
+}
+
+impl Lines {
+    fn layout(&self) -> Layout {
+        let sizes = Sizes::for_width(900);
+        let mut notes = self.notes.clone();
+        let all: Vec<&Series> = self.series.iter().collect();
+        let mut with_right = all.clone();
+        if let Some((_, r)) = &self.right {
+            with_right.push(r);
+        }
+        let x = x_scale(&with_right);
+        let (y, clamped) = y_scale(&all, self.log, self.reference.as_ref().map(|r| r.0));
+        if clamped > 0 {
+            notes.push(format!(
+                "{clamped} point{} with value 0 drawn on the bottom axis (log scale)",
+                if clamped == 1 { "" } else { "s" }
+            ));
+        }
+        let right = self
+            .right
+            .as_ref()
+            .map(|(_, r)| y_scale(&[r], false, None).0);
+        let mut legend = Vec::new();
+        if self.series.len() > 1 || self.right.is_some() {
+            for (i, s) in self.series.iter().enumerate() {
+                legend.push((i, SERIES[i % SERIES.len()], s.label.clone()));
+            }
+        }
+        if let Some((_, r)) = &self.right {
+            legend.push((0, PINK, format!("{} (right axis)", r.label)));
+        }
+        let (pw, ph) = PLOT;
+        let pad = pad(&sizes);
+        let left = y_label_area(&Axis::new(y, max_ticks(ph, &sizes)), &sizes);
+        let right_w = right.map_or(0.0, |r| {
+            y_label_area(&Axis::new(r, max_ticks(ph, &sizes)), &sizes)
+        });
+        let width = pad + left + pw + right_w.max(sizes.tick) + pad;
+        let header = Header::new(&self.title, &self.subtitle, &sizes, width);
+        let top = header.height(&sizes) + sizes.title * 0.7;
+        let height = top + ph + x_label_area(&sizes) + notes_height(notes.len(), &sizes) + pad;
+        Layout {
+            sizes,
+            header,
+            size: (width.ceil() as u32, height.ceil() as u32),
+            top,
+            left,
+            right_w,
+            x,
+            y,
+            right,
+            legend,
+            notes,
+        }
+    }
+}
+
+/// Marker shapes, in the order series use them: circle, diamond, triangle, square, inverted
+/// triangle.
+const MARKERS: usize = 5;
+
+/// The outline of marker `shape` (mod [`MARKERS`]) of radius `r`, in pixels around its centre.
+///
+/// plotters' point elements are a circle, a triangle and a cross, of different types; one
+/// polygon per shape gives every series a marker of the same element type, in the plot and in
+/// the legend.
+fn marker_outline(shape: usize, r: f64) -> Vec<(i32, i32)> {
+    let p = |x: f64, y: f64| (x.round() as i32, y.round() as i32);
+    match shape % MARKERS {
+        0 => (0..20)
+            .map(|k| {
+                let a = k as f64 / 20.0 * std::f64::consts::TAU;
+                p(r * a.cos(), r * a.sin())
+            })
+            .collect(),
+        1 => {
+            let d = r * 1.3;
+            vec![p(0.0, -d), p(d, 0.0), p(0.0, d), p(-d, 0.0)]
+        }
+        3 => {
+            let d = r * 0.9;
+            vec![p(-d, -d), p(d, -d), p(d, d), p(-d, d)]
+        }
+        k => {
+            // Triangles pointing up (2) or down (4).
+            let (d, u) = (r * 1.35, if k == 2 { 1.0 } else { -1.0 });
+            vec![
+                p(0.0, -d * u),
+                p(d * 0.87, d * 0.5 * u),
+                p(-d * 0.87, d * 0.5 * u),
+            ]
+        }
+    }
+}
+
+/// Width of a legend symbol.
+fn legend_width(sizes: &Sizes) -> i32 {
+    (sizes.marker * 3.4).round() as i32
+}
+
+/// Draws a series (its line, dashed on the right-hand axis, error bars and markers) on a chart
+/// whose y axis is `scale`, with a legend entry if `legend` is given.
+#[allow(clippy::too_many_arguments)]
+fn draw_series<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    points: &[(f64, f64, Option<f64>)],
+    scale: &Scale,
+    sizes: &Sizes,
+    shape: usize,
+    color: RGBColor,
+    dashed: bool,
+    legend: Option<&str>,
+) -> Result<()> {
+    // On a log axis, values ≤ 0 are drawn on the bottom edge (the notes count them).
+    let floor = |y: f64| if scale.log { y.max(scale.lo) } else { y };
+    let pts: Vec<(f64, f64)> = points.iter().map(|&(x, y, _)| (x, floor(y))).collect();
+    let width = sizes.line.div_ceil(2);
+    let line = ShapeStyle::from(color.mix(0.7)).stroke_width(width);
+    if dashed {
+        let dash = (sizes.tick * 0.3).round() as i32;
+        chart.draw_series(DashedLineSeries::new(pts.clone(), dash, dash, line))
+    } else {
+        chart.draw_series(LineSeries::new(pts.clone(), line))
+    }
+    .map_err(draw_err)?;
+    // plotters' error bar also rings its middle value with a circle of half the cap width;
+    // the marker drawn on top covers it.
+    let cap = (sizes.marker * 1.3).round() as u32;
+    let bar = ShapeStyle::from(color).stroke_width(width);
+    chart
+        .draw_series(points.iter().filter_map(|&(x, y, e)| {
+            let e = e.filter(|e| *e > 0.0 && e.is_finite())?;
+            Some(ErrorBar::new_vertical(
+                x,
+                floor(y - e),
+                floor(y),
+                floor(y + e),
+                bar,
+                cap,
+            ))
+        }))
+        .map_err(draw_err)?;
+    let outline = marker_outline(shape, sizes.marker);
+    let make = |c: (f64, f64), _: i32, st: ShapeStyle| {
+        EmptyElement::at(c) + Polygon::new(outline.clone(), st)
+    };
+    let anno = chart
+        .draw_series(PointSeries::of_element(pts, 0, color.filled(), &make))
+        .map_err(draw_err)?;
+    if let Some(text) = legend {
+        let sym = legend_width(sizes);
+        let outline = marker_outline(shape, sizes.marker);
+        anno.label(text).legend(move |(x, y)| {
+            EmptyElement::at((x, y))
+                + PathElement::new(vec![(0, 0), (sym, 0)], line)
+                + Polygon::new(
+                    outline
+                        .iter()
+                        .map(|&(u, v)| (u + sym / 2, v))
+                        .collect::<Vec<_>>(),
+                    color.filled(),
+                )
+        });
+    }
+    Ok(())
+}
+
+/// Where the legend goes: the corner of the plot box (or the middle of its top or bottom
+/// edge) that covers the fewest data points, as matplotlib's "best" does.
+fn legend_position(
+    boxes: (f64, f64),
+    plot: (f64, f64),
+    points: &[(f64, f64)],
+) -> SeriesLabelPosition {
+    let (w, h) = boxes;
+    let (pw, ph) = plot;
+    let candidates = [
+        (SeriesLabelPosition::UpperRight, (pw - w - 5.0, 5.0)),
+        (SeriesLabelPosition::UpperLeft, (5.0, 5.0)),
+        (
+            SeriesLabelPosition::LowerRight,
+            (pw - w - 5.0, ph - h - 5.0),
+        ),
+        (SeriesLabelPosition::LowerLeft, (5.0, ph - h - 5.0)),
+        (SeriesLabelPosition::UpperMiddle, ((pw - w) / 2.0, 5.0)),
+        (
+            SeriesLabelPosition::LowerMiddle,
+            ((pw - w) / 2.0, ph - h - 5.0),
+        ),
+    ];
+    let covered = |(x0, y0): (f64, f64)| {
+        points
+            .iter()
+            .filter(|(x, y)| {
+                *x >= x0 - 8.0 && *x <= x0 + w + 8.0 && *y >= y0 - 8.0 && *y <= y0 + h + 8.0
+            })
+            .count()
+    };
+    candidates
+        .into_iter()
+        .min_by_key(|(_, at)| covered(*at))
+        .map(|(p, _)| p)
+        .unwrap_or(SeriesLabelPosition::UpperRight)
+}
+
+impl Figure for Lines {
+    fn size(&self) -> (u32, u32) {
+        self.layout().size
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()> {
+        let l = self.layout();
+        let s = &l.sizes;
+        let (pw, ph) = PLOT;
+        let w = l.size.0 as f64;
+        root.fill(&WHITE).map_err(draw_err)?;
+        l.header.draw(root, s, w)?;
+        let pad = pad(s);
+        let chart_h = l.top + ph + x_label_area(s);
+        let area = root.clone().shrink(
+            (pad.round() as i32, 0),
+            (
+                (l.left + pw + l.right_w).round() as u32,
+                chart_h.round() as u32,
+            ),
+        );
+        let mut chart = build(
+            &area,
+            (l.left, l.top, l.right_w, x_label_area(s)),
+            Axis::new(l.x, max_ticks(pw, s)),
+            Axis::new(l.y, max_ticks(ph, s)),
+        )?;
+
+        if let Some((v, label)) = &self.reference {
+            let style = ShapeStyle::from(GREY).stroke_width(s.line.div_ceil(2));
+            let dash = (s.tick * 0.5).round() as i32;
+            chart
+                .draw_series(DashedLineSeries::new(
+                    [(l.x.lo, *v), (l.x.hi, *v)],
+                    dash,
+                    dash,
+                    style,
+                ))
+                .map_err(draw_err)?;
+            let offset = (
+                -(s.note * 0.4).round() as i32,
+                -(s.note * 0.35).round() as i32,
+            );
+            let text = EmptyElement::at((l.x.hi, *v))
+                + Text::new(
+                    label.clone(),
+                    offset,
+                    font(s.note, &GREY).pos(Pos::new(HPos::Right, VPos::Bottom)),
+                );
+            chart.plotting_area().draw(&text).map_err(draw_err)?;
+        }
+        let mut pixels: Vec<(f64, f64)> = Vec::new();
+        let mut project = |scale: &Scale, series: &Series| {
+            for &(x, y, _) in &series.points {
+                let y = if scale.log { y.max(scale.lo) } else { y };
+                pixels.push((l.x.frac(x) * pw, (1.0 - scale.frac(y)) * ph));
+            }
+        };
+        let legend = |i: usize| l.legend.get(i).map(|e| e.2.as_str());
+        if let (Some((_, r)), Some(scale)) = (&self.right, &l.right) {
+            project(scale, r);
+            // The right-hand series is drawn in the left axis's coordinates, at the same
+            // height as on its own axis, so that every series goes through one drawing path.
+            let points: Vec<(f64, f64, Option<f64>)> = r
+                .points
+                .iter()
+                .map(|&(x, y, e)| {
+                    let to_left = |v: f64| l.y.at(scale.frac(v));
+                    let e = e.map(|e| (to_left(y + e) - to_left(y - e)) / 2.0);
+                    (x, to_left(y), e)
+                })
+                .collect();
+            let entry = l.legend.last().map(|e| e.2.as_str());
+            draw_series(&mut chart, &points, &l.y, s, 0, PINK, true, entry)?;
+        }
+        for (i, series) in self.series.iter().enumerate() {
+            project(&l.y, series);
+            let color = SERIES[i % SERIES.len()];
+            draw_series(
+                &mut chart,
+                &series.points,
+                &l.y,
+                s,
+                i,
+                color,
+                false,
+                legend(i),
+            )?;
+        }
+        if let (Some((label, _)), Some(scale)) = (&self.right, &l.right) {
+            let mut dual = chart.set_secondary_coord(
+                Axis::new(l.x, max_ticks(pw, s)),
+                Axis::new(*scale, max_ticks(ph, s)),
+            );
+            dual.configure_secondary_axes()
+                .label_style(font(s.tick, &PINK))
+                .axis_desc_style(font(s.label, &PINK))
+                .axis_style(frame_style(s, &PINK))
+                .set_all_tick_mark_size(tick_len(s))
+                .y_desc(label.as_str())
+                .draw()
+                .map_err(draw_err)?;
+            finish(&mut dual, &l, &self.x_label, &self.y_label, &pixels)?;
+        } else {
+            finish(&mut chart, &l, &self.x_label, &self.y_label, &pixels)?;
+        }
+        let notes_top = l.top + ph + x_label_area(s) + s.note * 0.2;
+        draw_notes(root, &l.notes, notes_top, s, w)?;
+        Ok(())
+    }
+}
+
+/// Draws the mesh of the left and bottom axes and the legend, in the corner that covers the
+/// fewest of the data points (`pixels`, in plot-box pixels).
+fn finish<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    l: &Layout,
+    x_label: &str,
+    y_label: &str,
+    pixels: &[(f64, f64)],
+) -> Result<()> {
+    let s = &l.sizes;
+    draw_mesh(chart, s, Some(x_label), y_label, &INK)?;
+    if l.legend.is_empty() {
+        return Ok(());
+    }
+    let margin = (s.note * 0.5).round();
+    let sym = legend_width(s) as f64 + s.marker * 1.2;
+    let text_w = l
+        .legend
+        .iter()
+        .map(|(_, _, t)| text_width(t, s.note))
+        .fold(0.0, f64::max);
+    let boxes = (
+        text_w + sym + 2.0 * margin,
+        l.legend.len() as f64 * s.note * 1.25 + 2.0 * margin,
+    );
+    chart
+        .configure_series_labels()
+        .position(legend_position(boxes, PLOT, pixels))
+        .legend_area_size(sym.round() as i32)
+        .margin(margin as i32)
+        .label_font(font(s.note, &INK))
+        .background_style(WHITE.mix(0.85))
+        .border_style(GREY.mix(0.6))
+        .draw()
+        .map_err(draw_err)
+}
+
+/// "θ_err = 10⁻⁵" style label of a reference value.
+pub(crate) fn reference_label(symbol: &str, v: f64) -> String {
+    format!("{symbol} = {}", fmt_num(v, 3))
+}
