@@ -28,12 +28,12 @@ pub(crate) struct Scale {
     pub(crate) log: bool,
 }
 
-/// A labelled tick.
+/// A tick.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct Tick {
     /// Where it is.
     pub(crate) value: f64,
-    /// Its label.
+    /// Its label; empty for the decades between labelled ones on a long log axis.
     pub(crate) label: String,
 }
 
@@ -100,8 +100,8 @@ impl Scale {
         }
     }
 
-    /// Ticks inside the range, at most about `max` of them: round numbers on a linear scale,
-    /// decades (every one, or every 2nd, 3rd, 5th, …) on a log scale.
+    /// Ticks inside the range, at most about `max` of them labelled: round numbers on a linear
+    /// scale; on a log scale every decade, labelled all or every 2nd, 3rd, 5th, ….
     pub(crate) fn ticks(&self, max: usize) -> Vec<Tick> {
         let max = max.max(2);
         if self.log {
@@ -113,10 +113,13 @@ impl Scale {
                 .find(|s| count.div_ceil(*s) <= max)
                 .unwrap_or(100);
             return (a..=b)
-                .filter(|d| d.rem_euclid(stride as i32) == 0)
                 .map(|d| Tick {
                     value: 10f64.powi(d),
-                    label: format!("10{}", superscript(d)),
+                    label: if d.rem_euclid(stride as i32) == 0 {
+                        format!("10{}", superscript(d))
+                    } else {
+                        String::new()
+                    },
                 })
                 .collect();
         }
@@ -261,7 +264,7 @@ fn label_dist(sizes: &Sizes) -> f64 {
 
 /// Height of the area below a chart for its x tick labels and x label.
 pub(crate) fn x_label_area(sizes: &Sizes) -> f64 {
-    label_dist(sizes) + sizes.tick + 0.6 * sizes.label + sizes.label
+    label_dist(sizes) + sizes.tick + 0.2 * sizes.label + sizes.label
 }
 
 /// Width of the area beside a chart for the tick labels of `axis` and its label.
@@ -323,7 +326,11 @@ mod tests {
     use super::*;
 
     fn labels(ticks: &[Tick]) -> Vec<&str> {
-        ticks.iter().map(|t| t.label.as_str()).collect()
+        ticks
+            .iter()
+            .map(|t| t.label.as_str())
+            .filter(|l| !l.is_empty())
+            .collect()
     }
 
     #[test]
@@ -348,6 +355,7 @@ mod tests {
             labels(&l),
             ["10⁻¹⁵", "10⁻¹²", "10⁻⁹", "10⁻⁶", "10⁻³", "10⁰"]
         );
+        assert_eq!(l.len(), 17, "a tick at every decade, every third labelled");
         let s = Scale::log_decades(0.02, 0.5);
         let t = s.ticks(6);
         assert_eq!(labels(&t), ["10⁻²", "10⁻¹", "10⁰"]);

@@ -163,12 +163,12 @@ pub enum PlotError {
         width: u32,
     },
     /// An output folder that cannot be created.
-    #[error("{}: cannot create the folder: {source}", path.display())]
+    #[error("{}: cannot create the folder: {io}", path.display())]
     CreateDir {
         /// The folder.
         path: PathBuf,
-        /// Why.
-        source: std::io::Error,
+        /// Why (in the message, so that it is not repeated as a source).
+        io: std::io::Error,
     },
     /// plotters, the PNG or the GIF encoder failed.
     #[error("{what}: {message}")]

@@ -2,6 +2,7 @@
 //! parameter, with error bars and an optional right-hand axis (paper Figs. 4, 8 and the
 //! spread figure).
 
+use plotters::chart::SeriesAnno;
 use plotters::coord::Shift;
 use plotters::element::{EmptyElement, PathElement, Polygon, Text};
 use plotters::prelude::{
@@ -243,17 +244,32 @@ fn marker_outline(shape: usize, r: f64) -> Vec<(i32, i32)> {
     }
 }
 
+/// A point to draw: x, y and the ends of its error bar, if it has one.
+type BarPoint = (f64, f64, Option<(f64, f64)>);
+
+/// Points (x, y, error bar half-length) as [`BarPoint`]s; bars of no length are left out.
+fn bar_ends(points: &[(f64, f64, Option<f64>)]) -> Vec<BarPoint> {
+    points
+        .iter()
+        .map(|&(x, y, e)| {
+            let e = e.filter(|e| *e > 0.0 && e.is_finite());
+            (x, y, e.map(|e| (y - e, y + e)))
+        })
+        .collect()
+}
+
 /// Width of a legend symbol.
 fn legend_width(sizes: &Sizes) -> i32 {
     (sizes.marker * 3.4).round() as i32
 }
 
 /// Draws a series (its line, dashed on the right-hand axis, error bars and markers) on a chart
-/// whose y axis is `scale`, with a legend entry if `legend` is given.
+/// whose y axis is `scale`, with a legend entry if `legend` is given. Points are (x, y, the
+/// error bar's ends).
 #[allow(clippy::too_many_arguments)]
 fn draw_series<'a, DB: DrawingBackend + 'a>(
     chart: &mut Chart<'a, DB>,
-    points: &[(f64, f64, Option<f64>)],
+    points: &[BarPoint],
     scale: &Scale,
     sizes: &Sizes,
     shape: usize,
@@ -278,13 +294,13 @@ fn draw_series<'a, DB: DrawingBackend + 'a>(
     let cap = (sizes.marker * 1.3).round() as u32;
     let bar = ShapeStyle::from(color).stroke_width(width);
     chart
-        .draw_series(points.iter().filter_map(|&(x, y, e)| {
-            let e = e.filter(|e| *e > 0.0 && e.is_finite())?;
+        .draw_series(points.iter().filter_map(|&(x, y, bar_ends)| {
+            let (lo, hi) = bar_ends?;
             Some(ErrorBar::new_vertical(
                 x,
-                floor(y - e),
+                floor(lo),
                 floor(y),
-                floor(y + e),
+                floor(hi),
                 bar,
                 cap,
             ))
@@ -298,59 +314,65 @@ fn draw_series<'a, DB: DrawingBackend + 'a>(
         .draw_series(PointSeries::of_element(pts, 0, color.filled(), &make))
         .map_err(draw_err)?;
     if let Some(text) = legend {
-        let sym = legend_width(sizes);
-        let outline = marker_outline(shape, sizes.marker);
-        anno.label(text).legend(move |(x, y)| {
-            EmptyElement::at((x, y))
-                + PathElement::new(vec![(0, 0), (sym, 0)], line)
-                + Polygon::new(
-                    outline
-                        .iter()
-                        .map(|&(u, v)| (u + sym / 2, v))
-                        .collect::<Vec<_>>(),
-                    color.filled(),
-                )
-        });
+        label(anno, text, sizes, shape, color);
     }
     Ok(())
 }
 
-/// Where the legend goes: the corner of the plot box (or the middle of its top or bottom
-/// edge) that covers the fewest data points, as matplotlib's "best" does.
+/// Gives a series its legend entry: a short line through its marker, and `text`.
+fn label<'a, DB: DrawingBackend + 'a>(
+    anno: &mut SeriesAnno<'a, DB>,
+    text: &str,
+    sizes: &Sizes,
+    shape: usize,
+    color: RGBColor,
+) {
+    let sym = legend_width(sizes);
+    let line = ShapeStyle::from(color.mix(0.7)).stroke_width(sizes.line.div_ceil(2));
+    let outline: Vec<(i32, i32)> = marker_outline(shape, sizes.marker)
+        .iter()
+        .map(|&(u, v)| (u + sym / 2, v))
+        .collect();
+    anno.label(text).legend(move |(x, y)| {
+        EmptyElement::at((x, y))
+            + PathElement::new(vec![(0, 0), (sym, 0)], line)
+            + Polygon::new(outline.clone(), color.filled())
+    });
+}
+
+/// Where the legend box (`boxes`, width and height) goes in the plot box (`plot`): the place
+/// on a 7 × 7 grid that covers the fewest data points, nearest to an edge among equals, as
+/// matplotlib's "best" does.
 fn legend_position(
     boxes: (f64, f64),
     plot: (f64, f64),
     points: &[(f64, f64)],
 ) -> SeriesLabelPosition {
+    const STEPS: usize = 7;
     let (w, h) = boxes;
-    let (pw, ph) = plot;
-    let candidates = [
-        (SeriesLabelPosition::UpperRight, (pw - w - 5.0, 5.0)),
-        (SeriesLabelPosition::UpperLeft, (5.0, 5.0)),
-        (
-            SeriesLabelPosition::LowerRight,
-            (pw - w - 5.0, ph - h - 5.0),
-        ),
-        (SeriesLabelPosition::LowerLeft, (5.0, ph - h - 5.0)),
-        (SeriesLabelPosition::UpperMiddle, ((pw - w) / 2.0, 5.0)),
-        (
-            SeriesLabelPosition::LowerMiddle,
-            ((pw - w) / 2.0, ph - h - 5.0),
-        ),
-    ];
-    let covered = |(x0, y0): (f64, f64)| {
+    let (room_x, room_y) = ((plot.0 - w - 10.0).max(0.0), (plot.1 - h - 10.0).max(0.0));
+    let covered = |x0: f64, y0: f64| {
         points
             .iter()
             .filter(|(x, y)| {
-                *x >= x0 - 8.0 && *x <= x0 + w + 8.0 && *y >= y0 - 8.0 && *y <= y0 + h + 8.0
+                (x0 - 8.0..=x0 + w + 8.0).contains(x) && (y0 - 8.0..=y0 + h + 8.0).contains(y)
             })
             .count()
     };
-    candidates
-        .into_iter()
-        .min_by_key(|(_, at)| covered(*at))
-        .map(|(p, _)| p)
-        .unwrap_or(SeriesLabelPosition::UpperRight)
+    let mut best = (usize::MAX, f64::INFINITY, (5.0, 5.0));
+    for i in 0..STEPS {
+        for j in 0..STEPS {
+            let (fx, fy) = (i as f64 / (STEPS - 1) as f64, j as f64 / (STEPS - 1) as f64);
+            let (x, y) = (5.0 + room_x * fx, 5.0 + room_y * fy);
+            let edge = fx.min(1.0 - fx) * room_x + fy.min(1.0 - fy) * room_y;
+            let n = covered(x, y);
+            if (n, edge) < (best.0, best.1) {
+                best = (n, edge, (x, y));
+            }
+        }
+    }
+    let (x, y) = best.2;
+    SeriesLabelPosition::Coordinate(x.round() as i32, y.round() as i32)
 }
 
 impl Figure for Lines {
@@ -404,11 +426,29 @@ impl Figure for Lines {
                 );
             chart.plotting_area().draw(&text).map_err(draw_err)?;
         }
+        // What the legend should not cover, in plot-box pixels: markers, error bar ends, the
+        // middle of each line segment and the reference line's label.
         let mut pixels: Vec<(f64, f64)> = Vec::new();
+        if let Some((v, label)) = &self.reference {
+            let y = (1.0 - l.y.frac(*v)) * ph;
+            let w = text_width(label, s.note);
+            pixels.extend((0..5).map(|k| (pw - w * k as f64 / 4.0, y)));
+        }
         let mut project = |scale: &Scale, series: &Series| {
-            for &(x, y, _) in &series.points {
+            let at = |x: f64, y: f64| {
                 let y = if scale.log { y.max(scale.lo) } else { y };
-                pixels.push((l.x.frac(x) * pw, (1.0 - scale.frac(y)) * ph));
+                (l.x.frac(x) * pw, (1.0 - scale.frac(y)) * ph)
+            };
+            for (i, &(x, y, e)) in series.points.iter().enumerate() {
+                pixels.push(at(x, y));
+                if let Some(e) = e.filter(|e| e.is_finite()) {
+                    let (lo, hi) = (at(x, y - e), at(x, y + e));
+                    pixels.extend((0..=4).map(|k| (lo.0, lo.1 + (hi.1 - lo.1) * k as f64 / 4.0)));
+                }
+                if let Some(&(x1, y1, _)) = series.points.get(i + 1) {
+                    let (a, b) = (at(x, y), at(x1, y1));
+                    pixels.push(((a.0 + b.0) / 2.0, (a.1 + b.1) / 2.0));
+                }
             }
         };
         let legend = |i: usize| l.legend.get(i).map(|e| e.2.as_str());
@@ -416,31 +456,25 @@ impl Figure for Lines {
             project(scale, r);
             // The right-hand series is drawn in the left axis's coordinates, at the same
             // height as on its own axis, so that every series goes through one drawing path.
-            let points: Vec<(f64, f64, Option<f64>)> = r
-                .points
-                .iter()
-                .map(|&(x, y, e)| {
-                    let to_left = |v: f64| l.y.at(scale.frac(v));
-                    let e = e.map(|e| (to_left(y + e) - to_left(y - e)) / 2.0);
-                    (x, to_left(y), e)
-                })
+            let to_left = |v: f64| l.y.at(scale.frac(v));
+            let points: Vec<_> = bar_ends(&r.points)
+                .into_iter()
+                .map(|(x, y, e)| (x, to_left(y), e.map(|(lo, hi)| (to_left(lo), to_left(hi)))))
                 .collect();
-            let entry = l.legend.last().map(|e| e.2.as_str());
-            draw_series(&mut chart, &points, &l.y, s, 0, PINK, true, entry)?;
+            // Drawn first, under the others; its legend entry comes last, below.
+            draw_series(&mut chart, &points, &l.y, s, 0, PINK, true, None)?;
         }
         for (i, series) in self.series.iter().enumerate() {
             project(&l.y, series);
             let color = SERIES[i % SERIES.len()];
-            draw_series(
-                &mut chart,
-                &series.points,
-                &l.y,
-                s,
-                i,
-                color,
-                false,
-                legend(i),
-            )?;
+            let points = bar_ends(&series.points);
+            draw_series(&mut chart, &points, &l.y, s, i, color, false, legend(i))?;
+        }
+        if let (Some(_), Some((shape, color, text))) = (&self.right, l.legend.last()) {
+            let anno = chart
+                .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())
+                .map_err(draw_err)?;
+            label(anno, text, s, *shape, *color);
         }
         if let (Some((label, _)), Some(scale)) = (&self.right, &l.right) {
             let mut dual = chart.set_secondary_coord(

@@ -88,9 +88,9 @@ pub(crate) fn save(fig: &impl Figure, path: &Path) -> Result<()> {
 /// Writes `bytes` to `path` through a temporary file, creating its folder.
 pub(crate) fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|source| PlotError::CreateDir {
+        std::fs::create_dir_all(dir).map_err(|io| PlotError::CreateDir {
             path: dir.to_path_buf(),
-            source,
+            io,
         })?;
     }
     flocksweep_sweep::store::atomic_write(path, |f| {

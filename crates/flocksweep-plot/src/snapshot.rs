@@ -9,7 +9,7 @@ use flocksweep_model::graph::{Clusters, proximity_clusters, proximity_edges, pro
 use flocksweep_model::observables::{disc_radius, theta_err_sample};
 use plotters::coord::Shift;
 use plotters::element::{Circle, EmptyElement, PathElement, Polygon};
-use plotters::prelude::{Color, DrawingArea, DrawingBackend, LineSeries, RGBColor, WHITE};
+use plotters::prelude::{Color, DrawingArea, DrawingBackend, RGBColor, WHITE};
 
 use crate::axes::{Axis, Scale, build, draw_mesh, max_ticks, x_label_area, y_label_area};
 use crate::error::Result;
@@ -335,16 +335,11 @@ impl Figure for Snapshot {
             }))
             .map_err(draw_err)?;
         if let Some(((cx, cy), radius)) = self.circle {
-            let ring: Vec<(f64, f64)> = (0..=180)
-                .map(|k| {
-                    let a = k as f64 / 180.0 * std::f64::consts::TAU;
-                    (cx + radius * a.cos(), cy + radius * a.sin())
-                })
-                .filter(|&(x, y)| inside(x, y))
-                .collect();
+            // The view is widened to hold the whole circle (see `Snapshot::of`).
+            let r_px = radius * l.side / (l.x.hi - l.x.lo);
             let style = GREY.stroke_width(s.line.div_ceil(2));
             chart
-                .draw_series(LineSeries::new(ring, style))
+                .draw_series([Circle::new((cx, cy), r_px.round() as i32, style)])
                 .map_err(draw_err)?;
         }
         // Dots shrink with N so that a 1000-agent disc still shows its lattice.
