@@ -1,3 +1,2 @@
 //! End-to-end tests live in `tests/`, as one test binary (`tests/main.rs`) whose modules are
 //! the suites.
-#![warn(unreachable_pub)]

@@ -1,6 +1,5 @@
 //! The end-to-end tests, as one test binary: each suite is a module, so the `flocksweep` binary
 //! is built (or found up to date) once per `cargo test` instead of once per suite.
-#![warn(unreachable_pub)]
 
 mod common;
 mod layers;

@@ -36,7 +36,6 @@
 //! # Ok::<(), flocksweep_model::RunError>(())
 //! ```
 #![warn(missing_docs)]
-#![warn(unreachable_pub)]
 
 mod cells;
 pub mod graph;
@@ -48,7 +47,7 @@ pub mod rng;
 mod rows;
 mod rsqrt14;
 mod run;
-pub mod spectral;
+mod spectral;
 mod state;
 mod step;
 mod tiles;

@@ -18,7 +18,6 @@
 //! texts live next to the code that reads them.
 
 #![warn(missing_docs)]
-#![warn(unreachable_pub)]
 
 mod animate;
 mod axes;

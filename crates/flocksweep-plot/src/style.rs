@@ -3,6 +3,7 @@
 use std::sync::Once;
 
 use clap::ValueEnum;
+use flocksweep_model::params::param;
 use plotters::style::colors::colormaps::{ColorMap, ViridisRGB};
 use plotters::style::{FontDesc, FontStyle, RGBColor, register_font};
 
@@ -130,36 +131,12 @@ impl Cmap {
 
 /// The paper's symbol of a parameter column, with its name: "interaction radius r".
 pub(crate) fn param_label(name: &str) -> String {
-    match name {
-        "r" => "interaction radius r".into(),
-        "k" => "coupling K".into(),
-        "v" => "speed v".into(),
-        "noise" => "noise strength D_θ".into(),
-        "n" => "agents N".into(),
-        "l" => "initial square side L".into(),
-        "dt" => "time step dt".into(),
-        "t_end" => "final time t".into(),
-        "sample_every" => "sampling stride (steps)".into(),
-        "a" => "attraction A".into(),
-        "b" => "repulsion B".into(),
-        other => other.into(),
-    }
+    param(name).map_or_else(|| name.to_string(), |def| def.axis_label())
 }
 
-/// The short symbol of a parameter, for legends and titles: "K", "D_θ".
+/// The short symbol of a parameter, for legends and titles: "K", "D_θ" (the parameter table's).
 pub(crate) fn param_symbol(name: &str) -> &str {
-    match name {
-        "r" => "r",
-        "k" => "K",
-        "v" => "v",
-        "noise" => "D_θ",
-        "n" => "N",
-        "l" => "L",
-        "t_end" => "t",
-        "a" => "A",
-        "b" => "B",
-        other => other,
-    }
+    param(name).map_or(name, |def| def.symbol)
 }
 
 /// The paper's symbol of an observable (a `summary.parquet` base name).

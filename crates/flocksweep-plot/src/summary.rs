@@ -3,6 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use arrow::array::{Array, StringArray};
+use flocksweep_model::params::PARAMS;
 use flocksweep_sweep::Sweep;
 use flocksweep_sweep::spec::PARAM_NAMES;
 use flocksweep_sweep::store::{f64_column, read_parquet};
@@ -256,13 +257,10 @@ impl Summary {
     /// axis; `flag` names the option in the error.
     pub(crate) fn param(&self, name: &str, flag: &str) -> Result<String> {
         let lower = name.to_ascii_lowercase();
-        let p = match lower.as_str() {
-            "d" | "d_theta" | "dθ" | "d_θ" => "noise",
-            "radius" => "r",
-            "coupling" => "k",
-            "speed" => "v",
-            other => other,
-        };
+        let p = PARAMS
+            .iter()
+            .find(|def| def.aliases.contains(&lower.as_str()))
+            .map_or(lower.as_str(), |def| def.name);
         if self.axis(p).is_some() {
             return Ok(p.to_string());
         }

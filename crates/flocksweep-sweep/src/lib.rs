@@ -21,7 +21,6 @@
 //! # Ok::<(), flocksweep_sweep::SpecError>(())
 //! ```
 #![warn(missing_docs)]
-#![warn(unreachable_pub)]
 
 pub mod checkpoint;
 mod events;
