@@ -60,31 +60,31 @@ use crate::rng::splitmix64;
 
 /// Relative accuracy asked of λ2 (see the module documentation for the two bounds it is
 /// compared with). The target is 1e-10 relative; the bound is set ten times tighter.
-pub const LANCZOS_RTOL: f64 = 1e-11;
+pub(crate) const LANCZOS_RTOL: f64 = 1e-11;
 
 /// Upper limit on the number of Lanczos vectors held at once, whatever n: diagonalizing the
 /// projected matrix costs O(m³) at each full checkpoint.
-pub const MAX_BASIS: usize = 1000;
+pub(crate) const MAX_BASIS: usize = 1000;
 
 /// Upper limit on the size of the Lanczos basis in f64 entries (2²³, 64 MiB), so that a sweep
 /// computing λ2 of several large graphs at once stays within memory.
-pub const BASIS_BUDGET: usize = 1 << 23;
+pub(crate) const BASIS_BUDGET: usize = 1 << 23;
 
 /// The basis is never capped below this many vectors (unless 1⊥ is smaller).
-pub const MIN_BASIS: usize = 64;
+pub(crate) const MIN_BASIS: usize = 64;
 
 /// Products between two cheap checkpoints (bisection for θ1), and the span over which θ1 must
 /// have stopped moving before the quadratic bound is trusted.
-pub const CHECK_EVERY: usize = 10;
+pub(crate) const CHECK_EVERY: usize = 10;
 
 /// Thick restarts after which the solver gives up on Lanczos and diagonalizes the dense
 /// Laplacian instead (a safety net; restarts are rare and a few dozen suffice when they occur).
-pub const MAX_RESTARTS: usize = 1000;
+pub(crate) const MAX_RESTARTS: usize = 1000;
 
 /// The Laplacian L = D − A of a simple undirected graph in compressed sparse row form: the
 /// neighbour lists, from which the degrees (the diagonal) follow.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub struct CsrLaplacian {
+pub(crate) struct CsrLaplacian {
     /// Where each vertex's neighbours start in `cols`; n + 1 entries, the last = `cols.len()`.
     pub row_start: Vec<usize>,
     /// The neighbours of each vertex, ascending, without duplicates or the vertex itself.
@@ -94,7 +94,7 @@ pub struct CsrLaplacian {
 impl CsrLaplacian {
     /// The Laplacian of the graph on `n` vertices with `edges`; duplicate edges (in either
     /// orientation) and self-loops are ignored, as by the dense [`crate::graph::lambda2`].
-    pub fn from_edges(n: usize, edges: &[(u32, u32)]) -> CsrLaplacian {
+    pub(crate) fn from_edges(n: usize, edges: &[(u32, u32)]) -> CsrLaplacian {
         let mut count = vec![0usize; n + 1];
         for &(a, b) in edges {
             if a != b {
@@ -138,22 +138,22 @@ impl CsrLaplacian {
     }
 
     /// Number of vertices n.
-    pub fn n(&self) -> usize {
+    pub(crate) fn n(&self) -> usize {
         self.row_start.len() - 1
     }
 
     /// Degree of vertex `v` (its number of distinct neighbours).
-    pub fn degree(&self, v: usize) -> usize {
+    pub(crate) fn degree(&self, v: usize) -> usize {
         self.row_start[v + 1] - self.row_start[v]
     }
 
     /// The largest degree; 2 × it bounds the largest eigenvalue of L.
-    pub fn max_degree(&self) -> usize {
+    pub(crate) fn max_degree(&self) -> usize {
         (0..self.n()).map(|v| self.degree(v)).max().unwrap_or(0)
     }
 
     /// y = L x.
-    pub fn apply(&self, x: &[f64], y: &mut [f64]) {
+    pub(crate) fn apply(&self, x: &[f64], y: &mut [f64]) {
         for v in 0..self.n() {
             let (lo, hi) = (self.row_start[v], self.row_start[v + 1]);
             let mut sum = 0.0;
@@ -166,7 +166,7 @@ impl CsrLaplacian {
 
     /// yᵀ L y = Σ over edges (a, b) of (y_a − y_b)²: a sum of non-negative terms, accurate
     /// to a few ulps relative even when it is tiny compared with ‖L‖ ‖y‖².
-    pub fn quadratic_form(&self, y: &[f64]) -> f64 {
+    pub(crate) fn quadratic_form(&self, y: &[f64]) -> f64 {
         let mut sum = 0.0;
         for v in 0..self.n() {
             for &c in &self.cols[self.row_start[v]..self.row_start[v + 1]] {
@@ -180,7 +180,7 @@ impl CsrLaplacian {
     }
 
     /// The dense Laplacian (for the fallback and for tests).
-    pub fn to_dense(&self) -> DMatrix<f64> {
+    pub(crate) fn to_dense(&self) -> DMatrix<f64> {
         let n = self.n();
         let mut lap = DMatrix::<f64>::zeros(n, n);
         for v in 0..n {
@@ -195,7 +195,7 @@ impl CsrLaplacian {
 
 /// What [`lanczos_lambda2`] found and what it cost.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Lambda2Estimate {
+pub(crate) struct Lambda2Estimate {
     /// λ2 for a connected graph: the Rayleigh quotient of the accepted Ritz vector, evaluated
     /// edge by edge (see the module documentation).
     pub value: f64,
@@ -217,7 +217,7 @@ pub struct Lambda2Estimate {
 
 /// Why [`lanczos_lambda2`] stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum LanczosStop {
+pub(crate) enum LanczosStop {
     /// A residual bound met [`LANCZOS_RTOL`].
     Converged,
     /// The Krylov space became invariant or filled all of 1⊥: θ1 is an eigenvalue.
@@ -235,7 +235,7 @@ pub enum LanczosStop {
 /// # Panics
 ///
 /// If the graph has fewer than 2 vertices (1⊥ is then empty).
-pub fn lanczos_lambda2(lap: &CsrLaplacian) -> Lambda2Estimate {
+pub(crate) fn lanczos_lambda2(lap: &CsrLaplacian) -> Lambda2Estimate {
     let n = lap.n();
     assert!(n >= 2, "λ2 needs at least 2 vertices");
     lanczos_with_cap(lap, MAX_BASIS.min((BASIS_BUDGET / n).max(MIN_BASIS)))

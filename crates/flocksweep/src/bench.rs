@@ -10,7 +10,7 @@ use crate::exit;
 
 /// Flags of `flocksweep bench`.
 #[derive(Debug, Args)]
-pub struct BenchArgs {
+pub(crate) struct BenchArgs {
     /// Agent counts to measure.
     #[arg(long, value_delimiter = ',', default_values_t = vec![100usize, 1000])]
     pub n: Vec<usize>,
@@ -42,7 +42,7 @@ pub struct BenchArgs {
 
 /// CPU seconds used by this thread: unlike wall time, it does not count time the thread spent
 /// waiting for a core, so measurements stay comparable on a busy machine.
-pub fn thread_cpu_seconds() -> f64 {
+pub(crate) fn thread_cpu_seconds() -> f64 {
     let mut ts = libc::timespec {
         tv_sec: 0,
         tv_nsec: 0,
@@ -54,7 +54,12 @@ pub fn thread_cpu_seconds() -> f64 {
 }
 
 /// Nanoseconds per pair and steps per second (per CPU second) of one kernel at N agents.
-pub fn measure(kernel: Kernel, neighbours: Neighbours, p: &Params, seconds: f64) -> (f64, f64) {
+pub(crate) fn measure(
+    kernel: Kernel,
+    neighbours: Neighbours,
+    p: &Params,
+    seconds: f64,
+) -> (f64, f64) {
     let n = p.n_agents;
     let mut state = State::random(p, &Seeds::common(0, 0));
     let mut scratch = Scratch::with_neighbours(n, neighbours);
@@ -144,7 +149,7 @@ fn bare(path: &std::path::Path) -> anyhow::Result<u8> {
 }
 
 /// Runs `flocksweep bench`.
-pub fn bench(args: BenchArgs) -> anyhow::Result<u8> {
+pub(crate) fn bench(args: BenchArgs) -> anyhow::Result<u8> {
     if let Some(spec) = &args.bare {
         return bare(spec);
     }

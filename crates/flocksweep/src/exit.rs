@@ -1,19 +1,19 @@
 //! Exit codes, documented in README.md.
 
 /// Everything asked for was done.
-pub const OK: u8 = 0;
+pub(crate) const OK: u8 = 0;
 /// An unexpected failure (I/O error while running, a bug).
-pub const FAILURE: u8 = 1;
+pub(crate) const FAILURE: u8 = 1;
 /// Bad input: a spec, flag, file or output folder that cannot be used; nothing was written.
-pub const BAD_INPUT: u8 = 2;
+pub(crate) const BAD_INPUT: u8 = 2;
 /// The sweep finished but some jobs failed (recorded with their status).
-pub const JOBS_FAILED: u8 = 3;
+pub(crate) const JOBS_FAILED: u8 = 3;
 /// Interrupted by SIGINT or SIGTERM; finished jobs are saved and the sweep resumes.
-pub const INTERRUPTED: u8 = 130;
+pub(crate) const INTERRUPTED: u8 = 130;
 
 /// An error caused by the user's input: reported with exit code [`BAD_INPUT`].
 #[derive(Debug)]
-pub struct BadInput(pub anyhow::Error);
+pub(crate) struct BadInput(pub anyhow::Error);
 
 impl std::fmt::Display for BadInput {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -24,6 +24,6 @@ impl std::fmt::Display for BadInput {
 impl std::error::Error for BadInput {}
 
 /// Marks an error as bad input.
-pub fn bad(e: impl Into<anyhow::Error>) -> anyhow::Error {
+pub(crate) fn bad(e: impl Into<anyhow::Error>) -> anyhow::Error {
     anyhow::Error::new(BadInput(e.into()))
 }

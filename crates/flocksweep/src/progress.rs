@@ -9,7 +9,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 /// How progress is shown.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum ProgressMode {
+pub(crate) enum ProgressMode {
     /// A bar when stderr is a terminal and not CI, else a counter.
     Auto,
     /// Always a bar.
@@ -22,7 +22,7 @@ pub enum ProgressMode {
 
 impl ProgressMode {
     /// Resolves `auto`.
-    pub fn resolve(self) -> ProgressMode {
+    pub(crate) fn resolve(self) -> ProgressMode {
         match self {
             ProgressMode::Auto
                 if std::io::stderr().is_terminal() && std::env::var_os("CI").is_none() =>
@@ -36,7 +36,7 @@ impl ProgressMode {
 }
 
 /// Sweep progress: done/total, failed, jobs/s, elapsed, ETA.
-pub struct SweepProgress {
+pub(crate) struct SweepProgress {
     mode: ProgressMode,
     bar: ProgressBar,
     state: Mutex<Counts>,
@@ -53,7 +53,7 @@ struct Counts {
 
 impl SweepProgress {
     /// A hidden bar until [`SweepProgress::start`].
-    pub fn new(mode: ProgressMode) -> SweepProgress {
+    pub(crate) fn new(mode: ProgressMode) -> SweepProgress {
         let mode = mode.resolve();
         let bar = ProgressBar::hidden();
         if mode == ProgressMode::Bar {
@@ -82,7 +82,7 @@ impl SweepProgress {
     }
 
     /// The jobs of this run are known.
-    pub fn start(&self, total: u64, done: u64, failed: u64) {
+    pub(crate) fn start(&self, total: u64, done: u64, failed: u64) {
         let mut s = self.state.lock().expect("progress lock");
         s.total = total;
         s.done = done;
@@ -99,7 +99,7 @@ impl SweepProgress {
     }
 
     /// One job finished.
-    pub fn job(&self, ok: bool) {
+    pub(crate) fn job(&self, ok: bool) {
         let mut s = self.state.lock().expect("progress lock");
         s.done += 1;
         s.ran += 1;
@@ -115,12 +115,12 @@ impl SweepProgress {
     }
 
     /// Prints a message above the bar.
-    pub fn note(&self, message: &str) {
+    pub(crate) fn note(&self, message: &str) {
         self.bar.suspend(|| eprintln!("{message}"));
     }
 
     /// Removes the bar and prints the one-line summary.
-    pub fn finish(&self) {
+    pub(crate) fn finish(&self) {
         self.bar.finish_and_clear();
         let s = self.state.lock().expect("progress lock");
         eprintln!("{}", s.line());
@@ -150,7 +150,7 @@ impl Counts {
 }
 
 /// Seconds as `1h02m03s`, `4m05s` or `6.7s`.
-pub fn format_secs(s: f64) -> String {
+pub(crate) fn format_secs(s: f64) -> String {
     if s < 60.0 {
         format!("{s:.1}s")
     } else if s < 3600.0 {

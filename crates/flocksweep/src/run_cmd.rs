@@ -31,14 +31,14 @@ fn flag(name: &str) -> String {
 /// The model parameters of `flocksweep run`: one flag per row of the parameter table, named,
 /// typed, described and defaulted from it. Unset flags take the paper's defaults.
 #[derive(Debug, Clone, Default)]
-pub struct ParamFlags {
+pub(crate) struct ParamFlags {
     /// The values given on the command line, in table order.
     given: Vec<(&'static ParamDef, ParamValue)>,
 }
 
 impl ParamFlags {
     /// The value given for the parameter `name`, if its flag was used.
-    pub fn given(&self, name: &str) -> Option<ParamValue> {
+    pub(crate) fn given(&self, name: &str) -> Option<ParamValue> {
         self.given
             .iter()
             .find(|(def, _)| def.name == name)
@@ -46,7 +46,7 @@ impl ParamFlags {
     }
 
     /// The paper's defaults with every value given on the command line set; not validated.
-    pub fn to_params(&self) -> Params {
+    pub(crate) fn to_params(&self) -> Params {
         let mut p = Params::paper_defaults();
         for &(def, value) in &self.given {
             def.set(&mut p, value);
@@ -124,7 +124,7 @@ impl FromArgMatches for ParamFlags {
 
 /// Flags of `flocksweep run`. Unset parameters take the paper's defaults (MODEL.md §1).
 #[derive(Debug, Args)]
-pub struct RunArgs {
+pub(crate) struct RunArgs {
     /// The model parameters, one flag per row of the parameter table.
     #[command(flatten)]
     pub params: ParamFlags,
@@ -170,7 +170,7 @@ pub struct RunArgs {
 
 impl RunArgs {
     /// The run's parameters; N comes from `init_rows` when an initial condition is given.
-    pub fn params(&self, init_rows: Option<usize>) -> anyhow::Result<Params> {
+    pub(crate) fn params(&self, init_rows: Option<usize>) -> anyhow::Result<Params> {
         let mut p = self.params.to_params();
         if let Some(rows) = init_rows {
             if let Some(n) = self.params.given(SET_BY_INIT)
@@ -197,7 +197,7 @@ impl RunArgs {
 }
 
 /// Every parameter, named as in specs and Parquet columns.
-pub fn params_json(p: &Params) -> serde_json::Map<String, Value> {
+pub(crate) fn params_json(p: &Params) -> serde_json::Map<String, Value> {
     PARAMS
         .iter()
         .map(|def| {
@@ -212,7 +212,7 @@ pub fn params_json(p: &Params) -> serde_json::Map<String, Value> {
 }
 
 /// The observables under the names used by `observables.json` and `runs.parquet`.
-pub fn observables_json(o: &Observables, m: &mut serde_json::Map<String, Value>) {
+pub(crate) fn observables_json(o: &Observables, m: &mut serde_json::Map<String, Value>) {
     // The same table names the Parquet columns, so the two outputs cannot drift apart.
     for (name, col) in OBSERVABLE_COLUMNS {
         let value = match *col {
@@ -230,7 +230,7 @@ pub fn observables_json(o: &Observables, m: &mut serde_json::Map<String, Value>)
 }
 
 /// Runs `flocksweep run`.
-pub fn run(args: RunArgs) -> anyhow::Result<u8> {
+pub(crate) fn run(args: RunArgs) -> anyhow::Result<u8> {
     // Everything is checked before anything is written.
     let kernel = args.kernel.resolve()?;
     let flocking = args.params.to_params().model == ModelKind::Flocking;

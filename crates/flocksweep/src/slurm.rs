@@ -21,7 +21,7 @@ const DEFAULT_MAX_ARRAY_SIZE: u32 = 1001;
 
 /// Flags of `flocksweep slurm`.
 #[derive(Debug, Args)]
-pub struct SlurmArgs {
+pub(crate) struct SlurmArgs {
     /// The sweep spec (TOML).
     pub spec: PathBuf,
     /// Array tasks: each runs one shard, about jobs/N jobs of the sweep.
@@ -82,7 +82,7 @@ struct Plan {
 }
 
 /// Runs `flocksweep slurm`.
-pub fn slurm(args: SlurmArgs) -> anyhow::Result<u8> {
+pub(crate) fn slurm(args: SlurmArgs) -> anyhow::Result<u8> {
     let sweep = Sweep::from_file(&args.spec).map_err(bad)?;
     if args.tasks == 0 {
         return Err(bad(anyhow!("--tasks 0: give at least 1")));

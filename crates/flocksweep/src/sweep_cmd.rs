@@ -22,7 +22,7 @@ use crate::{KernelChoice, tool_info};
 
 /// Flags of `flocksweep sweep`.
 #[derive(Debug, Args)]
-pub struct SweepArgs {
+pub(crate) struct SweepArgs {
     /// The sweep spec (TOML).
     pub spec: PathBuf,
     /// Output folder [default: results/<name>/].
@@ -56,7 +56,7 @@ pub struct SweepArgs {
 
 /// Flags of `flocksweep plan`.
 #[derive(Debug, Args)]
-pub struct PlanArgs {
+pub(crate) struct PlanArgs {
     /// The sweep spec (TOML).
     pub spec: PathBuf,
     /// Threads to estimate the wall time for [default: every core].
@@ -69,14 +69,14 @@ pub struct PlanArgs {
 
 /// Flags of `flocksweep status`.
 #[derive(Debug, Args)]
-pub struct StatusArgs {
+pub(crate) struct StatusArgs {
     /// A sweep output folder.
     pub dir: PathBuf,
 }
 
 /// Flags of `flocksweep merge`.
 #[derive(Debug, Args)]
-pub struct MergeArgs {
+pub(crate) struct MergeArgs {
     /// A sweep output folder written by one or more shards.
     pub dir: PathBuf,
 }
@@ -129,12 +129,12 @@ fn shard(flag: Option<&str>) -> anyhow::Result<Shard> {
 }
 
 /// The default output folder of a sweep.
-pub fn default_out(sweep: &Sweep) -> PathBuf {
+pub(crate) fn default_out(sweep: &Sweep) -> PathBuf {
     PathBuf::from("results").join(&sweep.name)
 }
 
 /// Runs `flocksweep sweep`.
-pub fn sweep(args: SweepArgs) -> anyhow::Result<u8> {
+pub(crate) fn sweep(args: SweepArgs) -> anyhow::Result<u8> {
     let sweep = load_spec(&args.spec)?;
     let kernel = args.kernel.resolve()?;
     let threads = threads(args.threads)?;
@@ -309,7 +309,7 @@ fn estimate_cpu_seconds(sweep: &Sweep, kernel: Kernel) -> (f64, Vec<(usize, f64)
 }
 
 /// Runs `flocksweep plan`.
-pub fn plan(args: PlanArgs) -> anyhow::Result<u8> {
+pub(crate) fn plan(args: PlanArgs) -> anyhow::Result<u8> {
     let sweep = load_spec(&args.spec)?;
     let threads = threads(args.threads)?;
     println!("sweep {:?}: {}", sweep.name, sweep.description.trim());
@@ -372,7 +372,7 @@ pub fn plan(args: PlanArgs) -> anyhow::Result<u8> {
 }
 
 /// Runs `flocksweep status`.
-pub fn status(args: StatusArgs) -> anyhow::Result<u8> {
+pub(crate) fn status(args: StatusArgs) -> anyhow::Result<u8> {
     let spec = args.dir.join("spec.toml");
     if !spec.exists() {
         return Err(bad(anyhow!(
@@ -427,7 +427,7 @@ fn humantime_rfc3339(t: SystemTime) -> String {
 }
 
 /// Runs `flocksweep merge`.
-pub fn merge(args: MergeArgs) -> anyhow::Result<u8> {
+pub(crate) fn merge(args: MergeArgs) -> anyhow::Result<u8> {
     let spec = args.dir.join("spec.toml");
     if !spec.exists() {
         return Err(bad(anyhow!(
