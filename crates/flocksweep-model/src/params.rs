@@ -609,10 +609,17 @@ mod tests {
         }
     }
 
+    /// How many rows the first release had: the rows whose names, order and checks the tests
+    /// below hold to what they were before the table.
+    const FIRST_RELEASE: usize = 12;
+
     #[test]
     fn the_table_names_every_field_once_in_canonical_order() {
+        // The first release's twelve, in the order that fixes every existing spec's expansion
+        // and always in the job key; a row added later comes after them and enters the key
+        // only away from its default, so existing folders keep their keys.
         assert_eq!(
-            PARAM_NAMES,
+            PARAM_NAMES[..FIRST_RELEASE],
             [
                 "model",
                 "n",
@@ -628,6 +635,14 @@ mod tests {
                 "b"
             ]
         );
+        for (i, def) in PARAMS.iter().enumerate() {
+            let rule = if i < FIRST_RELEASE {
+                InKey::Always
+            } else {
+                InKey::UnlessDefault
+            };
+            assert_eq!(def.in_key, rule, "{}", def.name);
+        }
         assert_eq!(T_END.name, "t_end");
         // Setting one row to a value other than its default must change that row alone, so
         // no two rows share a field and no row misses its own.
@@ -657,7 +672,10 @@ mod tests {
     #[test]
     fn values_print_as_specs_write_them_and_labels_carry_units() {
         let p = Params::paper_defaults();
-        let text: Vec<String> = PARAMS.iter().map(|d| d.get(&p).to_string()).collect();
+        let text: Vec<String> = PARAMS[..FIRST_RELEASE]
+            .iter()
+            .map(|d| d.get(&p).to_string())
+            .collect();
         assert_eq!(
             text,
             [
@@ -746,12 +764,12 @@ mod tests {
             _ => vec![ParamValue::Real(-1.0), ParamValue::Real(f64::NAN)],
         };
         let mut cases = vec![Params::paper_defaults()];
-        for a in &PARAMS {
+        for a in &PARAMS[..FIRST_RELEASE] {
             for va in bad(a.name) {
                 let mut p = Params::paper_defaults();
                 a.set(&mut p, va);
                 cases.push(p.clone());
-                for b in &PARAMS {
+                for b in &PARAMS[..FIRST_RELEASE] {
                     for vb in bad(b.name) {
                         let mut q = p.clone();
                         b.set(&mut q, vb);

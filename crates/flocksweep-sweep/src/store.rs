@@ -614,7 +614,8 @@ mod tests {
         before.push(Field::new("sample_every", DataType::UInt64, false));
         before.push(Field::new("a", DataType::Float64, false));
         before.push(Field::new("b", DataType::Float64, false));
-        assert_eq!(param_fields(), before);
+        // The first release's columns lead, as they were; a parameter added later appends one.
+        assert_eq!(param_fields()[..before.len()], before[..]);
 
         let p = Params {
             model: flocksweep_model::ModelKind::Aggregation,
@@ -623,7 +624,8 @@ mod tests {
             sample_every: 3,
             ..Params::paper_defaults()
         };
-        let arrays = param_arrays([&p].into_iter());
+        let mut arrays = param_arrays([&p].into_iter());
+        arrays.truncate(before.len());
         let batch = RecordBatch::try_new(Arc::new(Schema::new(before)), arrays).unwrap();
         let text = |name: &str| {
             arrow::util::display::array_value_to_string(batch.column_by_name(name).unwrap(), 0)
