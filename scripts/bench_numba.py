@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""What a physicist would write instead: the flocking step (MODEL.md §1) as a tuned numba loop.
+"""What a physicist would write instead: the flocking step (docs/MODEL.md §1) as a tuned numba loop.
 
     python3 scripts/bench_numba.py [--n 100] [--seconds 3]
 
@@ -32,7 +32,7 @@ def prologue(th, fx, fy, ft, cnt, c, s):
 
 @njit(cache=False)
 def update(x, y, th, v, k, dt, fx, fy, ft, cnt, c, s):
-    """Explicit Euler from the sums (MODEL.md §1; no neighbours: the sums count 0)."""
+    """Explicit Euler from the sums (docs/MODEL.md §1; no neighbours: the sums count 0)."""
     for i in range(x.shape[0]):
         inv = 1.0 / cnt[i] if cnt[i] > 0.0 else 0.0
         x[i] += dt * (v * c[i] + fx[i] * inv)

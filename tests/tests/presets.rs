@@ -1,4 +1,4 @@
-//! Every preset in `sweeps/` parses, and its design matches the paper's (MODEL.md §5).
+//! Every preset in `sweeps/` parses, and its design matches the paper's (docs/MODEL.md §5).
 
 use flocksweep_sweep::Sweep;
 

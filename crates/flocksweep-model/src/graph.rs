@@ -1,4 +1,4 @@
-//! The proximity graph G(t), its clusters and its algebraic connectivity (MODEL.md §3).
+//! The proximity graph G(t), its clusters and its algebraic connectivity (docs/MODEL.md §3).
 
 use nalgebra::{DMatrix, SymmetricEigen};
 
@@ -239,7 +239,7 @@ pub const DENSE_LAMBDA2_MAX: usize = 500;
 /// λ2, the second-smallest eigenvalue of the Laplacian L = D − A of the graph on `n` vertices
 /// with `edges` (simple, undirected; duplicates and self-loops are ignored).
 ///
-/// **Decision (MODEL.md §3):** exactly 0 when the graph is disconnected, decided from its
+/// **Decision (docs/MODEL.md §3):** exactly 0 when the graph is disconnected, decided from its
 /// connected components, never from a rounded eigenvalue. Otherwise nalgebra's dense symmetric
 /// eigensolver up to [`DENSE_LAMBDA2_MAX`] vertices, and [`lambda2_sparse`] above (relative
 /// accuracy about 1e-10).

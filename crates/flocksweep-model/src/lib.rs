@@ -1,10 +1,10 @@
 //! The flocking–swarming model of Sar & Ghosh (Chaos 33, 2023) and its observables.
 //!
 //! This crate does no I/O: it turns [`Params`] and [`Seeds`] into [`Observables`] (and, through
-//! [`Event`], into recorded states). The contract is `MODEL.md` of the project.
+//! [`Event`], into recorded states). The contract is `docs/MODEL.md` of the project.
 //!
 //! The public modules and items:
-//! - [`Params`], [`ModelKind`] ([`params`]): what is integrated (MODEL.md §1–2).
+//! - [`Params`], [`ModelKind`] ([`params`]): what is integrated (docs/MODEL.md §1–2).
 //! - [`State`]: positions and headings as a structure of arrays.
 //! - [`step()`]: one Euler–Maruyama step, the hot loop, in the compiled version a [`Kernel`]
 //!   names, with the neighbour search a [`Neighbours`] names and its buffers in [`Scratch`].

@@ -1,4 +1,4 @@
-//! Observables of a state (MODEL.md §3), as plain functions over slices.
+//! Observables of a state (docs/MODEL.md §3), as plain functions over slices.
 
 use std::f64::consts::{PI, TAU};
 
@@ -13,7 +13,7 @@ pub fn circular_distance(a: f64, b: f64) -> f64 {
 /// One sample of the synchronization error (paper eq. 14):
 /// (1/C) Σ_k (1/m_k) Σ_{j∈M_k} |θ_j − θ_{i_k}|, with i_k the smallest index of cluster k.
 ///
-/// **Decision (MODEL.md §3):** with `circular = true` the distance is wrap(θ_j − θ_{i_k}) ∈
+/// **Decision (docs/MODEL.md §3):** with `circular = true` the distance is wrap(θ_j − θ_{i_k}) ∈
 /// [0, π], because θ is integrated unwrapped; `circular = false` gives the literal variant.
 pub fn theta_err_sample(theta: &[f64], clusters: &Clusters, circular: bool) -> f64 {
     let reps = clusters.representatives();

@@ -1,4 +1,4 @@
-//! Model parameters (MODEL.md §1 and §2), their validation, and [`PARAMS`], the one table that
+//! Model parameters (docs/MODEL.md §1 and §2), their validation, and [`PARAMS`], the one table that
 //! names them.
 //!
 //! Every other place that needs a parameter's name, type, default or label (sweep specs, job
@@ -13,9 +13,9 @@ use thiserror::Error;
 /// Which equations of motion a run integrates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum ModelKind {
-    /// The flocking–swarming model, paper eqs. 12–13 (MODEL.md §1).
+    /// The flocking–swarming model, paper eqs. 12–13 (docs/MODEL.md §1).
     Flocking,
-    /// The all-to-all aggregation model, paper eq. 2 (MODEL.md §2).
+    /// The all-to-all aggregation model, paper eq. 2 (docs/MODEL.md §2).
     Aggregation,
 }
 

@@ -1,4 +1,4 @@
-//! Seeding (MODEL.md §4): one Xoshiro256++ stream per purpose, derived from
+//! Seeding (docs/MODEL.md §4): one Xoshiro256++ stream per purpose, derived from
 //! (seed, realization, stream id).
 
 use rand::SeedableRng;
@@ -11,7 +11,7 @@ pub const STREAM_NOISE: u64 = 2;
 
 /// What a run's random numbers depend on.
 ///
-/// **Decision (MODEL.md §4):** both streams depend only on (seed, realization), so under a
+/// **Decision (docs/MODEL.md §4):** both streams depend only on (seed, realization), so under a
 /// sweep's common seeding realization k starts from the same initial condition at every grid
 /// point. Independent seeding is built on top by the sweep, which derives `seed` from the sweep
 /// seed and the job's parameters; the model sees only the resulting (seed, realization).

@@ -14,7 +14,7 @@ use crate::rng::{STREAM_NOISE, Seeds};
 use crate::state::State;
 use crate::step::{Scratch, step};
 
-/// θ_T: a run is synchronized when θ_err < θ_T (MODEL.md §3).
+/// θ_T: a run is synchronized when θ_err < θ_T (docs/MODEL.md §3).
 pub const SYNC_THRESHOLD: f64 = 1e-5;
 
 /// What the initial proximity graph G0 gives: λ2(G0) and its number of components.
@@ -101,7 +101,7 @@ pub enum RunError {
         /// Agents in the state.
         got: usize,
     },
-    /// The state turned non-finite (MODEL.md §1: recorded as a failure, never a silent NaN).
+    /// The state turned non-finite (docs/MODEL.md §1: recorded as a failure, never a silent NaN).
     #[error("non-finite state at step {step} (agent {agent})")]
     NonFinite {
         /// First step whose state is non-finite.
@@ -111,7 +111,7 @@ pub enum RunError {
     },
 }
 
-/// The observables of MODEL.md §3 for one run.
+/// The observables of docs/MODEL.md §3 for one run.
 ///
 /// Heading observables are `None` for the aggregation model, which has no headings; `radius`
 /// and `mean_nn_distance` are `Some` only for it.
@@ -150,7 +150,7 @@ pub struct Observables {
 }
 
 /// Whether step s (of S, stride e) is a sample of the averaging window: s = S, S − e, S − 2e, …
-/// while s > 0.95·S (MODEL.md §3). Decided in integers: 20·s > 19·S.
+/// while s > 0.95·S (docs/MODEL.md §3). Decided in integers: 20·s > 19·S.
 pub fn is_sample_step(s: u64, steps: u64, every: u64) -> bool {
     s <= steps && 20 * s as u128 > 19 * steps as u128 && (steps - s).is_multiple_of(every)
 }

@@ -1,6 +1,6 @@
 //! Sparse λ2 for large graphs: the Laplacian in compressed-sparse-row form and a
 //! thick-restart Lanczos solver for its smallest eigenvalue on the complement of the
-//! all-ones vector (MODEL.md §3, algebraic connectivity).
+//! all-ones vector (docs/MODEL.md §3, algebraic connectivity).
 //!
 //! [`crate::graph::lambda2`] uses the dense eigensolver up to
 //! [`crate::graph::DENSE_LAMBDA2_MAX`] vertices and this module above it: a dense Laplacian of

@@ -44,7 +44,7 @@ pub enum StateError {
         /// The value.
         value: f64,
     },
-    /// Two agents at one point make d/|d| undefined (MODEL.md §1).
+    /// Two agents at one point make d/|d| undefined (docs/MODEL.md §1).
     #[error(
         "agents {first} and {second} are at the same point ({x}, {y}): d/|d| is undefined; move one of them"
     )]
@@ -99,7 +99,7 @@ impl State {
         Ok(State { x, y, theta })
     }
 
-    /// The random initial condition of MODEL.md §1–2, drawn from the initial-condition stream.
+    /// The random initial condition of docs/MODEL.md §1–2, drawn from the initial-condition stream.
     ///
     /// Flocking: per agent, in index order, x = L·u, y = L·u, θ = 2π·u with u uniform in [0, 1).
     /// Aggregation: x = 2u − 1, y = 2u − 1 and θ = 0. Agent i's draws do not depend on N, so a

@@ -1,7 +1,7 @@
 //! One explicit Euler (Euler–Maruyama) step of either model: the top of the hot loop.
 //!
 //! Everything the step needs is computed from the old state into [`Scratch`], then applied to
-//! every agent at once (MODEL.md §1, "every agent updated from the same old state"). The pair
+//! every agent at once (docs/MODEL.md §1, "every agent updated from the same old state"). The pair
 //! sums come from the layers below: sin and cos of the headings from [`crate::trig`], the
 //! flocking sums from the all-pairs tiles ([`crate::tiles`]) or the cell list
 //! ([`crate::cells`], over the row loop of [`crate::rows`]), the aggregation sums from the row
@@ -61,7 +61,7 @@ impl Scratch {
 /// Advances `state` by one step of `params.dt` and returns the smallest squared distance
 /// between two agents closer than r in the state *before* the step (∞ if none).
 ///
-/// Flocking (MODEL.md §1): with N_i = { j ≠ i : |d_ij| < r },
+/// Flocking (docs/MODEL.md §1): with N_i = { j ≠ i : |d_ij| < r },
 /// x_i += dt·[v (cos θ_i, sin θ_i) + (1/|N_i|) Σ_{j∈N_i} d_ij (1/|d_ij| − 1/|d_ij|²)],
 /// θ_i += dt·(K/|N_i|) Σ_{j∈N_i} sin(θ_j − θ_i) + √(2 D dt)·ξ_i.
 /// **Decision:** when N_i is empty both sums are 0 and the agent moves straight on.
@@ -69,7 +69,7 @@ impl Scratch {
 /// agent per step (a vectorized Cephes sin/cos, the same bits on every CPU). The noise draws
 /// N standard normals per step, in agent order, only when D > 0.
 ///
-/// Aggregation (MODEL.md §2): x_i += dt·(1/N) Σ_{j≠i} [A d_ij − B d_ij/|d_ij|²].
+/// Aggregation (docs/MODEL.md §2): x_i += dt·(1/N) Σ_{j≠i} [A d_ij − B d_ij/|d_ij|²].
 ///
 /// A state that turns non-finite stays non-finite; the caller checks (the step cannot fail).
 pub fn step(

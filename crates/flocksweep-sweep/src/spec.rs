@@ -75,7 +75,7 @@ impl SpecError {
     }
 }
 
-/// How the random streams of a job are chosen (MODEL.md §4).
+/// How the random streams of a job are chosen (docs/MODEL.md §4).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Seeding {

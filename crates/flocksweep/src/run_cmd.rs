@@ -122,7 +122,7 @@ impl FromArgMatches for ParamFlags {
     }
 }
 
-/// Flags of `flocksweep run`. Unset parameters take the paper's defaults (MODEL.md §1).
+/// Flags of `flocksweep run`. Unset parameters take the paper's defaults (docs/MODEL.md §1).
 #[derive(Debug, Args)]
 pub(crate) struct RunArgs {
     /// The model parameters, one flag per row of the parameter table.
