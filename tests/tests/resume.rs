@@ -571,3 +571,37 @@ fn a_table_of_bad_inputs_exits_2_and_writes_nothing() {
     assert!(stderr_of(&refused).contains("holds no flocksweep sweep"));
     assert_eq!(files_under(&foreign), [PathBuf::from("thesis.tex")]);
 }
+
+/// Copies the tree `from` into `to`.
+fn copy_tree(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for entry in std::fs::read_dir(from).unwrap() {
+        let entry = entry.unwrap();
+        let target = to.join(entry.file_name());
+        if entry.file_type().unwrap().is_dir() {
+            copy_tree(&entry.path(), &target);
+        } else {
+            std::fs::copy(entry.path(), target).unwrap();
+        }
+    }
+}
+
+#[test]
+fn a_folder_made_by_the_previous_release_resumes() {
+    // tests/data/old-release/folder: shard 1 of 2 of its spec, written by flocksweep 0.1.0 at
+    // commit b5cd134. Today's binary must find those jobs by their keys, run only the rest,
+    // and end with what a fresh run of the whole spec writes.
+    let data = crate::common::repo_root().join("tests/data/old-release");
+    let spec = data.join("spec.toml");
+    let tmp = tempfile::tempdir().unwrap();
+    let old = tmp.path().join("old");
+    copy_tree(&data.join("folder"), &old);
+    let stderr = run_to_end(&spec, &old);
+    assert!(
+        stderr.contains("resuming: 4 of 8 jobs already done"),
+        "{stderr}"
+    );
+    let fresh = tmp.path().join("fresh");
+    run_to_end(&spec, &fresh);
+    assert_same_results(&old, &fresh);
+}
