@@ -4,10 +4,10 @@
 //! laid out here and drawn as plain text on the figure's drawing area.
 
 use plotters::coord::Shift;
-use plotters::prelude::{DrawingArea, DrawingBackend, RGBColor};
+use plotters::prelude::{DrawingArea, DrawingBackend, RGBColor, WHITE};
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use crate::axes::font;
+use crate::axes::{font, x_label_area};
 use crate::error::Result;
 use crate::render::draw_err;
 use crate::style::{GREY, INK, Sizes, text_width};
@@ -133,6 +133,26 @@ impl Header {
             y += sizes.title * (CAP + 0.55);
         }
         centred_text(area, &self.subtitle, (width / 2.0, y), sizes.note, &GREY)
+    }
+
+    /// Fills `root` white, draws the header across `width`, and returns the area of the chart
+    /// below it: `left` pixels of y labels, the plotting box of `plot` pixels at `top`, `right`
+    /// pixels of labels beside it (0 for none), and the x labels under it.
+    pub(crate) fn draw_with_chart_area<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+        sizes: &Sizes,
+        width: f64,
+        (left, top, right): (f64, f64, f64),
+        (pw, ph): (f64, f64),
+    ) -> Result<DrawingArea<DB, Shift>> {
+        root.fill(&WHITE).map_err(draw_err)?;
+        self.draw(root, sizes, width)?;
+        let chart_h = top + ph + x_label_area(sizes);
+        Ok(root.clone().shrink(
+            (pad(sizes).round() as i32, 0),
+            ((left + pw + right).round() as u32, chart_h.round() as u32),
+        ))
     }
 }
 

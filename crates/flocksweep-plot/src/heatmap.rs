@@ -218,14 +218,9 @@ impl Figure for Heatmap {
         let s = &l.sizes;
         let (pw, ph) = PLOT;
         let w = l.size.0 as f64;
-        root.fill(&WHITE).map_err(draw_err)?;
-        l.header.draw(root, s, w)?;
-        let pad = pad(s);
-        let chart_h = l.top + ph + x_label_area(s);
-        let area = root.clone().shrink(
-            (pad.round() as i32, 0),
-            ((l.left + pw).round() as u32, chart_h.round() as u32),
-        );
+        let area = l
+            .header
+            .draw_with_chart_area(root, s, w, (l.left, l.top, 0.0), PLOT)?;
         let margins = (l.left, l.top, 0.0, x_label_area(s));
         let mut chart = build(
             &area,
@@ -326,12 +321,10 @@ impl Figure for Heatmap {
         // The colour bar is a chart of its own: x spans the bar's width, y is the colour scale,
         // with its ticks and label on the right.
         let (bar_x0, bar_w) = l.bar;
+        let chart_h = area.dim_in_pixel().1;
         let bar_area = root.clone().shrink(
             (bar_x0.round() as i32, 0),
-            (
-                (bar_w + l.bar_labels).round() as u32,
-                chart_h.round() as u32,
-            ),
+            ((bar_w + l.bar_labels).round() as u32, chart_h),
         );
         let z_axis = self.z_axis(l.z, &l.bottom_label, s);
         let mut bar = build(

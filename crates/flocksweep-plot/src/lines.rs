@@ -385,17 +385,9 @@ impl Figure for Lines {
         let s = &l.sizes;
         let (pw, ph) = PLOT;
         let w = l.size.0 as f64;
-        root.fill(&WHITE).map_err(draw_err)?;
-        l.header.draw(root, s, w)?;
-        let pad = pad(s);
-        let chart_h = l.top + ph + x_label_area(s);
-        let area = root.clone().shrink(
-            (pad.round() as i32, 0),
-            (
-                (l.left + pw + l.right_w).round() as u32,
-                chart_h.round() as u32,
-            ),
-        );
+        let area = l
+            .header
+            .draw_with_chart_area(root, s, w, (l.left, l.top, l.right_w), PLOT)?;
         let mut chart = build(
             &area,
             (l.left, l.top, l.right_w, x_label_area(s)),

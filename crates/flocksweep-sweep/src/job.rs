@@ -1,6 +1,6 @@
 //! Jobs (grid point × realization), their stable keys and their seeds.
 
-use flocksweep_model::params::{InKey, PARAMS, ParamValue};
+use flocksweep_model::params::{InKey, PARAMS, ParamDef, ParamValue};
 use flocksweep_model::{Params, Seeds};
 use sha2::{Digest, Sha256};
 
@@ -49,7 +49,12 @@ impl std::str::FromStr for JobKey {
 /// parameter marked [`InKey::UnlessDefault`] is left out while it holds its default, so adding
 /// one to the table keeps every existing key.
 pub fn canonical_params(p: &Params) -> String {
-    let mut rows: Vec<_> = PARAMS
+    canonical_text(&PARAMS, p)
+}
+
+/// [`canonical_params`] over the rows `table`.
+fn canonical_text(table: &[ParamDef], p: &Params) -> String {
+    let mut rows: Vec<_> = table
         .iter()
         .filter(|def| def.in_key == InKey::Always || def.get(p) != def.default_value())
         .collect();
@@ -193,6 +198,23 @@ mod tests {
         fields.sort();
         let body: Vec<String> = fields.iter().map(|(k, v)| format!("{k}={v}")).collect();
         format!("flocksweep-params/v{KEY_SCHEMA};{}", body.join(";"))
+    }
+
+    #[test]
+    fn a_row_added_later_enters_the_key_text_only_away_from_its_default() {
+        // A made-up later row (it reads the noise field) beside the real table.
+        let mut table = PARAMS.to_vec();
+        table.push(ParamDef {
+            name: "later",
+            in_key: InKey::UnlessDefault,
+            ..PARAMS[6]
+        });
+        let d = Params::paper_defaults();
+        assert_eq!(canonical_text(&table, &d), canonical_params(&d));
+        let set = Params { noise: 0.25, ..d };
+        let text = canonical_text(&table, &set);
+        assert_ne!(text, canonical_params(&set));
+        assert!(text.contains(";later=3fd0000000000000;"), "{text}");
     }
 
     #[test]
