@@ -2,6 +2,7 @@
 //! is built (or found up to date) once per `cargo test` instead of once per suite.
 
 mod common;
+mod faults;
 mod layers;
 mod presets;
 mod resume;

@@ -88,18 +88,19 @@ pub fn read_part(path: &Path) -> Result<Vec<JobRecord>, StoreError> {
     Ok(all)
 }
 
-/// Calls `each` with the records of every checkpoint of `dir`, one part at a time. A part that
-/// cannot be read or whose content does not match the hash in its name (a crash mid-write
-/// could leave one, though parts are renamed into place only once complete; a disk could damage
-/// one) is renamed to `*.corrupt`, reported, and skipped: its jobs count as not done.
+/// Calls `each` with the path and records of every checkpoint of `dir`, one part at a time,
+/// in name order; an error from `each` stops the loop. A part that cannot be read or whose
+/// content does not match the hash in its name (a crash mid-write could leave one, though
+/// parts are renamed into place only once complete; a disk could damage one) is renamed to
+/// `*.corrupt`, reported, and skipped: its jobs count as not done.
 pub fn for_each_part(
     dir: &Path,
     on_event: &(dyn Fn(RunnerEvent) + Sync),
-    mut each: impl FnMut(Vec<JobRecord>),
+    mut each: impl FnMut(&Path, Vec<JobRecord>) -> Result<(), StoreError>,
 ) -> Result<(), StoreError> {
     for path in part_files(dir)? {
         match read_part(&path) {
-            Ok(records) => each(records),
+            Ok(records) => each(&path, records)?,
             Err(e) => {
                 let aside = path.with_extension("parquet.corrupt");
                 std::fs::rename(&path, &aside).map_err(|source| StoreError::Io {
@@ -122,10 +123,11 @@ pub fn load_completed(
     on_event: &(dyn Fn(RunnerEvent) + Sync),
 ) -> Result<Completed, StoreError> {
     let mut done = Completed::new();
-    for_each_part(dir, on_event, |records| {
+    for_each_part(dir, on_event, |_, records| {
         for r in records {
             done.entry(r.key).or_insert(r.is_ok());
         }
+        Ok(())
     })?;
     Ok(done)
 }

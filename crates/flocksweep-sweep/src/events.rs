@@ -25,6 +25,13 @@ pub enum RunnerEvent {
         /// Why it was refused.
         reason: String,
     },
+    /// The folder's lock was left by a process that is gone; this one took it over.
+    StaleLock {
+        /// The lock file.
+        path: PathBuf,
+        /// Who held it.
+        holder: String,
+    },
     /// One job finished.
     JobFinished {
         /// Whether it succeeded.

@@ -1,23 +1,184 @@
 //! The end of a sweep: every job's record gathered from the checkpoints, in expansion order,
 //! and written as `runs.parquet` and `summary.parquet` with the provenance record.
+//!
+//! Memory is bounded by the work, not by the job count: [`PartIndex::build`] reads the parts
+//! once and keeps, per job, two bits (found, succeeded) and a key index, and per part the range
+//! of job indices it holds; [`PartIndex::for_each_chunk`] then reads the records back in
+//! expansion order, [`CHUNK_JOBS`] jobs at a time (each pass reads only the parts whose range
+//! meets the chunk), and [`FinalWriter`] writes each chunk out as it comes: row groups of
+//! `runs.parquet`, rows of `summary.parquet` (through [`SummaryBuilder`], a function of the
+//! record stream alone).
 
 use std::collections::HashMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::SystemTime;
 
 use flocksweep_model::Kernel;
 
-use crate::checkpoint::for_each_part;
+use crate::checkpoint::{for_each_part, read_part};
 use crate::events::RunnerEvent;
 use crate::job::{Job, JobKey};
+use crate::lock::{FolderLock, LockError};
 use crate::record::JobRecord;
 use crate::spec::Sweep;
 use crate::store::{
-    SCHEMA_VERSION, StoreError, runs_batch, runs_schema, summary_batch, summary_schema,
-    write_parquet,
+    ParquetSink, SCHEMA_VERSION, StoreError, SummaryBuilder, runs_batch, runs_schema,
+    summary_schema,
 };
 
-/// The sweep's finished jobs, with point and realization of the current expansion.
+/// Jobs read back and written per pass: bounds the records held at once.
+pub const CHUNK_JOBS: u64 = 65_536;
+
+/// Where every job's record is: one pass over the parts of a folder.
+#[derive(Debug)]
+pub struct PartIndex {
+    job_count: u64,
+    /// The job index of each key of the spec.
+    index: HashMap<JobKey, u64>,
+    /// Bit i: job i has a record.
+    found: Vec<u64>,
+    /// Bit i: job i's first record succeeded.
+    ok: Vec<u64>,
+    /// Each readable part and the smallest and largest job index it holds.
+    parts: Vec<(PathBuf, u64, u64)>,
+    /// Jobs with a record.
+    pub done: u64,
+    /// Of those, failed.
+    pub failed: u64,
+}
+
+fn bit(bits: &[u64], i: u64) -> bool {
+    bits[(i / 64) as usize] >> (i % 64) & 1 == 1
+}
+
+impl PartIndex {
+    /// Reads every part of `dir` once. The first record of a job (in part name order) counts;
+    /// later ones are reruns after a lost checkpoint and are skipped. A part none of whose
+    /// records is a job of `sweep` is refused, naming the file: it was made by another spec
+    /// (a spec narrowed so that a whole part falls outside it is refused the same way; move
+    /// the part out of `parts/`).
+    pub fn build(
+        sweep: &Sweep,
+        dir: &Path,
+        on_event: &(dyn Fn(RunnerEvent) + Sync),
+    ) -> Result<PartIndex, StoreError> {
+        let job_count = sweep.job_count();
+        let words = job_count.div_ceil(64) as usize;
+        let mut out = PartIndex {
+            job_count,
+            index: sweep.jobs().map(|j| (j.key, j.index)).collect(),
+            found: vec![0; words],
+            ok: vec![0; words],
+            parts: Vec::new(),
+            done: 0,
+            failed: 0,
+        };
+        for_each_part(dir, on_event, |path, records| {
+            let (mut first, mut last) = (u64::MAX, 0);
+            for r in &records {
+                let Some(&i) = out.index.get(&r.key) else {
+                    continue;
+                };
+                first = first.min(i);
+                last = last.max(i);
+                let (w, b) = ((i / 64) as usize, i % 64);
+                if out.found[w] >> b & 1 == 0 {
+                    out.found[w] |= 1 << b;
+                    out.done += 1;
+                    if r.is_ok() {
+                        out.ok[w] |= 1 << b;
+                    } else {
+                        out.failed += 1;
+                    }
+                }
+            }
+            if first == u64::MAX && !records.is_empty() {
+                return Err(StoreError::ForeignPart {
+                    path: path.to_path_buf(),
+                    message: format!(
+                        "none of its {} jobs is a job of this folder's spec (spec hash {}): a part of another sweep? move it out of parts/",
+                        records.len(),
+                        sweep.spec_hash
+                    ),
+                });
+            }
+            if first != u64::MAX {
+                out.parts.push((path.to_path_buf(), first, last));
+            }
+            Ok(())
+        })?;
+        Ok(out)
+    }
+
+    /// Whether job `index` has a record.
+    pub fn is_done(&self, index: u64) -> bool {
+        bit(&self.found, index)
+    }
+
+    /// Whether job `index` has a record that succeeded.
+    pub fn is_ok(&self, index: u64) -> bool {
+        bit(&self.ok, index)
+    }
+
+    /// Jobs of the spec with no record.
+    pub fn missing(&self) -> u64 {
+        self.job_count - self.done
+    }
+
+    /// The first `k` jobs with no record.
+    pub fn missing_sample(&self, sweep: &Sweep, k: usize) -> Vec<Job> {
+        (0..self.job_count)
+            .filter(|&i| !self.is_done(i))
+            .take(k)
+            .map(|i| sweep.job(i))
+            .collect()
+    }
+
+    /// Calls `each` with the records of every job that has one, in expansion order, at most
+    /// `chunk` jobs at a time, with point and realization of the current expansion.
+    pub fn for_each_chunk(
+        &self,
+        sweep: &Sweep,
+        chunk: u64,
+        mut each: impl FnMut(Vec<JobRecord>) -> Result<(), StoreError>,
+    ) -> Result<(), StoreError> {
+        let chunk = chunk.max(1);
+        let r = sweep.realizations as u64;
+        let mut start = 0;
+        while start < self.job_count {
+            let end = (start + chunk).min(self.job_count);
+            let mut slots: Vec<Option<JobRecord>> = vec![None; (end - start) as usize];
+            for (path, first, last) in &self.parts {
+                if *last < start || *first >= end {
+                    continue;
+                }
+                for rec in read_part(path)? {
+                    if let Some(&i) = self.index.get(&rec.key)
+                        && (start..end).contains(&i)
+                    {
+                        let slot = &mut slots[(i - start) as usize];
+                        if slot.is_none() {
+                            *slot = Some(JobRecord {
+                                point: (i / r) as u32,
+                                realization: (i % r) as u32,
+                                ..rec
+                            });
+                        }
+                    }
+                }
+            }
+            let records: Vec<JobRecord> = slots.into_iter().flatten().collect();
+            if !records.is_empty() {
+                each(records)?;
+            }
+            start = end;
+        }
+        Ok(())
+    }
+}
+
+/// The sweep's finished jobs, with point and realization of the current expansion, all in
+/// memory: for small sweeps and tests; [`PartIndex`] streams them.
 #[derive(Debug, Clone, Default)]
 pub struct Collected {
     /// Records in expansion order (point, then realization).
@@ -29,49 +190,24 @@ pub struct Collected {
 }
 
 /// Gathers the record of every job of `sweep` from the checkpoints of `dir`, in expansion
-/// order, with point and realization of the current expansion. Memory: one record per job
-/// plus a key index, never a second copy.
+/// order, with point and realization of the current expansion. Memory: every record; use
+/// [`PartIndex`] and [`FinalWriter`] to stream.
 pub fn collect_records(
     sweep: &Sweep,
     dir: &Path,
     on_event: &(dyn Fn(RunnerEvent) + Sync),
 ) -> Result<Collected, StoreError> {
-    let index: HashMap<JobKey, u64> = sweep.jobs().map(|j| (j.key, j.index)).collect();
-    let mut found: Vec<(u64, JobRecord)> = Vec::with_capacity(index.len());
-    for_each_part(dir, on_event, |records| {
-        found.extend(
-            records
-                .into_iter()
-                .filter_map(|r| index.get(&r.key).map(|&i| (i, r))),
-        );
+    let index = PartIndex::build(sweep, dir, on_event)?;
+    let mut records = Vec::new();
+    index.for_each_chunk(sweep, CHUNK_JOBS, |chunk| {
+        records.extend(chunk);
+        Ok(())
     })?;
-    drop(index);
-    found.sort_unstable_by_key(|(i, _)| *i);
-    found.dedup_by_key(|(i, _)| *i);
-    let mut out = Collected {
-        missing: sweep.job_count() - found.len() as u64,
-        ..Collected::default()
-    };
-    if out.missing > 0 {
-        let mut present = found.iter().map(|(i, _)| *i).peekable();
-        for i in 0..sweep.job_count() {
-            if present.peek() == Some(&i) {
-                present.next();
-            } else if out.missing_sample.len() < 10 {
-                out.missing_sample.push(sweep.job(i));
-            }
-        }
-    }
-    let r = sweep.realizations as u64;
-    out.records = found
-        .into_iter()
-        .map(|(i, rec)| JobRecord {
-            point: (i / r) as u32,
-            realization: (i % r) as u32,
-            ..rec
-        })
-        .collect();
-    Ok(out)
+    Ok(Collected {
+        records,
+        missing: index.missing(),
+        missing_sample: index.missing_sample(sweep, 10),
+    })
 }
 
 /// Who made a sweep's results and how: what the provenance record says besides the spec.
@@ -111,22 +247,84 @@ pub fn provenance(sweep: &Sweep, run: &RunInfo) -> String {
     .to_string()
 }
 
-/// Writes `runs.parquet` and `summary.parquet` from every checkpoint of `dir`.
+/// Writes `runs.parquet` and `summary.parquet` from every checkpoint of `dir`, streaming.
 pub fn finalize(sweep: &Sweep, dir: &Path, run: &RunInfo) -> Result<(), StoreError> {
-    let collected = collect_records(sweep, dir, &|_| {})?;
-    debug_assert_eq!(collected.missing, 0, "finalize runs once every job is done");
-    write_final(sweep, dir, &collected.records, &provenance(sweep, run))
+    let index = PartIndex::build(sweep, dir, &|_| {})?;
+    debug_assert_eq!(index.missing(), 0, "finalize runs once every job is done");
+    write_index(sweep, dir, &index, &provenance(sweep, run))
 }
 
-/// Writes the two final files from sorted records, each atomically (a temporary file renamed
-/// into place), so that a reader never sees half of one.
-pub fn write_final(
+/// Writes the final files from the records `index` finds, chunk by chunk.
+pub fn write_index(
     sweep: &Sweep,
     dir: &Path,
-    records: &[JobRecord],
+    index: &PartIndex,
     provenance: &str,
 ) -> Result<(), StoreError> {
-    let meta = vec![
+    let mut out = FinalWriter::create(sweep, dir, provenance)?;
+    index.for_each_chunk(sweep, CHUNK_JOBS, |records| out.push(&records))?;
+    out.finish()
+}
+
+/// What `flocksweep merge` did.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Merged {
+    /// Jobs of the spec.
+    pub total: u64,
+    /// Jobs written (all of them when the files were written).
+    pub done: u64,
+    /// Of those, failed.
+    pub failed: u64,
+    /// The first few missing jobs, when some are missing: nothing was written.
+    pub missing_sample: Vec<Job>,
+    /// Whether the final files were written.
+    pub written: bool,
+}
+
+/// A merge that could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum MergeError {
+    /// Another process holds the folder.
+    #[error(transparent)]
+    Locked(#[from] LockError),
+    /// Reading the parts or writing the files failed.
+    #[error(transparent)]
+    Store(#[from] StoreError),
+}
+
+/// `flocksweep merge`: under the folder's lock (the one a whole sweep takes), gathers every
+/// shard's parts and writes the final files when no job is missing.
+pub fn merge(
+    sweep: &Sweep,
+    dir: &Path,
+    run: &RunInfo,
+    on_event: &(dyn Fn(RunnerEvent) + Sync),
+) -> Result<Merged, MergeError> {
+    let lock = FolderLock::acquire(dir, &crate::Shard::WHOLE.tag(), "merge", "")?;
+    if let Some(h) = &lock.took_over {
+        on_event(RunnerEvent::StaleLock {
+            path: lock.path().to_path_buf(),
+            holder: format!("host {}, pid {}, since {}", h.host, h.pid, h.since),
+        });
+    }
+    let index = PartIndex::build(sweep, dir, on_event)?;
+    let mut merged = Merged {
+        total: sweep.job_count(),
+        done: index.done,
+        failed: index.failed,
+        missing_sample: index.missing_sample(sweep, 10),
+        written: false,
+    };
+    if index.missing() == 0 {
+        write_index(sweep, dir, &index, &provenance(sweep, run))?;
+        merged.written = true;
+    }
+    Ok(merged)
+}
+
+/// The final files' key-value metadata.
+fn final_metadata(sweep: &Sweep, provenance: &str) -> Vec<(String, String)> {
+    vec![
         (
             "flocksweep.schema_version".to_string(),
             SCHEMA_VERSION.to_string(),
@@ -134,17 +332,76 @@ pub fn write_final(
         ("flocksweep.spec".to_string(), sweep.spec_text.clone()),
         ("flocksweep.spec_hash".to_string(), sweep.spec_hash.clone()),
         ("flocksweep.provenance".to_string(), provenance.to_string()),
-    ];
-    // Batches are built one at a time as the writer asks for them.
-    let batches = records.chunks(65_536).map(|c| runs_batch(sweep, c));
-    write_parquet(&dir.join("runs.parquet"), runs_schema(), batches, &meta)?;
-    write_parquet(
-        &dir.join("summary.parquet"),
-        summary_schema(),
-        [summary_batch(sweep, records)],
-        &meta,
-    )?;
-    Ok(())
+    ]
+}
+
+/// Writes `runs.parquet` and `summary.parquet` from records pushed in expansion order, each
+/// through a temporary file renamed into place by [`FinalWriter::finish`] (dropped before,
+/// it removes them), so that a reader never sees half of one.
+pub struct FinalWriter<'a> {
+    sweep: &'a Sweep,
+    runs: ParquetSink,
+    summary: ParquetSink,
+    builder: SummaryBuilder<'a>,
+}
+
+impl<'a> FinalWriter<'a> {
+    /// Starts both files in `dir`.
+    pub fn create(
+        sweep: &'a Sweep,
+        dir: &Path,
+        provenance: &str,
+    ) -> Result<FinalWriter<'a>, StoreError> {
+        let meta = final_metadata(sweep, provenance);
+        let runs = ParquetSink::create(&dir.join("runs.parquet"), runs_schema(), &meta)?;
+        let summary = ParquetSink::create(&dir.join("summary.parquet"), summary_schema(), &meta)?;
+        Ok(FinalWriter {
+            sweep,
+            runs,
+            summary,
+            builder: SummaryBuilder::new(sweep, CHUNK_JOBS as usize),
+        })
+    }
+
+    /// Appends the next records (sorted by point and realization, after those pushed before).
+    pub fn push(&mut self, records: &[JobRecord]) -> Result<(), StoreError> {
+        for chunk in records.chunks(CHUNK_JOBS as usize) {
+            self.runs.write(&runs_batch(self.sweep, chunk))?;
+        }
+        for r in records {
+            if let Some(b) = self.builder.push(r) {
+                self.summary.write(&b)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Closes both files and moves them into place, `runs.parquet` first.
+    pub fn finish(self) -> Result<(), StoreError> {
+        let FinalWriter {
+            runs,
+            mut summary,
+            builder,
+            ..
+        } = self;
+        for b in builder.finish() {
+            summary.write(&b)?;
+        }
+        runs.finish()?;
+        summary.finish()
+    }
+}
+
+/// Writes the two final files from sorted records held in memory.
+pub fn write_final(
+    sweep: &Sweep,
+    dir: &Path,
+    records: &[JobRecord],
+    provenance: &str,
+) -> Result<(), StoreError> {
+    let mut out = FinalWriter::create(sweep, dir, provenance)?;
+    out.push(records)?;
+    out.finish()
 }
 
 #[cfg(test)]
@@ -272,10 +529,68 @@ mod tests {
             );
             assert_eq!(got.observables, was.observables);
         }
-        // A spec that shares no job with the folder finds nothing of it.
+        // A spec that shares no job with the folder's part refuses it, naming the file.
         let other = Sweep::from_str(&TINY.replace("seed = 7", "seed = 8"), "o.toml").unwrap();
-        let none = collect_records(&other, dir.path(), &|_| {}).unwrap();
-        assert_eq!((none.records.len(), none.missing), (0, 6));
+        let e = collect_records(&other, dir.path(), &|_| {}).unwrap_err();
+        let part = crate::checkpoint::part_files(dir.path()).unwrap().remove(0);
+        assert!(matches!(&e, StoreError::ForeignPart { path, .. } if *path == part), "{e}");
+        assert!(e.to_string().contains("another sweep"), "{e}");
+    }
+
+    #[test]
+    fn streamed_final_files_equal_the_ones_written_from_memory_byte_for_byte() {
+        // Several chunks, parts out of order and overlapping chunk boundaries.
+        let text = TINY.replace("r = [1.0, 2.0]", "r = { linspace = [0.5, 4.0, 50] }");
+        let sweep = Sweep::from_str(&text, "many.toml").unwrap();
+        let n = sweep.job_count();
+        assert_eq!(n, 150);
+        let all: Vec<JobRecord> = (0..n).map(|i| record(&sweep, i, i % 7 != 3)).collect();
+        let dir = tempfile::tempdir().unwrap();
+        for part in all.chunks(23).rev() {
+            write_part(&sweep, dir.path(), Shard::WHOLE, part.to_vec());
+        }
+        let index = PartIndex::build(&sweep, dir.path(), &|e| panic!("{e:?}")).unwrap();
+        assert_eq!((index.done, index.missing()), (n, 0));
+        assert_eq!(index.failed, all.iter().filter(|r| !r.is_ok()).count() as u64);
+        let mut chunks = Vec::new();
+        index
+            .for_each_chunk(&sweep, 16, |c| {
+                chunks.push(c);
+                Ok(())
+            })
+            .unwrap();
+        assert_eq!(chunks.len(), 10);
+        assert_eq!(chunks.concat(), all);
+        // Streamed in chunks of 16 jobs and summary batches of 3 points ...
+        let streamed = tempfile::tempdir().unwrap();
+        let mut w = FinalWriter::create(&sweep, streamed.path(), "{}").unwrap();
+        w.builder = SummaryBuilder::new(&sweep, 3);
+        for c in &chunks {
+            w.push(c).unwrap();
+        }
+        w.finish().unwrap();
+        // ... and from one summary batch of every record in memory, as before streaming.
+        let whole = tempfile::tempdir().unwrap();
+        let meta = final_metadata(&sweep, "{}");
+        crate::store::write_parquet(
+            &whole.path().join("summary.parquet"),
+            summary_schema(),
+            [crate::store::summary_batch(&sweep, &all)],
+            &meta,
+        )
+        .unwrap();
+        crate::store::write_parquet(
+            &whole.path().join("runs.parquet"),
+            runs_schema(),
+            [runs_batch(&sweep, &all)],
+            &meta,
+        )
+        .unwrap();
+        for name in ["runs.parquet", "summary.parquet"] {
+            let a = std::fs::read(streamed.path().join(name)).unwrap();
+            let b = std::fs::read(whole.path().join(name)).unwrap();
+            assert!(a == b, "{name} differs");
+        }
     }
 
     #[test]

@@ -23,11 +23,13 @@
 #![warn(missing_docs)]
 
 pub mod checkpoint;
+pub mod estimate;
 mod events;
 pub mod finalize;
 pub mod grid;
 pub mod init;
 pub mod job;
+pub mod lock;
 pub mod record;
 pub mod resume;
 mod runner;

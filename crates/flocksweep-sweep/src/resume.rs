@@ -28,6 +28,24 @@ pub enum OutputError {
         /// The error.
         source: std::io::Error,
     },
+    /// A live process runs a sweep or merge on the folder.
+    #[error(
+        "{dir}: another flocksweep {what} is running on this folder (host {host}, pid {pid}, since {since}; lock file {lock}); it cannot be moved aside while it runs"
+    )]
+    Locked {
+        /// The folder.
+        dir: PathBuf,
+        /// The lock file.
+        lock: PathBuf,
+        /// Holder's host.
+        host: String,
+        /// Holder's pid.
+        pid: u32,
+        /// Since when.
+        since: String,
+        /// What it runs.
+        what: String,
+    },
     /// The folder's spec cannot be read.
     #[error(
         "{path}: the existing spec cannot be read ({message}); pass --force to move the folder aside"
@@ -72,6 +90,16 @@ pub fn prepare_output(dir: &Path, sweep: &Sweep, force: bool) -> Result<Prepared
             (Ok(()), false) => prepared = Prepared::Resume,
             (Err(e), false) => return Err(e),
             (_, true) => {
+                if let Some((lock, h)) = crate::lock::live_holder(dir) {
+                    return Err(OutputError::Locked {
+                        dir: dir.to_path_buf(),
+                        lock,
+                        host: h.host,
+                        pid: h.pid,
+                        since: h.since,
+                        what: h.what,
+                    });
+                }
                 let stamp = std::time::SystemTime::now()
                     .duration_since(std::time::UNIX_EPOCH)
                     .map_or(0, |d| d.as_secs());

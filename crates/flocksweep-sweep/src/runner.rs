@@ -11,9 +11,10 @@ use flocksweep_model::{InitialGraph, Kernel, ModelKind, Params, RunOptions, Stat
 use rayon::prelude::*;
 use thiserror::Error;
 
-use crate::checkpoint::{FaultInjection, PartWriter, load_completed};
+use crate::checkpoint::{FaultInjection, PartWriter};
 use crate::events::RunnerEvent;
-use crate::finalize::{RunInfo, finalize};
+use crate::finalize::{PartIndex, RunInfo, finalize};
+use crate::lock::{FolderLock, LockError};
 use crate::job::Job;
 use crate::record::{JobRecord, STATUS_OK};
 use crate::shard::Shard;
@@ -64,6 +65,9 @@ pub enum SweepError {
     /// Writing or reading results failed.
     #[error(transparent)]
     Store(#[from] StoreError),
+    /// Another live process runs this folder and shard.
+    #[error(transparent)]
+    Locked(#[from] LockError),
     /// The thread pool could not start.
     #[error("cannot start {threads} worker threads: {message}")]
     Pool {
@@ -165,23 +169,37 @@ pub fn execute_with_faults(
     on_event: &(dyn Fn(RunnerEvent) + Sync),
 ) -> Result<Outcome, SweepError> {
     let started_at = SystemTime::now();
-    let completed = load_completed(dir, on_event)?;
+    let shard = config.shard;
+    let what = if shard.is_whole() {
+        String::new()
+    } else {
+        format!(" (shard {}/{})", shard.index, shard.count)
+    };
+    // Held until this function returns: the whole run, the last checkpoint and the final files.
+    let lock = FolderLock::acquire(dir, &shard.tag(), "sweep", &what)?;
+    if let Some(h) = &lock.took_over {
+        on_event(RunnerEvent::StaleLock {
+            path: lock.path().to_path_buf(),
+            holder: format!("host {}, pid {}, since {}", h.host, h.pid, h.since),
+        });
+    }
+    let completed = PartIndex::build(sweep, dir, on_event)?;
     let mut total = 0u64;
     let (mut done, mut failed) = (0u64, 0u64);
     let mut outstanding: Vec<u64> = Vec::new();
     for job in sweep.jobs() {
-        if !config.shard.owns(&job.key) {
+        if !shard.owns(&job.key) {
             continue;
         }
         total += 1;
-        match completed.get(&job.key) {
-            Some(&ok) => {
-                done += 1;
-                failed += u64::from(!ok);
-            }
-            None => outstanding.push(job.index),
+        if completed.is_done(job.index) {
+            done += 1;
+            failed += u64::from(!completed.is_ok(job.index));
+        } else {
+            outstanding.push(job.index);
         }
     }
+    drop(completed);
     on_event(RunnerEvent::Started {
         total,
         done,
@@ -275,5 +293,6 @@ pub fn execute_with_faults(
         finalize(sweep, dir, &run)?;
         outcome.finalized = true;
     }
+    drop(lock);
     Ok(outcome)
 }

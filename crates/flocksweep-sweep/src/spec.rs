@@ -18,6 +18,10 @@ pub use flocksweep_model::params::PARAM_NAMES;
 /// The most jobs one spec may expand to.
 pub const MAX_JOBS: u64 = 1_000_000_000;
 
+/// The most grid points one spec may expand to (every case together): checked before
+/// expanding, so that no spec allocates more than about 2 GB of points.
+pub const MAX_POINTS: u64 = 10_000_000;
+
 /// A spec that cannot be used, with the file, key and value at fault.
 #[derive(Debug, Error)]
 pub enum SpecError {
@@ -276,6 +280,14 @@ impl Sweep {
                     &prefix,
                     format!("{count} points"),
                     "more than 1e9 jobs: split the sweep",
+                ));
+            }
+            if points.len() as f64 + count > MAX_POINTS as f64 {
+                return Err(SpecError::at(
+                    file,
+                    &prefix,
+                    format!("{} points", points.len() as f64 + count),
+                    "more than 1e7 grid points: split the sweep",
                 ));
             }
             for name in axes.iter().map(|a| a.0.name) {

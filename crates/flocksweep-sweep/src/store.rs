@@ -38,6 +38,14 @@ pub enum StoreError {
         /// The error.
         source: std::io::Error,
     },
+    /// A checkpoint part that belongs to another sweep: refused, not skipped.
+    #[error("{path}: {message}")]
+    ForeignPart {
+        /// The part.
+        path: PathBuf,
+        /// Why it is foreign.
+        message: String,
+    },
     /// A Parquet or Arrow error on a path.
     #[error("{path}: {message}")]
     Format {
@@ -122,6 +130,82 @@ pub fn write_parquet(
         writer.close().map_err(|e| fmt_err(path, e))?;
         Ok(())
     })
+}
+
+/// A Parquet file being written batch by batch to a temporary file in its folder; moved into
+/// place (fsync, rename, fsync of the folder) by [`ParquetSink::finish`], removed if dropped
+/// before. The writer holds one row group's encoded pages at a time.
+pub struct ParquetSink {
+    path: PathBuf,
+    tmp: PathBuf,
+    writer: Option<ArrowWriter<File>>,
+}
+
+impl ParquetSink {
+    /// Starts `path`.
+    pub fn create(
+        path: &Path,
+        schema: Arc<Schema>,
+        metadata: &[(String, String)],
+    ) -> Result<ParquetSink, StoreError> {
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
+        let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
+        let file = File::create(&tmp).map_err(io_err(&tmp))?;
+        let mut sink = ParquetSink {
+            path: path.to_path_buf(),
+            tmp,
+            writer: None,
+        };
+        sink.writer = Some(
+            ArrowWriter::try_new(file, schema, Some(writer_props(metadata)))
+                .map_err(|e| fmt_err(path, e))?,
+        );
+        Ok(sink)
+    }
+
+    /// Appends a batch.
+    pub fn write(&mut self, batch: &RecordBatch) -> Result<(), StoreError> {
+        let w = self.writer.as_mut().expect("open until finish");
+        w.write(batch).map_err(|e| self.error(e))
+    }
+
+    /// An error of the writer, as the I/O error it wraps where it is one (a full disk).
+    fn error(&self, e: parquet::errors::ParquetError) -> StoreError {
+        match e {
+            parquet::errors::ParquetError::External(inner) => match inner.downcast::<std::io::Error>() {
+                Ok(io) => StoreError::Io {
+                    path: self.tmp.clone(),
+                    source: *io,
+                },
+                Err(other) => fmt_err(&self.path, other),
+            },
+            other => fmt_err(&self.path, other),
+        }
+    }
+
+    /// Closes the file and moves it into place.
+    pub fn finish(mut self) -> Result<(), StoreError> {
+        let writer = self.writer.take().expect("open until finish");
+        let file = writer.into_inner().map_err(|e| self.error(e))?;
+        file.sync_all().map_err(io_err(&self.tmp))?;
+        drop(file);
+        std::fs::rename(&self.tmp, &self.path).map_err(io_err(&self.path))?;
+        if let Ok(d) = File::open(self.path.parent().unwrap_or(Path::new("."))) {
+            let _ = d.sync_all();
+        }
+        Ok(())
+    }
+}
+
+impl Drop for ParquetSink {
+    fn drop(&mut self) {
+        // Unfinished or failed: nothing of it stays in the folder.
+        if self.tmp.exists() {
+            self.writer.take();
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
 }
 
 /// Encodes batches as the bytes of a Parquet file, in memory.
@@ -430,42 +514,88 @@ pub fn summary_schema() -> Arc<Schema> {
 }
 
 /// One `summary.parquet` batch from every record of the sweep, sorted by (point, realization).
+/// The whole file in memory: [`SummaryBuilder`] streams it.
+pub fn summary_batch(sweep: &Sweep, records: &[JobRecord]) -> RecordBatch {
+    let mut b = SummaryBuilder::new(sweep, usize::MAX);
+    for r in records {
+        assert!(b.push(r).is_none(), "one batch holds every point");
+    }
+    b.finish().pop().expect("one batch")
+}
+
+/// Builds `summary.parquet` from a stream of records sorted by (point, realization), one row
+/// per point of the sweep, a batch of at most `rows` points at a time.
 ///
 /// `realizations` counts the point's jobs, `failed` those that failed; statistics use the
 /// successful ones. `sync_fraction` is the share of them with θ_err < 1e-5, `stable_fraction`
-/// the share whose cluster partition stayed the same over the averaging window.
-pub fn summary_batch(sweep: &Sweep, records: &[JobRecord]) -> RecordBatch {
-    let numeric: Vec<(&str, ObsColumn)> = OBSERVABLE_COLUMNS
-        .iter()
-        .filter(|(_, c)| matches!(c, ObsColumn::F64(..) | ObsColumn::U32(..)))
-        .copied()
-        .collect();
-    let n_points = sweep.points.len();
-    let mut point_col = Vec::with_capacity(n_points);
-    let mut reals = Vec::with_capacity(n_points);
-    let mut failed = Vec::with_capacity(n_points);
-    let mut stat_cols: Vec<[Float64Builder; 5]> =
-        numeric.iter().map(|_| Default::default()).collect();
-    let mut sync = Float64Builder::new();
-    let mut stable = Float64Builder::new();
-    let mut start = 0;
-    for point in 0..n_points as u32 {
-        let mut end = start;
-        while end < records.len() && records[end].point == point {
-            end += 1;
-        }
-        let group = &records[start..end];
-        start = end;
-        let ok: Vec<&flocksweep_model::Observables> = group
+/// the share whose cluster partition stayed the same over the averaging window. Memory: the
+/// current point's observables and the rows of one batch.
+pub struct SummaryBuilder<'a> {
+    sweep: &'a Sweep,
+    rows: usize,
+    numeric: Vec<(&'static str, ObsColumn)>,
+    /// The first point of the batch being built.
+    batch_start: u32,
+    /// The point whose records are being gathered.
+    point: u32,
+    group_len: u32,
+    ok: Vec<flocksweep_model::Observables>,
+    reals: Vec<u32>,
+    failed: Vec<u32>,
+    stat_cols: Vec<[Float64Builder; 5]>,
+    sync: Float64Builder,
+    stable: Float64Builder,
+}
+
+impl<'a> SummaryBuilder<'a> {
+    /// A builder for `sweep`'s summary in batches of `rows` points.
+    pub fn new(sweep: &'a Sweep, rows: usize) -> SummaryBuilder<'a> {
+        let numeric: Vec<(&str, ObsColumn)> = OBSERVABLE_COLUMNS
             .iter()
-            .filter_map(|r| r.observables.as_ref())
+            .filter(|(_, c)| matches!(c, ObsColumn::F64(..) | ObsColumn::U32(..)))
+            .copied()
             .collect();
-        point_col.push(point);
-        reals.push(group.len() as u32);
-        failed.push((group.len() - ok.len()) as u32);
-        for ((_, col), builders) in numeric.iter().zip(stat_cols.iter_mut()) {
+        let stat_cols = numeric.iter().map(|_| Default::default()).collect();
+        SummaryBuilder {
+            sweep,
+            rows: rows.max(1),
+            numeric,
+            batch_start: 0,
+            point: 0,
+            group_len: 0,
+            ok: Vec::new(),
+            reals: Vec::new(),
+            failed: Vec::new(),
+            stat_cols,
+            sync: Float64Builder::new(),
+            stable: Float64Builder::new(),
+        }
+    }
+
+    /// Adds the next record (points in ascending order); returns a full batch when one is.
+    pub fn push(&mut self, record: &JobRecord) -> Option<RecordBatch> {
+        let mut out = None;
+        while self.point < record.point {
+            if let Some(b) = self.close_point() {
+                debug_assert!(out.is_none(), "one full batch per record at most");
+                out = Some(b);
+            }
+        }
+        self.group_len += 1;
+        if let Some(o) = &record.observables {
+            self.ok.push(o.clone());
+        }
+        out
+    }
+
+    /// Ends the current point: its row, and the batch if it is full.
+    fn close_point(&mut self) -> Option<RecordBatch> {
+        let ok = std::mem::take(&mut self.ok);
+        self.reals.push(self.group_len);
+        self.failed.push(self.group_len - ok.len() as u32);
+        for ((_, col), builders) in self.numeric.iter().zip(self.stat_cols.iter_mut()) {
             let values: Vec<f64> = match *col {
-                ObsColumn::F64(get, _) => ok.iter().filter_map(|o| get(o)).collect(),
+                ObsColumn::F64(get, _) => ok.iter().filter_map(get).collect(),
                 ObsColumn::U32(get, _) => ok.iter().map(|o| get(o) as f64).collect(),
                 _ => unreachable!("filtered above"),
             };
@@ -478,30 +608,60 @@ pub fn summary_batch(sweep: &Sweep, records: &[JobRecord]) -> RecordBatch {
             }
         }
         let with_theta: Vec<f64> = ok.iter().filter_map(|o| o.theta_err).collect();
-        sync.append_option((!with_theta.is_empty()).then(|| {
+        self.sync.append_option((!with_theta.is_empty()).then(|| {
             with_theta
                 .iter()
                 .filter(|&&e| e < flocksweep_model::SYNC_THRESHOLD)
                 .count() as f64
                 / with_theta.len() as f64
         }));
-        stable.append_option(
+        self.stable.append_option(
             (!ok.is_empty())
                 .then(|| ok.iter().filter(|o| o.clusters_stable).count() as f64 / ok.len() as f64),
         );
+        self.ok = ok;
+        self.ok.clear();
+        self.group_len = 0;
+        self.point += 1;
+        (self.reals.len() >= self.rows).then(|| self.take_batch())
     }
-    let mut columns: Vec<ArrayRef> = vec![Arc::new(UInt32Array::from(point_col))];
-    columns.extend(param_arrays(sweep.points.iter().map(|p| &p.params)));
-    columns.push(Arc::new(UInt32Array::from(reals)));
-    columns.push(Arc::new(UInt32Array::from(failed)));
-    for builders in stat_cols.iter_mut() {
-        for b in builders.iter_mut() {
-            columns.push(Arc::new(b.finish()));
+
+    /// The rows built so far as a batch.
+    fn take_batch(&mut self) -> RecordBatch {
+        let start = self.batch_start;
+        let end = start + self.reals.len() as u32;
+        self.batch_start = end;
+        let mut columns: Vec<ArrayRef> = vec![Arc::new(UInt32Array::from_iter_values(start..end))];
+        columns.extend(param_arrays(
+            self.sweep.points[start as usize..end as usize]
+                .iter()
+                .map(|p| &p.params),
+        ));
+        columns.push(Arc::new(UInt32Array::from(std::mem::take(&mut self.reals))));
+        columns.push(Arc::new(UInt32Array::from(std::mem::take(&mut self.failed))));
+        for builders in self.stat_cols.iter_mut() {
+            for b in builders.iter_mut() {
+                columns.push(Arc::new(b.finish()));
+            }
         }
+        columns.push(Arc::new(self.sync.finish()));
+        columns.push(Arc::new(self.stable.finish()));
+        RecordBatch::try_new(summary_schema(), columns).expect("columns match the schema")
     }
-    columns.push(Arc::new(sync.finish()));
-    columns.push(Arc::new(stable.finish()));
-    RecordBatch::try_new(summary_schema(), columns).expect("columns match the schema")
+
+    /// Closes every remaining point (those without records get zero realizations) and returns
+    /// the batches still to write (at least one, possibly empty).
+    pub fn finish(mut self) -> Vec<RecordBatch> {
+        let n_points = self.sweep.points.len() as u32;
+        let mut out = Vec::new();
+        while self.point < n_points {
+            out.extend(self.close_point());
+        }
+        if !self.reals.is_empty() || out.is_empty() {
+            out.push(self.take_batch());
+        }
+        out
+    }
 }
 
 /// Streams recorded states to `states.parquet`: columns step u64, t f64, agent u32, x, y,

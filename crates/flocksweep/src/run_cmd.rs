@@ -166,6 +166,10 @@ pub(crate) struct RunArgs {
         help_heading = "Performance"
     )]
     pub neighbours: Neighbours,
+    /// Refuse the run up front if its estimated peak memory is over SIZE (e.g. 8G, 500MB,
+    /// 2GiB) [default: half the machine's memory].
+    #[arg(long, value_name = "SIZE", value_parser = crate::sweep_cmd::parse_size, help_heading = "Performance")]
+    pub max_memory: Option<u64>,
 }
 
 impl RunArgs {
@@ -241,6 +245,12 @@ pub(crate) fn run(args: RunArgs) -> anyhow::Result<u8> {
     let params = args
         .params(initial.as_ref().map(|s| s.len()))
         .map_err(bad)?;
+    flocksweep_sweep::estimate::check(
+        flocksweep_sweep::estimate::JobEstimate::of(&params),
+        "flocksweep run",
+        crate::sweep_cmd::budget(args.max_memory),
+    )
+    .map_err(bad)?;
     if args.record_every == Some(0) {
         return Err(bad(anyhow!(
             "--record-every 0: give a number of steps >= 1"

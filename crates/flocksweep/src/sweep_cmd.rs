@@ -8,12 +8,14 @@ use std::time::{Duration, Instant, SystemTime};
 use anyhow::{Context, anyhow};
 use clap::Args;
 use flocksweep_model::{Kernel, Params, RunOptions, Seeds, run as run_model};
-use flocksweep_sweep::finalize::{RunInfo, collect_records, provenance, write_final};
+use flocksweep_sweep::estimate;
+use flocksweep_sweep::finalize::{MergeError, RunInfo, merge as merge_folder};
 use flocksweep_sweep::resume::{Prepared, prepare_output};
 use flocksweep_sweep::spec::param_value;
 use flocksweep_sweep::status::status as read_status;
+use flocksweep_sweep::store::StoreError;
 use flocksweep_sweep::{
-    FaultInjection, RunnerConfig, RunnerEvent, Shard, Sweep, execute_with_faults,
+    FaultInjection, RunnerConfig, RunnerEvent, Shard, Sweep, SweepError, execute_with_faults,
 };
 
 use crate::exit::{self, bad};
@@ -52,6 +54,20 @@ pub(crate) struct SweepArgs {
     /// Do not draw the default figures into DIR/figures/ when the sweep is complete.
     #[arg(long)]
     pub no_plot: bool,
+    /// Refuse the sweep up front if one job's estimated peak memory is over SIZE (e.g. 8G,
+    /// 500MB, 2GiB) [default: half the machine's memory].
+    #[arg(long, value_name = "SIZE", value_parser = parse_size)]
+    pub max_memory: Option<u64>,
+}
+
+/// Parses `--max-memory`.
+pub(crate) fn parse_size(text: &str) -> Result<u64, String> {
+    estimate::parse_bytes(text)
+}
+
+/// The memory budget of one job: the flag, else half the machine's memory.
+pub(crate) fn budget(flag: Option<u64>) -> u64 {
+    flag.unwrap_or_else(estimate::default_budget)
 }
 
 /// Flags of `flocksweep plan`.
@@ -65,6 +81,10 @@ pub(crate) struct PlanArgs {
     /// Skip the calibration run and print the job count only.
     #[arg(long)]
     pub no_calibrate: bool,
+    /// The memory budget the largest job is checked against [default: half the machine's
+    /// memory].
+    #[arg(long, value_name = "SIZE", value_parser = parse_size)]
+    pub max_memory: Option<u64>,
 }
 
 /// Flags of `flocksweep status`.
@@ -145,6 +165,13 @@ pub(crate) fn sweep(args: SweepArgs) -> anyhow::Result<u8> {
             args.checkpoint_every
         )));
     }
+    // Before anything is written: no job may take the machine down.
+    estimate::check_sweep(
+        &sweep,
+        &args.spec.display().to_string(),
+        budget(args.max_memory),
+    )
+    .map_err(bad)?;
     let dir = args.out.clone().unwrap_or_else(|| default_out(&sweep));
     match prepare_output(&dir, &sweep, args.force).map_err(bad)? {
         Prepared::MovedAside(old) => {
@@ -203,9 +230,23 @@ pub(crate) fn sweep(args: SweepArgs) -> anyhow::Result<u8> {
             "warning: unreadable checkpoint set aside as {} ({reason}); its jobs run again",
             path.display()
         )),
+        RunnerEvent::StaleLock { path, holder } => progress.note(&format!(
+            "note: took over the lock {} left by a process that is gone ({holder})",
+            path.display()
+        )),
         RunnerEvent::Checkpoint { .. } => {}
     });
     progress.finish();
+    let outcome = match outcome {
+        Err(SweepError::Locked(e)) => return Err(bad(e)),
+        Err(SweepError::Store(e @ StoreError::ForeignPart { .. })) => {
+            return Err(bad(anyhow!(e).context(format!(
+                "{}: resume refused: parts/ holds a part of another sweep",
+                dir.display()
+            ))));
+        }
+        other => other,
+    };
     let outcome = outcome.with_context(|| {
         format!(
             "the sweep stopped; every job up to the last checkpoint is saved in {}: fix the cause and rerun the same command to resume",
@@ -348,6 +389,19 @@ pub(crate) fn plan(args: PlanArgs) -> anyhow::Result<u8> {
         sweep.realizations, sweep.seeding, sweep.seed
     );
     println!("jobs: {}", sweep.job_count());
+    if let Some(e) = estimate::largest(&sweep) {
+        let budget = budget(args.max_memory);
+        println!("largest job: {e}");
+        println!(
+            "memory budget per job: {} ({})",
+            estimate::format_bytes(budget as f64),
+            if e.peak_bytes > budget as f64 {
+                "OVER: `flocksweep sweep` refuses this spec"
+            } else {
+                "within"
+            }
+        );
+    }
     if args.no_calibrate {
         return Ok(exit::OK);
     }
@@ -436,21 +490,41 @@ pub(crate) fn merge(args: MergeArgs) -> anyhow::Result<u8> {
         )));
     }
     let sweep = load_spec(&spec)?;
-    let collected = collect_records(&sweep, &args.dir, &|e| {
-        if let RunnerEvent::CorruptCheckpoint { path, reason } = e {
-            eprintln!(
-                "warning: unreadable checkpoint set aside as {} ({reason})",
-                path.display()
-            );
+    let run = RunInfo {
+        tool: tool_info(),
+        threads: 0,
+        kernel: Kernel::detect(),
+        started: SystemTime::now(),
+    };
+    let merged = merge_folder(&sweep, &args.dir, &run, &|e| match e {
+        RunnerEvent::CorruptCheckpoint { path, reason } => eprintln!(
+            "warning: unreadable checkpoint set aside as {} ({reason})",
+            path.display()
+        ),
+        RunnerEvent::StaleLock { path, holder } => eprintln!(
+            "note: took over the lock {} left by a process that is gone ({holder})",
+            path.display()
+        ),
+        _ => {}
+    });
+    let merged = match merged {
+        Ok(m) => m,
+        Err(MergeError::Locked(e)) => return Err(bad(e)),
+        Err(MergeError::Store(e @ StoreError::ForeignPart { .. })) => {
+            return Err(bad(anyhow!(e).context(format!(
+                "{}: merge refused: parts/ holds a part of another sweep",
+                args.dir.display()
+            ))));
         }
-    })?;
-    if collected.missing > 0 {
+        Err(MergeError::Store(e)) => return Err(e.into()),
+    };
+    if !merged.written {
         eprintln!(
             "error: {} of {} jobs are missing, for example:",
-            collected.missing,
-            sweep.job_count()
+            merged.total - merged.done,
+            merged.total
         );
-        for job in &collected.missing_sample {
+        for job in &merged.missing_sample {
             eprintln!(
                 "  job {} (point {}, realization {}, key {})",
                 job.index, job.point, job.realization, job.key
@@ -462,22 +536,10 @@ pub(crate) fn merge(args: MergeArgs) -> anyhow::Result<u8> {
         );
         return Ok(exit::JOBS_FAILED);
     }
-    let run = RunInfo {
-        tool: tool_info(),
-        threads: 0,
-        kernel: Kernel::detect(),
-        started: SystemTime::now(),
-    };
-    write_final(
-        &sweep,
-        &args.dir,
-        &collected.records,
-        &provenance(&sweep, &run),
-    )?;
-    let failed = collected.records.iter().filter(|r| !r.is_ok()).count();
+    let failed = merged.failed;
     eprintln!(
         "merged {} jobs ({failed} failed) into {}",
-        collected.records.len(),
+        merged.done,
         args.dir.display()
     );
     Ok(if failed > 0 {
