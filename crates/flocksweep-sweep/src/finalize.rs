@@ -9,7 +9,6 @@
 //! `runs.parquet`, rows of `summary.parquet` (through [`SummaryBuilder`], a function of the
 //! record stream alone).
 
-use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::time::SystemTime;
 
@@ -29,12 +28,37 @@ use crate::store::{
 /// Jobs read back and written per pass: bounds the records held at once.
 pub const CHUNK_JOBS: u64 = 65_536;
 
+/// Job index by key: the keys sorted, 24 bytes a job (a hash map takes about 70 at 10⁶).
+#[derive(Debug)]
+struct KeyIndex(Vec<(u64, u64, u32)>);
+
+impl KeyIndex {
+    fn new(sweep: &Sweep) -> KeyIndex {
+        let split = |k: &JobKey| ((k.0 >> 64) as u64, k.0 as u64);
+        let mut v: Vec<(u64, u64, u32)> = Vec::with_capacity(sweep.job_count() as usize);
+        v.extend(sweep.jobs().map(|j| {
+            let (hi, lo) = split(&j.key);
+            (hi, lo, j.index as u32)
+        }));
+        v.sort_unstable();
+        KeyIndex(v)
+    }
+
+    fn get(&self, key: &JobKey) -> Option<u64> {
+        let (hi, lo) = ((key.0 >> 64) as u64, key.0 as u64);
+        self.0
+            .binary_search_by(|e| (e.0, e.1).cmp(&(hi, lo)))
+            .ok()
+            .map(|i| u64::from(self.0[i].2))
+    }
+}
+
 /// Where every job's record is: one pass over the parts of a folder.
 #[derive(Debug)]
 pub struct PartIndex {
     job_count: u64,
     /// The job index of each key of the spec.
-    index: HashMap<JobKey, u64>,
+    index: KeyIndex,
     /// Bit i: job i has a record.
     found: Vec<u64>,
     /// Bit i: job i's first record succeeded.
@@ -66,7 +90,7 @@ impl PartIndex {
         let words = job_count.div_ceil(64) as usize;
         let mut out = PartIndex {
             job_count,
-            index: sweep.jobs().map(|j| (j.key, j.index)).collect(),
+            index: KeyIndex::new(sweep),
             found: vec![0; words],
             ok: vec![0; words],
             parts: Vec::new(),
@@ -76,7 +100,7 @@ impl PartIndex {
         for_each_part(dir, on_event, |path, records| {
             let (mut first, mut last) = (u64::MAX, 0);
             for r in &records {
-                let Some(&i) = out.index.get(&r.key) else {
+                let Some(i) = out.index.get(&r.key) else {
                     continue;
                 };
                 first = first.min(i);
@@ -153,7 +177,7 @@ impl PartIndex {
                     continue;
                 }
                 for rec in read_part(path)? {
-                    if let Some(&i) = self.index.get(&rec.key)
+                    if let Some(i) = self.index.get(&rec.key)
                         && (start..end).contains(&i)
                     {
                         let slot = &mut slots[(i - start) as usize];

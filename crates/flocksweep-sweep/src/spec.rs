@@ -295,6 +295,8 @@ impl Sweep {
                     all_axes.push(name);
                 }
             }
+            // Exactly, so that a large grid is not copied while the vector doubles.
+            points.reserve_exact(count as usize);
             for flat in 0..count as u64 {
                 // Mixed-radix decoding of the flat index, last axis fastest.
                 let mut rest = flat;

@@ -132,6 +132,11 @@ pub fn write_parquet(
     })
 }
 
+/// Rows per row group of the files [`ParquetSink`] writes: the writer holds one row group's
+/// encoded pages in memory, so this bounds it (parquet's default is 1,048,576 rows; files of
+/// at most this many rows, `quick.toml`'s among them, are laid out as before, bit for bit).
+pub const SINK_ROW_GROUP_ROWS: usize = 65_536;
+
 /// A Parquet file being written batch by batch to a temporary file in its folder; moved into
 /// place (fsync, rename, fsync of the folder) by [`ParquetSink::finish`], removed if dropped
 /// before. The writer holds one row group's encoded pages at a time.
@@ -158,8 +163,17 @@ impl ParquetSink {
             writer: None,
         };
         sink.writer = Some(
-            ArrowWriter::try_new(file, schema, Some(writer_props(metadata)))
-                .map_err(|e| fmt_err(path, e))?,
+            ArrowWriter::try_new(
+                file,
+                schema,
+                Some(
+                    writer_props(metadata)
+                        .into_builder()
+                        .set_max_row_group_row_count(Some(SINK_ROW_GROUP_ROWS))
+                        .build(),
+                ),
+            )
+            .map_err(|e| fmt_err(path, e))?,
         );
         Ok(sink)
     }
@@ -224,7 +238,28 @@ pub fn parquet_bytes(
 }
 
 /// Reads Parquet file bytes already in memory; `path` names them in errors.
+///
+/// The Parquet reader asserts on some malformed files (parquet 60.2 panics with "column
+/// start and length should not be negative" on a damaged footer, found by the generated
+/// tests): such a panic is caught here and becomes an error naming the file.
 pub fn read_parquet_bytes(
+    bytes: Vec<u8>,
+    path: &Path,
+) -> Result<(Vec<RecordBatch>, Metadata), StoreError> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        read_parquet_bytes_unguarded(bytes, path)
+    }))
+    .unwrap_or_else(|panic| {
+        let why = panic
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| panic.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "unknown".into());
+        Err(fmt_err(path, format!("malformed Parquet file ({why})")))
+    })
+}
+
+fn read_parquet_bytes_unguarded(
     bytes: Vec<u8>,
     path: &Path,
 ) -> Result<(Vec<RecordBatch>, Metadata), StoreError> {
