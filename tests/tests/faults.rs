@@ -44,7 +44,13 @@ fn spawn(args: &[&str], spec: &Path, out: &Path) -> Child {
         .arg(spec)
         .arg("--out")
         .arg(out)
-        .args(["--progress", "none", "--no-plot", "--checkpoint-every", "0.05"])
+        .args([
+            "--progress",
+            "none",
+            "--no-plot",
+            "--checkpoint-every",
+            "0.05",
+        ])
         .args(args)
         .env_remove("SLURM_ARRAY_TASK_ID")
         .env_remove("SLURM_CPUS_PER_TASK")
@@ -78,7 +84,10 @@ fn results(dir: &Path) -> Vec<std::collections::BTreeMap<String, Vec<String>>> {
 fn wait_for(path: &Path) {
     let start = Instant::now();
     while !path.exists() {
-        assert!(start.elapsed() < Duration::from_secs(60), "{path:?} never appeared");
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "{path:?} never appeared"
+        );
         std::thread::sleep(Duration::from_millis(5));
     }
 }
@@ -167,7 +176,10 @@ fn a_second_sweep_or_merge_on_a_running_folder_is_refused_naming_the_holder() {
     assert!(err.contains(&format!("pid {}", first.id())), "{err}");
     assert!(err.contains(&format!("host {host}")), "{err}");
     assert!(err.contains("another flocksweep sweep is running"), "{err}");
-    eprintln!("a locked folder was refused in {:.1} ms", took.as_secs_f64() * 1e3);
+    eprintln!(
+        "a locked folder was refused in {:.1} ms",
+        took.as_secs_f64() * 1e3
+    );
     let merge = exits(flocksweep().arg("merge").arg(&out), 2);
     assert!(
         stderr_of(&merge).contains(&format!("pid {}", first.id())),
@@ -184,7 +196,11 @@ fn a_second_sweep_or_merge_on_a_running_folder_is_refused_naming_the_holder() {
             .args(["--progress", "none", "--no-plot", "--force"]),
         2,
     );
-    assert!(stderr_of(&force).contains("cannot be moved aside"), "{}", stderr_of(&force));
+    assert!(
+        stderr_of(&force).contains("cannot be moved aside"),
+        "{}",
+        stderr_of(&force)
+    );
     assert!(out.exists() && first.try_wait().unwrap().is_none());
 
     // Killed: its lock stays, and the next sweep takes it over with a note and finishes.
@@ -214,7 +230,11 @@ fn shards_of_one_folder_run_at_once_and_a_second_copy_of_a_shard_is_refused() {
             .args(["--progress", "none", "--no-plot", "--shard", "2/2"]),
         2,
     );
-    assert!(stderr_of(&again).contains(&format!("pid {}", two.id())), "{}", stderr_of(&again));
+    assert!(
+        stderr_of(&again).contains(&format!("pid {}", two.id())),
+        "{}",
+        stderr_of(&again)
+    );
     for child in [one, two] {
         child.wait_with_output().unwrap().assert().success();
     }
@@ -275,14 +295,22 @@ fn a_job_over_the_memory_budget_is_refused_up_front_naming_n_l_r_and_the_estimat
             .arg(dir.path().join("run")),
         2,
     );
-    assert!(stderr_of(&run).contains("n = 3000000, l = 10, r = 2"), "{}", stderr_of(&run));
+    assert!(
+        stderr_of(&run).contains("n = 3000000, l = 10, r = 2"),
+        "{}",
+        stderr_of(&run)
+    );
     assert!(!dir.path().join("run").exists());
-    let plan = ok(flocksweep()
-        .arg("plan")
-        .arg(&spec)
-        .args(["--no-calibrate", "--max-memory", "24G"]));
+    let plan =
+        ok(flocksweep()
+            .arg("plan")
+            .arg(&spec)
+            .args(["--no-calibrate", "--max-memory", "24G"]));
     let text = stdout_of(&plan);
-    assert!(text.contains("largest job: n = 3000000, l = 10, r = 2"), "{text}");
+    assert!(
+        text.contains("largest job: n = 3000000, l = 10, r = 2"),
+        "{text}"
+    );
     assert!(text.contains("OVER"), "{text}");
     // A bad size names the flag.
     let bad = exits(
@@ -292,7 +320,11 @@ fn a_job_over_the_memory_budget_is_refused_up_front_naming_n_l_r_and_the_estimat
             .args(["--max-memory", "lots"]),
         2,
     );
-    assert!(stderr_of(&bad).contains("--max-memory"), "{}", stderr_of(&bad));
+    assert!(
+        stderr_of(&bad).contains("--max-memory"),
+        "{}",
+        stderr_of(&bad)
+    );
 }
 
 /// Peak resident memory of a finished child in bytes, from wait4(2).
@@ -307,12 +339,16 @@ fn wait_peak_rss(child: &Child) -> (i32, u64) {
 }
 
 #[test]
+// The child is reaped by wait4(2) in `wait_peak_rss`, which std's lint cannot see.
+#[allow(clippy::zombie_processes)]
 fn the_memory_estimate_bounds_a_dense_jobs_real_peak_and_is_not_far_above_it() {
     // 20,000 agents in a 10 × 10 box with r = 1: ~630 neighbours each, ~6·10⁶ edges.
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
     let child = Command::new(binary())
-        .args(["run", "--n", "20000", "--l", "10", "--r", "1", "--t-end", "0.02", "--out"])
+        .args([
+            "run", "--n", "20000", "--l", "10", "--r", "1", "--t-end", "0.02", "--out",
+        ])
         .arg(&out)
         .stdout(Stdio::null())
         .stderr(Stdio::null())
@@ -333,8 +369,14 @@ fn the_memory_estimate_bounds_a_dense_jobs_real_peak_and_is_not_far_above_it() {
         peak as f64 / 1e6,
         est.peak_bytes / 1e6
     );
-    assert!(est.peak_bytes >= peak as f64, "{est} below the real {peak} bytes");
-    assert!(est.peak_bytes <= 4.0 * peak as f64, "{est} far above the real {peak} bytes");
+    assert!(
+        est.peak_bytes >= peak as f64,
+        "{est} below the real {peak} bytes"
+    );
+    assert!(
+        est.peak_bytes <= 4.0 * peak as f64,
+        "{est} far above the real {peak} bytes"
+    );
 }
 
 #[test]
@@ -352,7 +394,9 @@ fn parts_of_another_sweep_are_refused_by_resume_and_merge_naming_the_file() {
         .unwrap();
     let name = part.file_name().unwrap().to_str().unwrap().to_string();
     // Renamed as if it were a later part of this folder's run.
-    let copied = out.join("parts").join(name.replacen("part-all-", "part-all-9", 1));
+    let copied = out
+        .join("parts")
+        .join(name.replacen("part-all-", "part-all-9", 1));
     std::fs::copy(&part, &copied).unwrap();
     let before = results(&out);
     for args in [vec!["merge"], vec!["sweep"]] {
@@ -361,7 +405,10 @@ fn parts_of_another_sweep_are_refused_by_resume_and_merge_naming_the_file() {
         if args[0] == "merge" {
             cmd.arg(&out);
         } else {
-            cmd.arg(&spec).arg("--out").arg(&out).args(["--progress", "none"]);
+            cmd.arg(&spec)
+                .arg("--out")
+                .arg(&out)
+                .args(["--progress", "none"]);
         }
         let refused = exits(&mut cmd, 2);
         let err = stderr_of(&refused);
@@ -442,7 +489,15 @@ fn a_real_full_disk_stops_the_sweep_cleanly_and_after_freeing_space_it_resumes_i
         .arg(&spec)
         .arg("--out")
         .arg(&out)
-        .args(["--progress", "none", "--no-plot", "--threads", "2", "--batch-size", "2"])
+        .args([
+            "--progress",
+            "none",
+            "--no-plot",
+            "--threads",
+            "2",
+            "--batch-size",
+            "2",
+        ])
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&failed.stderr).into_owned();
@@ -453,10 +508,15 @@ fn a_real_full_disk_stops_the_sweep_cleanly_and_after_freeing_space_it_resumes_i
     assert!(!out.join("runs.parquet").exists() || !out.join("summary.parquet").exists());
     // Every part that is there is whole (status reads each, checking its hash).
     let status = ok(flocksweep().arg("status").arg(&out));
-    assert!(!crate::common::files_under(&out)
-        .iter()
-        .any(|p| p.to_string_lossy().ends_with(".corrupt")));
-    eprintln!("full disk: {}", stdout_of(&status).lines().next().unwrap_or(""));
+    assert!(
+        !crate::common::files_under(&out)
+            .iter()
+            .any(|p| p.to_string_lossy().ends_with(".corrupt"))
+    );
+    eprintln!(
+        "full disk: {}",
+        stdout_of(&status).lines().next().unwrap_or("")
+    );
 
     mount.remount("size=64m");
     run_to_end(&spec, &out);

@@ -69,7 +69,8 @@ impl JobEstimate {
             0.0
         };
         let lanczos = 8.0 * (1000.0 * n).min((1u64 << 23) as f64).max(64.0 * n);
-        let peak_bytes = BASE_BYTES + BYTES_PER_AGENT * n + BYTES_PER_EDGE * edges + dense + lanczos;
+        let peak_bytes =
+            BASE_BYTES + BYTES_PER_AGENT * n + BYTES_PER_EDGE * edges + dense + lanczos;
         // The cell list tests the 3 × 3 cells of side r around each agent: 9/π times the
         // neighbours; never more than all pairs.
         let pairs_per_step = (n * neighbours * 9.0 / std::f64::consts::PI / 2.0)
@@ -249,7 +250,9 @@ mod tests {
         let e = JobEstimate::of(&params(3_000_000, 10.0, 2.0));
         assert!(e.edges > 1e11, "{e}");
         assert!(e.peak_bytes > 1e12, "{e}");
-        let err = check(e, "big.toml", 12_000_000_000).unwrap_err().to_string();
+        let err = check(e, "big.toml", 12_000_000_000)
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("n = 3000000, l = 10, r = 2"), "{err}");
         assert!(err.contains("12.000 GB"), "{err}");
         // The paper's N = 100 is tiny.

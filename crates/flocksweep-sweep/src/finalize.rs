@@ -557,7 +557,10 @@ mod tests {
         let other = Sweep::from_str(&TINY.replace("seed = 7", "seed = 8"), "o.toml").unwrap();
         let e = collect_records(&other, dir.path(), &|_| {}).unwrap_err();
         let part = crate::checkpoint::part_files(dir.path()).unwrap().remove(0);
-        assert!(matches!(&e, StoreError::ForeignPart { path, .. } if *path == part), "{e}");
+        assert!(
+            matches!(&e, StoreError::ForeignPart { path, .. } if *path == part),
+            "{e}"
+        );
         assert!(e.to_string().contains("another sweep"), "{e}");
     }
 
@@ -575,7 +578,10 @@ mod tests {
         }
         let index = PartIndex::build(&sweep, dir.path(), &|e| panic!("{e:?}")).unwrap();
         assert_eq!((index.done, index.missing()), (n, 0));
-        assert_eq!(index.failed, all.iter().filter(|r| !r.is_ok()).count() as u64);
+        assert_eq!(
+            index.failed,
+            all.iter().filter(|r| !r.is_ok()).count() as u64
+        );
         let mut chunks = Vec::new();
         index
             .for_each_chunk(&sweep, 16, |c| {

@@ -16,6 +16,7 @@
 //! processes taking over at once only one succeeds; the other is refused as if the lock were
 //! live.
 
+use std::fmt;
 use std::fs::File;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -47,29 +48,42 @@ pub struct Holder {
     pub what: String,
 }
 
+/// Who holds a lock that another process asked for.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Held {
+    /// The output folder.
+    pub dir: PathBuf,
+    /// The lock file.
+    pub path: PathBuf,
+    /// ` (shard i/n)` or empty.
+    pub shard: String,
+    /// The holder.
+    pub holder: Holder,
+}
+
+impl fmt::Display for Held {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let h = &self.holder;
+        write!(
+            f,
+            "{}: another flocksweep {} is running on this folder{} (host {}, pid {}, since {}; lock file {}); wait for it to end or stop it",
+            self.dir.display(),
+            h.what,
+            self.shard,
+            h.host,
+            h.pid,
+            h.since,
+            self.path.display()
+        )
+    }
+}
+
 /// A lock that cannot be taken.
 #[derive(Debug, Error)]
 pub enum LockError {
     /// Another live process holds it.
-    #[error(
-        "{dir}: another flocksweep {what} is running on this folder{shard} (host {host}, pid {pid}, since {since}; lock file {path}); wait for it to end or stop it"
-    )]
-    Held {
-        /// The output folder.
-        dir: PathBuf,
-        /// The lock file.
-        path: PathBuf,
-        /// ` (shard i/n)` or empty.
-        shard: String,
-        /// Holder's host.
-        host: String,
-        /// Holder's pid.
-        pid: u32,
-        /// Since when.
-        since: String,
-        /// What it runs.
-        what: String,
-    },
+    #[error("{0}")]
+    Held(Box<Held>),
     /// The lock file cannot be written or read.
     #[error("{path}: cannot take the folder lock: {source}")]
     Io {
@@ -251,14 +265,13 @@ impl FolderLock {
                 Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue,
                 Err(e) => return Err(io_err(path)(e)),
             };
-            let held = |h: &Holder| LockError::Held {
-                dir: dir.to_path_buf(),
-                path: path.to_path_buf(),
-                shard: shard.to_string(),
-                host: h.host.clone(),
-                pid: h.pid,
-                since: h.since.clone(),
-                what: h.what.clone(),
+            let held = |h: &Holder| {
+                LockError::Held(Box::new(Held {
+                    dir: dir.to_path_buf(),
+                    path: path.to_path_buf(),
+                    shard: shard.to_string(),
+                    holder: h.clone(),
+                }))
             };
             let unknown = Holder {
                 host: "unknown".into(),
@@ -343,8 +356,11 @@ mod tests {
         assert!(lock.took_over.is_none());
         let e = take(dir.path()).unwrap_err();
         let text = e.to_string();
-        assert!(matches!(e, LockError::Held { pid, .. } if pid == std::process::id()));
-        assert!(text.contains(&format!("pid {}", std::process::id())), "{text}");
+        assert!(matches!(&e, LockError::Held(h) if h.holder.pid == std::process::id()));
+        assert!(
+            text.contains(&format!("pid {}", std::process::id())),
+            "{text}"
+        );
         assert!(text.contains(&host()), "{text}");
         // Another shard's lock is another file.
         let other = FolderLock::acquire(dir.path(), "1of2", "sweep", " (shard 1/2)").unwrap();
@@ -418,6 +434,6 @@ mod tests {
         let f = File::options().append(true).open(lock.path()).unwrap();
         f.set_modified(SystemTime::now() - 2 * DEFAULT_TIMEOUT)
             .unwrap();
-        assert!(matches!(take(dir.path()), Err(LockError::Held { .. })));
+        assert!(matches!(take(dir.path()), Err(LockError::Held(_))));
     }
 }

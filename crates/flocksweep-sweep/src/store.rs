@@ -187,13 +187,15 @@ impl ParquetSink {
     /// An error of the writer, as the I/O error it wraps where it is one (a full disk).
     fn error(&self, e: parquet::errors::ParquetError) -> StoreError {
         match e {
-            parquet::errors::ParquetError::External(inner) => match inner.downcast::<std::io::Error>() {
-                Ok(io) => StoreError::Io {
-                    path: self.tmp.clone(),
-                    source: *io,
-                },
-                Err(other) => fmt_err(&self.path, other),
-            },
+            parquet::errors::ParquetError::External(inner) => {
+                match inner.downcast::<std::io::Error>() {
+                    Ok(io) => StoreError::Io {
+                        path: self.tmp.clone(),
+                        source: *io,
+                    },
+                    Err(other) => fmt_err(&self.path, other),
+                }
+            }
             other => fmt_err(&self.path, other),
         }
     }
@@ -673,7 +675,9 @@ impl<'a> SummaryBuilder<'a> {
                 .map(|p| &p.params),
         ));
         columns.push(Arc::new(UInt32Array::from(std::mem::take(&mut self.reals))));
-        columns.push(Arc::new(UInt32Array::from(std::mem::take(&mut self.failed))));
+        columns.push(Arc::new(UInt32Array::from(std::mem::take(
+            &mut self.failed,
+        ))));
         for builders in self.stat_cols.iter_mut() {
             for b in builders.iter_mut() {
                 columns.push(Arc::new(b.finish()));

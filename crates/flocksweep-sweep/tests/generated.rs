@@ -50,7 +50,11 @@ where
 fn mutate(text: String, edits: Vec<(u8, usize, Vec<u8>)>) -> Vec<u8> {
     let mut bytes = text.into_bytes();
     for (kind, at, junk) in edits {
-        let at = if bytes.is_empty() { 0 } else { at % bytes.len() };
+        let at = if bytes.is_empty() {
+            0
+        } else {
+            at % bytes.len()
+        };
         match kind % 4 {
             0 => {
                 let end = (at + junk.len()).min(bytes.len());
@@ -65,7 +69,10 @@ fn mutate(text: String, edits: Vec<(u8, usize, Vec<u8>)>) -> Vec<u8> {
                 }
             }
             _ => {
-                let start = bytes[..at].iter().rposition(|&b| b == b'\n').map_or(0, |p| p + 1);
+                let start = bytes[..at]
+                    .iter()
+                    .rposition(|&b| b == b'\n')
+                    .map_or(0, |p| p + 1);
                 let end = bytes[at..]
                     .iter()
                     .position(|&b| b == b'\n')
@@ -80,7 +87,11 @@ fn mutate(text: String, edits: Vec<(u8, usize, Vec<u8>)>) -> Vec<u8> {
 
 fn edits() -> impl Strategy<Value = Vec<(u8, usize, Vec<u8>)>> {
     prop::collection::vec(
-        (any::<u8>(), any::<usize>(), prop::collection::vec(any::<u8>(), 0..6)),
+        (
+            any::<u8>(),
+            any::<usize>(),
+            prop::collection::vec(any::<u8>(), 0..6),
+        ),
         0..4,
     )
 }
@@ -165,7 +176,7 @@ fn generated_specs_are_expanded_or_refused_never_a_panic_or_a_huge_expansion() {
         match Sweep::from_str(&text, "gen.toml") {
             Ok(sweep) => {
                 let points = sweep.points.len() as u64;
-                assert!(points >= 1 && points <= MAX_POINTS);
+                assert!((1..=MAX_POINTS).contains(&points));
                 assert_eq!(sweep.job_count(), points * u64::from(sweep.realizations));
                 assert!(sweep.job_count() <= MAX_JOBS);
                 for p in &sweep.points {
@@ -210,10 +221,14 @@ fn generated_csv_initial_conditions_are_read_or_refused() {
         4 => (csv_text(), edits()).prop_map(|(t, e)| mutate(t, e)),
         1 => prop::collection::vec(any::<u8>(), 0..200),
     ];
-    run("--init CSV reader", (inputs, any::<bool>()), |(bytes, theta)| {
-        std::fs::write(&path, &bytes).unwrap();
-        check_init(&path, theta);
-    });
+    run(
+        "--init CSV reader",
+        (inputs, any::<bool>()),
+        |(bytes, theta)| {
+            std::fs::write(&path, &bytes).unwrap();
+            check_init(&path, theta);
+        },
+    );
 }
 
 fn check_init(path: &Path, theta: bool) {
@@ -322,7 +337,11 @@ fn part_bytes(sweep: &Sweep) -> impl Strategy<Value = Vec<u8>> + use<> {
             point: job.point,
             realization: job.realization,
             seed: job.seed,
-            status: if job.index % 4 == 1 { "failed: test".into() } else { "ok".into() },
+            status: if job.index % 4 == 1 {
+                "failed: test".into()
+            } else {
+                "ok".into()
+            },
             wall_s: 0.5,
             observables: None,
         })
