@@ -1,6 +1,6 @@
 //! Records the git commit of the build, if known, for the provenance of results.
 
-fn main() {
+pub(crate) fn main() {
     println!("cargo:rerun-if-changed=../../.git/HEAD");
     println!("cargo:rerun-if-changed=../../.git/refs");
     let commit = std::process::Command::new("git")

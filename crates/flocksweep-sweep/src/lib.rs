@@ -25,6 +25,7 @@
 pub mod checkpoint;
 mod events;
 pub mod finalize;
+pub mod frontend;
 pub mod grid;
 pub mod init;
 pub mod job;

@@ -547,19 +547,8 @@ impl StatesWriter {
 
     /// Appends the state at `step`.
     pub fn write(&mut self, step: u64, state: &State) -> Result<(), StoreError> {
-        let n = state.len();
-        let columns: Vec<ArrayRef> = vec![
-            Arc::new(UInt64Array::from(vec![step; n])),
-            Arc::new(Float64Array::from(vec![step as f64 * self.dt; n])),
-            Arc::new(UInt32Array::from_iter_values(0..n as u32)),
-            Arc::new(Float64Array::from(state.x().to_vec())),
-            Arc::new(Float64Array::from(state.y().to_vec())),
-            Arc::new(Float64Array::from(state.theta().to_vec())),
-        ];
-        let batch = RecordBatch::try_new(StatesWriter::schema(), columns)
-            .expect("columns match the schema");
         self.writer
-            .write(&batch)
+            .write(&states_batch(step, self.dt, state))
             .map_err(|e| fmt_err(&self.path, e))
     }
 
@@ -572,6 +561,20 @@ impl StatesWriter {
         file.sync_all().map_err(io_err(&self.tmp))?;
         std::fs::rename(&self.tmp, &self.path).map_err(io_err(&self.path))
     }
+}
+
+/// The rows of `states.parquet` for the state at `step` (time `step · dt`), one per agent.
+pub fn states_batch(step: u64, dt: f64, state: &State) -> RecordBatch {
+    let n = state.len();
+    let columns: Vec<ArrayRef> = vec![
+        Arc::new(UInt64Array::from(vec![step; n])),
+        Arc::new(Float64Array::from(vec![step as f64 * dt; n])),
+        Arc::new(UInt32Array::from_iter_values(0..n as u32)),
+        Arc::new(Float64Array::from(state.x().to_vec())),
+        Arc::new(Float64Array::from(state.y().to_vec())),
+        Arc::new(Float64Array::from(state.theta().to_vec())),
+    ];
+    RecordBatch::try_new(StatesWriter::schema(), columns).expect("columns match the schema")
 }
 
 /// A float column of any numeric type, cast to f64.

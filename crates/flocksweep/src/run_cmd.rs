@@ -9,13 +9,13 @@ use clap::builder::{PossibleValue, PossibleValuesParser};
 use clap::{Arg, ArgMatches, Args, Command, FromArgMatches};
 use flocksweep_model::params::{PARAMS, ParamDef, ParamField, ParamValue, param};
 use flocksweep_model::{
-    Event, ModelKind, Neighbours, Observables, Params, RunOptions, Seeds, run as run_model,
+    Event, ModelKind, Neighbours, Params, RunOptions, Seeds, run as run_model,
 };
+use flocksweep_sweep::frontend::run_record;
 use flocksweep_sweep::init::read_initial_state;
-use flocksweep_sweep::record::{OBSERVABLE_COLUMNS, ObsColumn};
 use flocksweep_sweep::store::{StatesWriter, atomic_write};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use serde_json::{Value, json};
+use serde_json::Value;
 
 use crate::exit::{self, bad};
 use crate::{KernelChoice, tool_info};
@@ -196,39 +196,6 @@ impl RunArgs {
     }
 }
 
-/// Every parameter, named as in specs and Parquet columns.
-pub(crate) fn params_json(p: &Params) -> serde_json::Map<String, Value> {
-    PARAMS
-        .iter()
-        .map(|def| {
-            let value = match def.get(p) {
-                ParamValue::Model(m) => json!(m.name()),
-                ParamValue::Count(n) => json!(n),
-                ParamValue::Real(x) => json!(x),
-            };
-            (def.name.to_string(), value)
-        })
-        .collect()
-}
-
-/// The observables under the names used by `observables.json` and `runs.parquet`.
-pub(crate) fn observables_json(o: &Observables, m: &mut serde_json::Map<String, Value>) {
-    // The same table names the Parquet columns, so the two outputs cannot drift apart.
-    for (name, col) in OBSERVABLE_COLUMNS {
-        let value = match *col {
-            ObsColumn::F64(get, _) => json!(get(o)),
-            ObsColumn::U32(get, _) => json!(get(o)),
-            ObsColumn::U64(get, _) => json!(get(o)),
-            ObsColumn::Bool(get, _) => json!(get(o)),
-        };
-        // The disc observables exist for the aggregation model only.
-        let aggregation_only = matches!(*name, "radius" | "mean_nn_distance");
-        if !(aggregation_only && o.radius.is_none()) {
-            m.insert((*name).into(), value);
-        }
-    }
-}
-
 /// Runs `flocksweep run`.
 pub(crate) fn run(args: RunArgs) -> anyhow::Result<u8> {
     // Everything is checked before anything is written.
@@ -305,23 +272,21 @@ pub(crate) fn run(args: RunArgs) -> anyhow::Result<u8> {
     states.finish()?;
     let wall_s = started.elapsed().as_secs_f64();
 
-    let mut m = params_json(&params);
-    m.insert("seed".into(), json!(args.seed));
-    m.insert("realization".into(), json!(args.realization));
-    m.insert("wall_s".into(), json!(wall_s));
-    m.insert("kernel".into(), json!(kernel.name()));
-    let code = match &result {
-        Ok(obs) => {
-            observables_json(obs, &mut m);
-            m.insert("status".into(), json!("ok"));
-            exit::OK
-        }
-        Err(e) => {
-            m.insert("steps".into(), json!(params.steps()));
-            m.insert("status".into(), json!(format!("failed: {e}")));
-            eprintln!("error: the run failed: {e}");
-            exit::JOBS_FAILED
-        }
+    let m = run_record(
+        &params,
+        args.seed,
+        args.realization,
+        wall_s,
+        kernel,
+        &result,
+    );
+    if let Err(e) = &result {
+        eprintln!("error: the run failed: {e}");
+    }
+    let code = if result.is_ok() {
+        exit::OK
+    } else {
+        exit::JOBS_FAILED
     };
     let line = serde_json::to_string(&Value::Object(m.clone()))?;
     atomic_write(&obs_path, |f| {

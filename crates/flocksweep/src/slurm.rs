@@ -14,7 +14,7 @@ use flocksweep_sweep::Sweep;
 use flocksweep_sweep::resume::{Prepared, prepare_output};
 
 use crate::exit::{self, bad};
-use crate::sweep_cmd::default_out;
+use flocksweep_sweep::frontend::default_out;
 
 /// Slurm's default `MaxArraySize`: array indices run up to one less than it.
 const DEFAULT_MAX_ARRAY_SIZE: u32 = 1001;

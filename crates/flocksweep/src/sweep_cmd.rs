@@ -9,6 +9,7 @@ use anyhow::{Context, anyhow};
 use clap::Args;
 use flocksweep_model::{Kernel, Params, RunOptions, Seeds, run as run_model};
 use flocksweep_sweep::finalize::{RunInfo, collect_records, provenance, write_final};
+use flocksweep_sweep::frontend::{BATCH_SIZE, CHECKPOINT_EVERY_S, default_out, default_threads};
 use flocksweep_sweep::resume::{Prepared, prepare_output};
 use flocksweep_sweep::spec::param_value;
 use flocksweep_sweep::status::status as read_status;
@@ -38,10 +39,10 @@ pub(crate) struct SweepArgs {
     #[arg(long, value_name = "I/N")]
     pub shard: Option<String>,
     /// Seconds between checkpoints while jobs finish.
-    #[arg(long, value_name = "SECS", default_value_t = 30.0)]
+    #[arg(long, value_name = "SECS", default_value_t = CHECKPOINT_EVERY_S)]
     pub checkpoint_every: f64,
     /// Also checkpoint whenever this many finished jobs are waiting.
-    #[arg(long, value_name = "JOBS", default_value_t = 4096)]
+    #[arg(long, value_name = "JOBS", default_value_t = BATCH_SIZE)]
     pub batch_size: usize,
     /// Progress display on stderr.
     #[arg(long, value_enum, default_value = "auto")]
@@ -87,19 +88,11 @@ fn load_spec(path: &Path) -> anyhow::Result<Sweep> {
 
 /// The thread count: the flag, else $SLURM_CPUS_PER_TASK, else every core.
 fn threads(flag: Option<usize>) -> anyhow::Result<usize> {
-    if let Some(t) = flag {
-        if t == 0 {
-            return Err(bad(anyhow!("--threads 0: give at least 1")));
-        }
-        return Ok(t);
+    match flag {
+        Some(0) => Err(bad(anyhow!("--threads 0: give at least 1"))),
+        Some(t) => Ok(t),
+        None => Ok(default_threads()),
     }
-    if let Ok(v) = std::env::var("SLURM_CPUS_PER_TASK")
-        && let Ok(t) = v.trim().parse::<usize>()
-        && t > 0
-    {
-        return Ok(t);
-    }
-    Ok(std::thread::available_parallelism().map_or(1, |n| n.get()))
 }
 
 /// The shard: the flag, else the Slurm array task, else the whole sweep.
@@ -126,11 +119,6 @@ fn shard(flag: Option<&str>) -> anyhow::Result<Shard> {
         ))
     })?;
     Ok(Shard { index, count })
-}
-
-/// The default output folder of a sweep.
-pub(crate) fn default_out(sweep: &Sweep) -> PathBuf {
-    PathBuf::from("results").join(&sweep.name)
 }
 
 /// Runs `flocksweep sweep`.

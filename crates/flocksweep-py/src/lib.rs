@@ -1,0 +1,577 @@
+//! `flocksweep._flocksweep`: the engine as a Python extension module. The Python package
+//! (`python/flocksweep/`) wraps these functions; they call the same library entry points as
+//! the `flocksweep` binary (`Sweep::from_file`/`from_str`, `resume::prepare_output`,
+//! `execute`, `flocksweep_plot::default_figures`, `frontend::run_record`), so a folder or a
+//! record made by one is the one the other makes.
+//!
+//! The engine runs on a thread of its own with the GIL released; the calling thread waits on
+//! a channel, draws progress through a Python callable, and polls `check_signals` every
+//! [`POLL`] so that Ctrl-C stops the engine as SIGINT stops the binary. Rayon workers never
+//! touch Python: they report over the runner's event callback, which only sends on a channel.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
+use std::time::{Duration, Instant, SystemTime};
+
+use arrow::record_batch::RecordBatch;
+use flocksweep_model::params::{PARAMS, ParamField, ParamValue, param};
+use flocksweep_model::{Event, Kernel, ModelKind, Params, RunOptions, Seeds, State};
+use flocksweep_sweep::frontend::{
+    BATCH_SIZE, CHECKPOINT_EVERY_S, default_out, default_threads, run_record,
+};
+use flocksweep_sweep::resume::{Prepared, prepare_output};
+use flocksweep_sweep::status::status as read_status;
+use flocksweep_sweep::store::{StatesWriter, read_parquet, states_batch};
+use flocksweep_sweep::{RunnerConfig, RunnerEvent, Shard, Sweep, execute};
+use numpy::PyReadonlyArray1;
+use pyo3::create_exception;
+use pyo3::exceptions::{PyKeyboardInterrupt, PyOSError, PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+use pyo3_arrow::PyTable;
+
+create_exception!(
+    _flocksweep,
+    SpecError,
+    PyValueError,
+    "Bad input: a spec, parameter or output folder that cannot be used. The message names \
+     the file, key and value, as the command line's does; nothing was written."
+);
+
+/// How often the waiting thread looks at signals and progress.
+const POLL: Duration = Duration::from_millis(50);
+
+/// After the first Ctrl-C, how long running jobs may take to finish and be saved before
+/// they are abandoned (the binary's second signal), so that `KeyboardInterrupt` comes within
+/// two seconds.
+const GRACE: Duration = Duration::from_millis(1200);
+
+/// The version and git commit of this build, as the binary names its own.
+fn tool_info() -> (String, Option<String>) {
+    let commit = env!("FLOCKSWEEP_GIT_COMMIT");
+    (
+        format!("flocksweep {} (python)", env!("CARGO_PKG_VERSION")),
+        (!commit.is_empty()).then(|| commit.to_string()),
+    )
+}
+
+fn spec_error(e: impl std::fmt::Display) -> PyErr {
+    SpecError::new_err(e.to_string())
+}
+
+fn kernel(name: Option<&str>) -> PyResult<Kernel> {
+    let name = name.unwrap_or("auto");
+    if name == "auto" {
+        return Ok(Kernel::detect());
+    }
+    let k = Kernel::from_name(name).ok_or_else(|| {
+        spec_error(format!(
+            "kernel={name:?}: not a kernel (auto, portable, avx2, avx512)"
+        ))
+    })?;
+    if !k.is_supported() {
+        return Err(spec_error(format!(
+            "kernel={name:?}: this CPU does not support it"
+        )));
+    }
+    Ok(k)
+}
+
+/// The parameter table: (name, kind, default, help) per row, kind `"model"`, `"int"` or
+/// `"float"`. The package builds `run`'s signature from it.
+#[pyfunction]
+fn param_table(py: Python<'_>) -> PyResult<Vec<(String, String, Py<PyAny>, String)>> {
+    PARAMS
+        .iter()
+        .map(|def| {
+            let kind = match def.field {
+                ParamField::Model(..) => "model",
+                ParamField::U32(..) | ParamField::U64(..) => "int",
+                ParamField::F64(..) => "float",
+            };
+            Ok((
+                def.name.to_string(),
+                kind.to_string(),
+                param_to_py(py, def.default_value())?,
+                def.help.to_string(),
+            ))
+        })
+        .collect()
+}
+
+/// The model names, in the table's order.
+#[pyfunction]
+fn model_names() -> Vec<&'static str> {
+    ModelKind::ALL.iter().map(|m| m.name()).collect()
+}
+
+fn param_to_py(py: Python<'_>, v: ParamValue) -> PyResult<Py<PyAny>> {
+    Ok(match v {
+        ParamValue::Model(m) => m.name().into_pyobject(py)?.into_any().unbind(),
+        ParamValue::Count(n) => n.into_pyobject(py)?.into_any().unbind(),
+        ParamValue::Real(x) => x.into_pyobject(py)?.into_any().unbind(),
+    })
+}
+
+/// The parameters given by keyword, over the paper's defaults; not validated.
+fn params_from(given: &Bound<'_, PyDict>) -> PyResult<(Params, bool)> {
+    let mut p = Params::paper_defaults();
+    let mut n_given = false;
+    for (key, value) in given.iter() {
+        let name: String = key.extract()?;
+        let def = param(&name)
+            .ok_or_else(|| spec_error(format!("{name}: not a parameter of the model")))?;
+        let bad = |what: &str| spec_error(format!("{name}={value}: {what}"));
+        let v = match def.field {
+            ParamField::Model(..) => {
+                let s: String = value.extract().map_err(|_| bad("give a model name"))?;
+                ParamValue::Model(ModelKind::from_name(&s).ok_or_else(|| {
+                    bad(&format!("not a model ({})", model_names().join(", ")))
+                })?)
+            }
+            ParamField::U32(..) | ParamField::U64(..) => ParamValue::Count(
+                value
+                    .extract::<u64>()
+                    .map_err(|_| bad("give a whole number >= 0"))?,
+            ),
+            ParamField::F64(..) => {
+                ParamValue::Real(value.extract::<f64>().map_err(|_| bad("give a number"))?)
+            }
+        };
+        def.set(&mut p, v);
+        n_given |= name == "n";
+    }
+    Ok((p, n_given))
+}
+
+/// Waits for `work`, run on a thread of its own without the GIL, while polling signals.
+/// `on_tick` runs on the calling thread with the GIL at every poll; on the first Ctrl-C
+/// `on_interrupt(false)` runs, and `on_interrupt(true)` once [`GRACE`] has passed. After an
+/// interrupt the work is still awaited (it must stop by itself once told), and
+/// `KeyboardInterrupt` is raised.
+fn wait_for<T: Send>(
+    py: Python<'_>,
+    work: impl FnOnce() -> T + Send,
+    mut on_tick: impl FnMut(Python<'_>) -> PyResult<()>,
+    on_interrupt: impl Fn(bool),
+) -> PyResult<T> {
+    std::thread::scope(|scope| {
+        let (done_tx, done_rx) = mpsc::channel::<()>();
+        let handle = scope.spawn(move || {
+            let out = work();
+            let _ = done_tx.send(());
+            out
+        });
+        let mut interrupted: Option<(PyErr, Instant)> = None;
+        let mut abandoned = false;
+        let mut rx = done_rx;
+        loop {
+            let (back, finished) = py.detach(move || {
+                let r = rx.recv_timeout(POLL);
+                (rx, !matches!(r, Err(mpsc::RecvTimeoutError::Timeout)))
+            });
+            rx = back;
+            // Progress errors (a broken bar) must not lose the results: report them after.
+            let tick = on_tick(py);
+            if finished {
+                let out = handle.join().map_err(|_| {
+                    PyRuntimeError::new_err("the flocksweep engine thread panicked")
+                })?;
+                if let Some((e, _)) = interrupted {
+                    return Err(e);
+                }
+                tick?;
+                return Ok(out);
+            }
+            match &interrupted {
+                None => {
+                    if let Err(e) = py.check_signals() {
+                        on_interrupt(false);
+                        interrupted = Some((e, Instant::now()));
+                    }
+                }
+                Some((_, at)) => {
+                    // A second Ctrl-C or the grace period: stop waiting for running jobs.
+                    let again = py.check_signals().is_err();
+                    if !abandoned && (again || at.elapsed() >= GRACE) {
+                        on_interrupt(true);
+                        abandoned = true;
+                    }
+                }
+            }
+        }
+    })
+}
+
+/// A panic payload that stops a single run when Ctrl-C comes (`resume_unwind` skips the
+/// panic hook, so nothing is printed); the model has no other way to stop part-way.
+struct Stopped;
+
+/// One run; returns (`observables.json` text, states table). See `flocksweep.run`.
+#[pyfunction]
+#[pyo3(signature = (params, seed, realization, record_every, init, kernel_name))]
+fn run_one<'py>(
+    py: Python<'py>,
+    params: &Bound<'py, PyDict>,
+    seed: u64,
+    realization: u64,
+    record_every: Option<u64>,
+    init: Option<(
+        PyReadonlyArray1<'py, f64>,
+        PyReadonlyArray1<'py, f64>,
+        Option<PyReadonlyArray1<'py, f64>>,
+    )>,
+    kernel_name: Option<&str>,
+) -> PyResult<(String, Bound<'py, PyAny>)> {
+    let kernel = kernel(kernel_name)?;
+    let (mut p, n_given) = params_from(params)?;
+    let initial = match init {
+        Some((x, y, theta)) => {
+            let col = |a: &PyReadonlyArray1<'py, f64>| -> PyResult<Vec<f64>> {
+                Ok(a.as_array().to_vec())
+            };
+            let (x, y) = (col(&x)?, col(&y)?);
+            let theta = match &theta {
+                Some(t) => col(t)?,
+                None => vec![0.0; x.len()],
+            };
+            let rows = x.len();
+            if n_given && p.n_agents != rows {
+                return Err(PyValueError::new_err(format!(
+                    "n={} disagrees with init, which has {rows} agents: drop n",
+                    p.n_agents
+                )));
+            }
+            p.n_agents = rows;
+            Some(
+                State::from_columns(x, y, theta)
+                    .map_err(|e| PyValueError::new_err(format!("init: {e}")))?,
+            )
+        }
+        None => None,
+    };
+    if record_every == Some(0) {
+        return Err(spec_error(
+            "record_every=0: give a number of steps >= 1 (or None)",
+        ));
+    }
+    p.validate().map_err(spec_error)?;
+
+    let stop = Arc::new(AtomicBool::new(false));
+    let work = {
+        let stop = stop.clone();
+        let p = p.clone();
+        move || {
+            let mut batches: Vec<RecordBatch> = Vec::new();
+            let started = Instant::now();
+            let options = RunOptions {
+                record_every,
+                initial_state: initial,
+                ..RunOptions::new(kernel)
+            };
+            let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                flocksweep_model::run(
+                    &p,
+                    &Seeds::common(seed, realization),
+                    options,
+                    &mut |event| match event {
+                        Event::State { step, state } => batches.push(states_batch(step, p.dt, state)),
+                        Event::Progress { .. } => {
+                            if stop.load(Ordering::SeqCst) {
+                                std::panic::resume_unwind(Box::new(Stopped));
+                            }
+                        }
+                    },
+                )
+            }));
+            (run, batches, started.elapsed().as_secs_f64())
+        }
+    };
+    let (run, batches, wall_s) = wait_for(py, work, |_| Ok(()), |_| {
+        stop.store(true, Ordering::SeqCst)
+    })?;
+    let result = match run {
+        Ok(result) => result,
+        Err(payload) if payload.is::<Stopped>() => {
+            return Err(PyKeyboardInterrupt::new_err(()));
+        }
+        Err(payload) => std::panic::resume_unwind(payload),
+    };
+    let record = run_record(&p, seed, realization, wall_s, kernel, &result);
+    let text = serde_json::to_string_pretty(&serde_json::Value::Object(record))
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    let table = PyTable::try_new(batches, StatesWriter::schema())?.into_pyarrow(py)?;
+    Ok((text, table))
+}
+
+/// A spec given as a path or as TOML text (`file` names it in messages).
+fn load_sweep(path: Option<PathBuf>, text: Option<&str>, file: &str) -> PyResult<Sweep> {
+    match (path, text) {
+        (Some(path), _) => Sweep::from_file(&path).map_err(spec_error),
+        (None, Some(text)) => Sweep::from_str(text, file).map_err(spec_error),
+        (None, None) => Err(PyValueError::new_err("give a spec path or TOML text")),
+    }
+}
+
+/// The TOML text of a spec given as JSON text (a Python dict, dumped).
+#[pyfunction]
+fn toml_from_json(json: &str) -> PyResult<String> {
+    let table: toml::Table = serde_json::from_str(json)
+        .map_err(|e| spec_error(format!("<dict>: not a spec table: {e}")))?;
+    toml::to_string(&table).map_err(|e| spec_error(format!("<dict>: {e}")))
+}
+
+/// The output folder a sweep would use: `out`, else `results/<name>/`.
+#[pyfunction]
+#[pyo3(signature = (path, text, file, out))]
+fn sweep_dir(
+    path: Option<PathBuf>,
+    text: Option<&str>,
+    file: &str,
+    out: Option<PathBuf>,
+) -> PyResult<PathBuf> {
+    let sweep = load_sweep(path, text, file)?;
+    Ok(out.unwrap_or_else(|| default_out(&sweep)))
+}
+
+/// Runs or resumes a sweep as `flocksweep sweep` does; returns (folder, outcome dict).
+/// `progress(kind, a, b)` is called on the calling thread: `("start", total, done)`,
+/// `("jobs", finished_since_last_call, failed_since_last_call)`, `("warning", message, None)`.
+#[pyfunction]
+#[pyo3(signature = (path, text, file, out, threads, force, progress))]
+#[allow(clippy::too_many_arguments)]
+fn run_sweep<'py>(
+    py: Python<'py>,
+    path: Option<PathBuf>,
+    text: Option<&str>,
+    file: &str,
+    out: Option<PathBuf>,
+    threads: Option<usize>,
+    force: bool,
+    progress: Option<Bound<'py, PyAny>>,
+) -> PyResult<(PathBuf, Bound<'py, PyDict>)> {
+    let sweep = load_sweep(path, text, file)?;
+    let threads = match threads {
+        Some(0) => return Err(spec_error("threads=0: give at least 1")),
+        Some(t) => t,
+        None => default_threads(),
+    };
+    let dir = out.unwrap_or_else(|| default_out(&sweep));
+    let prepared = prepare_output(&dir, &sweep, force).map_err(spec_error)?;
+    let stop = Arc::new(AtomicBool::new(false));
+    let abandon = Arc::new(AtomicBool::new(false));
+    let config = RunnerConfig {
+        threads,
+        kernel: Kernel::detect(),
+        checkpoint_interval: Duration::from_secs_f64(CHECKPOINT_EVERY_S),
+        batch_size: BATCH_SIZE,
+        stop: stop.clone(),
+        abandon: abandon.clone(),
+        shard: Shard::WHOLE,
+        tool: tool_info(),
+    };
+    let (tx, rx) = mpsc::channel::<RunnerEvent>();
+    let work = {
+        let (sweep, dir) = (&sweep, dir.as_path());
+        move || execute(sweep, dir, &config, &move |event| {
+            let _ = tx.send(event);
+        })
+    };
+    let on_tick = |py: Python<'_>| -> PyResult<()> {
+        let (mut ok, mut failed) = (0u64, 0u64);
+        for event in rx.try_iter() {
+            match event {
+                RunnerEvent::JobFinished { ok: true } => ok += 1,
+                RunnerEvent::JobFinished { ok: false } => failed += 1,
+                RunnerEvent::Started { total, done, .. } => {
+                    if let Some(cb) = &progress {
+                        cb.call1(("start", total, done))?;
+                    }
+                }
+                RunnerEvent::CorruptCheckpoint { path, reason } => {
+                    let msg = format!(
+                        "unreadable checkpoint set aside as {} ({reason}); its jobs run again",
+                        path.display()
+                    );
+                    if let Some(cb) = &progress {
+                        cb.call1(("warning", msg, py.None()))?;
+                    }
+                }
+                RunnerEvent::Checkpoint { .. } => {}
+            }
+        }
+        if ok + failed > 0
+            && let Some(cb) = &progress
+        {
+            cb.call1(("jobs", ok + failed, failed))?;
+        }
+        Ok(())
+    };
+    let outcome = wait_for(py, work, on_tick, |abandon_now| {
+        stop.store(true, Ordering::SeqCst);
+        if abandon_now {
+            abandon.store(true, Ordering::SeqCst);
+        }
+    });
+    let outcome = outcome?.map_err(|e| {
+        PyOSError::new_err(format!(
+            "{e}; the sweep stopped, every job up to the last checkpoint is saved in {}: fix \
+             the cause and call flocksweep.sweep again to resume",
+            dir.display()
+        ))
+    })?;
+    let d = PyDict::new(py);
+    d.set_item("total", outcome.total)?;
+    d.set_item("done", outcome.done)?;
+    d.set_item("failed", outcome.failed)?;
+    d.set_item("ran", outcome.ran)?;
+    d.set_item("interrupted", outcome.interrupted)?;
+    d.set_item("finalized", outcome.finalized)?;
+    d.set_item(
+        "moved_aside",
+        match prepared {
+            Prepared::MovedAside(old) => Some(old),
+            Prepared::Fresh | Prepared::Resume => None,
+        },
+    )?;
+    let figures = PyList::empty(py);
+    if outcome.finalized {
+        // Figures as the binary draws them; a figure that fails is a warning, not an error.
+        match py.detach(|| flocksweep_plot::default_figures(&dir)) {
+            Ok(paths) => paths.iter().try_for_each(|p| figures.append(p))?,
+            Err(e) => {
+                if let Some(cb) = &progress {
+                    cb.call1((
+                        "warning",
+                        format!("the figures could not be drawn: {e:#}"),
+                        py.None(),
+                    ))?;
+                }
+            }
+        }
+    }
+    d.set_item("figures", figures)?;
+    Ok((dir, d))
+}
+
+/// A whole Parquet file as a pyarrow Table, handed over through the Arrow C stream interface
+/// (no copy of the column buffers).
+#[pyfunction]
+fn read_table<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyAny>> {
+    let (batches, _) = py
+        .detach(|| read_parquet(&path))
+        .map_err(|e| PyOSError::new_err(e.to_string()))?;
+    let schema = match batches.first() {
+        Some(b) => b.schema(),
+        None => {
+            return Err(PyOSError::new_err(format!(
+                "{}: holds no rows",
+                path.display()
+            )));
+        }
+    };
+    PyTable::try_new(batches, schema)?.into_pyarrow(py)
+}
+
+fn spec_of(dir: &Path) -> PyResult<Sweep> {
+    let spec = dir.join("spec.toml");
+    if !spec.exists() {
+        return Err(spec_error(format!(
+            "{}: not a sweep folder (no spec.toml)",
+            dir.display()
+        )));
+    }
+    Sweep::from_file(&spec).map_err(spec_error)
+}
+
+/// `flocksweep status DIR` as a dict.
+#[pyfunction]
+fn folder_status<'py>(py: Python<'py>, dir: PathBuf) -> PyResult<Bound<'py, PyDict>> {
+    let sweep = spec_of(&dir)?;
+    let r = py
+        .detach(|| read_status(&dir, &sweep))
+        .map_err(|e| PyOSError::new_err(e.to_string()))?;
+    let d = PyDict::new(py);
+    d.set_item("name", &sweep.name)?;
+    d.set_item("total", r.total)?;
+    d.set_item("done", r.done)?;
+    d.set_item("failed", r.failed)?;
+    d.set_item("parts", r.parts)?;
+    d.set_item("rows_by_shard", r.rows_by_shard.clone().into_iter().collect::<Vec<_>>())?;
+    d.set_item(
+        "last_checkpoint",
+        r.last_checkpoint
+            .map(|t| humantime_rfc3339(t)),
+    )?;
+    d.set_item("throughput", r.throughput)?;
+    d.set_item("eta_s", r.eta_secs())?;
+    d.set_item("finalized", r.finalized)?;
+    Ok(d)
+}
+
+fn humantime_rfc3339(t: SystemTime) -> String {
+    humantime::format_rfc3339_seconds(t).to_string()
+}
+
+/// `flocksweep plan SPEC --no-calibrate` as a dict: name, description, axes (name → distinct
+/// values in order of appearance), points, cases, realizations, seeding, seed, jobs.
+#[pyfunction]
+#[pyo3(signature = (path, text, file))]
+fn plan_spec<'py>(
+    py: Python<'py>,
+    path: Option<PathBuf>,
+    text: Option<&str>,
+    file: &str,
+) -> PyResult<Bound<'py, PyDict>> {
+    let sweep = load_sweep(path, text, file)?;
+    let d = PyDict::new(py);
+    d.set_item("name", &sweep.name)?;
+    d.set_item("description", sweep.description.trim())?;
+    let axes = PyDict::new(py);
+    for &axis in &sweep.axes {
+        let def = param(axis).expect("axes are parameters");
+        let mut seen: Vec<ParamValue> = Vec::new();
+        for point in &sweep.points {
+            let v = def.get(&point.params);
+            if !seen.contains(&v) {
+                seen.push(v);
+            }
+        }
+        let values = seen
+            .into_iter()
+            .map(|v| param_to_py(py, v))
+            .collect::<PyResult<Vec<_>>>()?;
+        axes.set_item(axis, values)?;
+    }
+    d.set_item("axes", axes)?;
+    d.set_item("points", sweep.points.len())?;
+    d.set_item(
+        "cases",
+        sweep.points.iter().map(|p| p.case).max().map_or(1, |c| c + 1),
+    )?;
+    d.set_item("realizations", sweep.realizations)?;
+    d.set_item("seeding", format!("{:?}", sweep.seeding).to_lowercase())?;
+    d.set_item("seed", sweep.seed)?;
+    d.set_item("jobs", sweep.job_count())?;
+    d.set_item("spec_hash", &sweep.spec_hash)?;
+    Ok(d)
+}
+
+/// The extension module.
+#[pymodule]
+fn _flocksweep(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("SpecError", m.py().get_type::<SpecError>())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add_function(wrap_pyfunction!(param_table, m)?)?;
+    m.add_function(wrap_pyfunction!(model_names, m)?)?;
+    m.add_function(wrap_pyfunction!(run_one, m)?)?;
+    m.add_function(wrap_pyfunction!(toml_from_json, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_dir, m)?)?;
+    m.add_function(wrap_pyfunction!(run_sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(read_table, m)?)?;
+    m.add_function(wrap_pyfunction!(folder_status, m)?)?;
+    m.add_function(wrap_pyfunction!(plan_spec, m)?)?;
+    Ok(())
+}

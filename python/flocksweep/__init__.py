@@ -1,0 +1,298 @@
+"""The flocksweep engine in-process: single runs and resumable sweeps of the Sar & Ghosh
+flocking–swarming model, with results as pyarrow Tables.
+
+>>> import flocksweep
+>>> r = flocksweep.run(n=20, t_end=1.0)
+>>> r.observables["status"]
+'ok'
+
+Everything is computed by the Rust engine (the extension module ``flocksweep._flocksweep``)
+through the same library entry points as the ``flocksweep`` command line, so folders are
+shared: a sweep started by one resumes in the other.
+"""
+
+from __future__ import annotations
+
+import inspect
+import json
+import os
+import warnings
+from pathlib import Path
+from typing import Any, Dict, Optional, Tuple, Union
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+
+from . import _flocksweep as _ext
+from ._flocksweep import SpecError, __version__
+
+__all__ = ["Run", "Sweep", "SpecError", "load", "plan", "run", "status", "sweep"]
+
+# The engine's parameter table: (name, kind, default, help) per row. `run`'s signature and
+# defaults come from it, never from a copy here.
+_PARAMS = _ext.param_table()
+_PARAM_NAMES = tuple(row[0] for row in _PARAMS)
+_DEFAULTS = {row[0]: row[2] for row in _PARAMS}
+
+
+class Run:
+    """One simulation: ``observables`` (the keys and values of ``observables.json``) and the
+    recorded ``states`` (a pyarrow Table with the columns of ``states.parquet``)."""
+
+    def __init__(self, observables: Dict[str, Any], states: pa.Table) -> None:
+        self.observables = observables
+        self.states = states
+
+    @property
+    def steps(self) -> list:
+        """The recorded steps, ascending (step 0 and the final step always)."""
+        return pc.unique(self.states["step"]).to_pylist()
+
+    def positions(self, step: Optional[int] = None) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(x, y, theta) of every agent at a recorded ``step`` (default: the final one), as
+        float64 numpy arrays in agent order."""
+        steps = self.steps
+        if step is None:
+            step = steps[-1]
+        if step not in steps:
+            shown = steps if len(steps) <= 8 else steps[:4] + ["…"] + steps[-3:]
+            raise KeyError(
+                f"step {step} was not recorded (recorded: {shown}); pass record_every to run()"
+            )
+        rows = self.states.filter(pc.equal(self.states["step"], step))
+        return tuple(rows[c].to_numpy() for c in ("x", "y", "theta"))  # type: ignore[return-value]
+
+    def __repr__(self) -> str:
+        o = self.observables
+        return f"Run(n={o.get('n')}, t_end={o.get('t_end')}, status={o.get('status')!r})"
+
+
+def _init_columns(init: Any, model: str) -> Tuple[np.ndarray, np.ndarray, Optional[np.ndarray]]:
+    """x, y and theta (None for a two-column aggregation state) as float64 arrays."""
+    need_theta = model == "flocking"
+    columns = getattr(init, "columns", None)
+    if columns is not None and not isinstance(init, np.ndarray):
+        names = [str(c) for c in columns]
+        wanted = ["x", "y", "theta"] if need_theta or "theta" in names else ["x", "y"]
+        missing = [c for c in wanted if c not in names]
+        if missing:
+            raise ValueError(
+                f"init: the frame has no column {', '.join(missing)} (columns: {names})"
+            )
+        arrays = [np.asarray(init[c]) for c in wanted]
+    else:
+        a = np.asarray(init)
+        shapes = "N × 3 (x, y, theta)" if need_theta else "N × 2 (x, y) or N × 3 (x, y, theta)"
+        if a.ndim != 2 or a.shape[1] not in ((3,) if need_theta else (2, 3)):
+            raise ValueError(f"init: shape {a.shape}: the {model} model needs {shapes}")
+        arrays = [a[:, i] for i in range(a.shape[1])]
+    out = []
+    for name, col in zip(("x", "y", "theta"), arrays):
+        if col.dtype.kind not in "iuf":
+            raise ValueError(
+                f"init: column {name} has dtype {col.dtype}: give real numbers (float or int)"
+            )
+        out.append(np.ascontiguousarray(col, dtype=np.float64))
+    return out[0], out[1], (out[2] if len(out) == 3 else None)
+
+
+def run(
+    *,
+    seed: int = 0,
+    realization: int = 0,
+    record_every: Optional[int] = None,
+    init: Any = None,
+    kernel: Optional[str] = None,
+    **params: Any,
+) -> Run:
+    """Runs one simulation (as ``flocksweep run`` does) and returns a :class:`Run`.
+
+    The model parameters are keywords named as in specs (``model``, ``n``, ``l``, ``v``,
+    ``r``, ``k``, ``noise``, ``dt``, ``t_end``, ``sample_every``, ``a``, ``b``), with the
+    engine's defaults. ``init`` is an initial condition: a numpy array N × 3 (x, y, theta),
+    or N × 2 for the aggregation model, or a pandas/polars frame with columns x, y, theta; it
+    sets N. ``record_every`` also records the state every that many steps (step 0 and the
+    final step always are). ``kernel``: ``"auto"`` (default), ``"portable"``, ``"avx2"``,
+    ``"avx512"``. Ctrl-C stops the run and raises ``KeyboardInterrupt``.
+    """
+    unknown = [k for k in params if k not in _PARAM_NAMES]
+    if unknown:
+        raise TypeError(f"run() got an unexpected keyword argument {unknown[0]!r}")
+    columns = None
+    if init is not None:
+        columns = _init_columns(init, str(params.get("model", _DEFAULTS["model"])))
+    text, states = _ext.run_one(params, seed, realization, record_every, columns, kernel)
+    return Run(json.loads(text), states)
+
+
+def _run_signature() -> inspect.Signature:
+    kw = inspect.Parameter.KEYWORD_ONLY
+    own = inspect.signature(run).parameters
+    table = [inspect.Parameter(name, kw, default=_DEFAULTS[name]) for name in _PARAM_NAMES]
+    rest = [p for name, p in own.items() if name != "params"]
+    return inspect.Signature(table + rest, return_annotation="Run")
+
+
+run.__signature__ = _run_signature()  # type: ignore[attr-defined]
+
+SpecLike = Union[str, "os.PathLike[str]", Dict[str, Any]]
+
+
+def _spec_source(spec: SpecLike) -> Tuple[Optional[str], Optional[str], str]:
+    """(path, TOML text, the name used in messages) of a spec given as a path, TOML text or
+    a dict."""
+    if isinstance(spec, dict):
+        text = _ext.toml_from_json(json.dumps(spec))
+        return None, text, "<dict>"
+    if isinstance(spec, os.PathLike):
+        return os.fspath(spec), None, os.fspath(spec)
+    if isinstance(spec, str):
+        if os.path.exists(spec) or ("\n" not in spec and "=" not in spec):
+            return spec, None, spec
+        return None, spec, "<string>"
+    raise TypeError(f"spec: give a path, TOML text or a dict, not {type(spec).__name__}")
+
+
+class _Progress:
+    """Draws the runner's progress with tqdm when asked and installed; warns either way."""
+
+    def __init__(self, enabled: bool, name: str) -> None:
+        self.enabled = enabled
+        self.name = name
+        self.bar: Any = None
+
+    def __call__(self, kind: str, a: Any, b: Any) -> None:
+        if kind == "start":
+            if not self.enabled:
+                return
+            try:
+                from tqdm.auto import tqdm
+            except ImportError:
+                return
+            self.bar = tqdm(total=a, initial=b, unit="job", desc=self.name, dynamic_ncols=True)
+        elif kind == "jobs":
+            if self.bar is not None:
+                self.bar.update(a)
+        elif kind == "warning":
+            warnings.warn(f"flocksweep: {a}", RuntimeWarning, stacklevel=3)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+
+
+class Sweep:
+    """A sweep folder: ``runs``, ``summary`` and ``mesh`` as pyarrow Tables (read on first
+    use, handed over through the Arrow C data interface without a copy), ``status()``, and
+    ``outcome`` (what the call that ran it did; None for :func:`load`)."""
+
+    def __init__(self, dir: Union[str, "os.PathLike[str]"], outcome: Optional[dict] = None):
+        self.dir = Path(dir)
+        self.outcome = outcome
+        self._tables: Dict[str, Optional[pa.Table]] = {}
+        if not (self.dir / "spec.toml").is_file():
+            raise SpecError(f"{self.dir}: not a sweep folder (no spec.toml)")
+
+    @property
+    def spec(self) -> str:
+        """The spec text the folder was made from (``spec.toml``)."""
+        return (self.dir / "spec.toml").read_text()
+
+    @property
+    def name(self) -> str:
+        return str(plan(self.dir / "spec.toml")["name"])
+
+    def _final(self, file: str) -> pa.Table:
+        if file not in self._tables:
+            path = self.dir / file
+            if not path.is_file():
+                st = status(self.dir)
+                raise FileNotFoundError(
+                    f"{path}: not written yet ({st['done']} of {st['total']} jobs done); "
+                    "flocksweep.sweep() on the same spec and folder resumes the sweep"
+                )
+            self._tables[file] = _ext.read_table(os.fspath(path))
+        return self._tables[file]  # type: ignore[return-value]
+
+    @property
+    def runs(self) -> pa.Table:
+        """``runs.parquet``: one row per job."""
+        return self._final("runs.parquet")
+
+    @property
+    def summary(self) -> pa.Table:
+        """``summary.parquet``: one row per grid point."""
+        return self._final("summary.parquet")
+
+    @property
+    def mesh(self) -> Optional[pa.Table]:
+        """``mesh.parquet`` of a refined sweep, None when the folder has none."""
+        if not (self.dir / "mesh.parquet").is_file():
+            return None
+        return self._final("mesh.parquet")
+
+    def status(self) -> dict:
+        """As :func:`status`."""
+        return status(self.dir)
+
+    def __repr__(self) -> str:
+        return f"Sweep({str(self.dir)!r})"
+
+
+def sweep(
+    spec: SpecLike,
+    *,
+    out: Union[None, str, "os.PathLike[str]"] = None,
+    threads: Optional[int] = None,
+    force: bool = False,
+    progress: bool = True,
+) -> Sweep:
+    """Runs or resumes a sweep exactly as ``flocksweep sweep SPEC [--out OUT]`` does: the
+    same folder (default ``results/<name>/``), the same files, figures included. ``spec`` is
+    a path, TOML text or a dict of the spec's tables. ``force`` moves an incompatible folder
+    aside; ``threads`` defaults to ``$SLURM_CPUS_PER_TASK``, else every core.
+
+    Ctrl-C stops it as SIGINT stops the command line: running jobs get a moment to finish,
+    everything finished is saved, the folder stays resumable, and ``KeyboardInterrupt`` is
+    raised within two seconds."""
+    path, text, file = _spec_source(spec)
+    out_s = None if out is None else os.fspath(out)
+    dir = _ext.sweep_dir(path, text, file, out_s)
+    bar = _Progress(progress, Path(dir).name)
+    try:
+        dir, outcome = _ext.run_sweep(path, text, file, out_s, threads, force, bar)
+    except KeyboardInterrupt:
+        bar.close()
+        raise KeyboardInterrupt(
+            f"sweep interrupted: the finished jobs are saved in {dir}; "
+            "call flocksweep.sweep() again with the same spec and out to resume"
+        ) from None
+    finally:
+        bar.close()
+    if outcome["failed"]:
+        warnings.warn(
+            f"flocksweep: {outcome['failed']} of {outcome['total']} jobs failed "
+            "(their status column says why)",
+            RuntimeWarning,
+            stacklevel=2,
+        )
+    return Sweep(dir, outcome)
+
+
+def plan(spec: SpecLike) -> dict:
+    """What ``flocksweep plan --no-calibrate`` prints, as a dict: name, description, axes
+    (name → values), points, cases, realizations, seeding, seed, jobs, spec_hash."""
+    return _ext.plan_spec(*_spec_source(spec))
+
+
+def load(dir: Union[str, "os.PathLike[str]"]) -> Sweep:
+    """The sweep folder ``dir``, made by the command line or by :func:`sweep`."""
+    return Sweep(dir)
+
+
+def status(dir: Union[str, "os.PathLike[str]"]) -> dict:
+    """What ``flocksweep status DIR`` prints, as a dict: total, done, failed, parts,
+    rows_by_shard, last_checkpoint, throughput (jobs/s), eta_s, finalized."""
+    return _ext.folder_status(os.fspath(dir))

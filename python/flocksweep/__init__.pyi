@@ -1,0 +1,74 @@
+# Type stubs of the flocksweep package. Defaults are written `...`: their values come from the
+# engine's parameter table at import time (see `inspect.signature(flocksweep.run)`).
+import os
+from pathlib import Path
+from typing import Any, Dict, Literal, Optional, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+import pyarrow as pa
+
+__version__: str
+
+class SpecError(ValueError): ...
+
+SpecLike = Union[str, os.PathLike[str], Dict[str, Any]]
+PathLike = Union[str, os.PathLike[str]]
+
+class Run:
+    observables: Dict[str, Any]
+    states: pa.Table
+    def __init__(self, observables: Dict[str, Any], states: pa.Table) -> None: ...
+    @property
+    def steps(self) -> list[int]: ...
+    def positions(
+        self, step: Optional[int] = ...
+    ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+
+class Sweep:
+    dir: Path
+    outcome: Optional[Dict[str, Any]]
+    def __init__(self, dir: PathLike, outcome: Optional[Dict[str, Any]] = ...) -> None: ...
+    @property
+    def spec(self) -> str: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def runs(self) -> pa.Table: ...
+    @property
+    def summary(self) -> pa.Table: ...
+    @property
+    def mesh(self) -> Optional[pa.Table]: ...
+    def status(self) -> Dict[str, Any]: ...
+
+def run(
+    *,
+    model: Literal["flocking", "aggregation"] = ...,
+    n: int = ...,
+    l: float = ...,
+    v: float = ...,
+    r: float = ...,
+    k: float = ...,
+    noise: float = ...,
+    dt: float = ...,
+    t_end: float = ...,
+    sample_every: int = ...,
+    a: float = ...,
+    b: float = ...,
+    seed: int = ...,
+    realization: int = ...,
+    record_every: Optional[int] = ...,
+    init: Any = ...,
+    kernel: Optional[Literal["auto", "portable", "avx2", "avx512"]] = ...,
+) -> Run: ...
+def sweep(
+    spec: SpecLike,
+    *,
+    out: Optional[PathLike] = ...,
+    threads: Optional[int] = ...,
+    force: bool = ...,
+    progress: bool = ...,
+) -> Sweep: ...
+def plan(spec: SpecLike) -> Dict[str, Any]: ...
+def load(dir: PathLike) -> Sweep: ...
+def status(dir: PathLike) -> Dict[str, Any]: ...

@@ -1,0 +1,38 @@
+# The extension module (crates/flocksweep-py); use the `flocksweep` package instead.
+from pathlib import Path
+from typing import Any, Callable, Dict, List, Optional, Tuple
+
+import numpy as np
+import numpy.typing as npt
+import pyarrow as pa
+
+__version__: str
+
+class SpecError(ValueError): ...
+
+def param_table() -> List[Tuple[str, str, Any, str]]: ...
+def model_names() -> List[str]: ...
+def run_one(
+    params: Dict[str, Any],
+    seed: int,
+    realization: int,
+    record_every: Optional[int],
+    init: Optional[
+        Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], Optional[npt.NDArray[np.float64]]]
+    ],
+    kernel_name: Optional[str],
+) -> Tuple[str, pa.Table]: ...
+def toml_from_json(json: str) -> str: ...
+def sweep_dir(path: Optional[str], text: Optional[str], file: str, out: Optional[str]) -> Path: ...
+def run_sweep(
+    path: Optional[str],
+    text: Optional[str],
+    file: str,
+    out: Optional[str],
+    threads: Optional[int],
+    force: bool,
+    progress: Optional[Callable[[str, Any, Any], None]],
+) -> Tuple[Path, Dict[str, Any]]: ...
+def read_table(path: str) -> pa.Table: ...
+def folder_status(dir: str) -> Dict[str, Any]: ...
+def plan_spec(path: Optional[str], text: Optional[str], file: str) -> Dict[str, Any]: ...

@@ -1,0 +1,190 @@
+"""flocksweep.sweep against `flocksweep sweep`: same files, same values, resume both ways."""
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import pyarrow.parquet as pq
+import pytest
+
+import flocksweep
+from conftest import SMALL_SPEC
+
+
+def values(table):
+    """The table without its wall-clock columns, which differ between any two runs."""
+    return table.select([c for c in table.column_names if "wall" not in c])
+
+
+def test_sweep_equals_the_cli_value_for_value(cli, tmp_path, small_spec):
+    s = flocksweep.sweep(small_spec, out=tmp_path / "py", progress=False)
+    cli("sweep", small_spec, "--out", tmp_path / "cli", "--progress", "none")
+    assert s.outcome["finalized"] and s.outcome["ran"] == 8
+    for name in ("runs.parquet", "summary.parquet"):
+        ours = pq.read_table(tmp_path / "py" / name)
+        theirs = pq.read_table(tmp_path / "cli" / name)
+        assert ours.schema.remove_metadata() == theirs.schema.remove_metadata()
+        assert values(ours).equals(values(theirs)), name
+    # The same files: spec, parts, final files and figures.
+    def files(d):
+        return sorted(p.relative_to(d).parts[0] for p in d.iterdir())
+    assert files(tmp_path / "py") == files(tmp_path / "cli")
+    assert sorted(os.listdir(tmp_path / "py" / "figures")) == \
+        sorted(os.listdir(tmp_path / "cli" / "figures"))
+    assert (tmp_path / "py" / "spec.toml").read_text() == small_spec.read_text()
+    # The tables handed over equal the files, and convert without fuss.
+    assert s.runs.equals(pq.read_table(tmp_path / "py" / "runs.parquet"))
+    assert s.summary.num_rows == 4 and s.runs.num_rows == 8
+    assert s.mesh is None
+    assert len(s.runs.to_pandas()) == 8
+    pl = pytest.importorskip("polars")
+    assert pl.from_arrow(s.summary).height == 4
+
+
+def test_a_folder_the_cli_left_unfinished_resumes_in_python(cli, tmp_path, small_spec):
+    d = tmp_path / "sweep"
+    # The CLI's full-disk simulation: the second checkpoint write fails.
+    p = cli("sweep", small_spec, "--out", d, "--progress", "none", "--batch-size", "3",
+            "--threads", "1", check=False, env={"FLOCKSWEEP_FAIL_AFTER_CHECKPOINTS": "1"})
+    assert p.returncode != 0
+    before = flocksweep.status(d)
+    assert 0 < before["done"] < 8 and not before["finalized"]
+    with pytest.raises(FileNotFoundError, match="not written yet"):
+        flocksweep.load(d).runs
+    s = flocksweep.sweep(small_spec, out=d, progress=False)
+    assert s.outcome["ran"] == 8 - before["done"]
+    assert flocksweep.status(d)["finalized"]
+    fresh = flocksweep.sweep(small_spec, out=tmp_path / "fresh", progress=False)
+    assert values(s.runs).equals(values(fresh.runs))
+
+
+INTERRUPTED = textwrap.dedent("""
+    import sys, time, flocksweep
+    print("ready", flush=True)
+    try:
+        flocksweep.sweep(sys.argv[1], out=sys.argv[2], threads=2, progress=False)
+    except KeyboardInterrupt as e:
+        print("interrupted", time.time(), e, flush=True)
+        sys.exit(42)
+    print("finished", flush=True)
+""")
+
+# 24 jobs of N = 100 over 3000 steps: several seconds on two cores, each job well under one.
+SLOW_SPEC = SMALL_SPEC.replace('name = "small"', 'name = "slow"').replace(
+    "n = 20", "n = 100").replace("t_end = 2.0", "t_end = 30.0").replace(
+    "realizations = 2", "realizations = 6")
+
+
+def test_ctrl_c_saves_finished_jobs_and_the_cli_resumes(cli, tmp_path):
+    spec = tmp_path / "slow.toml"
+    spec.write_text(SLOW_SPEC)
+    d = tmp_path / "sweep"
+    child = subprocess.Popen([sys.executable, "-c", INTERRUPTED, str(spec), str(d)],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert child.stdout.readline().strip() == "ready"
+    # Wait until the sweep has started writing, then a little more so that jobs finish.
+    deadline = time.time() + 30
+    while not (d / "parts").exists() and time.time() < deadline:
+        time.sleep(0.05)
+    time.sleep(1.5)
+    sent = time.time()
+    child.send_signal(signal.SIGINT)
+    out, err = child.communicate(timeout=30)
+    assert child.returncode == 42, (out, err)
+    words = out.split()
+    assert words[0] == "interrupted", out
+    assert float(words[1]) - sent < 2.0, f"KeyboardInterrupt {float(words[1]) - sent:.2f} s after SIGINT"
+    assert "flocksweep.sweep() again" in out
+    st = flocksweep.status(d)
+    assert 0 < st["done"] < st["total"] == 24, st
+    assert not (d / "runs.parquet").exists()
+    # The CLI resumes the folder and runs only what is missing.
+    p = cli("sweep", spec, "--out", d, "--progress", "none", "--no-plot")
+    assert flocksweep.status(d)["finalized"]
+    assert len(pq.read_table(d / "runs.parquet")) == 24
+    del p
+
+
+def test_bad_specs_raise_spec_error_with_the_cli_message(cli, tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(SMALL_SPEC.replace("r = [1.0, 2.5]", "r = [1.0, -2.5]"))
+    with pytest.raises(flocksweep.SpecError) as e:
+        flocksweep.sweep(bad, out=tmp_path / "py")
+    p = cli("sweep", bad, "--out", tmp_path / "cli", check=False)
+    assert p.returncode == 2
+    assert p.stderr.strip() == f"error: {e.value}"
+    assert "bad.toml" in str(e.value) and "-2.5" in str(e.value)
+    assert not (tmp_path / "py").exists() and not (tmp_path / "cli").exists()
+    # TOML text and dicts name themselves.
+    with pytest.raises(flocksweep.SpecError, match="<string>"):
+        flocksweep.plan("version = 1\nname = 3\n")
+    with pytest.raises(flocksweep.SpecError, match="<dict>"):
+        flocksweep.plan({"version": 1, "name": "x", "grid": {"nope": [1.0]}})
+    with pytest.raises(flocksweep.SpecError, match="threads=0"):
+        flocksweep.sweep(SMALL_SPEC, out=tmp_path / "t0", threads=0)
+    assert not (tmp_path / "t0").exists()
+    with pytest.raises(flocksweep.SpecError, match="not a sweep folder"):
+        flocksweep.status(tmp_path)
+
+
+def test_a_changed_spec_is_refused_and_force_moves_the_folder_aside(tmp_path, small_spec):
+    d = tmp_path / "s"
+    flocksweep.sweep(small_spec, out=d, progress=False)
+    changed = SMALL_SPEC.replace("seed = 7", "seed = 8")
+    with pytest.raises(flocksweep.SpecError, match="force"):
+        flocksweep.sweep(changed, out=d, progress=False)
+    s = flocksweep.sweep(changed, out=d, force=True, progress=False)
+    assert s.outcome["moved_aside"] is not None
+    assert os.path.isdir(s.outcome["moved_aside"])
+
+
+SMALL_DICT = {
+    "version": 1,
+    "name": "small",
+    "description": "pytest: a tiny K–r grid",
+    "seed": 7,
+    "realizations": 2,
+    "model": {"n": 20, "l": 5.0, "t_end": 2.0},
+    "grid": {"r": [1.0, 2.5], "k": [0.0, 1.0]},
+}
+
+
+def test_text_dict_and_path_are_one_spec(tmp_path, small_spec):
+    by_path = flocksweep.plan(small_spec)
+    by_text = flocksweep.plan(SMALL_SPEC)
+    by_dict = flocksweep.plan(SMALL_DICT)
+    for p in (by_path, by_text, by_dict):
+        p.pop("spec_hash")
+    assert by_path == by_text == by_dict
+    assert by_path["jobs"] == 8 and by_path["axes"] == {"r": [1.0, 2.5], "k": [0.0, 1.0]}
+    # A folder made from a dict resumes (and is complete) under the file.
+    d = tmp_path / "s"
+    flocksweep.sweep(SMALL_DICT, out=d, progress=False)
+    again = flocksweep.sweep(small_spec, out=d, progress=False)
+    assert again.outcome["ran"] == 0 and again.outcome["done"] == 8
+
+
+def test_progress_false_prints_nothing(tmp_path, small_spec, capfd):
+    flocksweep.sweep(small_spec, out=tmp_path / "q", progress=False)
+    out, err = capfd.readouterr()
+    assert out == "" and err == ""
+
+
+def test_progress_draws_a_tqdm_bar(tmp_path, small_spec, capfd):
+    pytest.importorskip("tqdm")
+    flocksweep.sweep(small_spec, out=tmp_path / "q", progress=True)
+    _, err = capfd.readouterr()
+    assert "8/8" in err
+
+
+def test_load_reads_a_cli_folder(cli, tmp_path, small_spec):
+    d = tmp_path / "cli"
+    cli("sweep", small_spec, "--out", d, "--progress", "none", "--no-plot")
+    s = flocksweep.load(d)
+    assert s.outcome is None and s.name == "small"
+    assert s.runs.equals(pq.read_table(d / "runs.parquet"))
+    st = s.status()
+    assert (st["done"], st["total"], st["failed"], st["finalized"]) == (8, 8, 0, True)
