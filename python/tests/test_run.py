@@ -1,6 +1,10 @@
 """flocksweep.run against `flocksweep run`, the signature, and initial conditions."""
 
 import inspect
+import signal
+import subprocess
+import sys
+import textwrap
 import json
 import threading
 import time
@@ -95,9 +99,12 @@ def test_init_frames_give_the_same_run():
     base = flocksweep.run(init=init, l=5.0, t_end=0.5).observables
     frame = pd.DataFrame(init, columns=["x", "y", "theta"])
     for given in (frame, pl.from_pandas(frame), frame[["theta", "y", "x"]],
-                  init.astype(np.float32).astype(np.float64)):
+                  np.asfortranarray(init), init.tolist()):
         assert without_wall(flocksweep.run(init=given, l=5.0, t_end=0.5).observables) == \
             without_wall(base)
+    # Integers are numbers too.
+    ints = flocksweep.run(init=np.array([[0, 0, 0], [1, 2, 3], [3, 1, 0]]), l=5.0, t_end=0.2)
+    assert ints.positions(0)[1].tolist() == [0.0, 2.0, 1.0]
     # The aggregation model takes x, y only.
     agg = flocksweep.run(model="aggregation", init=init[:, :2] / 5.0, t_end=0.2)
     assert agg.observables["n"] == 12 and agg.observables["status"] == "ok"
@@ -158,7 +165,7 @@ def test_the_gil_is_released_while_the_engine_runs():
     try:
         time.sleep(0.05)
         start = time.perf_counter()
-        r = flocksweep.run(n=200, t_end=20.0)
+        r = flocksweep.run(n=200, t_end=100.0)
         end = time.perf_counter()
     finally:
         stop.set()
@@ -168,3 +175,27 @@ def test_the_gil_is_released_while_the_engine_runs():
     # The run takes a good part of a second; holding the GIL would leave the counter at ~0.
     assert end - start > 0.2, "the run is too short to tell"
     assert len(during) >= 20, f"{len(during)} ticks in {end - start:.2f} s"
+
+
+def test_ctrl_c_stops_a_run():
+    code = textwrap.dedent("""
+        import sys, time, flocksweep
+        print("ready", flush=True)
+        try:
+            flocksweep.run(n=300, t_end=2000.0)
+        except KeyboardInterrupt:
+            print("interrupted", time.time(), flush=True)
+            sys.exit(42)
+        print("finished", flush=True)
+    """)
+    child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True)
+    assert child.stdout.readline().strip() == "ready"
+    time.sleep(1.0)
+    sent = time.time()
+    child.send_signal(signal.SIGINT)
+    out, err = child.communicate(timeout=60)
+    assert child.returncode == 42, (out, err)
+    assert out.split()[0] == "interrupted"
+    assert float(out.split()[1]) - sent < 2.0
+    assert err == ""

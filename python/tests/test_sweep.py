@@ -72,10 +72,10 @@ INTERRUPTED = textwrap.dedent("""
     print("finished", flush=True)
 """)
 
-# 24 jobs of N = 100 over 3000 steps: several seconds on two cores, each job well under one.
+# 16 jobs of N = 200 over 6,000 steps: a few seconds on two cores, each job under one.
 SLOW_SPEC = SMALL_SPEC.replace('name = "small"', 'name = "slow"').replace(
-    "n = 20", "n = 100").replace("t_end = 2.0", "t_end = 30.0").replace(
-    "realizations = 2", "realizations = 6")
+    "n = 20", "n = 200").replace("t_end = 2.0", "t_end = 60.0").replace(
+    "realizations = 2", "realizations = 4")
 
 
 def test_ctrl_c_saves_finished_jobs_and_the_cli_resumes(cli, tmp_path):
@@ -99,12 +99,12 @@ def test_ctrl_c_saves_finished_jobs_and_the_cli_resumes(cli, tmp_path):
     assert float(words[1]) - sent < 2.0, f"KeyboardInterrupt {float(words[1]) - sent:.2f} s after SIGINT"
     assert "flocksweep.sweep() again" in out
     st = flocksweep.status(d)
-    assert 0 < st["done"] < st["total"] == 24, st
+    assert 0 < st["done"] < st["total"] == 16, st
     assert not (d / "runs.parquet").exists()
     # The CLI resumes the folder and runs only what is missing.
     p = cli("sweep", spec, "--out", d, "--progress", "none", "--no-plot")
     assert flocksweep.status(d)["finalized"]
-    assert len(pq.read_table(d / "runs.parquet")) == 24
+    assert len(pq.read_table(d / "runs.parquet")) == 16
     del p
 
 

@@ -79,10 +79,20 @@ fn kernel(name: Option<&str>) -> PyResult<Kernel> {
     Ok(k)
 }
 
+/// One row of the parameter table as Python sees it: (name, kind, default, help).
+type ParamRow = (String, String, Py<PyAny>, String);
+
+/// An initial condition: x, y and theta (absent for a two-column aggregation state).
+type InitColumns<'py> = (
+    PyReadonlyArray1<'py, f64>,
+    PyReadonlyArray1<'py, f64>,
+    Option<PyReadonlyArray1<'py, f64>>,
+);
+
 /// The parameter table: (name, kind, default, help) per row, kind `"model"`, `"int"` or
 /// `"float"`. The package builds `run`'s signature from it.
 #[pyfunction]
-fn param_table(py: Python<'_>) -> PyResult<Vec<(String, String, Py<PyAny>, String)>> {
+fn param_table(py: Python<'_>) -> PyResult<Vec<ParamRow>> {
     PARAMS
         .iter()
         .map(|def| {
@@ -124,22 +134,23 @@ fn params_from(given: &Bound<'_, PyDict>) -> PyResult<(Params, bool)> {
         let def = param(&name)
             .ok_or_else(|| spec_error(format!("{name}: not a parameter of the model")))?;
         let bad = |what: &str| spec_error(format!("{name}={value}: {what}"));
-        let v = match def.field {
-            ParamField::Model(..) => {
-                let s: String = value.extract().map_err(|_| bad("give a model name"))?;
-                ParamValue::Model(ModelKind::from_name(&s).ok_or_else(|| {
-                    bad(&format!("not a model ({})", model_names().join(", ")))
-                })?)
-            }
-            ParamField::U32(..) | ParamField::U64(..) => ParamValue::Count(
-                value
-                    .extract::<u64>()
-                    .map_err(|_| bad("give a whole number >= 0"))?,
-            ),
-            ParamField::F64(..) => {
-                ParamValue::Real(value.extract::<f64>().map_err(|_| bad("give a number"))?)
-            }
-        };
+        let v =
+            match def.field {
+                ParamField::Model(..) => {
+                    let s: String = value.extract().map_err(|_| bad("give a model name"))?;
+                    ParamValue::Model(ModelKind::from_name(&s).ok_or_else(|| {
+                        bad(&format!("not a model ({})", model_names().join(", ")))
+                    })?)
+                }
+                ParamField::U32(..) | ParamField::U64(..) => ParamValue::Count(
+                    value
+                        .extract::<u64>()
+                        .map_err(|_| bad("give a whole number >= 0"))?,
+                ),
+                ParamField::F64(..) => {
+                    ParamValue::Real(value.extract::<f64>().map_err(|_| bad("give a number"))?)
+                }
+            };
         def.set(&mut p, v);
         n_given |= name == "n";
     }
@@ -218,11 +229,7 @@ fn run_one<'py>(
     seed: u64,
     realization: u64,
     record_every: Option<u64>,
-    init: Option<(
-        PyReadonlyArray1<'py, f64>,
-        PyReadonlyArray1<'py, f64>,
-        Option<PyReadonlyArray1<'py, f64>>,
-    )>,
+    init: Option<InitColumns<'py>>,
     kernel_name: Option<&str>,
 ) -> PyResult<(String, Bound<'py, PyAny>)> {
     let kernel = kernel(kernel_name)?;
@@ -277,7 +284,9 @@ fn run_one<'py>(
                     &Seeds::common(seed, realization),
                     options,
                     &mut |event| match event {
-                        Event::State { step, state } => batches.push(states_batch(step, p.dt, state)),
+                        Event::State { step, state } => {
+                            batches.push(states_batch(step, p.dt, state))
+                        }
                         Event::Progress { .. } => {
                             if stop.load(Ordering::SeqCst) {
                                 std::panic::resume_unwind(Box::new(Stopped));
@@ -289,9 +298,8 @@ fn run_one<'py>(
             (run, batches, started.elapsed().as_secs_f64())
         }
     };
-    let (run, batches, wall_s) = wait_for(py, work, |_| Ok(()), |_| {
-        stop.store(true, Ordering::SeqCst)
-    })?;
+    let (run, batches, wall_s) =
+        wait_for(py, work, |_| Ok(()), |_| stop.store(true, Ordering::SeqCst))?;
     let result = match run {
         Ok(result) => result,
         Err(payload) if payload.is::<Stopped>() => {
@@ -375,9 +383,11 @@ fn run_sweep<'py>(
     let (tx, rx) = mpsc::channel::<RunnerEvent>();
     let work = {
         let (sweep, dir) = (&sweep, dir.as_path());
-        move || execute(sweep, dir, &config, &move |event| {
-            let _ = tx.send(event);
-        })
+        move || {
+            execute(sweep, dir, &config, &move |event| {
+                let _ = tx.send(event);
+            })
+        }
     };
     let on_tick = |py: Python<'_>| -> PyResult<()> {
         let (mut ok, mut failed) = (0u64, 0u64);
@@ -499,12 +509,11 @@ fn folder_status<'py>(py: Python<'py>, dir: PathBuf) -> PyResult<Bound<'py, PyDi
     d.set_item("done", r.done)?;
     d.set_item("failed", r.failed)?;
     d.set_item("parts", r.parts)?;
-    d.set_item("rows_by_shard", r.rows_by_shard.clone().into_iter().collect::<Vec<_>>())?;
     d.set_item(
-        "last_checkpoint",
-        r.last_checkpoint
-            .map(|t| humantime_rfc3339(t)),
+        "rows_by_shard",
+        r.rows_by_shard.clone().into_iter().collect::<Vec<_>>(),
     )?;
+    d.set_item("last_checkpoint", r.last_checkpoint.map(humantime_rfc3339))?;
     d.set_item("throughput", r.throughput)?;
     d.set_item("eta_s", r.eta_secs())?;
     d.set_item("finalized", r.finalized)?;
@@ -549,7 +558,12 @@ fn plan_spec<'py>(
     d.set_item("points", sweep.points.len())?;
     d.set_item(
         "cases",
-        sweep.points.iter().map(|p| p.case).max().map_or(1, |c| c + 1),
+        sweep
+            .points
+            .iter()
+            .map(|p| p.case)
+            .max()
+            .map_or(1, |c| c + 1),
     )?;
     d.set_item("realizations", sweep.realizations)?;
     d.set_item("seeding", format!("{:?}", sweep.seeding).to_lowercase())?;

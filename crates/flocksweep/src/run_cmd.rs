@@ -8,9 +8,7 @@ use anyhow::{Context, anyhow};
 use clap::builder::{PossibleValue, PossibleValuesParser};
 use clap::{Arg, ArgMatches, Args, Command, FromArgMatches};
 use flocksweep_model::params::{PARAMS, ParamDef, ParamField, ParamValue, param};
-use flocksweep_model::{
-    Event, ModelKind, Neighbours, Params, RunOptions, Seeds, run as run_model,
-};
+use flocksweep_model::{Event, ModelKind, Neighbours, Params, RunOptions, Seeds, run as run_model};
 use flocksweep_sweep::frontend::run_record;
 use flocksweep_sweep::init::read_initial_state;
 use flocksweep_sweep::store::{StatesWriter, atomic_write};
