@@ -16,6 +16,7 @@ from __future__ import annotations
 import inspect
 import json
 import os
+import sys
 import warnings
 from pathlib import Path
 from typing import Any, Dict, Optional, Tuple, Union
@@ -154,8 +155,30 @@ def _spec_source(spec: SpecLike) -> Tuple[Optional[str], Optional[str], str]:
     raise TypeError(f"spec: give a path, TOML text or a dict, not {type(spec).__name__}")
 
 
+def _tqdm_class() -> Any:
+    """tqdm's widget bar in a Jupyter kernel (None there without ipywidgets: a text bar would
+    write carriage returns into the notebook), its text bar elsewhere, None without tqdm."""
+    try:
+        import tqdm  # noqa: F401
+    except ImportError:
+        return None
+    ipython = sys.modules.get("IPython")
+    shell = ipython.get_ipython() if ipython is not None else None  # type: ignore[attr-defined]
+    if shell is not None and "IPKernelApp" in getattr(shell, "config", {}):
+        try:
+            import ipywidgets  # noqa: F401
+            from tqdm.notebook import tqdm as notebook_tqdm
+        except ImportError:
+            return None
+        return notebook_tqdm
+    from tqdm.std import tqdm as text_tqdm
+
+    return text_tqdm
+
+
 class _Progress:
-    """Draws the runner's progress with tqdm when asked and installed; warns either way."""
+    """Draws the runner's progress with tqdm when asked and installed (see `_tqdm_class`);
+    passes the runner's warnings on either way."""
 
     def __init__(self, enabled: bool, name: str) -> None:
         self.enabled = enabled
@@ -164,13 +187,9 @@ class _Progress:
 
     def __call__(self, kind: str, a: Any, b: Any) -> None:
         if kind == "start":
-            if not self.enabled:
-                return
-            try:
-                from tqdm.auto import tqdm
-            except ImportError:
-                return
-            self.bar = tqdm(total=a, initial=b, unit="job", desc=self.name, dynamic_ncols=True)
+            tqdm = _tqdm_class() if self.enabled else None
+            if tqdm is not None:
+                self.bar = tqdm(total=a, initial=b, unit="job", desc=self.name)
         elif kind == "jobs":
             if self.bar is not None:
                 self.bar.update(a)

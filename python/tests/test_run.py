@@ -179,7 +179,9 @@ def test_the_gil_is_released_while_the_engine_runs():
 
 def test_ctrl_c_stops_a_run():
     code = textwrap.dedent("""
-        import sys, time, flocksweep
+        import signal, sys, time, flocksweep
+        # A child started from a non-interactive shell's background job inherits SIGINT ignored.
+        signal.signal(signal.SIGINT, signal.default_int_handler)
         print("ready", flush=True)
         try:
             flocksweep.run(n=300, t_end=2000.0)

@@ -62,7 +62,9 @@ def test_a_folder_the_cli_left_unfinished_resumes_in_python(cli, tmp_path, small
 
 
 INTERRUPTED = textwrap.dedent("""
-    import sys, time, flocksweep
+    import signal, sys, time, flocksweep
+    # A child started from a non-interactive shell's background job inherits SIGINT ignored.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     print("ready", flush=True)
     try:
         flocksweep.sweep(sys.argv[1], out=sys.argv[2], threads=2, progress=False)
