@@ -26,6 +26,7 @@ pub mod checkpoint;
 pub mod estimate;
 mod events;
 pub mod finalize;
+pub mod frontend;
 pub mod grid;
 pub mod init;
 pub mod job;
