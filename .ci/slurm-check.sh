@@ -301,4 +301,69 @@ for name, key, ignore in [("runs", "job_key", {"wall_s"}), ("summary", "point", 
     print(f"slurm-check: {name}.parquet: {a.num_rows} rows, {compared} values identical")
 EOF
 
+# 9. A refining spec: level 0's array, then a planning job (afterok) that decides the next level
+# and submits its array and planner, until every level is done and it writes the final files.
+cat >"$work/refine.toml" <<'EOF2'
+version = 1
+name = "slurm-ci-refine"
+description = "a small refining sweep for the Slurm check"
+seed = 7
+realizations = 2
+
+[model]
+n = 30
+t_end = 5.0
+
+[grid]
+r = { linspace = [0.5, 5.0, 9] }
+k = { linspace = [0.0, 2.0, 9] }
+
+[refine]
+levels = 2
+[[refine.on]]
+obs = "theta_err"
+threshold = 1e-5
+[[refine.on]]
+obs = "clusters"
+delta = 0.5
+EOF2
+"$bin" slurm "$work/refine.toml" --tasks 3 --out "$work/refined" --time 10:00 --submit \
+    >"$work/refine-submit.out"
+cat "$work/refine-submit.out"
+array_id=$(awk '$1 == "array" {print $2}' "$work/refine-submit.out")
+merge_id=$(awk '$1 == "plan" {print $2}' "$work/refine-submit.out")
+[ -n "$array_id" ] && [ -n "$merge_id" ] || die "flocksweep slurm printed no array and plan job ids"
+deadline=$(($(date +%s) + timeout_s))
+until [ -s "$work/refined/mesh.parquet" ]; do
+    if grep -l "error" "$work"/refined/slurm/logs/*plan*.out 2>/dev/null | grep -q .; then
+        die "a planning job failed: $(cat "$work"/refined/slurm/logs/*plan*.out)"
+    fi
+    [ "$(date +%s)" -lt "$deadline" ] || die "timed out after ${timeout_s} s waiting for the refining sweep"
+    sleep 0.5
+done
+plans=$(ls "$work"/refined/slurm/logs/*plan*.out | wc -l)
+say "refining sweep done after $plans planning jobs ($(($(date +%s) - started)) s)"
+[ "$plans" -ge 2 ] || die "expected a planning job after each level, found $plans"
+"$bin" sweep "$work/refine.toml" --out "$work/refined-single" --threads 2 --progress none --no-plot
+"$venv/bin/python" - "$work/refined" "$work/refined-single" <<'EOF2'
+import math
+import sys
+
+import pyarrow.parquet as pq
+
+sharded, single = sys.argv[1], sys.argv[2]
+for name, key, ignore in [("runs", "job_key", {"wall_s"}), ("summary", "point", set()), ("mesh", "point", set())]:
+    a = pq.read_table(f"{sharded}/{name}.parquet").sort_by(key)
+    b = pq.read_table(f"{single}/{name}.parquet").sort_by(key)
+    if a.num_rows != b.num_rows or a.column_names != b.column_names:
+        sys.exit(f"refine {name}: {a.num_rows} rows on Slurm, {b.num_rows} in one process")
+    for col in a.column_names:
+        if col in ignore:
+            continue
+        for row, (x, y) in enumerate(zip(a[col].to_pylist(), b[col].to_pylist())):
+            if not (x == y or (isinstance(x, float) and isinstance(y, float) and math.isnan(x) and math.isnan(y))):
+                sys.exit(f"refine {name}.{col}, row {row}: {x!r} on Slurm, {y!r} in one process")
+    print(f"slurm-check: refine {name}.parquet: {a.num_rows} rows identical")
+EOF2
+
 passed=1

@@ -4,6 +4,7 @@
 mod common;
 mod layers;
 mod presets;
+mod refine;
 mod resume;
 mod run_cli;
 mod shards;

@@ -29,6 +29,7 @@ fn every_preset_parses() {
             "fig4_r.toml",
             "fig5_k_r.toml",
             "fig5_k_r_25.toml",
+            "fig5_k_r_adaptive.toml",
             "fig6_v_r.toml",
             "fig8_noise_k.toml",
             "quick.toml",
@@ -98,6 +99,22 @@ fn presets_follow_the_papers_design() {
         (fig5.realizations, fig5.seed, 500.0)
     );
     assert_eq!(fig5_25.job_count(), 6_250);
+
+    // The adaptive Fig. 5 refines the full preset's mesh: the same jobs, keys and seeds.
+    let adaptive = preset("fig5_k_r_adaptive.toml");
+    let refine = adaptive.refine.as_ref().expect("a [refine] table");
+    assert_eq!(refine.axes, ["k", "r"]);
+    assert_eq!(refine.shape, (100, 100));
+    assert_eq!(adaptive.job_count(), fig5.job_count());
+    for i in (0..fig5.job_count()).step_by(997) {
+        assert_eq!(adaptive.job(i), fig5.job(i));
+    }
+    let level0 = flocksweep_sweep::mesh::level0_jobs(&adaptive, refine);
+    assert_eq!(
+        level0,
+        8 * 8 * 10,
+        "every 16th value and both ends of each axis"
+    );
 
     let fig6 = preset("fig6_v_r.toml");
     assert_eq!(distinct(&fig6, |p| p.coupling), [1.0]);

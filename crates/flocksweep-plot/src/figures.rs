@@ -78,6 +78,17 @@ pub struct PlotArgs {
     /// Output folder [default: DIR/figures].
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Overlay on heatmaps: `computed` draws a dot at each point a refining sweep computed
+    /// (read from mesh.parquet's level column).
+    #[arg(long, value_enum, value_name = "WHAT")]
+    pub show: Option<Show>,
+}
+
+/// What `--show` overlays.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Show {
+    /// A dot at each computed point of a refining sweep's mesh.
+    Computed,
 }
 
 impl PlotArgs {
@@ -96,6 +107,7 @@ impl PlotArgs {
             fix: Vec::new(),
             cmap: Cmap::Viridis,
             out: None,
+            show: None,
         }
     }
 }
@@ -570,6 +582,24 @@ fn heatmap(
         (None, None) => {}
     }
     notes.extend(held_notes(held));
+    let mut dots = Vec::new();
+    if args.show == Some(Show::Computed) {
+        // mesh.parquet's level: null where the point was filled in, not computed.
+        if let Some(levels) = summary.column("level") {
+            for &i in rows {
+                if levels[i].is_some()
+                    && let (Some(xv), Some(yv)) = (xc[i], yc[i])
+                {
+                    dots.push((xv, yv));
+                }
+            }
+            let computed = dots.len();
+            notes.push(format!(
+                "dots: the {computed} of {} points computed; the rest filled from their cell's corners",
+                rows.len()
+            ));
+        }
+    }
     Heatmap {
         title: title(summary),
         subtitle: subtitle(summary, held, &o.symbol),
@@ -584,6 +614,7 @@ fn heatmap(
         threshold,
         guide,
         notes,
+        dots,
     }
 }
 

@@ -1,7 +1,7 @@
 //! Heatmaps of one observable over two grid axes, with a colour bar (paper Figs. 5 and 6).
 
 use plotters::coord::Shift;
-use plotters::element::{EmptyElement, PathElement, Rectangle, Text};
+use plotters::element::{Circle, EmptyElement, PathElement, Rectangle, Text};
 use plotters::prelude::{Color, DashedLineSeries, DrawingArea, DrawingBackend, RGBColor, WHITE};
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
@@ -51,6 +51,8 @@ pub(crate) struct Heatmap {
     pub(crate) guide: Option<Guide>,
     /// Lines of notes under the figure (what the lines mean, clamped values).
     pub(crate) notes: Vec<String>,
+    /// A dot at each of these (x, y): the points a refining sweep computed (`--show computed`).
+    pub(crate) dots: Vec<(f64, f64)>,
 }
 
 /// Plot box size in pixels.
@@ -273,6 +275,18 @@ impl Figure for Heatmap {
                             .iter()
                             .map(|seg| PathElement::new(seg.to_vec(), color.stroke_width(width))),
                     )
+                    .map_err(draw_err)?;
+            }
+        }
+
+        if !self.dots.is_empty() {
+            // Small enough that a 100 × 100 mesh's dots stay apart; a dark dot with a white
+            // rim shows on every colour.
+            let cell = (pw / self.xs.len().max(1) as f64).min(ph / self.ys.len().max(1) as f64);
+            let r = (cell * 0.22).clamp(1.0, 4.0).round() as i32;
+            for (style, radius) in [(WHITE.filled(), r + 1), (INK.filled(), r)] {
+                chart
+                    .draw_series(self.dots.iter().map(|&p| Circle::new(p, radius, style)))
                     .map_err(draw_err)?;
             }
         }

@@ -36,7 +36,7 @@ mod testutil;
 
 pub use animate::{AnimateArgs, ViewMode, animate};
 pub use error::{PlotError, Result};
-pub use figures::{Kind, PlotArgs, ScaleArg, default_figures, plot};
+pub use figures::{Kind, PlotArgs, ScaleArg, Show, default_figures, plot};
 pub use snapshot::{SnapshotArgs, snapshot};
 pub use style::Cmap;
 pub use summary::ErrorBars;

@@ -69,10 +69,13 @@ pub(crate) struct Obs {
 }
 
 impl Summary {
-    /// Reads `DIR/summary.parquet` (or the file itself when given one).
+    /// Reads `DIR/mesh.parquet` when a refining sweep wrote one (every point of the full
+    /// mesh), else `DIR/summary.parquet`, or the file itself when given one.
     pub(crate) fn read(dir: &Path) -> Result<Summary> {
         let path = if dir.extension().is_some_and(|e| e == "parquet") {
             dir.to_path_buf()
+        } else if dir.join("mesh.parquet").is_file() {
+            dir.join("mesh.parquet")
         } else {
             dir.join("summary.parquet")
         };

@@ -35,4 +35,19 @@ pub enum RunnerEvent {
         /// Rows in it.
         rows: usize,
     },
+    /// A refining sweep starts (or finds finished) a level.
+    Level {
+        /// The level, from 0.
+        level: u8,
+        /// The finest level.
+        levels: u8,
+        /// Jobs of this level (every shard).
+        jobs: u64,
+        /// Of them, not yet finished (every shard).
+        outstanding: u64,
+        /// Jobs of the levels up to this one.
+        jobs_so_far: u64,
+        /// Jobs of the full mesh.
+        mesh_jobs: u64,
+    },
 }

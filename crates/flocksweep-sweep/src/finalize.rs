@@ -10,7 +10,9 @@ use flocksweep_model::Kernel;
 use crate::checkpoint::for_each_part;
 use crate::events::RunnerEvent;
 use crate::job::{Job, JobKey};
+use crate::mesh;
 use crate::record::JobRecord;
+use crate::refine::Refine;
 use crate::spec::Sweep;
 use crate::store::{
     SCHEMA_VERSION, StoreError, runs_batch, runs_schema, summary_batch, summary_schema,
@@ -135,6 +137,9 @@ pub fn write_final(
         ("flocksweep.spec_hash".to_string(), sweep.spec_hash.clone()),
         ("flocksweep.provenance".to_string(), provenance.to_string()),
     ];
+    if let Some(refine) = &sweep.refine {
+        return write_refined(sweep, refine, dir, records, &meta);
+    }
     // Batches are built one at a time as the writer asks for them.
     let batches = records.chunks(65_536).map(|c| runs_batch(sweep, c));
     write_parquet(&dir.join("runs.parquet"), runs_schema(), batches, &meta)?;
@@ -145,6 +150,38 @@ pub fn write_final(
         &meta,
     )?;
     Ok(())
+}
+
+/// The final files of a refining sweep: `runs.parquet` and `summary.parquet` (with `level`)
+/// for the points its levels computed, and `mesh.parquet` for every point of the mesh.
+fn write_refined(
+    sweep: &Sweep,
+    refine: &Refine,
+    dir: &Path,
+    records: &[JobRecord],
+    meta: &[(String, String)],
+) -> Result<(), StoreError> {
+    let plan = mesh::plan(sweep, refine, records);
+    debug_assert!(
+        plan.complete,
+        "the final files are written once every level is done"
+    );
+    let records = mesh::computed_records(&plan, records);
+    let batches = records.chunks(65_536).map(|c| runs_batch(sweep, c));
+    write_parquet(&dir.join("runs.parquet"), runs_schema(), batches, meta)?;
+    let summary = summary_batch(sweep, &records);
+    write_parquet(
+        &dir.join("summary.parquet"),
+        mesh::refined_summary_schema(),
+        [mesh::refined_summary(&plan, &summary)],
+        meta,
+    )?;
+    write_parquet(
+        &dir.join("mesh.parquet"),
+        mesh::mesh_schema(),
+        [mesh::mesh_batch(sweep, refine, &plan, &summary)],
+        meta,
+    )
 }
 
 #[cfg(test)]

@@ -126,6 +126,12 @@ impl Sweep {
         }
     }
 
+    /// The jobs of grid point `point`, by realization.
+    pub fn jobs_of_point(&self, point: u32) -> impl Iterator<Item = Job> + '_ {
+        let r = self.realizations as u64;
+        (point as u64 * r..(point as u64 + 1) * r).map(|i| self.job(i))
+    }
+
     /// Every job, in expansion order (point-major, realization fastest).
     pub fn jobs(&self) -> impl Iterator<Item = Job> + '_ {
         (0..self.job_count()).map(|i| self.job(i))

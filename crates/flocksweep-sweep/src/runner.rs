@@ -13,9 +13,11 @@ use thiserror::Error;
 
 use crate::checkpoint::{FaultInjection, PartWriter, load_completed};
 use crate::events::RunnerEvent;
-use crate::finalize::{RunInfo, finalize};
+use crate::finalize::{RunInfo, collect_records, finalize, provenance, write_final};
 use crate::job::Job;
+use crate::mesh;
 use crate::record::{JobRecord, STATUS_OK};
+use crate::refine::{NOT_COMPUTED, Refine};
 use crate::shard::Shard;
 use crate::spec::Sweep;
 use crate::store::StoreError;
@@ -39,6 +41,8 @@ pub struct RunnerConfig {
     pub shard: Shard,
     /// Tool name and version, git commit: written to the provenance record.
     pub tool: (String, Option<String>),
+    /// A refining sweep runs only its current level (this shard's share) and returns.
+    pub one_level: bool,
 }
 
 /// How a sweep ended.
@@ -164,6 +168,9 @@ pub fn execute_with_faults(
     faults: FaultInjection,
     on_event: &(dyn Fn(RunnerEvent) + Sync),
 ) -> Result<Outcome, SweepError> {
+    if let Some(refine) = &sweep.refine {
+        return execute_levels(sweep, refine, dir, config, faults, on_event);
+    }
     let started_at = SystemTime::now();
     let completed = load_completed(dir, on_event)?;
     let mut total = 0u64;
@@ -188,6 +195,53 @@ pub fn execute_with_faults(
         failed,
     });
 
+    let (ran, abandoned) = run_jobs(
+        sweep,
+        dir,
+        config,
+        faults,
+        outstanding,
+        &mut done,
+        &mut failed,
+        on_event,
+    )?;
+    let _ = abandoned;
+    let interrupted = done < total;
+    let mut outcome = Outcome {
+        total,
+        done,
+        failed,
+        ran,
+        interrupted,
+        finalized: false,
+    };
+    if !interrupted && config.shard.is_whole() {
+        let run = RunInfo {
+            tool: config.tool.clone(),
+            threads: config.threads,
+            kernel: config.kernel,
+            started: started_at,
+        };
+        finalize(sweep, dir, &run)?;
+        outcome.finalized = true;
+    }
+    Ok(outcome)
+}
+
+/// Runs the jobs `outstanding` (indices) on a rayon pool, checkpointing them as they finish;
+/// `done` and `failed` count them. Returns the jobs run and whether the run was abandoned.
+#[allow(clippy::too_many_arguments)]
+fn run_jobs(
+    sweep: &Sweep,
+    dir: &Path,
+    config: &RunnerConfig,
+    faults: FaultInjection,
+    outstanding: Vec<u64>,
+    done: &mut u64,
+    failed: &mut u64,
+    on_event: &(dyn Fn(RunnerEvent) + Sync),
+) -> Result<(u64, bool), SweepError> {
+    let mut ran = 0u64;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(config.threads)
         .thread_name(|i| format!("flocksweep-worker-{i}"))
@@ -198,7 +252,6 @@ pub fn execute_with_faults(
         })?;
     // Bounded, so that workers wait rather than pile up results if the writer falls behind.
     let (tx, rx) = mpsc::sync_channel::<JobRecord>(2 * config.batch_size);
-    let mut ran = 0u64;
     let mut writer = PartWriter::new(sweep, dir, &config.shard, faults)?;
     // The workers run on a detached thread so that an abandoning second signal can save what
     // has finished and return while jobs are still running.
@@ -226,8 +279,8 @@ pub fn execute_with_faults(
         match rx.recv_timeout(Duration::from_millis(100)) {
             Ok(rec) => {
                 ran += 1;
-                done += 1;
-                failed += u64::from(!rec.is_ok());
+                *done += 1;
+                *failed += u64::from(!rec.is_ok());
                 on_event(RunnerEvent::JobFinished { ok: rec.is_ok() });
                 writer.push(rec);
             }
@@ -256,24 +309,108 @@ pub fn execute_with_faults(
             message: "a worker thread panicked".into(),
         })?;
     }
-    let interrupted = done < total;
-    let mut outcome = Outcome {
-        total,
-        done,
-        failed,
-        ran,
-        interrupted,
-        finalized: false,
-    };
-    if !interrupted && config.shard.is_whole() {
-        let run = RunInfo {
-            tool: config.tool.clone(),
-            threads: config.threads,
-            kernel: config.kernel,
-            started: started_at,
-        };
-        finalize(sweep, dir, &run)?;
-        outcome.finalized = true;
+    Ok((ran, abandoned))
+}
+
+/// [`execute_with_faults`] for a refining sweep: level by level, each level's jobs (this
+/// shard's share) decided from the finished jobs of the levels before it. A shard whose share
+/// of a level is done while other shards' jobs of it are not stops there (not interrupted);
+/// the next run, or `flocksweep merge`, goes on from the folder's records.
+fn execute_levels(
+    sweep: &Sweep,
+    refine: &Refine,
+    dir: &Path,
+    config: &RunnerConfig,
+    faults: FaultInjection,
+    on_event: &(dyn Fn(RunnerEvent) + Sync),
+) -> Result<Outcome, SweepError> {
+    let started_at = SystemTime::now();
+    let mut ran = 0u64;
+    loop {
+        let collected = collect_records(sweep, dir, on_event)?;
+        let plan = mesh::plan(sweep, refine, &collected.records);
+        // This shard's jobs of the levels decided so far.
+        let mut total = 0u64;
+        let mut failed = 0u64;
+        for (point, &level) in plan.point_level.iter().enumerate() {
+            if level == NOT_COMPUTED {
+                continue;
+            }
+            for job in sweep.jobs_of_point(point as u32) {
+                if config.shard.owns(&job.key) {
+                    total += 1;
+                }
+            }
+        }
+        for rec in &collected.records {
+            if plan.computed(rec.point) && !rec.is_ok() && config.shard.owns(&rec.key) {
+                failed += 1;
+            }
+        }
+        let mine: Vec<u64> = plan
+            .outstanding
+            .iter()
+            .copied()
+            .filter(|&i| config.shard.owns(&sweep.job(i).key))
+            .collect();
+        let mut done = total - mine.len() as u64;
+        on_event(RunnerEvent::Level {
+            level: plan.level,
+            levels: plan.levels,
+            jobs: plan.level_jobs,
+            outstanding: plan.outstanding.len() as u64,
+            jobs_so_far: plan.jobs_so_far,
+            mesh_jobs: sweep.job_count(),
+        });
+        if plan.complete || mine.is_empty() || config.stop.load(Ordering::SeqCst) {
+            let interrupted = !plan.complete && !mine.is_empty();
+            let mut outcome = Outcome {
+                total,
+                done,
+                failed,
+                ran,
+                interrupted,
+                finalized: false,
+            };
+            if plan.complete && config.shard.is_whole() {
+                let run = RunInfo {
+                    tool: config.tool.clone(),
+                    threads: config.threads,
+                    kernel: config.kernel,
+                    started: started_at,
+                };
+                write_final(sweep, dir, &collected.records, &provenance(sweep, &run))?;
+                outcome.finalized = true;
+            }
+            return Ok(outcome);
+        }
+        drop(collected);
+        on_event(RunnerEvent::Started {
+            total,
+            done,
+            failed,
+        });
+        let outstanding = mine.len() as u64;
+        let (n, abandoned) = run_jobs(
+            sweep,
+            dir,
+            config,
+            faults,
+            mine,
+            &mut done,
+            &mut failed,
+            on_event,
+        )?;
+        ran += n;
+        if abandoned || n < outstanding || config.one_level {
+            return Ok(Outcome {
+                total,
+                done,
+                failed,
+                ran,
+                interrupted: abandoned || n < outstanding,
+                finalized: false,
+            });
+        }
     }
-    Ok(outcome)
 }

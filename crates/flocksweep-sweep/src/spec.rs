@@ -10,6 +10,7 @@ use sha2::{Digest, Sha256};
 use thiserror::Error;
 
 use crate::grid::{GridError, Value, axis_values, is_axis, scalar};
+use crate::refine::{Refine, check_levels, parse_table};
 
 /// The parameters a spec may set or sweep, in canonical order (the rows of the model's
 /// parameter table). The grid expands axes in this order, the last one varying fastest.
@@ -114,6 +115,9 @@ pub struct SweepSpec {
     /// Sub-grids, each crossed with `[grid]`, concatenated.
     #[serde(default)]
     pub cases: Vec<toml::Table>,
+    /// Adaptive refinement of a plane of two grid axes (`crate::refine`).
+    #[serde(default)]
+    pub refine: Option<toml::Table>,
 }
 
 /// One grid point.
@@ -146,6 +150,8 @@ pub struct Sweep {
     pub spec_text: String,
     /// SHA-256 of the spec text, hex.
     pub spec_hash: String,
+    /// `[refine]`: which points are computed, level by level (`None`: every point).
+    pub refine: Option<Refine>,
 }
 
 impl Sweep {
@@ -224,6 +230,11 @@ impl Sweep {
             def.set(&mut base, typed);
             base_source.insert(def.name, loc);
         }
+        let refine_table = match &spec.refine {
+            None => None,
+            Some(t) => Some(refine_axes(t, &spec, file)?),
+        };
+        let mut planes: Vec<Vec<u32>> = Vec::new();
         let cases = if spec.cases.is_empty() {
             vec![toml::Table::new()]
         } else {
@@ -283,6 +294,19 @@ impl Sweep {
                     all_axes.push(name);
                 }
             }
+            // The planes of this case: node (i, j) of plane `rest` (the other axes' flat index).
+            let plane_of = refine_table.as_ref().map(|(t, _)| {
+                let pos = t.axes.map(|a| {
+                    axes.iter()
+                        .position(|x| x.0.name == a)
+                        .expect("refine axes are grid axes")
+                });
+                let ny = axes[pos[1]].1.len();
+                let per_plane = axes[pos[0]].1.len() * ny;
+                let first = planes.len();
+                planes.extend((0..count as usize / per_plane).map(|_| vec![0u32; per_plane]));
+                (pos, ny, first)
+            });
             for flat in 0..count as u64 {
                 // Mixed-radix decoding of the flat index, last axis fastest.
                 let mut rest = flat;
@@ -315,6 +339,15 @@ impl Sweep {
                     }
                     return Err(SpecError::at(file, &loc, value, &message));
                 }
+                if let Some((pos, ny, first)) = plane_of {
+                    let mut rest = 0usize;
+                    for (d, a) in axes.iter().enumerate() {
+                        if !pos.contains(&d) {
+                            rest = rest * a.1.len() + index[d];
+                        }
+                    }
+                    planes[first + rest][index[pos[0]] * ny + index[pos[1]]] = points.len() as u32;
+                }
                 points.push(Point {
                     params: p,
                     case: case_idx as u32,
@@ -340,8 +373,106 @@ impl Sweep {
             points,
             spec_text: text.to_string(),
             spec_hash: hex(&Sha256::digest(text.as_bytes())),
+            refine: refine_table.map(|(t, shape)| Refine {
+                axes: t.axes,
+                levels: t.levels,
+                halo: t.halo,
+                criteria: t.criteria,
+                shape,
+                planes,
+            }),
         })
     }
+}
+
+/// The `[refine]` table with its axes resolved against `[grid]`, and the plane's shape.
+fn refine_axes(
+    table: &toml::Table,
+    spec: &SweepSpec,
+    file: &str,
+) -> Result<(RefineAxes, (usize, usize)), SpecError> {
+    let t = parse_table(table).map_err(|e| SpecError::at(file, &e.key, e.value, &e.message))?;
+    // Axes of [grid]: entries with more than one value (a one-value list is a fixed value).
+    let mut grid_axes = Vec::new();
+    for (key, value) in &spec.grid {
+        let n = axis_values(value).map(|v| v.len()).unwrap_or(0);
+        if n > 1 || is_axis(value) {
+            grid_axes.push((key.clone(), n));
+        }
+    }
+    let names: [String; 2] = match t.axes.clone() {
+        Some(a) => a,
+        None if grid_axes.len() == 2 => [grid_axes[0].0.clone(), grid_axes[1].0.clone()],
+        None => {
+            return Err(SpecError::at(
+                file,
+                "refine.axes",
+                "(missing)",
+                &format!(
+                    "[grid] has {} axes: name the two of the plane, e.g. axes = [\"k\", \"r\"]",
+                    grid_axes.len()
+                ),
+            ));
+        }
+    };
+    let value = format!("[{:?}, {:?}]", names[0], names[1]);
+    if names[0] == names[1] {
+        return Err(SpecError::at(
+            file,
+            "refine.axes",
+            value,
+            "give two different axes",
+        ));
+    }
+    let mut resolved = ["", ""];
+    let mut shape = [0usize; 2];
+    for (k, name) in names.iter().enumerate() {
+        let Some(&(_, n)) = grid_axes.iter().find(|(g, _)| g == name) else {
+            let where_ = if spec.cases.iter().any(|c| c.contains_key(name)) {
+                "it is set in [[cases]]; refine axes must be [grid] axes"
+            } else {
+                "not an axis of [grid]"
+            };
+            return Err(SpecError::at(
+                file,
+                "refine.axes",
+                &value,
+                &format!("{name}: {where_}"),
+            ));
+        };
+        check_levels(t.levels, n).map_err(|m| {
+            let key = if n < 3 {
+                "refine.axes"
+            } else {
+                "refine.levels"
+            };
+            let v = if n < 3 {
+                value.clone()
+            } else {
+                t.levels.to_string()
+            };
+            SpecError::at(file, key, v, &format!("{name}: {m}"))
+        })?;
+        resolved[k] = param(name).expect("grid names are checked").name;
+        shape[k] = n;
+    }
+    Ok((
+        RefineAxes {
+            axes: resolved,
+            levels: t.levels,
+            halo: t.halo,
+            criteria: t.criteria,
+        },
+        (shape[0], shape[1]),
+    ))
+}
+
+/// The `[refine]` table with the axes resolved.
+struct RefineAxes {
+    axes: [&'static str; 2],
+    levels: u8,
+    halo: u32,
+    criteria: Vec<crate::refine::Criterion>,
 }
 
 /// Lower-case hex of bytes.

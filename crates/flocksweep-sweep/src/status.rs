@@ -11,7 +11,9 @@ use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use rayon::prelude::*;
 
 use crate::checkpoint::part_files;
+use crate::finalize::collect_records;
 use crate::job::JobKey;
+use crate::mesh;
 use crate::record::STATUS_OK;
 use crate::spec::Sweep;
 use crate::store::StoreError;
@@ -128,6 +130,44 @@ pub fn status(dir: &Path, sweep: &Sweep) -> Result<StatusReport, StoreError> {
         throughput,
         finalized: dir.join("runs.parquet").exists() && dir.join("summary.parquet").exists(),
     })
+}
+
+/// Where a refining sweep stands: its level and that level's jobs, from every record found.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LevelReport {
+    /// The level being computed (the first with jobs not finished, or the finest).
+    pub level: u8,
+    /// The finest level.
+    pub levels: u8,
+    /// Jobs of the level.
+    pub level_jobs: u64,
+    /// Of them, not finished.
+    pub outstanding: u64,
+    /// Jobs of levels 0 to `level`.
+    pub jobs_so_far: u64,
+    /// Jobs of the full mesh.
+    pub mesh_jobs: u64,
+    /// Every level is done.
+    pub complete: bool,
+}
+
+/// The level report of `dir` when `sweep` refines (reads every checkpoint in full, since the
+/// levels depend on the results), `None` otherwise.
+pub fn refine_status(dir: &Path, sweep: &Sweep) -> Result<Option<LevelReport>, StoreError> {
+    let Some(refine) = &sweep.refine else {
+        return Ok(None);
+    };
+    let collected = collect_records(sweep, dir, &|_| {})?;
+    let plan = mesh::plan(sweep, refine, &collected.records);
+    Ok(Some(LevelReport {
+        level: plan.level,
+        levels: plan.levels,
+        level_jobs: plan.level_jobs,
+        outstanding: plan.outstanding.len() as u64,
+        jobs_so_far: plan.jobs_so_far,
+        mesh_jobs: sweep.job_count(),
+        complete: plan.complete,
+    }))
 }
 
 #[cfg(test)]

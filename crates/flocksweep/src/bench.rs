@@ -104,6 +104,7 @@ fn sweep_throughput(jobs: u64) -> anyhow::Result<()> {
             abandon: Arc::new(AtomicBool::new(false)),
             shard: flocksweep_sweep::Shard::WHOLE,
             tool: crate::tool_info(),
+            one_level: false,
         };
         let start = Instant::now();
         let outcome = execute(&sweep, dir.path(), &config, &|_| {})?;

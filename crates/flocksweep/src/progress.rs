@@ -47,6 +47,7 @@ struct Counts {
     done: u64,
     failed: u64,
     ran: u64,
+    levels: bool,
     started: Instant,
     last_line: Instant,
 }
@@ -75,6 +76,7 @@ impl SweepProgress {
                 done: 0,
                 failed: 0,
                 ran: 0,
+                levels: false,
                 started: now,
                 last_line: now,
             }),
@@ -91,11 +93,32 @@ impl SweepProgress {
         self.bar.set_position(done);
         self.bar.reset_eta();
         self.bar.set_message(format!("{failed} failed"));
-        if done > 0 {
+        if done > 0 && !s.levels {
             self.bar.suspend(|| {
                 eprintln!("resuming: {done} of {total} jobs already done ({failed} failed)")
             });
         }
+    }
+
+    /// A refining sweep reached `level` (of 0 to `levels`): `jobs` of the level, `outstanding`
+    /// of them to run, `so_far` jobs of levels up to it, `mesh` jobs of the full mesh.
+    pub(crate) fn level(
+        &self,
+        (level, levels): (u8, u8),
+        jobs: u64,
+        outstanding: u64,
+        so_far: u64,
+        mesh: u64,
+    ) {
+        self.state.lock().expect("progress lock").levels = true;
+        if self.mode == ProgressMode::None {
+            return;
+        }
+        let pct = 100.0 * so_far as f64 / mesh.max(1) as f64;
+        self.note(&format!(
+            "level {level}/{levels}: {jobs} jobs, {} done, {outstanding} queued; total so far {so_far} of the full mesh's {mesh} jobs ({pct:.1} %)",
+            jobs - outstanding
+        ));
     }
 
     /// One job finished.

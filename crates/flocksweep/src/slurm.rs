@@ -13,8 +13,12 @@ use clap::Args;
 use flocksweep_sweep::Sweep;
 use flocksweep_sweep::resume::{Prepared, prepare_output};
 
+use flocksweep_sweep::finalize::{RunInfo, collect_records, provenance, write_final};
+use flocksweep_sweep::mesh::plan as refine_plan;
+
 use crate::exit::{self, bad};
 use crate::sweep_cmd::default_out;
+use crate::tool_info;
 
 /// Slurm's default `MaxArraySize`: array indices run up to one less than it.
 const DEFAULT_MAX_ARRAY_SIZE: u32 = 1001;
@@ -74,6 +78,10 @@ struct Plan {
     time: Option<String>,
     mem: Option<String>,
     job_name: String,
+    /// A refining sweep's level being submitted, and the finest level.
+    level: Option<(u8, u8)>,
+    /// For a refining sweep: the `flocksweep slurm` command the planning job runs.
+    replan: Option<String>,
     /// The spec the tasks run: the output folder's copy.
     spec: PathBuf,
     out: PathBuf,
@@ -105,7 +113,36 @@ pub(crate) fn slurm(args: SlurmArgs) -> anyhow::Result<u8> {
         Some(m) => m,
         None => cluster_max_array_size().unwrap_or(DEFAULT_MAX_ARRAY_SIZE),
     };
-    let (tasks, note) = clamp_tasks(args.tasks, sweep.job_count(), max_array_size);
+    // A refining sweep submits one level at a time: the array runs the level's outstanding jobs
+    // and a planning job (afterok) runs this command again, which merges when every level is
+    // done, or decides the next level and submits its array and planner.
+    let level = match &sweep.refine {
+        None => None,
+        Some(refine) => {
+            let dir = absolute(&args.out.clone().unwrap_or_else(|| default_out(&sweep)))?;
+            let records = if dir.join("spec.toml").exists() {
+                collect_records(&sweep, &dir, &|_| {})?.records
+            } else {
+                Vec::new()
+            };
+            let plan = refine_plan(&sweep, refine, &records);
+            if plan.complete {
+                prepare_output(&dir, &sweep, args.force).map_err(bad)?;
+                let run = RunInfo {
+                    tool: tool_info(),
+                    threads: 0,
+                    kernel: flocksweep_model::Kernel::detect(),
+                    started: std::time::SystemTime::now(),
+                };
+                write_final(&sweep, &dir, &records, &provenance(&sweep, &run))?;
+                println!("merged every level into {}", dir.display());
+                return Ok(exit::OK);
+            }
+            Some((plan.level, plan.levels, plan.outstanding.len() as u64))
+        }
+    };
+    let jobs = level.map_or(sweep.job_count(), |l| l.2);
+    let (tasks, note) = clamp_tasks(args.tasks, jobs, max_array_size);
     if let Some(note) = note {
         eprintln!("note: {note}");
     }
@@ -141,7 +178,9 @@ pub(crate) fn slurm(args: SlurmArgs) -> anyhow::Result<u8> {
 
     let plan = Plan {
         sweep_name: sweep.name.clone(),
-        job_count: sweep.job_count(),
+        job_count: jobs,
+        level: level.map(|l| (l.0, l.1)),
+        replan: level.map(|_| replan_command(&args, &out, &script_dir, &flocksweep)),
         tasks,
         cpus_per_task: args.cpus_per_task,
         partition: args.partition.clone(),
@@ -157,9 +196,16 @@ pub(crate) fn slurm(args: SlurmArgs) -> anyhow::Result<u8> {
         flocksweep,
     };
     let array_path = script_dir.join("array.sbatch");
-    let merge_path = script_dir.join("merge.sbatch");
+    let merge_path = script_dir.join(if plan.level.is_some() {
+        "plan.sbatch"
+    } else {
+        "merge.sbatch"
+    });
     write_script(&array_path, &array_script(&plan))?;
     write_script(&merge_path, &merge_script(&plan))?;
+    if let Some((level, levels)) = plan.level {
+        eprintln!("refining sweep: level {level} of {levels}, {jobs} jobs to run");
+    }
     let per_task = plan.job_count.div_ceil(u64::from(plan.tasks));
     eprintln!(
         "wrote {} ({} tasks of about {per_task} job{} each, {} jobs in all) and {}",
@@ -194,7 +240,14 @@ pub(crate) fn slurm(args: SlurmArgs) -> anyhow::Result<u8> {
             return Err(e);
         }
     };
-    println!("merge {merge_id}");
+    println!(
+        "{} {merge_id}",
+        if plan.level.is_some() {
+            "plan"
+        } else {
+            "merge"
+        }
+    );
     eprintln!("check them with: squeue -j {array_id},{merge_id}");
     eprintln!(
         "progress:        flocksweep status {}",
@@ -247,10 +300,16 @@ fn common_directives(plan: &Plan, lines: &mut Vec<String>) {
 fn array_script(plan: &Plan) -> String {
     let mut lines = vec![
         "#!/bin/bash".to_string(),
-        format!(
-            "# Written by `flocksweep slurm` for sweep {:?}: {} jobs in {} array tasks.",
-            plan.sweep_name, plan.job_count, plan.tasks
-        ),
+        match plan.level {
+            None => format!(
+                "# Written by `flocksweep slurm` for sweep {:?}: {} jobs in {} array tasks.",
+                plan.sweep_name, plan.job_count, plan.tasks
+            ),
+            Some((level, levels)) => format!(
+                "# Written by `flocksweep slurm` for sweep {:?}: level {level} of {levels}, {} jobs in {} array tasks.",
+                plan.sweep_name, plan.job_count, plan.tasks
+            ),
+        },
         format!("#SBATCH --job-name={}", plan.job_name),
         format!("#SBATCH --array=0-{}", plan.tasks - 1),
         format!("#SBATCH --cpus-per-task={}", plan.cpus_per_task),
@@ -261,10 +320,15 @@ fn array_script(plan: &Plan) -> String {
     ];
     common_directives(plan, &mut lines);
     let sweep = format!(
-        "{} sweep {} --out {} --progress counter --no-plot",
+        "{} sweep {} --out {} --progress counter --no-plot{}",
         shell_quote(&plan.flocksweep.display().to_string()),
         shell_quote(&plan.spec.display().to_string()),
         shell_quote(&plan.out.display().to_string()),
+        if plan.level.is_some() {
+            " --one-level"
+        } else {
+            ""
+        }
     );
     let body = format!(
         r#"
@@ -299,8 +363,69 @@ exit "$rc"
     lines.join("\n") + "\n" + &body
 }
 
-/// The merge script, submitted with `--dependency=afterok:<array job>`.
+/// The planning job of a refining sweep, submitted with `--dependency=afterok:<array job>`.
+fn plan_script(plan: &Plan, replan: &str) -> String {
+    let (level, levels) = plan.level.expect("a refining sweep");
+    let mut lines = vec![
+        "#!/bin/bash".to_string(),
+        format!(
+            "# Written by `flocksweep slurm` for sweep {:?}: plans the level after level {level} of {levels}.",
+            plan.sweep_name
+        ),
+        format!("#SBATCH --job-name={}-plan", plan.job_name),
+        "#SBATCH --cpus-per-task=1".to_string(),
+        format!("#SBATCH --output={}", plan.logs.join("%x-%j.out").display()),
+    ];
+    common_directives(plan, &mut lines);
+    let body = format!(
+        r#"
+# Submitted with --dependency=afterok:<array job id>, so it runs once every array task of the
+# level exited 0. `flocksweep slurm` reads every finished job of the folder: when every level is
+# done it writes runs.parquet, summary.parquet and mesh.parquet; otherwise it decides the next
+# level (or the same one, if jobs of it are missing), rewrites array.sbatch and this script,
+# and submits them.
+{replan}
+"#
+    );
+    lines.join("\n") + "\n" + &body
+}
+
+/// The `flocksweep slurm` command line that the planning job runs: the same options, on the
+/// output folder's spec.
+fn replan_command(args: &SlurmArgs, out: &Path, script_dir: &Path, exe: &Path) -> String {
+    let q = |p: &Path| shell_quote(&p.display().to_string());
+    let mut cmd = format!(
+        "exec {} slurm {} --out {} --script-dir {} --tasks {} --cpus-per-task {} --flocksweep {}",
+        q(exe),
+        q(&out.join("spec.toml")),
+        q(out),
+        q(script_dir),
+        args.tasks,
+        args.cpus_per_task,
+        q(exe)
+    );
+    for (flag, value) in [
+        ("--partition", &args.partition),
+        ("--time", &args.time),
+        ("--mem", &args.mem),
+        ("--job-name", &args.job_name),
+    ] {
+        if let Some(v) = value {
+            cmd.push_str(&format!(" {flag} {}", shell_quote(v)));
+        }
+    }
+    if let Some(m) = args.max_array_size {
+        cmd.push_str(&format!(" --max-array-size {m}"));
+    }
+    cmd + " --submit"
+}
+
+/// The merge script, submitted with `--dependency=afterok:<array job>`; for a refining sweep,
+/// the planning script.
 fn merge_script(plan: &Plan) -> String {
+    if let Some(replan) = &plan.replan {
+        return plan_script(plan, replan);
+    }
     let mut lines = vec![
         "#!/bin/bash".to_string(),
         format!(
@@ -477,6 +602,8 @@ mod tests {
             out: "/scratch/q".into(),
             logs: "/scratch/q/slurm/logs".into(),
             flocksweep: "/opt/bin/flocksweep".into(),
+            level: None,
+            replan: None,
         }
     }
 

@@ -9,9 +9,11 @@ use anyhow::{Context, anyhow};
 use clap::Args;
 use flocksweep_model::{Kernel, Params, RunOptions, Seeds, run as run_model};
 use flocksweep_sweep::finalize::{RunInfo, collect_records, provenance, write_final};
+use flocksweep_sweep::mesh::{level0_jobs, plan as refine_plan};
+use flocksweep_sweep::refine::{Refine, Rule};
 use flocksweep_sweep::resume::{Prepared, prepare_output};
 use flocksweep_sweep::spec::param_value;
-use flocksweep_sweep::status::status as read_status;
+use flocksweep_sweep::status::{refine_status, status as read_status};
 use flocksweep_sweep::{
     FaultInjection, RunnerConfig, RunnerEvent, Shard, Sweep, execute_with_faults,
 };
@@ -52,6 +54,10 @@ pub(crate) struct SweepArgs {
     /// Do not draw the default figures into DIR/figures/ when the sweep is complete.
     #[arg(long)]
     pub no_plot: bool,
+    /// A refining spec: run only the current level (this shard's share), then stop; the
+    /// next run decides the next level (what `flocksweep slurm`'s array tasks do).
+    #[arg(long)]
+    pub one_level: bool,
 }
 
 /// Flags of `flocksweep plan`.
@@ -180,6 +186,7 @@ pub(crate) fn sweep(args: SweepArgs) -> anyhow::Result<u8> {
         abandon,
         shard,
         tool: tool_info(),
+        one_level: args.one_level,
     };
     let progress = SweepProgress::new(args.progress);
     if !shard.is_whole() {
@@ -204,6 +211,14 @@ pub(crate) fn sweep(args: SweepArgs) -> anyhow::Result<u8> {
             path.display()
         )),
         RunnerEvent::Checkpoint { .. } => {}
+        RunnerEvent::Level {
+            level,
+            levels,
+            jobs,
+            outstanding,
+            jobs_so_far,
+            mesh_jobs,
+        } => progress.level((level, levels), jobs, outstanding, jobs_so_far, mesh_jobs),
     });
     progress.finish();
     let outcome = outcome.with_context(|| {
@@ -234,6 +249,14 @@ pub(crate) fn sweep(args: SweepArgs) -> anyhow::Result<u8> {
             dir.join("runs.parquet").display(),
             dir.join("summary.parquet").display()
         );
+        if sweep.refine.is_some() {
+            eprintln!(
+                "wrote {} ({} of the full mesh's {} jobs computed)",
+                dir.join("mesh.parquet").display(),
+                outcome.total,
+                sweep.job_count()
+            );
+        }
         if !args.no_plot {
             match flocksweep_plot::default_figures(&dir) {
                 Ok(paths) => paths
@@ -242,6 +265,13 @@ pub(crate) fn sweep(args: SweepArgs) -> anyhow::Result<u8> {
                 Err(e) => eprintln!("warning: the figures could not be drawn: {e:#}"),
             }
         }
+    } else if sweep.refine.is_some() {
+        eprintln!(
+            "shard {}/{} done with its share of the current level; when every shard is done, run the same command again for the next level (or `flocksweep merge {}` once every level is done)",
+            shard.index,
+            shard.count,
+            dir.display()
+        );
     } else {
         eprintln!(
             "shard {}/{} done; when every shard is done: flocksweep merge {}",
@@ -348,6 +378,42 @@ pub(crate) fn plan(args: PlanArgs) -> anyhow::Result<u8> {
         sweep.realizations, sweep.seeding, sweep.seed
     );
     println!("jobs: {}", sweep.job_count());
+    let refine = sweep.refine.as_ref().map(|r| {
+        let range = refine_range(&sweep, r);
+        println!(
+            "refine: {} × {} ({} × {} values), {} plane{}, levels 0 to {}, halo {}, on {}",
+            r.axes[0],
+            r.axes[1],
+            r.shape.0,
+            r.shape.1,
+            r.planes.len(),
+            if r.planes.len() == 1 { "" } else { "s" },
+            r.levels,
+            r.halo,
+            r.criteria
+                .iter()
+                .map(|c| match c.rule {
+                    Rule::Threshold(t) => format!("{} (threshold {t})", c.obs),
+                    Rule::Delta(d) => format!("{} (delta {d})", c.obs),
+                })
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        println!(
+            "  level 0 jobs: {} ({:.1} % of the full mesh's {} jobs)",
+            range.0,
+            100.0 * range.0 as f64 / sweep.job_count() as f64,
+            sweep.job_count()
+        );
+        println!(
+            "  estimated jobs: {} to {} (one boundary line across each plane: about {}; every cell refined: {})",
+            range.0,
+            sweep.job_count(),
+            range.1,
+            sweep.job_count()
+        );
+        range
+    });
     if args.no_calibrate {
         return Ok(exit::OK);
     }
@@ -368,7 +434,36 @@ pub(crate) fn plan(args: PlanArgs) -> anyhow::Result<u8> {
         format_secs(cpu_s / threads as f64),
         if threads == 1 { "" } else { "s" }
     );
+    if let Some((level0, line)) = refine {
+        // Level 0 samples the mesh evenly, so a job costs about the mesh's average.
+        let per_job = cpu_s / sweep.job_count().max(1) as f64;
+        let wall = |jobs: u64| format_secs(per_job * jobs as f64 / threads as f64);
+        println!(
+            "estimated refining cost on {threads} thread{}: level 0 {}; one boundary line {}; full mesh {}",
+            if threads == 1 { "" } else { "s" },
+            wall(level0),
+            wall(line),
+            wall(sweep.job_count())
+        );
+    }
     Ok(exit::OK)
+}
+
+/// Level 0's jobs, and the jobs of a refinement that follows one straight boundary across
+/// each plane (a guide between level 0 and the full mesh).
+fn refine_range(sweep: &Sweep, r: &Refine) -> (u64, u64) {
+    let level0 = level0_jobs(sweep, r);
+    let (nx, ny) = r.shape;
+    // Per level l ≥ 1: the boundary crosses about max(cells per axis) cells of level l − 1;
+    // with the halo a strip (2·halo + 1) cells wide is refined, each adding about 3 nodes.
+    let mut nodes = 0u64;
+    for l in 1..=r.levels as u32 {
+        let stride = 1usize << (r.levels as u32 - l + 1);
+        let cells = nx.div_ceil(stride).max(ny.div_ceil(stride)) as u64;
+        nodes += cells * (2 * r.halo as u64 + 1) * 3;
+    }
+    let line = level0 + nodes * r.planes.len() as u64 * sweep.realizations as u64;
+    (level0, line.min(sweep.job_count()))
 }
 
 /// Runs `flocksweep status`.
@@ -390,6 +485,24 @@ pub(crate) fn status(args: StatusArgs) -> anyhow::Result<u8> {
         report.total,
         report.failed
     );
+    if let Some(levels) = refine_status(&args.dir, &sweep)? {
+        println!(
+            "refine: level {} of {}: {}/{} jobs done, {} queued; total so far {} of the full mesh's {} jobs ({:.1} %){}",
+            levels.level,
+            levels.levels,
+            levels.level_jobs - levels.outstanding,
+            levels.level_jobs,
+            levels.outstanding,
+            levels.jobs_so_far,
+            levels.mesh_jobs,
+            100.0 * levels.jobs_so_far as f64 / levels.mesh_jobs.max(1) as f64,
+            if levels.complete {
+                "; every level done"
+            } else {
+                ""
+            }
+        );
+    }
     println!("checkpoints: {} files", report.parts);
     for (tag, rows) in &report.rows_by_shard {
         println!("  {tag}: {rows} rows");
@@ -444,7 +557,31 @@ pub(crate) fn merge(args: MergeArgs) -> anyhow::Result<u8> {
             );
         }
     })?;
-    if collected.missing > 0 {
+    if let Some(refine) = &sweep.refine {
+        let plan = refine_plan(&sweep, refine, &collected.records);
+        if !plan.complete {
+            eprintln!(
+                "error: level {} of {} is not finished: {} of its {} jobs are missing, for example:",
+                plan.level,
+                plan.levels,
+                plan.outstanding.len(),
+                plan.level_jobs
+            );
+            for &i in plan.outstanding.iter().take(10) {
+                let job = sweep.job(i);
+                eprintln!(
+                    "  job {} (point {}, realization {}, key {})",
+                    job.index, job.point, job.realization, job.key
+                );
+            }
+            eprintln!(
+                "run level {} (`flocksweep sweep {}` there, or its shards) and merge again",
+                plan.level,
+                spec.display()
+            );
+            return Ok(exit::JOBS_FAILED);
+        }
+    } else if collected.missing > 0 {
         eprintln!(
             "error: {} of {} jobs are missing, for example:",
             collected.missing,
@@ -474,10 +611,21 @@ pub(crate) fn merge(args: MergeArgs) -> anyhow::Result<u8> {
         &collected.records,
         &provenance(&sweep, &run),
     )?;
-    let failed = collected.records.iter().filter(|r| !r.is_ok()).count();
+    let merged: Vec<_> = match &sweep.refine {
+        Some(refine) => {
+            let plan = refine_plan(&sweep, refine, &collected.records);
+            collected
+                .records
+                .iter()
+                .filter(|r| plan.computed(r.point))
+                .collect()
+        }
+        None => collected.records.iter().collect(),
+    };
+    let failed = merged.iter().filter(|r| !r.is_ok()).count();
     eprintln!(
         "merged {} jobs ({failed} failed) into {}",
-        collected.records.len(),
+        merged.len(),
         args.dir.display()
     );
     Ok(if failed > 0 {

@@ -1,0 +1,247 @@
+//! A refining sweep's levels, decided from finished records, and `mesh.parquet`: every point
+//! of the full mesh, computed or filled from the enclosing cell's corners.
+//!
+//! [`plan`] replays the decisions from level 0: a level is decided only once every job of the
+//! levels before it has finished, from their per-point means as `summary.parquet` writes them,
+//! so the same records give the same levels on every machine and after any interruption.
+
+use std::sync::Arc;
+
+use arrow::array::{ArrayRef, BooleanArray, Float64Array, UInt8Array, UInt32Array};
+use arrow::datatypes::{DataType, Field, Schema};
+use arrow::record_batch::RecordBatch;
+
+use crate::record::{JobRecord, OBSERVABLE_COLUMNS, ObsColumn};
+use crate::refine::{FRACTION_COLUMNS, LOG_INTERPOLATED, NOT_COMPUTED, PlaneSchedule, Refine};
+use crate::spec::Sweep;
+use crate::store::{f64_column, param_arrays, param_fields, summary_batch, summary_schema};
+
+/// Where a refining sweep stands, given the records found.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    /// One schedule per plane, decided up to [`Plan::level`].
+    pub schedules: Vec<PlaneSchedule>,
+    /// The level at which each grid point is first computed, or [`NOT_COMPUTED`].
+    pub point_level: Vec<u8>,
+    /// The level being computed: the first one with jobs not yet finished, or the finest.
+    pub level: u8,
+    /// The finest level (`[refine] levels`).
+    pub levels: u8,
+    /// Every job of every level is finished.
+    pub complete: bool,
+    /// Job indices of [`Plan::level`] not yet finished, in index order.
+    pub outstanding: Vec<u64>,
+    /// Jobs of [`Plan::level`].
+    pub level_jobs: u64,
+    /// Jobs of levels 0 to [`Plan::level`].
+    pub jobs_so_far: u64,
+    /// Jobs of level 0.
+    pub level0_jobs: u64,
+}
+
+impl Plan {
+    /// Whether grid point `point` is computed by some level decided so far.
+    pub fn computed(&self, point: u32) -> bool {
+        self.point_level[point as usize] != NOT_COMPUTED
+    }
+}
+
+/// The job count of level 0 of a refining sweep (no results needed).
+pub fn level0_jobs(sweep: &Sweep, refine: &Refine) -> u64 {
+    let (nx, ny) = refine.shape;
+    let s = PlaneSchedule::new(nx, ny, refine.levels, refine.halo);
+    s.nodes_at(0).count() as u64 * refine.planes.len() as u64 * sweep.realizations as u64
+}
+
+/// Replays the levels of `sweep` on `records` (sorted by point and realization, with the
+/// current expansion's point indices, as `finalize::collect_records` returns them).
+pub fn plan(sweep: &Sweep, refine: &Refine, records: &[JobRecord]) -> Plan {
+    let r = sweep.realizations as u64;
+    let mut done: Vec<u64> = records
+        .iter()
+        .map(|rec| rec.point as u64 * r + rec.realization as u64)
+        .collect();
+    done.sort_unstable();
+    done.dedup();
+    let summary = summary_batch(sweep, records);
+    let columns: Vec<Vec<Option<f64>>> = refine
+        .criteria
+        .iter()
+        .map(|c| f64_column(&summary, &c.column).expect("criteria name summary columns"))
+        .collect();
+    let (nx, ny) = refine.shape;
+    let mut schedules: Vec<PlaneSchedule> = refine
+        .planes
+        .iter()
+        .map(|_| PlaneSchedule::new(nx, ny, refine.levels, refine.halo))
+        .collect();
+    let mut jobs_so_far = 0;
+    let mut level0_jobs = 0;
+    loop {
+        let level = schedules[0].level();
+        let mut outstanding = Vec::new();
+        let mut level_jobs = 0;
+        for (s, points) in schedules.iter().zip(&refine.planes) {
+            for node in s.nodes_at(level) {
+                let point = points[node] as u64;
+                for job in point * r..(point + 1) * r {
+                    level_jobs += 1;
+                    if done.binary_search(&job).is_err() {
+                        outstanding.push(job);
+                    }
+                }
+            }
+        }
+        jobs_so_far += level_jobs;
+        if level == 0 {
+            level0_jobs = level_jobs;
+        }
+        let is_final = schedules[0].is_final();
+        if !outstanding.is_empty() || is_final {
+            outstanding.sort_unstable();
+            let mut point_level = vec![NOT_COMPUTED; sweep.points.len()];
+            for (s, points) in schedules.iter().zip(&refine.planes) {
+                for (node, &l) in s.node_level.iter().enumerate() {
+                    point_level[points[node] as usize] = l;
+                }
+            }
+            return Plan {
+                schedules,
+                point_level,
+                level,
+                levels: refine.levels,
+                complete: outstanding.is_empty(),
+                outstanding,
+                level_jobs,
+                jobs_so_far,
+                level0_jobs,
+            };
+        }
+        for (s, points) in schedules.iter_mut().zip(&refine.planes) {
+            s.advance(|corners| {
+                refine.criteria.iter().zip(&columns).any(|(c, col)| {
+                    let v = corners.map(|n| col[points[n] as usize]);
+                    c.disagree(&v)
+                })
+            });
+        }
+    }
+}
+
+/// The records of the computed points only.
+pub fn computed_records(plan: &Plan, records: &[JobRecord]) -> Vec<JobRecord> {
+    records
+        .iter()
+        .filter(|r| plan.computed(r.point))
+        .cloned()
+        .collect()
+}
+
+/// The schema of a refining sweep's `summary.parquet`: the usual columns, then `level`.
+pub fn refined_summary_schema() -> Arc<Schema> {
+    let mut fields: Vec<Field> = summary_schema()
+        .fields()
+        .iter()
+        .map(|f| f.as_ref().clone())
+        .collect();
+    fields.push(Field::new("level", DataType::UInt8, false));
+    Arc::new(Schema::new(fields))
+}
+
+/// `summary` (one row per grid point) cut to the computed points, with their `level`.
+pub fn refined_summary(plan: &Plan, summary: &RecordBatch) -> RecordBatch {
+    let keep = BooleanArray::from(
+        plan.point_level
+            .iter()
+            .map(|&l| l != NOT_COMPUTED)
+            .collect::<Vec<_>>(),
+    );
+    let cut = arrow::compute::filter_record_batch(summary, &keep).expect("same length");
+    let levels: Vec<u8> = plan
+        .point_level
+        .iter()
+        .copied()
+        .filter(|&l| l != NOT_COMPUTED)
+        .collect();
+    let mut columns = cut.columns().to_vec();
+    columns.push(Arc::new(UInt8Array::from(levels)));
+    RecordBatch::try_new(refined_summary_schema(), columns).expect("columns match the schema")
+}
+
+/// The value columns of `mesh.parquet`: `<obs>_mean` of every numeric observable, then the
+/// fractions.
+pub fn mesh_value_columns() -> Vec<String> {
+    OBSERVABLE_COLUMNS
+        .iter()
+        .filter(|(_, c)| matches!(c, ObsColumn::F64(..) | ObsColumn::U32(..)))
+        .map(|(n, _)| format!("{n}_mean"))
+        .chain(FRACTION_COLUMNS.iter().map(|s| s.to_string()))
+        .collect()
+}
+
+/// The schema of `mesh.parquet`.
+pub fn mesh_schema() -> Arc<Schema> {
+    let mut fields = vec![
+        Field::new("point", DataType::UInt32, false),
+        Field::new("plane", DataType::UInt32, false),
+    ];
+    fields.extend(param_fields());
+    fields.push(Field::new("computed", DataType::Boolean, false));
+    fields.push(Field::new("level", DataType::UInt8, true));
+    for name in mesh_value_columns() {
+        fields.push(Field::new(name, DataType::Float64, true));
+    }
+    Arc::new(Schema::new(fields))
+}
+
+/// `mesh.parquet` of a complete refining sweep: every grid point, with `computed`, its
+/// `level` (null where not computed) and each value column: the point's own where computed,
+/// otherwise interpolated from the corners of the deepest active cell that holds it (bilinear;
+/// in log space for θ_err). `summary` has one row per grid point.
+pub fn mesh_batch(
+    sweep: &Sweep,
+    refine: &Refine,
+    plan: &Plan,
+    summary: &RecordBatch,
+) -> RecordBatch {
+    let n = sweep.points.len();
+    let mut plane_of = vec![0u32; n];
+    for (p, points) in refine.planes.iter().enumerate() {
+        for &point in points {
+            plane_of[point as usize] = p as u32;
+        }
+    }
+    let mut columns: Vec<ArrayRef> = vec![
+        Arc::new(UInt32Array::from_iter_values(0..n as u32)),
+        Arc::new(UInt32Array::from(plane_of)),
+    ];
+    columns.extend(param_arrays(sweep.points.iter().map(|p| &p.params)));
+    columns.push(Arc::new(BooleanArray::from(
+        plan.point_level
+            .iter()
+            .map(|&l| l != NOT_COMPUTED)
+            .collect::<Vec<_>>(),
+    )));
+    columns.push(Arc::new(UInt8Array::from(
+        plan.point_level
+            .iter()
+            .map(|&l| (l != NOT_COMPUTED).then_some(l))
+            .collect::<Vec<_>>(),
+    )));
+    for name in mesh_value_columns() {
+        let values = f64_column(summary, &name).expect("summary has every value column");
+        let log = LOG_INTERPOLATED
+            .iter()
+            .any(|o| name.strip_suffix("_mean") == Some(o));
+        let mut out: Vec<Option<f64>> = vec![None; n];
+        for (s, points) in plan.schedules.iter().zip(&refine.planes) {
+            let node_values: Vec<Option<f64>> =
+                points.iter().map(|&p| values[p as usize]).collect();
+            for (node, v) in s.fill(&node_values, log).into_iter().enumerate() {
+                out[points[node] as usize] = v;
+            }
+        }
+        columns.push(Arc::new(Float64Array::from(out)));
+    }
+    RecordBatch::try_new(mesh_schema(), columns).expect("columns match the schema")
+}
