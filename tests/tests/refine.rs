@@ -411,7 +411,7 @@ fn bad_refine_tables_exit_2_naming_the_key_and_write_nothing() {
             "refine.on[0].threshold",
         ),
         (
-            good.replace("delta = 0.5", "delta = -0.5"),
+            good.replace("delta = 3.0", "delta = -3.0"),
             "refine.on[1].delta",
         ),
         (format!("{FULL}\n[refine]\nlevels = 3\n"), "refine.on"),
