@@ -4,6 +4,7 @@ use flocksweep_model::params::{InKey, PARAMS, ParamDef, ParamValue};
 use flocksweep_model::{Params, Seeds};
 use sha2::{Digest, Sha256};
 
+pub use crate::key::JobKey;
 use crate::spec::{Seeding, Sweep};
 
 /// Version of the job-key scheme; bump it when the meaning of a job's results changes.
@@ -23,23 +24,6 @@ pub struct Job {
     pub seed: u64,
     /// The stable job key.
     pub key: JobKey,
-}
-
-/// A 128-bit job key, written as 32 hex digits.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub struct JobKey(pub u128);
-
-impl std::fmt::Display for JobKey {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{:032x}", self.0)
-    }
-}
-
-impl std::str::FromStr for JobKey {
-    type Err = std::num::ParseIntError;
-    fn from_str(s: &str) -> Result<JobKey, Self::Err> {
-        u128::from_str_radix(s, 16).map(JobKey)
-    }
 }
 
 /// The canonical text of a parameter set: every parameter of the model's table, sorted by

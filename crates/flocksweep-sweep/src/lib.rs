@@ -28,6 +28,7 @@ pub mod finalize;
 pub mod grid;
 pub mod init;
 pub mod job;
+mod key;
 pub mod mesh;
 pub mod record;
 pub mod refine;

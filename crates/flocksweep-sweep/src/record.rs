@@ -2,7 +2,7 @@
 
 use flocksweep_model::Observables;
 
-use crate::job::JobKey;
+use crate::key::JobKey;
 
 /// Status of a job that ran to the end.
 pub const STATUS_OK: &str = "ok";

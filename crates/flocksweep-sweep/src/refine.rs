@@ -650,7 +650,7 @@ mod tests {
         // 11 values, 3 levels: level 0 at 0, 8, 10; level 1 at 0, 4, 8, 10; level 2 at 0, 2,
         // …, 10; level 3 every value.
         let class = |_: usize, j: usize| j >= 9;
-        let s = schedule(3, 11, 1, 0, |i, j| class(i, j));
+        let s = schedule(3, 11, 1, 0, class);
         assert!(s.is_final());
         let s = schedule(11, 11, 3, 0, class);
         for i in 0..11 {
