@@ -442,3 +442,43 @@ fn bad_refine_tables_exit_2_naming_the_key_and_write_nothing() {
         assert!(!out.exists(), "{key}: nothing is written");
     }
 }
+
+/// The jobs that a partly run full sweep (FULL, its checkpoints) and a finished adaptive one
+/// (ADAPTIVE) have in common, compared value for value: `FULL=… ADAPTIVE=… cargo test
+/// --release -p flocksweep-e2e overlap_of_two_folders -- --ignored --nocapture`.
+#[test]
+#[ignore = "compares two folders named by the environment"]
+fn overlap_of_two_folders() {
+    let var = |n: &str| PathBuf::from(std::env::var(n).unwrap_or_else(|_| panic!("set {n}")));
+    let (full, adaptive) = (var("FULL"), var("ADAPTIVE"));
+    let sweep = flocksweep_sweep::Sweep::from_file(&full.join("spec.toml")).unwrap();
+    let found = flocksweep_sweep::finalize::collect_records(&sweep, &full, &|_| {}).unwrap();
+    let (batches, _) =
+        flocksweep_sweep::store::read_parquet(&adaptive.join("runs.parquet")).unwrap();
+    let mut ours = BTreeMap::new();
+    for b in &batches {
+        for r in flocksweep_sweep::store::records_from_batch(b, Path::new("runs.parquet")).unwrap()
+        {
+            ours.insert(r.key, r);
+        }
+    }
+    let mut same = 0;
+    for r in &found.records {
+        if let Some(o) = ours.get(&r.key) {
+            // Debug text: exact f64 digits, and NaN equal to NaN.
+            assert_eq!(
+                format!("{:?}", (o.seed, &o.status, &o.observables)),
+                format!("{:?}", (r.seed, &r.status, &r.observables)),
+                "job {}",
+                r.key
+            );
+            same += 1;
+        }
+    }
+    println!(
+        "{same} jobs in both folders, identical value for value ({} in the full folder, {} adaptive)",
+        found.records.len(),
+        ours.len()
+    );
+    assert!(same > 0);
+}
