@@ -183,13 +183,18 @@ class _Progress:
     def __init__(self, enabled: bool, name: str) -> None:
         self.enabled = enabled
         self.name = name
+        self.desc = name
         self.bar: Any = None
 
     def __call__(self, kind: str, a: Any, b: Any) -> None:
-        if kind == "start":
+        if kind == "level":
+            # A refining sweep: each level starts a bar of its own.
+            self.desc = f"{self.name} level {a}/{b}"
+        elif kind == "start":
+            self.close()
             tqdm = _tqdm_class() if self.enabled else None
             if tqdm is not None:
-                self.bar = tqdm(total=a, initial=b, unit="job", desc=self.name)
+                self.bar = tqdm(total=a, initial=b, unit="job", desc=self.desc)
         elif kind == "jobs":
             if self.bar is not None:
                 self.bar.update(a)

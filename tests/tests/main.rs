@@ -5,6 +5,7 @@ mod common;
 mod faults;
 mod layers;
 mod presets;
+mod refine;
 mod resume;
 mod run_cli;
 mod shards;

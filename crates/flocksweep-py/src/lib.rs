@@ -382,6 +382,7 @@ fn run_sweep<'py>(
         abandon: abandon.clone(),
         shard: Shard::WHOLE,
         tool: tool_info(),
+        one_level: false,
     };
     let (tx, rx) = mpsc::channel::<RunnerEvent>();
     let work = {
@@ -419,6 +420,11 @@ fn run_sweep<'py>(
                     );
                     if let Some(cb) = &progress {
                         cb.call1(("warning", msg, py.None()))?;
+                    }
+                }
+                RunnerEvent::Level { level, levels, .. } => {
+                    if let Some(cb) = &progress {
+                        cb.call1(("level", level, levels))?;
                     }
                 }
                 RunnerEvent::Checkpoint { .. } => {}

@@ -18,11 +18,13 @@ use crate::checkpoint::{for_each_part, read_part};
 use crate::events::RunnerEvent;
 use crate::job::{Job, JobKey};
 use crate::lock::{FolderLock, LockError};
+use crate::mesh;
 use crate::record::JobRecord;
+use crate::refine::Refine;
 use crate::spec::Sweep;
 use crate::store::{
     ParquetSink, SCHEMA_VERSION, StoreError, SummaryBuilder, runs_batch, runs_schema,
-    summary_schema,
+    summary_batch, summary_schema, write_parquet,
 };
 
 /// Jobs read back and written per pass: bounds the records held at once.
@@ -273,6 +275,12 @@ pub fn provenance(sweep: &Sweep, run: &RunInfo) -> String {
 
 /// Writes `runs.parquet` and `summary.parquet` from every checkpoint of `dir`, streaming.
 pub fn finalize(sweep: &Sweep, dir: &Path, run: &RunInfo) -> Result<(), StoreError> {
+    if sweep.refine.is_some() {
+        // A refining sweep computes part of its mesh; its records are what its levels ran,
+        // gathered in memory to decide, once more, which points each level computed.
+        let collected = collect_records(sweep, dir, &|_| {})?;
+        return write_final(sweep, dir, &collected.records, &provenance(sweep, run));
+    }
     let index = PartIndex::build(sweep, dir, &|_| {})?;
     debug_assert_eq!(index.missing(), 0, "finalize runs once every job is done");
     write_index(sweep, dir, &index, &provenance(sweep, run))
@@ -303,6 +311,23 @@ pub struct Merged {
     pub missing_sample: Vec<Job>,
     /// Whether the final files were written.
     pub written: bool,
+    /// A refining sweep whose current level is not finished: nothing was written.
+    pub pending: Option<PendingLevel>,
+}
+
+/// The level a refining sweep still has to run before `merge` can write its files.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PendingLevel {
+    /// The level (0 = the coarse mesh).
+    pub level: u8,
+    /// The last level.
+    pub levels: u8,
+    /// The level's jobs.
+    pub level_jobs: u64,
+    /// Of those, not yet done.
+    pub outstanding: u64,
+    /// The first few of them.
+    pub outstanding_sample: Vec<Job>,
 }
 
 /// A merge that could not run.
@@ -331,6 +356,45 @@ pub fn merge(
             holder: format!("host {}, pid {}, since {}", h.host, h.pid, h.since),
         });
     }
+    if let Some(refine) = &sweep.refine {
+        let collected = collect_records(sweep, dir, on_event)?;
+        let plan = mesh::plan(sweep, refine, &collected.records);
+        if !plan.complete {
+            return Ok(Merged {
+                total: sweep.job_count(),
+                done: collected.records.len() as u64,
+                failed: 0,
+                missing_sample: Vec::new(),
+                written: false,
+                pending: Some(PendingLevel {
+                    level: plan.level,
+                    levels: plan.levels,
+                    level_jobs: plan.level_jobs,
+                    outstanding: plan.outstanding.len() as u64,
+                    outstanding_sample: plan
+                        .outstanding
+                        .iter()
+                        .take(10)
+                        .map(|&i| sweep.job(i))
+                        .collect(),
+                }),
+            });
+        }
+        write_final(sweep, dir, &collected.records, &provenance(sweep, run))?;
+        let computed: Vec<_> = collected
+            .records
+            .iter()
+            .filter(|r| plan.computed(r.point))
+            .collect();
+        return Ok(Merged {
+            total: sweep.job_count(),
+            done: computed.len() as u64,
+            failed: computed.iter().filter(|r| !r.is_ok()).count() as u64,
+            missing_sample: Vec::new(),
+            written: true,
+            pending: None,
+        });
+    }
     let index = PartIndex::build(sweep, dir, on_event)?;
     let mut merged = Merged {
         total: sweep.job_count(),
@@ -338,6 +402,7 @@ pub fn merge(
         failed: index.failed,
         missing_sample: index.missing_sample(sweep, 10),
         written: false,
+        pending: None,
     };
     if index.missing() == 0 {
         write_index(sweep, dir, &index, &provenance(sweep, run))?;
@@ -423,9 +488,45 @@ pub fn write_final(
     records: &[JobRecord],
     provenance: &str,
 ) -> Result<(), StoreError> {
+    if let Some(refine) = &sweep.refine {
+        let meta = final_metadata(sweep, provenance);
+        return write_refined(sweep, refine, dir, records, &meta);
+    }
     let mut out = FinalWriter::create(sweep, dir, provenance)?;
     out.push(records)?;
     out.finish()
+}
+
+/// The final files of a refining sweep: `runs.parquet` and `summary.parquet` (with `level`)
+/// for the points its levels computed, and `mesh.parquet` for every point of the mesh.
+fn write_refined(
+    sweep: &Sweep,
+    refine: &Refine,
+    dir: &Path,
+    records: &[JobRecord],
+    meta: &[(String, String)],
+) -> Result<(), StoreError> {
+    let plan = mesh::plan(sweep, refine, records);
+    debug_assert!(
+        plan.complete,
+        "the final files are written once every level is done"
+    );
+    let records = mesh::computed_records(&plan, records);
+    let batches = records.chunks(65_536).map(|c| runs_batch(sweep, c));
+    write_parquet(&dir.join("runs.parquet"), runs_schema(), batches, meta)?;
+    let summary = summary_batch(sweep, &records);
+    write_parquet(
+        &dir.join("summary.parquet"),
+        mesh::refined_summary_schema(),
+        [mesh::refined_summary(&plan, &summary)],
+        meta,
+    )?;
+    write_parquet(
+        &dir.join("mesh.parquet"),
+        mesh::mesh_schema(),
+        [mesh::mesh_batch(sweep, refine, &plan, &summary)],
+        meta,
+    )
 }
 
 #[cfg(test)]
