@@ -74,10 +74,11 @@ INTERRUPTED = textwrap.dedent("""
     print("finished", flush=True)
 """)
 
-# 16 jobs of N = 200 over 6,000 steps: a few seconds on two cores, each job under one.
+# 64 jobs of N = 200 over 6,000 steps: several seconds on two idle cores (each job well
+# under one), so that the interrupt 1.5 s in finds some jobs saved and some not, loaded or not.
 SLOW_SPEC = SMALL_SPEC.replace('name = "small"', 'name = "slow"').replace(
     "n = 20", "n = 200").replace("t_end = 2.0", "t_end = 60.0").replace(
-    "realizations = 2", "realizations = 4")
+    "realizations = 2", "realizations = 16")
 
 
 def test_ctrl_c_saves_finished_jobs_and_the_cli_resumes(cli, tmp_path):
@@ -101,12 +102,12 @@ def test_ctrl_c_saves_finished_jobs_and_the_cli_resumes(cli, tmp_path):
     assert float(words[1]) - sent < 2.0, f"KeyboardInterrupt {float(words[1]) - sent:.2f} s after SIGINT"
     assert "flocksweep.sweep() again" in out
     st = flocksweep.status(d)
-    assert 0 < st["done"] < st["total"] == 16, st
+    assert 0 < st["done"] < st["total"] == 64, st
     assert not (d / "runs.parquet").exists()
     # The CLI resumes the folder and runs only what is missing.
     p = cli("sweep", spec, "--out", d, "--progress", "none", "--no-plot")
     assert flocksweep.status(d)["finalized"]
-    assert len(pq.read_table(d / "runs.parquet")) == 16
+    assert len(pq.read_table(d / "runs.parquet")) == 64
     del p
 
 
@@ -190,3 +191,43 @@ def test_load_reads_a_cli_folder(cli, tmp_path, small_spec):
     assert s.runs.equals(pq.read_table(d / "runs.parquet"))
     st = s.status()
     assert (st["done"], st["total"], st["failed"], st["finalized"]) == (8, 8, 0, True)
+
+
+REFINE_SPEC = """
+version = 1
+name = "refine_py"
+seed = 5
+realizations = 2
+[model]
+n = 20
+t_end = 5.0
+[grid]
+r = { linspace = [0.5, 5.0, 9] }
+k = { linspace = [0.0, 2.0, 9] }
+[refine]
+levels = 2
+halo = 0
+[[refine.on]]
+obs = "theta_err"
+threshold = 1e-5
+"""
+
+
+def test_a_refining_sweep_equals_the_cli_and_hands_over_its_mesh(cli, tmp_path):
+    spec = tmp_path / "refine.toml"
+    spec.write_text(REFINE_SPEC)
+    s = flocksweep.sweep(spec, out=tmp_path / "py", progress=False)
+    cli("sweep", spec, "--out", tmp_path / "cli", "--progress", "none", "--no-plot")
+    assert s.outcome["finalized"]
+    for name in ("runs.parquet", "summary.parquet", "mesh.parquet"):
+        ours = pq.read_table(tmp_path / "py" / name)
+        theirs = pq.read_table(tmp_path / "cli" / name)
+        assert values(ours).equals(values(theirs)), name
+    mesh = s.mesh
+    assert mesh is not None and mesh.equals(pq.read_table(tmp_path / "py" / "mesh.parquet"))
+    # Every point of the 9 × 9 mesh; fewer of them computed than the mesh has.
+    assert mesh.num_rows == 81
+    computed = mesh.column("computed").to_pylist()
+    assert 0 < sum(computed) < 81
+    assert s.summary.num_rows == sum(computed)
+    assert "level" in s.summary.column_names
