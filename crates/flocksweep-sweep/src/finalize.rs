@@ -350,12 +350,7 @@ pub fn merge(
     on_event: &(dyn Fn(RunnerEvent) + Sync),
 ) -> Result<Merged, MergeError> {
     let lock = FolderLock::acquire(dir, &crate::Shard::WHOLE.tag(), "merge", "")?;
-    if let Some(h) = &lock.took_over {
-        on_event(RunnerEvent::StaleLock {
-            path: lock.path().to_path_buf(),
-            holder: format!("host {}, pid {}, since {}", h.host, h.pid, h.since),
-        });
-    }
+    lock.report_takeover(on_event);
     if let Some(refine) = &sweep.refine {
         let collected = collect_records(sweep, dir, on_event)?;
         let plan = mesh::plan(sweep, refine, &collected.records);

@@ -26,6 +26,8 @@ use std::time::{Duration, SystemTime};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use crate::events::RunnerEvent;
+
 /// How often a holder refreshes its lock.
 pub const HEARTBEAT: Duration = Duration::from_secs(10);
 
@@ -103,6 +105,18 @@ pub struct FolderLock {
     heartbeat: Option<std::thread::JoinHandle<()>>,
     /// Set when a stale lock was taken over: who held it.
     pub took_over: Option<Holder>,
+}
+
+impl FolderLock {
+    /// Tells `on_event` whose stale lock was taken over, if one was.
+    pub fn report_takeover(&self, on_event: &(dyn Fn(RunnerEvent) + Sync)) {
+        if let Some(h) = &self.took_over {
+            on_event(RunnerEvent::StaleLock {
+                path: self.path().to_path_buf(),
+                holder: format!("host {}, pid {}, since {}", h.host, h.pid, h.since),
+            });
+        }
+    }
 }
 
 /// The lock file of `dir` for `tag` (a shard tag such as `1of1`, or `merge`).

@@ -163,6 +163,18 @@ pub fn execute(
     execute_with_faults(sweep, dir, config, FaultInjection::NONE, on_event)
 }
 
+impl RunnerConfig {
+    /// What the provenance record says of a run with this configuration begun at `started`.
+    fn run_info(&self, started: SystemTime) -> RunInfo {
+        RunInfo {
+            tool: self.tool.clone(),
+            threads: self.threads,
+            kernel: self.kernel,
+            started,
+        }
+    }
+}
+
 /// [`execute`], with checkpoint writes that fail on purpose as `faults` asks: the testing path
 /// of `flocksweep sweep` (see [`FaultInjection`]).
 pub fn execute_with_faults(
@@ -180,12 +192,7 @@ pub fn execute_with_faults(
     };
     // Held until this function returns: the whole run, the last checkpoint and the final files.
     let lock = FolderLock::acquire(dir, &shard.tag(), "sweep", &what)?;
-    if let Some(h) = &lock.took_over {
-        on_event(RunnerEvent::StaleLock {
-            path: lock.path().to_path_buf(),
-            holder: format!("host {}, pid {}, since {}", h.host, h.pid, h.since),
-        });
-    }
+    lock.report_takeover(on_event);
     if let Some(refine) = &sweep.refine {
         let outcome = execute_levels(sweep, refine, dir, config, faults, on_event);
         drop(lock);
@@ -215,7 +222,7 @@ pub fn execute_with_faults(
         failed,
     });
 
-    let (ran, abandoned) = run_jobs(
+    let (ran, _abandoned) = run_jobs(
         sweep,
         dir,
         config,
@@ -225,7 +232,6 @@ pub fn execute_with_faults(
         &mut failed,
         on_event,
     )?;
-    let _ = abandoned;
     let interrupted = done < total;
     let mut outcome = Outcome {
         total,
@@ -236,12 +242,7 @@ pub fn execute_with_faults(
         finalized: false,
     };
     if !interrupted && config.shard.is_whole() {
-        let run = RunInfo {
-            tool: config.tool.clone(),
-            threads: config.threads,
-            kernel: config.kernel,
-            started: started_at,
-        };
+        let run = config.run_info(started_at);
         finalize(sweep, dir, &run)?;
         outcome.finalized = true;
     }
@@ -394,12 +395,7 @@ fn execute_levels(
                 finalized: false,
             };
             if plan.complete && config.shard.is_whole() {
-                let run = RunInfo {
-                    tool: config.tool.clone(),
-                    threads: config.threads,
-                    kernel: config.kernel,
-                    started: started_at,
-                };
+                let run = config.run_info(started_at);
                 write_final(sweep, dir, &collected.records, &provenance(sweep, &run))?;
                 outcome.finalized = true;
             }
