@@ -63,7 +63,7 @@ fn presets_follow_the_papers_design() {
     let spread = preset("spread_r.toml");
     assert_eq!(distinct(&spread, |p| p.coupling), [0.05, 1.0, 2.0]);
     assert_eq!(
-        (spread.realizations, spread.points[0].params.t_end),
+        (spread.realizations, spread.points.params(0).t_end),
         (10, 300.0)
     );
     assert_eq!(spread.job_count(), 3 * 46 * 10);
@@ -72,7 +72,7 @@ fn presets_follow_the_papers_design() {
     assert_eq!(distinct(&fig5, |p| p.coupling).len(), 100);
     assert_eq!(distinct(&fig5, |p| p.radius).len(), 100);
     assert_eq!(
-        (fig5.realizations, fig5.points[0].params.t_end),
+        (fig5.realizations, fig5.points.params(0).t_end),
         (10, 500.0)
     );
     assert_eq!(fig5.job_count(), 100_000);
@@ -94,7 +94,7 @@ fn presets_follow_the_papers_design() {
         (
             fig5_25.realizations,
             fig5_25.seed,
-            fig5_25.points[0].params.t_end
+            fig5_25.points.params(0).t_end
         ),
         (fig5.realizations, fig5.seed, 500.0)
     );
@@ -126,7 +126,7 @@ fn presets_follow_the_papers_design() {
     assert_eq!(distinct(&fig8, |p| p.noise), [0.01, 0.04, 0.08]);
     assert_eq!(distinct(&fig8, |p| p.radius), [5.0]);
     assert_eq!(
-        (fig8.realizations, fig8.points[0].params.t_end),
+        (fig8.realizations, fig8.points.params(0).t_end),
         (20, 500.0)
     );
     let ks = distinct(&fig8, |p| p.coupling);

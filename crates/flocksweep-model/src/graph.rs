@@ -58,93 +58,170 @@ pub fn grid_cell_side(radius: f64, max_coord: f64) -> f64 {
     r * (1.0 + eta)
 }
 
-/// [`proximity_edges`] through a uniform grid of cells of side ≈ r: `None` when the grid does
-/// not apply (r² infinite, or agents farther than [`GRID_MAX_CELL_COORD`] radii from the
-/// origin), and then the caller tests all pairs.
+/// [`proximity_edges`] through a uniform grid of cells of side ≈ r ([`PairGrid`]): `None` when
+/// the grid does not apply (r² infinite, or agents farther than [`GRID_MAX_CELL_COORD`] radii
+/// from the origin), and then the caller tests all pairs.
 ///
-/// The plane is unbounded and agents may be spread very far apart, so there is no array over
-/// the bounding box: the agents are sorted by cell key (column, row, index), which makes each
-/// occupied cell a contiguous run and each column's three cells (row − 1, row, row + 1) one
-/// contiguous stretch, found by binary search. Agent i then tests only the agents j > i of the
-/// 3 × 3 cells around it, with the very same arithmetic as the pair loop, and its edges are
-/// sorted by j before the next agent, so the output equals [`proximity_edges_all_pairs`]
-/// exactly, order included. O(N log N + number of candidate pairs).
+/// Agent i's edges are sorted by j before the next agent, so the output equals
+/// [`proximity_edges_all_pairs`] exactly, order included.
 pub fn proximity_edges_grid(x: &[f64], y: &[f64], radius: f64) -> Option<Vec<(u32, u32)>> {
-    let n = x.len();
-    let r2 = radius * radius;
-    // No pair can satisfy d² < r² ≤ 0 (NaN compares false as well).
-    if r2.is_nan() || r2 <= 0.0 {
-        return Some(Vec::new());
-    }
-    if r2.is_infinite() {
-        return None;
-    }
-    // An agent with a non-finite coordinate gives a non-finite d² with anyone: no edges.
-    let finite = |i: usize| x[i].is_finite() && y[i].is_finite();
-    let max_coord = (0..n)
-        .filter(|&i| finite(i))
-        .fold(0.0f64, |m, i| m.max(x[i].abs()).max(y[i].abs()));
-    if max_coord / radius.abs() > GRID_MAX_CELL_COORD {
-        return None;
-    }
-    let side = grid_cell_side(radius, max_coord);
-    let key = |v: f64| (v / side).floor() as i64;
-
-    // Agents sorted by (column, row, index), with copies of their coordinates in that order.
-    let mut sorted: Vec<(i64, i64, u32)> = (0..n)
-        .filter(|&i| finite(i))
-        .map(|i| (key(x[i]), key(y[i]), i as u32))
-        .collect();
-    sorted.sort_unstable();
-    let sx: Vec<f64> = sorted.iter().map(|s| x[s.2 as usize]).collect();
-    let sy: Vec<f64> = sorted.iter().map(|s| y[s.2 as usize]).collect();
-
-    // Occupied cells: key and first position in `sorted`; cell of each agent.
-    let mut cell_key: Vec<(i64, i64)> = Vec::new();
-    let mut cell_start: Vec<usize> = Vec::new();
-    let mut cell_of = vec![u32::MAX; n];
-    for (pos, &(cx, cy, i)) in sorted.iter().enumerate() {
-        if cell_key.last() != Some(&(cx, cy)) {
-            cell_key.push((cx, cy));
-            cell_start.push(pos);
-        }
-        cell_of[i as usize] = (cell_key.len() - 1) as u32;
-    }
-    cell_start.push(sorted.len());
-
-    // For each occupied cell, the three stretches of `sorted` covering its 3 × 3 neighbourhood.
-    let stretch = |cx: i64, cy: i64| {
-        let lo = cell_key.partition_point(|&k| k < (cx, cy - 1));
-        let hi = cell_key.partition_point(|&k| k <= (cx, cy + 1));
-        (cell_start[lo], cell_start[hi])
-    };
-    let shells: Vec<[(usize, usize); 3]> = cell_key
-        .iter()
-        .map(|&(cx, cy)| [stretch(cx - 1, cy), stretch(cx, cy), stretch(cx + 1, cy)])
-        .collect();
-
+    let grid = PairGrid::new(x, y, radius)?;
     let mut edges = Vec::new();
     let mut neighbours: Vec<u32> = Vec::new();
-    for i in 0..n {
-        let cell = cell_of[i];
-        if cell == u32::MAX {
-            continue;
-        }
+    for i in 0..x.len() {
         neighbours.clear();
-        let (xi, yi) = (x[i], y[i]);
-        for &(lo, hi) in &shells[cell as usize] {
-            for pos in lo..hi {
-                let j = sorted[pos].2;
-                let (dx, dy) = (sx[pos] - xi, sy[pos] - yi);
-                if j as usize > i && dx * dx + dy * dy < r2 {
-                    neighbours.push(j);
-                }
-            }
-        }
+        grid.close_after(i, |j, _| neighbours.push(j));
         neighbours.sort_unstable();
         edges.extend(neighbours.iter().map(|&j| (i as u32, j)));
     }
     Some(edges)
+}
+
+/// The agents bucketed into a uniform grid of cells of side ≈ r, to find every pair closer than
+/// r in O(N log N + candidate pairs) time and O(N) memory, with no edge list.
+///
+/// The plane is unbounded and agents may be spread very far apart, so there is no array over
+/// the bounding box: the agents are sorted by cell key (column, row, index), which makes each
+/// occupied cell a contiguous run and each column's three cells (row − 1, row, row + 1) one
+/// contiguous stretch, found by binary search. Agent i then tests only the agents of the 3 × 3
+/// cells around it, with the very same arithmetic as the pair loop (`dx * dx + dy * dy < r * r`,
+/// `dx = x[j] - x[i]`), so every consumer sees exactly the pairs, and the squared distances,
+/// that testing all pairs gives. Agents with a non-finite coordinate are in no cell and have no
+/// close pair, as in the pair loop.
+#[derive(Debug)]
+pub struct PairGrid<'a> {
+    r2: f64,
+    /// Agents sorted by (column, row, index).
+    sorted: Vec<u32>,
+    /// Their coordinates in that order.
+    sx: Vec<f64>,
+    sy: Vec<f64>,
+    /// Occupied cell of each agent (`u32::MAX`: not finite, or no pair is possible).
+    cell_of: Vec<u32>,
+    /// For each occupied cell, the three stretches of `sorted` covering its 3 × 3 cells.
+    shells: Vec<[(u32, u32); 3]>,
+    /// The agents' coordinates, in agent order.
+    x: &'a [f64],
+    y: &'a [f64],
+}
+
+impl<'a> PairGrid<'a> {
+    /// The grid of the agents at (x, y) for radius r; `None` when it does not apply (see
+    /// [`proximity_edges_grid`]). A radius with r² ≤ 0 or NaN gives a grid with no pairs.
+    pub fn new(x: &'a [f64], y: &'a [f64], radius: f64) -> Option<PairGrid<'a>> {
+        let n = x.len();
+        let r2 = radius * radius;
+        let mut grid = PairGrid {
+            r2,
+            sorted: Vec::new(),
+            sx: Vec::new(),
+            sy: Vec::new(),
+            cell_of: vec![u32::MAX; n],
+            shells: Vec::new(),
+            x,
+            y,
+        };
+        // No pair can satisfy d² < r² ≤ 0 (NaN compares false as well).
+        if r2.is_nan() || r2 <= 0.0 {
+            return Some(grid);
+        }
+        if r2.is_infinite() {
+            return None;
+        }
+        // An agent with a non-finite coordinate gives a non-finite d² with anyone: no pairs.
+        let finite = |i: usize| x[i].is_finite() && y[i].is_finite();
+        let max_coord = (0..n)
+            .filter(|&i| finite(i))
+            .fold(0.0f64, |m, i| m.max(x[i].abs()).max(y[i].abs()));
+        if max_coord / radius.abs() > GRID_MAX_CELL_COORD {
+            return None;
+        }
+        let side = grid_cell_side(radius, max_coord);
+        let key = |v: f64| (v / side).floor() as i64;
+        let mut keyed: Vec<(i64, i64, u32)> = (0..n)
+            .filter(|&i| finite(i))
+            .map(|i| (key(x[i]), key(y[i]), i as u32))
+            .collect();
+        keyed.sort_unstable();
+        grid.sx = keyed.iter().map(|s| x[s.2 as usize]).collect();
+        grid.sy = keyed.iter().map(|s| y[s.2 as usize]).collect();
+        // Occupied cells: key and first position in `keyed`.
+        let mut cell_key: Vec<(i64, i64)> = Vec::new();
+        let mut cell_start: Vec<u32> = Vec::new();
+        for (pos, &(cx, cy, i)) in keyed.iter().enumerate() {
+            if cell_key.last() != Some(&(cx, cy)) {
+                cell_key.push((cx, cy));
+                cell_start.push(pos as u32);
+            }
+            grid.cell_of[i as usize] = (cell_key.len() - 1) as u32;
+        }
+        cell_start.push(keyed.len() as u32);
+        let stretch = |cx: i64, cy: i64| {
+            let lo = cell_key.partition_point(|&k| k < (cx, cy - 1));
+            let hi = cell_key.partition_point(|&k| k <= (cx, cy + 1));
+            (cell_start[lo], cell_start[hi])
+        };
+        grid.shells = cell_key
+            .iter()
+            .map(|&(cx, cy)| [stretch(cx - 1, cy), stretch(cx, cy), stretch(cx + 1, cy)])
+            .collect();
+        grid.sorted = keyed.into_iter().map(|s| s.2).collect();
+        Some(grid)
+    }
+
+    /// Calls `each(j, d²)` for every agent j > i closer to agent i than r, in no fixed order.
+    pub fn close_after(&self, i: usize, mut each: impl FnMut(u32, f64)) {
+        let cell = self.cell_of[i];
+        if cell == u32::MAX {
+            return;
+        }
+        let (xi, yi) = (self.x[i], self.y[i]);
+        for &(lo, hi) in &self.shells[cell as usize] {
+            for pos in lo as usize..hi as usize {
+                let j = self.sorted[pos];
+                let (dx, dy) = (self.sx[pos] - xi, self.sy[pos] - yi);
+                let d2 = dx * dx + dy * dy;
+                if j as usize > i && d2 < self.r2 {
+                    each(j, d2);
+                }
+            }
+        }
+    }
+}
+
+/// Calls `each(i, j, d²)` for every pair i < j of agents closer than r (`d² < r²`, exactly the
+/// pair loop's test): through a [`PairGrid`] above [`GRID_MIN_AGENTS`] agents (pairs in no
+/// fixed order), testing all pairs otherwise or where the grid does not apply. Memory O(N).
+pub fn for_each_close_pair(
+    x: &[f64],
+    y: &[f64],
+    radius: f64,
+    mut each: impl FnMut(u32, u32, f64),
+) {
+    let grid = if x.len() > GRID_MIN_AGENTS {
+        PairGrid::new(x, y, radius)
+    } else {
+        None
+    };
+    match grid {
+        Some(grid) => {
+            for i in 0..x.len() {
+                grid.close_after(i, |j, d2| each(i as u32, j, d2));
+            }
+        }
+        None => {
+            let r2 = radius * radius;
+            for i in 0..x.len() {
+                for j in i + 1..x.len() {
+                    let (dx, dy) = (x[j] - x[i], y[j] - y[i]);
+                    let d2 = dx * dx + dy * dy;
+                    if d2 < r2 {
+                        each(i as u32, j as u32, d2);
+                    }
+                }
+            }
+        }
+    }
 }
 
 /// Connected components of a graph.
@@ -184,6 +261,12 @@ impl Clusters {
 /// Connected components of the graph on `n` vertices with `edges`, by union–find with path
 /// halving and union by size.
 pub fn components(n: usize, edges: &[(u32, u32)]) -> Clusters {
+    components_of(n, |union| edges.iter().for_each(|&(a, b)| union(a, b)))
+}
+
+/// [`components`] of the graph whose edges `edges` hands, one by one, to the function it is
+/// given: no edge list is stored. The partition and its labels do not depend on the order.
+pub fn components_of(n: usize, edges: impl FnOnce(&mut dyn FnMut(u32, u32))) -> Clusters {
     let mut parent: Vec<u32> = (0..n as u32).collect();
     let mut size = vec![1u32; n];
     fn find(parent: &mut [u32], mut v: u32) -> u32 {
@@ -194,7 +277,7 @@ pub fn components(n: usize, edges: &[(u32, u32)]) -> Clusters {
         }
         v
     }
-    for &(a, b) in edges {
+    edges(&mut |a, b| {
         let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
         if ra != rb {
             let (big, small) = if size[ra as usize] >= size[rb as usize] {
@@ -205,7 +288,7 @@ pub fn components(n: usize, edges: &[(u32, u32)]) -> Clusters {
             parent[small as usize] = big;
             size[big as usize] += size[small as usize];
         }
-    }
+    });
     let mut label_of_root = vec![u32::MAX; n];
     let mut labels = vec![0u32; n];
     let mut sizes = Vec::new();
@@ -222,8 +305,12 @@ pub fn components(n: usize, edges: &[(u32, u32)]) -> Clusters {
 }
 
 /// Clusters of the proximity graph of the agents at (x, y) with radius r.
+/// Union–find over the close pairs as [`for_each_close_pair`] finds them: memory O(N), not
+/// O(edges); the same partition and labels as [`components`] of [`proximity_edges`].
 pub fn proximity_clusters(x: &[f64], y: &[f64], radius: f64) -> Clusters {
-    components(x.len(), &proximity_edges(x, y, radius))
+    components_of(x.len(), |union| {
+        for_each_close_pair(x, y, radius, |i, j, _| union(i, j))
+    })
 }
 
 /// Up to this many vertices [`lambda2`] uses nalgebra's dense symmetric eigensolver; above it,
@@ -416,6 +503,22 @@ pub(crate) mod tests {
                     proximity_edges(x, y, radius) == want,
                     "{name}, r = {radius}"
                 );
+                // What is built on the neighbour search without an edge list: the same
+                // partition, and the same smallest squared distance, as from all pairs.
+                assert_eq!(
+                    proximity_clusters(x, y, radius),
+                    components(x.len(), &want),
+                    "{name}, r = {radius}"
+                );
+                let plain = want
+                    .iter()
+                    .map(|&(i, j)| {
+                        let (i, j) = (i as usize, j as usize);
+                        (x[j] - x[i]).powi(2) + (y[j] - y[i]).powi(2)
+                    })
+                    .fold(f64::INFINITY, f64::min);
+                let got = crate::observables::min_neighbour_distance_sq(x, y, radius);
+                assert_eq!(got.to_bits(), plain.to_bits(), "{name}, r = {radius}");
             }
         }
         // A huge radius connects every finite pair; a tiny one none.

@@ -2,7 +2,7 @@
 
 use std::f64::consts::{PI, TAU};
 
-use crate::graph::Clusters;
+use crate::graph::{Clusters, for_each_close_pair};
 
 /// wrap(Δ) ∈ [0, π]: the circular distance between two unwrapped angles.
 pub fn circular_distance(a: f64, b: f64) -> f64 {
@@ -70,18 +70,11 @@ pub fn spread(x: &[f64], y: &[f64], clusters: &Clusters) -> f64 {
     best
 }
 
-/// Smallest squared distance between two agents closer than r (∞ if none).
+/// Smallest squared distance between two agents closer than r (∞ if none), over the close
+/// pairs that [`for_each_close_pair`] finds: O(N · neighbours) above a few hundred agents.
 pub fn min_neighbour_distance_sq(x: &[f64], y: &[f64], radius: f64) -> f64 {
-    let r2 = radius * radius;
     let mut best = f64::INFINITY;
-    for i in 0..x.len() {
-        for j in i + 1..x.len() {
-            let d2 = (x[j] - x[i]).powi(2) + (y[j] - y[i]).powi(2);
-            if d2 < r2 && d2 < best {
-                best = d2;
-            }
-        }
-    }
+    for_each_close_pair(x, y, radius, |_, _, d2| best = best.min(d2));
     best
 }
 

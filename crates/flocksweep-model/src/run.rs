@@ -2,7 +2,7 @@
 
 use thiserror::Error;
 
-use crate::graph::{Clusters, components, lambda2, proximity_clusters, proximity_edges};
+use crate::graph::{Clusters, lambda2, proximity_clusters, proximity_edges};
 use crate::kernel::Kernel;
 use crate::neighbours::Neighbours;
 use crate::observables::{
@@ -31,12 +31,17 @@ pub struct InitialGraph {
 
 impl InitialGraph {
     /// λ2 and components of the proximity graph of `state` at radius r.
+    /// The edge list is built only for a connected graph's λ2; the components come from the
+    /// neighbour search (memory O(N)), and a disconnected G0 has λ2 = 0 exactly.
     pub fn of(state: &State, radius: f64) -> InitialGraph {
-        let edges = proximity_edges(state.x(), state.y(), radius);
-        InitialGraph {
-            lambda2: lambda2(state.len(), &edges),
-            clusters: components(state.len(), &edges).count() as u32,
-        }
+        let (x, y) = (state.x(), state.y());
+        let clusters = proximity_clusters(x, y, radius).count() as u32;
+        let lambda2 = if clusters > 1 {
+            0.0
+        } else {
+            lambda2(state.len(), &proximity_edges(x, y, radius))
+        };
+        InitialGraph { lambda2, clusters }
     }
 }
 

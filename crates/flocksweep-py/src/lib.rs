@@ -565,7 +565,7 @@ fn plan_spec<'py>(
     for &axis in &sweep.axes {
         let def = param(axis).expect("axes are parameters");
         let mut seen: Vec<ParamValue> = Vec::new();
-        for point in &sweep.points {
+        for point in sweep.points.iter() {
             let v = def.get(&point.params);
             if !seen.contains(&v) {
                 seen.push(v);

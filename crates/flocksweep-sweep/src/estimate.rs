@@ -190,7 +190,7 @@ pub struct OverBudget {
 /// The job of `sweep` with the largest peak memory (the first of equals).
 pub fn largest(sweep: &Sweep) -> Option<JobEstimate> {
     let mut best: Option<JobEstimate> = None;
-    for point in &sweep.points {
+    for point in sweep.points.iter() {
         let e = JobEstimate::of(&point.params);
         if best.is_none_or(|b| e.peak_bytes > b.peak_bytes) {
             best = Some(e);

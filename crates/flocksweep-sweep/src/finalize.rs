@@ -2,8 +2,10 @@
 //! and written as `runs.parquet` and `summary.parquet` with the provenance record.
 //!
 //! Memory is bounded by the work, not by the job count: [`PartIndex::build`] reads the parts
-//! once and keeps, per job, two bits (found, succeeded) and a key index, and per part the range
-//! of job indices it holds; [`PartIndex::for_each_chunk`] then reads the records back in
+//! once and keeps, per job, two bits (found, succeeded), and per part the range of job indices
+//! it holds. A record names its point and realization, so its job index is checked against its
+//! key in O(1); only a folder whose parts were written under another expansion of the spec (an
+//! edited grid or realization count) builds a key index, 24 bytes a job; [`PartIndex::for_each_chunk`] then reads the records back in
 //! expansion order, [`CHUNK_JOBS`] jobs at a time (each pass reads only the parts whose range
 //! meets the chunk), and [`FinalWriter`] writes each chunk out as it comes: row groups of
 //! `runs.parquet`, rows of `summary.parquet` (through [`SummaryBuilder`], a function of the
@@ -30,7 +32,8 @@ use crate::store::{
 /// Jobs read back and written per pass: bounds the records held at once.
 pub const CHUNK_JOBS: u64 = 65_536;
 
-/// Job index by key: the keys sorted, 24 bytes a job (a hash map takes about 70 at 10⁶).
+/// Job index by key: the keys sorted, 24 bytes a job (a hash map takes about 70 at 10⁶). Built
+/// only for records whose point and realization do not name their job (see [`job_index`]).
 #[derive(Debug)]
 struct KeyIndex(Vec<(u64, u64, u32)>);
 
@@ -55,18 +58,37 @@ impl KeyIndex {
     }
 }
 
+/// The job index of `r` when the point and realization it names are the job with its key: true
+/// of every record written under the current expansion of the spec.
+fn job_index(sweep: &Sweep, r: &JobRecord) -> Option<u64> {
+    let i = u64::from(r.point) * u64::from(sweep.realizations) + u64::from(r.realization);
+    (r.realization < sweep.realizations && i < sweep.job_count() && sweep.job(i).key == r.key)
+        .then_some(i)
+}
+
+/// A readable part: its path, the smallest and largest job index it holds, and whether every
+/// record in it names its own job (so that [`job_index`] needs no key check on the second read).
+#[derive(Debug)]
+struct PartRange {
+    path: PathBuf,
+    first: u64,
+    last: u64,
+    named: bool,
+}
+
 /// Where every job's record is: one pass over the parts of a folder.
 #[derive(Debug)]
 pub struct PartIndex {
     job_count: u64,
-    /// The job index of each key of the spec.
-    index: KeyIndex,
+    /// The job index of each key of the spec, built on the first record that [`job_index`]
+    /// does not place.
+    index: Option<KeyIndex>,
     /// Bit i: job i has a record.
     found: Vec<u64>,
     /// Bit i: job i's first record succeeded.
     ok: Vec<u64>,
-    /// Each readable part and the smallest and largest job index it holds.
-    parts: Vec<(PathBuf, u64, u64)>,
+    /// Each readable part that holds jobs of the spec.
+    parts: Vec<PartRange>,
     /// Jobs with a record.
     pub done: u64,
     /// Of those, failed.
@@ -92,7 +114,7 @@ impl PartIndex {
         let words = job_count.div_ceil(64) as usize;
         let mut out = PartIndex {
             job_count,
-            index: KeyIndex::new(sweep),
+            index: None,
             found: vec![0; words],
             ok: vec![0; words],
             parts: Vec::new(),
@@ -101,8 +123,15 @@ impl PartIndex {
         };
         for_each_part(dir, on_event, |path, records| {
             let (mut first, mut last) = (u64::MAX, 0);
+            let mut named = true;
             for r in &records {
-                let Some(i) = out.index.get(&r.key) else {
+                let found = job_index(sweep, r).or_else(|| {
+                    named = false;
+                    out.index
+                        .get_or_insert_with(|| KeyIndex::new(sweep))
+                        .get(&r.key)
+                });
+                let Some(i) = found else {
                     continue;
                 };
                 first = first.min(i);
@@ -129,7 +158,12 @@ impl PartIndex {
                 });
             }
             if first != u64::MAX {
-                out.parts.push((path.to_path_buf(), first, last));
+                out.parts.push(PartRange {
+                    path: path.to_path_buf(),
+                    first,
+                    last,
+                    named,
+                });
             }
             Ok(())
         })?;
@@ -174,12 +208,17 @@ impl PartIndex {
         while start < self.job_count {
             let end = (start + chunk).min(self.job_count);
             let mut slots: Vec<Option<JobRecord>> = vec![None; (end - start) as usize];
-            for (path, first, last) in &self.parts {
-                if *last < start || *first >= end {
+            for part in &self.parts {
+                if part.last < start || part.first >= end {
                     continue;
                 }
-                for rec in read_part(path)? {
-                    if let Some(i) = self.index.get(&rec.key)
+                for rec in read_part(&part.path)? {
+                    let found = if part.named {
+                        Some(u64::from(rec.point) * r + u64::from(rec.realization))
+                    } else {
+                        self.index.as_ref().and_then(|index| index.get(&rec.key))
+                    };
+                    if let Some(i) = found
                         && (start..end).contains(&i)
                     {
                         let slot = &mut slots[(i - start) as usize];
@@ -649,6 +688,26 @@ mod tests {
             );
             assert_eq!(got.observables, was.observables);
         }
+        // The old part needs the key index; a part of the new expansion beside it does not.
+        let index = PartIndex::build(&new, dir.path(), &|e| panic!("{e:?}")).unwrap();
+        assert!(index.index.is_some());
+        assert!(!index.parts[0].named);
+        write_part(
+            &new,
+            dir.path(),
+            Shard::WHOLE,
+            (0..3).map(|i| record(&new, i, true)).collect(),
+        );
+        let index = PartIndex::build(&new, dir.path(), &|e| panic!("{e:?}")).unwrap();
+        assert_eq!(
+            index.parts.iter().map(|p| p.named).collect::<Vec<_>>(),
+            [false, true]
+        );
+        let collected = collect_records(&new, dir.path(), &|_| {}).unwrap();
+        assert_eq!(collected.missing, 0);
+        let keys: Vec<JobKey> = collected.records.iter().map(|r| r.key).collect();
+        let want: Vec<JobKey> = new.jobs().map(|j| j.key).collect();
+        assert_eq!(keys, want);
         // A spec that shares no job with the folder's part refuses it, naming the file.
         let other = Sweep::from_str(&TINY.replace("seed = 7", "seed = 8"), "o.toml").unwrap();
         let e = collect_records(&other, dir.path(), &|_| {}).unwrap_err();
@@ -673,6 +732,10 @@ mod tests {
             write_part(&sweep, dir.path(), Shard::WHOLE, part.to_vec());
         }
         let index = PartIndex::build(&sweep, dir.path(), &|e| panic!("{e:?}")).unwrap();
+        assert!(
+            index.index.is_none(),
+            "records of this expansion name their jobs: no key index"
+        );
         assert_eq!((index.done, index.missing()), (n, 0));
         assert_eq!(
             index.failed,

@@ -99,7 +99,7 @@ impl Sweep {
         let r = self.realizations as u64;
         let point = (index / r) as u32;
         let realization = (index % r) as u32;
-        let params = &self.points[point as usize].params;
+        let params = &self.points.params(point as usize);
         let seed = point_seed(self.seed, self.seeding, params);
         Job {
             index,

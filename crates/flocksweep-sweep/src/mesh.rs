@@ -215,7 +215,8 @@ pub fn mesh_batch(
         Arc::new(UInt32Array::from_iter_values(0..n as u32)),
         Arc::new(UInt32Array::from(plane_of)),
     ];
-    columns.extend(param_arrays(sweep.points.iter().map(|p| &p.params)));
+    let params: Vec<_> = sweep.points.iter().map(|p| p.params).collect();
+    columns.extend(param_arrays(params.iter()));
     columns.push(Arc::new(BooleanArray::from(
         plan.point_level
             .iter()

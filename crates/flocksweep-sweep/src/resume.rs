@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use thiserror::Error;
 
 use crate::checkpoint::parts_dir;
-use crate::spec::{PARAM_NAMES, Sweep, param_value};
+use crate::spec::{PARAM_NAMES, Sweep};
 use crate::store::{StoreError, atomic_write};
 
 /// Why an output folder cannot be used.
@@ -172,10 +172,11 @@ fn check_existing(dir: &Path, sweep: &Sweep) -> Result<(), OutputError> {
     }
     for name in PARAM_NAMES {
         let constant = |s: &Sweep| {
-            let first = param_value(&s.points[0].params, name);
-            s.points
+            let values = s.points.values_of(name);
+            let first = values.first()?.to_string();
+            values
                 .iter()
-                .all(|p| param_value(&p.params, name) == first)
+                .all(|v| v.to_string() == first)
                 .then_some(first)
         };
         if let (Some(a), Some(b)) = (constant(&old), constant(sweep))

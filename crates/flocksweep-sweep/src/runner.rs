@@ -120,7 +120,7 @@ pub(crate) fn run_job(
     kernel: Kernel,
     g0: Option<InitialGraph>,
 ) -> JobRecord {
-    let params = &sweep.points[job.point as usize].params;
+    let params = &sweep.points.params(job.point as usize);
     let started = Instant::now();
     let options = RunOptions {
         initial_graph: g0,
@@ -289,7 +289,7 @@ fn run_jobs(
                         return;
                     }
                     let job = shared.job(index);
-                    let g0 = cache.get(&shared.points[job.point as usize].params, &job);
+                    let g0 = cache.get(&shared.points.params(job.point as usize), &job);
                     let _ = tx.send(run_job(&shared, &job, kernel, Some(g0)));
                 });
             });

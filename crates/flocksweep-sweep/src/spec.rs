@@ -10,6 +10,8 @@ use sha2::{Digest, Sha256};
 use thiserror::Error;
 
 use crate::grid::{GridError, Value, axis_values, is_axis, scalar};
+pub use crate::points::Point;
+use crate::points::Points;
 use crate::refine::{Refine, check_levels, parse_table};
 
 /// The parameters a spec may set or sweep, in canonical order (the rows of the model's
@@ -124,15 +126,6 @@ pub struct SweepSpec {
     pub refine: Option<toml::Table>,
 }
 
-/// One grid point.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Point {
-    /// Its parameters.
-    pub params: Params,
-    /// The case it comes from (0 without `[[cases]]`).
-    pub case: u32,
-}
-
 /// A validated, expanded sweep.
 #[derive(Debug, Clone)]
 pub struct Sweep {
@@ -148,8 +141,8 @@ pub struct Sweep {
     pub seeding: Seeding,
     /// Names of the parameters that vary over the grid, in canonical order.
     pub axes: Vec<&'static str>,
-    /// The grid points, in expansion order.
-    pub points: Vec<Point>,
+    /// The grid points, in expansion order, decoded on demand.
+    pub points: Points,
     /// The spec text as read.
     pub spec_text: String,
     /// SHA-256 of the spec text, hex.
@@ -244,7 +237,7 @@ impl Sweep {
         } else {
             spec.cases.clone()
         };
-        let mut points = Vec::new();
+        let mut points = Points::new();
         let mut all_axes: Vec<&'static str> = Vec::new();
         for (case_idx, case) in cases.iter().enumerate() {
             let prefix = format!("cases[{case_idx}]");
@@ -306,8 +299,6 @@ impl Sweep {
                     all_axes.push(name);
                 }
             }
-            // Exactly, so that a large grid is not copied while the vector doubles.
-            points.reserve_exact(count as usize);
             // The planes of this case: node (i, j) of plane `rest` (the other axes' flat index).
             let plane_of = refine_table.as_ref().map(|(t, _)| {
                 let pos = t.axes.map(|a| {
@@ -360,13 +351,21 @@ impl Sweep {
                             rest = rest * a.1.len() + index[d];
                         }
                     }
-                    planes[first + rest][index[pos[0]] * ny + index[pos[1]]] = points.len() as u32;
+                    planes[first + rest][index[pos[0]] * ny + index[pos[1]]] =
+                        (points.len() as u64 + flat) as u32;
                 }
-                points.push(Point {
-                    params: p,
-                    case: case_idx as u32,
-                });
             }
+            let rows = axes
+                .into_iter()
+                .map(|(def, values)| {
+                    let row = PARAMS
+                        .iter()
+                        .position(|d| d.name == def.name)
+                        .expect("axes are rows of PARAMS");
+                    (row, values)
+                })
+                .collect();
+            points.push_block(case_idx as u32, params, rows);
         }
         all_axes.sort_by_key(|n| PARAM_NAMES.iter().position(|p| p == n));
         if points.len() > u32::MAX as usize {
@@ -590,7 +589,7 @@ mod tests {
             ]
         );
         assert_eq!(s.job_count(), 12);
-        assert_eq!(s.points[0].params.n_agents, 20);
+        assert_eq!(s.points.params(0).n_agents, 20);
     }
 
     #[test]

@@ -376,11 +376,11 @@ pub fn runs_batch(sweep: &Sweep, records: &[JobRecord]) -> RecordBatch {
             records.iter().map(|r| r.seed),
         )),
     ];
-    columns.extend(param_arrays(
-        records
-            .iter()
-            .map(|r| &sweep.points[r.point as usize].params),
-    ));
+    let params: Vec<Params> = records
+        .iter()
+        .map(|r| sweep.points.params(r.point as usize))
+        .collect();
+    columns.extend(param_arrays(params.iter()));
     for (_, col) in OBSERVABLE_COLUMNS {
         let obs = records.iter().map(|r| r.observables.as_ref());
         let array: ArrayRef = match *col {
@@ -669,11 +669,13 @@ impl<'a> SummaryBuilder<'a> {
         let end = start + self.reals.len() as u32;
         self.batch_start = end;
         let mut columns: Vec<ArrayRef> = vec![Arc::new(UInt32Array::from_iter_values(start..end))];
-        columns.extend(param_arrays(
-            self.sweep.points[start as usize..end as usize]
-                .iter()
-                .map(|p| &p.params),
-        ));
+        let params: Vec<Params> = self
+            .sweep
+            .points
+            .range(start as usize..end as usize)
+            .map(|p| p.params)
+            .collect();
+        columns.extend(param_arrays(params.iter()));
         columns.push(Arc::new(UInt32Array::from(std::mem::take(&mut self.reals))));
         columns.push(Arc::new(UInt32Array::from(std::mem::take(
             &mut self.failed,

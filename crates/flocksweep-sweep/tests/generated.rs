@@ -179,7 +179,7 @@ fn generated_specs_are_expanded_or_refused_never_a_panic_or_a_huge_expansion() {
                 assert!((1..=MAX_POINTS).contains(&points));
                 assert_eq!(sweep.job_count(), points * u64::from(sweep.realizations));
                 assert!(sweep.job_count() <= MAX_JOBS);
-                for p in &sweep.points {
+                for p in sweep.points.iter() {
                     p.params.validate().unwrap();
                 }
             }
