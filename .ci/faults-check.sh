@@ -8,7 +8,8 @@
 #     Needs root with CAP_SYS_ADMIN (a privileged container, as CI's is).
 #  2. memory flat in the job count: peak RSS of `flocksweep merge` (the streaming finalize) of
 #     a finished sweep of JOBS tiny jobs (default 200,000; the issue's 10^6 with
-#     FAULTS_CHECK_JOBS=1000000) must stay under 200 MB.
+#     FAULTS_CHECK_JOBS=1000000) must stay under 200 MB, and within 25 MB of the peak for a
+#     quarter of the jobs.
 # The soak (20 kills; FLOCKSWEEP_SOAK_KILLS=50 for the full one) and the generated-input tests
 # (10,000 cases per target) run in `cargo test` itself.
 set -euo pipefail
@@ -24,12 +25,11 @@ FLOCKSWEEP_REAL_FAULTS=1 cargo test --workspace --release --test e2e -- \
 if [ ! -x /usr/bin/time ]; then
   apt-get update -qq && apt-get install -y -qq time >/dev/null
 fi
-jobs=${FAULTS_CHECK_JOBS:-200000}
-side=$(python3 -c "import math; print(math.isqrt($jobs))")
-bin=${CARGO_TARGET_DIR:-target}/release/flocksweep
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-cat > "$work/many.toml" <<SPEC
+# Peak RSS of `flocksweep merge` of a finished sweep of $1 tiny jobs, in KB.
+merge_peak_kb() {
+  local jobs=$1 side
+  side=$(python3 -c "import math; print(math.isqrt($jobs))")
+  cat > "$work/many-$jobs.toml" <<SPEC
 version = 1
 name = "many"
 realizations = 1
@@ -40,12 +40,26 @@ t_end = 0.01
 r = { linspace = [0.5, 4.0, $side] }
 k = { linspace = [0.0, 1.8, $side] }
 SPEC
-"$bin" sweep "$work/many.toml" --out "$work/many" --progress none --no-plot --threads 2
-/usr/bin/time -f "%M" -o "$work/rss" "$bin" merge "$work/many"
-peak_kb=$(cat "$work/rss")
-echo "merge of $((side * side)) jobs: peak RSS $((peak_kb / 1024)) MiB"
+  "$bin" sweep "$work/many-$jobs.toml" --out "$work/many-$jobs" --progress none --no-plot \
+    --threads 2 >&2
+  /usr/bin/time -f "%M" -o "$work/rss-$jobs" "$bin" merge "$work/many-$jobs" >&2
+  echo "merge of $((side * side)) jobs: peak RSS $(($(cat "$work/rss-$jobs") / 1024)) MiB" >&2
+  cat "$work/rss-$jobs"
+}
+jobs=${FAULTS_CHECK_JOBS:-200000}
+bin=${CARGO_TARGET_DIR:-target}/release/flocksweep
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+small_kb=$(merge_peak_kb $((jobs / 4)))
+peak_kb=$(merge_peak_kb "$jobs")
 if [ "$peak_kb" -gt $((200 * 1000)) ]; then
   echo "faults-check: peak RSS over 200 MB" >&2
+  exit 1
+fi
+# Flat in the job count: four times the jobs may not cost more than 25 MB more (what does
+# grow is two bits a job and a few bytes a part).
+if [ "$peak_kb" -gt $((small_kb + 25 * 1000)) ]; then
+  echo "faults-check: peak RSS grows with the job count ($small_kb KB -> $peak_kb KB)" >&2
   exit 1
 fi
 echo "faults-check: passed"

@@ -2,7 +2,7 @@
 
 use nalgebra::{DMatrix, SymmetricEigen};
 
-use crate::spectral::CsrLaplacian;
+use crate::spectral::{CsrLaplacian, Laplacian, lanczos_lambda2};
 
 /// Above this many agents [`proximity_edges`] buckets the agents into a grid of cells instead
 /// of testing all N(N − 1)/2 pairs; below it the pair loop is as fast.
@@ -169,8 +169,27 @@ impl<'a> PairGrid<'a> {
         Some(grid)
     }
 
+    /// Number of agents.
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    /// Whether there are no agents.
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+
     /// Calls `each(j, d²)` for every agent j > i closer to agent i than r, in no fixed order.
-    pub fn close_after(&self, i: usize, mut each: impl FnMut(u32, f64)) {
+    pub fn close_after(&self, i: usize, each: impl FnMut(u32, f64)) {
+        self.scan(i, |j| j as usize > i, each);
+    }
+
+    /// Calls `each(j, d²)` for every agent j ≠ i closer to agent i than r, in no fixed order.
+    pub fn close_to(&self, i: usize, each: impl FnMut(u32, f64)) {
+        self.scan(i, |j| j as usize != i, each);
+    }
+
+    fn scan(&self, i: usize, keep: impl Fn(u32) -> bool, mut each: impl FnMut(u32, f64)) {
         let cell = self.cell_of[i];
         if cell == u32::MAX {
             return;
@@ -181,7 +200,7 @@ impl<'a> PairGrid<'a> {
                 let j = self.sorted[pos];
                 let (dx, dy) = (self.sx[pos] - xi, self.sy[pos] - yi);
                 let d2 = dx * dx + dy * dy;
-                if j as usize > i && d2 < self.r2 {
+                if keep(j) && d2 < self.r2 {
                     each(j, d2);
                 }
             }
@@ -192,12 +211,7 @@ impl<'a> PairGrid<'a> {
 /// Calls `each(i, j, d²)` for every pair i < j of agents closer than r (`d² < r²`, exactly the
 /// pair loop's test): through a [`PairGrid`] above [`GRID_MIN_AGENTS`] agents (pairs in no
 /// fixed order), testing all pairs otherwise or where the grid does not apply. Memory O(N).
-pub fn for_each_close_pair(
-    x: &[f64],
-    y: &[f64],
-    radius: f64,
-    mut each: impl FnMut(u32, u32, f64),
-) {
+pub fn for_each_close_pair(x: &[f64], y: &[f64], radius: f64, mut each: impl FnMut(u32, u32, f64)) {
     let grid = if x.len() > GRID_MIN_AGENTS {
         PairGrid::new(x, y, radius)
     } else {
@@ -335,7 +349,7 @@ pub fn lambda2(n: usize, edges: &[(u32, u32)]) -> f64 {
         return 0.0;
     }
     if n > DENSE_LAMBDA2_MAX {
-        return crate::spectral::lanczos_lambda2(&CsrLaplacian::from_edges(n, edges)).value;
+        return lanczos_lambda2(&CsrLaplacian::from_edges(n, edges)).value;
     }
     let mut lap = DMatrix::<f64>::zeros(n, n);
     for &(a, b) in edges {
@@ -361,12 +375,127 @@ pub fn lambda2_sparse(n: usize, edges: &[(u32, u32)]) -> f64 {
     if n < 2 || components(n, edges).count() > 1 {
         return 0.0;
     }
-    crate::spectral::lanczos_lambda2(&CsrLaplacian::from_edges(n, edges)).value
+    lanczos_lambda2(&CsrLaplacian::from_edges(n, edges)).value
 }
 
-/// λ2 of the proximity graph of the agents at (x, y) with radius r.
+/// Above this many edges [`proximity_lambda2`] does not store the proximity graph: the Lanczos
+/// solver takes its products from the neighbour search ([`GridLaplacian`]), in memory that grows
+/// with N, not with the edges. Below it the stored neighbour lists are faster (a product is a
+/// pass over them instead of a neighbour search), and both give the same bits.
+pub const STORED_EDGES_MAX: usize = 1 << 22;
+
+/// λ2 of the proximity graph of the agents at (x, y) with radius r: exactly 0 when it is
+/// disconnected (decided by union–find over the neighbour search, with no edge list), else as
+/// [`lambda2`] of [`proximity_edges`], matrix-free above [`STORED_EDGES_MAX`] edges (same bits).
 pub fn proximity_lambda2(x: &[f64], y: &[f64], radius: f64) -> f64 {
-    lambda2(x.len(), &proximity_edges(x, y, radius))
+    let n = x.len();
+    if n < 2 || proximity_clusters(x, y, radius).count() > 1 {
+        return 0.0;
+    }
+    if n > DENSE_LAMBDA2_MAX
+        && let Some(lap) = GridLaplacian::new(x, y, radius)
+        && lap.edges() > STORED_EDGES_MAX
+    {
+        return lanczos_lambda2(&lap).value;
+    }
+    lambda2(n, &proximity_edges(x, y, radius))
+}
+
+/// λ2 of a connected proximity graph by Lanczos on the [`GridLaplacian`], whatever its size
+/// (`None` where the grid does not apply, or fewer than 2 agents): the matrix-free path of
+/// [`proximity_lambda2`], for tests and comparisons. On a disconnected graph the value is only
+/// a rounding-level approximation of 0, as for [`lambda2_sparse`]'s solver.
+pub fn proximity_lambda2_matrix_free(x: &[f64], y: &[f64], radius: f64) -> Option<f64> {
+    let lap = GridLaplacian::new(x, y, radius)?;
+    (lap.n() >= 2).then(|| lanczos_lambda2(&lap).value)
+}
+
+/// The Laplacian of the proximity graph, matrix-free: each product runs the neighbour search
+/// of a [`PairGrid`] and sums every row's neighbours in ascending order, exactly as
+/// [`CsrLaplacian`] does from the stored edges, so the two give the same bits. Memory: the
+/// grid and one degree per agent.
+pub struct GridLaplacian<'a> {
+    grid: PairGrid<'a>,
+    degree: Vec<u32>,
+}
+
+impl<'a> GridLaplacian<'a> {
+    /// The Laplacian of the proximity graph of the agents at (x, y) with radius r; `None` where
+    /// the grid does not apply (see [`proximity_edges_grid`]).
+    pub fn new(x: &'a [f64], y: &'a [f64], radius: f64) -> Option<GridLaplacian<'a>> {
+        let grid = PairGrid::new(x, y, radius)?;
+        let degree = (0..grid.len())
+            .map(|v| {
+                let mut d = 0u32;
+                grid.close_to(v, |_, _| d += 1);
+                d
+            })
+            .collect();
+        Some(GridLaplacian { grid, degree })
+    }
+
+    /// Number of edges.
+    pub fn edges(&self) -> usize {
+        self.degree.iter().map(|&d| d as usize).sum::<usize>() / 2
+    }
+
+    /// The neighbours of `v`, ascending, into `buf`.
+    fn neighbours(&self, v: usize, buf: &mut Vec<u32>) {
+        buf.clear();
+        self.grid.close_to(v, |j, _| buf.push(j));
+        buf.sort_unstable();
+    }
+}
+
+impl Laplacian for GridLaplacian<'_> {
+    fn n(&self) -> usize {
+        self.grid.len()
+    }
+
+    fn max_degree(&self) -> usize {
+        self.degree.iter().copied().max().unwrap_or(0) as usize
+    }
+
+    fn apply(&self, x: &[f64], y: &mut [f64]) {
+        let mut buf = Vec::new();
+        for v in 0..self.n() {
+            self.neighbours(v, &mut buf);
+            let mut sum = 0.0;
+            for &c in &buf {
+                sum += x[c as usize];
+            }
+            y[v] = self.degree[v] as f64 * x[v] - sum;
+        }
+    }
+
+    fn quadratic_form(&self, y: &[f64]) -> f64 {
+        let mut buf = Vec::new();
+        let mut sum = 0.0;
+        for v in 0..self.n() {
+            self.neighbours(v, &mut buf);
+            for &c in &buf {
+                if c as usize > v {
+                    let d = y[v] - y[c as usize];
+                    sum += d * d;
+                }
+            }
+        }
+        sum
+    }
+
+    fn to_dense(&self) -> DMatrix<f64> {
+        let n = self.n();
+        let mut lap = DMatrix::<f64>::zeros(n, n);
+        let mut buf = Vec::new();
+        for v in 0..n {
+            lap[(v, v)] = self.degree[v] as f64;
+            self.neighbours(v, &mut buf);
+            for &c in &buf {
+                lap[(v, c as usize)] = -1.0;
+            }
+        }
+        lap
+    }
 }
 
 #[cfg(test)]
@@ -551,6 +680,64 @@ pub(crate) mod tests {
                 "N={n} r={r}: {sparse} vs {dense}"
             );
         }
+    }
+
+    /// The matrix-free Laplacian against the stored one: the same products, the same λ2 bits,
+    /// on connected random geometric graphs (and on one with isolated agents, where only the
+    /// products are compared).
+    #[test]
+    fn matrix_free_lambda2_equals_the_stored_edge_lanczos() {
+        for &(n, side, r, seed) in &[(1000usize, 10.0, 1.0, 11u64), (3000, 20.0, 1.2, 13)] {
+            let (x, y) = uniform_square(n, side, seed);
+            let edges = proximity_edges(&x, &y, r);
+            let csr = CsrLaplacian::from_edges(n, &edges);
+            let free = GridLaplacian::new(&x, &y, r).unwrap();
+            assert_eq!(free.edges(), edges.len());
+            assert_eq!(free.max_degree(), csr.max_degree());
+            let v: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
+            let (mut a, mut b) = (vec![0.0; n], vec![0.0; n]);
+            csr.apply(&v, &mut a);
+            free.apply(&v, &mut b);
+            assert!(a.iter().zip(&b).all(|(p, q)| p.to_bits() == q.to_bits()));
+            assert_eq!(
+                csr.quadratic_form(&v).to_bits(),
+                free.quadratic_form(&v).to_bits()
+            );
+            if components(n, &edges).count() == 1 {
+                let stored = lambda2_sparse(n, &edges);
+                let matrix_free = proximity_lambda2_matrix_free(&x, &y, r).unwrap();
+                assert_eq!(stored.to_bits(), matrix_free.to_bits(), "N={n}");
+                assert_eq!(proximity_lambda2(&x, &y, r).to_bits(), stored.to_bits());
+            }
+        }
+    }
+
+    /// The size: a connected state of N = 10⁵ agents (L = 200, r = 3, mean degree
+    /// about 70): matrix-free λ2 equal to the stored-edge Lanczos to 1e-9 (in fact bit for bit).
+    /// About two minutes in release on one core: `cargo test --release -p flocksweep-model --lib
+    /// -- --ignored matrix_free`.
+    #[test]
+    #[ignore = "slow: N = 10^5 Lanczos twice"]
+    fn matrix_free_lambda2_at_n_100000() {
+        let n = 100_000;
+        let (x, y) = uniform_square(n, 200.0, 2023);
+        let t = std::time::Instant::now();
+        let matrix_free = proximity_lambda2_matrix_free(&x, &y, 3.0).unwrap();
+        let t_free = t.elapsed();
+        let t = std::time::Instant::now();
+        let edges = proximity_edges(&x, &y, 3.0);
+        assert_eq!(components(n, &edges).count(), 1);
+        let stored = lambda2_sparse(n, &edges);
+        eprintln!(
+            "N = 1e5: λ2 = {stored:e} stored ({:?}, {} edges), {matrix_free:e} matrix-free ({t_free:?})",
+            t.elapsed(),
+            edges.len()
+        );
+        assert!(
+            rel(matrix_free, stored) <= 1e-9,
+            "{matrix_free} vs {stored}"
+        );
+        assert_eq!(matrix_free.to_bits(), stored.to_bits());
     }
 
     #[test]

@@ -2,7 +2,7 @@
 
 use thiserror::Error;
 
-use crate::graph::{Clusters, lambda2, proximity_clusters, proximity_edges};
+use crate::graph::{Clusters, proximity_clusters, proximity_lambda2};
 use crate::kernel::Kernel;
 use crate::neighbours::Neighbours;
 use crate::observables::{
@@ -39,7 +39,7 @@ impl InitialGraph {
         let lambda2 = if clusters > 1 {
             0.0
         } else {
-            lambda2(state.len(), &proximity_edges(x, y, radius))
+            proximity_lambda2(x, y, radius)
         };
         InitialGraph { lambda2, clusters }
     }

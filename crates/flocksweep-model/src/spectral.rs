@@ -81,6 +81,23 @@ pub(crate) const CHECK_EVERY: usize = 10;
 /// Laplacian instead (a safety net; restarts are rare and a few dozen suffice when they occur).
 pub(crate) const MAX_RESTARTS: usize = 1000;
 
+/// What the Lanczos solver needs of a graph Laplacian L = D − A: its products and its size. Two
+/// forms: [`CsrLaplacian`] (stored neighbour lists, memory O(edges)) and the proximity graph's
+/// [`crate::graph::GridLaplacian`] (matrix-free through the neighbour search, memory O(N)).
+/// Both sum each row's neighbours in ascending order, so they give the same bits.
+pub(crate) trait Laplacian {
+    /// Number of vertices n.
+    fn n(&self) -> usize;
+    /// The largest degree; 2 × it bounds the largest eigenvalue of L.
+    fn max_degree(&self) -> usize;
+    /// y = L x.
+    fn apply(&self, x: &[f64], y: &mut [f64]);
+    /// yᵀ L y = Σ over edges (a, b) of (y_a − y_b)², summed by a ascending, then b ascending.
+    fn quadratic_form(&self, y: &[f64]) -> f64;
+    /// The dense Laplacian (for the fallback and for tests).
+    fn to_dense(&self) -> DMatrix<f64>;
+}
+
 /// The Laplacian L = D − A of a simple undirected graph in compressed sparse row form: the
 /// neighbour lists, from which the degrees (the diagonal) follow.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -137,23 +154,22 @@ impl CsrLaplacian {
         CsrLaplacian { row_start, cols }
     }
 
-    /// Number of vertices n.
-    pub(crate) fn n(&self) -> usize {
-        self.row_start.len() - 1
-    }
-
     /// Degree of vertex `v` (its number of distinct neighbours).
     pub(crate) fn degree(&self, v: usize) -> usize {
         self.row_start[v + 1] - self.row_start[v]
     }
+}
 
-    /// The largest degree; 2 × it bounds the largest eigenvalue of L.
-    pub(crate) fn max_degree(&self) -> usize {
+impl Laplacian for CsrLaplacian {
+    fn n(&self) -> usize {
+        self.row_start.len() - 1
+    }
+
+    fn max_degree(&self) -> usize {
         (0..self.n()).map(|v| self.degree(v)).max().unwrap_or(0)
     }
 
-    /// y = L x.
-    pub(crate) fn apply(&self, x: &[f64], y: &mut [f64]) {
+    fn apply(&self, x: &[f64], y: &mut [f64]) {
         for v in 0..self.n() {
             let (lo, hi) = (self.row_start[v], self.row_start[v + 1]);
             let mut sum = 0.0;
@@ -164,9 +180,9 @@ impl CsrLaplacian {
         }
     }
 
-    /// yᵀ L y = Σ over edges (a, b) of (y_a − y_b)²: a sum of non-negative terms, accurate
-    /// to a few ulps relative even when it is tiny compared with ‖L‖ ‖y‖².
-    pub(crate) fn quadratic_form(&self, y: &[f64]) -> f64 {
+    /// A sum of non-negative terms, accurate to a few ulps relative even when it is tiny
+    /// compared with ‖L‖ ‖y‖².
+    fn quadratic_form(&self, y: &[f64]) -> f64 {
         let mut sum = 0.0;
         for v in 0..self.n() {
             for &c in &self.cols[self.row_start[v]..self.row_start[v + 1]] {
@@ -179,8 +195,7 @@ impl CsrLaplacian {
         sum
     }
 
-    /// The dense Laplacian (for the fallback and for tests).
-    pub(crate) fn to_dense(&self) -> DMatrix<f64> {
+    fn to_dense(&self) -> DMatrix<f64> {
         let n = self.n();
         let mut lap = DMatrix::<f64>::zeros(n, n);
         for v in 0..n {
@@ -235,14 +250,14 @@ pub(crate) enum LanczosStop {
 /// # Panics
 ///
 /// If the graph has fewer than 2 vertices (1⊥ is then empty).
-pub(crate) fn lanczos_lambda2(lap: &CsrLaplacian) -> Lambda2Estimate {
+pub(crate) fn lanczos_lambda2(lap: &impl Laplacian) -> Lambda2Estimate {
     let n = lap.n();
     assert!(n >= 2, "λ2 needs at least 2 vertices");
     lanczos_with_cap(lap, MAX_BASIS.min((BASIS_BUDGET / n).max(MIN_BASIS)))
 }
 
 /// [`lanczos_lambda2`] with at most `cap` basis vectors (≥ 2; tests force restarts with it).
-fn lanczos_with_cap(lap: &CsrLaplacian, cap: usize) -> Lambda2Estimate {
+fn lanczos_with_cap(lap: &impl Laplacian, cap: usize) -> Lambda2Estimate {
     let n = lap.n();
     let dim = n - 1;
     let basis_cap = dim.min(cap.max(2));
@@ -513,7 +528,7 @@ fn smallest_ritz_value(h: &DMatrix<f64>, arrow: usize, size: usize, norm_bound: 
 
 /// The safety net after [`MAX_RESTARTS`]: the dense eigensolver on the whole Laplacian.
 fn dense_fallback(
-    lap: &CsrLaplacian,
+    lap: &impl Laplacian,
     matvecs: usize,
     full_checks: usize,
     restarts: usize,

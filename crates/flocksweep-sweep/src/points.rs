@@ -180,8 +180,15 @@ mod tests {
         }
         assert_eq!(points.range(6..9).collect::<Vec<_>>(), expected[6..9]);
         for def in &PARAMS {
-            let mut taken: Vec<String> = points.values_of(def.name).iter().map(|v| v.to_string()).collect();
-            let mut plain: Vec<String> = expected.iter().map(|p| def.get(&p.params).to_string()).collect();
+            let mut taken: Vec<String> = points
+                .values_of(def.name)
+                .iter()
+                .map(|v| v.to_string())
+                .collect();
+            let mut plain: Vec<String> = expected
+                .iter()
+                .map(|p| def.get(&p.params).to_string())
+                .collect();
             for v in [&mut taken, &mut plain] {
                 v.sort();
                 v.dedup();
@@ -197,7 +204,10 @@ mod tests {
         points.push_block(
             0,
             Params::paper_defaults(),
-            vec![(row("r"), (0..6).map(|i| ParamValue::Real(i as f64)).collect())],
+            vec![(
+                row("r"),
+                (0..6).map(|i| ParamValue::Real(i as f64)).collect(),
+            )],
         );
         points.get(6);
     }
