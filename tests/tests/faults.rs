@@ -342,12 +342,13 @@ fn wait_peak_rss(child: &Child) -> (i32, u64) {
 // The child is reaped by wait4(2) in `wait_peak_rss`, which std's lint cannot see.
 #[allow(clippy::zombie_processes)]
 fn the_memory_estimate_bounds_a_dense_jobs_real_peak_and_is_not_far_above_it() {
-    // 20,000 agents in a 10 × 10 box with r = 1: ~630 neighbours each, ~6·10⁶ edges.
+    // 20,000 agents in a 10 × 10 box with r = 0.7: ~310 neighbours each, ~3·10⁶ edges, below
+    // the 2²² above which λ2 is matrix-free, so G0's edges are stored as the estimate counts.
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
     let child = Command::new(binary())
         .args([
-            "run", "--n", "20000", "--l", "10", "--r", "1", "--t-end", "0.02", "--out",
+            "run", "--n", "20000", "--l", "10", "--r", "0.7", "--t-end", "0.02", "--out",
         ])
         .arg(&out)
         .stdout(Stdio::null())
@@ -359,7 +360,7 @@ fn the_memory_estimate_bounds_a_dense_jobs_real_peak_and_is_not_far_above_it() {
     let p = flocksweep_model::Params {
         n_agents: 20_000,
         box_side: 10.0,
-        radius: 1.0,
+        radius: 0.7,
         t_end: 0.02,
         ..flocksweep_model::Params::paper_defaults()
     };
