@@ -468,33 +468,8 @@ impl Laplacian for GridLaplacian<'_> {
         }
     }
 
-    fn quadratic_form(&self, y: &[f64]) -> f64 {
-        let mut buf = Vec::new();
-        let mut sum = 0.0;
-        for v in 0..self.n() {
-            self.neighbours(v, &mut buf);
-            for &c in &buf {
-                if c as usize > v {
-                    let d = y[v] - y[c as usize];
-                    sum += d * d;
-                }
-            }
-        }
-        sum
-    }
-
-    fn to_dense(&self) -> DMatrix<f64> {
-        let n = self.n();
-        let mut lap = DMatrix::<f64>::zeros(n, n);
-        let mut buf = Vec::new();
-        for v in 0..n {
-            lap[(v, v)] = self.degree[v] as f64;
-            self.neighbours(v, &mut buf);
-            for &c in &buf {
-                lap[(v, c as usize)] = -1.0;
-            }
-        }
-        lap
+    fn row(&self, v: usize, buf: &mut Vec<u32>) {
+        self.neighbours(v, buf);
     }
 }
 

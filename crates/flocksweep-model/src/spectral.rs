@@ -90,12 +90,43 @@ pub(crate) trait Laplacian {
     fn n(&self) -> usize;
     /// The largest degree; 2 × it bounds the largest eigenvalue of L.
     fn max_degree(&self) -> usize;
-    /// y = L x.
+    /// The neighbours of `v`, ascending, into `buf` (cleared first).
+    fn row(&self, v: usize, buf: &mut Vec<u32>);
+    /// y = L x, each row's neighbours summed in ascending order.
     fn apply(&self, x: &[f64], y: &mut [f64]);
-    /// yᵀ L y = Σ over edges (a, b) of (y_a − y_b)², summed by a ascending, then b ascending.
-    fn quadratic_form(&self, y: &[f64]) -> f64;
+
+    /// yᵀ L y = Σ over edges (a, b) of (y_a − y_b)², by a ascending, then b ascending: a sum of
+    /// non-negative terms, accurate to a few ulps relative even when it is tiny compared with
+    /// ‖L‖ ‖y‖².
+    fn quadratic_form(&self, y: &[f64]) -> f64 {
+        let mut buf = Vec::new();
+        let mut sum = 0.0;
+        for v in 0..self.n() {
+            self.row(v, &mut buf);
+            for &c in &buf {
+                if c as usize > v {
+                    let d = y[v] - y[c as usize];
+                    sum += d * d;
+                }
+            }
+        }
+        sum
+    }
+
     /// The dense Laplacian (for the fallback and for tests).
-    fn to_dense(&self) -> DMatrix<f64>;
+    fn to_dense(&self) -> DMatrix<f64> {
+        let n = self.n();
+        let mut lap = DMatrix::<f64>::zeros(n, n);
+        let mut buf = Vec::new();
+        for v in 0..n {
+            self.row(v, &mut buf);
+            lap[(v, v)] = buf.len() as f64;
+            for &c in &buf {
+                lap[(v, c as usize)] = -1.0;
+            }
+        }
+        lap
+    }
 }
 
 /// The Laplacian L = D − A of a simple undirected graph in compressed sparse row form: the
@@ -180,31 +211,9 @@ impl Laplacian for CsrLaplacian {
         }
     }
 
-    /// A sum of non-negative terms, accurate to a few ulps relative even when it is tiny
-    /// compared with ‖L‖ ‖y‖².
-    fn quadratic_form(&self, y: &[f64]) -> f64 {
-        let mut sum = 0.0;
-        for v in 0..self.n() {
-            for &c in &self.cols[self.row_start[v]..self.row_start[v + 1]] {
-                if c as usize > v {
-                    let d = y[v] - y[c as usize];
-                    sum += d * d;
-                }
-            }
-        }
-        sum
-    }
-
-    fn to_dense(&self) -> DMatrix<f64> {
-        let n = self.n();
-        let mut lap = DMatrix::<f64>::zeros(n, n);
-        for v in 0..n {
-            lap[(v, v)] = self.degree(v) as f64;
-            for &c in &self.cols[self.row_start[v]..self.row_start[v + 1]] {
-                lap[(v, c as usize)] = -1.0;
-            }
-        }
-        lap
+    fn row(&self, v: usize, buf: &mut Vec<u32>) {
+        buf.clear();
+        buf.extend_from_slice(&self.cols[self.row_start[v]..self.row_start[v + 1]]);
     }
 }
 
