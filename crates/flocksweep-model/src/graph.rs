@@ -388,10 +388,16 @@ pub const STORED_EDGES_MAX: usize = 1 << 22;
 /// disconnected (decided by union–find over the neighbour search, with no edge list), else as
 /// [`lambda2`] of [`proximity_edges`], matrix-free above [`STORED_EDGES_MAX`] edges (same bits).
 pub fn proximity_lambda2(x: &[f64], y: &[f64], radius: f64) -> f64 {
-    let n = x.len();
-    if n < 2 || proximity_clusters(x, y, radius).count() > 1 {
+    if x.len() < 2 || proximity_clusters(x, y, radius).count() > 1 {
         return 0.0;
     }
+    connected_proximity_lambda2(x, y, radius)
+}
+
+/// [`proximity_lambda2`] of a graph the caller knows to be connected (at least 2 agents): no
+/// second component search.
+pub(crate) fn connected_proximity_lambda2(x: &[f64], y: &[f64], radius: f64) -> f64 {
+    let n = x.len();
     if n > DENSE_LAMBDA2_MAX
         && let Some(lap) = GridLaplacian::new(x, y, radius)
         && lap.edges() > STORED_EDGES_MAX

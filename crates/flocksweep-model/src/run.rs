@@ -2,7 +2,7 @@
 
 use thiserror::Error;
 
-use crate::graph::{Clusters, proximity_clusters, proximity_lambda2};
+use crate::graph::{Clusters, connected_proximity_lambda2, proximity_clusters};
 use crate::kernel::Kernel;
 use crate::neighbours::Neighbours;
 use crate::observables::{
@@ -36,10 +36,10 @@ impl InitialGraph {
     pub fn of(state: &State, radius: f64) -> InitialGraph {
         let (x, y) = (state.x(), state.y());
         let clusters = proximity_clusters(x, y, radius).count() as u32;
-        let lambda2 = if clusters > 1 {
+        let lambda2 = if clusters > 1 || state.len() < 2 {
             0.0
         } else {
-            proximity_lambda2(x, y, radius)
+            connected_proximity_lambda2(x, y, radius)
         };
         InitialGraph { lambda2, clusters }
     }
