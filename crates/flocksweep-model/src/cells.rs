@@ -12,7 +12,7 @@
 //! Results equal all-pairs up to the order of summation. Everything here is integer or
 //! exactly rounded arithmetic on the state, so the same state gives the same bits everywhere.
 
-use crate::kernel::{Buffers, Kernel, LANES, PairBuffers, padded};
+use crate::kernel::{Buffers, Kernel, PairBuffers, padded};
 
 /// The cell side is r·(1 + CELL_SLACK), so that rounding in ⌊x/side⌋ can never put two
 /// agents closer than r two cells apart (for |x|/r below [`MAX_CELL_COORD`]).
@@ -21,17 +21,10 @@ pub(crate) const CELL_SLACK: f64 = 1e-9;
 /// Agents farther than this many cells from the origin make the step use all-pairs.
 pub(crate) const MAX_CELL_COORD: f64 = 1e6;
 
-/// Below this N, [`crate::Neighbours::Auto`] never tries the cell list: building it
-/// costs more than the pairs it saves (measured with the all-pairs tiles, AVX-512: at N = 150
-/// all-pairs is faster at every r from 0.5 to 2, at N = 300 the cell list by 16 % at r = 0.5).
-pub(crate) const AUTO_MIN_AGENTS: usize = 256;
-
 /// Sorted copies and the row ranges of the last build; reused from step to step.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct CellList {
     pub(crate) in_use: bool,
-    /// Steps for which [`worthwhile`] answers no without looking, after it last said no.
-    skip: u32,
     order: Vec<(u64, u32)>,
     cells: Vec<(u64, u32, u32)>,
     rows: Vec<[u32; 4]>,
@@ -41,25 +34,6 @@ pub(crate) struct CellList {
 fn key(cx: i64, cy: i64) -> u64 {
     const OFFSET: i64 = 1 << 31;
     (((cy + OFFSET) as u64) << 32) | ((cx + OFFSET) as u64)
-}
-
-/// Blocks of [`LANES`] the pair loop visits for the range [lo, hi).
-fn blocks(lo: u32, hi: u32) -> u64 {
-    if lo >= hi {
-        0
-    } else {
-        ((hi as usize - 1) / LANES - lo as usize / LANES + 1) as u64
-    }
-}
-
-/// Estimated cost of an all-pairs step (the tiles of [`crate::tiles`]), in the units of
-/// [`CellList::cost`] (blocks of the row loop): a tile rotation costs about 0.85 of a row
-/// block, and each block of agents about eight more (fitted to `flocksweep bench --pairs
-/// all-pairs,cells` at N = 100, 300 and 1000, r = 0.5, 1, 2, AVX-512). O(1).
-pub(crate) fn all_pairs_cost(n: usize) -> u64 {
-    let nb = n.div_ceil(LANES) as u64;
-    let rotations = 8 * nb * nb.saturating_sub(1) / 2 + 4 * nb;
-    rotations * 17 / 20 + 8 * nb
 }
 
 impl CellList {
@@ -111,81 +85,7 @@ impl CellList {
         }
         true
     }
-
-    /// Blocks of [`LANES`] the pair loop visits over the last build.
-    pub(crate) fn blocks(&self) -> u64 {
-        self.rows
-            .iter()
-            .map(|r| blocks(r[0], r[1]) + blocks(r[2], r[3]))
-            .sum()
-    }
-
-    /// Estimated cost of a step through this cell list, in the units of [`all_pairs_cost`]:
-    /// blocks, four per non-empty range (each runs the passes over a short stretch; rows of
-    /// different cells do not pair up), and five per agent (its row, sorting, gathering and
-    /// scattering). Fitted to `flocksweep bench --radius 0.5,1,2` at N = 100 and 300 (AVX-512).
-    pub(crate) fn cost(&self) -> u64 {
-        let ranges: u64 = self
-            .rows
-            .iter()
-            .map(|r| (r[0] < r[1]) as u64 + (r[2] < r[3]) as u64)
-            .sum();
-        self.blocks() + 4 * ranges + 5 * self.rows.len() as u64
-    }
 }
-
-/// Whether [`crate::Neighbours::Auto`] should use the cell list for this state: builds it
-/// (kept for [`CellList::flocking_pairs`]) unless N is small or an estimate from the bounding
-/// box says it cannot pay, and takes it when its [`CellList::cost`] is below
-/// [`all_pairs_cost`]. Decided from the run's states alone (and after a no, not again for
-/// [`RETRY_AFTER`] steps), so a run makes the same choices everywhere.
-pub(crate) fn worthwhile(cells: &mut CellList, x: &[f64], y: &[f64], radius: f64) -> bool {
-    let n = x.len();
-    if n < AUTO_MIN_AGENTS {
-        return false;
-    }
-    if cells.skip > 0 {
-        cells.skip -= 1;
-        return false;
-    }
-    let (mut x0, mut x1, mut y0, mut y1) = (x[0], x[0], y[0], y[0]);
-    for (&a, &b) in x.iter().zip(y) {
-        x0 = x0.min(a);
-        x1 = x1.max(a);
-        y0 = y0.min(b);
-        y1 = y1.max(b);
-    }
-    // Before paying for the build, estimate its cost as if the agents filled their bounding
-    // box evenly, with ρ agents per cell: a range of μ expected agents is non-empty with
-    // probability 1 − e^−μ and then costs 4 + 1 + μ/8 blocks (see [`CellList::cost`]); the
-    // own-and-right range holds about 2ρ, the range above 3ρ. Clustered states make this an
-    // underestimate, and the build's exact count below then decides.
-    let area = (x1 - x0).max(radius) * (y1 - y0).max(radius);
-    let rho = n as f64 * radius * radius / area;
-    let range = |mu: f64| (1.0 - (-mu).exp()) * (5.0 + mu / 8.0);
-    let estimate = n as f64 * (5.0 + range(2.0 * rho) + range(3.0 * rho));
-    // States change slowly: after a no (from the estimate or from a build it did not pay
-    // for), ask again in 16 steps.
-    if !cells_pay(estimate, n) {
-        cells.skip = RETRY_AFTER - 1;
-        return false;
-    }
-    let take = cells.build(x, y, radius) && cells_pay(cells.cost() as f64, n);
-    if !take {
-        cells.skip = RETRY_AFTER - 1;
-    }
-    take
-}
-
-/// Whether a cell-list step of estimated `cost` beats all-pairs: the cell list's short rows
-/// cost about a quarter more than its count says next to the tiles (measured at N = 150 and
-/// 300, r = 0.5 to 2), so it must promise a quarter less. False for a NaN cost.
-fn cells_pay(cost: f64, n: usize) -> bool {
-    1.25 * cost < all_pairs_cost(n) as f64
-}
-
-/// After `worthwhile` said no, the steps until it asks again.
-pub(crate) const RETRY_AFTER: u32 = 16;
 
 /// Where the padding ghosts of the sorted copies sit: far from everyone (so d² is large and
 /// normal, never subnormal), and masked out of every sum anyway.

@@ -37,6 +37,7 @@
 //! ```
 #![warn(missing_docs)]
 
+mod blocks;
 mod cells;
 pub mod graph;
 mod kernel;
@@ -52,6 +53,15 @@ mod state;
 mod step;
 mod tiles;
 mod trig;
+
+/// The version of the engine's arithmetic: bumped whenever a change alters the bits of the
+/// results of the same spec. Sweep folders record it, and refuse to mix parts written by
+/// another engine.
+/// - 1: the flocking tiles summed the agents in identity order.
+/// - 2: they sum them in the canonical order of `blocks.rs` (a Hilbert curve, re-sorted every
+///   64 steps), which lets the default skip tiles that cannot interact with the same bits as
+///   all-pairs. The aggregation model and the observables are unchanged.
+pub const ENGINE_VERSION: u32 = 2;
 
 pub use kernel::Kernel;
 pub use neighbours::Neighbours;

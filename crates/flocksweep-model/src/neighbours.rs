@@ -1,17 +1,19 @@
 //! How the flocking step finds neighbours: a choice of the caller, like [`crate::Kernel`], that
-//! changes only the order of summation, never which pairs count.
+//! never changes which pairs count.
 
-/// How the flocking step finds each agent's neighbours. Both give the same sums up to the
-/// order of summation (agreement to about 1e-15 per step); each is deterministic.
+/// How the flocking step finds each agent's neighbours. `Auto` and `AllPairs` give the same
+/// bits; `Cells` sums in another order (agreement to about 1e-15 per step). Each is
+/// deterministic.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Neighbours {
-    /// The cell list where it visits clearly fewer pairs than all-pairs, else all-pairs: decided
-    /// each step from the state, so the same run makes the same choices everywhere.
+    /// The all-pairs tiles, leaving out the tiles whose blocks' bounding boxes are at least r
+    /// apart (see `blocks.rs`): the bits of [`Neighbours::AllPairs`], faster wherever agents
+    /// are spread out or clustered apart.
     #[default]
     Auto,
-    /// Every pair i < j.
+    /// Every pair i < j, every step: the reference.
     AllPairs,
-    /// A uniform grid of cells of side r: the cell list.
+    /// A uniform grid of cells of side r: the cell list (its own order of summation).
     Cells,
 }
 

@@ -56,7 +56,8 @@ pub struct RunOptions {
     pub initial_state: Option<State>,
     /// λ2(G0) computed elsewhere for the same initial condition and r.
     pub initial_graph: Option<InitialGraph>,
-    /// How the flocking step finds neighbours (all-pairs, cell list, or chosen per step).
+    /// How the flocking step finds neighbours (the default skipping tiles, all-pairs, or the
+    /// cell list).
     pub neighbours: Neighbours,
 }
 

@@ -10,6 +10,7 @@
 use rand_distr::{Distribution, StandardNormal};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
+use crate::blocks::{RESORT_EVERY, Skipping, hilbert_sort};
 use crate::cells::CellList;
 use crate::kernel::{Buffers, Kernel, PairBuffers, dispatch, padded};
 use crate::neighbours::Neighbours;
@@ -30,6 +31,14 @@ pub struct Scratch {
     pub(crate) chunk: PairBuffers,
     n: usize,
     pub(crate) cells: CellList,
+    /// The canonical order ([`crate::blocks`]): `order[p]` is the agent at position p of the
+    /// pair buffers.
+    order: Vec<u32>,
+    /// Headings in the canonical order.
+    theta: Vec<f64>,
+    /// Flocking steps taken with these buffers (the re-sort schedule counts them).
+    steps: u64,
+    skipping: Skipping,
 }
 
 impl Scratch {
@@ -49,12 +58,27 @@ impl Scratch {
             chunk: PairBuffers::default(),
             n,
             cells: CellList::default(),
+            order: Vec::new(),
+            theta: vec![0.0; n],
+            steps: 0,
+            skipping: Skipping::default(),
         }
     }
 
     /// Whether the last flocking step used the cell list.
     pub fn used_cells(&self) -> bool {
         self.cells.in_use
+    }
+
+    /// The tiles (pairs of blocks of eight, I < J) the last flocking step summed, and how many
+    /// there are: equal for [`Neighbours::AllPairs`], fewer where [`Neighbours::Auto`] skipped
+    /// tiles that cannot hold a neighbour pair (0 of 0 after a cell-list step).
+    pub fn tiles(&self) -> (u64, u64) {
+        if self.cells.in_use {
+            return (0, 0);
+        }
+        let nb = self.n.div_ceil(crate::kernel::LANES) as u64;
+        (self.skipping.tiles, nb * nb.saturating_sub(1) / 2)
     }
 }
 
@@ -86,36 +110,53 @@ pub fn step(
     assert!(s.n == n, "scratch made for {} agents, not {n}", s.n);
     match params.model {
         ModelKind::Flocking => {
-            {
-                let [_, _, cos, sin, ..] = s.bufs.parts();
-                crate::trig::sin_cos_with(kernel, theta, &mut sin[..n], &mut cos[..n]);
+            // The canonical order (see [`crate::blocks`]): sorted on a fixed schedule of the
+            // step count, then the positions and headings gathered in it.
+            let resorted = s.steps.is_multiple_of(RESORT_EVERY);
+            if resorted {
+                hilbert_sort(x, y, &mut s.order);
             }
+            s.steps += 1;
+            let order = &s.order[..];
+            {
+                let [px, py, cos, sin, ..] = s.bufs.parts();
+                for (p, &i) in order.iter().enumerate() {
+                    let i = i as usize;
+                    px[p] = x[i];
+                    py[p] = y[i];
+                    s.theta[p] = theta[i];
+                }
+                crate::trig::sin_cos_with(kernel, &s.theta, &mut sin[..n], &mut cos[..n]);
+            }
+            let [px, py, cos, sin, fx, fy, ft, count] = s.bufs.parts();
             let use_cells = match s.neighbours {
-                Neighbours::AllPairs => false,
-                Neighbours::Cells => s.cells.build(x, y, params.radius),
-                Neighbours::Auto => crate::cells::worthwhile(&mut s.cells, x, y, params.radius),
+                Neighbours::Cells => s.cells.build(&px[..n], &py[..n], params.radius),
+                _ => false,
             };
+            s.cells.in_use = use_cells;
             let min_d2 = if use_cells {
-                let [_, _, cos, sin, fx, fy, ft, count] = s.bufs.parts();
-                let sums = [fx, fy, ft, count];
+                let sums = [&mut *fx, &mut *fy, &mut *ft, &mut *count];
                 let cs = [&cos[..], &sin[..]];
+                let (px, py) = (&px[..n], &py[..n]);
                 s.cells
-                    .flocking_pairs(kernel, x, y, cs, params.radius, sums, &mut s.chunk)
+                    .flocking_pairs(kernel, px, py, cs, params.radius, sums, &mut s.chunk)
             } else {
-                s.cells.in_use = false;
-                let [px, py, cos, sin, fx, fy, ft, count] = s.bufs.parts();
-                px[..n].copy_from_slice(x);
-                py[..n].copy_from_slice(y);
-                crate::tiles::flocking_all_pairs(kernel, px, py, cos, sin, r2, fx, fy, ft, count)
+                let partners = match s.neighbours {
+                    Neighbours::Auto => s.skipping.partners(px, py, n, params.radius, resorted),
+                    _ => s.skipping.all(n.div_ceil(crate::kernel::LANES)),
+                };
+                crate::tiles::flocking_all_pairs(
+                    kernel, px, py, cos, sin, r2, fx, fy, ft, count, partners,
+                )
             };
             let dt = params.dt;
             let (v, k) = (params.speed, params.coupling);
             let sigma = (2.0 * params.noise * dt).sqrt();
-            let [_, _, cos, sin, fx, fy, ft, count] = s.bufs.parts();
-            let sums = [&fx[..n], &fy[..n], &ft[..n], &count[..n]];
+            let sums = [&mut fx[..n], &mut fy[..n], &mut ft[..n], &mut count[..n]];
             update(
                 kernel,
                 (dt, v, k),
+                order,
                 [x, y, theta],
                 [&cos[..n], &sin[..n]],
                 sums,
@@ -152,16 +193,24 @@ pub fn step(
 
 /// The flocking update of every agent from its sums (see [`step`]), compiled per kernel (at
 /// N = 100 the baseline build of this loop was 3 % of a step); the same operations in every
-/// build.
+/// build. Position p of `cs` and `sums` belongs to agent `order[p]` of `state`; the sums are
+/// overwritten.
 fn update(
     kernel: Kernel,
     dvk: (f64, f64, f64),
+    order: &[u32],
     state: [&mut [f64]; 3],
     cs: [&[f64]; 2],
-    sums: [&[f64]; 4],
+    sums: [&mut [f64]; 4],
 ) {
     dispatch!(kernel;
-        fn(dvk: (f64, f64, f64), state: [&mut [f64]; 3], cs: [&[f64]; 2], sums: [&[f64]; 4]);
+        fn(
+            dvk: (f64, f64, f64),
+            order: &[u32],
+            state: [&mut [f64]; 3],
+            cs: [&[f64]; 2],
+            sums: [&mut [f64]; 4],
+        );
         avx512: update_lanes,
         avx2: update_lanes,
         portable: update_lanes,
@@ -171,24 +220,33 @@ fn update(
 #[inline(always)]
 fn update_lanes(
     (dt, v, k): (f64, f64, f64),
+    order: &[u32],
     [x, y, theta]: [&mut [f64]; 3],
     [cos, sin]: [&[f64]; 2],
-    [fx, fy, ft, count]: [&[f64]; 4],
+    [fx, fy, ft, count]: [&mut [f64]; 4],
 ) {
     let n = x.len();
-    let (y, theta) = (&mut y[..n], &mut theta[..n]);
+    let (y, theta, order) = (&mut y[..n], &mut theta[..n], &order[..n]);
     let (cos, sin, fx, fy, ft, count) = (
         &cos[..n],
         &sin[..n],
-        &fx[..n],
-        &fy[..n],
-        &ft[..n],
+        &mut fx[..n],
+        &mut fy[..n],
+        &mut ft[..n],
         &count[..n],
     );
-    for i in 0..n {
-        let inv = if count[i] > 0.0 { 1.0 / count[i] } else { 0.0 };
-        x[i] += dt * (v * cos[i] + fx[i] * inv);
-        y[i] += dt * (v * sin[i] + fy[i] * inv);
-        theta[i] += dt * (k * ft[i] * inv);
+    // The increments in the canonical order (a loop the compiler vectorizes), in place of
+    // the sums; then added to the agents they belong to.
+    for p in 0..n {
+        let inv = if count[p] > 0.0 { 1.0 / count[p] } else { 0.0 };
+        fx[p] = dt * (v * cos[p] + fx[p] * inv);
+        fy[p] = dt * (v * sin[p] + fy[p] * inv);
+        ft[p] = dt * (k * ft[p] * inv);
+    }
+    for p in 0..n {
+        let i = order[p] as usize;
+        x[i] += fx[p];
+        y[i] += fy[p];
+        theta[i] += ft[p];
     }
 }

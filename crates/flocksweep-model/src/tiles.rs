@@ -32,6 +32,7 @@
 //! is never near, never the smallest distance, and its terms are selected away (each term is
 //! computed first and selected after, so NaN never reaches a sum).
 
+use crate::blocks::Partners;
 use crate::kernel::{
     Kernel, LANES, check_and_clear, dispatch, fma, newton, rsqrt_seed, smallest_neighbour_d2,
 };
@@ -199,6 +200,7 @@ pub(crate) fn flocking_all_pairs(
     fy: &mut [f64],
     ft: &mut [f64],
     count: &mut [f64],
+    partners: Partners<'_>,
 ) -> f64 {
     dispatch!(kernel;
         fn(
@@ -211,6 +213,7 @@ pub(crate) fn flocking_all_pairs(
             fy: &mut [f64],
             ft: &mut [f64],
             count: &mut [f64],
+            partners: Partners<'_>,
         ) -> f64;
         avx512: avx512::flocking_tiles,
         avx2: flocking_tiles::<false, true>,
@@ -316,7 +319,7 @@ mod x86 {
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
     #![allow(clippy::too_many_arguments)]
-    use super::{Block, LANES, block, block_mut, check_and_clear, smallest_neighbour_d2};
+    use super::{Block, LANES, Partners, block, block_mut, check_and_clear, smallest_neighbour_d2};
 
     /// The per-block-I buffers: block I twice over, so that rotation k of it is the eight
     /// values from position k (an unaligned load instead of a shuffle and a copy per
@@ -445,6 +448,7 @@ mod avx512 {
         fy: &mut [f64],
         ft: &mut [f64],
         count: &mut [f64],
+        partners: Partners<'_>,
     ) -> f64 {
         let nb = check_and_clear(
             [x, y, cos, sin],
@@ -484,7 +488,8 @@ mod avx512 {
             pass2(&mut t, LANES / 2, cur, half_r2, cs_j, &mut jf, &mut mins);
             store_sums(&mut sums, bi, jf);
 
-            for bj in bi + 1..nb {
+            for &bj in partners.of(bi) {
+                let bj = bj as usize;
                 let (xj, yj) = (ld(block(x, bj)), ld(block(y, bj)));
                 let cs_j = (ld(block(cos, bj)), ld(block(sin, bj)));
                 let mut jf = load_sums(&sums, bj);
@@ -529,6 +534,7 @@ fn flocking_tiles<const R14: bool, const AVX2: bool>(
     fy: &mut [f64],
     ft: &mut [f64],
     count: &mut [f64],
+    partners: Partners<'_>,
 ) -> f64 {
     let nb = check_and_clear(
         [x, y, cos, sin],
@@ -578,7 +584,8 @@ fn flocking_tiles<const R14: bool, const AVX2: bool>(
             *block_mut(count, bi) = jf[3];
         }
 
-        for bj in bi + 1..nb {
+        for &bj in partners.of(bi) {
+            let bj = bj as usize;
             let (xj, yj) = (block(x, bj), block(y, bj));
             let (cj, sj) = (block(cos, bj), block(sin, bj));
             let mut jf = [
@@ -625,6 +632,7 @@ fn flocking_tiles<const R14: bool, const AVX2: bool>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::blocks::Skipping;
     use rand::{RngExt, SeedableRng};
     use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -650,16 +658,95 @@ mod tests {
     }
 
     fn sums(kernel: Kernel, r14: Option<bool>, a: &[Vec<f64>; 4], r2: f64) -> (f64, Vec<u64>) {
+        sums_over(kernel, r14, a, r2, None)
+    }
+
+    /// [`sums`] over every tile, or (`Some(n)`, the real agents) over the tiles
+    /// [`Skipping::partners`] keeps.
+    fn sums_over(
+        kernel: Kernel,
+        r14: Option<bool>,
+        a: &[Vec<f64>; 4],
+        r2: f64,
+        skip: Option<usize>,
+    ) -> (f64, Vec<u64>) {
         let m = a[0].len();
         let mut s = [vec![0.0; m], vec![0.0; m], vec![0.0; m], vec![0.0; m]];
         let [fx, fy, ft, count] = &mut s;
         let (x, y, c, sn) = (&a[0][..], &a[1][..], &a[2][..], &a[3][..]);
+        let mut skipping = Skipping::default();
+        let p = match skip {
+            None => skipping.all(m / LANES),
+            Some(n) => skipping.partners(x, y, n, r2.sqrt(), true),
+        };
         let min = match r14 {
-            None => flocking_all_pairs(kernel, x, y, c, sn, r2, fx, fy, ft, count),
-            Some(true) => flocking_tiles::<true, false>(x, y, c, sn, r2, fx, fy, ft, count),
-            Some(false) => flocking_tiles::<false, false>(x, y, c, sn, r2, fx, fy, ft, count),
+            None => flocking_all_pairs(kernel, x, y, c, sn, r2, fx, fy, ft, count, p),
+            Some(true) => flocking_tiles::<true, false>(x, y, c, sn, r2, fx, fy, ft, count, p),
+            Some(false) => flocking_tiles::<false, false>(x, y, c, sn, r2, fx, fy, ft, count, p),
         };
         (min, s.iter().flatten().map(|v| v.to_bits()).collect())
+    }
+
+    /// `n` agents, padded, in the canonical order: a lattice of spacing r (pairs exactly r
+    /// apart), tight clusters bigger than a block, isolated agents far out, near-coincident
+    /// pairs, spread-out agents.
+    fn awkward(n: usize, r: f64, seed: u64) -> [Vec<f64>; 4] {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+        let (mut x, mut y) = (vec![], vec![]);
+        for i in 0..n {
+            let u: f64 = rng.random();
+            let (a, b) = match i % 6 {
+                0 => ((i / 6 % 11) as f64 * r, (i / 66) as f64 * r),
+                1 | 2 => (
+                    30.0 + (i % 3) as f64 * 4.0 * r + 0.3 * u,
+                    0.2 * rng.random::<f64>(),
+                ),
+                3 => (-1e3 * (1.0 + i as f64), 7.0),
+                4 => (15.0 + 1e-12 * u, 15.0),
+                _ => (50.0 * u, 50.0 * rng.random::<f64>()),
+            };
+            x.push(a);
+            y.push(b);
+        }
+        let mut order = vec![];
+        crate::blocks::hilbert_sort(&x, &y, &mut order);
+        let mut a = agents(n, 1.0, seed);
+        for (p, &i) in order.iter().enumerate() {
+            a[0][p] = x[i as usize];
+            a[1][p] = y[i as usize];
+        }
+        a
+    }
+
+    #[test]
+    fn skipping_tiles_gives_the_bits_of_every_tile() {
+        for (n, r) in [(9, 1.0), (100, 1.0), (200, 0.5), (300, 2.0), (700, 1.0)] {
+            let a = awkward(n, r, n as u64);
+            let mut skipped_any = false;
+            for (r14, kernel) in [
+                (Some(false), Kernel::Portable),
+                (Some(true), Kernel::Portable),
+                (None, Kernel::Avx2),
+                (None, Kernel::detect()),
+            ] {
+                if !kernel.is_supported() {
+                    continue;
+                }
+                let every = sums_over(kernel, r14, &a, r * r, None);
+                let skipping = sums_over(kernel, r14, &a, r * r, Some(n));
+                assert_eq!(
+                    every.0.to_bits(),
+                    skipping.0.to_bits(),
+                    "n = {n}: smallest d²"
+                );
+                assert!(every.1 == skipping.1, "n = {n}, {kernel:?}: sums differ");
+                let mut s = Skipping::default();
+                s.partners(&a[0], &a[1], n, r, true);
+                let nb = n.div_ceil(LANES) as u64;
+                skipped_any |= s.tiles < nb * (nb - 1) / 2;
+            }
+            assert!(skipped_any || n < 16, "n = {n}: some tiles were skipped");
+        }
     }
 
     /// The plain double loop over i < j: the sums the tiles must reproduce.

@@ -442,9 +442,9 @@ fn cell_list_matches_the_plain_reference_after_1000_steps() {
 }
 
 #[test]
-fn cell_list_equals_all_pairs_at_ten_thousand_agents() {
+fn cell_list_and_skipping_agree_with_all_pairs_at_ten_thousand_agents() {
     // Density 1 per unit area (L = 100), r = 1.5: about 7 neighbours each, so the cell list
-    // visits a few hundredths of the pairs.
+    // visits a few hundredths of the pairs and the default skips most tiles.
     let p = Params {
         box_side: 100.0,
         ..params(10_000, 1.5)
@@ -454,18 +454,116 @@ fn cell_list_equals_all_pairs_at_ten_thousand_agents() {
     let mut finals = vec![];
     for neighbours in [Neighbours::AllPairs, Neighbours::Cells, Neighbours::Auto] {
         let (s, cells) = stepped(&init, &p, kernel, neighbours, 5);
-        assert_eq!(cells > 0, neighbours != Neighbours::AllPairs);
+        assert_eq!(cells > 0, neighbours == Neighbours::Cells);
         finals.push(s);
     }
     let all = &finals[0];
-    for s in &finals[1..] {
-        let worst = worst_relative(s, (all.x(), all.y(), all.theta()));
-        assert!(worst < 1e-12, "worst relative difference {worst:e}");
-    }
-    assert_eq!(
-        finals[1], finals[2],
-        "auto chose the cell list, with the same bits"
+    let worst = worst_relative(&finals[1], (all.x(), all.y(), all.theta()));
+    assert!(
+        worst < 1e-12,
+        "cell list: worst relative difference {worst:e}"
     );
+    assert_eq!(
+        &finals[2], all,
+        "the default (skipping) gives the bits of all-pairs"
+    );
+}
+
+/// Agents on a lattice of spacing r = 1 (pairs exactly r apart), in a tight cluster bigger
+/// than a block, isolated far out, in near-coincident pairs, and spread out.
+fn mixed(n: usize, seed: u64) -> State {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
+    let (mut x, mut y, mut t) = (vec![], vec![], vec![]);
+    for i in 0..n {
+        let u: f64 = rng.random();
+        let (a, b) = match i % 5 {
+            0 => ((i / 5 % 6) as f64, (i / 30) as f64),
+            1 => (20.0 + 0.8 * u, 0.8 * rng.random::<f64>()),
+            2 => (-100.0 - 37.0 * i as f64, 11.0 * i as f64),
+            3 => (10.0 + (i / 10) as f64 * 1.3, 10.0 + 1e-3 * u),
+            _ => (30.0 * u, 30.0 * rng.random::<f64>()),
+        };
+        x.push(a);
+        y.push(b);
+        t.push(TAU * rng.random::<f64>());
+    }
+    State::from_columns(x, y, t).unwrap()
+}
+
+#[test]
+fn skipping_gives_the_bits_of_all_pairs_after_1000_steps() {
+    let uniform = |n, r| State::random(&params(n, r), &Seeds::common(3, 1));
+    let cases = [
+        ("spread out", 150, 0.6, uniform(150, 0.6)),
+        ("spread out", 400, 1.0, uniform(400, 1.0)),
+        ("clusters", 120, 1.0, clustered(120, 4, 1.2, 30.0, 9)),
+        ("clusters", 600, 1.0, clustered(600, 6, 2.0, 60.0, 2)),
+        ("one big cluster", 100, 0.8, clustered(100, 1, 3.0, 5.0, 4)),
+        ("mixed", 200, 1.0, mixed(200, 1)),
+        ("mixed", 700, 1.0, mixed(700, 2)),
+    ];
+    // With noise (the stream is the same for both), and 1,000 steps through re-sorts and
+    // candidate-list rebuilds.
+    for (name, n, radius, init) in cases {
+        let p = Params {
+            noise: 0.02,
+            ..params(n, radius)
+        };
+        for kernel in kernels() {
+            let run = |neighbours| {
+                let mut s = init.clone();
+                let mut scratch = Scratch::with_neighbours(n, neighbours);
+                let mut noise = Seeds::common(0, 0).stream(STREAM_NOISE);
+                let (mut summed, mut all) = (0, 0);
+                for _ in 0..1000 {
+                    step(&p, kernel, &mut s, &mut scratch, &mut noise);
+                    let (a, b) = scratch.tiles();
+                    summed += a;
+                    all += b;
+                }
+                (s, summed, all)
+            };
+            let (every, summed_all, total) = run(Neighbours::AllPairs);
+            let (skipping, summed, _) = run(Neighbours::Auto);
+            assert_eq!(summed_all, total, "all-pairs sums every tile");
+            assert!(summed < total, "{name}: no tile was skipped");
+            assert_eq!(
+                skipping, every,
+                "{name}, n = {n}, {kernel:?}: the bits differ"
+            );
+        }
+    }
+}
+
+#[test]
+fn skipping_matches_the_plain_reference_after_1000_steps() {
+    // Without noise, the plain double loop of `reference_step` is followed to rounding.
+    for (name, n, radius, init) in [
+        (
+            "spread out",
+            150,
+            0.6,
+            State::random(&params(150, 0.6), &Seeds::common(3, 1)),
+        ),
+        ("clusters", 120, 1.0, clustered(120, 4, 1.2, 30.0, 9)),
+        ("mixed", 100, 1.0, mixed(100, 3)),
+    ] {
+        let p = params(n, radius);
+        let (mut rx, mut ry, mut rt) =
+            (init.x().to_vec(), init.y().to_vec(), init.theta().to_vec());
+        for _ in 0..1000 {
+            reference_step(&p, &mut rx, &mut ry, &mut rt);
+        }
+        for kernel in kernels() {
+            let (s, _) = stepped(&init, &p, kernel, Neighbours::Auto, 1000);
+            let worst = worst_relative(&s, (&rx, &ry, &rt));
+            assert!(
+                worst < 1e-12,
+                "{name}, {kernel:?}: worst relative difference {worst:e}"
+            );
+        }
+    }
 }
 
 #[test]

@@ -376,6 +376,7 @@ fn run_sweep<'py>(
     let config = RunnerConfig {
         threads,
         kernel: Kernel::detect(),
+        neighbours: flocksweep_model::Neighbours::Auto,
         checkpoint_interval: Duration::from_secs_f64(CHECKPOINT_EVERY_S),
         batch_size: BATCH_SIZE,
         stop: stop.clone(),

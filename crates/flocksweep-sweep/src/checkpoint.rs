@@ -80,13 +80,42 @@ pub fn read_part(path: &Path) -> Result<Vec<JobRecord>, StoreError> {
             ),
         });
     }
-    let (batches, _) = read_parquet_bytes(bytes, path)?;
+    let (batches, meta) = read_parquet_bytes(bytes, path)?;
+    check_engine(path, &meta)?;
     let mut all = Vec::new();
     for b in &batches {
         all.extend(records_from_batch(b, path)?);
     }
     Ok(all)
 }
+
+/// The metadata key of the engine version ([`flocksweep_model::ENGINE_VERSION`]) in parts and
+/// final files.
+pub const ENGINE_KEY: &str = "flocksweep.engine";
+
+/// Refuses a part written by another engine (one without the key is engine 1): its results
+/// would not be the bits this engine computes, so mixing them would make a folder whose rows
+/// depend on when each job ran.
+fn check_engine(path: &Path, meta: &[(String, String)]) -> Result<(), StoreError> {
+    let found = meta
+        .iter()
+        .find(|(k, _)| k == ENGINE_KEY)
+        .map_or("1", |(_, v)| v.as_str());
+    let this = flocksweep_model::ENGINE_VERSION.to_string();
+    if found == this {
+        return Ok(());
+    }
+    Err(StoreError::ForeignPart {
+        path: path.to_path_buf(),
+        message: format!(
+            "written by engine {found} of flocksweep, and this is engine {this} ({}): the same              spec gives other bits, so the folder's results cannot be mixed. Finish the folder              with the flocksweep that started it, or run the sweep into a new folder",
+            ENGINE_CHANGES
+        ),
+    })
+}
+
+/// What the last change of engine changed, for the refusal above.
+const ENGINE_CHANGES: &str = "engine 2 sums the flocking pairs in a canonical, spatially      sorted agent order, to skip pairs that cannot interact";
 
 /// Calls `each` with the path and records of every checkpoint of `dir`, one part at a time,
 /// in name order; an error from `each` stops the loop. A part that cannot be read or whose
@@ -101,6 +130,8 @@ pub fn for_each_part(
     for path in part_files(dir)? {
         match read_part(&path) {
             Ok(records) => each(&path, records)?,
+            // A part of another engine is whole: refused, never moved aside.
+            Err(e @ StoreError::ForeignPart { .. }) => return Err(e),
             Err(e) => {
                 let aside = path.with_extension("parquet.corrupt");
                 std::fs::rename(&path, &aside).map_err(|source| StoreError::Io {
@@ -233,10 +264,16 @@ impl<'a> PartWriter<'a> {
     pub(crate) fn flush(&mut self) -> Result<usize, StoreError> {
         self.pending.sort_by_key(|r| (r.point, r.realization));
         let batch = runs_batch(self.sweep, &self.pending);
-        let meta = vec![(
-            "flocksweep.spec_hash".to_string(),
-            self.sweep.spec_hash.clone(),
-        )];
+        let meta = vec![
+            (
+                "flocksweep.spec_hash".to_string(),
+                self.sweep.spec_hash.clone(),
+            ),
+            (
+                ENGINE_KEY.to_string(),
+                flocksweep_model::ENGINE_VERSION.to_string(),
+            ),
+        ];
         let provisional = self
             .dir
             .join(format!("part-{}-{:06}.parquet", self.tag, self.seq));
@@ -285,6 +322,41 @@ mod tests {
     /// The name of a part file, as text.
     fn name(path: &Path) -> &str {
         path.file_name().unwrap().to_str().unwrap()
+    }
+
+    #[test]
+    fn a_part_of_another_engine_is_refused_and_left_in_place() {
+        let sweep = tiny_sweep();
+        let dir = tempfile::tempdir().unwrap();
+        let parts = dir.path().join("parts");
+        std::fs::create_dir_all(&parts).unwrap();
+        // A part as the previous engine wrote it: no engine key.
+        let batch = crate::store::runs_batch(&sweep, &[record(&sweep, 0, true)]);
+        let meta = vec![("flocksweep.spec_hash".to_string(), sweep.spec_hash.clone())];
+        let tmp = parts.join("part-all-000000.parquet");
+        let bytes = crate::store::parquet_bytes(&tmp, crate::store::runs_schema(), &[batch], &meta)
+            .unwrap();
+        let old = parts.join(part_name("all", 0, &bytes));
+        std::fs::write(&old, &bytes).unwrap();
+        let err = load_completed(dir.path(), &|_| panic!("no event expected")).unwrap_err();
+        let text = err.to_string();
+        assert!(matches!(err, StoreError::ForeignPart { .. }), "{text}");
+        assert!(text.contains(old.to_str().unwrap()), "{text}");
+        assert!(
+            text.contains("engine 1") && text.contains("this is engine 2"),
+            "{text}"
+        );
+        assert!(old.exists(), "the part stays where it was");
+        assert_eq!(part_files(dir.path()).unwrap(), vec![old]);
+        // One of this engine next to it is read.
+        std::fs::remove_file(part_files(dir.path()).unwrap().remove(0)).unwrap();
+        write_part(
+            &sweep,
+            dir.path(),
+            Shard::WHOLE,
+            vec![record(&sweep, 1, true)],
+        );
+        assert_eq!(load_completed(dir.path(), &|_| {}).unwrap().len(), 1);
     }
 
     #[test]

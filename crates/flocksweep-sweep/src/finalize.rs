@@ -308,6 +308,7 @@ pub fn provenance(sweep: &Sweep, run: &RunInfo) -> String {
         "host": gethostname::gethostname().to_string_lossy(),
         "cpu": cpu,
         "kernel": run.kernel.name(),
+        "engine": flocksweep_model::ENGINE_VERSION,
     })
     .to_string()
 }
@@ -454,6 +455,10 @@ fn final_metadata(sweep: &Sweep, provenance: &str) -> Vec<(String, String)> {
         ),
         ("flocksweep.spec".to_string(), sweep.spec_text.clone()),
         ("flocksweep.spec_hash".to_string(), sweep.spec_hash.clone()),
+        (
+            crate::checkpoint::ENGINE_KEY.to_string(),
+            flocksweep_model::ENGINE_VERSION.to_string(),
+        ),
         ("flocksweep.provenance".to_string(), provenance.to_string()),
     ]
 }

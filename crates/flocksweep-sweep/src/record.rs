@@ -138,7 +138,7 @@ mod tests {
     use std::path::Path;
 
     use arrow::array::Array;
-    use flocksweep_model::Kernel;
+    use flocksweep_model::{Kernel, Neighbours};
 
     use super::*;
     use crate::runner::run_job;
@@ -211,7 +211,7 @@ mod tests {
     fn a_real_job_survives_the_round_trip() {
         let sweep = tiny_sweep();
         let job = sweep.job(4);
-        let mut rec = run_job(&sweep, &job, Kernel::Portable, None);
+        let mut rec = run_job(&sweep, &job, (Kernel::Portable, Neighbours::Auto), None);
         assert!(rec.is_ok(), "{}", rec.status);
         let obs = rec.observables.as_mut().unwrap();
         assert_eq!(obs.steps, 50, "t_end = 0.5 at dt = 0.01");

@@ -7,7 +7,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, OnceLock, mpsc};
 use std::time::{Duration, Instant, SystemTime};
 
-use flocksweep_model::{InitialGraph, Kernel, ModelKind, Params, RunOptions, State, run};
+use flocksweep_model::{
+    InitialGraph, Kernel, ModelKind, Neighbours, Params, RunOptions, State, run,
+};
 use rayon::prelude::*;
 use thiserror::Error;
 
@@ -30,6 +32,9 @@ pub struct RunnerConfig {
     pub threads: usize,
     /// The compiled pair loop.
     pub kernel: Kernel,
+    /// The flocking step's neighbour search ([`Neighbours::Auto`] and
+    /// [`Neighbours::AllPairs`] give the same bits).
+    pub neighbours: Neighbours,
     /// Write a checkpoint at least this often while jobs finish.
     pub checkpoint_interval: Duration,
     /// Write a checkpoint whenever this many jobs are waiting.
@@ -117,13 +122,14 @@ impl G0Cache {
 pub(crate) fn run_job(
     sweep: &Sweep,
     job: &Job,
-    kernel: Kernel,
+    (kernel, neighbours): (Kernel, Neighbours),
     g0: Option<InitialGraph>,
 ) -> JobRecord {
     let params = &sweep.points.params(job.point as usize);
     let started = Instant::now();
     let options = RunOptions {
         initial_graph: g0,
+        neighbours,
         ..RunOptions::new(kernel)
     };
     let result = catch_unwind(AssertUnwindSafe(|| {
@@ -280,7 +286,7 @@ fn run_jobs(
     let worker = {
         let shared = Arc::new(sweep.clone());
         let stop = config.stop.clone();
-        let kernel = config.kernel;
+        let engine = (config.kernel, config.neighbours);
         std::thread::spawn(move || {
             let cache = G0Cache::default();
             pool.install(|| {
@@ -290,7 +296,7 @@ fn run_jobs(
                     }
                     let job = shared.job(index);
                     let g0 = cache.get(&shared.points.params(job.point as usize), &job);
-                    let _ = tx.send(run_job(&shared, &job, kernel, Some(g0)));
+                    let _ = tx.send(run_job(&shared, &job, engine, Some(g0)));
                 });
             });
         })

@@ -98,6 +98,7 @@ fn sweep_throughput(jobs: u64) -> anyhow::Result<()> {
         let config = RunnerConfig {
             threads,
             kernel: Kernel::detect(),
+            neighbours: Neighbours::Auto,
             checkpoint_interval: std::time::Duration::from_secs(60),
             batch_size: 1000,
             stop: Arc::new(AtomicBool::new(false)),

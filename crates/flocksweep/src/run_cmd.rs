@@ -154,9 +154,9 @@ pub(crate) struct RunArgs {
         help_heading = "Performance"
     )]
     pub kernel: KernelChoice,
-    /// Neighbour search of the flocking step: `auto` (the cell list where it is cheaper,
-    /// decided from the state), `all-pairs` or `cells`. All give the same results up to the
-    /// order of summation.
+    /// Neighbour search of the flocking step: `auto` (skip the tiles of agents that cannot
+    /// interact) and `all-pairs` (every pair, every step: the reference) give the same bits;
+    /// `cells` (the cell list) sums in another order, equal to rounding.
     #[arg(
         long,
         default_value = "auto",

@@ -7,7 +7,7 @@ use std::time::{Duration, Instant, SystemTime};
 
 use anyhow::{Context, anyhow};
 use clap::Args;
-use flocksweep_model::{Kernel, Params, RunOptions, Seeds, run as run_model};
+use flocksweep_model::{Kernel, Neighbours, Params, RunOptions, Seeds, run as run_model};
 use flocksweep_sweep::estimate;
 use flocksweep_sweep::finalize::{MergeError, RunInfo, merge as merge_folder};
 use flocksweep_sweep::frontend::{BATCH_SIZE, CHECKPOINT_EVERY_S, default_out, default_threads};
@@ -54,6 +54,11 @@ pub(crate) struct SweepArgs {
     /// Compiled pair loop.
     #[arg(long, value_enum, default_value = "auto", env = "FLOCKSWEEP_KERNEL")]
     pub kernel: KernelChoice,
+    /// Neighbour search of the flocking step: `auto` (skip the tiles of agents that cannot
+    /// interact) and `all-pairs` (every pair, every step: the reference) give the same bits;
+    /// `cells` (the cell list) sums in another order.
+    #[arg(long, default_value = "auto", env = "FLOCKSWEEP_NEIGHBOURS")]
+    pub neighbours: Neighbours,
     /// Do not draw the default figures into DIR/figures/ when the sweep is complete.
     #[arg(long)]
     pub no_plot: bool,
@@ -195,6 +200,7 @@ pub(crate) fn sweep(args: SweepArgs) -> anyhow::Result<u8> {
     let config = RunnerConfig {
         threads,
         kernel,
+        neighbours: args.neighbours,
         checkpoint_interval: Duration::from_secs_f64(args.checkpoint_every),
         batch_size: args.batch_size.max(1),
         stop: stop.clone(),

@@ -1,0 +1,559 @@
+//! The canonical agent order of the flocking step, and which tiles of it can interact.
+//!
+//! **The order.** The flocking step sums its pairs in tiles of blocks of [`LANES`] agents
+//! ([`crate::tiles`]). It takes the agents in a canonical order, not in their identities' order:
+//! agents sorted along a Hilbert curve over the bounding box of the state (a 2¹⁵ × 2¹⁵ grid,
+//! ties by identity), re-sorted at the steps 0, [`RESORT_EVERY`], 2·[`RESORT_EVERY`], … of a
+//! run. So each block of eight holds agents close together, and two blocks far apart are far
+//! apart agent by agent. The order is a function of the state and of the step number alone, so
+//! it is the same for every thread count, shard and resumed run; it is internal (the state
+//! keeps agents in identity order, and nothing a user sees is permuted).
+//!
+//! **The skipping.** A tile whose two blocks' bounding boxes are at least r apart holds no pair
+//! closer than r, so every one of its 64 terms is a selected-away +0 (see [`crate::tiles`]).
+//! Skipping it changes no bit: a block's own sums start at +0 and a sum that starts at +0 never
+//! becomes −0, so adding +0 leaves it as it is; the other block's sums *subtract* the terms,
+//! and s − (+0) = s for every s, −0 included; the count adds 0 or 1 (never −0); and the
+//! smallest distance is taken only over pairs closer than r. So [`Partners`] may leave out any
+//! tile whose blocks cannot interact, and the sums equal those of every tile, bit for bit, as
+//! long as the tiles it keeps are visited in the same order (block J ascending for each block I).
+//!
+//! Which tiles are kept is decided by a test on bounding boxes that is conservative under
+//! rounding ([`may_interact`]). Up to [`DIRECT_BLOCKS`] blocks every pair of blocks is tested
+//! at every step; above, the test runs over candidate lists built from a grid of blocks with
+//! a skin ([`SKIN`]), like Verlet lists: valid while no agent has moved more than the skin
+//! since the build (checked at every step), rebuilt otherwise and after every re-sort. The
+//! candidate lists and the test only change how fast the step is, never its bits.
+
+use crate::kernel::LANES;
+
+/// Steps between two sorts of the canonical order (a sort at step 0, then every this many).
+/// Part of the engine's bits: another value sums in another order.
+pub(crate) const RESORT_EVERY: u64 = 64;
+
+/// Bits per axis of the Hilbert curve's grid.
+const HILBERT_BITS: u8 = 15;
+
+/// Up to this many blocks, every pair of blocks is tested at every step (no candidate lists).
+pub(crate) const DIRECT_BLOCKS: usize = 32;
+
+/// The skin of the candidate lists, as a fraction of r: a candidate list holds the blocks
+/// within r + 3·skin of each other at its build, which covers every pair closer than r until
+/// some agent has moved more than the skin in x or y (each box gap shrinks by at most 2·skin
+/// per axis, so the gap between boxes by at most 2√2·skin < 3·skin).
+pub(crate) const SKIN: f64 = 0.25;
+
+/// A block whose widened box covers more than this many cells of the candidate grid is tested
+/// against every block instead of being entered in the grid.
+const WIDE_CELLS: i64 = 16;
+
+/// Sorts the agents of `x`, `y` along the Hilbert curve over their bounding box: `agents[p]` is
+/// the agent at position p. Agents with a non-finite coordinate go last; ties (agents in the
+/// same cell of the 2¹⁵ × 2¹⁵ grid) by identity, so the order is a function of the state.
+pub(crate) fn hilbert_sort(x: &[f64], y: &[f64], agents: &mut Vec<u32>) {
+    let n = x.len();
+    let finite = |i: usize| x[i].is_finite() && y[i].is_finite();
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for i in (0..n).filter(|&i| finite(i)) {
+        x0 = x0.min(x[i]);
+        x1 = x1.max(x[i]);
+        y0 = y0.min(y[i]);
+        y1 = y1.max(y[i]);
+    }
+    let side = (x1 - x0).max(y1 - y0);
+    let top = f64::from((1u32 << HILBERT_BITS) - 1);
+    let scale = if side > 0.0 && side.is_finite() {
+        top / side
+    } else {
+        0.0
+    };
+    let mut keys: Vec<u64> = (0..n)
+        .map(|i| {
+            let curve = if finite(i) {
+                // `as` saturates: the grid coordinates are 0 ..= 2¹⁵ − 1, the curve's index
+                // below 2³⁰.
+                let qx = ((x[i] - x0) * scale) as u16;
+                let qy = ((y[i] - y0) * scale) as u16;
+                u64::from(fast_hilbert::xy2h(qx, qy, HILBERT_BITS))
+            } else {
+                1 << 31
+            };
+            (curve << 32) | i as u64
+        })
+        .collect();
+    keys.sort_unstable();
+    agents.clear();
+    agents.extend(keys.iter().map(|&k| k as u32));
+}
+
+/// A block's bounding box over its agents' coordinates that are not NaN: [x min, x max,
+/// y min, y max]; an empty box (+∞, −∞, +∞, −∞) when it has none.
+type BoundingBox = [f64; 4];
+
+const EMPTY: BoundingBox = [
+    f64::INFINITY,
+    f64::NEG_INFINITY,
+    f64::INFINITY,
+    f64::NEG_INFINITY,
+];
+
+/// The smaller of `a` and `m`, `m` where `a` is NaN (one `minsd`).
+#[inline(always)]
+fn lower(a: f64, m: f64) -> f64 {
+    if a < m { a } else { m }
+}
+
+/// The larger of `a` and `m`, `m` where `a` is NaN (one `maxsd`).
+#[inline(always)]
+fn higher(a: f64, m: f64) -> f64 {
+    if a > m { a } else { m }
+}
+
+/// The bounding box of every block of the first `n` agents of `x`, `y`. NaN coordinates are
+/// left out (every comparison with NaN is false): a pair with one is never near. An infinite coordinate widens its box to infinity, which only makes the test below
+/// keep more tiles (or skip tiles whose agents are all infinitely far, near no one).
+fn boxes_of(x: &[f64], y: &[f64], n: usize, boxes: &mut Vec<BoundingBox>) {
+    boxes.clear();
+    for b in 0..n.div_ceil(LANES) {
+        let mut bx = EMPTY;
+        for i in b * LANES..(b * LANES + LANES).min(n) {
+            bx = [
+                lower(x[i], bx[0]),
+                higher(x[i], bx[1]),
+                lower(y[i], bx[2]),
+                higher(y[i], bx[3]),
+            ];
+        }
+        boxes.push(bx);
+    }
+}
+
+/// The gaps between two boxes along x and along y (0 where they overlap; +∞ from an empty box).
+#[inline(always)]
+fn gaps(a: &BoundingBox, b: &BoundingBox) -> (f64, f64) {
+    // NaN (∞ − ∞, from an empty box or infinite coordinates) gives a gap of 0: keep.
+    let gx = higher(higher(b[0] - a[1], a[0] - b[1]), 0.0);
+    let gy = higher(higher(b[2] - a[3], a[2] - b[3]), 0.0);
+    (gx, gy)
+}
+
+/// Whether a pair of agents of the two boxes can be near (h = d²/2 < `half_r2` as the tiles
+/// compute it), decided conservatively: false only if every pair's computed h is at least
+/// `half_r2`. Rounding is monotone, so each pair's computed |dx| is at least the computed gap,
+/// and likewise |dy|; the box's h, computed in plain arithmetic, can exceed the true one by a
+/// few units in the last place, which the factor 1 + 10⁻¹² covers.
+#[inline(always)]
+pub(crate) fn may_interact(a: &BoundingBox, b: &BoundingBox, half_r2: f64) -> bool {
+    let (gx, gy) = gaps(a, b);
+    let h = 0.5 * (gx * gx + gy * gy);
+    h < half_r2 * (1.0 + 1e-12)
+}
+
+/// For each block I, the blocks J > I its tiles are summed with, in ascending order.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Partners<'a> {
+    /// Every block after I (all pairs); the slice is 0, 1, …, nb − 1.
+    All(&'a [u32]),
+    /// Lists: block I's partners are `js[start[I] .. start[I + 1]]`.
+    Listed {
+        /// Offsets into `js`, one per block and one more.
+        start: &'a [u32],
+        /// The partners of every block, block after block.
+        js: &'a [u32],
+    },
+}
+
+impl Partners<'_> {
+    /// Block `bi`'s partners, ascending.
+    #[inline(always)]
+    pub(crate) fn of(&self, bi: usize) -> &[u32] {
+        match self {
+            Partners::All(iota) => &iota[bi + 1..],
+            Partners::Listed { start, js } => &js[start[bi] as usize..start[bi + 1] as usize],
+        }
+    }
+}
+
+/// The state of the tile skipping, kept from step to step: the blocks' boxes, the candidate
+/// lists and the positions they were built at, this step's partners.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Skipping {
+    boxes: Vec<BoundingBox>,
+    /// Candidate lists (block J > I within reach at the build), as [`Partners::Listed`].
+    cand_start: Vec<u32>,
+    cand: Vec<u32>,
+    /// Positions (canonical order) at the build; empty when there are no lists.
+    ref_x: Vec<f64>,
+    ref_y: Vec<f64>,
+    ref_radius: f64,
+    start: Vec<u32>,
+    js: Vec<u32>,
+    iota: Vec<u32>,
+    /// Steps left during which every tile is summed without testing, after a test that kept
+    /// them all (see [`RETEST_AFTER`]).
+    untested: u32,
+    /// Tiles (I < J) summed at the last step, and candidate-list builds so far.
+    pub(crate) tiles: u64,
+    pub(crate) builds: u64,
+}
+
+/// After a step whose test kept every tile (a state where everyone is near everyone), the
+/// steps summed whole before testing again: the test costs about 5 % of a step at N = 100,
+/// and which tiles are summed never changes the bits, only the time.
+const RETEST_AFTER: u32 = 8;
+
+impl Skipping {
+    /// Every block after I, for `nb` blocks: [`Partners::All`].
+    pub(crate) fn all(&mut self, nb: usize) -> Partners<'_> {
+        if self.iota.len() != nb {
+            self.iota = (0..nb as u32).collect();
+        }
+        self.tiles = (nb * nb.saturating_sub(1) / 2) as u64;
+        Partners::All(&self.iota)
+    }
+
+    /// The tiles of this step's first `n` agents of `x`, `y` (canonical order, padded) that can
+    /// hold a pair closer than `radius`; `resorted` says the order changed since the last step.
+    pub(crate) fn partners(
+        &mut self,
+        x: &[f64],
+        y: &[f64],
+        n: usize,
+        radius: f64,
+        resorted: bool,
+    ) -> Partners<'_> {
+        let nb = n.div_ceil(LANES);
+        if self.untested > 0 {
+            self.untested -= 1;
+            return self.all(nb);
+        }
+        boxes_of(x, y, n, &mut self.boxes);
+        let half_r2 = 0.5 * radius * radius;
+        self.start.clear();
+        self.js.clear();
+        self.start.push(0);
+        if nb <= DIRECT_BLOCKS || !self.lists_valid(x, y, n, radius, resorted) {
+            for bi in 0..nb {
+                let a = &self.boxes[bi];
+                for bj in bi + 1..nb {
+                    if may_interact(a, &self.boxes[bj], half_r2) {
+                        self.js.push(bj as u32);
+                    }
+                }
+                self.start.push(self.js.len() as u32);
+            }
+        } else {
+            for bi in 0..nb {
+                let a = &self.boxes[bi];
+                let cands =
+                    &self.cand[self.cand_start[bi] as usize..self.cand_start[bi + 1] as usize];
+                for &bj in cands {
+                    if may_interact(a, &self.boxes[bj as usize], half_r2) {
+                        self.js.push(bj);
+                    }
+                }
+                self.start.push(self.js.len() as u32);
+            }
+        }
+        self.tiles = self.js.len() as u64;
+        if self.tiles == (nb * nb.saturating_sub(1) / 2) as u64 && nb > 1 {
+            self.untested = RETEST_AFTER - 1;
+        }
+        Partners::Listed {
+            start: &self.start,
+            js: &self.js,
+        }
+    }
+
+    /// Whether the candidate lists cover this step (building them when they do not and can
+    /// be built): false where every pair of blocks must be tested.
+    fn lists_valid(&mut self, x: &[f64], y: &[f64], n: usize, radius: f64, resorted: bool) -> bool {
+        let skin = SKIN * radius;
+        let fresh = !resorted
+            && self.ref_radius == radius
+            && self.ref_x.len() == n
+            && x[..n]
+                .iter()
+                .zip(&self.ref_x)
+                .zip(y[..n].iter().zip(&self.ref_y))
+                .all(|((a, a0), (b, b0))| (a - a0).abs() <= skin && (b - b0).abs() <= skin);
+        if fresh {
+            return true;
+        }
+        self.ref_x.clear();
+        self.ref_y.clear();
+        if !self.build(radius + 3.0 * skin) {
+            return false;
+        }
+        self.ref_x.extend_from_slice(&x[..n]);
+        self.ref_y.extend_from_slice(&y[..n]);
+        self.ref_radius = radius;
+        self.builds += 1;
+        true
+    }
+
+    /// Builds the candidate lists from the current boxes: for each block I, the blocks J > I
+    /// whose boxes are less than `reach` apart, ascending. False (and no lists) where the
+    /// grid cannot be built: non-finite reach, or boxes so far apart or so large that the
+    /// rounding of positions could exceed the skin.
+    fn build(&mut self, reach: f64) -> bool {
+        let boxes = &self.boxes;
+        let nb = boxes.len();
+        let live: Vec<usize> = (0..nb).filter(|&b| boxes[b][0] <= boxes[b][1]).collect();
+        if live.is_empty() || !(reach > 0.0 && reach.is_finite()) {
+            return false;
+        }
+        let (mut x0, mut y0, mut x1, mut y1) = (
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        );
+        let mut extent = 0.0;
+        for &b in &live {
+            let bx = &boxes[b];
+            x0 = x0.min(bx[0]);
+            x1 = x1.max(bx[1]);
+            y0 = y0.min(bx[2]);
+            y1 = y1.max(bx[3]);
+            extent += (bx[1] - bx[0]).max(bx[3] - bx[2]);
+        }
+        // Positions rounded to more than a part in 10⁹ of the skin would make the skin's
+        // check loose: leave such states to the direct test.
+        let largest = x0.abs().max(x1.abs()).max(y0.abs()).max(y1.abs());
+        if largest * 1e-9 >= reach {
+            return false;
+        }
+        // Each block is entered in every cell its box widened by reach/2 covers: two blocks
+        // whose boxes are less than reach apart (in x and in y) share a cell.
+        let e = 0.5 * reach;
+        let side = reach.max(extent / live.len() as f64);
+        let (ox, oy) = (x0 - e, y0 - e);
+        let cells_x = ((x1 + e - ox) / side).floor() + 1.0;
+        let cells_y = ((y1 + e - oy) / side).floor() + 1.0;
+        if !(cells_x < 2e9 && cells_y < 2e9) {
+            return false;
+        }
+        let cell = |v: f64, o: f64| ((v - o) / side).floor() as i64;
+        let range = |bx: &BoundingBox| {
+            (
+                cell(bx[0] - e, ox),
+                cell(bx[1] + e, ox),
+                cell(bx[2] - e, oy),
+                cell(bx[3] + e, oy),
+            )
+        };
+        let key = |cx: i64, cy: i64| ((cy as u64) << 32) | cx as u64;
+        let mut entries: Vec<(u64, u32)> = Vec::with_capacity(4 * live.len());
+        let mut wide: Vec<u32> = Vec::new();
+        let mut is_wide = vec![false; nb];
+        for &b in &live {
+            let (cx0, cx1, cy0, cy1) = range(&boxes[b]);
+            if (cx1 - cx0 + 1) * (cy1 - cy0 + 1) > WIDE_CELLS {
+                wide.push(b as u32);
+                is_wide[b] = true;
+                continue;
+            }
+            for cy in cy0..=cy1 {
+                for cx in cx0..=cx1 {
+                    entries.push((key(cx, cy), b as u32));
+                }
+            }
+        }
+        entries.sort_unstable();
+        let reach2 = reach * reach * (1.0 + 1e-9);
+        let within = |a: &BoundingBox, b: &BoundingBox| {
+            let (gx, gy) = gaps(a, b);
+            gx * gx + gy * gy < reach2
+        };
+        let mut seen = vec![u32::MAX; nb];
+        self.cand_start.clear();
+        self.cand.clear();
+        self.cand_start.push(0);
+        for bi in 0..nb {
+            let first = self.cand.len();
+            let a = &boxes[bi];
+            if a[0] <= a[1] {
+                if is_wide[bi] {
+                    self.cand.extend(
+                        (bi + 1..nb)
+                            .filter(|&bj| within(a, &boxes[bj]))
+                            .map(|bj| bj as u32),
+                    );
+                } else {
+                    let (cx0, cx1, cy0, cy1) = range(a);
+                    for cy in cy0..=cy1 {
+                        for cx in cx0..=cx1 {
+                            let k = key(cx, cy);
+                            let lo = entries.partition_point(|&(c, _)| c < k);
+                            for &(c, bj) in &entries[lo..] {
+                                if c != k {
+                                    break;
+                                }
+                                let j = bj as usize;
+                                if j > bi && seen[j] != bi as u32 && within(a, &boxes[j]) {
+                                    seen[j] = bi as u32;
+                                    self.cand.push(bj);
+                                }
+                            }
+                        }
+                    }
+                    for &bj in &wide {
+                        if bj as usize > bi && within(a, &boxes[bj as usize]) {
+                            self.cand.push(bj);
+                        }
+                    }
+                    self.cand[first..].sort_unstable();
+                }
+            }
+            self.cand_start.push(self.cand.len() as u32);
+        }
+        true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+    use rand_xoshiro::Xoshiro256PlusPlus;
+
+    #[test]
+    fn the_hilbert_order_is_a_permutation_that_keeps_neighbours_together() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
+        let n = 4000;
+        let x: Vec<f64> = (0..n).map(|_| 63.0 * rng.random::<f64>()).collect();
+        let y: Vec<f64> = (0..n).map(|_| 63.0 * rng.random::<f64>()).collect();
+        let mut order = vec![];
+        hilbert_sort(&x, &y, &mut order);
+        let mut seen = order.clone();
+        seen.sort_unstable();
+        assert_eq!(seen, (0..n as u32).collect::<Vec<_>>());
+        // Consecutive agents along the curve are close: the mean step is a few mean spacings
+        // (1 here), where identity order would step ~33 on average.
+        let step: f64 = order
+            .windows(2)
+            .map(|w| {
+                let (a, b) = (w[0] as usize, w[1] as usize);
+                ((x[a] - x[b]).powi(2) + (y[a] - y[b]).powi(2)).sqrt()
+            })
+            .sum::<f64>()
+            / (n - 1) as f64;
+        assert!(step < 2.0, "mean step along the curve {step}");
+    }
+
+    #[test]
+    fn non_finite_agents_go_last_and_ties_go_by_identity() {
+        let x = [1.0, f64::NAN, 1.0, 0.0, f64::INFINITY];
+        let y = [1.0, 0.0, 1.0, 0.0, 2.0];
+        let mut order = vec![];
+        hilbert_sort(&x, &y, &mut order);
+        assert_eq!(&order[3..], &[1, 4]);
+        let pos = |a: u32| order.iter().position(|&o| o == a).unwrap();
+        assert!(
+            pos(0) < pos(2),
+            "agents 0 and 2 coincide: identity breaks the tie"
+        );
+    }
+
+    /// Whether block pair (bi, bj) holds a pair whose computed h the tiles would count as near.
+    fn truly_near(x: &[f64], y: &[f64], n: usize, bi: usize, bj: usize, half_r2: f64) -> bool {
+        let lanes = |b: usize| b * LANES..(b * LANES + LANES).min(n);
+        lanes(bi).any(|i| {
+            lanes(bj).any(|j| {
+                let (dx, dy) = (x[j] - x[i], y[j] - y[i]);
+                0.5 * dx.mul_add(dx, dy * dy) < half_r2
+            })
+        })
+    }
+
+    /// Positions on a lattice of spacing `a` with some exactly r apart, clusters, stragglers.
+    fn awkward(n: usize, seed: u64, r: f64) -> (Vec<f64>, Vec<f64>) {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+        let (mut x, mut y) = (vec![], vec![]);
+        for i in 0..n {
+            let (a, b) = match i % 4 {
+                // On a lattice of spacing r: pairs exactly r apart (and at r·√2).
+                0 => ((i / 4 % 17) as f64 * r, (i / 68) as f64 * r),
+                // Dense clusters.
+                1 | 2 => (
+                    (i % 5) as f64 * 7.0 + 0.1 * rng.random::<f64>(),
+                    (i % 3) as f64 * 5.0 + 0.1 * rng.random::<f64>(),
+                ),
+                // Spread out.
+                _ => (40.0 * rng.random::<f64>(), 40.0 * rng.random::<f64>()),
+            };
+            x.push(a);
+            y.push(b);
+        }
+        (x, y)
+    }
+
+    #[test]
+    fn no_tile_with_a_near_pair_is_left_out() {
+        for (n, r, seed) in [(100, 1.0, 1), (250, 0.5, 2), (1000, 1.5, 3), (3000, 0.7, 4)] {
+            let (x0, y0) = awkward(n, seed, r);
+            let mut order = vec![];
+            hilbert_sort(&x0, &y0, &mut order);
+            let mut x: Vec<f64> = order.iter().map(|&i| x0[i as usize]).collect();
+            let mut y: Vec<f64> = order.iter().map(|&i| y0[i as usize]).collect();
+            let half_r2 = 0.5 * r * r;
+            let mut skipping = Skipping::default();
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+            // Several steps of small random moves, so the candidate lists are reused, then
+            // rebuilt when an agent leaves its skin.
+            for step in 0..12 {
+                let p = skipping.partners(&x, &y, n, r, step == 0);
+                let nb = n.div_ceil(LANES);
+                for bi in 0..nb {
+                    let kept = p.of(bi);
+                    assert!(
+                        kept.windows(2).all(|w| w[0] < w[1])
+                            && kept.iter().all(|&j| j as usize > bi)
+                    );
+                    for bj in bi + 1..nb {
+                        if truly_near(&x, &y, n, bi, bj, half_r2) {
+                            assert!(
+                                kept.contains(&(bj as u32)),
+                                "n = {n}, step {step}: tile ({bi}, {bj}) left out"
+                            );
+                        }
+                    }
+                }
+                for v in x.iter_mut().chain(y.iter_mut()) {
+                    *v += 0.2 * r * (rng.random::<f64>() - 0.5);
+                }
+            }
+            if n.div_ceil(LANES) > DIRECT_BLOCKS {
+                let builds = skipping.builds;
+                assert!(
+                    (2..12).contains(&builds),
+                    "n = {n}: {builds} builds (reused, and rebuilt when agents left the skin)"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn far_apart_blocks_are_skipped() {
+        // Two clusters of 64 agents 100 apart, r = 1: only the tiles within a cluster are kept.
+        let x: Vec<f64> = (0..128)
+            .map(|i| {
+                if i < 64 {
+                    0.01 * i as f64
+                } else {
+                    100.0 + 0.01 * i as f64
+                }
+            })
+            .collect();
+        let y = vec![0.0; 128];
+        let mut skipping = Skipping::default();
+        skipping.partners(&x, &y, 128, 1.0, true);
+        assert_eq!(skipping.tiles, 2 * (8 * 7 / 2));
+    }
+}
