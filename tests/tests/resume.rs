@@ -587,21 +587,60 @@ fn copy_tree(from: &Path, to: &Path) {
 }
 
 #[test]
-fn a_folder_made_by_the_previous_release_resumes() {
+fn a_folder_made_by_the_previous_engine_is_refused_and_left_as_it_was() {
     // tests/data/old-release/folder: shard 1 of 2 of its spec, written by flocksweep 0.1.0 at
-    // commit b5cd134. Today's binary must find those jobs by their keys, run only the rest,
-    // and end with what a fresh run of the whole spec writes.
+    // commit b5cd134, engine 1 (before the canonical agent order). Today's engine gives other
+    // bits for the same jobs, so resuming must refuse, naming the engine change, and change
+    // nothing; the job keys in the old part must still be today's keys.
     let data = crate::common::repo_root().join("tests/data/old-release");
     let spec = data.join("spec.toml");
     let tmp = tempfile::tempdir().unwrap();
     let old = tmp.path().join("old");
     copy_tree(&data.join("folder"), &old);
-    let stderr = run_to_end(&spec, &old);
-    assert!(
-        stderr.contains("resuming: 4 of 8 jobs already done"),
-        "{stderr}"
-    );
+    let contents = |dir: &Path| -> Vec<(PathBuf, Vec<u8>)> {
+        files_under(dir)
+            .into_iter()
+            .map(|f| (f.clone(), std::fs::read(dir.join(&f)).unwrap()))
+            .collect()
+    };
+    let before = contents(&old);
+    for args in [vec!["sweep"], vec!["merge"]] {
+        let mut cmd = flocksweep();
+        cmd.args(&args);
+        if args[0] == "sweep" {
+            cmd.arg(&spec)
+                .arg("--out")
+                .arg(&old)
+                .args(["--progress", "none"]);
+        } else {
+            cmd.arg(&old);
+        }
+        let stderr = stderr_of(&exits(&mut cmd, 2));
+        for needle in [
+            "part-s0001of0002-000000-17ee0b93d2fde29a.parquet",
+            "engine 1",
+            "this is engine 2",
+            "canonical",
+            "new folder",
+        ] {
+            assert!(
+                stderr.contains(needle),
+                "{args:?}: {needle:?} missing: {stderr}"
+            );
+        }
+        assert_eq!(contents(&old), before, "{args:?}: the folder changed");
+    }
+    // The keys stay valid: every job of the old part is a job of a fresh run, by its key.
     let fresh = tmp.path().join("fresh");
     run_to_end(&spec, &fresh);
-    assert_same_results(&old, &fresh);
+    let part = old.join("parts/part-s0001of0002-000000-17ee0b93d2fde29a.parquet");
+    let old_keys = table(&part).remove("job_key").unwrap();
+    let new_keys = table(&fresh.join("runs.parquet"))
+        .remove("job_key")
+        .unwrap();
+    assert_eq!(old_keys.len(), 4);
+    assert!(
+        old_keys.iter().all(|k| new_keys.contains(k)),
+        "{old_keys:?}"
+    );
 }

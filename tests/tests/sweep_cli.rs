@@ -122,6 +122,43 @@ fn sweep_rows_equal_single_runs_and_thread_counts_agree() {
 }
 
 #[test]
+fn the_default_gives_the_bits_of_all_pairs_on_a_whole_sweep() {
+    // N = 150 (19 blocks of eight) from r = 0.5, where most tiles are skipped, to r = 4, where
+    // none is; with noise, 1,500 steps (past many re-sorts).
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write_spec(
+        dir.path(),
+        "skip",
+        r#"
+version = 1
+name = "skip"
+seed = 5
+realizations = 2
+[model]
+n = 150
+l = 12.0
+noise = 0.01
+t_end = 15.0
+[grid]
+r = [0.5, 1.2, 2.0, 4.0]
+k = [0.0, 1.0]
+"#,
+    );
+    let auto = dir.path().join("auto");
+    let all = dir.path().join("all");
+    sweep(&spec, &auto, &["--threads", "2"]);
+    ok(flocksweep()
+        .arg("sweep")
+        .arg(&spec)
+        .arg("--out")
+        .arg(&all)
+        .args(["--progress", "none", "--no-plot", "--threads", "1"])
+        .env("FLOCKSWEEP_NEIGHBOURS", "all-pairs"));
+    let t = |d: &std::path::Path| without_timing(table(&d.join("runs.parquet")));
+    assert_eq!(t(&auto), t(&all), "auto and all-pairs differ");
+}
+
+#[test]
 fn common_seeding_shares_initial_conditions_across_k_and_independent_does_not() {
     let dir = tempfile::tempdir().unwrap();
     let common = write_spec(dir.path(), "common", SPEC);

@@ -2,7 +2,7 @@
 
 use std::f64::consts::{PI, TAU};
 
-use crate::graph::{Clusters, for_each_close_pair};
+use crate::graph::{Clusters, GRID_MIN_AGENTS, PairGrid, for_each_close_pair};
 
 /// wrap(Δ) ∈ [0, π]: the circular distance between two unwrapped angles.
 pub fn circular_distance(a: f64, b: f64) -> f64 {
@@ -89,7 +89,61 @@ pub fn disc_radius(x: &[f64], y: &[f64]) -> f64 {
 }
 
 /// Mean over agents of the distance to the nearest other agent.
+///
+/// Above [`GRID_MIN_AGENTS`] agents (all finite) the nearest neighbours come from a
+/// [`PairGrid`] of a radius about twice the mean spacing, doubled for the agents that found no
+/// one, so the cost is O(N · neighbours), not O(N²). Each candidate's d² is computed by the
+/// formula of the double loop, and a minimum does not depend on the order, so the value has the
+/// bits of [`mean_nearest_neighbour_distance_all_pairs`].
 pub fn mean_nearest_neighbour_distance(x: &[f64], y: &[f64]) -> f64 {
+    let n = x.len();
+    if n <= GRID_MIN_AGENTS || !x.iter().chain(y).all(|v| v.is_finite()) {
+        return mean_nearest_neighbour_distance_all_pairs(x, y);
+    }
+    let d2 = |i: usize, j: usize| (x[j] - x[i]).powi(2) + (y[j] - y[i]).powi(2);
+    let lo_hi = |v: &[f64]| {
+        v.iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &c| {
+                (a.min(c), b.max(c))
+            })
+    };
+    let ((x0, x1), (y0, y1)) = (lo_hi(x), lo_hi(y));
+    let spacing = ((x1 - x0) * (y1 - y0) / n as f64).sqrt();
+    let mut radius = if spacing > 0.0 && spacing.is_finite() {
+        2.0 * spacing
+    } else {
+        (x1 - x0).max(y1 - y0).max(1.0)
+    };
+    let mut nearest = vec![f64::INFINITY; n];
+    let mut todo: Vec<usize> = (0..n).collect();
+    while !todo.is_empty() {
+        let Some(grid) = PairGrid::new(x, y, radius) else {
+            for &i in &todo {
+                nearest[i] = (0..n)
+                    .filter(|&j| j != i)
+                    .map(|j| d2(i, j))
+                    .fold(f64::INFINITY, f64::min);
+            }
+            break;
+        };
+        // A nearest neighbour found well inside the radius is the nearest of all (the grid's
+        // own d² may differ from this formula's in the last bits, hence the margin).
+        let inside = radius * radius * (1.0 - 1e-12);
+        todo.retain(|&i| {
+            let mut m = f64::INFINITY;
+            grid.close_to(i, |j, _| m = m.min(d2(i, j as usize)));
+            if m < inside {
+                nearest[i] = m;
+            }
+            m >= inside
+        });
+        radius *= 2.0;
+    }
+    nearest.iter().map(|d2| d2.sqrt()).sum::<f64>() / n as f64
+}
+
+/// [`mean_nearest_neighbour_distance`] by the plain double loop over i < j.
+pub fn mean_nearest_neighbour_distance_all_pairs(x: &[f64], y: &[f64]) -> f64 {
     let n = x.len();
     let mut nearest = vec![f64::INFINITY; n];
     for i in 0..n {
@@ -127,6 +181,40 @@ mod tests {
         let lit = theta_err_sample(&theta, &clusters, false);
         let want = ((TAU - 0.1 + 0.02) / 3.0 + TAU / 2.0) / 2.0;
         assert!((lit - want).abs() < 1e-12, "{lit} vs {want}");
+    }
+
+    #[test]
+    fn the_grid_nearest_neighbour_mean_has_the_bits_of_the_double_loop() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(11);
+        for (n, clustered) in [(600, false), (3000, false), (2000, true), (1500, true)] {
+            let (mut x, mut y) = (vec![], vec![]);
+            for i in 0..n {
+                // Clustered: tight clumps far apart, and a few stragglers very far out.
+                let (cx, cy) = if clustered {
+                    if i % 97 == 0 {
+                        (1e4 * i as f64, -3e3)
+                    } else {
+                        ((i % 7) as f64 * 50.0, (i % 3) as f64 * 80.0)
+                    }
+                } else {
+                    (0.0, 0.0)
+                };
+                let s = if clustered { 0.5 } else { 40.0 };
+                x.push(cx + s * rng.random::<f64>());
+                y.push(cy + s * rng.random::<f64>());
+            }
+            // Two agents on the same spot.
+            x[5] = x[4];
+            y[5] = y[4];
+            let grid = mean_nearest_neighbour_distance(&x, &y);
+            let plain = mean_nearest_neighbour_distance_all_pairs(&x, &y);
+            assert_eq!(
+                grid.to_bits(),
+                plain.to_bits(),
+                "n = {n}: {grid} vs {plain}"
+            );
+        }
     }
 
     #[test]

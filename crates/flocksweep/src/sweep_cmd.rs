@@ -250,7 +250,7 @@ pub(crate) fn sweep(args: SweepArgs) -> anyhow::Result<u8> {
         Err(SweepError::Locked(e)) => return Err(bad(e)),
         Err(SweepError::Store(e @ StoreError::ForeignPart { .. })) => {
             return Err(bad(anyhow!(e).context(format!(
-                "{}: resume refused: parts/ holds a part of another sweep",
+                "{}: resume refused: parts/ holds a part of another sweep or engine",
                 dir.display()
             ))));
         }
@@ -322,55 +322,94 @@ pub(crate) fn sweep(args: SweepArgs) -> anyhow::Result<u8> {
     })
 }
 
-/// Seconds per step of a full run (pair loop, sampling and all) at `n` agents on this
-/// machine, measured over about a fifth of a second.
-fn seconds_per_step(kernel: Kernel, n: usize) -> f64 {
+/// Most pilot runs of one `plan`: past this many distinct (model, N, r), pilots are spread
+/// evenly over them and the others take the nearest pilot's cost.
+const MAX_PILOTS: usize = 64;
+
+/// Steps of a pilot run at most (about 10 ms at N = 100; the share of tiles the default
+/// skips is set within the first thousand steps of a Fig. 5 run, see docs/PERFORMANCE.md).
+const PILOT_STEPS: u64 = 2000;
+
+/// One pilot: seconds per step of a whole run (pair loop, skipping, sampling and all) of
+/// `params`, measured on this machine over up to [`PILOT_STEPS`] steps and about a tenth of a
+/// second, from the job's own start (its packed initial condition, as the jobs run).
+fn seconds_per_step(kernel: Kernel, params: &Params) -> f64 {
     let time = |steps: u64| {
         let p = Params {
-            n_agents: n,
-            t_end: steps as f64 * 0.01,
-            ..Params::paper_defaults()
+            t_end: steps as f64 * params.dt,
+            ..params.clone()
         };
         let start = Instant::now();
-        run_model(
+        let _ = run_model(
             &p,
             &Seeds::common(0, 0),
             RunOptions::new(kernel),
             &mut |_| {},
-        )
-        .expect("calibration run");
+        );
         start.elapsed().as_secs_f64()
     };
     let probe = time(20).max(1e-6) / 20.0;
-    let steps = ((0.2 / probe) as u64).clamp(20, 200_000);
+    let steps = ((0.1 / probe) as u64).clamp(20, PILOT_STEPS.min(params.steps().max(20)));
     time(steps) / steps as f64
 }
 
-/// Estimated CPU seconds of every job: each point's steps times the measured cost of a step
-/// at its N (measured for up to three distinct N, otherwise scaled from N = 100 by pairs).
-fn estimate_cpu_seconds(sweep: &Sweep, kernel: Kernel) -> (f64, Vec<(usize, f64)>) {
-    let mut ns: Vec<usize> = sweep.points.iter().map(|p| p.params.n_agents).collect();
-    ns.sort_unstable();
-    ns.dedup();
-    let measured: Vec<(usize, f64)> = if ns.len() <= 3 {
-        ns.iter()
-            .map(|&n| (n, seconds_per_step(kernel, n)))
-            .collect()
-    } else {
-        vec![(100, seconds_per_step(kernel, 100))]
-    };
-    let cost = |n: usize| {
-        measured.iter().find(|m| m.0 == n).map_or_else(
-            || measured[0].1 * (n * (n - 1)) as f64 / (measured[0].0 * (measured[0].0 - 1)) as f64,
-            |m| m.1,
-        )
+/// What a pilot stands for: jobs of one model, N and r cost about the same per step.
+type PilotKey = (u8, usize, u64);
+
+fn pilot_key(p: &Params) -> PilotKey {
+    (p.model as u8, p.n_agents, p.radius.to_bits())
+}
+
+/// Estimated CPU seconds of every job: each point's steps times the cost of a step measured
+/// in a short pilot run of the first point of its (model, N, r); with the pilots (N, r and
+/// seconds per step).
+fn estimate_cpu_seconds(sweep: &Sweep, kernel: Kernel) -> (f64, Vec<(usize, f64, f64)>) {
+    let mut groups: Vec<(PilotKey, usize)> = Vec::new();
+    let mut seen = std::collections::HashSet::new();
+    for (i, p) in sweep.points.iter().enumerate() {
+        if seen.insert(pilot_key(&p.params)) {
+            groups.push((pilot_key(&p.params), i));
+        }
+    }
+    groups.sort_unstable_by(|a, b| {
+        let r = |g: &(PilotKey, usize)| f64::from_bits(g.0.2);
+        (a.0.0, a.0.1)
+            .cmp(&(b.0.0, b.0.1))
+            .then(r(a).total_cmp(&r(b)))
+    });
+    let every = groups.len().div_ceil(MAX_PILOTS).max(1);
+    let pilots: Vec<(PilotKey, f64, f64)> = groups
+        .iter()
+        .step_by(every)
+        .map(|&(key, i)| {
+            let params = sweep.points.params(i);
+            (key, params.radius, seconds_per_step(kernel, &params))
+        })
+        .collect();
+    // The pilot of the same (model, N) nearest in r.
+    let cost = |p: &Params| {
+        let key = pilot_key(p);
+        pilots
+            .iter()
+            .filter(|q| q.0.0 == key.0 && q.0.1 == key.1)
+            .min_by(|a, b| (a.1 - p.radius).abs().total_cmp(&(b.1 - p.radius).abs()))
+            .map_or_else(
+                || {
+                    // No pilot of this N (more than MAX_PILOTS groups): scale by pairs.
+                    let q = &pilots[0];
+                    let (n0, n) = (q.0.1 as f64, p.n_agents as f64);
+                    q.2 * (n * (n - 1.0)) / (n0 * (n0 - 1.0)).max(1.0)
+                },
+                |q| q.2,
+            )
     };
     let per_realization: f64 = sweep
         .points
         .iter()
-        .map(|p| p.params.steps() as f64 * cost(p.params.n_agents))
+        .map(|p| p.params.steps() as f64 * cost(&p.params))
         .sum();
-    (per_realization * sweep.realizations as f64, measured)
+    let shown = pilots.iter().map(|q| (q.0.1, q.1, q.2)).collect();
+    (per_realization * sweep.realizations as f64, shown)
 }
 
 /// Runs `flocksweep plan`.
@@ -466,14 +505,27 @@ pub(crate) fn plan(args: PlanArgs) -> anyhow::Result<u8> {
         return Ok(exit::OK);
     }
     let kernel = Kernel::detect();
-    let (cpu_s, measured) = estimate_cpu_seconds(&sweep, kernel);
-    for (n, per_step) in measured {
-        let pairs = (n * (n - 1) / 2) as f64;
+    let (cpu_s, pilots) = estimate_cpu_seconds(&sweep, kernel);
+    let mut ns: Vec<usize> = pilots.iter().map(|p| p.0).collect();
+    ns.dedup();
+    for n in ns {
+        let of_n: Vec<&(usize, f64, f64)> = pilots.iter().filter(|p| p.0 == n).collect();
+        let (lo, hi) = of_n.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), p| {
+            (lo.min(p.2), hi.max(p.2))
+        });
+        let (r0, r1) = (of_n[0].1, of_n[of_n.len() - 1].1);
+        let rs = if of_n.len() == 1 {
+            format!("r = {r0}")
+        } else {
+            format!("r = {r0} … {r1}")
+        };
         println!(
-            "calibration ({} kernel, N = {n}): {:.2} µs per step, {:.3} ns per pair",
+            "calibration ({} kernel, N = {n}): {} pilot run{} ({rs}, from the jobs' start): {:.2} to {:.2} µs per step",
             kernel.name(),
-            per_step * 1e6,
-            per_step / pairs * 1e9
+            of_n.len(),
+            if of_n.len() == 1 { "" } else { "s" },
+            lo * 1e6,
+            hi * 1e6
         );
     }
     println!(
@@ -619,7 +671,7 @@ pub(crate) fn merge(args: MergeArgs) -> anyhow::Result<u8> {
         Err(MergeError::Locked(e)) => return Err(bad(e)),
         Err(MergeError::Store(e @ StoreError::ForeignPart { .. })) => {
             return Err(bad(anyhow!(e).context(format!(
-                "{}: merge refused: parts/ holds a part of another sweep",
+                "{}: merge refused: parts/ holds a part of another sweep or engine",
                 args.dir.display()
             ))));
         }
