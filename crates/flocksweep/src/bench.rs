@@ -53,13 +53,15 @@ pub(crate) fn thread_cpu_seconds() -> f64 {
     ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
 }
 
-/// Nanoseconds per pair and steps per second (per CPU second) of one kernel at N agents.
+/// Nanoseconds per pair, steps per second (per CPU second) and the share of the 8 × 8 tiles
+/// summed (1 for all-pairs, less where the default skips; NaN for the cell list) of one kernel
+/// at N agents.
 pub(crate) fn measure(
     kernel: Kernel,
     neighbours: Neighbours,
     p: &Params,
     seconds: f64,
-) -> (f64, f64) {
+) -> (f64, f64, f64) {
     let n = p.n_agents;
     let mut state = State::random(p, &Seeds::common(0, 0));
     let mut scratch = Scratch::with_neighbours(n, neighbours);
@@ -68,17 +70,28 @@ pub(crate) fn measure(
         step(p, kernel, &mut state, &mut scratch, &mut noise);
     }
     let mut steps = 0u64;
+    let (mut summed, mut tiles) = (0u64, 0u64);
     let start = Instant::now();
     let cpu_start = thread_cpu_seconds();
     while start.elapsed().as_secs_f64() < seconds {
         for _ in 0..16 {
             step(p, kernel, &mut state, &mut scratch, &mut noise);
+            let (a, b) = scratch.tiles();
+            summed += a;
+            tiles += b;
         }
         steps += 16;
     }
     let per_step = (thread_cpu_seconds() - cpu_start) / steps as f64;
     let pairs = (n * (n - 1) / 2) as f64;
-    (per_step / pairs * 1e9, 1.0 / per_step)
+    let share = if neighbours == Neighbours::Cells {
+        f64::NAN
+    } else if tiles > 0 {
+        summed as f64 / tiles as f64
+    } else {
+        1.0
+    };
+    (per_step / pairs * 1e9, 1.0 / per_step, share)
 }
 
 /// Throughput of the sweep engine (keys, channel, checkpoints, Parquet): `jobs` jobs of
@@ -173,8 +186,8 @@ pub(crate) fn bench(args: BenchArgs) -> anyhow::Result<u8> {
         );
     }
     println!(
-        "{:<10} {:<10} {:>7} {:>12} {:>14}",
-        "kernel", "pairs", "N", "ns/pair", "steps/s"
+        "{:<10} {:<10} {:>7} {:>12} {:>14} {:>8}",
+        "kernel", "pairs", "N", "ns/pair", "steps/s", "tiles"
     );
     for &n in &args.n {
         for kernel in [Kernel::Portable, Kernel::Avx2, Kernel::Avx512] {
@@ -190,14 +203,20 @@ pub(crate) fn bench(args: BenchArgs) -> anyhow::Result<u8> {
                     box_side: args.side,
                     ..Params::paper_defaults()
                 };
-                let (ns, sps) = measure(kernel, nb, &p, args.seconds);
+                let (ns, sps, share) = measure(kernel, nb, &p, args.seconds);
+                let share = if share.is_nan() {
+                    "-".to_string()
+                } else {
+                    format!("{:.1} %", 100.0 * share)
+                };
                 println!(
-                    "{:<10} {:<10} {:>7} {:>12.3} {:>14.1}",
+                    "{:<10} {:<10} {:>7} {:>12.3} {:>14.1} {:>8}",
                     kernel.name(),
                     nb.name(),
                     n,
                     ns,
-                    sps
+                    sps,
+                    share
                 );
             }
         }
