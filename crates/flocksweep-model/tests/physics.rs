@@ -81,6 +81,33 @@ fn kernels() -> Vec<Kernel> {
         .collect()
 }
 
+/// Checks 1,000 steps of every kernel with `neighbours` from `init` against 1,000 steps of the
+/// plain reference (no noise) to 1e-12; returns, per kernel, the steps that used the cell list.
+fn follows_the_reference(
+    name: &str,
+    init: &State,
+    p: &Params,
+    neighbours: Neighbours,
+) -> Vec<usize> {
+    let (mut rx, mut ry, mut rt) = (init.x().to_vec(), init.y().to_vec(), init.theta().to_vec());
+    for _ in 0..1000 {
+        reference_step(p, &mut rx, &mut ry, &mut rt);
+    }
+    kernels()
+        .into_iter()
+        .map(|kernel| {
+            let (s, cells) = stepped(init, p, kernel, neighbours, 1000);
+            let worst = worst_relative(&s, (&rx, &ry, &rt));
+            let r = p.radius;
+            assert!(
+                worst < 1e-12,
+                "{name}, r = {r}, {kernel:?}: worst relative difference {worst:e}"
+            );
+            cells
+        })
+        .collect()
+}
+
 #[test]
 fn fast_kernel_matches_the_plain_reference_after_1000_steps() {
     // r = 0.6 leaves several of the 50 agents without neighbours at the start.
@@ -100,19 +127,7 @@ fn fast_kernel_matches_the_plain_reference_after_1000_steps() {
                 "the test needs isolated agents at r = {radius}"
             );
         }
-        let (mut rx, mut ry, mut rt) =
-            (init.x().to_vec(), init.y().to_vec(), init.theta().to_vec());
-        for _ in 0..1000 {
-            reference_step(&p, &mut rx, &mut ry, &mut rt);
-        }
-        for kernel in kernels() {
-            let (s, _) = stepped(&init, &p, kernel, Neighbours::AllPairs, 1000);
-            let worst = worst_relative(&s, (&rx, &ry, &rt));
-            assert!(
-                worst < 1e-12,
-                "r = {radius}, {kernel:?}: worst relative difference {worst:e}"
-            );
-        }
+        follows_the_reference("uniform", &init, &p, Neighbours::AllPairs);
     }
 }
 
@@ -421,23 +436,11 @@ fn cell_list_matches_the_plain_reference_after_1000_steps() {
     ];
     for (name, n, radius, init) in cases {
         let p = params(n, radius);
-        let (mut rx, mut ry, mut rt) =
-            (init.x().to_vec(), init.y().to_vec(), init.theta().to_vec());
-        for _ in 0..1000 {
-            reference_step(&p, &mut rx, &mut ry, &mut rt);
-        }
-        for kernel in kernels() {
-            let (s, cells) = stepped(&init, &p, kernel, Neighbours::Cells, 1000);
-            assert_eq!(
-                cells, 1000,
-                "{name}: the cell list was not used at every step"
-            );
-            let worst = worst_relative(&s, (&rx, &ry, &rt));
-            assert!(
-                worst < 1e-12,
-                "{name}, r = {radius}, {kernel:?}: worst relative difference {worst:e}"
-            );
-        }
+        let cells = follows_the_reference(name, &init, &p, Neighbours::Cells);
+        assert!(
+            cells.iter().all(|&c| c == 1000),
+            "{name}: the cell list was not used at every step"
+        );
     }
 }
 
@@ -549,20 +552,7 @@ fn skipping_matches_the_plain_reference_after_1000_steps() {
         ("clusters", 120, 1.0, clustered(120, 4, 1.2, 30.0, 9)),
         ("mixed", 100, 1.0, mixed(100, 3)),
     ] {
-        let p = params(n, radius);
-        let (mut rx, mut ry, mut rt) =
-            (init.x().to_vec(), init.y().to_vec(), init.theta().to_vec());
-        for _ in 0..1000 {
-            reference_step(&p, &mut rx, &mut ry, &mut rt);
-        }
-        for kernel in kernels() {
-            let (s, _) = stepped(&init, &p, kernel, Neighbours::Auto, 1000);
-            let worst = worst_relative(&s, (&rx, &ry, &rt));
-            assert!(
-                worst < 1e-12,
-                "{name}, {kernel:?}: worst relative difference {worst:e}"
-            );
-        }
+        follows_the_reference(name, &init, &params(n, radius), Neighbours::Auto);
     }
 }
 

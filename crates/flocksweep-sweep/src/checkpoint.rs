@@ -108,14 +108,44 @@ fn check_engine(path: &Path, meta: &[(String, String)]) -> Result<(), StoreError
     Err(StoreError::ForeignPart {
         path: path.to_path_buf(),
         message: format!(
-            "written by engine {found} of flocksweep, and this is engine {this} ({}): the same              spec gives other bits, so the folder's results cannot be mixed. Finish the folder              with the flocksweep that started it, or run the sweep into a new folder",
-            ENGINE_CHANGES
+            "written by engine {found} of flocksweep, and this is engine {this} \
+             ({ENGINE_CHANGES}): the same spec gives other bits, so the folder's results \
+             cannot be mixed. Finish the folder with the flocksweep that started it, or run \
+             the sweep into a new folder"
         ),
     })
 }
 
 /// What the last change of engine changed, for the refusal above.
-const ENGINE_CHANGES: &str = "engine 2 sums the flocking pairs in a canonical, spatially      sorted agent order, to skip pairs that cannot interact";
+const ENGINE_CHANGES: &str = "engine 2 sums the flocking pairs in a canonical, spatially \
+     sorted agent order, to skip pairs that cannot interact";
+
+/// Refuses the folder if one of its parts was written by another engine, reading only each
+/// part's footer: the check that runs before anything in the folder is written. A part whose
+/// footer cannot be read is left to [`for_each_part`] (moved aside as damaged).
+pub fn check_engines(dir: &Path) -> Result<(), StoreError> {
+    use parquet::file::reader::{FileReader, SerializedFileReader};
+    for path in part_files(dir)? {
+        let Ok(file) = std::fs::File::open(&path) else {
+            continue;
+        };
+        let Ok(reader) = SerializedFileReader::new(file) else {
+            continue;
+        };
+        let meta: Vec<(String, String)> = reader
+            .metadata()
+            .file_metadata()
+            .key_value_metadata()
+            .map(|kv| {
+                kv.iter()
+                    .map(|e| (e.key.clone(), e.value.clone().unwrap_or_default()))
+                    .collect()
+            })
+            .unwrap_or_default();
+        check_engine(&path, &meta)?;
+    }
+    Ok(())
+}
 
 /// Calls `each` with the path and records of every checkpoint of `dir`, one part at a time,
 /// in name order; an error from `each` stops the loop. A part that cannot be read or whose

@@ -138,6 +138,15 @@ pub fn prepare_output(dir: &Path, sweep: &Sweep, force: bool) -> Result<Prepared
 }
 
 fn check_existing(dir: &Path, sweep: &Sweep) -> Result<(), OutputError> {
+    check_spec(dir, sweep)?;
+    // Parts of another engine: refused before spec.toml or anything else is written.
+    crate::checkpoint::check_engines(dir).map_err(|e| OutputError::Occupied {
+        dir: dir.to_path_buf(),
+        reason: e.to_string(),
+    })
+}
+
+fn check_spec(dir: &Path, sweep: &Sweep) -> Result<(), OutputError> {
     let spec_path = dir.join("spec.toml");
     let Ok(text) = std::fs::read_to_string(&spec_path) else {
         return Err(OutputError::Occupied {

@@ -513,7 +513,14 @@ pub(crate) fn plan(args: PlanArgs) -> anyhow::Result<u8> {
         let (lo, hi) = of_n.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), p| {
             (lo.min(p.2), hi.max(p.2))
         });
-        let (r0, r1) = (of_n[0].1, of_n[of_n.len() - 1].1);
+        // r to four decimals (a linspace value like 4.954545454545455 reads as 4.9545).
+        let short = |r: f64| {
+            format!("{:.4}", r)
+                .trim_end_matches('0')
+                .trim_end_matches('.')
+                .to_string()
+        };
+        let (r0, r1) = (short(of_n[0].1), short(of_n[of_n.len() - 1].1));
         let rs = if of_n.len() == 1 {
             format!("r = {r0}")
         } else {
