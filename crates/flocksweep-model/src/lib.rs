@@ -21,8 +21,12 @@
 //! 2. `kernel`: [`Kernel`] and its detection, the lane primitives (`fma`, `newton`,
 //!    `rsqrt_seed`, lane sums and minima), the aligned buffers, and `dispatch!`, the one
 //!    `match kernel` that compiles a loop per instruction set. `neighbours`: [`Neighbours`].
+//!    `blocks`: the canonical agent order of the flocking step (a Hilbert curve, re-sorted
+//!    every 64 steps) and which tiles of it can interact (the default skips the others, with
+//!    the bits of all-pairs).
 //! 3. `rows`: the row loop (flocking pairs over ranges of later agents, aggregation pairs).
-//! 4. `trig` (sin and cos of the headings), `tiles` (the all-pairs flocking tiles) and `cells`
+//! 4. `trig` (sin and cos of the headings), `tiles` (the flocking tiles, over the partner
+//!    blocks `blocks` lists) and `cells`
 //!    (the cell list, which runs the row loop on its sorted copies).
 //! 5. `step`: [`Scratch`] and [`step()`], on top of all of them.
 //! 6. `run`: a whole run, above `step` and the observables.

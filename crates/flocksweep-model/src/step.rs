@@ -3,7 +3,8 @@
 //! Everything the step needs is computed from the old state into [`Scratch`], then applied to
 //! every agent at once (docs/MODEL.md §1, "every agent updated from the same old state"). The pair
 //! sums come from the layers below: sin and cos of the headings from [`crate::trig`], the
-//! flocking sums from the all-pairs tiles ([`crate::tiles`]) or the cell list
+//! flocking sums, in the canonical agent order of [`crate::blocks`], from the tiles
+//! ([`crate::tiles`], every tile or only those that can interact) or the cell list
 //! ([`crate::cells`], over the row loop of [`crate::rows`]), the aggregation sums from the row
 //! loop; all of them in the compiled version a [`Kernel`] names ([`crate::kernel`]).
 
@@ -22,7 +23,8 @@ pub type NoiseStream = Xoshiro256PlusPlus;
 
 /// Per-agent buffers of a step, allocated once per run. The pair buffers are padded to whole
 /// blocks of eight lanes; the padding holds never-counted ghosts (NaN for the all-pairs tiles,
-/// far away for the cell list's row loop).
+/// far away for the cell list's row loop). The canonical order's re-sort schedule counts the
+/// flocking steps taken with a `Scratch`, so a run's bits assume a fresh one at its step 0.
 #[derive(Debug, Clone, Default)]
 pub struct Scratch {
     /// Neighbour search of the flocking step.
