@@ -210,11 +210,16 @@ const RETEST_AFTER: u32 = 8;
 impl Skipping {
     /// Every block after I, for `nb` blocks: [`Partners::All`].
     pub(crate) fn all(&mut self, nb: usize) -> Partners<'_> {
+        self.iota_of(nb);
+        self.tiles = (nb * nb.saturating_sub(1) / 2) as u64;
+        Partners::All(&self.iota)
+    }
+
+    /// Keeps `iota` = 0, 1, …, nb − 1.
+    fn iota_of(&mut self, nb: usize) {
         if self.iota.len() != nb {
             self.iota = (0..nb as u32).collect();
         }
-        self.tiles = (nb * nb.saturating_sub(1) / 2) as u64;
-        Partners::All(&self.iota)
     }
 
     /// The tiles of this step's first `n` agents of `x`, `y` (canonical order, padded) that can
@@ -237,28 +242,24 @@ impl Skipping {
         self.start.clear();
         self.js.clear();
         self.start.push(0);
-        if nb <= DIRECT_BLOCKS || !self.lists_valid(x, y, n, radius, resorted) {
-            for bi in 0..nb {
-                let a = &self.boxes[bi];
-                for bj in bi + 1..nb {
-                    if may_interact(a, &self.boxes[bj], half_r2) {
-                        self.js.push(bj as u32);
-                    }
+        // Every later block up to DIRECT_BLOCKS (or without valid lists), else the candidates.
+        let direct = nb <= DIRECT_BLOCKS || !self.lists_valid(x, y, n, radius, resorted);
+        if direct {
+            self.iota_of(nb);
+        }
+        for bi in 0..nb {
+            let a = &self.boxes[bi];
+            let cands = if direct {
+                &self.iota[bi + 1..]
+            } else {
+                &self.cand[self.cand_start[bi] as usize..self.cand_start[bi + 1] as usize]
+            };
+            for &bj in cands {
+                if may_interact(a, &self.boxes[bj as usize], half_r2) {
+                    self.js.push(bj);
                 }
-                self.start.push(self.js.len() as u32);
             }
-        } else {
-            for bi in 0..nb {
-                let a = &self.boxes[bi];
-                let cands =
-                    &self.cand[self.cand_start[bi] as usize..self.cand_start[bi + 1] as usize];
-                for &bj in cands {
-                    if may_interact(a, &self.boxes[bj as usize], half_r2) {
-                        self.js.push(bj);
-                    }
-                }
-                self.start.push(self.js.len() as u32);
-            }
+            self.start.push(self.js.len() as u32);
         }
         self.tiles = self.js.len() as u64;
         if self.tiles == (nb * nb.saturating_sub(1) / 2) as u64 && nb > 1 {
