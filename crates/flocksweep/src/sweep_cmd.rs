@@ -353,45 +353,38 @@ fn seconds_per_step(kernel: Kernel, params: &Params) -> f64 {
     time(steps) / steps as f64
 }
 
-/// What a pilot stands for: jobs of one model, N and r cost about the same per step.
-type PilotKey = (u8, usize, u64);
-
-fn pilot_key(p: &Params) -> PilotKey {
-    (p.model as u8, p.n_agents, p.radius.to_bits())
+/// What a pilot stands for, with its r: jobs of one model, N and r cost about the same per
+/// step.
+fn pilot_kind(p: &Params) -> (u8, usize) {
+    (p.model as u8, p.n_agents)
 }
 
 /// Estimated CPU seconds of every job: each point's steps times the cost of a step measured
 /// in a short pilot run of the first point of its (model, N, r); with the pilots (N, r and
 /// seconds per step).
 fn estimate_cpu_seconds(sweep: &Sweep, kernel: Kernel) -> (f64, Vec<(usize, f64, f64)>) {
-    let mut groups: Vec<(PilotKey, usize)> = Vec::new();
+    // (model, N), r and the first point of each distinct (model, N, r), in that order.
+    let mut groups: Vec<((u8, usize), f64, usize)> = Vec::new();
     let mut seen = std::collections::HashSet::new();
     for (i, p) in sweep.points.iter().enumerate() {
-        if seen.insert(pilot_key(&p.params)) {
-            groups.push((pilot_key(&p.params), i));
+        let kind = pilot_kind(&p.params);
+        if seen.insert((kind, p.params.radius.to_bits())) {
+            groups.push((kind, p.params.radius, i));
         }
     }
-    groups.sort_unstable_by(|a, b| {
-        let r = |g: &(PilotKey, usize)| f64::from_bits(g.0.2);
-        (a.0.0, a.0.1)
-            .cmp(&(b.0.0, b.0.1))
-            .then(r(a).total_cmp(&r(b)))
-    });
+    groups.sort_unstable_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
     let every = groups.len().div_ceil(MAX_PILOTS).max(1);
-    let pilots: Vec<(PilotKey, f64, f64)> = groups
+    let pilots: Vec<((u8, usize), f64, f64)> = groups
         .iter()
         .step_by(every)
-        .map(|&(key, i)| {
-            let params = sweep.points.params(i);
-            (key, params.radius, seconds_per_step(kernel, &params))
-        })
+        .map(|&(kind, r, i)| (kind, r, seconds_per_step(kernel, &sweep.points.params(i))))
         .collect();
     // The pilot of the same (model, N) nearest in r.
     let cost = |p: &Params| {
-        let key = pilot_key(p);
+        let kind = pilot_kind(p);
         pilots
             .iter()
-            .filter(|q| q.0.0 == key.0 && q.0.1 == key.1)
+            .filter(|q| q.0 == kind)
             .min_by(|a, b| (a.1 - p.radius).abs().total_cmp(&(b.1 - p.radius).abs()))
             .map_or_else(
                 || {
