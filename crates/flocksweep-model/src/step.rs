@@ -17,6 +17,7 @@ use crate::kernel::{Buffers, Kernel, PairBuffers, dispatch, padded};
 use crate::neighbours::Neighbours;
 use crate::params::{ModelKind, Params};
 use crate::state::State;
+use crate::tiles::Sparse;
 
 /// The generator of the noise stream.
 pub type NoiseStream = Xoshiro256PlusPlus;
@@ -41,6 +42,8 @@ pub struct Scratch {
     /// Flocking steps taken with these buffers (the re-sort schedule counts them).
     steps: u64,
     skipping: Skipping,
+    /// Whether the tiles leave out the rotations with no near pair ([`Neighbours::Auto`]).
+    sparse: Sparse,
 }
 
 impl Scratch {
@@ -64,6 +67,7 @@ impl Scratch {
             theta: vec![0.0; n],
             steps: 0,
             skipping: Skipping::default(),
+            sparse: Sparse::default(),
         }
     }
 
@@ -143,12 +147,26 @@ pub fn step(
                 s.cells
                     .flocking_pairs(kernel, px, py, cs, params.radius, sums, &mut s.chunk)
             } else {
-                let partners = match s.neighbours {
-                    Neighbours::Auto => s.skipping.partners(px, py, n, params.radius, resorted),
-                    _ => s.skipping.all(n.div_ceil(crate::kernel::LANES)),
+                let auto = s.neighbours == Neighbours::Auto;
+                s.sparse.begin(auto);
+                let partners = if auto {
+                    s.skipping.partners(px, py, n, params.radius, resorted)
+                } else {
+                    s.skipping.all(n.div_ceil(crate::kernel::LANES))
                 };
                 crate::tiles::flocking_all_pairs(
-                    kernel, px, py, cos, sin, r2, fx, fy, ft, count, partners,
+                    kernel,
+                    px,
+                    py,
+                    cos,
+                    sin,
+                    r2,
+                    fx,
+                    fy,
+                    ft,
+                    count,
+                    partners,
+                    &mut s.sparse,
                 )
             };
             let dt = params.dt;

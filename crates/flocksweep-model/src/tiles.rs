@@ -184,6 +184,84 @@ fn pass2<const R14: bool, const AVX2: bool>(
     }
 }
 
+/// Whether the tiles leave out pass 2 of the rotations that hold no pair closer than r (which
+/// changes no bit, see [`near_rotations`]), and the rotations tested and left out while on.
+/// Testing costs about 5 % of a tile, so it stays on only where it pays (where many kept tiles
+/// are only partly near: spread-out states, small r): see [`Sparse::begin`].
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Sparse {
+    pub(crate) on: bool,
+    pub(crate) tested: u64,
+    pub(crate) left_out: u64,
+    /// Steps to go before trying again, after a step where it did not pay.
+    wait: u32,
+}
+
+/// A step whose test left out fewer than one rotation in this many turns the test off...
+const PAYS_FROM: u64 = 8;
+/// ... for this many steps, then it is tried again.
+const RETRY_AFTER: u32 = 64;
+
+impl Sparse {
+    /// Starts a step: on if `wanted` and the last step's test paid (or the last trial is
+    /// [`RETRY_AFTER`] steps back). Which rotations are left out never changes a bit.
+    pub(crate) fn begin(&mut self, wanted: bool) {
+        if self.on && self.left_out * PAYS_FROM < self.tested.max(1) {
+            self.wait = RETRY_AFTER;
+        }
+        self.on = wanted && self.wait == 0;
+        self.wait = self.wait.saturating_sub(1);
+        (self.tested, self.left_out) = (0, 0);
+    }
+
+    /// Counts a tile's test of `of` rotations (`near`, as [`near_rotations`] gives it).
+    #[inline(always)]
+    fn count(&mut self, near: u32, of: u32) -> u32 {
+        self.tested += u64::from(of);
+        self.left_out += u64::from(of - near.count_ones());
+        near
+    }
+}
+
+/// The rotations `ks` of the tile in `t.pass` that hold a pair closer than r (h < `half_r2`):
+/// bit k set for rotation k. The others' terms are all a selected-away +0, so their pass 2 can
+/// be left out without changing a bit (see [`crate::blocks`]).
+#[inline(always)]
+fn near_rotations<const AVX2: bool>(t: &Tile, ks: std::ops::Range<usize>, half_r2: f64) -> u32 {
+    #[cfg(target_arch = "x86_64")]
+    if AVX2 {
+        // SAFETY: only the AVX2 build sets AVX2 (the `avx2` trampoline of
+        // `flocking_all_pairs`, compiled with AVX2 and FMA).
+        return unsafe { x86::near_rotations_avx2(t, ks, half_r2) };
+    }
+    ks.filter(|&k| t.pass[2][k].iter().any(|&h| h < half_r2))
+        .fold(0, |m, k| m | 1 << k)
+}
+
+/// [`pass2`] of the rotations set in `near`, in order.
+#[inline(always)]
+fn pass2_of<const R14: bool, const AVX2: bool>(
+    t: &mut Tile,
+    near: u32,
+    half_r2: f64,
+    cs_j: (&Block, &Block),
+    jf: &mut [Block; 4],
+    mins: &mut Block,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if AVX2 && !R14 {
+        // SAFETY: only the AVX2 build sets AVX2 (the `avx2` trampoline of
+        // `flocking_all_pairs`, compiled with AVX2 and FMA).
+        unsafe { x86::pass2_of_avx2(t, near, half_r2, cs_j, jf, mins) };
+        return;
+    }
+    each!(K in [0, 1, 2, 3, 4, 5, 6, 7] {
+        if near >> K & 1 != 0 {
+            pass2::<R14, AVX2>(t, K, half_r2, cs_j, jf, mins);
+        }
+    });
+}
+
 /// The flocking pair sums over all pairs of the `x.len()` agents (a multiple of
 /// [`LANES`]; ghosts beyond the real agents hold NaN positions): for every agent i,
 /// Σ_j d_ij (1/|d| − 1/|d|²), Σ_j sin(θ_j − θ_i) and |N_i| over its neighbours, written into
@@ -201,6 +279,7 @@ pub(crate) fn flocking_all_pairs(
     ft: &mut [f64],
     count: &mut [f64],
     partners: Partners<'_>,
+    sparse: &mut Sparse,
 ) -> f64 {
     dispatch!(kernel;
         fn(
@@ -214,6 +293,7 @@ pub(crate) fn flocking_all_pairs(
             ft: &mut [f64],
             count: &mut [f64],
             partners: Partners<'_>,
+            sparse: &mut Sparse,
         ) -> f64;
         avx512: avx512::flocking_tiles,
         avx2: flocking_tiles::<false, true>,
@@ -273,6 +353,40 @@ mod x86 {
         }
     }
 
+    /// [`super::near_rotations`].
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) fn near_rotations_avx2(t: &Tile, ks: std::ops::Range<usize>, half_r2: f64) -> u32 {
+        let hr = _mm256_set1_pd(half_r2);
+        let mut mask = 0;
+        for k in ks {
+            let h = &t.pass[2][k];
+            // Each half compared on its own: a NaN (ghost) lane must not hide a near one.
+            let lo = _mm256_cmp_pd::<_CMP_LT_OQ>(ld(h, 0), hr);
+            let hi = _mm256_cmp_pd::<_CMP_LT_OQ>(ld(h, 1), hr);
+            mask |= u32::from(_mm256_movemask_pd(_mm256_or_pd(lo, hi)) != 0) << k;
+        }
+        mask
+    }
+
+    /// [`super::pass2_of`], kept out of line: the tile loop's code stays as it is without it.
+    #[inline(never)]
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) fn pass2_of_avx2(
+        t: &mut Tile,
+        near: u32,
+        half_r2: f64,
+        cs_j: (&Block, &Block),
+        jf: &mut [Block; 4],
+        mins: &mut Block,
+    ) {
+        let mut m = near;
+        while m != 0 {
+            pass2_avx2(t, m.trailing_zeros() as usize, half_r2, cs_j, jf, mins);
+            m &= m - 1;
+        }
+    }
+
     /// [`super::pass2`] without `R14`, operation for operation.
     #[inline]
     #[target_feature(enable = "avx2,fma")]
@@ -319,7 +433,9 @@ mod x86 {
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
     #![allow(clippy::too_many_arguments)]
-    use super::{Block, LANES, Partners, block, block_mut, check_and_clear, smallest_neighbour_d2};
+    use super::{
+        Block, LANES, Partners, Sparse, block, block_mut, check_and_clear, smallest_neighbour_d2,
+    };
 
     /// The per-block-I buffers: block I twice over, so that rotation k of it is the eight
     /// values from position k (an unaligned load instead of a shuffle and a copy per
@@ -449,6 +565,7 @@ mod avx512 {
         ft: &mut [f64],
         count: &mut [f64],
         partners: Partners<'_>,
+        _sparse: &mut Sparse,
     ) -> f64 {
         let nb = check_and_clear(
             [x, y, cos, sin],
@@ -519,7 +636,7 @@ mod avx512 {
     }
 }
 
-/// The tile loop itself, inlined into each compiled version. `R14`: 1/|d| from the estimate
+/// The tile loop, inlined into each compiled version. `R14`: 1/|d| from the estimate
 /// `vrsqrt14pd` (emulated) and two Newton steps, the arithmetic of the AVX-512 build; else the
 /// bit-level guess and four Newton steps, that of the portable and AVX2 builds.
 #[inline(always)]
@@ -535,6 +652,32 @@ fn flocking_tiles<const R14: bool, const AVX2: bool>(
     ft: &mut [f64],
     count: &mut [f64],
     partners: Partners<'_>,
+    sparse: &mut Sparse,
+) -> f64 {
+    // Two copies of the loop: with the test, and without it (as fast as before the test
+    // existed; one copy with a branch on it was measured 2–5 % slower on dense states).
+    if sparse.on {
+        tile_loop::<R14, AVX2, true>(x, y, cos, sin, r2, fx, fy, ft, count, partners, sparse)
+    } else {
+        tile_loop::<R14, AVX2, false>(x, y, cos, sin, r2, fx, fy, ft, count, partners, sparse)
+    }
+}
+
+/// [`flocking_tiles`], with the test of [`Sparse`] (`SPARSE`) or without.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn tile_loop<const R14: bool, const AVX2: bool, const SPARSE: bool>(
+    x: &[f64],
+    y: &[f64],
+    cos: &[f64],
+    sin: &[f64],
+    r2: f64,
+    fx: &mut [f64],
+    fy: &mut [f64],
+    ft: &mut [f64],
+    count: &mut [f64],
+    partners: Partners<'_>,
+    sparse: &mut Sparse,
 ) -> f64 {
     let nb = check_and_clear(
         [x, y, cos, sin],
@@ -556,7 +699,8 @@ fn flocking_tiles<const R14: bool, const AVX2: bool>(
                 t.rot[q][K] = rotated(b, K);
             });
         }
-        t.acc = [[[0.0; LANES]; LANES]; 4];
+        // Cleared in place (an assignment of a zero array compiles to a copy of one).
+        t.acc.as_flattened_mut().fill([0.0; LANES]);
 
         // The diagonal tile: rotations 1, 2, 3 pair every lane with the lane k after it; the
         // first four lanes of rotation 4 pair l with l + 4.
@@ -575,8 +719,15 @@ fn flocking_tiles<const R14: bool, const AVX2: bool>(
             for l in LANES / 2..LANES {
                 t.pass[2][4][l] = f64::INFINITY;
             }
+            let near = if SPARSE {
+                sparse.count(near_rotations::<AVX2>(&t, 1..5, half_r2), 4)
+            } else {
+                0b11110
+            };
             each!(K in [1, 2, 3, 4] {
-                pass2::<R14, AVX2>(&mut t, K, half_r2, (&cj, &sj), &mut jf, &mut mins);
+                if near >> K & 1 != 0 {
+                    pass2::<R14, AVX2>(&mut t, K, half_r2, (&cj, &sj), &mut jf, &mut mins);
+                }
             });
             *block_mut(fx, bi) = jf[0];
             *block_mut(fy, bi) = jf[1];
@@ -599,8 +750,17 @@ fn flocking_tiles<const R14: bool, const AVX2: bool>(
             for k in 0..LANES {
                 pass1::<R14, AVX2>(&mut t, k, lanes, xj, yj);
             }
-            for k in 0..LANES {
-                pass2::<R14, AVX2>(&mut t, k, half_r2, (cj, sj), &mut jf, &mut mins);
+            let near = if SPARSE {
+                sparse.count(near_rotations::<AVX2>(&t, 0..LANES, half_r2), LANES as u32)
+            } else {
+                0xff
+            };
+            if near == 0xff {
+                for k in 0..LANES {
+                    pass2::<R14, AVX2>(&mut t, k, half_r2, (cj, sj), &mut jf, &mut mins);
+                }
+            } else {
+                pass2_of::<R14, AVX2>(&mut t, near, half_r2, (cj, sj), &mut jf, &mut mins);
             }
             *block_mut(fx, bj) = jf[0];
             *block_mut(fy, bj) = jf[1];
@@ -658,18 +818,20 @@ mod tests {
     }
 
     fn sums(kernel: Kernel, r14: Option<bool>, a: &[Vec<f64>; 4], r2: f64) -> (f64, Vec<u64>) {
-        sums_over(kernel, r14, a, r2, None)
+        let (min, bits, _) = sums_over(kernel, r14, a, r2, None);
+        (min, bits)
     }
 
     /// [`sums`] over every tile, or (`Some(n)`, the real agents) over the tiles
-    /// [`Skipping::partners`] keeps.
+    /// [`Skipping::partners`] keeps with the rotations of [`Sparse`] left out; and how many
+    /// rotations were left out.
     fn sums_over(
         kernel: Kernel,
         r14: Option<bool>,
         a: &[Vec<f64>; 4],
         r2: f64,
         skip: Option<usize>,
-    ) -> (f64, Vec<u64>) {
+    ) -> (f64, Vec<u64>, u64) {
         let m = a[0].len();
         let mut s = [vec![0.0; m], vec![0.0; m], vec![0.0; m], vec![0.0; m]];
         let [fx, fy, ft, count] = &mut s;
@@ -679,12 +841,21 @@ mod tests {
             None => skipping.all(m / LANES),
             Some(n) => skipping.partners(x, y, n, r2.sqrt(), true),
         };
-        let min = match r14 {
-            None => flocking_all_pairs(kernel, x, y, c, sn, r2, fx, fy, ft, count, p),
-            Some(true) => flocking_tiles::<true, false>(x, y, c, sn, r2, fx, fy, ft, count, p),
-            Some(false) => flocking_tiles::<false, false>(x, y, c, sn, r2, fx, fy, ft, count, p),
+        let f = &mut Sparse {
+            on: skip.is_some(),
+            ..Sparse::default()
         };
-        (min, s.iter().flatten().map(|v| v.to_bits()).collect())
+        let min = match r14 {
+            None => flocking_all_pairs(kernel, x, y, c, sn, r2, fx, fy, ft, count, p, f),
+            Some(true) => flocking_tiles::<true, false>(x, y, c, sn, r2, fx, fy, ft, count, p, f),
+            Some(false) => flocking_tiles::<false, false>(x, y, c, sn, r2, fx, fy, ft, count, p, f),
+        };
+        let left_out = f.left_out;
+        (
+            min,
+            s.iter().flatten().map(|v| v.to_bits()).collect(),
+            left_out,
+        )
     }
 
     /// `n` agents, padded, in the canonical order: a lattice of spacing r (pairs exactly r
@@ -722,7 +893,7 @@ mod tests {
     fn skipping_tiles_gives_the_bits_of_every_tile() {
         for (n, r) in [(9, 1.0), (100, 1.0), (200, 0.5), (300, 2.0), (700, 1.0)] {
             let a = awkward(n, r, n as u64);
-            let mut skipped_any = false;
+            let (mut skipped_any, mut left_out_any) = (false, false);
             for (r14, kernel) in [
                 (Some(false), Kernel::Portable),
                 (Some(true), Kernel::Portable),
@@ -744,9 +915,35 @@ mod tests {
                 s.partners(&a[0], &a[1], n, r, true);
                 let nb = n.div_ceil(LANES) as u64;
                 skipped_any |= s.tiles < nb * (nb - 1) / 2;
+                left_out_any |= skipping.2 > 0;
             }
             assert!(skipped_any || n < 16, "n = {n}: some tiles were skipped");
+            assert!(left_out_any, "n = {n}: some far rotations were left out");
         }
+    }
+
+    #[test]
+    fn the_rotation_test_stays_on_only_while_it_pays() {
+        let mut sp = Sparse::default();
+        sp.begin(false);
+        assert!(!sp.on, "never on for all-pairs");
+        sp.begin(true);
+        assert!(sp.on);
+        // A step that left out half of what it tested: stays on.
+        (sp.tested, sp.left_out) = (800, 400);
+        sp.begin(true);
+        assert!(sp.on);
+        // One that left out 1 in 10: off for RETRY_AFTER steps, then tried again.
+        (sp.tested, sp.left_out) = (800, 80);
+        let mut off = 0;
+        loop {
+            sp.begin(true);
+            if sp.on {
+                break;
+            }
+            off += 1;
+        }
+        assert_eq!(off, RETRY_AFTER);
     }
 
     /// The plain double loop over i < j: the sums the tiles must reproduce.
