@@ -142,16 +142,22 @@ fn gaps(a: &BoundingBox, b: &BoundingBox) -> (f64, f64) {
     (gx, gy)
 }
 
-/// Whether a pair of agents of the two boxes can be near (h = d²/2 < `half_r2` as the tiles
-/// compute it), decided conservatively: false only if every pair's computed h is at least
-/// `half_r2`. Rounding is monotone, so each pair's computed |dx| is at least the computed gap,
-/// and likewise |dy|; the box's h, computed in plain arithmetic, can exceed the true one by a
-/// few units in the last place, which the factor 1 + 10⁻¹² covers.
+/// Whether a pair of agents of two boxes can be near (h = d²/2 < `half_r2` as the tiles
+/// compute it), given the boxes' `h` from [`box_h`], decided conservatively: false only if
+/// every pair's computed h is at least `half_r2`. Rounding is monotone, so each pair's
+/// computed |dx| is at least the computed gap, and likewise |dy|; the box's h, computed in
+/// plain arithmetic, can exceed the true one by a few units in the last place, which the
+/// factor 1 + 10⁻¹² covers.
 #[inline(always)]
-pub(crate) fn may_interact(a: &BoundingBox, b: &BoundingBox, half_r2: f64) -> bool {
-    let (gx, gy) = gaps(a, b);
-    let h = 0.5 * (gx * gx + gy * gy);
+pub(crate) fn may_interact(h: f64, half_r2: f64) -> bool {
     h < half_r2 * (1.0 + 1e-12)
+}
+
+/// Half the squared gap between two boxes, as [`may_interact`] takes it.
+#[inline(always)]
+fn box_h(a: &BoundingBox, b: &BoundingBox) -> f64 {
+    let (gx, gy) = gaps(a, b);
+    0.5 * (gx * gx + gy * gy)
 }
 
 /// For each block I, the blocks J > I its tiles are summed with, in ascending order.
@@ -197,9 +203,18 @@ pub(crate) struct Skipping {
     /// Steps left during which every tile is summed without testing, after a test that kept
     /// them all (see [`RETEST_AFTER`]).
     untested: u32,
-    /// Tiles (I < J) summed at the last step, and candidate-list builds so far.
+    /// After a direct test that skipped tiles: the positions then (canonical order) and how
+    /// far each agent may move in x and in y before a skipped tile could hold a near pair.
+    /// Until then the tiles kept are reused: a superset of the near ones (see [`Skipping::reused`]).
+    kept_x: Vec<f64>,
+    kept_y: Vec<f64>,
+    kept_radius: f64,
+    kept_moves: f64,
+    /// Tiles (I < J) summed at the last step, candidate-list builds so far, and steps that
+    /// reused the last direct test's tiles.
     pub(crate) tiles: u64,
     pub(crate) builds: u64,
+    pub(crate) reuses: u64,
 }
 
 /// After a step whose test kept every tile (a state where everyone is near everyone), the
@@ -237,6 +252,13 @@ impl Skipping {
             self.untested -= 1;
             return self.all(nb);
         }
+        if self.reused(x, y, n, radius, resorted) {
+            self.reuses += 1;
+            return Partners::Listed {
+                start: &self.start,
+                js: &self.js,
+            };
+        }
         boxes_of(x, y, n, &mut self.boxes);
         let half_r2 = 0.5 * radius * radius;
         self.start.clear();
@@ -244,6 +266,7 @@ impl Skipping {
         self.start.push(0);
         // Every later block up to DIRECT_BLOCKS (or without valid lists), else the candidates.
         let direct = nb <= DIRECT_BLOCKS || !self.lists_valid(x, y, n, radius, resorted);
+        let mut nearest_skipped = f64::INFINITY;
         if direct {
             self.iota_of(nb);
         }
@@ -255,8 +278,11 @@ impl Skipping {
                 &self.cand[self.cand_start[bi] as usize..self.cand_start[bi + 1] as usize]
             };
             for &bj in cands {
-                if may_interact(a, &self.boxes[bj as usize], half_r2) {
+                let h = box_h(a, &self.boxes[bj as usize]);
+                if may_interact(h, half_r2) {
                     self.js.push(bj);
+                } else {
+                    nearest_skipped = nearest_skipped.min(h);
                 }
             }
             self.start.push(self.js.len() as u32);
@@ -265,10 +291,66 @@ impl Skipping {
         if self.tiles == (nb * nb.saturating_sub(1) / 2) as u64 && nb > 1 {
             self.untested = RETEST_AFTER - 1;
         }
+        self.kept_x.clear();
+        self.kept_y.clear();
+        if direct && nearest_skipped.is_finite() {
+            self.keep_for_reuse(x, y, n, radius, nearest_skipped);
+        }
         Partners::Listed {
             start: &self.start,
             js: &self.js,
         }
+    }
+
+    /// Records, after a direct test whose nearest skipped tile had a box gap of h =
+    /// `nearest_skipped` (as [`box_h`] computes it), how far the agents may move before that
+    /// changes. Each box edge moves with its agents, so a gap shrinks by at most 2√2 times
+    /// the largest move in x or y: the tiles kept stay a superset of the near ones while no
+    /// agent has moved more than a third of the gap beyond r (less a part in 10⁹ of the
+    /// coordinates, which covers the rounding of the boxes, the gaps and the moves).
+    fn keep_for_reuse(
+        &mut self,
+        x: &[f64],
+        y: &[f64],
+        n: usize,
+        radius: f64,
+        nearest_skipped: f64,
+    ) {
+        let largest = self
+            .boxes
+            .iter()
+            .flatten()
+            .filter(|v| v.is_finite())
+            .fold(0.0f64, |m, v| m.max(v.abs()));
+        let beyond = (2.0 * nearest_skipped).sqrt() - radius;
+        let moves = (beyond - 1e-9 * (largest + radius)) / 3.0;
+        // Non-finite coordinates (boxes of ±∞ or NaN gaps) leave nothing to reuse.
+        let finite = x[..n].iter().chain(&y[..n]).all(|v| v.is_finite());
+        if moves > 0.0 && finite {
+            self.kept_x.extend_from_slice(&x[..n]);
+            self.kept_y.extend_from_slice(&y[..n]);
+            self.kept_radius = radius;
+            self.kept_moves = moves;
+        }
+    }
+
+    /// Whether the tiles kept at the last direct test still hold every near pair of this
+    /// step (see [`Skipping::keep_for_reuse`]): same order, same radius, no agent moved
+    /// more than allowed in x or y (a NaN move fails the test).
+    fn reused(&self, x: &[f64], y: &[f64], n: usize, radius: f64, resorted: bool) -> bool {
+        if resorted || self.kept_x.len() != n || self.kept_radius != radius {
+            return false;
+        }
+        let m = self.kept_moves;
+        // Every agent checked (no early exit), so the loop vectorizes.
+        let within = x[..n]
+            .iter()
+            .zip(&self.kept_x)
+            .zip(y[..n].iter().zip(&self.kept_y))
+            .fold(true, |ok, ((a, a0), (b, b0))| {
+                ok & ((a - a0).abs() <= m) & ((b - b0).abs() <= m)
+            });
+        within
     }
 
     /// Whether the candidate lists cover this step (building them when they do not and can
@@ -537,6 +619,51 @@ mod tests {
                     "n = {n}: {builds} builds (reused, and rebuilt when agents left the skin)"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn the_tiles_kept_are_reused_only_while_they_hold_every_near_pair() {
+        for (n, r, seed) in [(100, 1.0, 5), (250, 0.5, 6), (200, 2.0, 7)] {
+            let (x0, y0) = awkward(n, seed, r);
+            let mut order = vec![];
+            hilbert_sort(&x0, &y0, &mut order);
+            let mut x: Vec<f64> = order.iter().map(|&i| x0[i as usize]).collect();
+            let mut y: Vec<f64> = order.iter().map(|&i| y0[i as usize]).collect();
+            let half_r2 = 0.5 * r * r;
+            let mut skipping = Skipping::default();
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+            let nb = n.div_ceil(LANES);
+            let mut tests = 0;
+            for step in 0..300 {
+                let reuses = skipping.reuses;
+                let p = skipping.partners(&x, &y, n, r, step == 0);
+                for bi in 0..nb {
+                    for bj in bi + 1..nb {
+                        if truly_near(&x, &y, n, bi, bj, half_r2) {
+                            assert!(
+                                p.of(bi).contains(&(bj as u32)),
+                                "n = {n}, step {step}: tile ({bi}, {bj}) left out"
+                            );
+                        }
+                    }
+                }
+                tests += u64::from(skipping.reuses == reuses);
+                // Small drifts (as in a run), every agent, and now and then one agent
+                // jumping by r towards its neighbours' side.
+                for v in x.iter_mut().chain(y.iter_mut()) {
+                    *v += 0.002 * r * (rng.random::<f64>() - 0.5);
+                }
+                if step % 37 == 36 {
+                    let i = rng.random_range(0..n);
+                    x[i] += r;
+                }
+            }
+            assert!(
+                skipping.reuses > 50 && tests > 5,
+                "n = {n}: {} steps reused the kept tiles, {tests} tested",
+                skipping.reuses
+            );
         }
     }
 
