@@ -343,14 +343,13 @@ impl Skipping {
         }
         let m = self.kept_moves;
         // Every agent checked (no early exit), so the loop vectorizes.
-        let within = x[..n]
+        x[..n]
             .iter()
             .zip(&self.kept_x)
             .zip(y[..n].iter().zip(&self.kept_y))
             .fold(true, |ok, ((a, a0), (b, b0))| {
                 ok & ((a - a0).abs() <= m) & ((b - b0).abs() <= m)
-            });
-        within
+            })
     }
 
     /// Whether the candidate lists cover this step (building them when they do not and can
