@@ -576,37 +576,44 @@ mod tests {
         (x, y)
     }
 
+    /// [`awkward`] in the canonical order.
+    fn sorted_awkward(n: usize, seed: u64, r: f64) -> (Vec<f64>, Vec<f64>) {
+        let (x0, y0) = awkward(n, seed, r);
+        let mut order = vec![];
+        hilbert_sort(&x0, &y0, &mut order);
+        let x = order.iter().map(|&i| x0[i as usize]).collect();
+        let y = order.iter().map(|&i| y0[i as usize]).collect();
+        (x, y)
+    }
+
+    /// Asserts that `p` keeps every tile of block pairs (I < J, ascending) that holds a pair
+    /// closer than r.
+    fn assert_near_tiles_kept(p: &Partners, x: &[f64], y: &[f64], n: usize, r: f64, step: u32) {
+        for bi in 0..n.div_ceil(LANES) {
+            let kept = p.of(bi);
+            assert!(kept.windows(2).all(|w| w[0] < w[1]) && kept.iter().all(|&j| j as usize > bi));
+            for bj in bi + 1..n.div_ceil(LANES) {
+                if truly_near(x, y, n, bi, bj, 0.5 * r * r) {
+                    assert!(
+                        kept.contains(&(bj as u32)),
+                        "n = {n}, step {step}: tile ({bi}, {bj}) left out"
+                    );
+                }
+            }
+        }
+    }
+
     #[test]
     fn no_tile_with_a_near_pair_is_left_out() {
         for (n, r, seed) in [(100, 1.0, 1), (250, 0.5, 2), (1000, 1.5, 3), (3000, 0.7, 4)] {
-            let (x0, y0) = awkward(n, seed, r);
-            let mut order = vec![];
-            hilbert_sort(&x0, &y0, &mut order);
-            let mut x: Vec<f64> = order.iter().map(|&i| x0[i as usize]).collect();
-            let mut y: Vec<f64> = order.iter().map(|&i| y0[i as usize]).collect();
-            let half_r2 = 0.5 * r * r;
+            let (mut x, mut y) = sorted_awkward(n, seed, r);
             let mut skipping = Skipping::default();
             let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
             // Several steps of small random moves, so the candidate lists are reused, then
             // rebuilt when an agent leaves its skin.
             for step in 0..12 {
                 let p = skipping.partners(&x, &y, n, r, step == 0);
-                let nb = n.div_ceil(LANES);
-                for bi in 0..nb {
-                    let kept = p.of(bi);
-                    assert!(
-                        kept.windows(2).all(|w| w[0] < w[1])
-                            && kept.iter().all(|&j| j as usize > bi)
-                    );
-                    for bj in bi + 1..nb {
-                        if truly_near(&x, &y, n, bi, bj, half_r2) {
-                            assert!(
-                                kept.contains(&(bj as u32)),
-                                "n = {n}, step {step}: tile ({bi}, {bj}) left out"
-                            );
-                        }
-                    }
-                }
+                assert_near_tiles_kept(&p, &x, &y, n, r, step);
                 for v in x.iter_mut().chain(y.iter_mut()) {
                     *v += 0.2 * r * (rng.random::<f64>() - 0.5);
                 }
@@ -624,29 +631,14 @@ mod tests {
     #[test]
     fn the_tiles_kept_are_reused_only_while_they_hold_every_near_pair() {
         for (n, r, seed) in [(100, 1.0, 5), (250, 0.5, 6), (200, 2.0, 7)] {
-            let (x0, y0) = awkward(n, seed, r);
-            let mut order = vec![];
-            hilbert_sort(&x0, &y0, &mut order);
-            let mut x: Vec<f64> = order.iter().map(|&i| x0[i as usize]).collect();
-            let mut y: Vec<f64> = order.iter().map(|&i| y0[i as usize]).collect();
-            let half_r2 = 0.5 * r * r;
+            let (mut x, mut y) = sorted_awkward(n, seed, r);
             let mut skipping = Skipping::default();
             let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
-            let nb = n.div_ceil(LANES);
             let mut tests = 0;
             for step in 0..300 {
                 let reuses = skipping.reuses;
                 let p = skipping.partners(&x, &y, n, r, step == 0);
-                for bi in 0..nb {
-                    for bj in bi + 1..nb {
-                        if truly_near(&x, &y, n, bi, bj, half_r2) {
-                            assert!(
-                                p.of(bi).contains(&(bj as u32)),
-                                "n = {n}, step {step}: tile ({bi}, {bj}) left out"
-                            );
-                        }
-                    }
-                }
+                assert_near_tiles_kept(&p, &x, &y, n, r, step);
                 tests += u64::from(skipping.reuses == reuses);
                 // Small drifts (as in a run), every agent, and now and then one agent
                 // jumping by r towards its neighbours' side.
