@@ -272,7 +272,9 @@ fn kill_9_and_sigint_during_a_level_resume_to_the_same_files() {
     let out = tempfile::tempdir().unwrap();
     let killed = out.path().join("killed");
     let mut interruptions = 0;
-    for (i, delay) in [150u64, 350, 250, 450].into_iter().enumerate() {
+    // Short delays: the whole adaptive run takes well under a second of compute, and each
+    // interruption must land before it ends.
+    for (i, delay) in [120u64, 200, 150, 250, 100, 150].into_iter().enumerate() {
         let mut child = spawn(&spec, &killed);
         std::thread::sleep(Duration::from_millis(delay));
         if child.try_wait().unwrap().is_some() {
@@ -285,6 +287,11 @@ fn kill_9_and_sigint_during_a_level_resume_to_the_same_files() {
             // SAFETY: kill(2) on the PID of a child this test spawned and has not yet reaped.
             assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
             let output = child.wait_with_output().unwrap();
+            if output.status.code() == Some(0) {
+                // The signal came as the last jobs were finishing: nothing was left to stop,
+                // and the run ended as a finished one (its files are checked below).
+                break;
+            }
             output.assert().code(130);
         }
         interruptions += 1;
