@@ -935,15 +935,11 @@ mod tests {
         assert!(sp.on);
         // One that left out 1 in 10: off for RETRY_AFTER steps, then tried again.
         (sp.tested, sp.left_out) = (800, 80);
-        let mut off = 0;
-        loop {
+        let off = (0..10 * RETRY_AFTER).position(|_| {
             sp.begin(true);
-            if sp.on {
-                break;
-            }
-            off += 1;
-        }
-        assert_eq!(off, RETRY_AFTER);
+            sp.on
+        });
+        assert_eq!(off, Some(RETRY_AFTER as usize));
     }
 
     /// The plain double loop over i < j: the sums the tiles must reproduce.

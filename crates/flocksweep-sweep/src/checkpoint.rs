@@ -132,17 +132,7 @@ pub fn check_engines(dir: &Path) -> Result<(), StoreError> {
         let Ok(reader) = SerializedFileReader::new(file) else {
             continue;
         };
-        let meta: Vec<(String, String)> = reader
-            .metadata()
-            .file_metadata()
-            .key_value_metadata()
-            .map(|kv| {
-                kv.iter()
-                    .map(|e| (e.key.clone(), e.value.clone().unwrap_or_default()))
-                    .collect()
-            })
-            .unwrap_or_default();
-        check_engine(&path, &meta)?;
+        check_engine(&path, &crate::store::key_values(reader.metadata()))?;
     }
     Ok(())
 }

@@ -267,16 +267,7 @@ fn read_parquet_bytes_unguarded(
 ) -> Result<(Vec<RecordBatch>, Metadata), StoreError> {
     let builder = ParquetRecordBatchReaderBuilder::try_new(bytes::Bytes::from(bytes))
         .map_err(|e| fmt_err(path, e))?;
-    let kv = builder
-        .metadata()
-        .file_metadata()
-        .key_value_metadata()
-        .map(|kv| {
-            kv.iter()
-                .map(|k| (k.key.clone(), k.value.clone().unwrap_or_default()))
-                .collect()
-        })
-        .unwrap_or_default();
+    let kv = key_values(builder.metadata());
     let reader = builder
         .with_batch_size(8192)
         .build()
@@ -289,6 +280,18 @@ fn read_parquet_bytes_unguarded(
 
 /// Key-value metadata of a Parquet file.
 pub type Metadata = Vec<(String, String)>;
+
+/// The key-value metadata of a Parquet file's footer (a key without a value reads as "").
+pub(crate) fn key_values(meta: &parquet::file::metadata::ParquetMetaData) -> Metadata {
+    meta.file_metadata()
+        .key_value_metadata()
+        .map(|kv| {
+            kv.iter()
+                .map(|k| (k.key.clone(), k.value.clone().unwrap_or_default()))
+                .collect()
+        })
+        .unwrap_or_default()
+}
 
 /// Reads a whole Parquet file: its batches and its key-value metadata.
 pub fn read_parquet(path: &Path) -> Result<(Vec<RecordBatch>, Metadata), StoreError> {
