@@ -165,14 +165,15 @@ def test_the_gil_is_released_while_the_engine_runs():
     try:
         time.sleep(0.05)
         start = time.perf_counter()
-        r = flocksweep.run(n=200, t_end=100.0)
+        r = flocksweep.run(n=200, t_end=500.0)
         end = time.perf_counter()
     finally:
         stop.set()
         t.join()
     during = [x for x in ticks if start < x < end]
     assert r.observables["status"] == "ok"
-    # The run takes a good part of a second; holding the GIL would leave the counter at ~0.
+    # The run takes about a second (0.2 s at least on fast machines); holding the GIL would
+    # leave the counter at ~0.
     assert end - start > 0.2, "the run is too short to tell"
     assert len(during) >= 20, f"{len(during)} ticks in {end - start:.2f} s"
 

@@ -74,41 +74,83 @@ INTERRUPTED = textwrap.dedent("""
     print("finished", flush=True)
 """)
 
-# 64 jobs of N = 200 over 6,000 steps: several seconds on two idle cores (each job well
-# under one), so that the interrupt 1.5 s in finds some jobs saved and some not, loaded or not.
-SLOW_SPEC = SMALL_SPEC.replace('name = "small"', 'name = "slow"').replace(
-    "n = 20", "n = 200").replace("t_end = 2.0", "t_end = 60.0").replace(
-    "realizations = 2", "realizations = 16")
+
+def slow_spec(realizations):
+    """`realizations` × 4 jobs of N = 200 over 6,000 steps, each well under a second."""
+    return SMALL_SPEC.replace('name = "small"', 'name = "slow"').replace(
+        "n = 20", "n = 200").replace("t_end = 2.0", "t_end = 60.0").replace(
+        "realizations = 2", f"realizations = {realizations}")
 
 
 def test_ctrl_c_saves_finished_jobs_and_the_cli_resumes(cli, tmp_path):
-    spec = tmp_path / "slow.toml"
-    spec.write_text(SLOW_SPEC)
-    d = tmp_path / "sweep"
-    child = subprocess.Popen([sys.executable, "-c", INTERRUPTED, str(spec), str(d)],
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    assert child.stdout.readline().strip() == "ready"
-    # Wait until the sweep has started writing, then a little more so that jobs finish.
-    deadline = time.time() + 30
-    while not (d / "parts").exists() and time.time() < deadline:
-        time.sleep(0.05)
-    time.sleep(1.5)
-    sent = time.time()
-    child.send_signal(signal.SIGINT)
-    out, err = child.communicate(timeout=30)
+    # The interrupt comes 1.5 s after the sweep starts writing, and should find some jobs
+    # saved and some not. 64 jobs take a few seconds on two idle cores; a machine fast
+    # enough to finish them first gets twice the jobs, in a new folder, up to 512.
+    for realizations in (16, 32, 64, 128):
+        spec = tmp_path / f"slow-{realizations}.toml"
+        spec.write_text(slow_spec(realizations))
+        d = tmp_path / f"sweep-{realizations}"
+        child = subprocess.Popen([sys.executable, "-c", INTERRUPTED, str(spec), str(d)],
+                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        assert child.stdout.readline().strip() == "ready"
+        # Wait until the sweep has started writing, then a little more so that jobs finish.
+        deadline = time.time() + 30
+        while not (d / "parts").exists() and time.time() < deadline:
+            time.sleep(0.05)
+        time.sleep(1.5)
+        sent = time.time()
+        child.send_signal(signal.SIGINT)
+        out, err = child.communicate(timeout=60)
+        if child.returncode == 0 and out.split() == ["finished"]:
+            continue  # It finished before the signal: nothing was left to interrupt.
+        break
+    total = 4 * realizations
     assert child.returncode == 42, (out, err)
     words = out.split()
     assert words[0] == "interrupted", out
     assert float(words[1]) - sent < 2.0, f"KeyboardInterrupt {float(words[1]) - sent:.2f} s after SIGINT"
     assert "flocksweep.sweep() again" in out
     st = flocksweep.status(d)
-    assert 0 < st["done"] < st["total"] == 64, st
+    assert 0 < st["done"] < st["total"] == total, st
     assert not (d / "runs.parquet").exists()
     # The CLI resumes the folder and runs only what is missing.
     p = cli("sweep", spec, "--out", d, "--progress", "none", "--no-plot")
     assert flocksweep.status(d)["finalized"]
-    assert len(pq.read_table(d / "runs.parquet")) == 64
+    assert len(pq.read_table(d / "runs.parquet")) == total
     del p
+
+
+def test_a_keyboard_interrupt_in_the_progress_callback_is_ctrl_c(tmp_path, monkeypatch):
+    # Python runs a pending signal's handler in the next Python code that runs, which during
+    # a sweep is often the progress callback: the KeyboardInterrupt it raises there is Ctrl-C.
+    spec = tmp_path / "slow.toml"
+    spec.write_text(slow_spec(16))
+    d = tmp_path / "sweep"
+
+    def interrupt(self, kind, a, b):
+        if kind == "jobs":
+            raise KeyboardInterrupt
+
+    with monkeypatch.context() as m:
+        m.setattr(flocksweep._Progress, "__call__", interrupt)
+        with pytest.raises(KeyboardInterrupt, match=r"call flocksweep.sweep\(\) again"):
+            flocksweep.sweep(spec, out=d, threads=2, progress=False)
+    st = flocksweep.status(d)
+    assert 0 < st["done"] < st["total"] == 64, st
+    assert not (d / "runs.parquet").exists()
+    s = flocksweep.sweep(spec, out=d, progress=False)
+    assert s.outcome["ran"] == 64 - st["done"] and s.outcome["finalized"]
+
+
+def test_a_broken_progress_callback_loses_no_results(tmp_path, monkeypatch, small_spec):
+    def broken(self, kind, a, b):
+        if kind == "jobs":
+            raise ValueError("the bar broke")
+
+    monkeypatch.setattr(flocksweep._Progress, "__call__", broken)
+    with pytest.raises(ValueError, match="the bar broke"):
+        flocksweep.sweep(small_spec, out=tmp_path / "s", progress=False)
+    assert flocksweep.status(tmp_path / "s")["finalized"]
 
 
 def test_bad_specs_raise_spec_error_with_the_cli_message(cli, tmp_path):

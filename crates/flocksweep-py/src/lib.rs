@@ -163,6 +163,11 @@ fn params_from(given: &Bound<'_, PyDict>) -> PyResult<(Params, bool)> {
 /// `on_interrupt(false)` runs, and `on_interrupt(true)` once [`GRACE`] has passed. After an
 /// interrupt the work is still awaited (it must stop by itself once told), and
 /// `KeyboardInterrupt` is raised.
+///
+/// `on_tick` calls Python code (the progress bar), and Python runs a pending signal's handler
+/// there: a `KeyboardInterrupt` it raises is Ctrl-C, exactly as if `check_signals` had raised
+/// it. Any other error from it (a broken bar) must not lose the results: the first one is
+/// raised once the work is done.
 fn wait_for<T: Send>(
     py: Python<'_>,
     work: impl FnOnce() -> T + Send,
@@ -177,6 +182,7 @@ fn wait_for<T: Send>(
             out
         });
         let mut interrupted: Option<(PyErr, Instant)> = None;
+        let mut tick_error: Option<PyErr> = None;
         let mut abandoned = false;
         let mut rx = done_rx;
         loop {
@@ -185,29 +191,36 @@ fn wait_for<T: Send>(
                 (rx, !matches!(r, Err(mpsc::RecvTimeoutError::Timeout)))
             });
             rx = back;
-            // Progress errors (a broken bar) must not lose the results: report them after.
-            let tick = on_tick(py);
+            let mut signalled = None;
+            if let Err(e) = on_tick(py) {
+                if e.is_instance_of::<PyKeyboardInterrupt>(py) {
+                    signalled = Some(e);
+                } else if tick_error.is_none() {
+                    tick_error = Some(e);
+                }
+            }
+            let signalled = signalled.or_else(|| py.check_signals().err());
             if finished {
                 let out = handle.join().map_err(|_| {
                     PyRuntimeError::new_err("the flocksweep engine thread panicked")
                 })?;
-                if let Some((e, _)) = interrupted {
+                if let Some(e) = interrupted.map(|(e, _)| e).or(signalled) {
                     return Err(e);
                 }
-                tick?;
-                return Ok(out);
+                return match tick_error {
+                    Some(e) => Err(e),
+                    None => Ok(out),
+                };
             }
-            match &interrupted {
-                None => {
-                    if let Err(e) = py.check_signals() {
-                        on_interrupt(false);
-                        interrupted = Some((e, Instant::now()));
-                    }
+            match (&interrupted, signalled) {
+                (None, Some(e)) => {
+                    on_interrupt(false);
+                    interrupted = Some((e, Instant::now()));
                 }
-                Some((_, at)) => {
+                (None, None) => {}
+                (Some((_, at)), again) => {
                     // A second Ctrl-C or the grace period: stop waiting for running jobs.
-                    let again = py.check_signals().is_err();
-                    if !abandoned && (again || at.elapsed() >= GRACE) {
+                    if !abandoned && (again.is_some() || at.elapsed() >= GRACE) {
                         on_interrupt(true);
                         abandoned = true;
                     }
