@@ -117,19 +117,36 @@ fn higher(a: f64, m: f64) -> f64 {
 /// The bounding box of every block of the first `n` agents of `x`, `y`. NaN coordinates are
 /// left out (every comparison with NaN is false): a pair with one is never near. An infinite coordinate widens its box to infinity, which only makes the test below
 /// keep more tiles (or skip tiles whose agents are all infinitely far, near no one).
-fn boxes_of(x: &[f64], y: &[f64], n: usize, boxes: &mut Vec<BoundingBox>) {
+fn boxes_of(
+    x: &[f64],
+    y: &[f64],
+    n: usize,
+    boxes: &mut Vec<BoundingBox>,
+    halves: &mut Vec<[BoundingBox; 2]>,
+) {
     boxes.clear();
+    halves.clear();
     for b in 0..n.div_ceil(LANES) {
-        let mut bx = EMPTY;
-        for i in b * LANES..(b * LANES + LANES).min(n) {
-            bx = [
-                lower(x[i], bx[0]),
-                higher(x[i], bx[1]),
-                lower(y[i], bx[2]),
-                higher(y[i], bx[3]),
-            ];
+        let mut hb = [EMPTY; 2];
+        for (h, bx) in hb.iter_mut().enumerate() {
+            let first = b * LANES + h * LANES / 2;
+            for i in first..(first + LANES / 2).min(n) {
+                *bx = [
+                    lower(x[i], bx[0]),
+                    higher(x[i], bx[1]),
+                    lower(y[i], bx[2]),
+                    higher(y[i], bx[3]),
+                ];
+            }
         }
-        boxes.push(bx);
+        let [a, c] = hb;
+        boxes.push([
+            lower(a[0], c[0]),
+            higher(a[1], c[1]),
+            lower(a[2], c[2]),
+            higher(a[3], c[3]),
+        ]);
+        halves.push(hb);
     }
 }
 
@@ -160,17 +177,25 @@ fn box_h(a: &BoundingBox, b: &BoundingBox) -> f64 {
     0.5 * (gx * gx + gy * gy)
 }
 
-/// For each block I, the blocks J > I its tiles are summed with, in ascending order.
+/// Both halves of block J: lanes 0–3 (bit 0) and lanes 4–7 (bit 1).
+pub(crate) const BOTH_HALVES: u8 = 0b11;
+
+/// For each block I, the blocks J > I its tiles are summed with, in ascending order, and
+/// which halves of each J (lanes 0–3, bit 0; lanes 4–7, bit 1) can hold a pair closer than r
+/// with block I: a half that cannot is left out of the tile, which changes no bit either.
 #[derive(Debug, Clone, Copy)]
 pub(crate) enum Partners<'a> {
-    /// Every block after I (all pairs); the slice is 0, 1, …, nb − 1.
+    /// Every block after I (all pairs), both halves; the slice is 0, 1, …, nb − 1.
     All(&'a [u32]),
-    /// Lists: block I's partners are `js[start[I] .. start[I + 1]]`.
+    /// Lists: block I's partners are `js[start[I] .. start[I + 1]]`, their halves the same
+    /// range of `halves`.
     Listed {
         /// Offsets into `js`, one per block and one more.
         start: &'a [u32],
         /// The partners of every block, block after block.
         js: &'a [u32],
+        /// The halves of each partner in `js` (never 0).
+        halves: &'a [u8],
     },
 }
 
@@ -180,7 +205,19 @@ impl Partners<'_> {
     pub(crate) fn of(&self, bi: usize) -> &[u32] {
         match self {
             Partners::All(iota) => &iota[bi + 1..],
-            Partners::Listed { start, js } => &js[start[bi] as usize..start[bi + 1] as usize],
+            Partners::Listed { start, js, .. } => &js[start[bi] as usize..start[bi + 1] as usize],
+        }
+    }
+
+    /// The halves of each of block `bi`'s partners ([`Partners::of`]); None for both halves
+    /// of every one.
+    #[inline(always)]
+    pub(crate) fn halves_of(&self, bi: usize) -> Option<&[u8]> {
+        match self {
+            Partners::All(_) => None,
+            Partners::Listed { start, halves, .. } => {
+                Some(&halves[start[bi] as usize..start[bi + 1] as usize])
+            }
         }
     }
 }
@@ -190,6 +227,8 @@ impl Partners<'_> {
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Skipping {
     boxes: Vec<BoundingBox>,
+    /// The boxes of each block's two halves (lanes 0–3 and 4–7).
+    half_boxes: Vec<[BoundingBox; 2]>,
     /// Candidate lists (block J > I within reach at the build), as [`Partners::Listed`].
     cand_start: Vec<u32>,
     cand: Vec<u32>,
@@ -199,7 +238,14 @@ pub(crate) struct Skipping {
     ref_radius: f64,
     start: Vec<u32>,
     js: Vec<u32>,
+    halves: Vec<u8>,
     iota: Vec<u32>,
+    /// Every tile, for the steps summed without testing: both halves of every block but an
+    /// empty second half of the last one (ghosts only: near no one, whatever the agents do).
+    every_n: usize,
+    every_start: Vec<u32>,
+    every_js: Vec<u32>,
+    every_halves: Vec<u8>,
     /// Steps left during which every tile is summed without testing, after a test that kept
     /// them all (see [`RETEST_AFTER`]).
     untested: u32,
@@ -250,19 +296,21 @@ impl Skipping {
         let nb = n.div_ceil(LANES);
         if self.untested > 0 {
             self.untested -= 1;
-            return self.all(nb);
+            return self.every(n);
         }
         if self.reused(x, y, n, radius, resorted) {
             self.reuses += 1;
             return Partners::Listed {
                 start: &self.start,
                 js: &self.js,
+                halves: &self.halves,
             };
         }
-        boxes_of(x, y, n, &mut self.boxes);
+        boxes_of(x, y, n, &mut self.boxes, &mut self.half_boxes);
         let half_r2 = 0.5 * radius * radius;
         self.start.clear();
         self.js.clear();
+        self.halves.clear();
         self.start.push(0);
         // Every later block up to DIRECT_BLOCKS (or without valid lists), else the candidates.
         let direct = nb <= DIRECT_BLOCKS || !self.lists_valid(x, y, n, radius, resorted);
@@ -279,10 +327,24 @@ impl Skipping {
             };
             for &bj in cands {
                 let h = box_h(a, &self.boxes[bj as usize]);
-                if may_interact(h, half_r2) {
-                    self.js.push(bj);
-                } else {
+                if !may_interact(h, half_r2) {
                     nearest_skipped = nearest_skipped.min(h);
+                    continue;
+                }
+                // A half's box can be r away even where the block's is not (the block's gap
+                // takes the smaller gap of the two halves along each axis).
+                let mut halves = 0;
+                for (k, half) in self.half_boxes[bj as usize].iter().enumerate() {
+                    let h = box_h(a, half);
+                    if may_interact(h, half_r2) {
+                        halves |= 1 << k;
+                    } else {
+                        nearest_skipped = nearest_skipped.min(h);
+                    }
+                }
+                if halves != 0 {
+                    self.js.push(bj);
+                    self.halves.push(halves);
                 }
             }
             self.start.push(self.js.len() as u32);
@@ -299,6 +361,40 @@ impl Skipping {
         Partners::Listed {
             start: &self.start,
             js: &self.js,
+            halves: &self.halves,
+        }
+    }
+
+    /// Every tile of `n` agents with the halves that hold an agent ([`Skipping::every_halves`]),
+    /// built once per `n`.
+    fn every(&mut self, n: usize) -> Partners<'_> {
+        let nb = n.div_ceil(LANES);
+        if self.every_n != n || self.every_start.is_empty() {
+            self.every_n = n;
+            self.every_start.clear();
+            self.every_js.clear();
+            self.every_halves.clear();
+            self.every_start.push(0);
+            // The last block's second half holds ghosts only when n mod 8 is 1 to 4.
+            let last = if (1..=LANES / 2).contains(&(n % LANES)) {
+                0b01
+            } else {
+                BOTH_HALVES
+            };
+            for bi in 0..nb {
+                for bj in bi + 1..nb {
+                    self.every_js.push(bj as u32);
+                    self.every_halves
+                        .push(if bj + 1 == nb { last } else { BOTH_HALVES });
+                }
+                self.every_start.push(self.every_js.len() as u32);
+            }
+        }
+        self.tiles = (nb * nb.saturating_sub(1) / 2) as u64;
+        Partners::Listed {
+            start: &self.every_start,
+            js: &self.every_js,
+            halves: &self.every_halves,
         }
     }
 
@@ -543,11 +639,19 @@ mod tests {
         );
     }
 
-    /// Whether block pair (bi, bj) holds a pair whose computed h the tiles would count as near.
-    fn truly_near(x: &[f64], y: &[f64], n: usize, bi: usize, bj: usize, half_r2: f64) -> bool {
-        let lanes = |b: usize| b * LANES..(b * LANES + LANES).min(n);
-        lanes(bi).any(|i| {
-            lanes(bj).any(|j| {
+    /// Whether block bi and half `half` of block bj hold a pair whose computed h the tiles
+    /// would count as near.
+    fn truly_near(
+        x: &[f64],
+        y: &[f64],
+        n: usize,
+        bi: usize,
+        (bj, half): (usize, usize),
+        half_r2: f64,
+    ) -> bool {
+        let first = bj * LANES + half * LANES / 2;
+        (bi * LANES..(bi * LANES + LANES).min(n)).any(|i| {
+            (first..(first + LANES / 2).min(n)).any(|j| {
                 let (dx, dy) = (x[j] - x[i], y[j] - y[i]);
                 0.5 * dx.mul_add(dx, dy * dy) < half_r2
             })
@@ -587,20 +691,37 @@ mod tests {
     }
 
     /// Asserts that `p` keeps every tile of block pairs (I < J, ascending) that holds a pair
-    /// closer than r.
-    fn assert_near_tiles_kept(p: &Partners, x: &[f64], y: &[f64], n: usize, r: f64, step: u32) {
+    /// closer than r, with every half of J that holds one; returns the halves left out of
+    /// the tiles kept.
+    fn assert_near_tiles_kept(
+        p: &Partners,
+        x: &[f64],
+        y: &[f64],
+        n: usize,
+        r: f64,
+        step: u32,
+    ) -> usize {
+        let mut left_out = 0;
         for bi in 0..n.div_ceil(LANES) {
             let kept = p.of(bi);
+            let halves = p.halves_of(bi).map(<[u8]>::to_vec);
+            let halves = halves.unwrap_or(vec![BOTH_HALVES; kept.len()]);
             assert!(kept.windows(2).all(|w| w[0] < w[1]) && kept.iter().all(|&j| j as usize > bi));
+            assert!(halves.len() == kept.len() && halves.iter().all(|&h| h & !3 == 0 && h != 0));
+            left_out += halves.iter().filter(|&&h| h != BOTH_HALVES).count();
             for bj in bi + 1..n.div_ceil(LANES) {
-                if truly_near(x, y, n, bi, bj, 0.5 * r * r) {
-                    assert!(
-                        kept.contains(&(bj as u32)),
-                        "n = {n}, step {step}: tile ({bi}, {bj}) left out"
-                    );
+                for half in 0..2 {
+                    if truly_near(x, y, n, bi, (bj, half), 0.5 * r * r) {
+                        let at = kept.iter().position(|&j| j as usize == bj);
+                        assert!(
+                            at.is_some_and(|at| halves[at] >> half & 1 != 0),
+                            "n = {n}, step {step}: tile ({bi}, {bj}) or its half {half} left out"
+                        );
+                    }
                 }
             }
         }
+        left_out
     }
 
     #[test]
@@ -611,13 +732,15 @@ mod tests {
             let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
             // Several steps of small random moves, so the candidate lists are reused, then
             // rebuilt when an agent leaves its skin.
+            let mut halves_left_out = 0;
             for step in 0..12 {
                 let p = skipping.partners(&x, &y, n, r, step == 0);
-                assert_near_tiles_kept(&p, &x, &y, n, r, step);
+                halves_left_out += assert_near_tiles_kept(&p, &x, &y, n, r, step);
                 for v in x.iter_mut().chain(y.iter_mut()) {
                     *v += 0.2 * r * (rng.random::<f64>() - 0.5);
                 }
             }
+            assert!(halves_left_out > 0, "n = {n}: no half was left out");
             if n.div_ceil(LANES) > DIRECT_BLOCKS {
                 let builds = skipping.builds;
                 assert!(
@@ -638,7 +761,7 @@ mod tests {
             for step in 0..300 {
                 let reuses = skipping.reuses;
                 let p = skipping.partners(&x, &y, n, r, step == 0);
-                assert_near_tiles_kept(&p, &x, &y, n, r, step);
+                let _ = assert_near_tiles_kept(&p, &x, &y, n, r, step);
                 tests += u64::from(skipping.reuses == reuses);
                 // Small drifts (as in a run), every agent, and now and then one agent
                 // jumping by r towards its neighbours' side.
@@ -674,5 +797,45 @@ mod tests {
         let mut skipping = Skipping::default();
         skipping.partners(&x, &y, 128, 1.0, true);
         assert_eq!(skipping.tiles, 2 * (8 * 7 / 2));
+    }
+
+    #[test]
+    fn far_halves_and_ghost_halves_are_left_out() {
+        // Block 0 at the origin; block 1's first half beside it, its second half 50 away;
+        // block 2 (the last, 2 agents and 6 ghosts) beside block 0.
+        let x: Vec<f64> = (0..18)
+            .map(|i| match i {
+                12..16 => 50.0 + 0.1 * i as f64,
+                _ => 0.1 * i as f64,
+            })
+            .collect();
+        let y = vec![0.0; 18];
+        let mut skipping = Skipping::default();
+        let p = skipping.partners(&x, &y, 18, 1.0, true);
+        assert_eq!(p.of(0), &[1, 2]);
+        assert_eq!(p.halves_of(0), Some(&[0b01, 0b01][..]));
+        assert_eq!(p.of(1), &[2]);
+        assert_eq!(p.halves_of(1), Some(&[0b01][..]));
+        // Everyone near everyone: every tile, then every tile untested for a while, with the
+        // ghost half of the last block left out (n mod 8 = 2), and no other.
+        let x: Vec<f64> = (0..18).map(|i| 0.01 * i as f64).collect();
+        let p = skipping.partners(&x, &y, 18, 1.0, false);
+        assert_eq!(p.halves_of(0), Some(&[0b11, 0b01][..]));
+        for _ in 1..RETEST_AFTER {
+            let p = skipping.partners(&x, &y, 18, 1.0, false);
+            assert_eq!(
+                (p.of(0), p.halves_of(0)),
+                (&[1, 2][..], Some(&[0b11, 0b01][..]))
+            );
+            assert_eq!((p.of(1), p.halves_of(1)), (&[2][..], Some(&[0b01][..])));
+        }
+        // n mod 8 = 5: the last block's second half holds an agent.
+        let x: Vec<f64> = (0..21).map(|i| 0.01 * i as f64).collect();
+        let y = vec![0.0; 21];
+        let mut skipping = Skipping::default();
+        for step in 0..RETEST_AFTER {
+            let p = skipping.partners(&x, &y, 21, 1.0, step == 0);
+            assert_eq!(p.halves_of(0), Some(&[0b11, 0b11][..]));
+        }
     }
 }

@@ -32,7 +32,7 @@
 //! is never near, never the smallest distance, and its terms are selected away (each term is
 //! computed first and selected after, so NaN never reaches a sum).
 
-use crate::blocks::Partners;
+use crate::blocks::{BOTH_HALVES, Partners};
 use crate::kernel::{
     Kernel, LANES, check_and_clear, dispatch, fma, newton, rsqrt_seed, smallest_neighbour_d2,
 };
@@ -73,6 +73,17 @@ fn block_mut(s: &mut [f64], b: usize) -> &mut Block {
     (&mut s[b * LANES..(b + 1) * LANES]).try_into().unwrap()
 }
 
+/// The lanes of block J's halves `H` (bit 0: lanes 0–3, bit 1: lanes 4–7; one of them or
+/// both), out of `lanes` = [`LANES`].
+#[inline(always)]
+const fn lanes_of<const H: u8>(lanes: usize) -> (usize, usize) {
+    match H {
+        0b01 => (0, lanes / 2),
+        0b10 => (lanes / 2, lanes),
+        _ => (0, lanes),
+    }
+}
+
 /// Runs `$body` with `$k` bound to each of the constants listed (so every rotation index is a
 /// compile-time constant and every rotation one shuffle, whatever LLVM decides to unroll).
 macro_rules! each {
@@ -93,8 +104,9 @@ macro_rules! each {
 /// trip count of 8, LLVM unrolls this loop and its SLP vectorizer splits the Newton chain into
 /// pieces of registers (2.5 times slower); as a loop of unknown length it is vectorized whole,
 /// eight lanes at a time, as the row loop's pass 1 is.
+/// Only the lanes of block J's halves `H` are computed (see [`lanes_of`]).
 #[inline(always)]
-fn pass1<const R14: bool, const AVX2: bool>(
+fn pass1<const R14: bool, const AVX2: bool, const H: u8>(
     t: &mut Tile,
     k: usize,
     lanes: usize,
@@ -105,20 +117,21 @@ fn pass1<const R14: bool, const AVX2: bool>(
     if AVX2 && !R14 {
         // SAFETY: only the AVX2 build sets AVX2 (the `avx2` trampoline of
         // `flocking_all_pairs`, compiled with AVX2 and FMA).
-        unsafe { x86::pass1_avx2(t, k, xj, yj) };
+        unsafe { x86::pass1_avx2::<H>(t, k, xj, yj) };
         return;
     }
-    let (xr, yr) = (&t.rot[0][k][..lanes], &t.rot[1][k][..lanes]);
+    let (lo, hi) = lanes_of::<H>(lanes);
+    let (xr, yr) = (&t.rot[0][k][lo..hi], &t.rot[1][k][lo..hi]);
     let [pdx, pdy, ph, pinv] = &mut t.pass;
-    let it = xj[..lanes]
+    let it = xj[lo..hi]
         .iter()
-        .zip(&yj[..lanes])
+        .zip(&yj[lo..hi])
         .zip(xr)
         .zip(yr)
-        .zip(&mut pdx[k][..lanes])
-        .zip(&mut pdy[k][..lanes])
-        .zip(&mut ph[k][..lanes])
-        .zip(&mut pinv[k][..lanes]);
+        .zip(&mut pdx[k][lo..hi])
+        .zip(&mut pdy[k][lo..hi])
+        .zip(&mut ph[k][lo..hi])
+        .zip(&mut pinv[k][lo..hi]);
     for (((((((xj, yj), xi), yi), pdx), pdy), ph), pinv) in it {
         let dx = xj - xi;
         let dy = yj - yi;
@@ -137,9 +150,10 @@ fn pass1<const R14: bool, const AVX2: bool>(
 
 /// Pass 2 of rotation `k`: the last two Newton steps, then, where near = h < r²/2, the terms
 /// (coef·dx, coef·dy, sin θ_j cos θ_i − cos θ_j sin θ_i, 1) with coef = 1/|d| − 1/|d|², added to
-/// block I's rotated sums and subtracted from block J's (`jf`); the smallest h lane-wise.
+/// block I's rotated sums and subtracted from block J's (`jf`); the smallest h lane-wise. Only
+/// the lanes of block J's halves `H`.
 #[inline(always)]
-fn pass2<const R14: bool, const AVX2: bool>(
+fn pass2<const R14: bool, const AVX2: bool, const H: u8>(
     t: &mut Tile,
     k: usize,
     half_r2: f64,
@@ -151,14 +165,15 @@ fn pass2<const R14: bool, const AVX2: bool>(
     if AVX2 && !R14 {
         // SAFETY: only the AVX2 build sets AVX2 (the `avx2` trampoline of
         // `flocking_all_pairs`, compiled with AVX2 and FMA).
-        unsafe { x86::pass2_avx2(t, k, half_r2, (cj, sj), jf, mins) };
+        unsafe { x86::pass2_avx2::<H>(t, k, half_r2, (cj, sj), jf, mins) };
         return;
     }
     let [dx, dy, h, inv] = &t.pass;
     let (ci, si) = (&t.rot[2][k], &t.rot[3][k]);
     let [ax, ay, at, an] = &mut t.acc;
     let [jx, jy, jt, jn] = jf;
-    for l in 0..LANES {
+    let (lo, hi) = lanes_of::<H>(LANES);
+    for l in lo..hi {
         let hh = h[k][l];
         mins[l] = if hh < mins[l] { hh } else { mins[l] };
         let near = hh < half_r2;
@@ -226,21 +241,27 @@ impl Sparse {
 /// The rotations `ks` of the tile in `t.pass` that hold a pair closer than r (h < `half_r2`):
 /// bit k set for rotation k. The others' terms are all a selected-away +0, so their pass 2 can
 /// be left out without changing a bit (see [`crate::blocks`]).
+/// Only the lanes of block J's halves `H` are looked at (the others were not computed).
 #[inline(always)]
-fn near_rotations<const AVX2: bool>(t: &Tile, ks: std::ops::Range<usize>, half_r2: f64) -> u32 {
+fn near_rotations<const AVX2: bool, const H: u8>(
+    t: &Tile,
+    ks: std::ops::Range<usize>,
+    half_r2: f64,
+) -> u32 {
     #[cfg(target_arch = "x86_64")]
     if AVX2 {
         // SAFETY: only the AVX2 build sets AVX2 (the `avx2` trampoline of
         // `flocking_all_pairs`, compiled with AVX2 and FMA).
-        return unsafe { x86::near_rotations_avx2(t, ks, half_r2) };
+        return unsafe { x86::near_rotations_avx2::<H>(t, ks, half_r2) };
     }
-    ks.filter(|&k| t.pass[2][k].iter().any(|&h| h < half_r2))
+    let (lo, hi) = lanes_of::<H>(LANES);
+    ks.filter(|&k| t.pass[2][k][lo..hi].iter().any(|&h| h < half_r2))
         .fold(0, |m, k| m | 1 << k)
 }
 
 /// [`pass2`] of the rotations set in `near`, in order.
 #[inline(always)]
-fn pass2_of<const R14: bool, const AVX2: bool>(
+fn pass2_of<const R14: bool, const AVX2: bool, const H: u8>(
     t: &mut Tile,
     near: u32,
     half_r2: f64,
@@ -252,12 +273,12 @@ fn pass2_of<const R14: bool, const AVX2: bool>(
     if AVX2 && !R14 {
         // SAFETY: only the AVX2 build sets AVX2 (the `avx2` trampoline of
         // `flocking_all_pairs`, compiled with AVX2 and FMA).
-        unsafe { x86::pass2_of_avx2(t, near, half_r2, cs_j, jf, mins) };
+        unsafe { x86::pass2_of_avx2::<H>(t, near, half_r2, cs_j, jf, mins) };
         return;
     }
     each!(K in [0, 1, 2, 3, 4, 5, 6, 7] {
         if near >> K & 1 != 0 {
-            pass2::<R14, AVX2>(t, K, half_r2, cs_j, jf, mins);
+            pass2::<R14, AVX2, H>(t, K, half_r2, cs_j, jf, mins);
         }
     });
 }
@@ -337,8 +358,8 @@ mod x86 {
     /// [`super::pass1`] without `R14`, operation for operation.
     #[inline]
     #[target_feature(enable = "avx2,fma")]
-    pub(super) fn pass1_avx2(t: &mut Tile, k: usize, xj: &Block, yj: &Block) {
-        for half in 0..2 {
+    pub(super) fn pass1_avx2<const H: u8>(t: &mut Tile, k: usize, xj: &Block, yj: &Block) {
+        for half in (0..2).filter(|h| H >> h & 1 != 0) {
             let dx = _mm256_sub_pd(ld(xj, half), ld(&t.rot[0][k], half));
             let dy = _mm256_sub_pd(ld(yj, half), ld(&t.rot[1][k], half));
             let d2 = _mm256_fmadd_pd(dx, dx, _mm256_mul_pd(dy, dy));
@@ -356,15 +377,25 @@ mod x86 {
     /// [`super::near_rotations`].
     #[inline]
     #[target_feature(enable = "avx2,fma")]
-    pub(super) fn near_rotations_avx2(t: &Tile, ks: std::ops::Range<usize>, half_r2: f64) -> u32 {
+    pub(super) fn near_rotations_avx2<const H: u8>(
+        t: &Tile,
+        ks: std::ops::Range<usize>,
+        half_r2: f64,
+    ) -> u32 {
         let hr = _mm256_set1_pd(half_r2);
         let mut mask = 0;
         for k in ks {
             let h = &t.pass[2][k];
             // Each half compared on its own: a NaN (ghost) lane must not hide a near one.
-            let lo = _mm256_cmp_pd::<_CMP_LT_OQ>(ld(h, 0), hr);
-            let hi = _mm256_cmp_pd::<_CMP_LT_OQ>(ld(h, 1), hr);
-            mask |= u32::from(_mm256_movemask_pd(_mm256_or_pd(lo, hi)) != 0) << k;
+            let near = match H {
+                0b01 => _mm256_cmp_pd::<_CMP_LT_OQ>(ld(h, 0), hr),
+                0b10 => _mm256_cmp_pd::<_CMP_LT_OQ>(ld(h, 1), hr),
+                _ => _mm256_or_pd(
+                    _mm256_cmp_pd::<_CMP_LT_OQ>(ld(h, 0), hr),
+                    _mm256_cmp_pd::<_CMP_LT_OQ>(ld(h, 1), hr),
+                ),
+            };
+            mask |= u32::from(_mm256_movemask_pd(near) != 0) << k;
         }
         mask
     }
@@ -372,7 +403,7 @@ mod x86 {
     /// [`super::pass2_of`], kept out of line: the tile loop's code stays as it is without it.
     #[inline(never)]
     #[target_feature(enable = "avx2,fma")]
-    pub(super) fn pass2_of_avx2(
+    pub(super) fn pass2_of_avx2<const H: u8>(
         t: &mut Tile,
         near: u32,
         half_r2: f64,
@@ -382,7 +413,7 @@ mod x86 {
     ) {
         let mut m = near;
         while m != 0 {
-            pass2_avx2(t, m.trailing_zeros() as usize, half_r2, cs_j, jf, mins);
+            pass2_avx2::<H>(t, m.trailing_zeros() as usize, half_r2, cs_j, jf, mins);
             m &= m - 1;
         }
     }
@@ -390,7 +421,7 @@ mod x86 {
     /// [`super::pass2`] without `R14`, operation for operation.
     #[inline]
     #[target_feature(enable = "avx2,fma")]
-    pub(super) fn pass2_avx2(
+    pub(super) fn pass2_avx2<const H: u8>(
         t: &mut Tile,
         k: usize,
         half_r2: f64,
@@ -398,7 +429,7 @@ mod x86 {
         jf: &mut [Block; 4],
         mins: &mut Block,
     ) {
-        for half in 0..2 {
+        for half in (0..2).filter(|h| H >> h & 1 != 0) {
             let h = ld(&t.pass[2][k], half);
             let m = _mm256_min_pd(h, ld(mins, half));
             st(mins, half, m);
@@ -693,14 +724,30 @@ fn tile_loop<const R14: bool, const AVX2: bool, const SPARSE: bool>(
         pass: [[[0.0; LANES]; LANES]; 4],
     };
     for bi in 0..nb {
+        // A block with no partner (every tile of it skipped) has only its diagonal tile,
+        // rotations 1 to 4: the other rotations are neither copied, cleared nor added back.
+        // Their sums would be +0 throughout, and leaving out a +0 changes no bit (the sums
+        // are never −0; see `crate::blocks`).
+        let alone = partners.of(bi).is_empty();
         for (q, src) in [x, y, cos, sin].into_iter().enumerate() {
             let b = block(src, bi);
-            each!(K in [0, 1, 2, 3, 4, 5, 6, 7] {
+            each!(K in [1, 2, 3, 4] {
                 t.rot[q][K] = rotated(b, K);
             });
+            if !alone {
+                each!(K in [0, 5, 6, 7] {
+                    t.rot[q][K] = rotated(b, K);
+                });
+            }
         }
         // Cleared in place (an assignment of a zero array compiles to a copy of one).
-        t.acc.as_flattened_mut().fill([0.0; LANES]);
+        if alone {
+            for acc in &mut t.acc {
+                acc[1..5].fill([0.0; LANES]);
+            }
+        } else {
+            t.acc.as_flattened_mut().fill([0.0; LANES]);
+        }
 
         // The diagonal tile: rotations 1, 2, 3 pair every lane with the lane k after it; the
         // first four lanes of rotation 4 pair l with l + 4.
@@ -714,19 +761,20 @@ fn tile_loop<const R14: bool, const AVX2: bool, const SPARSE: bool>(
                 *block(count, bi),
             ];
             each!(K in [1, 2, 3, 4] {
-                pass1::<R14, AVX2>(&mut t, K, lanes, &xj, &yj);
+                pass1::<R14, AVX2, BOTH_HALVES>(&mut t, K, lanes, &xj, &yj);
             });
             for l in LANES / 2..LANES {
                 t.pass[2][4][l] = f64::INFINITY;
             }
             let near = if SPARSE {
-                sparse.count(near_rotations::<AVX2>(&t, 1..5, half_r2), 4)
+                sparse.count(near_rotations::<AVX2, BOTH_HALVES>(&t, 1..5, half_r2), 4)
             } else {
                 0b11110
             };
             each!(K in [1, 2, 3, 4] {
                 if near >> K & 1 != 0 {
-                    pass2::<R14, AVX2>(&mut t, K, half_r2, (&cj, &sj), &mut jf, &mut mins);
+                    let cs_j = (&cj, &sj);
+                    pass2::<R14, AVX2, BOTH_HALVES>(&mut t, K, half_r2, cs_j, &mut jf, &mut mins);
                 }
             });
             *block_mut(fx, bi) = jf[0];
@@ -735,32 +783,30 @@ fn tile_loop<const R14: bool, const AVX2: bool, const SPARSE: bool>(
             *block_mut(count, bi) = jf[3];
         }
 
-        for &bj in partners.of(bi) {
+        let halves = partners.halves_of(bi);
+        for (p, &bj) in partners.of(bi).iter().enumerate() {
             let bj = bj as usize;
             let (xj, yj) = (block(x, bj), block(y, bj));
-            let (cj, sj) = (block(cos, bj), block(sin, bj));
+            let cs_j = (block(cos, bj), block(sin, bj));
             let mut jf = [
                 *block(fx, bj),
                 *block(fy, bj),
                 *block(ft, bj),
                 *block(count, bj),
             ];
-            // Pass 1 for the eight rotations, then pass 2 (measured faster than interleaving
-            // them, in this lane form; the AVX-512 build interleaves, in registers).
-            for k in 0..LANES {
-                pass1::<R14, AVX2>(&mut t, k, lanes, xj, yj);
-            }
-            let near = if SPARSE {
-                sparse.count(near_rotations::<AVX2>(&t, 0..LANES, half_r2), LANES as u32)
-            } else {
-                0xff
-            };
-            if near == 0xff {
-                for k in 0..LANES {
-                    pass2::<R14, AVX2>(&mut t, k, half_r2, (cj, sj), &mut jf, &mut mins);
+            // One compiled tile per set of halves: the usual one (both) has no branch on it.
+            let j = (xj, yj);
+            let (t, jf, mins) = (&mut t, &mut jf, &mut mins);
+            match halves.map_or(BOTH_HALVES, |h| h[p]) {
+                0b01 => {
+                    tile::<R14, AVX2, SPARSE, 0b01>(t, j, cs_j, jf, mins, half_r2, lanes, sparse)
                 }
-            } else {
-                pass2_of::<R14, AVX2>(&mut t, near, half_r2, (cj, sj), &mut jf, &mut mins);
+                0b10 => {
+                    tile::<R14, AVX2, SPARSE, 0b10>(t, j, cs_j, jf, mins, half_r2, lanes, sparse)
+                }
+                _ => tile::<R14, AVX2, SPARSE, BOTH_HALVES>(
+                    t, j, cs_j, jf, mins, half_r2, lanes, sparse,
+                ),
             }
             *block_mut(fx, bj) = jf[0];
             *block_mut(fy, bj) = jf[1];
@@ -773,13 +819,26 @@ fn tile_loop<const R14: bool, const AVX2: bool, const SPARSE: bool>(
             .into_iter()
             .enumerate()
         {
-            let mut total = t.acc[q][0];
-            each!(K in [1, 2, 3, 4, 5, 6, 7] {
-                let back = rotated(&t.acc[q][K], LANES - K);
+            let add_back = |total: &mut Block, acc: &Block, k: usize| {
+                let back = rotated(acc, LANES - k);
                 for l in 0..LANES {
                     total[l] += back[l];
                 }
+            };
+            // Alone: +0 + s = s for the rotation 0 left out, s + (+0) = s for 5, 6, 7.
+            let mut total = rotated(&t.acc[q][1], LANES - 1);
+            if !alone {
+                total = t.acc[q][0];
+                add_back(&mut total, &t.acc[q][1], 1);
+            }
+            each!(K in [2, 3, 4] {
+                add_back(&mut total, &t.acc[q][K], K);
             });
+            if !alone {
+                each!(K in [5, 6, 7] {
+                    add_back(&mut total, &t.acc[q][K], K);
+                });
+            }
             let own = block_mut(dst, bi);
             for l in 0..LANES {
                 own[l] += total[l];
@@ -787,6 +846,41 @@ fn tile_loop<const R14: bool, const AVX2: bool, const SPARSE: bool>(
         }
     }
     smallest_neighbour_d2(&mins, r2)
+}
+
+/// One tile (I, J) of [`tile_loop`], block I in `t`, block J's lanes of halves `H` only:
+/// pass 1 for the eight rotations, then pass 2 (measured faster than interleaving them, in
+/// this lane form; the AVX-512 build interleaves, in registers).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn tile<const R14: bool, const AVX2: bool, const SPARSE: bool, const H: u8>(
+    t: &mut Tile,
+    (xj, yj): (&Block, &Block),
+    cs_j: (&Block, &Block),
+    jf: &mut [Block; 4],
+    mins: &mut Block,
+    half_r2: f64,
+    lanes: usize,
+    sparse: &mut Sparse,
+) {
+    for k in 0..LANES {
+        pass1::<R14, AVX2, H>(t, k, lanes, xj, yj);
+    }
+    let near = if SPARSE {
+        sparse.count(
+            near_rotations::<AVX2, H>(t, 0..LANES, half_r2),
+            LANES as u32,
+        )
+    } else {
+        0xff
+    };
+    if near == 0xff {
+        for k in 0..LANES {
+            pass2::<R14, AVX2, H>(t, k, half_r2, cs_j, jf, mins);
+        }
+    } else {
+        pass2_of::<R14, AVX2, H>(t, near, half_r2, cs_j, jf, mins);
+    }
 }
 
 #[cfg(test)]
@@ -893,7 +987,7 @@ mod tests {
     fn skipping_tiles_gives_the_bits_of_every_tile() {
         for (n, r) in [(9, 1.0), (100, 1.0), (200, 0.5), (300, 2.0), (700, 1.0)] {
             let a = awkward(n, r, n as u64);
-            let (mut skipped_any, mut left_out_any) = (false, false);
+            let (mut skipped_any, mut left_out_any, mut halves_any) = (false, false, false);
             for (r14, kernel) in [
                 (Some(false), Kernel::Portable),
                 (Some(true), Kernel::Portable),
@@ -912,13 +1006,15 @@ mod tests {
                 );
                 assert!(every.1 == skipping.1, "n = {n}, {kernel:?}: sums differ");
                 let mut s = Skipping::default();
-                s.partners(&a[0], &a[1], n, r, true);
-                let nb = n.div_ceil(LANES) as u64;
-                skipped_any |= s.tiles < nb * (nb - 1) / 2;
+                let p = s.partners(&a[0], &a[1], n, r, true);
+                let nb = n.div_ceil(LANES);
+                halves_any |= (0..nb).any(|b| p.halves_of(b).unwrap().iter().any(|&h| h != 3));
+                skipped_any |= s.tiles < (nb * (nb - 1) / 2) as u64;
                 left_out_any |= skipping.2 > 0;
             }
             assert!(skipped_any || n < 16, "n = {n}: some tiles were skipped");
             assert!(left_out_any, "n = {n}: some far rotations were left out");
+            assert!(halves_any, "n = {n}: some halves were left out");
         }
     }
 
