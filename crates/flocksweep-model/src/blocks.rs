@@ -707,7 +707,10 @@ mod tests {
             let halves = p.halves_of(bi).map(<[u8]>::to_vec);
             let halves = halves.unwrap_or(vec![BOTH_HALVES; kept.len()]);
             assert!(kept.windows(2).all(|w| w[0] < w[1]) && kept.iter().all(|&j| j as usize > bi));
-            assert!(halves.len() == kept.len() && halves.iter().all(|&h| h & !3 == 0 && h != 0));
+            assert!(
+                halves.len() == kept.len()
+                    && halves.iter().all(|&h| h & !BOTH_HALVES == 0 && h != 0)
+            );
             left_out += halves.iter().filter(|&&h| h != BOTH_HALVES).count();
             for bj in bi + 1..n.div_ceil(LANES) {
                 for half in 0..2 {
