@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Loads a small sweep's runs.parquet and summary.parquet with pandas and polars (in a venv this
 # script creates) and checks schema, row counts and summary statistics (scripts/check_parquet.py),
-# then runs the dataframe example of scripts/.
+# then runs the dataframe example of scripts/, and scripts/bench_neighbours.py on a small sweep
+# (the default neighbour search and all-pairs, shard by shard, must give the same values).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 venv="${FLOCKSWEEP_VENV:-${TMPDIR:-/tmp}/flocksweep-ci-venv}"
@@ -27,4 +28,7 @@ if [ -f scripts/dataframes.py ]; then
   MPLBACKEND=Agg "$venv/bin/python" scripts/dataframes.py "$work/sweep" --out "$work/heatmap.png"
   test -s "$work/heatmap.png"
 fi
+"$venv/bin/python" scripts/bench_neighbours.py tests/data/neighbours-check.toml --bin "$bin" \
+  --shards 3 --work "$work/neighbours"
+test -s "$work/neighbours/ratio.json"
 echo "python-check: OK"
