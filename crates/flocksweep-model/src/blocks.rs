@@ -177,6 +177,44 @@ fn box_h(a: &BoundingBox, b: &BoundingBox) -> f64 {
     0.5 * (gx * gx + gy * gy)
 }
 
+/// A block's two half boxes laid out for [`halves_h`]: `x` = [x min of half 0, of half 1,
+/// −(x max) of half 0, of half 1], `y` likewise. Negation is exact and b − a is b + (−a) bit
+/// for bit, so the gaps come out as [`gaps`] computes them, two halves at a time.
+#[derive(Debug, Clone, Copy)]
+struct PackedHalves {
+    x: [f64; 4],
+    y: [f64; 4],
+}
+
+impl PackedHalves {
+    fn of([h0, h1]: &[BoundingBox; 2]) -> PackedHalves {
+        PackedHalves {
+            x: [h0[0], h1[0], -h0[1], -h1[1]],
+            y: [h0[2], h1[2], -h0[3], -h1[3]],
+        }
+    }
+}
+
+/// Box `a` laid out against [`PackedHalves`]: [−(x max), −(x max), x min, x min] and the
+/// same for y.
+#[inline(always)]
+fn against(a: &BoundingBox) -> ([f64; 4], [f64; 4]) {
+    ([-a[1], -a[1], a[0], a[0]], [-a[3], -a[3], a[2], a[2]])
+}
+
+/// [`box_h`] of box `a` (laid out by [`against`]) and each of block J's two halves, the same
+/// operations in the same order for each, in lanes.
+#[inline(always)]
+fn halves_h((ax, ay): &([f64; 4], [f64; 4]), b: &PackedHalves) -> [f64; 2] {
+    let sx: [f64; 4] = std::array::from_fn(|l| b.x[l] + ax[l]);
+    let sy: [f64; 4] = std::array::from_fn(|l| b.y[l] + ay[l]);
+    std::array::from_fn(|k| {
+        let gx = higher(higher(sx[k], sx[k + 2]), 0.0);
+        let gy = higher(higher(sy[k], sy[k + 2]), 0.0);
+        0.5 * (gx * gx + gy * gy)
+    })
+}
+
 /// Both halves of block J: lanes 0–3 (bit 0) and lanes 4–7 (bit 1).
 pub(crate) const BOTH_HALVES: u8 = 0b11;
 
@@ -229,6 +267,8 @@ pub(crate) struct Skipping {
     boxes: Vec<BoundingBox>,
     /// The boxes of each block's two halves (lanes 0–3 and 4–7).
     half_boxes: Vec<[BoundingBox; 2]>,
+    /// The same, laid out for the test over candidate lists ([`halves_h`]).
+    packed: Vec<PackedHalves>,
     /// Candidate lists (block J > I within reach at the build), as [`Partners::Listed`].
     cand_start: Vec<u32>,
     cand: Vec<u32>,
@@ -317,37 +357,34 @@ impl Skipping {
         let mut nearest_skipped = f64::INFINITY;
         if direct {
             self.iota_of(nb);
-        }
-        for bi in 0..nb {
-            let a = &self.boxes[bi];
-            let cands = if direct {
-                &self.iota[bi + 1..]
-            } else {
-                &self.cand[self.cand_start[bi] as usize..self.cand_start[bi + 1] as usize]
-            };
-            for &bj in cands {
-                let h = box_h(a, &self.boxes[bj as usize]);
-                if !may_interact(h, half_r2) {
-                    nearest_skipped = nearest_skipped.min(h);
-                    continue;
-                }
-                // A half's box can be r away even where the block's is not (the block's gap
-                // takes the smaller gap of the two halves along each axis).
-                let mut halves = 0;
-                for (k, half) in self.half_boxes[bj as usize].iter().enumerate() {
-                    let h = box_h(a, half);
-                    if may_interact(h, half_r2) {
-                        halves |= 1 << k;
-                    } else {
+            for bi in 0..nb {
+                let a = &self.boxes[bi];
+                for &bj in &self.iota[bi + 1..] {
+                    let h = box_h(a, &self.boxes[bj as usize]);
+                    if !may_interact(h, half_r2) {
                         nearest_skipped = nearest_skipped.min(h);
+                        continue;
+                    }
+                    // A half's box can be r away even where the block's is not (the block's gap
+                    // takes the smaller gap of the two halves along each axis).
+                    let mut halves = 0;
+                    for (k, half) in self.half_boxes[bj as usize].iter().enumerate() {
+                        let h = box_h(a, half);
+                        if may_interact(h, half_r2) {
+                            halves |= 1 << k;
+                        } else {
+                            nearest_skipped = nearest_skipped.min(h);
+                        }
+                    }
+                    if halves != 0 {
+                        self.js.push(bj);
+                        self.halves.push(halves);
                     }
                 }
-                if halves != 0 {
-                    self.js.push(bj);
-                    self.halves.push(halves);
-                }
+                self.start.push(self.js.len() as u32);
             }
-            self.start.push(self.js.len() as u32);
+        } else {
+            self.listed(nb, half_r2);
         }
         self.tiles = self.js.len() as u64;
         if self.tiles == (nb * nb.saturating_sub(1) / 2) as u64 && nb > 1 {
@@ -362,6 +399,31 @@ impl Skipping {
             start: &self.start,
             js: &self.js,
             halves: &self.halves,
+        }
+    }
+
+    /// The test over the candidate lists: for each block I, the halves of each candidate J
+    /// whose boxes may hold a pair closer than r with block I's box, into `start`, `js` and
+    /// `halves`. The block's own box is not tested first: a block whose box is r away has
+    /// both halves r away (each half's gap is at least the block's along each axis), so
+    /// the halves alone keep the same tiles and halves.
+    fn listed(&mut self, nb: usize, half_r2: f64) {
+        self.packed.clear();
+        self.packed
+            .extend(self.half_boxes.iter().map(PackedHalves::of));
+        for bi in 0..nb {
+            let a = against(&self.boxes[bi]);
+            let cands = &self.cand[self.cand_start[bi] as usize..self.cand_start[bi + 1] as usize];
+            for &bj in cands {
+                let [h0, h1] = halves_h(&a, &self.packed[bj as usize]);
+                let halves =
+                    u8::from(may_interact(h0, half_r2)) | u8::from(may_interact(h1, half_r2)) << 1;
+                if halves != 0 {
+                    self.js.push(bj);
+                    self.halves.push(halves);
+                }
+            }
+            self.start.push(self.js.len() as u32);
         }
     }
 
@@ -782,6 +844,71 @@ mod tests {
                 skipping.reuses
             );
         }
+    }
+
+    #[test]
+    fn the_packed_halves_test_gives_the_h_of_box_h_and_keeps_the_same_halves() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
+        // No NaN: a box never holds one ([`boxes_of`] leaves NaN coordinates out).
+        let special = [f64::INFINITY, f64::NEG_INFINITY, 0.0, -0.0, 1e300];
+        let value = |rng: &mut Xoshiro256PlusPlus| {
+            if rng.random::<f64>() < 0.1 {
+                special[rng.random_range(0..special.len())]
+            } else {
+                8.0 * rng.random::<f64>()
+            }
+        };
+        let boxed = |rng: &mut Xoshiro256PlusPlus| -> BoundingBox {
+            if rng.random::<f64>() < 0.05 {
+                return EMPTY;
+            }
+            let (x0, y0) = (value(rng), value(rng));
+            [x0, x0 + 2.0 * rng.random::<f64>(), y0, y0 + value(rng)]
+        };
+        let half_r2 = 0.5 * 1.5f64.powi(2);
+        let mut kept = 0;
+        for _ in 0..20_000 {
+            let a = boxed(&mut rng);
+            let hb = [boxed(&mut rng), boxed(&mut rng)];
+            let whole = [
+                lower(hb[0][0], hb[1][0]),
+                higher(hb[0][1], hb[1][1]),
+                lower(hb[0][2], hb[1][2]),
+                higher(hb[0][3], hb[1][3]),
+            ];
+            let got = halves_h(&against(&a), &PackedHalves::of(&hb));
+            for k in 0..2 {
+                let want = box_h(&a, &hb[k]);
+                assert!(
+                    got[k].to_bits() == want.to_bits(),
+                    "{a:?} against {:?}: {} != {want}",
+                    hb[k],
+                    got[k]
+                );
+            }
+            // The test over candidate lists leaves out the block's own box: the halves it
+            // keeps are those of the block test followed by the halves' test, or more where
+            // infinite coordinates make a gap NaN (kept, as 0) for a half and not for the
+            // block, which changes only how many tiles are summed.
+            let reference = if may_interact(box_h(&a, &whole), half_r2) {
+                (0..2)
+                    .filter(|&k| may_interact(box_h(&a, &hb[k]), half_r2))
+                    .fold(0u8, |m, k| m | 1 << k)
+            } else {
+                0
+            };
+            let packed = (0..2)
+                .filter(|&k| may_interact(got[k], half_r2))
+                .fold(0u8, |m, k| m | 1 << k);
+            let finite = a.iter().chain(hb.as_flattened()).all(|v| v.is_finite());
+            if finite {
+                assert_eq!(packed, reference, "{a:?} against {hb:?}");
+            } else {
+                assert_eq!(packed & reference, reference, "{a:?} against {hb:?}");
+            }
+            kept += u32::from(packed != 0);
+        }
+        assert!((1000..19_000).contains(&kept), "{kept} of 20,000 kept");
     }
 
     #[test]
