@@ -406,7 +406,9 @@ impl Skipping {
     /// whose boxes may hold a pair closer than r with block I's box, into `start`, `js` and
     /// `halves`. The block's own box is not tested first: a block whose box is r away has
     /// both halves r away (each half's gap is at least the block's along each axis), so
-    /// the halves alone keep the same tiles and halves.
+    /// the halves alone keep the same tiles and halves (with infinite coordinates, where a
+    /// gap can come out NaN and be kept as 0, perhaps more, never fewer; either way the same
+    /// bits).
     fn listed(&mut self, nb: usize, half_r2: f64) {
         self.packed.clear();
         self.packed
