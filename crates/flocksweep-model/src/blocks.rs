@@ -139,15 +139,20 @@ fn boxes_of(
                 ];
             }
         }
-        let [a, c] = hb;
-        boxes.push([
-            lower(a[0], c[0]),
-            higher(a[1], c[1]),
-            lower(a[2], c[2]),
-            higher(a[3], c[3]),
-        ]);
+        boxes.push(union(&hb));
         halves.push(hb);
     }
+}
+
+/// The box of a block from the boxes of its two halves.
+#[inline(always)]
+fn union([a, c]: &[BoundingBox; 2]) -> BoundingBox {
+    [
+        lower(a[0], c[0]),
+        higher(a[1], c[1]),
+        lower(a[2], c[2]),
+        higher(a[3], c[3]),
+    ]
 }
 
 /// The gaps between two boxes along x and along y (0 where they overlap; +∞ from an empty box).
@@ -872,12 +877,7 @@ mod tests {
         for _ in 0..20_000 {
             let a = boxed(&mut rng);
             let hb = [boxed(&mut rng), boxed(&mut rng)];
-            let whole = [
-                lower(hb[0][0], hb[1][0]),
-                higher(hb[0][1], hb[1][1]),
-                lower(hb[0][2], hb[1][2]),
-                higher(hb[0][3], hb[1][3]),
-            ];
+            let whole = union(&hb);
             let got = halves_h(&against(&a), &PackedHalves::of(&hb));
             for k in 0..2 {
                 let want = box_h(&a, &hb[k]);
