@@ -69,7 +69,7 @@ pub const ENGINE_VERSION: u32 = 2;
 
 pub use kernel::Kernel;
 pub use neighbours::Neighbours;
-pub use params::{ModelKind, Params, ParamsError};
+pub use params::{ModelKind, NoiseScheme, Params, ParamsError};
 pub use rng::Seeds;
 pub use run::{
     Event, InitialGraph, Observables, RunError, RunOptions, SYNC_THRESHOLD, is_sample_step, run,

@@ -45,6 +45,67 @@ impl ModelKind {
     }
 }
 
+/// How the rotational noise enters one Euler step (docs/MODEL.md §1.3). The paper writes the
+/// noise as white noise of strength D and does not show its discretization; the schemes other
+/// than the default are readings of the paper tested in docs/REPRODUCTION.md, not corrections.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum NoiseScheme {
+    /// Euler–Maruyama: a Gaussian increment of standard deviation √(2 D dt) per step (the
+    /// default, and the scheme of every release before the parameter existed).
+    EulerMaruyama,
+    /// Noise of standard deviation D integrated like a drift: D·dt·ξ per step.
+    DriftD,
+    /// The white noise's √(2D) integrated like a drift: √(2D)·dt·ξ per step.
+    DriftSqrt2D,
+}
+
+impl NoiseScheme {
+    /// Every scheme, the default first.
+    pub const ALL: [NoiseScheme; 3] = [
+        NoiseScheme::EulerMaruyama,
+        NoiseScheme::DriftD,
+        NoiseScheme::DriftSqrt2D,
+    ];
+
+    /// The names of [`NoiseScheme::ALL`], as specs, flags and output files write them.
+    pub const NAMES: [&'static str; 3] = ["euler-maruyama", "drift-d", "drift-sqrt2d"];
+
+    /// The name used in specs, on the command line and in output files.
+    pub fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
+    }
+
+    /// The scheme called `name`.
+    pub fn from_name(name: &str) -> Option<NoiseScheme> {
+        Self::NAMES
+            .iter()
+            .position(|&n| n == name)
+            .map(|i| Self::ALL[i])
+    }
+
+    /// The standard deviation s of one step's heading increment s·ξ for noise strength D and
+    /// step dt. The default's expression is the one every release has evaluated, so its bits
+    /// are unchanged.
+    pub fn increment_sd(self, noise: f64, dt: f64) -> f64 {
+        match self {
+            NoiseScheme::EulerMaruyama => (2.0 * noise * dt).sqrt(),
+            NoiseScheme::DriftD => noise * dt,
+            NoiseScheme::DriftSqrt2D => (2.0 * noise).sqrt() * dt,
+        }
+    }
+
+    /// The diffusion coefficient the scheme amounts to, D_eff = s²/(2 dt): a random walk of
+    /// these increments has Var Δθ = 2 D_eff t. D for Euler–Maruyama, D²·dt/2 for `drift-d`,
+    /// D·dt for `drift-sqrt2d`.
+    pub fn effective_diffusion(self, noise: f64, dt: f64) -> f64 {
+        match self {
+            NoiseScheme::EulerMaruyama => noise,
+            NoiseScheme::DriftD => noise * noise * dt / 2.0,
+            NoiseScheme::DriftSqrt2D => noise * dt,
+        }
+    }
+}
+
 /// Parameters of one run. Fields are public; call [`Params::validate`] once after building one.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Params {
@@ -66,12 +127,16 @@ pub struct Params {
     pub dt: f64,
     /// Final time; the run takes t_end / dt steps, which must be a whole number.
     pub t_end: f64,
-    /// Sampling stride e (in steps) of the time averages over the last 5 % of the run.
+    /// Sampling stride e (in steps) of the time averages over the averaging window.
     pub sample_every: u64,
     /// Attraction strength A of the aggregation model.
     pub attraction: f64,
     /// Repulsion strength B of the aggregation model.
     pub repulsion: f64,
+    /// How the noise enters a step (flocking only).
+    pub noise_scheme: NoiseScheme,
+    /// The averaged fraction of the run: time averages are taken over the last `window`·t_end.
+    pub window: f64,
 }
 
 /// A parameter outside its domain. `field` is the name used on the command line and in specs.
@@ -112,7 +177,8 @@ impl ParamsError {
 
 impl Params {
     /// The paper's defaults (§II–III: N = 100, L = 10, v = 0.1, dt = 0.01, D = 0), with
-    /// r = 2, K = 1 and t_end = 500 (the paper's usual run length), A = B = 1, e = 10.
+    /// r = 2, K = 1 and t_end = 500 (the paper's usual run length), A = B = 1, e = 10, the
+    /// Euler–Maruyama noise and the window of the last 5 % (the paper's Fig. 4 caption).
     pub fn paper_defaults() -> Params {
         Params {
             model: ModelKind::Flocking,
@@ -127,6 +193,8 @@ impl Params {
             sample_every: 10,
             attraction: 1.0,
             repulsion: 1.0,
+            noise_scheme: NoiseScheme::EulerMaruyama,
+            window: DEFAULT_WINDOW,
         }
     }
 
@@ -140,12 +208,13 @@ impl Params {
     pub fn validate(&self) -> Result<(), ParamsError> {
         // The first failing check is the one reported, so the domains are visited in a fixed
         // order (counts, then reals from the strictest requirement down), each in table order.
-        const ORDER: [Domain; 5] = [
+        const ORDER: [Domain; 6] = [
             Domain::Agents,
             Domain::Positive,
             Domain::NonNegative,
             Domain::Finite,
             Domain::AtLeastOne,
+            Domain::Fraction,
         ];
         for domain in ORDER {
             for def in PARAMS.iter().filter(|d| d.domain == domain) {
@@ -174,6 +243,8 @@ pub enum ParamValue {
     Count(u64),
     /// A real number.
     Real(f64),
+    /// One of the names a [`ParamField::Choice`] parameter lists.
+    Choice(&'static str),
 }
 
 impl fmt::Display for ParamValue {
@@ -184,6 +255,7 @@ impl fmt::Display for ParamValue {
             ParamValue::Model(m) => f.write_str(m.name()),
             ParamValue::Count(n) => write!(f, "{n}"),
             ParamValue::Real(x) => write!(f, "{x}"),
+            ParamValue::Choice(name) => f.write_str(name),
         }
     }
 }
@@ -202,6 +274,12 @@ pub enum ParamField {
     U64(fn(&Params) -> u64, fn(&mut Params, u64)),
     /// A real number.
     F64(fn(&Params) -> f64, fn(&mut Params, f64)),
+    /// One of a fixed list of names (written as text), read and written by index in the list.
+    Choice(
+        &'static [&'static str],
+        fn(&Params) -> usize,
+        fn(&mut Params, usize),
+    ),
 }
 
 /// The values a parameter may take; [`Params::validate`] checks each row's domain.
@@ -219,6 +297,8 @@ pub enum Domain {
     NonNegative,
     /// A finite real.
     Finite,
+    /// A fraction: a real > 0 and <= 1.
+    Fraction,
 }
 
 impl Domain {
@@ -231,6 +311,7 @@ impl Domain {
             Domain::Positive => "must be finite and > 0",
             Domain::NonNegative => "must be finite and >= 0",
             Domain::Finite => "must be finite",
+            Domain::Fraction => "must be > 0 and <= 1",
         }
     }
 }
@@ -291,6 +372,7 @@ impl ParamDef {
             ParamField::Model(get, _) => ParamValue::Model(get(p)),
             ParamField::U32(get, _) | ParamField::U64(get, _) => ParamValue::Count(get(p)),
             ParamField::F64(get, _) => ParamValue::Real(get(p)),
+            ParamField::Choice(names, get, _) => ParamValue::Choice(names[get(p)]),
         }
     }
 
@@ -304,6 +386,11 @@ impl ParamDef {
             (ParamField::Model(_, set), ParamValue::Model(m)) => set(p, m),
             (ParamField::U32(_, set) | ParamField::U64(_, set), ParamValue::Count(n)) => set(p, n),
             (ParamField::F64(_, set), ParamValue::Real(x)) => set(p, x),
+            (ParamField::Choice(names, _, set), ParamValue::Choice(name))
+                if names.contains(&name) =>
+            {
+                set(p, names.iter().position(|&n| n == name).expect("listed"))
+            }
             (_, value) => panic!("parameter {} cannot hold {value:?}", self.name),
         }
     }
@@ -335,6 +422,7 @@ impl ParamDef {
             (Domain::Positive, ParamValue::Real(x)) => x.is_finite() && x > 0.0,
             (Domain::NonNegative, ParamValue::Real(x)) => x.is_finite() && x >= 0.0,
             (Domain::Finite, ParamValue::Real(x)) => x.is_finite(),
+            (Domain::Fraction, ParamValue::Real(x)) => x > 0.0 && x <= 1.0,
             (domain, value) => panic!("parameter {}: {domain:?} cannot hold {value:?}", self.name),
         };
         if !ok {
@@ -348,6 +436,9 @@ impl ParamDef {
         Ok(())
     }
 }
+
+/// The default averaging window, the last 5 % of the run (the paper's Fig. 4 caption).
+pub const DEFAULT_WINDOW: f64 = 0.05;
 
 /// The t_end row, which [`ParamsError::NotWholeSteps`] blames.
 const T_END: ParamDef = PARAMS[row("t_end")];
@@ -374,7 +465,7 @@ const fn row(name: &str) -> usize {
 /// Every parameter, in canonical order: the order of spec grids' expansion (the last axis
 /// varying fastest), of Parquet columns, of `observables.json` and of `flocksweep run --help`.
 /// Reordering rows reorders existing sweeps' jobs; append new parameters at the end.
-pub const PARAMS: [ParamDef; 12] = [
+pub const PARAMS: [ParamDef; 14] = [
     ParamDef {
         name: "model",
         field: ParamField::Model(|p| p.model, |p, v| p.model = v),
@@ -520,6 +611,35 @@ pub const PARAMS: [ParamDef; 12] = [
         aliases: &[],
         in_key: InKey::Always,
     },
+    ParamDef {
+        name: "noise_scheme",
+        field: ParamField::Choice(
+            &NoiseScheme::NAMES,
+            |p| p.noise_scheme as usize,
+            |p, i| p.noise_scheme = NoiseScheme::ALL[i],
+        ),
+        domain: Domain::Any,
+        only_for: Some(ModelKind::Flocking),
+        label: "noise scheme",
+        symbol: "noise scheme",
+        unit: None,
+        help: "How the noise enters a step: euler-maruyama (sqrt(2 D dt) xi), drift-d \
+               (D dt xi) or drift-sqrt2d (sqrt(2 D) dt xi)",
+        aliases: &["scheme"],
+        in_key: InKey::UnlessDefault,
+    },
+    ParamDef {
+        name: "window",
+        field: ParamField::F64(|p| p.window, |p, v| p.window = v),
+        domain: Domain::Fraction,
+        only_for: None,
+        label: "averaged fraction of the run",
+        symbol: "window",
+        unit: None,
+        help: "Fraction of the run, at its end, over which the time averages are taken",
+        aliases: &[],
+        in_key: InKey::UnlessDefault,
+    },
 ];
 
 /// The names of [`PARAMS`], in its order.
@@ -652,6 +772,12 @@ mod tests {
                 ParamValue::Model(_) => ParamValue::Model(ModelKind::Aggregation),
                 ParamValue::Count(n) => ParamValue::Count(n + 7),
                 ParamValue::Real(x) => ParamValue::Real(x + 0.25),
+                ParamValue::Choice(name) => match def.field {
+                    ParamField::Choice(names, ..) => {
+                        ParamValue::Choice(*names.iter().find(|&&n| n != name).unwrap())
+                    }
+                    _ => unreachable!("a choice comes from a choice field"),
+                },
             };
             assert_ne!(other, def.default_value(), "{}", def.name);
             let mut p = base.clone();

@@ -9,7 +9,7 @@ use crate::observables::{
     disc_radius, mean_nearest_neighbour_distance, min_neighbour_distance_sq, polarization, spread,
     theta_err_sample,
 };
-use crate::params::{ModelKind, Params, ParamsError};
+use crate::params::{DEFAULT_WINDOW, ModelKind, Params, ParamsError};
 use crate::rng::{STREAM_NOISE, Seeds};
 use crate::state::State;
 use crate::step::{Scratch, step};
@@ -155,10 +155,17 @@ pub struct Observables {
     pub mean_nn_distance: Option<f64>,
 }
 
-/// Whether step s (of S, stride e) is a sample of the averaging window: s = S, S − e, S − 2e, …
-/// while s > 0.95·S (docs/MODEL.md §3). Decided in integers: 20·s > 19·S.
-pub fn is_sample_step(s: u64, steps: u64, every: u64) -> bool {
-    s <= steps && 20 * s as u128 > 19 * steps as u128 && (steps - s).is_multiple_of(every)
+/// Whether step s (of S, stride e) is a sample of the averaging window of the last fraction w
+/// of the run: s = S, S − e, S − 2e, … while S − s < w·S (docs/MODEL.md §3.3). At the default
+/// w = 0.05 this is decided in integers, 20·s > 19·S, as every release has decided it (0.05 has
+/// no exact binary value); another w compares S − s with the rounded product w·S.
+pub fn is_sample_step(s: u64, steps: u64, every: u64, window: f64) -> bool {
+    let inside = if window == DEFAULT_WINDOW {
+        20 * s as u128 > 19 * steps as u128
+    } else {
+        s <= steps && ((steps - s) as f64) < window * steps as f64
+    };
+    s <= steps && inside && (steps - s).is_multiple_of(every)
 }
 
 /// Runs one simulation. Its results depend only on (params, seeds, initial state): no clock,
@@ -206,7 +213,7 @@ pub fn run(
                 state: &state,
             });
         }
-        if is_sample_step(s, steps, params.sample_every) {
+        if is_sample_step(s, steps, params.sample_every, params.window) {
             window.sample(&state, params.radius, flocking);
         }
         if s % 1024 == 0 {
@@ -288,7 +295,7 @@ mod tests {
     #[test]
     fn the_window_of_50000_steps_has_250_samples_from_47510() {
         let s: Vec<u64> = (0..=50_000)
-            .filter(|&s| is_sample_step(s, 50_000, 10))
+            .filter(|&s| is_sample_step(s, 50_000, 10, DEFAULT_WINDOW))
             .collect();
         assert_eq!(s.len(), 250);
         assert_eq!(s[0], 47_510);
@@ -296,9 +303,35 @@ mod tests {
         // Short runs still sample the final step.
         assert_eq!(
             (0..=3)
-                .filter(|&s| is_sample_step(s, 3, 10))
+                .filter(|&s| is_sample_step(s, 3, 10, DEFAULT_WINDOW))
                 .collect::<Vec<_>>(),
             vec![3]
         );
+    }
+
+    #[test]
+    fn a_wider_window_samples_the_last_fraction_it_names() {
+        // The last half of 1,000 steps at stride 10: 1000, 990, …, 510 (s = 500 is not inside:
+        // S − s = 500 is not < 500).
+        let s: Vec<u64> = (0..=1000)
+            .filter(|&s| is_sample_step(s, 1000, 10, 0.5))
+            .collect();
+        assert_eq!(s.len(), 50);
+        assert_eq!((s[0], *s.last().unwrap()), (510, 1000));
+        // The whole run: every stride back to step 10 (step 0, the initial state, is not).
+        let all = (0..=1000)
+            .filter(|&s| is_sample_step(s, 1000, 10, 1.0))
+            .count();
+        assert_eq!(all, 100);
+        // A window given as 0.05 by another path is the default's integer rule.
+        for steps in [20, 50_000, 123_457, 1_000_000] {
+            let int: Vec<u64> = (0..=steps)
+                .filter(|&s| 20 * s > 19 * steps && (steps - s) % 10 == 0)
+                .collect();
+            let got: Vec<u64> = (0..=steps)
+                .filter(|&s| is_sample_step(s, steps, 10, 0.05))
+                .collect();
+            assert_eq!(got, int, "S = {steps}");
+        }
     }
 }

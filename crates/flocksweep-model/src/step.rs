@@ -93,7 +93,8 @@ impl Scratch {
 ///
 /// Flocking (docs/MODEL.md §1): with N_i = { j ≠ i : |d_ij| < r },
 /// x_i += dt·[v (cos θ_i, sin θ_i) + (1/|N_i|) Σ_{j∈N_i} d_ij (1/|d_ij| − 1/|d_ij|²)],
-/// θ_i += dt·(K/|N_i|) Σ_{j∈N_i} sin(θ_j − θ_i) + √(2 D dt)·ξ_i.
+/// θ_i += dt·(K/|N_i|) Σ_{j∈N_i} sin(θ_j − θ_i) + s·ξ_i, with s = √(2 D dt) under the default
+/// noise scheme ([`crate::params::NoiseScheme::increment_sd`] gives the others).
 /// **Decision:** when N_i is empty both sums are 0 and the agent moves straight on.
 /// sin(θ_j − θ_i) is evaluated as sin θ_j cos θ_i − cos θ_j sin θ_i, with sin and cos once per
 /// agent per step (a vectorized Cephes sin/cos, the same bits on every CPU). The noise draws
@@ -171,7 +172,7 @@ pub fn step(
             };
             let dt = params.dt;
             let (v, k) = (params.speed, params.coupling);
-            let sigma = (2.0 * params.noise * dt).sqrt();
+            let sigma = params.noise_scheme.increment_sd(params.noise, dt);
             let sums = [&mut fx[..n], &mut fy[..n], &mut ft[..n], &mut count[..n]];
             update(
                 kernel,

@@ -567,3 +567,63 @@ fn every_kernel_gives_the_same_bits_through_the_cell_list() {
         assert_eq!(f, &finals[0]);
     }
 }
+
+#[test]
+fn each_noise_scheme_adds_the_increment_its_formula_gives() {
+    // Two agents 1000 apart (r = 0.5): no neighbours, so each step's heading change is the
+    // noise increment alone. Its variance, per scheme, written out here from docs/MODEL.md §1.3
+    // rather than taken from the engine: 2·D·dt, (D·dt)², 2·D·dt². 2 agents × 20,000 steps =
+    // 40,000 increments: the relative standard error of a variance is √(2/40000) = 0.7 %, so
+    // 4 % is over five standard errors; the mean is held to five standard errors of zero.
+    use flocksweep_model::NoiseScheme;
+    let (d, dt) = (0.3, 0.01);
+    let want = [
+        (NoiseScheme::EulerMaruyama, 2.0 * d * dt),
+        (NoiseScheme::DriftD, (d * dt) * (d * dt)),
+        (NoiseScheme::DriftSqrt2D, 2.0 * d * dt * dt),
+    ];
+    for (scheme, variance) in want {
+        let p = Params {
+            n_agents: 2,
+            radius: 0.5,
+            noise: d,
+            dt,
+            noise_scheme: scheme,
+            ..params(2, 0.5)
+        };
+        let init = State::from_columns(vec![0.0, 1000.0], vec![0.0, 0.0], vec![0.3, 2.0]).unwrap();
+        let mut s = init.clone();
+        let mut scratch = Scratch::with_neighbours(2, Neighbours::Auto);
+        let mut noise = Seeds::common(7, 0).stream(STREAM_NOISE);
+        let (mut sum, mut sum2, mut m) = (0.0, 0.0, 0.0);
+        for _ in 0..20_000 {
+            let before = s.theta().to_vec();
+            step(&p, Kernel::detect(), &mut s, &mut scratch, &mut noise);
+            for (a, b) in s.theta().iter().zip(&before) {
+                let inc = a - b;
+                sum += inc;
+                sum2 += inc * inc;
+                m += 1.0;
+            }
+        }
+        let mean = sum / m;
+        let var = sum2 / m - mean * mean;
+        assert!(
+            (var / variance - 1.0).abs() < 0.04,
+            "{}: Var = {var:e}, formula {variance:e}",
+            scheme.name()
+        );
+        assert!(
+            mean.abs() < 5.0 * (variance / m).sqrt(),
+            "{}: mean {mean:e}",
+            scheme.name()
+        );
+        // And the effective diffusion the docs quote: D_eff = s²/(2 dt).
+        let d_eff = scheme.effective_diffusion(d, dt);
+        assert!(
+            (d_eff / (variance / (2.0 * dt)) - 1.0).abs() < 1e-12,
+            "{}",
+            scheme.name()
+        );
+    }
+}

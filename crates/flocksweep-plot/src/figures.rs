@@ -26,7 +26,8 @@ pub enum Kind {
 /// Scale of the observable's axis or colour bar.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum ScaleArg {
-    /// Logarithmic for θ_err (values span 10⁻¹⁵ to 1), linear otherwise.
+    /// Logarithmic for θ_err (values span 10⁻¹⁵ to 1) and for C_a on heatmaps, linear
+    /// otherwise.
     Auto,
     /// Logarithmic; values ≤ 0 are drawn at the bottom and counted in a note.
     Log,
@@ -267,12 +268,14 @@ fn default_obs(summary: &Summary) -> Vec<String> {
         .collect()
 }
 
-/// Whether `obs` is drawn on a log scale.
-fn use_log(obs: &Obs, scale: ScaleArg) -> bool {
+/// Whether `obs` is drawn on a log scale: θ_err always (it spans 10⁻¹⁵ to 1), and C_a on a
+/// heatmap, whose colour scale must resolve 1 to 10 next to the 100 of isolated agents (the
+/// range the paper's "C_a ≈ 4" is about).
+fn use_log(obs: &Obs, scale: ScaleArg, heatmap: bool) -> bool {
     match scale {
         ScaleArg::Log => true,
         ScaleArg::Linear => false,
-        ScaleArg::Auto => obs.base.starts_with("theta_err"),
+        ScaleArg::Auto => obs.base.starts_with("theta_err") || (heatmap && obs.base == "clusters"),
     }
 }
 
@@ -559,7 +562,7 @@ fn heatmap(
             z[iy * xs.len() + ix] = zc[i];
         }
     }
-    let log = use_log(o, args.scale);
+    let log = use_log(o, args.scale, true);
     let mut notes = Vec::new();
     let threshold = (o.base.starts_with("theta_err") && summary.model != "aggregation")
         .then_some(SYNC_THRESHOLD);
@@ -696,7 +699,7 @@ fn lines(
             },
         )
     });
-    let log = use_log(o, args.scale);
+    let log = use_log(o, args.scale, false);
     let reference = (o.base.starts_with("theta_err") && log && summary.model != "aggregation")
         .then(|| (SYNC_THRESHOLD, reference_label("θ_T", SYNC_THRESHOLD)));
     let mut notes = Vec::new();

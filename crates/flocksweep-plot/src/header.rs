@@ -77,11 +77,18 @@ pub(crate) fn wrap(text: &str, size: f64, width: f64, max_lines: usize) -> Vec<S
     lines.into_iter().map(|l| fit(&l, size, width)).collect()
 }
 
-/// A title of one or two lines and a subtitle, centred over the canvas.
+/// The most lines a title wraps into; a spec's description is a sentence, which four lines
+/// of a figure's width hold whole (only a longer one is trimmed with "…").
+const TITLE_LINES: usize = 4;
+
+/// The most lines a subtitle wraps into.
+const SUBTITLE_LINES: usize = 3;
+
+/// A title of up to [`TITLE_LINES`] lines and a subtitle, centred over the canvas.
 #[derive(Debug, Clone)]
 pub(crate) struct Header {
     title: Vec<String>,
-    subtitle: String,
+    subtitle: Vec<String>,
 }
 
 impl Header {
@@ -100,13 +107,13 @@ impl Header {
         min_lines: usize,
     ) -> Header {
         let room = width - 2.0 * pad(sizes);
-        let mut title = wrap(title, sizes.title, room, 2);
-        while title.len() < min_lines.min(2) {
+        let mut title = wrap(title, sizes.title, room, TITLE_LINES);
+        while title.len() < min_lines.min(TITLE_LINES) {
             title.push(String::new());
         }
         Header {
             title,
-            subtitle: fit(subtitle, sizes.note, room),
+            subtitle: wrap(subtitle, sizes.note, room, SUBTITLE_LINES),
         }
     }
 
@@ -117,7 +124,10 @@ impl Header {
 
     /// From the canvas top to the bottom of the subtitle.
     pub(crate) fn height(&self, sizes: &Sizes) -> f64 {
-        pad(sizes) + self.title.len() as f64 * sizes.title * (CAP + 0.55) + sizes.note * CAP
+        pad(sizes)
+            + self.title.len() as f64 * sizes.title * (CAP + 0.55)
+            + self.subtitle.len() as f64 * sizes.note * 1.35
+            - sizes.note * (1.35 - CAP)
     }
 
     /// Draws the header.
@@ -132,7 +142,11 @@ impl Header {
             centred_text(area, line, (width / 2.0, y), sizes.title, &INK)?;
             y += sizes.title * (CAP + 0.55);
         }
-        centred_text(area, &self.subtitle, (width / 2.0, y), sizes.note, &GREY)
+        for line in &self.subtitle {
+            centred_text(area, line, (width / 2.0, y), sizes.note, &GREY)?;
+            y += sizes.note * 1.35;
+        }
+        Ok(())
     }
 
     /// Fills `root` white, draws the header across `width`, and returns the area of the chart

@@ -99,6 +99,7 @@ fn param_table(py: Python<'_>) -> PyResult<Vec<ParamRow>> {
         .map(|def| {
             let kind = match def.field {
                 ParamField::Model(..) => "model",
+                ParamField::Choice(..) => "choice",
                 ParamField::U32(..) | ParamField::U64(..) => "int",
                 ParamField::F64(..) => "float",
             };
@@ -121,6 +122,7 @@ fn model_names() -> Vec<&'static str> {
 fn param_to_py(py: Python<'_>, v: ParamValue) -> PyResult<Py<PyAny>> {
     Ok(match v {
         ParamValue::Model(m) => m.name().into_pyobject(py)?.into_any().unbind(),
+        ParamValue::Choice(name) => name.into_pyobject(py)?.into_any().unbind(),
         ParamValue::Count(n) => n.into_pyobject(py)?.into_any().unbind(),
         ParamValue::Real(x) => x.into_pyobject(py)?.into_any().unbind(),
     })
@@ -150,6 +152,15 @@ fn params_from(given: &Bound<'_, PyDict>) -> PyResult<(Params, bool)> {
                 ),
                 ParamField::F64(..) => {
                     ParamValue::Real(value.extract::<f64>().map_err(|_| bad("give a number"))?)
+                }
+                ParamField::Choice(names, ..) => {
+                    let s: String = value
+                        .extract()
+                        .map_err(|_| bad(&format!("give one of {}", names.join(", "))))?;
+                    let listed = names.iter().find(|&&n| n == s);
+                    ParamValue::Choice(
+                        listed.ok_or_else(|| bad(&format!("not one of {}", names.join(", "))))?,
+                    )
                 }
             };
         def.set(&mut p, v);

@@ -41,6 +41,7 @@ pub fn params_json(p: &Params) -> Map<String, Value> {
         .map(|def| {
             let value = match def.get(p) {
                 ParamValue::Model(m) => json!(m.name()),
+                ParamValue::Choice(name) => json!(name),
                 ParamValue::Count(n) => json!(n),
                 ParamValue::Real(x) => json!(x),
             };

@@ -524,6 +524,17 @@ pub fn typed_value(def: &ParamDef, value: &Value) -> Result<ParamValue, String> 
                 .collect();
             format!("{name} is {}", names.join(" or "))
         }),
+        (ParamField::Choice(names, ..), value) => match value {
+            Value::Text(s) => names
+                .iter()
+                .find(|&&n| n == s)
+                .map(|&n| ParamValue::Choice(n)),
+            Value::Number(_) => None,
+        }
+        .ok_or_else(|| {
+            let quoted: Vec<String> = names.iter().map(|n| format!("{n:?}")).collect();
+            format!("{name} is {}", quoted.join(", "))
+        }),
         (_, Value::Text(_)) => Err(format!("{name} takes a number")),
         (ParamField::U32(..) | ParamField::U64(..), &Value::Number(x)) => {
             // Up to 2^53, where every whole f64 is exactly the count it says.
@@ -541,6 +552,7 @@ pub fn typed_value(def: &ParamDef, value: &Value) -> Result<ParamValue, String> 
 fn as_written(value: &ParamValue) -> String {
     match value {
         ParamValue::Model(m) => format!("{:?}", m.name()),
+        ParamValue::Choice(name) => format!("{name:?}"),
         other => other.to_string(),
     }
 }

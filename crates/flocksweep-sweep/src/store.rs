@@ -302,7 +302,7 @@ pub fn read_parquet(path: &Path) -> Result<(Vec<RecordBatch>, Metadata), StoreEr
 /// The Arrow type of a parameter's column.
 fn param_type(field: ParamField) -> DataType {
     match field {
-        ParamField::Model(..) => DataType::Utf8,
+        ParamField::Model(..) | ParamField::Choice(..) => DataType::Utf8,
         ParamField::U32(..) => DataType::UInt32,
         ParamField::U64(..) => DataType::UInt64,
         ParamField::F64(..) => DataType::Float64,
@@ -334,6 +334,9 @@ pub fn param_arrays<'a>(params: impl Iterator<Item = &'a Params> + Clone) -> Vec
                 ParamField::U64(get, _) => Arc::new(UInt64Array::from_iter_values(values.map(get))),
                 ParamField::F64(get, _) => {
                     Arc::new(Float64Array::from_iter_values(values.map(get)))
+                }
+                ParamField::Choice(names, get, _) => {
+                    Arc::new(StringArray::from_iter_values(values.map(|p| names[get(p)])))
                 }
             }
         })

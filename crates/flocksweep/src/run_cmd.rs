@@ -71,6 +71,7 @@ impl ParamFlags {
             )),
             ParamField::U32(..) | ParamField::U64(..) => arg.value_parser(clap::value_parser!(u64)),
             ParamField::F64(..) => arg.value_parser(clap::value_parser!(f64)),
+            ParamField::Choice(names, ..) => arg.value_parser(PossibleValuesParser::new(names)),
         }
     }
 }
@@ -108,6 +109,10 @@ impl FromArgMatches for ParamFlags {
                     .get_one::<f64>(def.name)
                     .copied()
                     .map(ParamValue::Real),
+                ParamField::Choice(names, ..) => matches.get_one::<String>(def.name).map(|name| {
+                    let listed = names.iter().find(|&&n| n == name);
+                    ParamValue::Choice(listed.expect("clap checked the name"))
+                }),
             };
             if let Some(value) = value {
                 self.given.retain(|(d, _)| d.name != def.name);
