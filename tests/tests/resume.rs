@@ -405,6 +405,21 @@ fn a_table_of_bad_inputs_exits_2_and_writes_nothing() {
         ),
         ("one_agent", SPEC.replace("n = 80", "n = 1"), "model.n = 1"),
         (
+            "unknown_noise_scheme",
+            SPEC.replace("n = 80", "n = 80\nnoise_scheme = \"ito\""),
+            "model.noise_scheme",
+        ),
+        (
+            "numeric_noise_scheme",
+            SPEC.replace("n = 80", "n = 80\nnoise_scheme = 2"),
+            "noise_scheme is \"euler-maruyama\", \"drift-d\", \"drift-sqrt2d\"",
+        ),
+        (
+            "window_above_one",
+            SPEC.replace("n = 80", "n = 80\nwindow = 1.5"),
+            "model.window = 1.5",
+        ),
+        (
             "zero_radius",
             SPEC.replace("[0.5, 4.0, 10]", "[0.0, 4.0, 10]"),
             "grid.r = 0",
@@ -643,4 +658,29 @@ fn a_folder_made_by_the_previous_engine_is_refused_and_left_as_it_was() {
         old_keys.iter().all(|k| new_keys.contains(k)),
         "{old_keys:?}"
     );
+}
+
+#[test]
+fn a_folder_made_by_the_release_before_noise_scheme_resumes_to_the_same_results() {
+    // tests/data/engine2-release/folder: shard 1 of 2 (7 of its 8 jobs, with noise), written
+    // by the binary of commit 35e5363, before `noise_scheme` and `window` were parameters.
+    // Both stay out of the job key at their defaults, so today's binary must take those jobs
+    // as done, run only the missing one, and end with the runs of a fresh folder, value for
+    // value. The old part has no noise_scheme or window column; the final files have both.
+    let data = crate::common::repo_root().join("tests/data/engine2-release");
+    let spec = data.join("spec.toml");
+    let tmp = tempfile::tempdir().unwrap();
+    let old = tmp.path().join("old");
+    copy_tree(&data.join("folder"), &old);
+    let stderr = run_to_end(&spec, &old);
+    assert!(
+        stderr.contains("7 of 8 jobs already done"),
+        "the old jobs were not taken as done: {stderr}"
+    );
+    let fresh = tmp.path().join("fresh");
+    run_to_end(&spec, &fresh);
+    assert_same_results(&old, &fresh);
+    let runs = table(&old.join("runs.parquet"));
+    assert_eq!(runs["noise_scheme"], vec!["euler-maruyama"; 8]);
+    assert_eq!(runs["window"], vec!["0.05"; 8]);
 }

@@ -208,6 +208,31 @@ mod tests {
     }
 
     #[test]
+    fn noise_scheme_and_window_enter_the_key_only_away_from_their_defaults() {
+        let d = Params::paper_defaults();
+        let before = canonical_params(&d);
+        assert!(!before.contains("noise_scheme") && !before.contains("window"));
+        let scheme = Params {
+            noise_scheme: flocksweep_model::NoiseScheme::DriftD,
+            ..d.clone()
+        };
+        let text = canonical_params(&scheme);
+        assert!(text.contains(";noise_scheme=drift-d;"), "{text}");
+        let window = Params {
+            window: 0.5,
+            ..d.clone()
+        };
+        let text = canonical_params(&window);
+        assert!(text.ends_with(";window=3fe0000000000000"), "{text}");
+        let keys = [
+            job_key(&d, 1, 0),
+            job_key(&scheme, 1, 0),
+            job_key(&window, 1, 0),
+        ];
+        assert!(keys[0] != keys[1] && keys[0] != keys[2] && keys[1] != keys[2]);
+    }
+
+    #[test]
     fn the_key_text_is_byte_for_byte_the_text_before_the_table() {
         let d = Params::paper_defaults();
         let sets = [

@@ -16,7 +16,13 @@ use crate::exit::{BadInput, bad};
 
 /// Parameter sweeps of the Sar & Ghosh (Chaos 2023) flocking–swarming model.
 #[derive(Debug, Parser)]
-#[command(name = "flocksweep", version, about, propagate_version = true)]
+#[command(
+    name = "flocksweep",
+    version,
+    long_version = concat!(env!("CARGO_PKG_VERSION"), " (commit ", env!("FLOCKSWEEP_GIT_COMMIT"), ")"),
+    about,
+    propagate_version = true
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -1,0 +1,149 @@
+#!/usr/bin/env python3
+"""Regenerate docs/REPRODUCTION.md, its figures and every number in it, from the current engine.
+
+    python3 scripts/reproduce.py                   # the paper-scale report (hours on 2 cores)
+    python3 scripts/reproduce.py --quick           # the same pipeline at reduced sizes (minutes)
+    python3 scripts/reproduce.py --render-only     # rewrite the report from its numbers file
+
+It runs every preset and single run the report uses with the `flocksweep` binary (resuming what
+is already done: a finished sweep costs nothing), draws every figure with `flocksweep plot` and
+`flocksweep snapshot`, writes every number of the report into a generated numbers file
+(`reproduction.json`), and renders the report from `scripts/reproduction/REPRODUCTION.md.in`
+and that file alone, so no number in the report is typed by hand.
+
+Needs the `flocksweep` binary (`--bin`; else it builds it with cargo, else it takes the one on
+PATH, and says which) and pyarrow. It does not need the Python package.
+
+Paper scale writes sweeps to `results/<preset>/` and the report to `docs/`; `--out DIR` puts
+both under DIR instead. `--quick` shrinks every preset (fewer grid values, realizations and
+steps), writes to a scratch folder (`--out`, default `results/reproduce-quick/`) and never over
+`docs/`: it checks the pipeline end to end, not the paper's numbers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from reproduction import render, sections  # noqa: E402
+from reproduction.engine import Engine, find_binary  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+TEMPLATE = ROOT / "scripts" / "reproduction" / "REPRODUCTION.md.in"
+
+
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(
+        prog="reproduce.py",
+        description="Regenerate docs/REPRODUCTION.md from the current engine.",
+    )
+    ap.add_argument("--quick", action="store_true",
+                    help="reduced sizes, into a scratch folder (checks the pipeline)")
+    ap.add_argument("--out", type=Path,
+                    help="folder for results/ and docs/ [default: the repository; "
+                         "with --quick: results/reproduce-quick]")
+    ap.add_argument("--bin", type=Path, help="the flocksweep binary [default: build it with "
+                                             "cargo, else flocksweep on PATH]")
+    ap.add_argument("--threads", type=int, help="worker threads of each sweep [default: all]")
+    ap.add_argument("--skip", default="", help="sections to leave out, comma-separated "
+                                               f"({', '.join(sections.NAMES)})")
+    ap.add_argument("--render-only", action="store_true",
+                    help="render the report from the existing numbers file; run nothing")
+    args = ap.parse_args(argv)
+    skip = [s for s in args.skip.split(",") if s]
+    unknown = [s for s in skip if s not in sections.NAMES]
+    if unknown:
+        ap.error(f"--skip {','.join(unknown)}: no such section (known: "
+                 f"{', '.join(sections.NAMES)})")
+    args.skip = skip
+    if args.threads is not None and args.threads < 1:
+        ap.error(f"--threads {args.threads}: give a whole number >= 1")
+    if args.quick:
+        out = (args.out or ROOT / "results" / "reproduce-quick").resolve()
+        if out == ROOT.resolve() or (ROOT / "docs").resolve() in [out, *out.parents]:
+            ap.error(f"--out {args.out}: --quick writes reduced-size results and never over "
+                     "the repository's docs/; give a scratch folder")
+        args.out = out
+    else:
+        args.out = (args.out or ROOT).resolve()
+    return args
+
+
+def main(argv: list[str]) -> int:
+    args = parse_args(argv)
+    docs = args.out / "docs"
+    numbers_path = docs / "reproduction.json"
+    if args.render_only:
+        if not numbers_path.exists():
+            print(f"error: {numbers_path}: no numbers file to render from; run without "
+                  "--render-only first", file=sys.stderr)
+            return 2
+        numbers = json.loads(numbers_path.read_text())
+    else:
+        binary, how = find_binary(args.bin, ROOT)
+        engine = Engine(binary, args.out / "results", docs / "figures", args.quick,
+                        args.threads)
+        print(f"flocksweep: {binary} ({how}); {engine.version}", flush=True)
+        numbers = run_sections(engine, args)
+        docs.mkdir(parents=True, exist_ok=True)
+        write_atomically(numbers_path, json.dumps(numbers, indent=1, sort_keys=True) + "\n")
+        print(f"numbers: {numbers_path}")
+    try:
+        report = render.render(TEMPLATE.read_text(), numbers)
+    except render.RenderError as e:
+        print(f"error: {TEMPLATE}: {e}", file=sys.stderr)
+        return 1
+    write_atomically(docs / "REPRODUCTION.md", report)
+    print(f"report: {docs / 'REPRODUCTION.md'}")
+    return 0
+
+
+def run_sections(engine: Engine, args: argparse.Namespace) -> dict:
+    """Runs every section not skipped, in the report's order, and gathers their numbers."""
+    started = time.time()
+    numbers: dict = {
+        "meta": {
+            "quick": args.quick,
+            "version": engine.version,
+            "skipped": args.skip,
+        }
+    }
+    for name in sections.NAMES:
+        if name in args.skip:
+            print(f"== {name}: skipped (--skip)", flush=True)
+            continue
+        t0 = time.time()
+        print(f"== {name}", flush=True)
+        numbers[name] = sections.SECTIONS[name](engine)
+        print(f"   {name}: {time.time() - t0:.0f} s", flush=True)
+    numbers["meta"]["wall_s"] = round(time.time() - started, 1)
+    numbers["meta"]["commit"] = engine.commit
+    numbers["meta"]["cpu"] = engine.cpu
+    numbers["meta"]["sweeps"] = engine.sweep_log
+    return numbers
+
+
+def write_atomically(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+
+
+if __name__ == "__main__":
+    try:
+        sys.exit(main(sys.argv[1:]))
+    except subprocess.CalledProcessError as e:
+        cmd = " ".join(str(c) for c in e.cmd)
+        print(f"error: `{cmd}` exited with {e.returncode}", file=sys.stderr)
+        sys.exit(1)
+    except KeyboardInterrupt:
+        print("interrupted: finished jobs are saved; run the same command to resume",
+              file=sys.stderr)
+        sys.exit(130)

@@ -1,0 +1,106 @@
+"""The report from its template and the numbers file, and nothing else.
+
+The template is Markdown with three kinds of placeholder:
+
+- `{{path}}` or `{{path|format}}`: one number (or text) of the numbers file, found by its dotted
+  path (`fig4.rc`, `fig8a.schemes.drift-d.floor_max`; a list is indexed from 0, or
+  from the end with -1), written as `format` says;
+- `{{table:name}}`: one of the tables below, built from the numbers file alone;
+- `<!-- section NAME -->` … `<!-- end NAME -->`: a section that is replaced by a notice when
+  the numbers file has no entry NAME (the section was skipped).
+
+A placeholder whose path is not in the file stops the rendering, so the report cannot hold a
+number that the run did not produce.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+from . import tables
+
+
+def fmt(x, style: str = "g3") -> str:
+    """A number as the report writes it."""
+    if x is None:
+        return "—"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, str):
+        return x
+    if isinstance(x, int) and style in ("g3", "int"):
+        return f"{x:,}"
+    if isinstance(x, float) and math.isnan(x):
+        return "—"
+    if style == "int":
+        return f"{round(x):,}"
+    if style == "pct":
+        return f"{100 * x:.0f} %"
+    if style == "pct1":
+        return f"{100 * x:.1f} %"
+    if style == "min":
+        m, s = divmod(round(x), 60)
+        return f"{m} min {s:02d} s" if m else f"{s} s"
+    if style.startswith("f"):
+        return f"{x:.{int(style[1:])}f}"
+    if style.startswith("g"):
+        return sig(x, int(style[1:]))
+    raise ValueError(f"unknown format {style!r}")
+
+
+def sig(x: float, digits: int) -> str:
+    """`digits` significant digits; scientific (1.2e-6) below 10⁻³ and from 10⁵."""
+    if x == 0:
+        return "0"
+    a = abs(x)
+    if a < 1e-3 or a >= 1e5:
+        m, e = f"{x:.{digits - 1}e}".split("e")
+        m = m.rstrip("0").rstrip(".") if "." in m else m
+        return f"{m}e{int(e)}"
+    decimals = max(0, digits - 1 - math.floor(math.log10(a)))
+    s = f"{x:.{decimals}f}"
+    return s.rstrip("0").rstrip(".") if "." in s else s
+
+
+def lookup(numbers: dict, path: str):
+    node = numbers
+    for part in path.split("."):
+        if isinstance(node, dict) and part in node:
+            node = node[part]
+        elif isinstance(node, list) and part.lstrip("-").isdigit() \
+                and -len(node) <= int(part) < len(node):
+            node = node[int(part)]
+        else:
+            raise RenderError(f"the template asks for {path!r}, which the numbers file does not "
+                           f"have (at {part!r})")
+    return node
+
+
+class RenderError(Exception):
+    """The template asks for something the numbers file does not hold."""
+
+
+SECTION = re.compile(r"<!-- section (\w+) -->\n(.*?)<!-- end \1 -->\n", re.S)
+PLACEHOLDER = re.compile(r"\{\{\s*([^}|]+?)\s*(?:\|\s*(\w+)\s*)?\}\}")
+
+
+def render(template: str, numbers: dict) -> str:
+    def section(m: re.Match) -> str:
+        name = m.group(1)
+        if name in numbers:
+            return m.group(2)
+        return (f"*This section was not regenerated in this run (`--skip {name}`); "
+                f"`python3 scripts/reproduce.py` without it regenerates it.*\n\n")
+
+    text = SECTION.sub(section, template)
+
+    def value(m: re.Match) -> str:
+        path, style = m.group(1), m.group(2) or "g3"
+        if path.startswith("table:"):
+            return tables.TABLES[path[6:]](numbers)
+        if path.split(".")[0] in numbers.get("meta", {}).get("skipped", []):
+            return "(not run)"
+        return fmt(lookup(numbers, path), style)
+
+    return PLACEHOLDER.sub(value, text)

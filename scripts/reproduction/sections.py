@@ -1,0 +1,545 @@
+"""One function per section of the report: it runs what the section needs, draws its figures,
+and returns its numbers (plain JSON values). The report's tables and sentences are made from
+these numbers alone (render.py, tables.py)."""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+
+from .engine import Engine, final_headings, final_positions, observables, rows
+from .stats import (angle_gap_deg, circular_mean_deg, compass, first_crossing, mean,
+                    nearest, onset, ou_theta_err, sd, spearman)
+
+THETA_T = 1e-5
+N_AGENTS = 100
+DT = 0.01
+
+
+def by(rows_: list[dict], *keys: str) -> dict:
+    """Rows grouped by the values of `keys` (rounded, so that float grid values match)."""
+    out = defaultdict(list)
+    for row in rows_:
+        out[tuple(round(row[k], 9) if isinstance(row[k], float) else row[k]
+                  for k in keys)].append(row)
+    return out
+
+
+def values(rows_: list[dict], key: str) -> list:
+    return sorted({round(r[key], 9) for r in rows_})
+
+
+def one(rows_: list[dict], **want) -> dict:
+    """The row at the grid values nearest to `want`."""
+    pool = rows_
+    for key, v in want.items():
+        grid = values(pool, key)
+        v = nearest(grid, v)
+        pool = [r for r in pool if round(r[key], 9) == v]
+    assert pool, want
+    return pool[0]
+
+
+def sync_raw(runs_: list[dict], keys: tuple[str, ...]) -> dict:
+    """Per grid point (by `keys`): the share of runs with θ_err_raw < θ_T."""
+    out = {}
+    for key, group in by(runs_, *keys).items():
+        ok = [r for r in group if r["status"] == "ok"]
+        out[key] = sum(r["theta_err_raw"] < THETA_T for r in ok) / len(ok) if ok else None
+    return out
+
+
+# -- Fig. 1 ---------------------------------------------------------------------------------
+
+def fig1(e: Engine) -> dict:
+    out = []
+    for n in (100, 500, 1000):
+        d = e.run(f"fig1-agg-n{n}",
+                  ["--model", "aggregation", "--n", str(n), "--t-end", "30", "--r", "0.2"])
+        o = observables(d)
+        out.append({"n": n, "radius": o["radius"], "nn": o["mean_nn_distance"],
+                    "deviation": o["radius"] - 1,
+                    "figure": e.snapshot(d, f"fig1-aggregation-n{n}.png")})
+    radii = [r["radius"] for r in out]
+    towards = all(abs(1 - b) < abs(1 - a) for a, b in zip(radii, radii[1:]))
+    return {"rows": out, "towards_one": towards,
+            "verdict": "agrees" if towards else "disagrees"}
+
+
+# -- Fig. 2 and the r > 1.1 claim -------------------------------------------------------------
+
+PAPER_FIG2 = {1.0: 0.0, 2.0: 0.263, 3.0: 1.78}
+
+
+def fig2(e: Engine) -> dict:
+    folder = e.sweep("fig2_g0")
+    runs_ = rows(folder / "runs.parquet", ["r", "realization", "lambda2_g0", "status"])
+    groups = by(runs_, "r")
+    per_r = []
+    for (r,), group in sorted(groups.items()):
+        lam = [g["lambda2_g0"] for g in group]
+        real0 = [g["lambda2_g0"] for g in group if g["realization"] == 0]
+        per_r.append({"r": r, "mean": mean(lam), "sd": sd(lam), "min": min(lam),
+                      "max": max(lam), "n": len(lam),
+                      "disconnected": sum(v == 0 for v in lam),
+                      "connected_share": sum(v > 0 for v in lam) / len(lam),
+                      "real0": real0[0] if real0 else None})
+    rs = [p["r"] for p in per_r]
+    table = []
+    for r, paper in PAPER_FIG2.items():
+        row = dict(per_r[rs.index(nearest(rs, r))])
+        row["paper"] = paper
+        d = e.run(f"fig2-g0-r{r:g}", ["--r", f"{r:g}", "--t-end", "0.01", "--seed", "0"])
+        row["run_real0"] = observables(d)["lambda2_g0"]
+        row["figure"] = e.snapshot(d, f"fig2-g0-r{r:g}.png", ["--step", "0", "--graph"])
+        table.append(row)
+    shares = [p["connected_share"] for p in per_r]
+    r95 = onset(rs, [s >= 0.95 for s in shares])
+    above = [p for p in per_r if p["r"] > 1.1 + 1e-9]
+    just_above = above[0] if above else per_r[-1]
+    claim = just_above["connected_share"] >= 0.9
+    runs_match = all(t["run_real0"] == t["real0"] for t in table)
+    return {"per_r": per_r, "table": table, "r95": r95, "just_above": just_above,
+            "realizations": per_r[0]["n"], "runs_match_sweep": runs_match,
+            "claim_verdict": "agrees" if claim else "disagrees",
+            "verdict": "agrees" if all(
+                t["min"] <= t["paper"] <= t["max"] for t in table) else "disagrees"}
+
+
+# -- Fig. 3 ---------------------------------------------------------------------------------
+
+PAPER_FIG3 = {2.3: 4, 2.6: 3, 2.9: 2, 3.1: 1}
+
+
+def nn_and_diameter(points: list[tuple[float, float]]) -> tuple[float, float]:
+    """The mean nearest-neighbour distance and the largest pairwise distance."""
+    nn, diam = [], 0.0
+    for i, (x, y) in enumerate(points):
+        best = math.inf
+        for j, (u, v) in enumerate(points):
+            if i != j:
+                d = math.hypot(u - x, v - y)
+                best = min(best, d)
+                diam = max(diam, d)
+        nn.append(best)
+    return mean(nn), diam
+
+
+def fig3(e: Engine) -> dict:
+    folder = e.sweep("fig3_r")
+    runs_ = rows(folder / "runs.parquet", ["r", "realization", "clusters", "theta_err",
+                                          "status"])
+    table = []
+    for (r,), group in sorted(by(runs_, "r").items()):
+        real0 = next(g for g in group if g["realization"] == 0)
+        d = e.run(f"fig3-r{r:g}", ["--r", f"{r:g}", "--k", "5", "--t-end", "100", "--seed",
+                                   "0"])
+        o = observables(d)
+        row = {"r": r, "paper": PAPER_FIG3.get(round(r, 1)), "real0": real0["clusters"],
+               "mean": mean([g["clusters"] for g in group]),
+               "theta_err_max": max(g["theta_err"] for g in group),
+               "realizations": len(group), "run_clusters": o["clusters"],
+               "figure": e.snapshot(d, f"fig3-r{r:g}.png")}
+        if o["clusters"] == 1:
+            row["nn"], row["diameter"] = nn_and_diameter(final_positions(d))
+        table.append(row)
+    means = [t["mean"] for t in table]
+    trend = all(b <= a for a, b in zip(means, means[1:]))
+    single = [t for t in table if "nn" in t]
+    return {"table": table, "trend": trend,
+            "runs_match_sweep": all(t["run_clusters"] == t["real0"] for t in table),
+            "single": single[-1] if single else None,
+            "verdict": "agrees in trend" if trend else "disagrees"}
+
+
+# -- Spread ---------------------------------------------------------------------------------
+
+def spread(e: Engine) -> dict:
+    folder = e.sweep("spread_r")
+    s = rows(folder / "summary.parquet", ["r", "k", "spread_mean", "spread_sem"])
+    ks = values(s, "k")
+    table = []
+    for r in (0.5, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0):
+        table.append({"r": one(s, r=r)["r"],
+                      "by_k": [one(s, r=r, k=k)["spread_mean"] for k in ks]})
+    per_k = []
+    for k in ks:
+        line = sorted((x for x in s if round(x["k"], 9) == k), key=lambda x: x["r"])
+        rs = [x["r"] for x in line]
+        sp = [x["spread_mean"] for x in line]
+        per_k.append({"k": k, "rho": spearman(rs, sp),
+                      "zero_from": onset(rs, [v == 0 for v in sp]),
+                      "start": sp[0]})
+    falling = all(p["rho"] < -0.8 for p in per_k)
+    return {"ks": ks, "table": table, "per_k": per_k,
+            "sem_max": max(x["spread_sem"] for x in s if x["spread_sem"] is not None),
+            "figure": e.plot(folder, "spread-r.png", ["--z", "spread"]),
+            "verdict": "agrees" if falling else "disagrees"}
+
+
+# -- Fig. 4, with experiment (b) --------------------------------------------------------------
+
+FIG4_R = (0.5, 1.1, 1.4, 1.5, 1.7, 1.8, 2.0, 2.9, 3.5, 5.0)
+
+
+def fig4(e: Engine) -> dict:
+    folder = e.sweep("fig4_r")
+    s = rows(folder / "summary.parquet")
+    raw = sync_raw(rows(folder / "runs.parquet", ["k", "r", "theta_err_raw", "status"]),
+                   ("k", "r"))
+    ks = values(s, "k")
+    table = []
+    for r in FIG4_R:
+        cells = []
+        for k in ks:
+            row = one(s, r=r, k=k)
+            cells.append({"theta_err": row["theta_err_mean"],
+                          "theta_err_raw": row["theta_err_raw_mean"],
+                          "sync": row["sync_fraction"],
+                          "sync_raw": raw[(k, round(row["r"], 9))],
+                          "clusters": row["clusters_mean"]})
+        table.append({"r": one(s, r=r)["r"], "by_k": cells,
+                      "lambda2": one(s, r=r, k=ks[0])["lambda2_g0_mean"]})
+    line0 = sorted((x for x in s if round(x["k"], 9) == ks[0]), key=lambda x: x["r"])
+    rs = [x["r"] for x in line0]
+    rc = first_crossing(rs, [x["lambda2_g0_mean"] for x in line0], 0.1)
+    per_k = []
+    for k in ks:
+        line = sorted((x for x in s if round(x["k"], 9) == k), key=lambda x: x["r"])
+        lr = [x["r"] for x in line]
+        sync = [x["sync_fraction"] for x in line]
+        sraw = [raw[(k, round(x, 9))] for x in lr]
+        above = [v for x, v in zip(lr, sync) if x >= 2.0]
+        above_raw = [v for x, v in zip(lr, sraw) if x >= 2.0]
+        per_k.append({
+            "k": k,
+            "onset": onset(lr, [v >= 0.5 for v in sync]),
+            "onset_raw": onset(lr, [v >= 0.5 for v in sraw]),
+            "sync_above2_min": min(above) if above else None,
+            "sync_raw_above2_min": min(above_raw) if above_raw else None,
+            "theta_err_above2_max": max(x["theta_err_mean"] for x in line if x["r"] >= 2.0)
+            if above else None,
+        })
+    weak = per_k[0]
+    weak_syncs = weak["sync_above2_min"] is not None and weak["sync_above2_min"] >= 0.5
+    figures = {
+        "theta_err": e.plot(folder, "fig4-theta_err-r.png", ["--z", "theta_err"]),
+        "clusters": e.plot(folder, "fig4-clusters-r.png", ["--z", "clusters"]),
+        "theta_err_raw": e.plot(folder, "fig4-theta_err_raw-r.png", ["--z", "theta_err_raw"]),
+    }
+    return {"ks": ks, "table": table, "rc": rc, "per_k": per_k, "figures": figures,
+            "weak_synchronizes": weak_syncs,
+            "raw_changes_verdict": (weak["sync_raw_above2_min"] or 0) < 0.5 <= (
+                weak["sync_above2_min"] or 0),
+            "verdict": "disagrees at K = 0.05" if weak_syncs else "agrees"}
+
+
+# -- Fig. 5 on the 25 × 25 mesh, with experiment (b) ------------------------------------------
+
+CA_R = (0.5, 0.9, 1.25, 1.625, 2.0, 2.75, 3.875, 5.0)
+
+
+def plane_numbers(s: list[dict], raw: dict | None) -> dict:
+    """What the report says of a K–r plane: per K the r from which it synchronizes, r_c, the
+    K threshold and C_a along r."""
+    ks, rs = values(s, "k"), values(s, "r")
+    grid = {(round(x["k"], 9), round(x["r"], 9)): x for x in s}
+    per_k = []
+    for k in ks:
+        ok = [grid.get((k, r)) for r in rs]
+        big = [r for r in rs if r >= 1.0]
+        sync = [grid[(k, r)]["sync_fraction"] >= 0.5 for r in big if (k, r) in grid]
+        row = {"k": k, "onset": onset([r for r in big if (k, r) in grid], sync),
+               "sync_r5": ok[-1]["sync_fraction"] if ok[-1] else None,
+               "theta_err_r5": ok[-1]["theta_err_mean"] if ok[-1] else None}
+        if raw is not None:
+            sraw = [raw[(k, r)] >= 0.5 for r in big if (k, r) in raw]
+            row["onset_raw"] = onset([r for r in big if (k, r) in raw], sraw)
+        per_k.append(row)
+    lam = [mean([grid[(k, r)]["lambda2_g0_mean"] for k in ks if (k, r) in grid]) for r in rs]
+    rc = first_crossing(rs, lam, 0.1)
+    below = [r for r, v in zip(rs, lam) if v < 0.1]
+    syncing = [p["k"] for p in per_k if p["onset"] is not None and p["k"] > 0]
+    never = [p["k"] for p in per_k if p["onset"] is None]
+    ca = []
+    for r in CA_R:
+        rr = nearest(rs, r)
+        vals = [grid[(k, rr)]["clusters_mean"] for k in ks if k > 0 and (k, rr) in grid]
+        ca.append({"r": rr, "mean_k_pos": mean(vals) if vals else None,
+                   "k0": grid[(ks[0], rr)]["clusters_mean"] if (ks[0], rr) in grid else None})
+    spread_k = []
+    for r in rs:
+        if r >= 2.0:
+            vals = [grid[(k, r)]["clusters_mean"] for k in ks if k > 0 and (k, r) in grid]
+            if vals:
+                spread_k.append({"r": r, "lo": min(vals), "hi": max(vals),
+                                 "range": max(vals) - min(vals)})
+    return {
+        "ks": ks, "rs": rs, "per_k": per_k, "rc": rc,
+        "rc_below": max(below) if below else None,
+        "rc_above": min((r for r in rs if below and r > max(below)), default=None),
+        "lambda_at_rc_below": lam[rs.index(max(below))] if below else None,
+        "lambda_at_rc_above": lam[rs.index(max(below)) + 1]
+        if below and rs.index(max(below)) + 1 < len(rs) else None,
+        "k_sync_min": min(syncing) if syncing else None,
+        "k_never_max": max(never) if never else None,
+        "ca": ca,
+        "ca_k_range_max": max((x["range"] for x in spread_k), default=None),
+        "ca_k_range_r2": spread_k[0] if spread_k else None,
+    }
+
+
+def fig5_25(e: Engine) -> dict:
+    folder = e.sweep("fig5_k_r_25")
+    s = rows(folder / "summary.parquet")
+    raw = sync_raw(rows(folder / "runs.parquet", ["k", "r", "theta_err_raw", "status"]),
+                   ("k", "r"))
+    out = plane_numbers(s, raw)
+    ks = out["ks"]
+    k1 = ks[1] if len(ks) > 1 else ks[0]
+    out["k1"] = next(p for p in out["per_k"] if p["k"] == k1)
+    out["k0"] = out["per_k"][0]
+    rs = out["rs"]
+    small = [nearest(rs, 1.25), nearest(rs, 1.625)]
+    grid = {(round(x["k"], 9), round(x["r"], 9)): x for x in s}
+    out["small_r"] = [{"r": r, "k1": grid[(k1, r)]["clusters_mean"],
+                       "kmax": grid[(ks[-1], r)]["clusters_mean"],
+                       "k0": grid[(ks[0], r)]["clusters_mean"]} for r in small]
+    out["kmax"] = ks[-1]
+    out["raw_same_onsets"] = all(p["onset"] == p.get("onset_raw") for p in out["per_k"])
+    out["raw_differs"] = [p for p in out["per_k"] if p["onset"] != p.get("onset_raw")]
+    out["figures"] = {
+        "theta_err": e.plot(folder, "fig5-theta_err-k-r-25.png", ["--z", "theta_err"]),
+        "clusters": e.plot(folder, "fig5-clusters-k-r-25.png", ["--z", "clusters"]),
+        "theta_err_raw": e.plot(folder, "fig5-theta_err_raw-k-r-25.png",
+                                ["--z", "theta_err_raw"]),
+    }
+    below_01 = [p for p in out["per_k"] if 0 < p["k"] < 0.1]
+    out["syncs_below_01"] = [p["k"] for p in below_01 if p["onset"] is not None]
+    out["verdict"] = ("disagrees for 0 < K < 0.1" if out["syncs_below_01"]
+                      else "agrees")
+    return out
+
+
+# -- Fig. 5 on the paper's 100 × 100 mesh, adaptive -------------------------------------------
+
+def fig5_100(e: Engine) -> dict:
+    folder = e.sweep("fig5_k_r_adaptive")
+    mesh = rows(folder / "mesh.parquet")
+    computed = [m for m in mesh if m["computed"]]
+    levels = defaultdict(int)
+    for m in computed:
+        levels[m["level"]] += 1
+    s = rows(folder / "summary.parquet")
+    out = plane_numbers(mesh, None)
+    realizations = e.sweep_log["fig5_k_r_adaptive"]["jobs"] // max(1, len(computed))
+    out.update({
+        "points": len(mesh), "computed": len(computed),
+        "computed_share": len(computed) / len(mesh),
+        "per_level": [{"level": lv, "points": n, "jobs": n * realizations}
+                      for lv, n in sorted(levels.items())],
+        "summary_points": len(s),
+        "figures": {
+            "theta_err": e.plot(folder, "fig5-theta_err-k-r-100.png", ["--z", "theta_err"]),
+            "clusters": e.plot(folder, "fig5-clusters-k-r-100.png", ["--z", "clusters"]),
+            "computed": e.plot(folder, "fig5-computed-k-r-100.png",
+                               ["--z", "theta_err", "--show", "computed"]),
+        },
+    })
+    wanted = (0.0, 0.02, 0.04, 0.06, 0.08, 0.1, 0.2, 0.5, 1.0, 2.0)
+    ks = out["ks"]
+    out["onsets"] = [next(p for p in out["per_k"] if p["k"] == nearest(ks, k)) for k in wanted]
+    return out
+
+
+# -- Fig. 6 ---------------------------------------------------------------------------------
+
+def fig6(e: Engine) -> dict:
+    folder = e.sweep("fig6_v_r")
+    s = rows(folder / "summary.parquet", ["v", "r", "clusters_mean"])
+    vs = values(s, "v")
+    cols = [nearest(vs, v) for v in (0.05, 0.25, 0.55, 1.0)]
+    table = []
+    for r in (0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0):
+        rr = one(s, r=r)["r"]
+        line = sorted((x for x in s if round(x["r"], 9) == round(rr, 9)), key=lambda x: x["v"])
+        rho = spearman([x["v"] for x in line], [x["clusters_mean"] for x in line])
+        table.append({"r": rr, "by_v": [one(s, r=rr, v=v)["clusters_mean"] for v in cols],
+                      "rho": None if math.isnan(rho) else rho})
+    rhos = []
+    for r in values(s, "r"):
+        line = sorted((x for x in s if round(x["r"], 9) == r), key=lambda x: x["v"])
+        rho = spearman([x["v"] for x in line], [x["clusters_mean"] for x in line])
+        if r >= 1.0 and not math.isnan(rho):
+            rhos.append(rho)
+    rising = bool(rhos) and all(x > 0 for x in rhos)
+    return {"vs": cols, "table": table, "rho_min": min(rhos) if rhos else None,
+            "rho_max": max(rhos) if rhos else None, "rows": len(rhos),
+            "rows_rising": sum(x > 0 for x in rhos),
+            "figure": e.plot(folder, "fig6-clusters-v-r.png", ["--z", "clusters"]),
+            "verdict": "agrees" if rising else "disagrees"}
+
+
+# -- Fig. 8a under each noise scheme: experiment (a) ------------------------------------------
+
+SCHEMES = (
+    ("euler-maruyama", "fig8_noise_k", "√(2 D dt)·ξ", lambda d: d),
+    ("drift-d", "fig8_noise_k_drift_d", "D·dt·ξ", lambda d: d * d * DT / 2),
+    ("drift-sqrt2d", "fig8_noise_k_drift_sqrt2d", "√(2D)·dt·ξ", lambda d: d * DT),
+)
+
+
+def fig8a(e: Engine) -> dict:
+    out = {"schemes": {}}
+    for name, preset, increment, d_eff in SCHEMES:
+        folder = e.sweep(preset)
+        s = rows(folder / "summary.parquet", ["noise", "k", "theta_err_mean",
+                                              "polarization_mean", "sync_fraction"])
+        ds, ks = values(s, "noise"), values(s, "k")
+        table = [{"k": one(s, k=k)["k"],
+                  "by_d": [one(s, k=k, noise=d)["theta_err_mean"] for d in ds]}
+                 for k in (0.0, 0.1, 0.5, 1.0, 1.5, 2.0)]
+        kmax = ks[-1]
+        ou = [{"k": k, "by_d": [{"measured": one(s, k=k, noise=d)["theta_err_mean"],
+                                 "predicted": ou_theta_err(d_eff(d), k, N_AGENTS)}
+                                for d in ds]}
+              for k in sorted({nearest(ks, k) for k in (1.0, 1.5, 2.0)}) if k > 0]
+        at_kmax = [one(s, k=kmax, noise=d)["theta_err_mean"] for d in ds]
+        floor_all = [x["theta_err_mean"] for x in s if x["k"] >= 0.5]
+        ratio = at_kmax[-1] / at_kmax[0]
+        ratio_pred = (ou_theta_err(d_eff(ds[-1]), kmax, N_AGENTS)
+                      / ou_theta_err(d_eff(ds[0]), kmax, N_AGENTS))
+        ordered = sum(one(s, k=k, noise=ds[-1])["theta_err_mean"]
+                      > one(s, k=k, noise=ds[0])["theta_err_mean"] for k in ks if k > 0)
+        rho = [spearman(ks, [one(s, k=k, noise=d)["theta_err_mean"] for k in ks])
+               for d in ds]
+        deviation = max(abs(c["measured"] / c["predicted"] - 1)
+                        for row in ou for c in row["by_d"])
+        level = 3e-4 <= min(at_kmax) and max(at_kmax) <= 3e-3
+        out["schemes"][name] = {
+            "preset": preset, "increment": increment, "ds": ds, "kmax": kmax,
+            "table": table, "ou": ou, "at_kmax": at_kmax,
+            "floor_min": min(at_kmax), "floor_max": max(at_kmax),
+            "floor_all_min": min(floor_all),
+            "ratio": ratio, "ratio_pred": ratio_pred, "ou_max_deviation": deviation,
+            "ordered": ordered, "k_positive": sum(k > 0 for k in ks),
+            "rho_max": max(rho),
+            "polarization_k01_d004": one(s, k=0.1, noise=0.04)["polarization_mean"],
+            "theta_err_k01_d004": one(s, k=0.1, noise=0.04)["theta_err_mean"],
+            "paper_level": level,
+            "figure": e.plot(folder, f"fig8-theta_err-k-{name}.png", ["--z", "theta_err"]),
+        }
+    matching = [n for n, v in out["schemes"].items() if v["paper_level"]]
+    out["matching"] = ", ".join(f"`{m}`" for m in matching) if matching else "none"
+    default = out["schemes"]["euler-maruyama"]
+    out["verdict"] = ("trends agree, level disagrees" if not default["paper_level"]
+                      else "agrees")
+    return out
+
+
+# -- Figs. 8b–c under each noise scheme ------------------------------------------------------
+
+def fig8bc(e: Engine) -> dict:
+    out = {"schemes": {}}
+    for name, *_ in SCHEMES:
+        cells = []
+        for k in (0.1, 1.5):
+            flags = ["--r", "5", "--noise", "0.04", "--k", f"{k:g}", "--t-end", "500",
+                     "--seed", "2023", "--record-every", "5000"]
+            if name != "euler-maruyama":
+                flags += ["--noise-scheme", name]
+            d = e.run(f"fig8-snap-k{k:g}-{name}", flags)
+            o = observables(d)
+            heads = final_headings(d)
+            direction, resultant = circular_mean_deg(heads)
+            within = sum(angle_gap_deg(math.degrees(t) % 360, direction) <= 45
+                         for t in heads) / len(heads)
+            suffix = "" if name == "euler-maruyama" else f"-{name}"
+            cells.append({
+                "k": k, "polarization": o["polarization"], "theta_err": o["theta_err"],
+                "clusters": o["clusters"], "direction": direction,
+                "compass": compass(direction), "resultant": resultant,
+                "spread_deg": math.degrees(math.sqrt(-2 * math.log(resultant)))
+                if 0 < resultant < 1 else 0.0,
+                "within45": within,
+                "figure": e.snapshot(d, f"fig8-snapshot-k{k:g}{suffix}.png"),
+            })
+        out["schemes"][name] = cells
+    default = out["schemes"]["euler-maruyama"]
+    out["disordered_at_01"] = {n: c[0]["polarization"] < 0.9
+                               for n, c in out["schemes"].items()}
+    out["aligned_at_15"] = {n: c[1]["polarization"] > 0.9 for n, c in out["schemes"].items()}
+    out["verdict"] = ("agrees" if out["disordered_at_01"]["euler-maruyama"]
+                      and out["aligned_at_15"]["euler-maruyama"] else "disagrees")
+    out["default"] = default
+    return out
+
+
+# -- Experiment (c): run length and averaging window ------------------------------------------
+
+def threshold_scan(e: Engine, preset: str, axis: str) -> dict:
+    """Per r and per value of `axis`: the sync fraction against K, the weakest K from which
+    every larger K synchronizes in at least half the runs, and the strongest K with none."""
+    folder = e.sweep(preset)
+    s = rows(folder / "summary.parquet", ["k", "r", axis, "sync_fraction", "theta_err_mean"])
+    raw = sync_raw(rows(folder / "runs.parquet", ["k", "r", axis, "theta_err_raw", "status"]),
+                   ("k", "r", axis))
+    ks, rs, avals = values(s, "k"), values(s, "r"), values(s, axis)
+    out = {"ks": ks, "rs": rs, "values": avals, "per_r": []}
+    for r in rs:
+        lines = []
+        for a in avals:
+            pts = sorted((x for x in s if round(x["r"], 9) == r and round(x[axis], 9) == a),
+                         key=lambda x: x["k"])
+            kk = [x["k"] for x in pts]
+            sync = [x["sync_fraction"] for x in pts]
+            sraw = [raw[(round(k, 9), r, a)] for k in kk]
+            k_sync = onset(kk, [v >= 0.5 for v in sync])
+            none = [k for k, v in zip(kk, sync) if v == 0]
+            lines.append({
+                axis: a, "sync": sync, "sync_raw": sraw, "k_sync": k_sync,
+                "k_sync_raw": onset(kk, [v >= 0.5 for v in sraw]),
+                "k_none_max": max(none) if none else None,
+                "product": k_sync * a if k_sync is not None and axis == "t_end" else None,
+            })
+        out["per_r"].append({"r": r, "lines": lines,
+                             "figure": e.plot(folder, f"{preset}-sync-r{r:g}.png",
+                                              ["--z", "sync_fraction", "--x", "k", "--series",
+                                               axis, "--fix", f"r={r:g}", "--scale",
+                                               "linear"])})
+    return out
+
+
+def exp_c(e: Engine) -> dict:
+    t = threshold_scan(e, "weak_coupling_t_end", "t_end")
+    w = threshold_scan(e, "weak_coupling_window", "window")
+    products = [ln["product"] for pr in t["per_r"] for ln in pr["lines"]
+                if ln["product"] is not None]
+    out = {"t_end": t, "window": w}
+    if products:
+        out["product_min"], out["product_max"] = min(products), max(products)
+        # The run length at which K·t_end = const would put the threshold at K = 0.1.
+        out["t_end_for_01"] = mean(products) / 0.1
+    # Which reading puts the weakest synchronizing K at 0.1 or above, at t_end = 500?
+    at500 = [ln for pr in t["per_r"] for ln in pr["lines"] if abs(ln["t_end"] - 500) < 1e-9]
+    out["k_sync_500"] = [ln["k_sync"] for ln in at500]
+    out["k_sync_raw_500"] = [ln["k_sync_raw"] for ln in at500]
+    windows = {ln["window"]: ln["k_sync"] for pr in w["per_r"] for ln in pr["lines"]}
+    out["window_k_sync"] = [{"window": a, "k_sync": windows[a]} for a in sorted(windows)]
+    return out
+
+
+SECTIONS = {
+    "fig1": fig1,
+    "fig2": fig2,
+    "fig3": fig3,
+    "spread": spread,
+    "fig8a": fig8a,
+    "fig8bc": fig8bc,
+    "fig4": fig4,
+    "fig5_25": fig5_25,
+    "fig5_100": fig5_100,
+    "exp_c": exp_c,
+    "fig6": fig6,
+}
+NAMES = list(SECTIONS)
