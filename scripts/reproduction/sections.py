@@ -159,7 +159,7 @@ def spread(e: Engine) -> dict:
     s = rows(folder / "summary.parquet", ["r", "k", "spread_mean", "spread_sem"])
     ks = values(s, "k")
     table = []
-    for r in (0.5, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0):
+    for r in sorted({nearest(values(s, "r"), r) for r in (0.5, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0)}):
         table.append({"r": one(s, r=r)["r"],
                       "by_k": [one(s, r=r, k=k)["spread_mean"] for k in ks]})
     per_k = []
@@ -173,12 +173,14 @@ def spread(e: Engine) -> dict:
     falling = all(p["rho"] < -0.8 for p in per_k)
     return {"ks": ks, "table": table, "per_k": per_k,
             "sem_max": max(x["spread_sem"] for x in s if x["spread_sem"] is not None),
-            "figure": e.plot(folder, "spread-r.png", ["--z", "spread"]),
+            "figure": e.plot(folder, "spread-r.png", ["--z", "spread", "--x", "r", "--series", "k"]),
             "verdict": "agrees" if falling else "disagrees"}
 
 
 # -- Fig. 4, with experiment (b) --------------------------------------------------------------
 
+LINES_R = ["--x", "r", "--series", "k"]
+HEATMAP_KR = ["--x", "k", "--y", "r"]
 FIG4_R = (0.5, 1.1, 1.4, 1.5, 1.7, 1.8, 2.0, 2.9, 3.5, 5.0)
 
 
@@ -189,7 +191,7 @@ def fig4(e: Engine) -> dict:
                    ("k", "r"))
     ks = values(s, "k")
     table = []
-    for r in FIG4_R:
+    for r in sorted({nearest(values(s, "r"), r) for r in FIG4_R}):
         cells = []
         for k in ks:
             row = one(s, r=r, k=k)
@@ -223,9 +225,10 @@ def fig4(e: Engine) -> dict:
     weak = per_k[0]
     weak_syncs = weak["sync_above2_min"] is not None and weak["sync_above2_min"] >= 0.5
     figures = {
-        "theta_err": e.plot(folder, "fig4-theta_err-r.png", ["--z", "theta_err"]),
-        "clusters": e.plot(folder, "fig4-clusters-r.png", ["--z", "clusters"]),
-        "theta_err_raw": e.plot(folder, "fig4-theta_err_raw-r.png", ["--z", "theta_err_raw"]),
+        "theta_err": e.plot(folder, "fig4-theta_err-r.png", ["--z", "theta_err", *LINES_R]),
+        "clusters": e.plot(folder, "fig4-clusters-r.png", ["--z", "clusters", *LINES_R]),
+        "theta_err_raw": e.plot(folder, "fig4-theta_err_raw-r.png",
+                                ["--z", "theta_err_raw", *LINES_R]),
     }
     return {"ks": ks, "table": table, "rc": rc, "per_k": per_k, "figures": figures,
             "weak_synchronizes": weak_syncs,
@@ -262,11 +265,15 @@ def plane_numbers(s: list[dict], raw: dict | None) -> dict:
     syncing = [p["k"] for p in per_k if p["onset"] is not None and p["k"] > 0]
     never = [p["k"] for p in per_k if p["onset"] is None]
     ca = []
-    for r in CA_R:
-        rr = nearest(rs, r)
+    for rr in sorted({nearest(rs, r) for r in CA_R}):
         vals = [grid[(k, rr)]["clusters_mean"] for k in ks if k > 0 and (k, rr) in grid]
         ca.append({"r": rr, "mean_k_pos": mean(vals) if vals else None,
                    "k0": grid[(ks[0], rr)]["clusters_mean"] if (ks[0], rr) in grid else None})
+    named = {}
+    for label, r in (("r1_25", 1.25), ("r1_625", 1.625), ("r2", 2.0), ("r2_75", 2.75)):
+        rr = nearest(rs, r)
+        vals = [grid[(k, rr)]["clusters_mean"] for k in ks if k > 0 and (k, rr) in grid]
+        named[label] = {"r": rr, "mean_k_pos": mean(vals) if vals else None}
     spread_k = []
     for r in rs:
         if r >= 2.0:
@@ -284,6 +291,7 @@ def plane_numbers(s: list[dict], raw: dict | None) -> dict:
         "k_sync_min": min(syncing) if syncing else None,
         "k_never_max": max(never) if never else None,
         "ca": ca,
+        "ca_at": named,
         "ca_k_range_max": max((x["range"] for x in spread_k), default=None),
         "ca_k_range_r2": spread_k[0] if spread_k else None,
     }
@@ -309,10 +317,12 @@ def fig5_25(e: Engine) -> dict:
     out["raw_same_onsets"] = all(p["onset"] == p.get("onset_raw") for p in out["per_k"])
     out["raw_differs"] = [p for p in out["per_k"] if p["onset"] != p.get("onset_raw")]
     out["figures"] = {
-        "theta_err": e.plot(folder, "fig5-theta_err-k-r-25.png", ["--z", "theta_err"]),
-        "clusters": e.plot(folder, "fig5-clusters-k-r-25.png", ["--z", "clusters"]),
+        "theta_err": e.plot(folder, "fig5-theta_err-k-r-25.png",
+                            ["--z", "theta_err", *HEATMAP_KR]),
+        "clusters": e.plot(folder, "fig5-clusters-k-r-25.png",
+                           ["--z", "clusters", *HEATMAP_KR]),
         "theta_err_raw": e.plot(folder, "fig5-theta_err_raw-k-r-25.png",
-                                ["--z", "theta_err_raw"]),
+                                ["--z", "theta_err_raw", *HEATMAP_KR]),
     }
     below_01 = [p for p in out["per_k"] if 0 < p["k"] < 0.1]
     out["syncs_below_01"] = [p["k"] for p in below_01 if p["onset"] is not None]
@@ -340,15 +350,18 @@ def fig5_100(e: Engine) -> dict:
                       for lv, n in sorted(levels.items())],
         "summary_points": len(s),
         "figures": {
-            "theta_err": e.plot(folder, "fig5-theta_err-k-r-100.png", ["--z", "theta_err"]),
-            "clusters": e.plot(folder, "fig5-clusters-k-r-100.png", ["--z", "clusters"]),
+            "theta_err": e.plot(folder, "fig5-theta_err-k-r-100.png",
+                                ["--z", "theta_err", *HEATMAP_KR]),
+            "clusters": e.plot(folder, "fig5-clusters-k-r-100.png",
+                               ["--z", "clusters", *HEATMAP_KR]),
             "computed": e.plot(folder, "fig5-computed-k-r-100.png",
-                               ["--z", "theta_err", "--show", "computed"]),
+                               ["--z", "theta_err", "--show", "computed", *HEATMAP_KR]),
         },
     })
     wanted = (0.0, 0.02, 0.04, 0.06, 0.08, 0.1, 0.2, 0.5, 1.0, 2.0)
     ks = out["ks"]
-    out["onsets"] = [next(p for p in out["per_k"] if p["k"] == nearest(ks, k)) for k in wanted]
+    picked = sorted({nearest(ks, k) for k in wanted})
+    out["onsets"] = [p for p in out["per_k"] if p["k"] in picked]
     return out
 
 
@@ -360,8 +373,7 @@ def fig6(e: Engine) -> dict:
     vs = values(s, "v")
     cols = [nearest(vs, v) for v in (0.05, 0.25, 0.55, 1.0)]
     table = []
-    for r in (0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0):
-        rr = one(s, r=r)["r"]
+    for rr in sorted({nearest(values(s, "r"), r) for r in (0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0)}):
         line = sorted((x for x in s if round(x["r"], 9) == round(rr, 9)), key=lambda x: x["v"])
         rho = spearman([x["v"] for x in line], [x["clusters_mean"] for x in line])
         table.append({"r": rr, "by_v": [one(s, r=rr, v=v)["clusters_mean"] for v in cols],
@@ -376,7 +388,8 @@ def fig6(e: Engine) -> dict:
     return {"vs": cols, "table": table, "rho_min": min(rhos) if rhos else None,
             "rho_max": max(rhos) if rhos else None, "rows": len(rhos),
             "rows_rising": sum(x > 0 for x in rhos),
-            "figure": e.plot(folder, "fig6-clusters-v-r.png", ["--z", "clusters"]),
+            "figure": e.plot(folder, "fig6-clusters-v-r.png",
+                             ["--z", "clusters", "--x", "v", "--y", "r"]),
             "verdict": "agrees" if rising else "disagrees"}
 
 
@@ -396,9 +409,8 @@ def fig8a(e: Engine) -> dict:
         s = rows(folder / "summary.parquet", ["noise", "k", "theta_err_mean",
                                               "polarization_mean", "sync_fraction"])
         ds, ks = values(s, "noise"), values(s, "k")
-        table = [{"k": one(s, k=k)["k"],
-                  "by_d": [one(s, k=k, noise=d)["theta_err_mean"] for d in ds]}
-                 for k in (0.0, 0.1, 0.5, 1.0, 1.5, 2.0)]
+        table = [{"k": k, "by_d": [one(s, k=k, noise=d)["theta_err_mean"] for d in ds]}
+                 for k in sorted({nearest(ks, k) for k in (0.0, 0.1, 0.5, 1.0, 1.5, 2.0)})]
         kmax = ks[-1]
         ou = [{"k": k, "by_d": [{"measured": one(s, k=k, noise=d)["theta_err_mean"],
                                  "predicted": ou_theta_err(d_eff(d), k, N_AGENTS)}
@@ -427,7 +439,8 @@ def fig8a(e: Engine) -> dict:
             "polarization_k01_d004": one(s, k=0.1, noise=0.04)["polarization_mean"],
             "theta_err_k01_d004": one(s, k=0.1, noise=0.04)["theta_err_mean"],
             "paper_level": level,
-            "figure": e.plot(folder, f"fig8-theta_err-k-{name}.png", ["--z", "theta_err"]),
+            "figure": e.plot(folder, f"fig8-theta_err-k-{name}.png",
+                             ["--z", "theta_err", "--x", "k", "--series", "noise"]),
         }
     matching = [n for n, v in out["schemes"].items() if v["paper_level"]]
     out["matching"] = ", ".join(f"`{m}`" for m in matching) if matching else "none"
@@ -502,11 +515,14 @@ def threshold_scan(e: Engine, preset: str, axis: str) -> dict:
                 "k_none_max": max(none) if none else None,
                 "product": k_sync * a if k_sync is not None and axis == "t_end" else None,
             })
-        out["per_r"].append({"r": r, "lines": lines,
-                             "figure": e.plot(folder, f"{preset}-sync-r{r:g}.png",
-                                              ["--z", "sync_fraction", "--x", "k", "--series",
-                                               axis, "--fix", f"r={r:g}", "--scale",
-                                               "linear"])})
+        common = ["--x", "k", "--series", axis, "--fix", f"r={r:g}"]
+        out["per_r"].append({
+            "r": r, "lines": lines,
+            "figure": e.plot(folder, f"{preset}-sync-r{r:g}.png",
+                             ["--z", "sync_fraction", *common, "--scale", "linear"]),
+            "figure_theta": e.plot(folder, f"{preset}-theta_err-r{r:g}.png",
+                                   ["--z", "theta_err", *common]),
+        })
     return out
 
 
@@ -524,8 +540,6 @@ def exp_c(e: Engine) -> dict:
     at500 = [ln for pr in t["per_r"] for ln in pr["lines"] if abs(ln["t_end"] - 500) < 1e-9]
     out["k_sync_500"] = [ln["k_sync"] for ln in at500]
     out["k_sync_raw_500"] = [ln["k_sync_raw"] for ln in at500]
-    windows = {ln["window"]: ln["k_sync"] for pr in w["per_r"] for ln in pr["lines"]}
-    out["window_k_sync"] = [{"window": a, "k_sync": windows[a]} for a in sorted(windows)]
     return out
 
 

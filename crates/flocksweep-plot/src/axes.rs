@@ -101,12 +101,16 @@ impl Scale {
     }
 
     /// Ticks inside the range, at most about `max` of them labelled: round numbers on a linear
-    /// scale; on a log scale every decade, labelled all or every 2nd, 3rd, 5th, ….
+    /// scale; on a log scale every decade, labelled all or every 2nd, 3rd, 5th, …, and over
+    /// three decades or fewer also 2 and 5 times each decade (see [`Scale::short_log_ticks`]).
     pub(crate) fn ticks(&self, max: usize) -> Vec<Tick> {
         let max = max.max(2);
         if self.log {
             let a = (self.lo.log10() - 1e-9).ceil() as i32;
             let b = (self.hi.log10() + 1e-9).floor() as i32;
+            if b - a <= 3 {
+                return self.short_log_ticks(a, b, max);
+            }
             let count = (b - a + 1).max(1) as usize;
             let stride = [1, 2, 3, 5, 10, 20, 50]
                 .into_iter()
@@ -139,6 +143,37 @@ impl Scale {
                     format!("{v:.decimals$}").replace('-', "−")
                 };
                 Tick { value: v, label }
+            })
+            .collect()
+    }
+}
+
+impl Scale {
+    /// Log ticks over decades `a..=b` (three or fewer): 1, 2 and 5 times each decade, so that a
+    /// range such as C_a's 1–100 reads at 1, 2, 5, 10, 20, 50, 100. All are labelled when they
+    /// fit in `max`, else only the decades. Between 10⁻³ and 10⁴ labels are plain decimals.
+    fn short_log_ticks(&self, a: i32, b: i32, max: usize) -> Vec<Tick> {
+        let plain = 10f64.powi(a - 1) >= 1e-3 && 10f64.powi(b) <= 1e4;
+        let mut ticks = Vec::new();
+        for d in (a - 1)..=b {
+            for m in [1.0, 2.0, 5.0] {
+                let v = m * 10f64.powi(d);
+                if v >= self.lo * (1.0 - 1e-9) && v <= self.hi * (1.0 + 1e-9) {
+                    ticks.push((v, d, m == 1.0));
+                }
+            }
+        }
+        let all = ticks.len() <= max;
+        ticks
+            .into_iter()
+            .map(|(value, d, decade)| Tick {
+                value,
+                label: match (all || decade, plain) {
+                    (false, _) => String::new(),
+                    (true, true) => fmt_num(value, 1),
+                    (true, false) if decade => format!("10{}", superscript(d)),
+                    (true, false) => format!("{}·10{}", value / 10f64.powi(d), superscript(d)),
+                },
             })
             .collect()
     }
@@ -356,9 +391,18 @@ mod tests {
             ["10⁻¹⁵", "10⁻¹²", "10⁻⁹", "10⁻⁶", "10⁻³", "10⁰"]
         );
         assert_eq!(l.len(), 17, "a tick at every decade, every third labelled");
+        // Three decades or fewer: 1, 2 and 5 times each, in plain decimals, all labelled
+        // when they fit, else the decades only.
         let s = Scale::log_decades(0.02, 0.5);
+        let t = s.ticks(8);
+        assert_eq!(
+            labels(&t),
+            ["0.01", "0.02", "0.05", "0.1", "0.2", "0.5", "1"]
+        );
         let t = s.ticks(6);
-        assert_eq!(labels(&t), ["10⁻²", "10⁻¹", "10⁰"]);
+        assert_eq!(labels(&t), ["0.01", "", "", "0.1", "", "", "1"]);
+        let c = Scale::log_decades(1.0, 100.0).ticks(10);
+        assert_eq!(labels(&c), ["1", "2", "5", "10", "20", "50", "100"]);
         assert!((s.frac(0.1) - 0.5).abs() < 1e-12);
         assert!((s.at(0.5) - 0.1).abs() < 1e-12);
     }
