@@ -21,7 +21,8 @@ import pyarrow.parquet as pq
 
 PARAMS = {"model": "string", "n": "uint32", "l": "double", "v": "double", "r": "double",
           "k": "double", "noise": "double", "dt": "double", "t_end": "double",
-          "sample_every": "uint64", "a": "double", "b": "double"}
+          "sample_every": "uint64", "a": "double", "b": "double",
+          "noise_scheme": "string", "window": "double"}
 NUMERIC = ["lambda2_g0", "clusters_g0", "clusters", "theta_err", "theta_err_raw", "spread",
            "polarization", "largest_cluster", "min_distance", "radius", "mean_nn_distance"]
 RUNS = {"job_key": "string", "point": "uint32", "realization": "uint32", "seed": "uint64",

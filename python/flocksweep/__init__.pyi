@@ -55,6 +55,8 @@ def run(
     sample_every: int = ...,
     a: float = ...,
     b: float = ...,
+    noise_scheme: Literal["euler-maruyama", "drift-d", "drift-sqrt2d"] = ...,
+    window: float = ...,
     seed: int = ...,
     realization: int = ...,
     record_every: Optional[int] = ...,

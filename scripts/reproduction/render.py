@@ -7,7 +7,8 @@ The template is Markdown with three kinds of placeholder:
   from the end with -1), written as `format` says;
 - `{{table:name}}`: one of the tables below, built from the numbers file alone;
 - `<!-- section NAME -->` … `<!-- end NAME -->`: a section that is replaced by a notice when
-  the numbers file has no entry NAME (the section was skipped).
+  the numbers file has no entry NAME (the section was skipped);
+- `<!-- if skipped NAME -->` … `<!-- end skipped NAME -->`: text shown only then.
 
 A placeholder whose path is not in the file stops the rendering, so the report cannot hold a
 number that the run did not produce.
@@ -82,18 +83,24 @@ class RenderError(Exception):
 
 
 SECTION = re.compile(r"<!-- section (\w+) -->\n(.*?)<!-- end \1 -->\n", re.S)
+SKIPPED = re.compile(r"<!-- if skipped (\w+) -->\n(.*?)<!-- end skipped \1 -->\n", re.S)
 PLACEHOLDER = re.compile(r"\{\{\s*([^}|]+?)\s*(?:\|\s*(\w+)\s*)?\}\}")
 
 
 def render(template: str, numbers: dict) -> str:
+    explained = {name for name, _ in SKIPPED.findall(template)}
+
     def section(m: re.Match) -> str:
         name = m.group(1)
         if name in numbers:
             return m.group(2)
+        if name in explained:
+            return ""
         return (f"*This section was not regenerated in this run (`--skip {name}`); "
                 f"`python3 scripts/reproduce.py` without it regenerates it.*\n\n")
 
-    text = SECTION.sub(section, template)
+    text = SKIPPED.sub(lambda m: "" if m.group(1) in numbers else m.group(2), template)
+    text = SECTION.sub(section, text)
 
     def value(m: re.Match) -> str:
         path, style = m.group(1), m.group(2) or "g3"

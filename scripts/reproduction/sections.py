@@ -427,7 +427,10 @@ def fig8a(e: Engine) -> dict:
                for d in ds]
         deviation = max(abs(c["measured"] / c["predicted"] - 1)
                         for row in ou for c in row["by_d"])
-        level = 3e-4 <= min(at_kmax) and max(at_kmax) <= 3e-3
+        # "θ_err ≈ 10⁻³" read as an order of magnitude: the geometric mean of the three
+        # values at the largest K within half a decade of 10⁻³.
+        log_level = mean([math.log10(v) for v in at_kmax])
+        level = abs(log_level + 3) <= 0.5
         out["schemes"][name] = {
             "preset": preset, "increment": increment, "ds": ds, "kmax": kmax,
             "table": table, "ou": ou, "at_kmax": at_kmax,
@@ -439,6 +442,7 @@ def fig8a(e: Engine) -> dict:
             "polarization_k01_d004": one(s, k=0.1, noise=0.04)["polarization_mean"],
             "theta_err_k01_d004": one(s, k=0.1, noise=0.04)["theta_err_mean"],
             "paper_level": level,
+            "geo_mean": 10 ** log_level,
             "figure": e.plot(folder, f"fig8-theta_err-k-{name}.png",
                              ["--z", "theta_err", "--x", "k", "--series", "noise"]),
         }
@@ -526,8 +530,40 @@ def threshold_scan(e: Engine, preset: str, axis: str) -> dict:
     return out
 
 
+def decay_rates(folder, rs: list[float], ks: list[float]) -> list[dict]:
+    """Per r and K: the rate γ at which the median θ_err of the runs falls with t_end (a
+    least-squares line through ln θ_err against t_end, over the run lengths where it is still
+    above 10⁻¹², clear of round-off), and γ/K."""
+    runs_ = rows(folder / "runs.parquet", ["k", "r", "t_end", "theta_err", "status"])
+    groups = by([x for x in runs_ if x["status"] == "ok"], "k", "r", "t_end")
+    out = []
+    for r in rs:
+        for k in ks:
+            pts = []
+            for (kk, rr, t), group in sorted(groups.items()):
+                if kk == k and rr == r:
+                    med = sorted(g["theta_err"] for g in group)[len(group) // 2]
+                    if med > 1e-12:
+                        pts.append((t, math.log(med)))
+            if len(pts) < 2:
+                out.append({"r": r, "k": k, "points": len(pts), "gamma": None,
+                            "gamma_over_k": None})
+                continue
+            mt, my = mean([p[0] for p in pts]), mean([p[1] for p in pts])
+            slope = (sum((a - mt) * (b - my) for a, b in pts)
+                     / sum((a - mt) ** 2 for a, _ in pts))
+            out.append({"r": r, "k": k, "points": len(pts), "gamma": -slope,
+                        "gamma_over_k": -slope / k})
+    return out
+
+
 def exp_c(e: Engine) -> dict:
     t = threshold_scan(e, "weak_coupling_t_end", "t_end")
+    t["rates"] = decay_rates(e.results / "weak_coupling_t_end", t["rs"], t["ks"])
+    good = [x["gamma_over_k"] for x in t["rates"] if x["gamma_over_k"] is not None
+            and x["points"] >= 3]
+    t["gamma_over_k_min"] = min(good) if good else None
+    t["gamma_over_k_max"] = max(good) if good else None
     w = threshold_scan(e, "weak_coupling_window", "window")
     products = [ln["product"] for pr in t["per_r"] for ln in pr["lines"]
                 if ln["product"] is not None]

@@ -90,13 +90,14 @@ def fig8a_schemes(n: dict) -> str:
             f"{f(x['ratio'])} ({f(x['ratio_pred'])})",
             f(x["ou_max_deviation"], "pct"),
             f(x["polarization_k01_d004"]),
-            "yes" if x["paper_level"] else "no",
+            f"{'yes' if x['paper_level'] else 'no'} ({f(x['geo_mean'])})",
         ])
     k = f(next(iter(n["fig8a"]["schemes"].values()))["kmax"])
     return table(["scheme", "increment per step", f"θ_err at K = {k}, D = 0.01 / 0.04 / 0.08",
                   "OU estimate", "θ_err(D = 0.08) / θ_err(D = 0.01), measured (OU)",
                   "largest |measured/OU − 1| at K ≥ 1",
-                  "polarization at K = 0.1, D = 0.04", "≈ 10⁻³ as the paper?"], body)
+                  "polarization at K = 0.1, D = 0.04",
+                  f"≈ 10⁻³ as the paper? (geometric mean at K = {k})"], body)
 
 
 def fig8bc(n: dict) -> str:
@@ -214,7 +215,18 @@ def scan_thresholds(key: str, axis: str, label: str):
     return make
 
 
+def rates(n: dict) -> str:
+    x = n["exp_c"]["t_end"]
+    body = [[f(q["r"]), f(q["k"]), str(q["points"]),
+             f(q["gamma"]) if q["gamma"] is not None else "—",
+             f(q["gamma_over_k"]) if q["gamma_over_k"] is not None else "—"]
+            for q in x["rates"]]
+    return table(["r", "K", "run lengths above 10⁻¹²", "decay rate γ of the median θ_err",
+                  "γ / K"], body)
+
+
 TABLES = {
+    "rates": rates,
     "runs": runs,
     "fig1": fig1,
     "fig2": fig2,

@@ -151,7 +151,7 @@ impl Scale {
 impl Scale {
     /// Log ticks over decades `a..=b` (three or fewer): 1, 2 and 5 times each decade, so that a
     /// range such as C_a's 1–100 reads at 1, 2, 5, 10, 20, 50, 100. All are labelled when they
-    /// fit in `max`, else only the decades. Between 10⁻³ and 10⁴ labels are plain decimals.
+    /// are at most `max` + 2, else only the decades. Between 10⁻³ and 10⁴ labels are plain decimals.
     fn short_log_ticks(&self, a: i32, b: i32, max: usize) -> Vec<Tick> {
         let plain = 10f64.powi(a - 1) >= 1e-3 && 10f64.powi(b) <= 1e4;
         let mut ticks = Vec::new();
@@ -163,7 +163,9 @@ impl Scale {
                 }
             }
         }
-        let all = ticks.len() <= max;
+        // Two more than `max`: the 1-2-5 labels are short, and on a colour bar (vertical) the
+        // room they need is a line of text each.
+        let all = ticks.len() <= max + 2;
         ticks
             .into_iter()
             .map(|(value, d, decade)| Tick {
@@ -394,13 +396,14 @@ mod tests {
         // Three decades or fewer: 1, 2 and 5 times each, in plain decimals, all labelled
         // when they fit, else the decades only.
         let s = Scale::log_decades(0.02, 0.5);
-        let t = s.ticks(8);
+        let t = s.ticks(5);
         assert_eq!(
             labels(&t),
             ["0.01", "0.02", "0.05", "0.1", "0.2", "0.5", "1"]
         );
-        let t = s.ticks(6);
-        assert_eq!(labels(&t), ["0.01", "", "", "0.1", "", "", "1"]);
+        let t = s.ticks(4);
+        assert_eq!(labels(&t), ["0.01", "0.1", "1"]);
+        assert_eq!(t.len(), 7, "the 2s and 5s are still ticked, unlabelled");
         let c = Scale::log_decades(1.0, 100.0).ticks(10);
         assert_eq!(labels(&c), ["1", "2", "5", "10", "20", "50", "100"]);
         assert!((s.frac(0.1) - 0.5).abs() < 1e-12);
@@ -419,13 +422,18 @@ mod tests {
     /// kinds of scale, and labels its key points with the tick labels.
     #[test]
     fn the_plotters_axis_maps_and_labels_like_the_scale() {
-        let log = Axis::new(Scale::log_decades(1e-3, 1.0), 6);
-        assert_eq!(log.map(&1e-3, (0, 300)), 0);
-        assert_eq!(log.map(&1e-2, (0, 300)), 100);
-        assert_eq!(log.map(&1.0, (0, 300)), 300);
+        // Four decades: a tick per decade (three or fewer also get 2 and 5 times each).
+        let log = Axis::new(Scale::log_decades(1e-4, 1.0), 6);
+        assert_eq!(log.map(&1e-4, (0, 400)), 0);
+        assert_eq!(log.map(&1e-2, (0, 400)), 200);
+        assert_eq!(log.map(&1.0, (0, 400)), 400);
         let keys = log.key_points(plotters::coord::ranged1d::BoldPoints(6));
-        assert_eq!(keys.len(), 4);
-        assert_eq!(log.format_ext(&keys[1]), "10⁻²");
+        assert_eq!(keys.len(), 5);
+        assert_eq!(log.format_ext(&keys[1]), "10⁻³");
+        let short = Axis::new(Scale::log_decades(1.0, 100.0), 8);
+        let keys = short.key_points(plotters::coord::ranged1d::BoldPoints(8));
+        assert_eq!(keys.len(), 7);
+        assert_eq!(short.format_ext(&keys[1]), "2");
         let lin = Axis::new(Scale::linear(0.0, 2.0), 5).relabel(0.0, "≤0");
         assert_eq!(lin.map(&1.0, (0, 100)), 50);
         assert_eq!(lin.format_ext(&0.0), "≤0");

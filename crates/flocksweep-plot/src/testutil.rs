@@ -38,6 +38,7 @@ pub(crate) fn write_summary(dir: &Path, axes: &[(&str, Vec<f64>)]) {
         ("sample_every", 10.0),
         ("a", 1.0),
         ("b", 1.0),
+        ("window", 0.05),
     ];
     let param = |p: &[(String, f64)], name: &str| {
         p.iter()
@@ -82,6 +83,15 @@ pub(crate) fn write_summary(dir: &Path, axes: &[(&str, Vec<f64>)]) {
             let name = f.name().as_str();
             match (name, f.data_type()) {
                 ("model", _) => Arc::new(StringArray::from_iter_values((0..n).map(|_| "flocking"))),
+                // A parameter written as text (a choice such as noise_scheme): its default.
+                (_, DataType::Utf8) => {
+                    let default = flocksweep_model::params::param(name)
+                        .map(|d| d.default_value().to_string())
+                        .unwrap_or_default();
+                    Arc::new(StringArray::from_iter_values(
+                        (0..n).map(|_| default.clone()),
+                    ))
+                }
                 ("point", _) => Arc::new(UInt32Array::from_iter_values(0..n as u32)),
                 ("realizations", _) => Arc::new(UInt32Array::from_iter_values((0..n).map(|_| 4))),
                 ("failed", _) => Arc::new(UInt32Array::from_iter_values((0..n).map(|_| 0))),

@@ -90,8 +90,8 @@ type InitColumns<'py> = (
     Option<PyReadonlyArray1<'py, f64>>,
 );
 
-/// The parameter table: (name, kind, default, help) per row, kind `"model"`, `"int"` or
-/// `"float"`. The package builds `run`'s signature from it.
+/// The parameter table: (name, kind, default, help) per row, kind `"model"`, `"choice"`,
+/// `"int"` or `"float"`. The package builds `run`'s signature from it.
 #[pyfunction]
 fn param_table(py: Python<'_>) -> PyResult<Vec<ParamRow>> {
     PARAMS
