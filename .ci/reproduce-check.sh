@@ -3,7 +3,8 @@
 # docs/REPRODUCTION.md at reduced sizes, every figure, the numbers file, the report) into a
 # scratch folder, then checks that the report it wrote has every figure it names and no
 # unfilled placeholder, that docs/ was not touched, and that the committed docs/REPRODUCTION.md
-# is exactly what the template renders from the committed docs/reproduction.json.
+# is exactly what the template renders from the committed docs/reproduction.json, whose
+# figures are all committed, and whose headings the other docs' links name.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 venv="${FLOCKSWEEP_VENV:-${TMPDIR:-/tmp}/flocksweep-ci-venv}"
@@ -48,4 +49,6 @@ fi
 for fig in $(grep -o '(figures/[^)]*)' docs/REPRODUCTION.md | tr -d '()' | sort -u); do
   test -s "docs/$fig" || { echo "reproduce-check: docs/REPRODUCTION.md names missing docs/$fig" >&2; exit 1; }
 done
+# Every link into the report from the other docs names one of its headings.
+python3 scripts/reproduction/anchors.py .
 echo "reproduce-check: ok"

@@ -99,6 +99,8 @@ def main(argv: list[str]) -> int:
     except render.RenderError as e:
         print(f"error: {TEMPLATE}: {e}", file=sys.stderr)
         return 1
+    if render.failed_claims(numbers):
+        print("warning: " + render.failed_claims(numbers).replace("**", ""), file=sys.stderr)
     write_atomically(docs / "REPRODUCTION.md", report)
     print(f"report: {docs / 'REPRODUCTION.md'}")
     return 0

@@ -110,8 +110,8 @@ def run(
     """Runs one simulation (as ``flocksweep run`` does) and returns a :class:`Run`.
 
     The model parameters are keywords named as in specs (``model``, ``n``, ``l``, ``v``,
-    ``r``, ``k``, ``noise``, ``dt``, ``t_end``, ``sample_every``, ``a``, ``b``), with the
-    engine's defaults. ``init`` is an initial condition: a numpy array N × 3 (x, y, theta),
+    ``r``, ``k``, ``noise``, ``dt``, ``t_end``, ``sample_every``, ``a``, ``b``,
+    ``noise_scheme``, ``window``), with the engine's defaults. ``init`` is an initial condition: a numpy array N × 3 (x, y, theta),
     or N × 2 for the aggregation model, or a pandas/polars frame with columns x, y, theta; it
     sets N. ``record_every`` also records the state every that many steps (step 0 and the
     final step always are). ``kernel``: ``"auto"`` (default), ``"portable"``, ``"avx2"``,

@@ -82,6 +82,18 @@ class RenderError(Exception):
     """The template asks for something the numbers file does not hold."""
 
 
+def failed_claims(numbers: dict) -> str:
+    """A warning naming every claim of the report's text that this run's numbers contradict
+    (each section states its claims as booleans), or nothing."""
+    failed = [f"{name}: {claim}" for name, sec in numbers.items() if isinstance(sec, dict)
+              for claim, ok in sec.get("claims", {}).items() if not ok]
+    if not failed:
+        return ""
+    items = "\n".join(f"- {c}" for c in failed)
+    return ("**Warning: this run's numbers contradict the report's text at these claims; the "
+            f"text was written for another run.**\n\n{items}\n\n")
+
+
 SECTION = re.compile(r"<!-- section (\w+) -->\n(.*?)<!-- end \1 -->\n", re.S)
 SKIPPED = re.compile(r"<!-- if skipped (\w+) -->\n(.*?)<!-- end skipped \1 -->\n", re.S)
 PLACEHOLDER = re.compile(r"\{\{\s*([^}|]+?)\s*(?:\|\s*(\w+)\s*)?\}\}")
@@ -104,6 +116,8 @@ def render(template: str, numbers: dict) -> str:
 
     def value(m: re.Match) -> str:
         path, style = m.group(1), m.group(2) or "g3"
+        if path == "claims":
+            return failed_claims(numbers)
         if path.startswith("table:"):
             return tables.TABLES[path[6:]](numbers)
         if path.split(".")[0] in numbers.get("meta", {}).get("skipped", []):

@@ -100,6 +100,7 @@ def fig2(e: Engine) -> dict:
     claim = just_above["connected_share"] >= 0.9
     runs_match = all(t["run_real0"] == t["real0"] for t in table)
     return {"per_r": per_r, "table": table, "r95": r95, "just_above": just_above,
+            "claims": {"G0 is often disconnected just above r = 1.1": not claim},
             "realizations": per_r[0]["n"], "runs_match_sweep": runs_match,
             "claim_verdict": "agrees" if claim else "disagrees",
             "verdict": "agrees" if all(
@@ -230,7 +231,13 @@ def fig4(e: Engine) -> dict:
         "theta_err_raw": e.plot(folder, "fig4-theta_err_raw-r.png",
                                 ["--z", "theta_err_raw", *LINES_R]),
     }
+    claims = {
+        "K = 0.05 synchronizes at every r ≥ 2": weak_syncs,
+        "θ_err_raw synchronizes at no r ≥ 2": all(
+            (p["sync_raw_above2_min"] or 0) < 0.5 for p in per_k),
+    }
     return {"ks": ks, "table": table, "rc": rc, "per_k": per_k, "figures": figures,
+            "claims": claims,
             "weak_synchronizes": weak_syncs,
             "raw_changes_verdict": (weak["sync_raw_above2_min"] or 0) < 0.5 <= (
                 weak["sync_above2_min"] or 0),
@@ -451,6 +458,15 @@ def fig8a(e: Engine) -> dict:
     default = out["schemes"]["euler-maruyama"]
     out["verdict"] = ("trends agree, level disagrees" if not default["paper_level"]
                       else "agrees")
+    drift = out["schemes"]["drift-d"]
+    out["claims"] = {
+        "only drift-d reaches the paper's level": matching == ["drift-d"],
+        "drift-d is aligned at K = 0.1, D = 0.04": drift["polarization_k01_d004"] > 0.9,
+        "each scheme is within 15 % of its OU estimate at K ≥ 1": all(
+            v["ou_max_deviation"] < 0.15 for v in out["schemes"].values()),
+        "θ_err falls with K under every scheme": all(
+            v["rho_max"] < 0 for v in out["schemes"].values()),
+    }
     return out
 
 
@@ -489,6 +505,11 @@ def fig8bc(e: Engine) -> dict:
     out["verdict"] = ("agrees" if out["disordered_at_01"]["euler-maruyama"]
                       and out["aligned_at_15"]["euler-maruyama"] else "disagrees")
     out["default"] = default
+    out["claims"] = {
+        "the engine's K = 0.1 flock is partly ordered (0.3 < polarization < 0.9)":
+            0.3 < default[0]["polarization"] < 0.9,
+        "drift-d's K = 0.1 flock is aligned": out["schemes"]["drift-d"][0]["polarization"] > 0.9,
+    }
     return out
 
 
@@ -513,8 +534,11 @@ def threshold_scan(e: Engine, preset: str, axis: str) -> dict:
             sraw = [raw[(round(k, 9), r, a)] for k in kk]
             k_sync = onset(kk, [v >= 0.5 for v in sync])
             none = [k for k, v in zip(kk, sync) if v == 0]
+            # The weakest K of the grid synchronizing bounds the threshold from above only.
+            bound = k_sync is not None and k_sync == kk[0]
             lines.append({
                 axis: a, "sync": sync, "sync_raw": sraw, "k_sync": k_sync,
+                "k_sync_is_bound": bound,
                 "k_sync_raw": onset(kk, [v >= 0.5 for v in sraw]),
                 "k_none_max": max(none) if none else None,
                 "product": k_sync * a if k_sync is not None and axis == "t_end" else None,
@@ -566,16 +590,29 @@ def exp_c(e: Engine) -> dict:
     t["gamma_over_k_max"] = max(good) if good else None
     w = threshold_scan(e, "weak_coupling_window", "window")
     products = [ln["product"] for pr in t["per_r"] for ln in pr["lines"]
-                if ln["product"] is not None]
+                if ln["product"] is not None and not ln["k_sync_is_bound"]]
     out = {"t_end": t, "window": w}
-    if products:
-        out["product_min"], out["product_max"] = min(products), max(products)
-        # The run length at which K·t_end = const would put the threshold at K = 0.1.
-        out["t_end_for_01"] = mean(products) / 0.1
+    out["product_min"] = min(products) if products else None
+    out["product_max"] = max(products) if products else None
+    # The run length at which K·t_end = const would put the threshold at K = 0.1.
+    out["t_end_for_01"] = mean(products) / 0.1 if products else None
     # Which reading puts the weakest synchronizing K at 0.1 or above, at t_end = 500?
-    at500 = [ln for pr in t["per_r"] for ln in pr["lines"] if abs(ln["t_end"] - 500) < 1e-9]
-    out["k_sync_500"] = [ln["k_sync"] for ln in at500]
-    out["k_sync_raw_500"] = [ln["k_sync_raw"] for ln in at500]
+    all_raw = [v for pr in t["per_r"] for ln in pr["lines"] for v in ln["sync_raw"]]
+    all_raw += [v for pr in w["per_r"] for ln in pr["lines"] for v in ln["sync_raw"]]
+    out["raw_sync_max"] = max(all_raw)
+    out["raw_runs"] = e.sweep_log["weak_coupling_t_end"]["jobs"] \
+        + e.sweep_log["weak_coupling_window"]["jobs"]
+    wins = [[ln["k_sync"] for ln in pr["lines"]] for pr in w["per_r"]]
+    out["claims"] = {
+        "θ_err_raw synchronizes nowhere": out["raw_sync_max"] < 0.5,
+        "K·t_end is constant to within a factor 1.5": bool(products)
+            and max(products) < 1.5 * min(products),
+        "a window of the whole run synchronizes nothing": all(
+            ln["k_sync"] is None for pr in w["per_r"] for ln in pr["lines"]
+            if ln["window"] == 1.0),
+        "the threshold rises with the window": all(
+            (a or 9) <= (b or 9) for ks_ in wins for a, b in zip(ks_, ks_[1:])),
+    }
     return out
 
 

@@ -192,6 +192,14 @@ def scan_sync(key: str, axis: str, label: str):
     return make
 
 
+def k_text(k, bound: bool, ks: list) -> str:
+    """A threshold in K as the grid resolves it: a value, "≤" the weakest K, or "> " the
+    strongest."""
+    if k is None:
+        return f"> {f(ks[-1])}"
+    return f"≤ {f(k)}" if bound else f(k)
+
+
 def scan_thresholds(key: str, axis: str, label: str):
     def make(n: dict) -> str:
         x = n["exp_c"][key]
@@ -206,10 +214,11 @@ def scan_thresholds(key: str, axis: str, label: str):
             row = [f(a)]
             for pr in x["per_r"]:
                 ln = pr["lines"][i]
-                row += [f(ln["k_sync"]) if ln["k_sync"] is not None else "none ≤ 0.2",
-                        f(ln["k_sync_raw"]) if ln["k_sync_raw"] is not None else "none ≤ 0.2"]
+                row += [k_text(ln["k_sync"], ln["k_sync_is_bound"], x["ks"]),
+                        k_text(ln["k_sync_raw"], ln["k_sync_raw"] == x["ks"][0], x["ks"])]
             if axis == "t_end":
-                row += [f(pr["lines"][i]["product"]) for pr in x["per_r"]]
+                row += [("≤ " if pr["lines"][i]["k_sync_is_bound"] else "")
+                        + f(pr["lines"][i]["product"]) for pr in x["per_r"]]
             body.append(row)
         return table(head, body)
     return make

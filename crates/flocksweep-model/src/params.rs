@@ -774,7 +774,7 @@ mod tests {
                 ParamValue::Real(x) => ParamValue::Real(x + 0.25),
                 ParamValue::Choice(name) => match def.field {
                     ParamField::Choice(names, ..) => {
-                        ParamValue::Choice(*names.iter().find(|&&n| n != name).unwrap())
+                        ParamValue::Choice(names.iter().find(|&&n| n != name).unwrap())
                     }
                     _ => unreachable!("a choice comes from a choice field"),
                 },
