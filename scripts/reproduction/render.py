@@ -29,7 +29,7 @@ def fmt(x, style: str = "g3") -> str:
     if isinstance(x, bool):
         return "yes" if x else "no"
     if isinstance(x, str):
-        return x
+        return x[:1].upper() + x[1:] if style == "cap" else x
     if isinstance(x, int) and style in ("g3", "int"):
         return f"{x:,}"
     if isinstance(x, float) and math.isnan(x):

@@ -220,6 +220,7 @@ def fig4(e: Engine) -> dict:
             "onset_raw": onset(lr, [v >= 0.5 for v in sraw]),
             "sync_above2_min": min(above) if above else None,
             "sync_raw_above2_min": min(above_raw) if above_raw else None,
+            "sync_raw_above2_max": max(above_raw) if above_raw else None,
             "theta_err_above2_max": max(x["theta_err_mean"] for x in line if x["r"] >= 2.0)
             if above else None,
         })
@@ -234,7 +235,7 @@ def fig4(e: Engine) -> dict:
     claims = {
         "K = 0.05 synchronizes at every r ≥ 2": weak_syncs,
         "θ_err_raw synchronizes at no r ≥ 2": all(
-            (p["sync_raw_above2_min"] or 0) < 0.5 for p in per_k),
+            (p["sync_raw_above2_max"] or 0) < 0.5 for p in per_k),
     }
     return {"ks": ks, "table": table, "rc": rc, "per_k": per_k, "figures": figures,
             "claims": claims,
@@ -335,6 +336,13 @@ def fig5_25(e: Engine) -> dict:
     out["syncs_below_01"] = [p["k"] for p in below_01 if p["onset"] is not None]
     out["verdict"] = ("disagrees for 0 < K < 0.1" if out["syncs_below_01"]
                       else "agrees")
+    ca2 = out["ca_at"]["r2"]["mean_k_pos"]
+    out["claims"] = {
+        "C_a is about 3 at r = 2 (2.5 to 3.5)": ca2 is not None and 2.5 <= ca2 <= 3.5,
+        "K = 0 synchronizes at no r ≥ 1": out["k0"]["onset"] is None,
+        "θ_err_raw synchronizes at no point with r ≥ 1": all(
+            v < 0.5 for (k, r), v in raw.items() if r >= 1.0),
+    }
     return out
 
 
