@@ -16,6 +16,8 @@ bin="${CARGO_TARGET_DIR:-target}/release/flocksweep"
 cargo build --release -q -p flocksweep
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
+# The machinery's own tests (standard library only).
+(cd scripts && python3 -m unittest reproduction.test_reproduction)
 before="$(git status --porcelain docs)"
 time "$venv/bin/python" scripts/reproduce.py --quick --out "$work/quick" --bin "$bin"
 report="$work/quick/docs/REPRODUCTION.md"
