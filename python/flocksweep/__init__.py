@@ -140,11 +140,35 @@ run.__signature__ = _run_signature()  # type: ignore[attr-defined]
 SpecLike = Union[str, "os.PathLike[str]", Dict[str, Any]]
 
 
+def _plain(value: Any, key: str) -> Any:
+    """A dict spec's value as JSON can write it: numpy arrays (any shape) and tuples become
+    lists, numpy scalars Python numbers; tables are walked key by key. Anything else raises
+    SpecError naming the key and the type given."""
+    where = key or "the spec"
+    if isinstance(value, dict):
+        out = {}
+        for k, v in value.items():
+            if not isinstance(k, str):
+                raise SpecError(f"{where}: key {k!r} is a {type(k).__name__}; keys are strings")
+            out[k] = _plain(v, f"{key}.{k}" if key else k)
+        return out
+    if isinstance(value, np.ndarray):
+        return _plain(value.tolist(), key)
+    if isinstance(value, (list, tuple)):
+        return [_plain(v, f"{key}[{i}]") for i, v in enumerate(value)]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, (bool, int, float, str)):
+        return value
+    raise SpecError(f"{where} = {value!r}: a {type(value).__name__} is not a spec value "
+                    "(give numbers, strings, lists, tuples, numpy arrays or tables)")
+
+
 def _spec_source(spec: SpecLike) -> Tuple[Optional[str], Optional[str], str]:
     """(path, TOML text, the name used in messages) of a spec given as a path, TOML text or
     a dict."""
     if isinstance(spec, dict):
-        text = _ext.toml_from_json(json.dumps(spec))
+        text = _ext.toml_from_json(json.dumps(_plain(spec, "")))
         return None, text, "<dict>"
     if isinstance(spec, os.PathLike):
         return os.fspath(spec), None, os.fspath(spec)

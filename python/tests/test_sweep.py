@@ -212,6 +212,29 @@ def test_text_dict_and_path_are_one_spec(tmp_path, small_spec):
     assert again.outcome["ran"] == 0 and again.outcome["done"] == 8
 
 
+def test_a_dict_spec_takes_numpy_arrays_scalars_and_tuples(tmp_path, small_spec):
+    np = pytest.importorskip("numpy")
+    spec = {
+        "version": np.int64(1),
+        "name": "small",
+        "description": "pytest: a tiny K–r grid",
+        "seed": np.uint32(7),
+        "realizations": np.int32(2),
+        "model": {"n": np.int64(20), "l": np.float64(5.0), "t_end": 2.0},
+        "grid": {"r": np.array([1.0, 2.5]), "k": (np.float64(0.0), 1.0)},
+    }
+    from_numpy = flocksweep.sweep(spec, out=tmp_path / "numpy", progress=False)
+    from_toml = flocksweep.sweep(small_spec, out=tmp_path / "toml", progress=False)
+    for table in ("runs", "summary"):
+        ours, theirs = getattr(from_numpy, table), getattr(from_toml, table)
+        assert values(ours).equals(values(theirs)), table
+    # Anything else is refused, naming the key and the type given.
+    with pytest.raises(flocksweep.SpecError, match=r"grid\.r = \{.*a set is not a spec value"):
+        flocksweep.plan(dict(spec, grid={"r": {1.0, 2.5}}))
+    with pytest.raises(flocksweep.SpecError, match=r"model\.n = None: a NoneType"):
+        flocksweep.plan(dict(spec, model={"n": None}))
+
+
 def test_progress_false_prints_nothing(tmp_path, small_spec, capfd):
     flocksweep.sweep(small_spec, out=tmp_path / "q", progress=False)
     out, err = capfd.readouterr()

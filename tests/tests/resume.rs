@@ -405,6 +405,11 @@ fn a_table_of_bad_inputs_exits_2_and_writes_nothing() {
         ),
         ("one_agent", SPEC.replace("n = 80", "n = 1"), "model.n = 1"),
         (
+            "fixed_and_swept",
+            SPEC.replace("n = 80", "n = 80\nk = 0.5"),
+            "k is also fixed in [model] (k = 0.5): set it in one place",
+        ),
+        (
             "unknown_noise_scheme",
             SPEC.replace("n = 80", "n = 80\nnoise_scheme = \"ito\""),
             "model.noise_scheme",
@@ -683,4 +688,53 @@ fn a_folder_made_by_the_release_before_noise_scheme_resumes_to_the_same_results(
     let runs = table(&old.join("runs.parquet"));
     assert_eq!(runs["noise_scheme"], vec!["euler-maruyama"; 8]);
     assert_eq!(runs["window"], vec!["0.05"; 8]);
+}
+
+#[test]
+fn status_after_an_interrupt_and_a_pause_reports_the_running_throughput_and_how_to_resume() {
+    // Interrupted, left for 5 s, then resumed: the throughput must be the rate at which jobs
+    // ran, not the jobs over first-to-last checkpoint (which would count the 5 s), and the
+    // interrupted folder's status must give the command that resumes it.
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write_spec(dir.path(), "resume", SPEC);
+    let out = dir.path().join("paused");
+    let child = spawn_sweep(&spec, &out);
+    std::thread::sleep(Duration::from_millis(300));
+    signal(&child, libc::SIGINT);
+    child.wait_with_output().unwrap().assert().code(130);
+    let status = || {
+        let output = flocksweep().arg("status").arg(&out).output().unwrap();
+        String::from_utf8_lossy(&output.stdout).into_owned()
+    };
+    let text = status();
+    let resume = format!(
+        "final files: not yet; to resume: flocksweep sweep {} --out {}",
+        spec.display(),
+        out.display()
+    );
+    assert!(text.contains(&resume), "{text}");
+    std::thread::sleep(Duration::from_secs(5));
+    run_to_end(&spec, &out);
+    let text = status();
+    let rate: f64 = text
+        .split("throughput: ")
+        .nth(1)
+        .and_then(|t| t.split(' ').next())
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| panic!("no throughput in {text}"));
+    assert!(
+        text.contains("(2 runs; gaps between runs left out)"),
+        "{text}"
+    );
+    // The jobs' own rate: both workers busy, each job taking its recorded wall time.
+    let walls: Vec<f64> = table(&out.join("runs.parquet"))["wall_s"]
+        .iter()
+        .map(|w| w.parse().unwrap())
+        .collect();
+    let own = 2.0 * walls.len() as f64 / walls.iter().sum::<f64>();
+    assert!(
+        rate > own / 1.5 && rate < own * 1.5,
+        "status says {rate:.1} jobs/s, the jobs ran at {own:.1}: {text}"
+    );
+    assert!(text.contains("final files: written"), "{text}");
 }

@@ -117,7 +117,7 @@ fn bad_init_files_are_refused_with_exit_2_and_nothing_written() {
         (
             "nan.csv",
             "x,y,theta\n1,1,0\n2,NaN,2\n3,4,1\n",
-            "column y, row 1",
+            "column y, line 3 (agent 1) is NaN",
         ),
         ("missing.csv", "x,y\n1,1\n2,2\n", "missing column theta"),
         ("one.csv", "x,y,theta\n1,1,0\n", "1 agent(s) given"),
@@ -359,4 +359,35 @@ fn bench_measures_every_supported_kernel_and_the_sweep_engine() {
     assert!(text.contains("portable   all-pairs"), "{text}");
     assert!(text.contains("sweep, 1 thread: 20 jobs"), "{text}");
     assert!(text.contains("sweep, 2 threads / 1 thread:"), "{text}");
+}
+
+#[test]
+fn animate_refuses_a_run_of_two_recorded_states_and_names_record_every() {
+    // Without --record-every a run records step 0 and its final step: a GIF of those two
+    // would jump from start to end, so `animate` refuses it with exit 2 and writes nothing.
+    let dir = tempfile::tempdir().unwrap();
+    let bare = dir.path().join("bare");
+    ok(flocksweep()
+        .args(["run", "--n", "12", "--t-end", "1", "--out"])
+        .arg(&bare));
+    let stderr = stderr_of(&exits(flocksweep().arg("animate").arg(&bare), 2));
+    for needle in ["holds 2 recorded states", "at least 3", "--record-every M"] {
+        assert!(stderr.contains(needle), "{needle:?} missing: {stderr}");
+    }
+    assert!(!bare.join("animation.gif").exists());
+    let recorded = dir.path().join("recorded");
+    ok(flocksweep()
+        .args([
+            "run",
+            "--n",
+            "12",
+            "--t-end",
+            "1",
+            "--record-every",
+            "25",
+            "--out",
+        ])
+        .arg(&recorded));
+    ok(flocksweep().arg("animate").arg(&recorded));
+    assert!(recorded.join("animation.gif").exists());
 }

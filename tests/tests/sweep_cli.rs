@@ -286,3 +286,40 @@ fn bad_specs_exit_2_and_write_nothing() {
         assert!(!out.exists(), "{name}: wrote {}", out.display());
     }
 }
+
+#[test]
+fn plot_and_status_say_what_an_unfinished_or_empty_folder_is_and_how_to_go_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write_spec(dir.path(), "e2e", SPEC);
+    // Half a sweep: spec.toml and parts, no summary.parquet yet.
+    let half = dir.path().join("half");
+    sweep(&spec, &half, &["--shard", "1/2"]);
+    let stderr = stderr_of(&exits(flocksweep().arg("plot").arg(&half), 2));
+    let resume = format!(
+        "is not finished; resume it with `flocksweep sweep {} --out {}`",
+        half.join("spec.toml").display(),
+        half.display()
+    );
+    assert!(stderr.contains(&resume), "{stderr}");
+    // The resume command it gives works: the folder finishes and plots.
+    ok(flocksweep()
+        .arg("sweep")
+        .arg(half.join("spec.toml"))
+        .arg("--out")
+        .arg(&half)
+        .args(["--progress", "none", "--no-plot"]));
+    ok(flocksweep().arg("plot").arg(&half));
+    // An empty folder is no sweep folder, and both commands say so.
+    let empty = dir.path().join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    let stderr = stderr_of(&exits(flocksweep().arg("plot").arg(&empty), 2));
+    assert!(
+        stderr.contains("is not a sweep folder (no spec.toml): give the folder that"),
+        "{stderr}"
+    );
+    let stderr = stderr_of(&exits(flocksweep().arg("status").arg(&empty), 2));
+    assert!(
+        stderr.contains("not a sweep folder (no spec.toml; a sweep writes one when it starts)"),
+        "{stderr}"
+    );
+}

@@ -53,6 +53,9 @@ pub struct AnimateArgs {
 /// memory stays small for long runs.
 const CHUNK: usize = 16;
 
+/// The fewest recorded states an animation is made of.
+const MIN_STATES: usize = 3;
+
 /// Runs `flocksweep animate`: renders the GIF and returns the path written. `on_frame` is
 /// called once per rendered frame, from the rendering threads, with the number of frames.
 pub fn animate(args: &AnimateArgs, on_frame: impl Fn(usize) + Sync) -> Result<PathBuf> {
@@ -70,6 +73,14 @@ pub fn animate(args: &AnimateArgs, on_frame: impl Fn(usize) + Sync) -> Result<Pa
         });
     }
     let run = Run::read(&args.run_dir)?;
+    // A run recorded without --record-every holds step 0 and the final step only: two frames
+    // that jump from the start to the end are no animation.
+    if run.frames.len() < MIN_STATES {
+        return Err(PlotError::TooFewStates {
+            path: run.states_path.clone(),
+            count: run.frames.len(),
+        });
+    }
     let last = run.frames.len() - 1;
     let frames: Vec<&Frame> = run
         .frames

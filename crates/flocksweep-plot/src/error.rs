@@ -17,12 +17,9 @@ pub enum PlotError {
     /// A figure or animation that cannot be written.
     #[error(transparent)]
     Write(StoreError),
-    /// The sweep folder has no `summary.parquet`.
-    #[error(
-        "{path}: not found; give a finished sweep folder (see `flocksweep status {dir}`)",
-        path = path.display(),
-        dir = dir.display()
-    )]
+    /// The folder has no `summary.parquet`: a sweep not finished yet (it has a spec.toml), or
+    /// no sweep folder at all.
+    #[error("{}", no_summary(path, dir))]
     NoSummary {
         /// The file looked for.
         path: PathBuf,
@@ -137,10 +134,13 @@ pub enum PlotError {
         /// The recorded steps, abbreviated.
         recorded: String,
     },
-    /// An animation of fewer than two states.
+    /// An animation of fewer than three recorded states.
     #[error(
-        "{}: holds {count} recorded state; record more with `flocksweep run --record-every M`",
-        path.display()
+        "{}: holds {count} recorded state{} (a run records step 0 and its final step, and \
+         more only with --record-every); an animation needs at least 3: rerun with \
+         `flocksweep run --record-every M`",
+        path.display(),
+        if *count == 1 { "" } else { "s" }
     )]
     TooFewStates {
         /// The states file.
@@ -178,6 +178,29 @@ pub enum PlotError {
         /// The encoder's or backend's message.
         message: String,
     },
+}
+
+/// What a folder without `summary.parquet` is, and what to do about it.
+fn no_summary(path: &std::path::Path, dir: &std::path::Path) -> String {
+    let spec = dir.join("spec.toml");
+    if spec.is_file() {
+        format!(
+            "{}: not found: the sweep in {} is not finished; resume it with `flocksweep sweep {} \
+             --out {}` (`flocksweep status {}` says how far it is)",
+            path.display(),
+            dir.display(),
+            spec.display(),
+            dir.display(),
+            dir.display()
+        )
+    } else {
+        format!(
+            "{}: not found, and {} is not a sweep folder (no spec.toml): give the folder that \
+             `flocksweep sweep SPEC --out DIR` wrote",
+            path.display(),
+            dir.display()
+        )
+    }
 }
 
 impl PlotError {

@@ -224,7 +224,13 @@ pub(crate) struct PartWriter<'a> {
     pending: Vec<JobRecord>,
     written: u64,
     faults: FaultInjection,
+    /// When this writer's run began (Unix seconds), written into every part as
+    /// [`SESSION_KEY`] so that `status` can tell the time jobs ran from gaps between runs.
+    session: String,
 }
+
+/// The metadata key of a part's run start (Unix seconds, three decimals).
+pub const SESSION_KEY: &str = "flocksweep.session";
 
 impl<'a> PartWriter<'a> {
     /// A writer into `dir/parts/` that numbers its parts after the shard's existing ones, so
@@ -267,6 +273,12 @@ impl<'a> PartWriter<'a> {
             pending: Vec::new(),
             written: 0,
             faults,
+            session: format!(
+                "{:.3}",
+                std::time::SystemTime::now()
+                    .duration_since(std::time::UNIX_EPOCH)
+                    .map_or(0.0, |d| d.as_secs_f64())
+            ),
         })
     }
 
@@ -293,6 +305,7 @@ impl<'a> PartWriter<'a> {
                 ENGINE_KEY.to_string(),
                 flocksweep_model::ENGINE_VERSION.to_string(),
             ),
+            (SESSION_KEY.to_string(), self.session.clone()),
         ];
         let provisional = self
             .dir

@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use flocksweep_model::State;
+use flocksweep_model::{State, StateError};
 use thiserror::Error;
 
 use crate::store::{f64_column, read_parquet};
@@ -32,6 +32,9 @@ pub fn read_initial_state(path: &Path, require_theta: bool) -> Result<State, Ini
         .is_some_and(|e| e.eq_ignore_ascii_case("parquet") || e.eq_ignore_ascii_case("pq"));
     let mut cols: [Option<Vec<f64>>; 3] = [None, None, None];
     const NAMES: [&str; 3] = ["x", "y", "theta"];
+    // The file line of each CSV row (its header is line 1), so that messages name the line a
+    // user's editor shows; Parquet rows are named by their index, counted from 0.
+    let mut lines: Vec<u64> = Vec::new();
     if is_parquet {
         let (batches, _) =
             read_parquet(path).map_err(|e| err(format!("cannot read Parquet: {e}")))?;
@@ -75,14 +78,16 @@ pub fn read_initial_state(path: &Path, require_theta: bool) -> Result<State, Ini
                 *slot = Some(Vec::new());
             }
         }
-        for (row, record) in reader.records().enumerate() {
-            let record = record.map_err(|e| err(format!("row {row}: {e}")))?;
+        for record in reader.records() {
+            let record = record.map_err(|e| err(format!("{e}")))?;
+            let line = record.position().map_or(lines.len() as u64 + 2, |p| p.line());
+            lines.push(line);
             for ((slot, i), name) in cols.iter_mut().zip(&index).zip(NAMES) {
                 if let (Some(values), Some(i)) = (slot.as_mut(), i) {
                     let text = record.get(*i).unwrap_or("");
                     let v: f64 = text.parse().map_err(|_| {
                         err(format!(
-                            "column {name}, row {row}: {text:?} is not a number"
+                            "column {name}, line {line}: {text:?} is not a number"
                         ))
                     })?;
                     values.push(v);
@@ -98,7 +103,30 @@ pub fn read_initial_state(path: &Path, require_theta: bool) -> Result<State, Ini
         None if !require_theta => vec![0.0; x.len()],
         None => return Err(err("missing column theta (need columns x, y, theta)".into())),
     };
-    State::from_columns(x, y, theta).map_err(|e| err(e.to_string()))
+    let place = |row: usize| match lines.get(row) {
+        Some(line) => format!("line {line}"),
+        None => format!("row {row} (counted from 0)"),
+    };
+    State::from_columns(x, y, theta).map_err(|e| {
+        err(match e {
+            StateError::NonFinite { column, row, value } => format!(
+                "column {column}, {} (agent {row}) is {value}: every value must be finite",
+                place(row)
+            ),
+            StateError::Coincident {
+                first,
+                second,
+                x,
+                y,
+            } => format!(
+                "agents {first} and {second} ({} and {}) are at the same point ({x}, {y}): \
+                 d/|d| is undefined; move one of them",
+                place(first),
+                place(second)
+            ),
+            other => other.to_string(),
+        })
+    })
 }
 
 #[cfg(test)]
@@ -121,7 +149,10 @@ mod tests {
             ("x,y\n0,0\n1,2\n", "missing column theta"),
             ("x,y,theta\n0,0,1\n", "at least 2"),
             ("x,y,theta\n0,0,1\n0,0,2\n", "same point"),
-            ("x,y,theta\n0,NaN,1\n1,1,1\n", "column y, row 0"),
+            ("x,y,theta\n0,NaN,1\n1,1,1\n", "column y, line 2 (agent 0) is NaN"),
+            // A blank line is skipped by the reader but still counted in the file's lines.
+            ("x,y,theta\n0,0,1\n\n1,inf,1\n", "column y, line 4 (agent 1) is inf"),
+            ("x,y,theta\n0,0,1\n0,0,2\n", "agents 0 and 1 (line 2 and line 3)"),
             ("x,y,theta\n0,abc,1\n1,1,1\n", "not a number"),
         ] {
             let e = read(text, true).unwrap_err().to_string();

@@ -209,6 +209,17 @@ impl Sweep {
         }
         check_names(&spec.model, file, "model")?;
         check_names(&spec.grid, file, "grid")?;
+        if let Some((key, value)) = spec.grid.iter().find(|(k, _)| spec.model.contains_key(*k)) {
+            return Err(SpecError::at(
+                file,
+                &format!("grid.{key}"),
+                value,
+                &format!(
+                    "{key} is also fixed in [model] ({key} = {}): set it in one place",
+                    spec.model[key]
+                ),
+            ));
+        }
         let mut base = Params::paper_defaults();
         let mut base_source: BTreeMap<&str, String> = BTreeMap::new();
         for (key, value) in &spec.model {

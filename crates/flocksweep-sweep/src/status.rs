@@ -33,8 +33,14 @@ pub struct StatusReport {
     pub rows_by_shard: Vec<(String, u64)>,
     /// Time of the newest checkpoint.
     pub last_checkpoint: Option<SystemTime>,
-    /// Jobs per second between the first and the last checkpoint.
+    /// Jobs per second while jobs were running: the rows of every run divided by the time
+    /// from that run's start to its last checkpoint (overlapping runs, such as shards on
+    /// several nodes, counted once), so that the gap between an interrupted run and its
+    /// resume does not count.
     pub throughput: Option<f64>,
+    /// How many runs wrote the checkpoints (parts of releases before the session key count
+    /// as one).
+    pub sessions: usize,
     /// Whether `runs.parquet` and `summary.parquet` exist.
     pub finalized: bool,
 }
@@ -52,6 +58,9 @@ impl StatusReport {
 pub fn status(dir: &Path, sweep: &Sweep) -> Result<StatusReport, StoreError> {
     let mut statuses: HashMap<JobKey, bool> = HashMap::new();
     let mut times: Vec<(SystemTime, u64)> = Vec::new();
+    // Per run (its start in Unix seconds, or None for parts without the key): the time and
+    // rows of each of its parts.
+    let mut sessions: HashMap<Option<String>, Vec<(f64, u64)>> = HashMap::new();
     let mut by_shard: HashMap<String, u64> = HashMap::new();
     let files = part_files(dir)?;
     for path in &files {
@@ -68,6 +77,10 @@ pub fn status(dir: &Path, sweep: &Sweep) -> Result<StatusReport, StoreError> {
         };
         let mask = ProjectionMask::columns(builder.parquet_schema(), ["job_key", "status"]);
         let rows = builder.metadata().file_metadata().num_rows() as u64;
+        let session = crate::store::key_values(builder.metadata())
+            .into_iter()
+            .find(|(k, _)| k == crate::checkpoint::SESSION_KEY)
+            .map(|(_, v)| v);
         let reader = builder.with_projection(mask).build().map_err(|e| fmt(&e))?;
         for batch in reader {
             let batch = batch.map_err(|e| fmt(&e))?;
@@ -89,6 +102,10 @@ pub fn status(dir: &Path, sweep: &Sweep) -> Result<StatusReport, StoreError> {
         }
         if let Ok(modified) = std::fs::metadata(path).and_then(|m| m.modified()) {
             times.push((modified, rows));
+            let at = modified
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0.0, |d| d.as_secs_f64());
+            sessions.entry(session).or_default().push((at, rows));
         }
         let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
         let tag = name
@@ -107,17 +124,8 @@ pub fn status(dir: &Path, sweep: &Sweep) -> Result<StatusReport, StoreError> {
         })
         .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
     times.sort();
-    let throughput = match (times.first(), times.last()) {
-        (Some(first), Some(last)) if times.len() >= 2 => {
-            let span = last
-                .0
-                .duration_since(first.0)
-                .map_or(0.0, |d| d.as_secs_f64());
-            let rows: u64 = times[1..].iter().map(|t| t.1).sum();
-            (span > 0.0).then(|| rows as f64 / span)
-        }
-        _ => None,
-    };
+    let n_sessions = sessions.len();
+    let throughput = running_throughput(sessions);
     let mut rows_by_shard: Vec<(String, u64)> = by_shard.into_iter().collect();
     rows_by_shard.sort();
     Ok(StatusReport {
@@ -128,8 +136,51 @@ pub fn status(dir: &Path, sweep: &Sweep) -> Result<StatusReport, StoreError> {
         rows_by_shard,
         last_checkpoint: times.last().map(|t| t.0),
         throughput,
+        sessions: n_sessions,
         finalized: dir.join("runs.parquet").exists() && dir.join("summary.parquet").exists(),
     })
+}
+
+/// Jobs per second while jobs ran. Each run with a known start contributes the interval from
+/// its start to its last part and all its rows; parts without a start (older releases) the
+/// interval from their first part to their last and the rows after the first. Rows are
+/// divided by the length of the union of the intervals, so sequential runs add their running
+/// times and concurrent ones (shards) share theirs.
+fn running_throughput(sessions: HashMap<Option<String>, Vec<(f64, u64)>>) -> Option<f64> {
+    let mut intervals: Vec<(f64, f64)> = Vec::new();
+    let mut rows = 0u64;
+    for (start, mut parts) in sessions {
+        parts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let last = parts.last()?.0;
+        match start.and_then(|s| s.parse::<f64>().ok()) {
+            Some(begin) => {
+                intervals.push((begin.min(last), last));
+                rows += parts.iter().map(|p| p.1).sum::<u64>();
+            }
+            None if parts.len() >= 2 => {
+                intervals.push((parts[0].0, last));
+                rows += parts[1..].iter().map(|p| p.1).sum::<u64>();
+            }
+            None => {}
+        }
+    }
+    intervals.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut span = 0.0;
+    let mut current: Option<(f64, f64)> = None;
+    for (a, b) in intervals {
+        current = match current {
+            Some((c0, c1)) if a <= c1 => Some((c0, c1.max(b))),
+            Some((c0, c1)) => {
+                span += c1 - c0;
+                Some((a, b))
+            }
+            None => Some((a, b)),
+        };
+    }
+    if let Some((c0, c1)) = current {
+        span += c1 - c0;
+    }
+    (span > 0.0 && rows > 0).then(|| rows as f64 / span)
 }
 
 /// Where a refining sweep stands: its level and that level's jobs, from every record found.
@@ -173,6 +224,27 @@ pub fn refine_status(dir: &Path, sweep: &Sweep) -> Result<Option<LevelReport>, S
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_throughput_counts_the_time_jobs_ran_and_not_the_gap_between_runs() {
+        let run = |start: f64, parts: &[(f64, u64)]| (Some(format!("{start:.3}")), parts.to_vec());
+        // 100 rows in 10 s, an idle hour, then 100 more in 10 s: 10 jobs/s, not 200/3620.
+        let two = HashMap::from([
+            run(0.0, &[(5.0, 50), (10.0, 50)]),
+            run(3610.0, &[(3615.0, 50), (3620.0, 50)]),
+        ]);
+        assert_eq!(running_throughput(two), Some(10.0));
+        // Two shards running at once share their time: 200 rows in the same 10 s.
+        let shards = HashMap::from([run(0.0, &[(10.0, 100)]), run(0.5, &[(10.0, 100)])]);
+        assert_eq!(running_throughput(shards), Some(20.0));
+        // Parts of an older release, without a start: first to last part, as before.
+        let old = HashMap::from([(None, vec![(0.0, 30), (4.0, 20), (10.0, 20)])]);
+        assert_eq!(running_throughput(old), Some(4.0));
+        assert_eq!(
+            running_throughput(HashMap::from([(None, vec![(1.0, 9)])])),
+            None
+        );
+    }
     use crate::Shard;
     use crate::checkpoint::parts_dir;
     use crate::testutil::{record, tiny_sweep, write_part};
@@ -274,6 +346,7 @@ mod tests {
             rows_by_shard: Vec::new(),
             last_checkpoint: None,
             throughput: Some(4.0),
+            sessions: 1,
             finalized: false,
         };
         assert_eq!(report.eta_secs(), Some(15.0));

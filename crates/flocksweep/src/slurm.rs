@@ -521,7 +521,7 @@ fn max_array_size_in(config: &str) -> Option<u32> {
 }
 
 /// Quotes `text` for bash when it needs it.
-fn shell_quote(text: &str) -> String {
+pub(crate) fn shell_quote(text: &str) -> String {
     let plain = !text.is_empty()
         && text
             .bytes()

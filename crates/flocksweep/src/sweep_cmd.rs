@@ -571,7 +571,8 @@ pub(crate) fn status(args: StatusArgs) -> anyhow::Result<u8> {
     let spec = args.dir.join("spec.toml");
     if !spec.exists() {
         return Err(bad(anyhow!(
-            "{}: not a sweep folder (no spec.toml)",
+            "{}: not a sweep folder (no spec.toml; a sweep writes one when it starts): give \
+             the folder that `flocksweep sweep SPEC --out DIR` wrote",
             args.dir.display()
         )));
     }
@@ -603,7 +604,11 @@ pub(crate) fn status(args: StatusArgs) -> anyhow::Result<u8> {
             }
         );
     }
-    println!("checkpoints: {} files", report.parts);
+    println!(
+        "checkpoints: {} file{}",
+        report.parts,
+        if report.parts == 1 { "" } else { "s" }
+    );
     for (tag, rows) in &report.rows_by_shard {
         println!("  {tag}: {rows} rows");
     }
@@ -619,19 +624,32 @@ pub(crate) fn status(args: StatusArgs) -> anyhow::Result<u8> {
     }
     match report.throughput {
         Some(t) => println!(
-            "throughput: {t:.2} jobs/s (first to last checkpoint); estimated time left: {}",
+            "throughput: {t:.2} jobs/s while jobs ran ({} run{}; gaps between runs left out); \
+             estimated time left: {}",
+            report.sessions,
+            if report.sessions == 1 { "" } else { "s" },
             report.eta_secs().map_or("-".into(), format_secs)
         ),
         None => println!("throughput: not enough checkpoints to measure"),
     }
-    println!(
-        "final files: {}",
-        if report.finalized {
-            "written"
-        } else {
-            "not yet"
-        }
-    );
+    let running = flocksweep_sweep::lock::live_holder(&args.dir);
+    if let Some((_, holder)) = &running {
+        println!(
+            "running: {} (pid {} on {}, since {})",
+            holder.what, holder.pid, holder.host, holder.since
+        );
+    }
+    if report.finalized {
+        println!("final files: written");
+    } else if running.is_some() {
+        println!("final files: not yet (written when the run finishes)");
+    } else {
+        println!(
+            "final files: not yet; to resume: flocksweep sweep {} --out {}",
+            crate::slurm::shell_quote(&spec.display().to_string()),
+            crate::slurm::shell_quote(&args.dir.display().to_string())
+        );
+    }
     Ok(exit::OK)
 }
 
