@@ -149,6 +149,11 @@ def test_bad_parameters_raise_spec_error_as_the_cli_says(cli, tmp_path):
         flocksweep.run(record_every=0)
     with pytest.raises(TypeError, match="'radius'"):
         flocksweep.run(radius=1.0)
+    # A value of the wrong type is named with its type, not as if the number were refused.
+    with pytest.raises(flocksweep.SpecError, match=r"n = '50' \(a str\): must be a whole number >= 2"):
+        flocksweep.run(n="50")
+    with pytest.raises(flocksweep.SpecError, match=r"k = None \(a NoneType\): give a number"):
+        flocksweep.run(k=None)
 
 
 def test_the_gil_is_released_while_the_engine_runs():

@@ -403,7 +403,16 @@ fn a_table_of_bad_inputs_exits_2_and_writes_nothing() {
             ),
             "not finite",
         ),
-        ("one_agent", SPEC.replace("n = 80", "n = 1"), "model.n = 1"),
+        (
+            "one_agent",
+            SPEC.replace("n = 80", "n = 1"),
+            "model.n = 1: n = 1 is invalid: must be a whole number >= 2",
+        ),
+        (
+            "fractional_count",
+            SPEC.replace("n = 80", "n = 10.5"),
+            "model.n = 10.5: n = 10.5 is invalid: must be a whole number >= 2",
+        ),
         (
             "fixed_and_swept",
             SPEC.replace("n = 80", "n = 80\nk = 0.5"),

@@ -391,3 +391,20 @@ fn animate_refuses_a_run_of_two_recorded_states_and_names_record_every() {
     ok(flocksweep().arg("animate").arg(&recorded));
     assert!(recorded.join("animation.gif").exists());
 }
+
+#[test]
+fn a_bad_count_reads_the_same_on_the_command_line_and_in_a_spec() {
+    for (value, needle) in [
+        ("10.5", "n = 10.5 is invalid: must be a whole number >= 2"),
+        ("0", "n = 0 is invalid: must be a whole number >= 2"),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("x");
+        let stderr = stderr_of(&exits(
+            flocksweep().args(["run", "--n", value, "--out"]).arg(&out),
+            2,
+        ));
+        assert!(stderr.contains(needle), "--n {value}: {stderr}");
+        assert!(!out.exists());
+    }
+}

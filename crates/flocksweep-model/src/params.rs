@@ -302,12 +302,21 @@ pub enum Domain {
 }
 
 impl Domain {
+    /// What a count must be, as every front end says it for a value that is no whole number
+    /// (10.5, -1, "50") and for one out of the domain (n = 0) alike.
+    pub fn count_requirement(self) -> &'static str {
+        match self {
+            Domain::Agents | Domain::AtLeastOne => self.requirement(),
+            _ => "must be a whole number >= 0",
+        }
+    }
+
     /// What a value of the domain must satisfy, as error messages say it.
     pub fn requirement(self) -> &'static str {
         match self {
             Domain::Any => "any value",
-            Domain::Agents => "need at least 2 agents",
-            Domain::AtLeastOne => "must be >= 1",
+            Domain::Agents => "must be a whole number >= 2 (the observables compare agents)",
+            Domain::AtLeastOne => "must be a whole number >= 1",
             Domain::Positive => "must be finite and > 0",
             Domain::NonNegative => "must be finite and >= 0",
             Domain::Finite => "must be finite",
@@ -544,7 +553,7 @@ pub const PARAMS: [ParamDef; 14] = [
         field: ParamField::F64(|p| p.noise, |p, v| p.noise = v),
         domain: Domain::NonNegative,
         only_for: Some(ModelKind::Flocking),
-        label: "noise strength D_θ",
+        label: "noise D_θ",
         symbol: "D_θ",
         unit: None,
         help: "Rotational noise strength D",
@@ -837,7 +846,11 @@ mod tests {
             }
         }
         if p.n_agents < 2 {
-            return Err(bad("n", p.n_agents, "need at least 2 agents"));
+            return Err(bad(
+                "n",
+                p.n_agents,
+                "must be a whole number >= 2 (the observables compare agents)",
+            ));
         }
         if p.n_agents > u32::MAX as usize {
             return Err(bad("n", p.n_agents, "must fit in 32 bits"));
@@ -866,7 +879,7 @@ mod tests {
             return Err(bad("k", p.coupling, "must be finite"));
         }
         if p.sample_every == 0 {
-            return Err(bad("sample_every", 0, "must be >= 1"));
+            return Err(bad("sample_every", 0, "must be a whole number >= 1"));
         }
         let steps = (p.t_end / p.dt).round();
         if !(1.0..=1e15).contains(&steps) || (steps * p.dt - p.t_end).abs() > 1e-9 * p.t_end {

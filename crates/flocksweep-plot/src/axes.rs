@@ -181,6 +181,9 @@ impl Scale {
     }
 }
 
+/// The most values a grid axis may have for its ticks to be its values.
+pub(crate) const FEW_VALUES: usize = 6;
+
 /// Length of ticks in pixels.
 pub(crate) fn tick_len(sizes: &Sizes) -> i32 {
     (sizes.tick * 0.4).round() as i32
@@ -221,6 +224,23 @@ impl Axis {
             ticks: scale.ticks(max),
             coord,
         }
+    }
+
+    /// The axis of a grid axis of `values` on `scale`: with few values (at most
+    /// [`FEW_VALUES`]) the ticks are the grid values themselves, so that no tick reads as a
+    /// value the grid does not have; otherwise about `max` round ones.
+    pub(crate) fn of_grid(scale: Scale, values: &[f64], max: usize) -> Axis {
+        let mut axis = Axis::new(scale, max);
+        if !values.is_empty() && values.len() <= FEW_VALUES {
+            axis.ticks = values
+                .iter()
+                .map(|&v| Tick {
+                    value: v,
+                    label: fmt_num(v, 3).replace('-', "−"),
+                })
+                .collect();
+        }
+        axis
     }
 
     /// Replaces the label of the tick at `value`, if there is one (the colour bar's "≤10⁻¹⁶").

@@ -575,14 +575,25 @@ fn heatmap(
     } else {
         None
     };
-    match (&threshold, &guide) {
-        (Some(t), Some(_)) => notes.push(format!(
+    // The contour is noted only where one is drawn.
+    let contour = threshold.filter(|&t| crate::heatmap::crosses(&z, xs.len(), t));
+    match (threshold, contour, &guide) {
+        (_, Some(t), Some(_)) => notes.push(format!(
             "solid line: θ_err = θ_T = {}; dashed: r_c, where λ₂(G₀) reaches 0.1",
-            fmt_num(*t, 2)
+            fmt_num(t, 2)
         )),
-        (Some(t), None) => notes.push(format!("white line: θ_err = θ_T = {}", fmt_num(*t, 2))),
-        (None, Some(_)) => notes.push("dashed line: r_c, where λ₂(G₀) reaches 0.1".into()),
-        (None, None) => {}
+        (_, Some(t), None) => notes.push(format!("white line: θ_err = θ_T = {}", fmt_num(t, 2))),
+        (Some(t), None, g) => notes.push(format!(
+            "θ_err never crosses θ_T = {} here{}",
+            fmt_num(t, 2),
+            if g.is_some() {
+                "; dashed line: r_c, where λ₂(G₀) reaches 0.1"
+            } else {
+                ""
+            }
+        )),
+        (None, _, Some(_)) => notes.push("dashed line: r_c, where λ₂(G₀) reaches 0.1".into()),
+        (None, _, None) => {}
     }
     notes.extend(held_notes(held));
     let mut dots = Vec::new();
@@ -703,7 +714,13 @@ fn lines(
     let reference = (o.base.starts_with("theta_err") && log && summary.model != "aggregation")
         .then(|| (SYNC_THRESHOLD, reference_label("θ_T", SYNC_THRESHOLD)));
     let mut notes = Vec::new();
-    if o.err.is_some() {
+    // Say what the bars are only where some are drawn (one realization has none).
+    let bars = all.iter().any(|s| {
+        s.points
+            .iter()
+            .any(|p| p.2.is_some_and(|e| e.is_finite() && e > 0.0))
+    });
+    if o.err.is_some() && bars {
         notes.push(format!(
             "error bars: {} over realizations",
             match args.errors {

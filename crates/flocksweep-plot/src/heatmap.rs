@@ -58,6 +58,18 @@ pub(crate) struct Heatmap {
 /// Plot box size in pixels.
 const PLOT: (f64, f64) = (560.0, 500.0);
 
+/// Whether the θ_T contour of `z` (rows of `nx` values) exists: two neighbouring cells with
+/// values on either side of `t`, as [`Heatmap`] draws it between them.
+pub(crate) fn crosses(z: &[Option<f64>], nx: usize, t: f64) -> bool {
+    let side = |i: usize| z[i].map(|v| v < t);
+    (0..z.len()).any(|i| {
+        let here = side(i);
+        let right = (i % nx + 1 < nx).then(|| side(i + 1)).flatten();
+        let up = (i + nx < z.len()).then(|| side(i + nx)).flatten();
+        here.is_some() && [right, up].iter().any(|n| n.is_some() && *n != here)
+    })
+}
+
 /// Pixel layout of a heatmap.
 struct Layout {
     sizes: Sizes,
@@ -171,7 +183,7 @@ impl Heatmap {
         };
         let (pw, ph) = PLOT;
         let pad = pad(&sizes);
-        let left = y_label_area(&Axis::new(y, max_ticks(ph, &sizes)), &sizes);
+        let left = y_label_area(&Axis::of_grid(y, &self.ys, max_ticks(ph, &sizes)), &sizes);
         let bar_x0 = pad + left + pw + sizes.label * 0.8;
         let bar_w = sizes.tick * 1.3;
         let bar_labels = y_label_area(&self.z_axis(z, &bottom_label, &sizes), &sizes);
@@ -227,8 +239,8 @@ impl Figure for Heatmap {
         let mut chart = build(
             &area,
             margins,
-            Axis::new(l.x, max_ticks(pw, s)),
-            Axis::new(l.y, max_ticks(ph, s)),
+            Axis::of_grid(l.x, &self.xs, max_ticks(pw, s)),
+            Axis::of_grid(l.y, &self.ys, max_ticks(ph, s)),
         )?;
 
         let xe = edges(&self.xs, l.x.log);

@@ -388,10 +388,17 @@ impl Figure for Lines {
         let area = l
             .header
             .draw_with_chart_area(root, s, w, (l.left, l.top, l.right_w), PLOT)?;
+        let mut xs: Vec<f64> = self
+            .series
+            .iter()
+            .flat_map(|s| s.points.iter().map(|p| p.0))
+            .collect();
+        xs.sort_by(f64::total_cmp);
+        xs.dedup();
         let mut chart = build(
             &area,
             (l.left, l.top, l.right_w, x_label_area(s)),
-            Axis::new(l.x, max_ticks(pw, s)),
+            Axis::of_grid(l.x, &xs, max_ticks(pw, s)),
             Axis::new(l.y, max_ticks(ph, s)),
         )?;
 

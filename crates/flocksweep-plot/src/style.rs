@@ -134,9 +134,19 @@ pub(crate) fn param_label(name: &str) -> String {
     param(name).map_or_else(|| name.to_string(), |def| def.axis_label())
 }
 
-/// The short symbol of a parameter, for legends and titles: "K", "D_θ" (the parameter table's).
-pub(crate) fn param_symbol(name: &str) -> &str {
-    param(name).map_or(name, |def| def.symbol)
+/// How legends and subtitles name a parameter: its symbol ("K", "t") where the symbol is its
+/// spec name's letter or start, else the spec name with the symbol ("noise D_θ"), so that a
+/// reader finds it in the spec.
+pub(crate) fn param_symbol(name: &str) -> String {
+    let Some(def) = param(name) else {
+        return name.to_string();
+    };
+    let spelled = def.symbol.to_lowercase().replace(' ', "_");
+    if name.starts_with(&spelled) {
+        def.symbol.to_string()
+    } else {
+        format!("{name} {}", def.symbol)
+    }
 }
 
 /// The paper's symbol of an observable (a `summary.parquet` base name).
@@ -276,7 +286,7 @@ mod tests {
         let mut texts: Vec<String> = Vec::new();
         for p in ["r", "k", "v", "noise", "n", "l", "dt", "t_end", "a", "b"] {
             texts.push(param_label(p));
-            texts.push(param_symbol(p).to_string());
+            texts.push(param_symbol(p));
         }
         for o in [
             "lambda2_g0",

@@ -136,7 +136,16 @@ fn params_from(given: &Bound<'_, PyDict>) -> PyResult<(Params, bool)> {
         let name: String = key.extract()?;
         let def = param(&name)
             .ok_or_else(|| spec_error(format!("{name}: not a parameter of the model")))?;
-        let bad = |what: &str| spec_error(format!("{name}={value}: {what}"));
+        // The value as Python shows it, with its type: `n = '50' (a str)` reads as the string
+        // that was given, not as if 50 had been refused.
+        let shown = value
+            .repr()
+            .map_or_else(|_| value.to_string(), |r| r.to_string());
+        let given = value
+            .get_type()
+            .name()
+            .map_or_else(|_| "value".to_string(), |n| n.to_string());
+        let bad = |what: &str| spec_error(format!("{name} = {shown} (a {given}): {what}"));
         let v =
             match def.field {
                 ParamField::Model(..) => {
@@ -148,7 +157,7 @@ fn params_from(given: &Bound<'_, PyDict>) -> PyResult<(Params, bool)> {
                 ParamField::U32(..) | ParamField::U64(..) => ParamValue::Count(
                     value
                         .extract::<u64>()
-                        .map_err(|_| bad("give a whole number >= 0"))?,
+                        .map_err(|_| bad(def.domain.count_requirement()))?,
                 ),
                 ParamField::F64(..) => {
                     ParamValue::Real(value.extract::<f64>().map_err(|_| bad("give a number"))?)

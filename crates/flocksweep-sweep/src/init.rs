@@ -80,7 +80,9 @@ pub fn read_initial_state(path: &Path, require_theta: bool) -> Result<State, Ini
         }
         for record in reader.records() {
             let record = record.map_err(|e| err(format!("{e}")))?;
-            let line = record.position().map_or(lines.len() as u64 + 2, |p| p.line());
+            let line = record
+                .position()
+                .map_or(lines.len() as u64 + 2, |p| p.line());
             lines.push(line);
             for ((slot, i), name) in cols.iter_mut().zip(&index).zip(NAMES) {
                 if let (Some(values), Some(i)) = (slot.as_mut(), i) {
@@ -149,10 +151,19 @@ mod tests {
             ("x,y\n0,0\n1,2\n", "missing column theta"),
             ("x,y,theta\n0,0,1\n", "at least 2"),
             ("x,y,theta\n0,0,1\n0,0,2\n", "same point"),
-            ("x,y,theta\n0,NaN,1\n1,1,1\n", "column y, line 2 (agent 0) is NaN"),
+            (
+                "x,y,theta\n0,NaN,1\n1,1,1\n",
+                "column y, line 2 (agent 0) is NaN",
+            ),
             // A blank line is skipped by the reader but still counted in the file's lines.
-            ("x,y,theta\n0,0,1\n\n1,inf,1\n", "column y, line 4 (agent 1) is inf"),
-            ("x,y,theta\n0,0,1\n0,0,2\n", "agents 0 and 1 (line 2 and line 3)"),
+            (
+                "x,y,theta\n0,0,1\n\n1,inf,1\n",
+                "column y, line 4 (agent 1) is inf",
+            ),
+            (
+                "x,y,theta\n0,0,1\n0,0,2\n",
+                "agents 0 and 1 (line 2 and line 3)",
+            ),
             ("x,y,theta\n0,abc,1\n1,1,1\n", "not a number"),
         ] {
             let e = read(text, true).unwrap_err().to_string();

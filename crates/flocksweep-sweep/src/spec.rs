@@ -552,7 +552,12 @@ pub fn typed_value(def: &ParamDef, value: &Value) -> Result<ParamValue, String> 
             if x >= 0.0 && x.fract() == 0.0 && x <= 9.007_199_254_740_992e15 {
                 Ok(ParamValue::Count(x as u64))
             } else {
-                Err(format!("{name} takes a whole number >= 0"))
+                // The same words as a whole number out of the domain (n = 0), so each kind of
+                // bad count reads one way.
+                Err(format!(
+                    "{name} = {x} is invalid: {}",
+                    def.domain.count_requirement()
+                ))
             }
         }
         (ParamField::F64(..), &Value::Number(x)) => Ok(ParamValue::Real(x)),

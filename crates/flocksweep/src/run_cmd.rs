@@ -69,7 +69,15 @@ impl ParamFlags {
             ParamField::Model(..) => arg.value_parser(PossibleValuesParser::new(
                 ModelKind::ALL.map(|m| PossibleValue::new(m.name()).help(m.summary())),
             )),
-            ParamField::U32(..) | ParamField::U64(..) => arg.value_parser(clap::value_parser!(u64)),
+            ParamField::U32(..) | ParamField::U64(..) => {
+                // The words of every other front end for a count that is no whole number.
+                let requirement = def.domain.count_requirement();
+                let name = def.name;
+                arg.value_parser(move |text: &str| {
+                    text.parse::<u64>()
+                        .map_err(|_| format!("{name} = {text} is invalid: {requirement}"))
+                })
+            }
             ParamField::F64(..) => arg.value_parser(clap::value_parser!(f64)),
             ParamField::Choice(names, ..) => arg.value_parser(PossibleValuesParser::new(names)),
         }

@@ -330,10 +330,15 @@ const MAX_PILOTS: usize = 64;
 /// skips is set within the first thousand steps of a Fig. 5 run, see docs/PERFORMANCE.md).
 const PILOT_STEPS: u64 = 2000;
 
+/// Timed repeats of each pilot; `plan` takes their median, so that one slow moment of a busy
+/// machine does not set the estimate.
+const PILOT_REPEATS: usize = 5;
+
 /// One pilot: seconds per step of a whole run (pair loop, skipping, sampling and all) of
 /// `params`, measured on this machine over up to [`PILOT_STEPS`] steps and about a tenth of a
-/// second, from the job's own start (its packed initial condition, as the jobs run).
-fn seconds_per_step(kernel: Kernel, params: &Params) -> f64 {
+/// second, from the job's own start (its packed initial condition, as the jobs run): the
+/// median of [`PILOT_REPEATS`] timings, and their spread (max − min) over the median.
+fn seconds_per_step(kernel: Kernel, params: &Params) -> (f64, f64) {
     let time = |steps: u64| {
         let p = Params {
             t_end: steps as f64 * params.dt,
@@ -350,7 +355,12 @@ fn seconds_per_step(kernel: Kernel, params: &Params) -> f64 {
     };
     let probe = time(20).max(1e-6) / 20.0;
     let steps = ((0.1 / probe) as u64).clamp(20, PILOT_STEPS.min(params.steps().max(20)));
-    time(steps) / steps as f64
+    let mut timings: Vec<f64> = (0..PILOT_REPEATS)
+        .map(|_| time(steps) / steps as f64)
+        .collect();
+    timings.sort_by(f64::total_cmp);
+    let median = timings[PILOT_REPEATS / 2];
+    (median, (timings[PILOT_REPEATS - 1] - timings[0]) / median)
 }
 
 /// What a pilot stands for, with its r: jobs of one model, N and r cost about the same per
@@ -361,8 +371,8 @@ fn pilot_kind(p: &Params) -> (u8, usize) {
 
 /// Estimated CPU seconds of every job: each point's steps times the cost of a step measured
 /// in a short pilot run of the first point of its (model, N, r); with the pilots (N, r and
-/// seconds per step).
-fn estimate_cpu_seconds(sweep: &Sweep, kernel: Kernel) -> (f64, Vec<(usize, f64, f64)>) {
+/// seconds per step) and the largest spread of a pilot's repeats.
+fn estimate_cpu_seconds(sweep: &Sweep, kernel: Kernel) -> (f64, Vec<(usize, f64, f64)>, f64) {
     // (model, N), r and the first point of each distinct (model, N, r), in that order.
     let mut groups: Vec<((u8, usize), f64, usize)> = Vec::new();
     let mut seen = std::collections::HashSet::new();
@@ -374,10 +384,15 @@ fn estimate_cpu_seconds(sweep: &Sweep, kernel: Kernel) -> (f64, Vec<(usize, f64,
     }
     groups.sort_unstable_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
     let every = groups.len().div_ceil(MAX_PILOTS).max(1);
-    let pilots: Vec<((u8, usize), f64, f64)> = groups
+    let timed: Vec<((u8, usize), f64, (f64, f64))> = groups
         .iter()
         .step_by(every)
         .map(|&(kind, r, i)| (kind, r, seconds_per_step(kernel, &sweep.points.params(i))))
+        .collect();
+    let spread = timed.iter().map(|t| t.2.1).fold(0.0, f64::max);
+    let pilots: Vec<((u8, usize), f64, f64)> = timed
+        .iter()
+        .map(|&(kind, r, (s, _))| (kind, r, s))
         .collect();
     // The pilot of the same (model, N) nearest in r.
     let cost = |p: &Params| {
@@ -402,7 +417,26 @@ fn estimate_cpu_seconds(sweep: &Sweep, kernel: Kernel) -> (f64, Vec<(usize, f64,
         .map(|p| p.params.steps() as f64 * cost(&p.params))
         .sum();
     let shown = pilots.iter().map(|q| (q.0.1, q.1, q.2)).collect();
-    (per_realization * sweep.realizations as f64, shown)
+    (per_realization * sweep.realizations as f64, shown, spread)
+}
+
+/// A number as `plan` prints it: 1e-5 rather than 0.00001, 1.2 rather than the
+/// 1.2000000000000002 a `range` axis computes (12 decimals at most); text as it is.
+fn readable(text: &str) -> String {
+    let Ok(x) = text.parse::<f64>() else {
+        return text.to_string();
+    };
+    if x.fract() == 0.0 && x.abs() < 1e15 {
+        return text.to_string();
+    }
+    if x != 0.0 && (x.abs() < 1e-3 || x.abs() >= 1e6) {
+        return format!("{x:e}");
+    }
+    let fixed = format!("{x:.12}");
+    fixed
+        .trim_end_matches('0')
+        .trim_end_matches('.')
+        .to_string()
 }
 
 /// Runs `flocksweep plan`.
@@ -415,7 +449,7 @@ pub(crate) fn plan(args: PlanArgs) -> anyhow::Result<u8> {
         let mut values: Vec<String> = sweep
             .points
             .iter()
-            .map(|p| param_value(&p.params, axis))
+            .map(|p| readable(&param_value(&p.params, axis)))
             .collect();
         values.dedup();
         let mut distinct = values.clone();
@@ -441,8 +475,15 @@ pub(crate) fn plan(args: PlanArgs) -> anyhow::Result<u8> {
         if cases == 1 { "" } else { "s" }
     );
     println!(
-        "realizations: {} ({:?} seeding, seed {})",
-        sweep.realizations, sweep.seeding, sweep.seed
+        "realizations: {} ({}, seed {})",
+        sweep.realizations,
+        match sweep.seeding {
+            flocksweep_sweep::Seeding::Common =>
+                "common random numbers: every point runs realization k from the same streams",
+            flocksweep_sweep::Seeding::Independent =>
+                "independent seeding: every point draws its own streams",
+        },
+        sweep.seed
     );
     println!("jobs: {}", sweep.job_count());
     if let Some(e) = estimate::largest(&sweep) {
@@ -473,8 +514,10 @@ pub(crate) fn plan(args: PlanArgs) -> anyhow::Result<u8> {
             r.criteria
                 .iter()
                 .map(|c| match c.rule {
-                    Rule::Threshold(t) => format!("{} (threshold {t})", c.obs),
-                    Rule::Delta(d) => format!("{} (delta {d})", c.obs),
+                    Rule::Threshold(t) => {
+                        format!("{} (threshold {})", c.obs, readable(&t.to_string()))
+                    }
+                    Rule::Delta(d) => format!("{} (delta {})", c.obs, readable(&d.to_string())),
                 })
                 .collect::<Vec<_>>()
                 .join(", ")
@@ -498,7 +541,7 @@ pub(crate) fn plan(args: PlanArgs) -> anyhow::Result<u8> {
         return Ok(exit::OK);
     }
     let kernel = Kernel::detect();
-    let (cpu_s, pilots) = estimate_cpu_seconds(&sweep, kernel);
+    let (cpu_s, pilots, spread) = estimate_cpu_seconds(&sweep, kernel);
     let mut ns: Vec<usize> = pilots.iter().map(|p| p.0).collect();
     ns.dedup();
     for n in ns {
@@ -528,6 +571,16 @@ pub(crate) fn plan(args: PlanArgs) -> anyhow::Result<u8> {
             hi * 1e6
         );
     }
+    println!(
+        "calibration noise: each pilot is the median of {PILOT_REPEATS} timings, which spread by up \
+         to {:.0} % of it{}",
+        100.0 * spread,
+        if spread > 0.25 {
+            " (a busy machine: run plan again when it is idle)"
+        } else {
+            ""
+        }
+    );
     println!(
         "estimated cost: {:.2} CPU-hours; {} on {threads} thread{}",
         cpu_s / 3600.0,
