@@ -63,6 +63,11 @@ class Engine:
         folder = self.results / preset
         if self.quick:
             spec = quick_specs.write_reduced(spec, self.results / "specs")
+        if self.finished(folder, spec):
+            # Rerunning would rewrite the final files (and their provenance) for nothing.
+            print(f"   {preset}: finished, spec unchanged", flush=True)
+            self.sweep_log[preset] = self.provenance(folder)
+            return folder
         cmd = [str(self.binary), "sweep", str(spec), "--out", str(folder), "--progress",
                "none", "--no-plot"]
         if self.threads:
@@ -73,6 +78,15 @@ class Engine:
             raise subprocess.CalledProcessError(done.returncode, cmd)
         self.sweep_log[preset] = self.provenance(folder)
         return folder
+
+    @staticmethod
+    def finished(folder: Path, spec: Path) -> bool:
+        """Whether `folder` holds final files made from exactly this spec's text."""
+        runs = folder / "runs.parquet"
+        if not (runs.exists() and (folder / "summary.parquet").exists()):
+            return False
+        meta = pq.ParquetFile(runs).metadata.metadata or {}
+        return meta.get(b"flocksweep.spec", b"").decode() == spec.read_text()
 
     def provenance(self, folder: Path) -> dict:
         """Who made the folder's runs.parquet, when, and the jobs' own compute time."""

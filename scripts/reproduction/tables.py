@@ -26,7 +26,8 @@ def runs(n: dict) -> str:
                      f(s["threads"]), f"`{s['commit']}`" if s["commit"] else "—",
                      f(s["kernel"])])
     return table(["preset", "jobs", "failed", "CPU-s (Σ of the jobs' wall_s)",
-                  "elapsed (provenance)", "threads", "commit", "kernel"], body)
+                  "elapsed, last run (provenance)", "threads",
+                  "commit that wrote the final files", "kernel"], body)
 
 
 def fig1(n: dict) -> str:
