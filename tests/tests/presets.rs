@@ -26,14 +26,20 @@ fn every_preset_parses() {
     assert_eq!(
         names,
         [
+            "fig2_g0.toml",
+            "fig3_r.toml",
             "fig4_r.toml",
             "fig5_k_r.toml",
             "fig5_k_r_25.toml",
             "fig5_k_r_adaptive.toml",
             "fig6_v_r.toml",
             "fig8_noise_k.toml",
+            "fig8_noise_k_drift_d.toml",
+            "fig8_noise_k_drift_sqrt2d.toml",
             "quick.toml",
-            "spread_r.toml"
+            "spread_r.toml",
+            "weak_coupling_t_end.toml",
+            "weak_coupling_window.toml"
         ]
     );
     for name in names {
@@ -139,4 +145,50 @@ fn presets_follow_the_papers_design() {
     let quick = preset("quick.toml");
     assert_eq!(quick.axes, ["r", "k"]);
     assert!(quick.job_count() <= 500);
+}
+
+#[test]
+fn the_reproductions_experiments_vary_only_what_they_test() {
+    // Experiment (a): Fig. 8a's grid under each noise scheme, nothing else changed.
+    let base = preset("fig8_noise_k.toml");
+    for (name, scheme) in [
+        (
+            "fig8_noise_k_drift_d.toml",
+            flocksweep_model::NoiseScheme::DriftD,
+        ),
+        (
+            "fig8_noise_k_drift_sqrt2d.toml",
+            flocksweep_model::NoiseScheme::DriftSqrt2D,
+        ),
+    ] {
+        let s = preset(name);
+        assert_eq!(
+            (s.seed, s.realizations),
+            (base.seed, base.realizations),
+            "{name}"
+        );
+        assert_eq!(s.points.len(), base.points.len(), "{name}");
+        for (a, b) in s.points.iter().zip(base.points.iter()) {
+            assert_eq!(a.params.noise_scheme, scheme, "{name}");
+            let same = flocksweep_model::Params {
+                noise_scheme: b.params.noise_scheme,
+                ..a.params.clone()
+            };
+            assert_eq!(same, b.params, "{name}");
+        }
+    }
+    // Experiment (c): K from 0.02 to 0.2 at r = 2.5 and 5, the run length or the window.
+    let t = preset("weak_coupling_t_end.toml");
+    assert_eq!(
+        distinct(&t, |p| p.t_end),
+        [100.0, 200.0, 500.0, 1000.0, 2000.0]
+    );
+    assert_eq!(distinct(&t, |p| p.radius), [2.5, 5.0]);
+    let w = preset("weak_coupling_window.toml");
+    assert_eq!(distinct(&w, |p| p.window)[0], 0.05);
+    assert_eq!(distinct(&w, |p| p.window).last(), Some(&1.0));
+    for s in [&t, &w] {
+        let ks = distinct(s, |p| p.coupling);
+        assert_eq!((ks[0], ks[ks.len() - 1]), (0.02, 0.2));
+    }
 }

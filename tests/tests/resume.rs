@@ -716,9 +716,11 @@ fn status_after_an_interrupt_and_a_pause_reports_the_running_throughput_and_how_
         String::from_utf8_lossy(&output.stdout).into_owned()
     };
     let text = status();
+    // The folder's own spec.toml (the spec a folder was made from is not recorded elsewhere),
+    // which resumes it: the same text, so the same keys.
     let resume = format!(
         "final files: not yet; to resume: flocksweep sweep {} --out {}",
-        spec.display(),
+        out.join("spec.toml").display(),
         out.display()
     );
     assert!(text.contains(&resume), "{text}");

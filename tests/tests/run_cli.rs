@@ -112,7 +112,7 @@ fn bad_init_files_are_refused_with_exit_2_and_nothing_written() {
         (
             "coincident.csv",
             "x,y,theta\n1,1,0\n1,1,2\n3,4,1\n",
-            "agents 0 and 1 are at the same point",
+            "agents 0 and 1 (line 2 and line 3) are at the same point",
         ),
         (
             "nan.csv",

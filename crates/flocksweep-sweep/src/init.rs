@@ -78,11 +78,22 @@ pub fn read_initial_state(path: &Path, require_theta: bool) -> Result<State, Ini
                 *slot = Some(Vec::new());
             }
         }
+        // The reader's own line count skips blank lines; the line an editor shows is one plus
+        // the newlines before the record's first byte.
+        let text = std::fs::read(path).unwrap_or_default();
+        let line_of = |byte: u64| {
+            // A record's position is where the reader began it, before any blank lines.
+            let mut end = (byte as usize).min(text.len());
+            while end < text.len() && (text[end] == b'\n' || text[end] == b'\r') {
+                end += 1;
+            }
+            1 + text[..end].iter().filter(|&&b| b == b'\n').count() as u64
+        };
         for record in reader.records() {
             let record = record.map_err(|e| err(format!("{e}")))?;
             let line = record
                 .position()
-                .map_or(lines.len() as u64 + 2, |p| p.line());
+                .map_or(lines.len() as u64 + 2, |p| line_of(p.byte()));
             lines.push(line);
             for ((slot, i), name) in cols.iter_mut().zip(&index).zip(NAMES) {
                 if let (Some(values), Some(i)) = (slot.as_mut(), i) {
