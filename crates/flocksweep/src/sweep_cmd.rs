@@ -384,7 +384,9 @@ fn estimate_cpu_seconds(sweep: &Sweep, kernel: Kernel) -> (f64, Vec<(usize, f64,
     }
     groups.sort_unstable_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
     let every = groups.len().div_ceil(MAX_PILOTS).max(1);
-    let timed: Vec<((u8, usize), f64, (f64, f64))> = groups
+    // (model, N), r and (seconds per step, spread of the repeats) of each pilot.
+    type Timed = ((u8, usize), f64, (f64, f64));
+    let timed: Vec<Timed> = groups
         .iter()
         .step_by(every)
         .map(|&(kind, r, i)| (kind, r, seconds_per_step(kernel, &sweep.points.params(i))))
