@@ -600,6 +600,12 @@ def exp_c(e: Engine) -> dict:
     products = [ln["product"] for pr in t["per_r"] for ln in pr["lines"]
                 if ln["product"] is not None and not ln["k_sync_is_bound"]]
     out = {"t_end": t, "window": w}
+    lines0 = w["per_r"][0]["lines"]
+    at01 = [ln["window"] for ln in lines0 if ln["k_sync"] is not None and ln["k_sync"] >= 0.1]
+    out["window_for_01"] = at01[0] if at01 else None
+    out["product_text"] = (
+        "—" if not products else f"{min(products):g}" if min(products) == max(products)
+        else f"{min(products):g} to {max(products):g}")
     out["product_min"] = min(products) if products else None
     out["product_max"] = max(products) if products else None
     # The run length at which K·t_end = const would put the threshold at K = 0.1.

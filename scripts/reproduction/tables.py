@@ -142,9 +142,9 @@ def onsets(key: str, raw: bool):
             head.append("the same with θ_err_raw")
         body = []
         for p in x["per_k"][:12]:
-            row = [f(p["k"]), f(p["onset"]) if p["onset"] is not None else "never"]
+            row = [f(p["k"], "g4"), f(p["onset"], "g4") if p["onset"] is not None else "never"]
             if raw:
-                row.append(f(p["onset_raw"]) if p["onset_raw"] is not None else "never")
+                row.append(f(p["onset_raw"], "g4") if p["onset_raw"] is not None else "never")
             body.append(row)
         return table(head, body)
     return make
@@ -154,7 +154,7 @@ def ca(key: str):
     def make(n: dict) -> str:
         x = n[key]
         return table(["r", "C_a, mean over K > 0", "C_a at K = 0"],
-                     [[f(c["r"]), f(c["mean_k_pos"]), f(c["k0"])] for c in x["ca"]])
+                     [[f(c["r"], "g4"), f(c["mean_k_pos"]), f(c["k0"])] for c in x["ca"]])
     return make
 
 
