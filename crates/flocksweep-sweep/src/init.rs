@@ -61,52 +61,7 @@ pub fn read_initial_state(path: &Path, require_theta: bool) -> Result<State, Ini
             return Err(err("the file holds no rows".into()));
         }
     } else {
-        let mut reader = csv::ReaderBuilder::new()
-            .trim(csv::Trim::All)
-            .from_path(path)
-            .map_err(|e| err(format!("cannot read CSV: {e}")))?;
-        let headers = reader
-            .headers()
-            .map_err(|e| err(format!("cannot read the CSV header: {e}")))?
-            .clone();
-        let index: Vec<Option<usize>> = NAMES
-            .iter()
-            .map(|n| headers.iter().position(|h| h == *n))
-            .collect();
-        for (slot, i) in cols.iter_mut().zip(&index) {
-            if i.is_some() {
-                *slot = Some(Vec::new());
-            }
-        }
-        // The reader's own line count skips blank lines; the line an editor shows is one plus
-        // the newlines before the record's first byte.
-        let text = std::fs::read(path).unwrap_or_default();
-        let line_of = |byte: u64| {
-            // A record's position is where the reader began it, before any blank lines.
-            let mut end = (byte as usize).min(text.len());
-            while end < text.len() && (text[end] == b'\n' || text[end] == b'\r') {
-                end += 1;
-            }
-            1 + text[..end].iter().filter(|&&b| b == b'\n').count() as u64
-        };
-        for record in reader.records() {
-            let record = record.map_err(|e| err(format!("{e}")))?;
-            let line = record
-                .position()
-                .map_or(lines.len() as u64 + 2, |p| line_of(p.byte()));
-            lines.push(line);
-            for ((slot, i), name) in cols.iter_mut().zip(&index).zip(NAMES) {
-                if let (Some(values), Some(i)) = (slot.as_mut(), i) {
-                    let text = record.get(*i).unwrap_or("");
-                    let v: f64 = text.parse().map_err(|_| {
-                        err(format!(
-                            "column {name}, line {line}: {text:?} is not a number"
-                        ))
-                    })?;
-                    values.push(v);
-                }
-            }
-        }
+        (cols, lines) = read_csv(path, &err)?;
     }
     let [x, y, theta] = cols;
     let x = x.ok_or_else(|| err("missing column x (need columns x, y, theta)".into()))?;
@@ -140,6 +95,67 @@ pub fn read_initial_state(path: &Path, require_theta: bool) -> Result<State, Ini
             other => other.to_string(),
         })
     })
+}
+
+/// The x, y and theta columns of a file, each `None` where the file has no such column.
+type Columns = [Option<Vec<f64>>; 3];
+
+/// The x, y and theta columns of a CSV file (each `None` when absent) and the file line of
+/// each row.
+fn read_csv(
+    path: &Path,
+    err: &dyn Fn(String) -> InitError,
+) -> Result<(Columns, Vec<u64>), InitError> {
+    const NAMES: [&str; 3] = ["x", "y", "theta"];
+    let mut cols: Columns = [None, None, None];
+    let mut lines: Vec<u64> = Vec::new();
+    let mut reader = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_path(path)
+        .map_err(|e| err(format!("cannot read CSV: {e}")))?;
+    let headers = reader
+        .headers()
+        .map_err(|e| err(format!("cannot read the CSV header: {e}")))?
+        .clone();
+    let index: Vec<Option<usize>> = NAMES
+        .iter()
+        .map(|n| headers.iter().position(|h| h == *n))
+        .collect();
+    for (slot, i) in cols.iter_mut().zip(&index) {
+        if i.is_some() {
+            *slot = Some(Vec::new());
+        }
+    }
+    // The reader's own line count skips blank lines; the line an editor shows is one plus
+    // the newlines before the record's first byte.
+    let text = std::fs::read(path).unwrap_or_default();
+    let line_of = |byte: u64| {
+        // A record's position is where the reader began it, before any blank lines.
+        let mut end = (byte as usize).min(text.len());
+        while end < text.len() && (text[end] == b'\n' || text[end] == b'\r') {
+            end += 1;
+        }
+        1 + text[..end].iter().filter(|&&b| b == b'\n').count() as u64
+    };
+    for record in reader.records() {
+        let record = record.map_err(|e| err(format!("{e}")))?;
+        let line = record
+            .position()
+            .map_or(lines.len() as u64 + 2, |p| line_of(p.byte()));
+        lines.push(line);
+        for ((slot, i), name) in cols.iter_mut().zip(&index).zip(NAMES) {
+            if let (Some(values), Some(i)) = (slot.as_mut(), i) {
+                let text = record.get(*i).unwrap_or("");
+                let v: f64 = text.parse().map_err(|_| {
+                    err(format!(
+                        "column {name}, line {line}: {text:?} is not a number"
+                    ))
+                })?;
+                values.push(v);
+            }
+        }
+    }
+    Ok((cols, lines))
 }
 
 #[cfg(test)]
