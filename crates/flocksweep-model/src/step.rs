@@ -103,6 +103,9 @@ impl Scratch {
 /// Aggregation (docs/MODEL.md §2): x_i += dt·(1/N) Σ_{j≠i} [A d_ij − B d_ij/|d_ij|²].
 ///
 /// A state that turns non-finite stays non-finite; the caller checks (the step cannot fail).
+///
+/// (Long: the simulation's one step, both models, with its buffers borrowed once; splitting it
+/// would pass the same dozen slices through several calls of the hot loop.)
 pub fn step(
     params: &Params,
     kernel: Kernel,

@@ -53,12 +53,8 @@ pub struct AnimateArgs {
 /// memory stays small for long runs.
 const CHUNK: usize = 16;
 
-/// The fewest recorded states an animation is made of.
-const MIN_STATES: usize = 3;
-
-/// Runs `flocksweep animate`: renders the GIF and returns the path written. `on_frame` is
-/// called once per rendered frame, from the rendering threads, with the number of frames.
-pub fn animate(args: &AnimateArgs, on_frame: impl Fn(usize) + Sync) -> Result<PathBuf> {
+/// The GIF to write: `--out`, else `RUN_DIR/animation.gif`; another extension is refused.
+fn output_path(args: &AnimateArgs) -> Result<PathBuf> {
     let out = args
         .out
         .clone()
@@ -72,6 +68,20 @@ pub fn animate(args: &AnimateArgs, on_frame: impl Fn(usize) + Sync) -> Result<Pa
             expected: "name the animation .gif",
         });
     }
+    Ok(out)
+}
+
+/// The fewest recorded states an animation is made of (step 0 and the final one are always
+/// selected, so the chosen frames are at least two).
+const MIN_STATES: usize = 3;
+
+/// (Long: frame selection, the view boxes, and rendering the frames in parallel chunks into
+/// one encoder, which share the frames and the layout.)
+///
+/// Runs `flocksweep animate`: renders the GIF and returns the path written. `on_frame` is
+/// called once per rendered frame, from the rendering threads, with the number of frames.
+pub fn animate(args: &AnimateArgs, on_frame: impl Fn(usize) + Sync) -> Result<PathBuf> {
+    let out = output_path(args)?;
     let run = Run::read(&args.run_dir)?;
     // A run recorded without --record-every holds step 0 and the final step only: two frames
     // that jump from the start to the end are no animation.
@@ -89,12 +99,6 @@ pub fn animate(args: &AnimateArgs, on_frame: impl Fn(usize) + Sync) -> Result<Pa
         .filter(|(i, _)| (*i as u64).is_multiple_of(args.every) || *i == last)
         .map(|(_, f)| f)
         .collect();
-    if frames.len() < 2 {
-        return Err(PlotError::TooFewStates {
-            path: run.states_path.clone(),
-            count: run.frames.len(),
-        });
-    }
     let fixed = View::around(frames.iter().copied());
     // Following: the largest distance of any agent from its frame's centroid sets the box.
     let centroid = |f: &Frame| {

@@ -227,6 +227,8 @@ impl Figure for Heatmap {
         self.layout().size
     }
 
+    // Long: one chart drawn layer by layer (cells, contour, dots, guide, colour bar, notes),
+    // each layer a few lines on the same chart and layout.
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()> {
         let l = self.layout();
         let s = &l.sizes;

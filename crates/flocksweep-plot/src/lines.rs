@@ -151,6 +151,18 @@ fn x_scale(series: &[&Series]) -> Scale {
 }
 
 impl Lines {
+    /// Every x of every series, ascending, once each (the grid values of the x axis).
+    fn xs(&self) -> Vec<f64> {
+        let mut xs: Vec<f64> = self
+            .series
+            .iter()
+            .flat_map(|s| s.points.iter().map(|p| p.0))
+            .collect();
+        xs.sort_by(f64::total_cmp);
+        xs.dedup();
+        xs
+    }
+
     fn layout(&self) -> Layout {
         let sizes = Sizes::for_width(900);
         let mut notes = self.notes.clone();
@@ -380,6 +392,8 @@ impl Figure for Lines {
         self.layout().size
     }
 
+    // Long: one chart drawn layer by layer (reference line, series, right axis, legend,
+    // notes), each layer a few lines on the same chart and layout.
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()> {
         let l = self.layout();
         let s = &l.sizes;
@@ -388,13 +402,7 @@ impl Figure for Lines {
         let area = l
             .header
             .draw_with_chart_area(root, s, w, (l.left, l.top, l.right_w), PLOT)?;
-        let mut xs: Vec<f64> = self
-            .series
-            .iter()
-            .flat_map(|s| s.points.iter().map(|p| p.0))
-            .collect();
-        xs.sort_by(f64::total_cmp);
-        xs.dedup();
+        let xs = self.xs();
         let mut chart = build(
             &area,
             (l.left, l.top, l.right_w, x_label_area(s)),

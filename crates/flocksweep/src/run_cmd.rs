@@ -211,7 +211,8 @@ impl RunArgs {
     }
 }
 
-/// Runs `flocksweep run`.
+/// Runs `flocksweep run`. (Long: parameters, initial state, memory check, the run with its
+/// recording and progress, then the outputs, in one readable sequence; issue 26 splits it.)
 pub(crate) fn run(args: RunArgs) -> anyhow::Result<u8> {
     // Everything is checked before anything is written.
     let kernel = args.kernel.resolve()?;

@@ -89,7 +89,8 @@ struct Plan {
     flocksweep: PathBuf,
 }
 
-/// Runs `flocksweep slurm`.
+/// Runs `flocksweep slurm`. (Long: it writes two scripts line by line and prints how to follow
+/// them; issue 26 splits it.)
 pub(crate) fn slurm(args: SlurmArgs) -> anyhow::Result<u8> {
     let sweep = Sweep::from_file(&args.spec).map_err(bad)?;
     if args.tasks == 0 {

@@ -152,7 +152,9 @@ fn shard(flag: Option<&str>) -> anyhow::Result<Shard> {
     Ok(Shard { index, count })
 }
 
-/// Runs `flocksweep sweep`.
+/// Runs `flocksweep sweep`. (Long: prepare, lock, run plain or by levels, finalize, each with
+/// its CLI messages; issue 26 moves this sequence into a sweep session of the sweep crate that
+/// the CLI and Python share.)
 pub(crate) fn sweep(args: SweepArgs) -> anyhow::Result<u8> {
     let sweep = load_spec(&args.spec)?;
     let kernel = args.kernel.resolve()?;
@@ -441,29 +443,13 @@ fn readable(text: &str) -> String {
         .to_string()
 }
 
-/// Runs `flocksweep plan`.
+/// Runs `flocksweep plan`. (Long: one printed line after another, in the order a user reads
+/// them; issue 26 moves the sweep session, and these lines with it, into the sweep crate.)
 pub(crate) fn plan(args: PlanArgs) -> anyhow::Result<u8> {
     let sweep = load_spec(&args.spec)?;
     let threads = threads(args.threads)?;
     println!("sweep {:?}: {}", sweep.name, sweep.description.trim());
-    println!("axes (expansion order, last fastest):");
-    for &axis in &sweep.axes {
-        let mut values: Vec<String> = sweep
-            .points
-            .iter()
-            .map(|p| readable(&param_value(&p.params, axis)))
-            .collect();
-        values.dedup();
-        let mut distinct = values.clone();
-        distinct.sort();
-        distinct.dedup();
-        let shown = if distinct.len() <= 6 {
-            distinct.join(", ")
-        } else {
-            format!("{} … {}", values[0], values[values.len() - 1])
-        };
-        println!("  {axis:<12} {:>6} values: {shown}", distinct.len());
-    }
+    print_axes(&sweep);
     let cases = sweep
         .points
         .iter()
@@ -501,44 +487,7 @@ pub(crate) fn plan(args: PlanArgs) -> anyhow::Result<u8> {
             }
         );
     }
-    let refine = sweep.refine.as_ref().map(|r| {
-        let range = refine_range(&sweep, r);
-        println!(
-            "refine: {} × {} ({} × {} values), {} plane{}, levels 0 to {}, halo {}, on {}",
-            r.axes[0],
-            r.axes[1],
-            r.shape.0,
-            r.shape.1,
-            r.planes.len(),
-            if r.planes.len() == 1 { "" } else { "s" },
-            r.levels,
-            r.halo,
-            r.criteria
-                .iter()
-                .map(|c| match c.rule {
-                    Rule::Threshold(t) => {
-                        format!("{} (threshold {})", c.obs, readable(&t.to_string()))
-                    }
-                    Rule::Delta(d) => format!("{} (delta {})", c.obs, readable(&d.to_string())),
-                })
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
-        println!(
-            "  level 0 jobs: {} ({:.1} % of the full mesh's {} jobs)",
-            range.0,
-            100.0 * range.0 as f64 / sweep.job_count() as f64,
-            sweep.job_count()
-        );
-        println!(
-            "  estimated jobs: {} to {} (one boundary line across each plane: about {}; every cell refined: {})",
-            range.0,
-            sweep.job_count(),
-            range.1,
-            sweep.job_count()
-        );
-        range
-    });
+    let refine = sweep.refine.as_ref().map(|r| print_refine(&sweep, r));
     if args.no_calibrate {
         return Ok(exit::OK);
     }
@@ -602,6 +551,69 @@ pub(crate) fn plan(args: PlanArgs) -> anyhow::Result<u8> {
         );
     }
     Ok(exit::OK)
+}
+
+/// Prints a spec's axes with their values (all of them when few, else the ends).
+fn print_axes(sweep: &Sweep) {
+    println!("axes (expansion order, last fastest):");
+    for &axis in &sweep.axes {
+        let mut values: Vec<String> = sweep
+            .points
+            .iter()
+            .map(|p| readable(&param_value(&p.params, axis)))
+            .collect();
+        values.dedup();
+        let mut distinct = values.clone();
+        distinct.sort();
+        distinct.dedup();
+        let shown = if distinct.len() <= 6 {
+            distinct.join(", ")
+        } else {
+            format!("{} … {}", values[0], values[values.len() - 1])
+        };
+        println!("  {axis:<12} {:>6} values: {shown}", distinct.len());
+    }
+}
+
+/// Prints what a refining spec will compute and returns level 0's jobs and the one-line
+/// guide (see [`refine_range`]).
+fn print_refine(sweep: &Sweep, r: &Refine) -> (u64, u64) {
+    let range = refine_range(sweep, r);
+    println!(
+        "refine: {} × {} ({} × {} values), {} plane{}, levels 0 to {}, halo {}, on {}",
+        r.axes[0],
+        r.axes[1],
+        r.shape.0,
+        r.shape.1,
+        r.planes.len(),
+        if r.planes.len() == 1 { "" } else { "s" },
+        r.levels,
+        r.halo,
+        r.criteria
+            .iter()
+            .map(|c| match c.rule {
+                Rule::Threshold(t) => {
+                    format!("{} (threshold {})", c.obs, readable(&t.to_string()))
+                }
+                Rule::Delta(d) => format!("{} (delta {})", c.obs, readable(&d.to_string())),
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    println!(
+        "  level 0 jobs: {} ({:.1} % of the full mesh's {} jobs)",
+        range.0,
+        100.0 * range.0 as f64 / sweep.job_count() as f64,
+        sweep.job_count()
+    );
+    println!(
+        "  estimated jobs: {} to {} (one boundary line across each plane: about {}; every cell refined: {})",
+        range.0,
+        sweep.job_count(),
+        range.1,
+        sweep.job_count()
+    );
+    range
 }
 
 /// Level 0's jobs, and the jobs of a refinement that follows one straight boundary across
