@@ -12,7 +12,10 @@ use arrow::datatypes::{DataType, Field, Schema};
 use arrow::record_batch::RecordBatch;
 
 use crate::record::{JobRecord, OBSERVABLE_COLUMNS, ObsColumn};
-use crate::refine::{FRACTION_COLUMNS, LOG_INTERPOLATED, NOT_COMPUTED, PlaneSchedule, Refine};
+use crate::refine::{
+    Estimate, FRACTION_COLUMNS, LOG_INTERPOLATED, NOT_COMPUTED, PlaneSchedule, Refine,
+    student_t_interval, wilson_interval,
+};
 use crate::spec::Sweep;
 use crate::store::{f64_column, param_arrays, param_fields, summary_batch, summary_schema};
 
@@ -48,8 +51,7 @@ impl Plan {
 
 /// The job count of level 0 of a refining sweep (no results needed).
 pub fn level0_jobs(sweep: &Sweep, refine: &Refine) -> u64 {
-    let (nx, ny) = refine.shape;
-    let s = PlaneSchedule::new(nx, ny, refine.levels, refine.halo);
+    let s = refine.schedule();
     s.nodes_at(0).count() as u64 * refine.planes.len() as u64 * sweep.realizations as u64
 }
 
@@ -64,17 +66,13 @@ pub fn plan(sweep: &Sweep, refine: &Refine, records: &[JobRecord]) -> Plan {
     done.sort_unstable();
     done.dedup();
     let summary = summary_batch(sweep, records);
-    let columns: Vec<Vec<Option<f64>>> = refine
+    let columns: Vec<Vec<Option<Estimate>>> = refine
         .criteria
         .iter()
-        .map(|c| f64_column(&summary, &c.column).expect("criteria name summary columns"))
+        .map(|c| estimates(&summary, &c.column, c.confidence))
         .collect();
-    let (nx, ny) = refine.shape;
-    let mut schedules: Vec<PlaneSchedule> = refine
-        .planes
-        .iter()
-        .map(|_| PlaneSchedule::new(nx, ny, refine.levels, refine.halo))
-        .collect();
+    let mut schedules: Vec<PlaneSchedule> =
+        refine.planes.iter().map(|_| refine.schedule()).collect();
     let mut jobs_so_far = 0;
     let mut level0_jobs = 0;
     loop {
@@ -118,14 +116,61 @@ pub fn plan(sweep: &Sweep, refine: &Refine, records: &[JobRecord]) -> Plan {
             };
         }
         for (s, points) in schedules.iter_mut().zip(&refine.planes) {
-            s.advance(|corners| {
-                refine.criteria.iter().zip(&columns).any(|(c, col)| {
-                    let v = corners.map(|n| col[points[n] as usize]);
-                    c.disagree(&v)
-                })
-            });
+            let values: Vec<Vec<Option<Estimate>>> = columns
+                .iter()
+                .map(|col| points.iter().map(|&p| col[p as usize]).collect())
+                .collect();
+            s.advance(&refine.criteria, &values);
         }
     }
+}
+
+/// Each point's estimate of the summary column `column` (`None` where it has no value), with
+/// its interval at `confidence`: Wilson's for a fraction (over the successful realizations),
+/// Student's t for a mean (over the realizations that define the observable, recovered from
+/// `std / sem`); no interval without a confidence.
+pub fn estimates(
+    summary: &RecordBatch,
+    column: &str,
+    confidence: Option<f64>,
+) -> Vec<Option<Estimate>> {
+    let values = f64_column(summary, column).expect("criteria name summary columns");
+    let Some(c) = confidence else {
+        return values
+            .into_iter()
+            .map(|v| v.filter(|x| !x.is_nan()).map(Estimate::exact))
+            .collect();
+    };
+    if FRACTION_COLUMNS.contains(&column) {
+        let reals = f64_column(summary, "realizations").expect("summary has realizations");
+        let failed = f64_column(summary, "failed").expect("summary has failed");
+        return values
+            .iter()
+            .zip(reals.iter().zip(&failed))
+            .map(|(v, (r, f))| {
+                let n = (r.unwrap_or(0.0) - f.unwrap_or(0.0)).max(0.0) as u32;
+                v.filter(|x| !x.is_nan()).map(|p| wilson_interval(p, n, c))
+            })
+            .collect();
+    }
+    let stem = column.strip_suffix("_mean").expect("a mean column");
+    let std = f64_column(summary, &format!("{stem}_std")).expect("summary has std");
+    let sem = f64_column(summary, &format!("{stem}_sem")).expect("summary has sem");
+    values
+        .iter()
+        .zip(std.iter().zip(&sem))
+        .map(|(v, (sd, se))| {
+            let mean = v.filter(|x| !x.is_nan())?;
+            // sem = std / sqrt(n); both are absent with one realization, and 0 when every
+            // realization gave the same value (any n >= 2 then gives a zero-width interval).
+            let n = match (sd, se) {
+                (Some(sd), Some(se)) if *se > 0.0 => (sd / se).powi(2).round() as u32,
+                (Some(_), Some(_)) => 2,
+                _ => 1,
+            };
+            Some(student_t_interval(mean, *se, n, c))
+        })
+        .collect()
 }
 
 /// The records of the computed points only.

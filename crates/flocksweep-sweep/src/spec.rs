@@ -312,12 +312,16 @@ impl Sweep {
             }
             // The planes of this case: node (i, j) of plane `rest` (the other axes' flat index).
             let plane_of = refine_table.as_ref().map(|(t, _)| {
-                let pos = t.axes.map(|a| {
-                    axes.iter()
-                        .position(|x| x.0.name == a)
-                        .expect("refine axes are grid axes")
-                });
-                let ny = axes[pos[1]].1.len();
+                let pos: Vec<usize> = t
+                    .axes
+                    .iter()
+                    .map(|&a| {
+                        axes.iter()
+                            .position(|x| x.0.name == a)
+                            .expect("refine axes are grid axes")
+                    })
+                    .collect();
+                let ny = pos.get(1).map_or(1, |&p| axes[p].1.len());
                 let per_plane = axes[pos[0]].1.len() * ny;
                 let first = planes.len();
                 planes.extend((0..count as usize / per_plane).map(|_| vec![0u32; per_plane]));
@@ -355,14 +359,15 @@ impl Sweep {
                     }
                     return Err(SpecError::at(file, &loc, value, &message));
                 }
-                if let Some((pos, ny, first)) = plane_of {
+                if let Some((pos, ny, first)) = &plane_of {
                     let mut rest = 0usize;
                     for (d, a) in axes.iter().enumerate() {
                         if !pos.contains(&d) {
                             rest = rest * a.1.len() + index[d];
                         }
                     }
-                    planes[first + rest][index[pos[0]] * ny + index[pos[1]]] =
+                    let j = pos.get(1).map_or(0, |&p| index[p]);
+                    planes[first + rest][index[pos[0]] * ny + j] =
                         (points.len() as u64 + flat) as u32;
                 }
             }
@@ -401,6 +406,7 @@ impl Sweep {
                 axes: t.axes,
                 levels: t.levels,
                 halo: t.halo,
+                split: t.split,
                 criteria: t.criteria,
                 shape,
                 planes,
@@ -424,23 +430,33 @@ fn refine_axes(
             grid_axes.push((key.clone(), n));
         }
     }
-    let names: [String; 2] = match t.axes.clone() {
+    let names: Vec<String> = match t.axes.clone() {
         Some(a) => a,
-        None if grid_axes.len() == 2 => [grid_axes[0].0.clone(), grid_axes[1].0.clone()],
+        None if grid_axes.len() == 2 || grid_axes.len() == 1 => {
+            grid_axes.iter().map(|a| a.0.clone()).collect()
+        }
         None => {
             return Err(SpecError::at(
                 file,
                 "refine.axes",
                 "(missing)",
                 &format!(
-                    "[grid] has {} axes: name the two of the plane, e.g. axes = [\"k\", \"r\"]",
+                    "[grid] has {} axes: name the two of the plane, e.g. axes = [\"k\", \"r\"], \
+                     or the one of a line, e.g. axes = [\"r\"]",
                     grid_axes.len()
                 ),
             ));
         }
     };
-    let value = format!("[{:?}, {:?}]", names[0], names[1]);
-    if names[0] == names[1] {
+    let value = format!(
+        "[{}]",
+        names
+            .iter()
+            .map(|n| format!("{n:?}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    if names.len() == 2 && names[0] == names[1] {
         return Err(SpecError::at(
             file,
             "refine.axes",
@@ -448,8 +464,8 @@ fn refine_axes(
             "give two different axes",
         ));
     }
-    let mut resolved = ["", ""];
-    let mut shape = [0usize; 2];
+    let mut resolved = Vec::new();
+    let mut shape = [0usize, 1];
     for (k, name) in names.iter().enumerate() {
         let Some(&(_, n)) = grid_axes.iter().find(|(g, _)| g == name) else {
             let where_ = if spec.cases.iter().any(|c| c.contains_key(name)) {
@@ -477,7 +493,7 @@ fn refine_axes(
             };
             SpecError::at(file, key, v, &format!("{name}: {m}"))
         })?;
-        resolved[k] = param(name).expect("grid names are checked").name;
+        resolved.push(param(name).expect("grid names are checked").name);
         shape[k] = n;
     }
     Ok((
@@ -485,6 +501,7 @@ fn refine_axes(
             axes: resolved,
             levels: t.levels,
             halo: t.halo,
+            split: t.split,
             criteria: t.criteria,
         },
         (shape[0], shape[1]),
@@ -493,9 +510,10 @@ fn refine_axes(
 
 /// The `[refine]` table with the axes resolved.
 struct RefineAxes {
-    axes: [&'static str; 2],
+    axes: Vec<&'static str>,
     levels: u8,
     halo: u32,
+    split: crate::refine::Split,
     criteria: Vec<crate::refine::Criterion>,
 }
 

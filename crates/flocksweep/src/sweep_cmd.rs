@@ -579,23 +579,35 @@ fn print_axes(sweep: &Sweep) {
 /// guide (see [`refine_range`]).
 fn print_refine(sweep: &Sweep, r: &Refine) -> (u64, u64) {
     let range = refine_range(sweep, r);
+    let (shape, what) = match r.axes.as_slice() {
+        [a] => (format!("{a} ({} values)", r.shape.0), "line"),
+        _ => (
+            format!(
+                "{} × {} ({} × {} values)",
+                r.axes[0], r.axes[1], r.shape.0, r.shape.1
+            ),
+            "plane",
+        ),
+    };
     println!(
-        "refine: {} × {} ({} × {} values), {} plane{}, levels 0 to {}, halo {}, on {}",
-        r.axes[0],
-        r.axes[1],
-        r.shape.0,
-        r.shape.1,
+        "refine: {shape}, {} {what}{}, levels 0 to {}, halo {}, split {}, on {}",
         r.planes.len(),
         if r.planes.len() == 1 { "" } else { "s" },
         r.levels,
         r.halo,
+        r.split.name(),
         r.criteria
             .iter()
-            .map(|c| match c.rule {
-                Rule::Threshold(t) => {
-                    format!("{} (threshold {})", c.obs, readable(&t.to_string()))
-                }
-                Rule::Delta(d) => format!("{} (delta {})", c.obs, readable(&d.to_string())),
+            .map(|c| {
+                let (rule, x) = match c.rule {
+                    Rule::Threshold(t) => ("threshold", t),
+                    Rule::Delta(d) => ("delta", d),
+                    Rule::Tolerance(t) => ("tolerance", t),
+                };
+                let conf = c.confidence.map_or(String::new(), |p| {
+                    format!(", confidence {}", readable(&p.to_string()))
+                });
+                format!("{} ({rule} {}{conf})", c.obs, readable(&x.to_string()))
             })
             .collect::<Vec<_>>()
             .join(", ")
