@@ -365,6 +365,11 @@ fn subtitle(summary: &Summary, held: &[Held], what: &str) -> String {
     if !fixed.is_empty() {
         parts.push(fixed.join(", "));
     }
+    if let Some((level, levels)) = summary.partial {
+        parts.push(format!(
+            "levels 0–{level} of 0–{levels} so far (the sweep is still running)"
+        ));
+    }
     if let Some((lo, hi)) = summary.realizations() {
         parts.push(if lo == hi {
             format!("{lo} realization{}", if lo == 1.0 { "" } else { "s" })

@@ -25,6 +25,9 @@ pub(crate) struct Axis {
 pub(crate) struct Summary {
     /// The file read.
     pub(crate) path: PathBuf,
+    /// A refining sweep's mesh written after a level while the next runs: (that level, the
+    /// finest level).
+    pub(crate) partial: Option<(u8, u8)>,
     /// The spec's `name`.
     pub(crate) name: String,
     /// The spec's `description`.
@@ -126,8 +129,18 @@ impl Summary {
             Some(s) => (s.name, s.description),
             None => (folder, String::new()),
         };
+        let meta_value = |key: &str| meta.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str());
+        let partial = match (
+            meta_value("flocksweep.mesh_complete"),
+            meta_value("flocksweep.mesh_level").and_then(|v| v.parse().ok()),
+            meta_value("flocksweep.mesh_levels").and_then(|v| v.parse().ok()),
+        ) {
+            (Some("false"), Some(l), Some(n)) => Some((l, n)),
+            _ => None,
+        };
         let mut summary = Summary {
             path,
+            partial,
             name,
             description,
             model,
@@ -178,7 +191,16 @@ impl Summary {
                 n.strip_suffix(&format!("_{s}"))
                     .is_some_and(|b| out.iter().any(|o| o == b))
             });
-            if !is_stat && !PARAM_NAMES.contains(&n.as_str()) && n != "point" && has_data(v) {
+            // The ends of mesh.parquet's intervals go with their column.
+            let is_bound = ["_lo", "_hi"]
+                .iter()
+                .any(|s| n.strip_suffix(s).is_some_and(|b| self.column(b).is_some()));
+            if !is_stat
+                && !is_bound
+                && !PARAM_NAMES.contains(&n.as_str())
+                && n != "point"
+                && has_data(v)
+            {
                 out.push(n.clone());
             }
         }

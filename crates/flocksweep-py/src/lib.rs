@@ -461,6 +461,11 @@ fn run_sweep<'py>(
                         cb.call1(("level", level, levels))?;
                     }
                 }
+                RunnerEvent::LevelWritten { level, levels, .. } => {
+                    if let Some(cb) = &progress {
+                        cb.call1(("level_written", level, levels))?;
+                    }
+                }
                 RunnerEvent::Checkpoint { .. } => {}
             }
         }

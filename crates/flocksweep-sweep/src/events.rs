@@ -57,4 +57,14 @@ pub enum RunnerEvent {
         /// Jobs of the full mesh.
         mesh_jobs: u64,
     },
+    /// A refining sweep finished a level and wrote `mesh.parquet` as far as it (before the
+    /// next level's jobs start).
+    LevelWritten {
+        /// The level whose jobs are all finished.
+        level: u8,
+        /// The finest level.
+        levels: u8,
+        /// The file.
+        path: PathBuf,
+    },
 }

@@ -550,6 +550,11 @@ fn write_refined(
         plan.complete,
         "the final files are written once every level is done"
     );
+    let mut meta = meta.to_vec();
+    meta.push(("flocksweep.mesh_level".into(), plan.levels.to_string()));
+    meta.push(("flocksweep.mesh_levels".into(), plan.levels.to_string()));
+    meta.push(("flocksweep.mesh_complete".into(), "true".into()));
+    let meta = &meta;
     let records = mesh::computed_records(&plan, records);
     let batches = records.chunks(65_536).map(|c| runs_batch(sweep, c));
     write_parquet(&dir.join("runs.parquet"), runs_schema(), batches, meta)?;
@@ -563,9 +568,43 @@ fn write_refined(
     write_parquet(
         &dir.join("mesh.parquet"),
         mesh::mesh_schema(),
-        [mesh::mesh_batch(sweep, refine, &plan, &summary)],
+        [mesh::mesh_batch(
+            sweep,
+            refine,
+            &plan,
+            &summary,
+            plan.levels,
+        )],
         meta,
     )
+}
+
+/// `mesh.parquet` of a refining sweep whose levels up to `level` are finished while the next
+/// is not: the diagram as far as it has got (metadata `flocksweep.mesh_level` = `level`,
+/// `flocksweep.mesh_complete` = `false`; `runs.parquet` and `summary.parquet` wait for the
+/// last level). Returns the file written.
+pub fn write_level_mesh(
+    sweep: &Sweep,
+    dir: &Path,
+    records: &[JobRecord],
+    plan: &mesh::Plan,
+    level: u8,
+    run: &RunInfo,
+) -> Result<std::path::PathBuf, StoreError> {
+    let refine = sweep.refine.as_ref().expect("a refining sweep");
+    let mut meta = final_metadata(sweep, &provenance(sweep, run));
+    meta.push(("flocksweep.mesh_level".into(), level.to_string()));
+    meta.push(("flocksweep.mesh_levels".into(), plan.levels.to_string()));
+    meta.push(("flocksweep.mesh_complete".into(), "false".into()));
+    let summary = summary_batch(sweep, records);
+    let path = dir.join("mesh.parquet");
+    write_parquet(
+        &path,
+        mesh::mesh_schema(),
+        [mesh::mesh_batch(sweep, refine, plan, &summary, level)],
+        &meta,
+    )?;
+    Ok(path)
 }
 
 #[cfg(test)]

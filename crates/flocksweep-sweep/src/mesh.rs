@@ -40,6 +40,8 @@ pub struct Plan {
     pub jobs_so_far: u64,
     /// Jobs of level 0.
     pub level0_jobs: u64,
+    /// Jobs of each level decided so far (0 to [`Plan::level`]).
+    pub per_level: Vec<u64>,
 }
 
 impl Plan {
@@ -75,6 +77,7 @@ pub fn plan(sweep: &Sweep, refine: &Refine, records: &[JobRecord]) -> Plan {
         refine.planes.iter().map(|_| refine.schedule()).collect();
     let mut jobs_so_far = 0;
     let mut level0_jobs = 0;
+    let mut per_level = Vec::new();
     loop {
         let level = schedules[0].level();
         let mut outstanding = Vec::new();
@@ -91,6 +94,7 @@ pub fn plan(sweep: &Sweep, refine: &Refine, records: &[JobRecord]) -> Plan {
             }
         }
         jobs_so_far += level_jobs;
+        per_level.push(level_jobs);
         if level == 0 {
             level0_jobs = level_jobs;
         }
@@ -113,6 +117,7 @@ pub fn plan(sweep: &Sweep, refine: &Refine, records: &[JobRecord]) -> Plan {
                 level_jobs,
                 jobs_so_far,
                 level0_jobs,
+                per_level,
             };
         }
         for (s, points) in schedules.iter_mut().zip(&refine.planes) {
@@ -173,6 +178,46 @@ pub fn estimates(
         .collect()
 }
 
+/// The jobs a refining sweep's remaining levels will take, extrapolated from the levels
+/// decided so far.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Extrapolation {
+    /// The growth per level applied: the last decided level's jobs over the level before's
+    /// (2, a boundary line's doubling, while only level 0 is decided).
+    pub growth: f64,
+    /// The levels after [`Plan::level`] and their extrapolated jobs.
+    pub levels: Vec<(u8, u64)>,
+    /// The jobs of every level, decided and extrapolated (at most the full mesh's).
+    pub total: u64,
+}
+
+impl Plan {
+    /// Extrapolates the levels not yet decided: each takes `growth` times the jobs of the one
+    /// before, and the total is at most `mesh_jobs`.
+    pub fn extrapolate(&self, mesh_jobs: u64) -> Extrapolation {
+        let n = self.per_level.len();
+        let growth = if n >= 2 && self.per_level[n - 2] > 0 {
+            self.per_level[n - 1] as f64 / self.per_level[n - 2] as f64
+        } else {
+            2.0
+        };
+        let mut last = *self.per_level.last().expect("level 0") as f64;
+        let mut total = self.jobs_so_far;
+        let mut levels = Vec::new();
+        for l in self.level + 1..=self.levels {
+            last *= growth;
+            let jobs = (last.round() as u64).min(mesh_jobs.saturating_sub(total));
+            total += jobs;
+            levels.push((l, jobs));
+        }
+        Extrapolation {
+            growth,
+            levels,
+            total,
+        }
+    }
+}
+
 /// The records of the computed points only.
 pub fn computed_records(plan: &Plan, records: &[JobRecord]) -> Vec<JobRecord> {
     records
@@ -224,7 +269,8 @@ pub fn mesh_value_columns() -> Vec<String> {
         .collect()
 }
 
-/// The schema of `mesh.parquet`.
+/// The schema of `mesh.parquet`: each value column is followed by the ends of its interval,
+/// `<column>_lo` and `<column>_hi`.
 pub fn mesh_schema() -> Arc<Schema> {
     let mut fields = vec![
         Field::new("point", DataType::UInt32, false),
@@ -234,20 +280,27 @@ pub fn mesh_schema() -> Arc<Schema> {
     fields.push(Field::new("computed", DataType::Boolean, false));
     fields.push(Field::new("level", DataType::UInt8, true));
     for name in mesh_value_columns() {
-        fields.push(Field::new(name, DataType::Float64, true));
+        for column in [name.clone(), format!("{name}_lo"), format!("{name}_hi")] {
+            fields.push(Field::new(column, DataType::Float64, true));
+        }
     }
     Arc::new(Schema::new(fields))
 }
 
-/// `mesh.parquet` of a complete refining sweep: every grid point, with `computed`, its
-/// `level` (null where not computed) and each value column: the point's own where computed,
-/// otherwise interpolated from the corners of the deepest active cell that holds it (bilinear;
-/// in log space for θ_err). `summary` has one row per grid point.
+/// `mesh.parquet` of a refining sweep as far as level `upto` (the last level whose jobs are
+/// all finished; `plan.levels` once the sweep is complete): every grid point, with `computed`,
+/// its `level` (null where not computed) and each value column: the point's own where
+/// computed, otherwise interpolated from the corners of the deepest cell that holds it
+/// (bilinear; in log space for θ_err). The interval of a computed point is its own at
+/// [`Refine::mesh_confidence`] (Wilson for a fraction, Student t for a mean); a filled point's
+/// is its corners' ends filled the same way (the uncertainty the fill carries from them, not
+/// the fill's own error, which the criteria bound). `summary` has one row per grid point.
 pub fn mesh_batch(
     sweep: &Sweep,
     refine: &Refine,
     plan: &Plan,
     summary: &RecordBatch,
+    upto: u8,
 ) -> RecordBatch {
     let n = sweep.points.len();
     let mut plane_of = vec![0u32; n];
@@ -256,6 +309,8 @@ pub fn mesh_batch(
             plane_of[point as usize] = p as u32;
         }
     }
+    let schedules: Vec<PlaneSchedule> = plan.schedules.iter().map(|s| s.upto(upto)).collect();
+    let level = |l: u8| (l != NOT_COMPUTED && l <= upto).then_some(l);
     let mut columns: Vec<ArrayRef> = vec![
         Arc::new(UInt32Array::from_iter_values(0..n as u32)),
         Arc::new(UInt32Array::from(plane_of)),
@@ -265,29 +320,35 @@ pub fn mesh_batch(
     columns.push(Arc::new(BooleanArray::from(
         plan.point_level
             .iter()
-            .map(|&l| l != NOT_COMPUTED)
+            .map(|&l| level(l).is_some())
             .collect::<Vec<_>>(),
     )));
     columns.push(Arc::new(UInt8Array::from(
         plan.point_level
             .iter()
-            .map(|&l| (l != NOT_COMPUTED).then_some(l))
+            .map(|&l| level(l))
             .collect::<Vec<_>>(),
     )));
+    let confidence = refine.mesh_confidence();
     for name in mesh_value_columns() {
-        let values = f64_column(summary, &name).expect("summary has every value column");
         let log = LOG_INTERPOLATED
             .iter()
             .any(|o| name.strip_suffix("_mean") == Some(o));
-        let mut out: Vec<Option<f64>> = vec![None; n];
-        for (s, points) in plan.schedules.iter().zip(&refine.planes) {
-            let node_values: Vec<Option<f64>> =
-                points.iter().map(|&p| values[p as usize]).collect();
-            for (node, v) in s.fill(&node_values, log).into_iter().enumerate() {
-                out[points[node] as usize] = v;
+        let est = estimates(summary, &name, Some(confidence));
+        let parts: [fn(&Estimate) -> f64; 3] = [|e| e.value, |e| e.lo, |e| e.hi];
+        for part in parts {
+            let mut out: Vec<Option<f64>> = vec![None; n];
+            for (s, points) in schedules.iter().zip(&refine.planes) {
+                let node_values: Vec<Option<f64>> = points
+                    .iter()
+                    .map(|&p| est[p as usize].as_ref().map(part).filter(|x| x.is_finite()))
+                    .collect();
+                for (node, v) in s.fill(&node_values, log).into_iter().enumerate() {
+                    out[points[node] as usize] = v.filter(|x| x.is_finite());
+                }
             }
+            columns.push(Arc::new(Float64Array::from(out)));
         }
-        columns.push(Arc::new(Float64Array::from(out)));
     }
     RecordBatch::try_new(mesh_schema(), columns).expect("columns match the schema")
 }

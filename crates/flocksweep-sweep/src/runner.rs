@@ -15,7 +15,9 @@ use thiserror::Error;
 
 use crate::checkpoint::{FaultInjection, PartWriter};
 use crate::events::RunnerEvent;
-use crate::finalize::{PartIndex, RunInfo, collect_records, finalize, provenance, write_final};
+use crate::finalize::{
+    PartIndex, RunInfo, collect_records, finalize, provenance, write_final, write_level_mesh,
+};
 use crate::job::Job;
 use crate::lock::{FolderLock, LockError};
 use crate::mesh;
@@ -382,6 +384,17 @@ fn execute_levels(
             .filter(|&i| config.shard.owns(&sweep.job(i).key))
             .collect();
         let mut done = total - mine.len() as u64;
+        // The picture so far: the levels before this one are finished.
+        if !plan.complete && plan.level > 0 && config.shard.is_whole() {
+            let level = plan.level - 1;
+            let run = config.run_info(started_at);
+            let path = write_level_mesh(sweep, dir, &collected.records, &plan, level, &run)?;
+            on_event(RunnerEvent::LevelWritten {
+                level,
+                levels: plan.levels,
+                path,
+            });
+        }
         on_event(RunnerEvent::Level {
             level: plan.level,
             levels: plan.levels,

@@ -48,6 +48,8 @@ struct Counts {
     failed: u64,
     ran: u64,
     levels: bool,
+    /// The level being computed, and the finest, of a refining sweep.
+    level: Option<(u8, u8)>,
     started: Instant,
     last_line: Instant,
 }
@@ -61,7 +63,7 @@ impl SweepProgress {
             bar.set_draw_target(ProgressDrawTarget::stderr());
             bar.set_style(
                 ProgressStyle::with_template(
-                    "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} jobs, {msg} {per_sec} ETA {eta}",
+                    "{spinner} {prefix} [{elapsed_precise}] {wide_bar} {pos}/{len} jobs, {msg} {per_sec} ETA {eta}",
                 )
                 .expect("valid template"),
             );
@@ -77,6 +79,7 @@ impl SweepProgress {
                 failed: 0,
                 ran: 0,
                 levels: false,
+                level: None,
                 started: now,
                 last_line: now,
             }),
@@ -110,7 +113,12 @@ impl SweepProgress {
         so_far: u64,
         mesh: u64,
     ) {
-        self.state.lock().expect("progress lock").levels = true;
+        {
+            let mut s = self.state.lock().expect("progress lock");
+            s.levels = true;
+            s.level = Some((level, levels));
+        }
+        self.bar.set_prefix(format!("level {level}/{levels}"));
         if self.mode == ProgressMode::None {
             return;
         }
@@ -160,8 +168,11 @@ impl Counts {
         } else {
             "-".into()
         };
+        let level = self
+            .level
+            .map_or(String::new(), |(l, n)| format!("level {l}/{n}: "));
         format!(
-            "{}/{} jobs done, {} failed, {:.1} jobs/s, elapsed {}, ETA {}",
+            "{level}{}/{} jobs done, {} failed, {:.1} jobs/s, elapsed {}, ETA {}",
             self.done,
             self.total,
             self.failed,

@@ -85,7 +85,8 @@ pub(crate) fn budget(flag: Option<u64>) -> u64 {
 /// Flags of `flocksweep plan`.
 #[derive(Debug, Args)]
 pub(crate) struct PlanArgs {
-    /// The sweep spec (TOML).
+    /// The sweep spec (TOML), or a sweep folder (its spec.toml; a refining sweep's levels
+    /// so far, and the rest extrapolated from them).
     pub spec: PathBuf,
     /// Threads to estimate the wall time for [default: every core].
     #[arg(long, value_name = "N")]
@@ -246,6 +247,25 @@ pub(crate) fn sweep(args: SweepArgs) -> anyhow::Result<u8> {
             jobs_so_far,
             mesh_jobs,
         } => progress.level((level, levels), jobs, outstanding, jobs_so_far, mesh_jobs),
+        RunnerEvent::LevelWritten {
+            level,
+            levels,
+            path,
+        } => {
+            let mut wrote = vec![path.display().to_string()];
+            if !args.no_plot {
+                match flocksweep_plot::default_figures(&dir) {
+                    Ok(paths) => wrote.extend(paths.iter().map(|p| p.display().to_string())),
+                    Err(e) => progress.note(&format!(
+                        "warning: the figures of level {level} could not be drawn: {e:#}"
+                    )),
+                }
+            }
+            progress.note(&format!(
+                "level {level} of {levels} finished: the diagram so far is in {}",
+                wrote.join(", ")
+            ));
+        }
     });
     progress.finish();
     let outcome = match outcome {
@@ -446,7 +466,19 @@ fn readable(text: &str) -> String {
 /// Runs `flocksweep plan`. (Long: one printed line after another, in the order a user reads
 /// them; issue 26 moves the sweep session, and these lines with it, into the sweep crate.)
 pub(crate) fn plan(args: PlanArgs) -> anyhow::Result<u8> {
-    let sweep = load_spec(&args.spec)?;
+    let folder = args.spec.is_dir().then(|| args.spec.clone());
+    let spec = match &folder {
+        Some(dir) if !dir.join("spec.toml").is_file() => {
+            return Err(bad(anyhow!(
+                "{}: not a sweep folder (no spec.toml): give a spec, or the folder that \
+                 `flocksweep sweep SPEC --out DIR` wrote",
+                dir.display()
+            )));
+        }
+        Some(dir) => dir.join("spec.toml"),
+        None => args.spec.clone(),
+    };
+    let sweep = load_spec(&spec)?;
     let threads = threads(args.threads)?;
     println!("sweep {:?}: {}", sweep.name, sweep.description.trim());
     print_axes(&sweep);
@@ -488,6 +520,9 @@ pub(crate) fn plan(args: PlanArgs) -> anyhow::Result<u8> {
         );
     }
     let refine = sweep.refine.as_ref().map(|r| print_refine(&sweep, r));
+    if let (Some(dir), Some(r)) = (&folder, &sweep.refine) {
+        print_folder_levels(dir, &sweep, r, threads)?;
+    }
     if args.no_calibrate {
         return Ok(exit::OK);
     }
@@ -532,23 +567,29 @@ pub(crate) fn plan(args: PlanArgs) -> anyhow::Result<u8> {
             ""
         }
     );
-    println!(
-        "estimated cost: {:.2} CPU-hours; {} on {threads} thread{}",
-        cpu_s / 3600.0,
-        format_secs(cpu_s / threads as f64),
-        if threads == 1 { "" } else { "s" }
-    );
-    if let Some((level0, line)) = refine {
-        // Level 0 samples the mesh evenly, so a job costs about the mesh's average.
-        let per_job = cpu_s / sweep.job_count().max(1) as f64;
-        let wall = |jobs: u64| format_secs(per_job * jobs as f64 / threads as f64);
-        println!(
-            "estimated refining cost on {threads} thread{}: level 0 {}; one boundary line {}; full mesh {}",
-            if threads == 1 { "" } else { "s" },
-            wall(level0),
-            wall(line),
-            wall(sweep.job_count())
-        );
+    let on = format!("on {threads} thread{}", if threads == 1 { "" } else { "s" });
+    match refine {
+        None => println!(
+            "estimated cost: {:.2} CPU-hours; {} {on}",
+            cpu_s / 3600.0,
+            format_secs(cpu_s / threads as f64),
+        ),
+        Some((level0, line)) => {
+            // Level 0 samples the mesh evenly, so a job costs about the mesh's average.
+            let per_job = cpu_s / sweep.job_count().max(1) as f64;
+            let wall = |jobs: u64| format_secs(per_job * jobs as f64 / threads as f64);
+            println!(
+                "estimated cost: about {:.2} CPU-hours; {} {on} for about {line} jobs, if each \
+                 plane holds one boundary line (level 0 alone: {level0} jobs, {}; the full mesh: \
+                 {} jobs, {}); once level 0 or 1 is done, `flocksweep plan DIR` extrapolates \
+                 from the folder",
+                per_job * line as f64 / 3600.0,
+                wall(line),
+                wall(level0),
+                sweep.job_count(),
+                wall(sweep.job_count())
+            );
+        }
     }
     Ok(exit::OK)
 }
@@ -626,6 +667,77 @@ fn print_refine(sweep: &Sweep, r: &Refine) -> (u64, u64) {
         sweep.job_count()
     );
     range
+}
+
+/// `plan DIR` on a refining sweep's folder: the levels finished and decided, the rest
+/// extrapolated from them ([`flocksweep_sweep::mesh::Plan::extrapolate`]), and the time left
+/// at the folder's own CPU time per finished job.
+fn print_folder_levels(
+    dir: &Path,
+    sweep: &Sweep,
+    r: &Refine,
+    threads: usize,
+) -> anyhow::Result<()> {
+    let collected = flocksweep_sweep::finalize::collect_records(sweep, dir, &|_| {})
+        .with_context(|| format!("{}: reading the checkpoints", dir.display()))?;
+    let plan = flocksweep_sweep::mesh::plan(sweep, r, &collected.records);
+    let mesh_jobs = sweep.job_count();
+    let done: u64 = collected
+        .records
+        .iter()
+        .filter(|rec| plan.computed(rec.point))
+        .count() as u64;
+    let levels: Vec<String> = plan
+        .per_level
+        .iter()
+        .enumerate()
+        .map(|(l, j)| format!("{l}: {j}"))
+        .collect();
+    println!(
+        "folder {}: jobs per level decided so far: {}; {done} of them done",
+        dir.display(),
+        levels.join(", ")
+    );
+    if plan.complete {
+        println!(
+            "  every level finished: {} jobs of the full mesh's {mesh_jobs}",
+            plan.jobs_so_far
+        );
+        return Ok(());
+    }
+    let e = plan.extrapolate(mesh_jobs);
+    if !e.levels.is_empty() {
+        println!(
+            "  levels {}–{} extrapolated at ×{:.2} jobs per level ({}): {}",
+            e.levels[0].0,
+            plan.levels,
+            e.growth,
+            if plan.per_level.len() >= 2 {
+                format!("level {} over level {}", plan.level, plan.level - 1)
+            } else {
+                "a boundary line's doubling, until level 1 is decided".to_string()
+            },
+            e.levels
+                .iter()
+                .map(|(l, j)| format!("level {l} about {j}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    let left = e.total.saturating_sub(done);
+    let cpu: Vec<f64> = collected.records.iter().map(|rec| rec.wall_s).collect();
+    let per_job = cpu.iter().sum::<f64>() / cpu.len().max(1) as f64;
+    println!(
+        "  estimated total: about {} of the full mesh's {mesh_jobs} jobs ({:.1} %); remaining \
+         about {left} jobs, {} on {threads} thread{} at this folder's {:.3} CPU-s per finished \
+         job",
+        e.total,
+        100.0 * e.total as f64 / mesh_jobs.max(1) as f64,
+        format_secs(per_job * left as f64 / threads as f64),
+        if threads == 1 { "" } else { "s" },
+        per_job
+    );
+    Ok(())
 }
 
 /// Level 0's jobs, and the jobs of a refinement that follows one straight boundary across

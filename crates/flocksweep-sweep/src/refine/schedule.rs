@@ -143,6 +143,20 @@ impl PlaneSchedule {
         (0..self.node_level.len()).filter(move |&n| self.node_level[n] == level)
     }
 
+    /// The schedule as it stood once `level` was decided (itself when `level` is deeper).
+    pub fn upto(&self, level: u8) -> PlaneSchedule {
+        let keep = (level as usize + 1).min(self.steps.len());
+        PlaneSchedule {
+            node_level: self
+                .node_level
+                .iter()
+                .map(|&l| if l <= level { l } else { NOT_COMPUTED })
+                .collect(),
+            steps: self.steps[..keep].to_vec(),
+            ..self.clone()
+        }
+    }
+
     /// The cells of the deepest level.
     pub fn cells(&self) -> usize {
         self.steps.last().expect("level 0").cells.len()

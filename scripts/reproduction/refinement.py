@@ -1,0 +1,83 @@
+"""The refinement checked against the full mesh (issue 25's measures): a refined sweep's
+mesh.parquet against the full sweep of the same mesh, and the full sweep against itself with
+another seed (the noise floor the refinement is held to)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pyarrow.parquet as pq
+
+SYNC = "sync_fraction"
+CA = "clusters_mean"
+
+
+def _by_point(path: Path, columns: list[str]) -> dict:
+    """Rows of a per-point file keyed by (k, r), rounded so that equal grid values match."""
+    t = pq.read_table(path, columns=["k", "r", *columns]).to_pylist()
+    return {(round(x["k"], 9), round(x["r"], 9)): x for x in t}
+
+
+def same_runs(adaptive: Path, full: Path) -> dict:
+    """Whether every job the refined sweep computed equals the full sweep's job of the same
+    key, in every column but wall_s."""
+    a = pq.read_table(adaptive / "runs.parquet")
+    f = pq.read_table(full / "runs.parquet")
+    cols = [c for c in a.column_names if c != "wall_s"]
+    fk = {k: i for i, k in enumerate(f.column("job_key").to_pylist())}
+    arows, frows = a.select(cols).to_pylist(), f.select(cols).to_pylist()
+    missing = sum(r["job_key"] not in fk for r in arows)
+    differing = sum(1 for r in arows if r["job_key"] in fk and frows[fk[r["job_key"]]] != r)
+    return {"jobs": len(arows), "missing": missing, "differing": differing,
+            "equal": missing == 0 and differing == 0}
+
+
+def mean_abs(a: dict, b: dict, col: str) -> float:
+    diffs = [abs(a[p][col] - b[p][col]) for p in b
+             if a[p][col] is not None and b[p][col] is not None]
+    return sum(diffs) / len(diffs)
+
+
+def compare(full: Path, reseeded: Path, adaptive: Path) -> dict:
+    """The measures: computed jobs equal to the full sweep's; classification where the full
+    sweep's realizations all agree; mean absolute differences of the sync fraction and C_a
+    against the two full sweeps' own; C_a within max(0.5, 5 %)."""
+    f = _by_point(full / "summary.parquet", [SYNC, CA])
+    g = _by_point(reseeded / "summary.parquet", [SYNC, CA])
+    m = _by_point(adaptive / "mesh.parquet", [SYNC, CA, "computed"])
+    assert f.keys() == g.keys() == m.keys(), "the three folders hold the same mesh"
+    certain = [p for p in f if f[p][SYNC] in (0.0, 1.0)]
+    same_class = sum((m[p][SYNC] >= 0.5) == (f[p][SYNC] == 1.0) for p in certain)
+    within = sum(abs(m[p][CA] - f[p][CA]) <= max(0.5, 0.05 * abs(f[p][CA])) for p in f)
+    computed = sum(bool(m[p]["computed"]) for p in m)
+    out = {
+        "points": len(f),
+        "computed": computed,
+        "computed_share": computed / len(f),
+        "runs": same_runs(adaptive, full),
+        "certain_points": len(certain),
+        "certain_same": same_class,
+        "certain_share": same_class / len(certain) if certain else None,
+        "sync_err": mean_abs(m, f, SYNC),
+        "sync_floor": mean_abs(g, f, SYNC),
+        "ca_err": mean_abs(m, f, CA),
+        "ca_floor": mean_abs(g, f, CA),
+        "ca_within": within,
+        "ca_within_share": within / len(f),
+    }
+    out["claims"] = {
+        "every computed job equals the full sweep's": out["runs"]["equal"],
+        "≥ 99.5 % of the points whose realizations all agree classified the same":
+            out["certain_share"] is not None and out["certain_share"] >= 0.995,
+        "mean |sync fraction − full| ≤ the two full meshes' own":
+            out["sync_err"] <= out["sync_floor"],
+        "mean |C_a − full| ≤ the two full meshes' own": out["ca_err"] <= out["ca_floor"],
+        "C_a within max(0.5, 5 %) at ≥ 98 % of the points": out["ca_within_share"] >= 0.98,
+    }
+    return out
+
+
+if __name__ == "__main__":
+    import json
+    import sys
+    print(json.dumps(compare(*map(Path, sys.argv[1:4])), indent=1))
