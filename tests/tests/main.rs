@@ -6,6 +6,7 @@ mod faults;
 mod layers;
 mod presets;
 mod refine;
+mod refine_criteria;
 mod resume;
 mod run_cli;
 mod shards;

@@ -47,7 +47,7 @@ fn adaptive_text() -> String {
     format!("{FULL}{REFINE}")
 }
 
-fn sweep(spec: &Path, out: &Path) -> assert_cmd::assert::Assert {
+pub(crate) fn sweep(spec: &Path, out: &Path) -> assert_cmd::assert::Assert {
     ok(flocksweep()
         .arg("sweep")
         .arg(spec)
@@ -72,7 +72,7 @@ fn runs() -> &'static (PathBuf, PathBuf, PathBuf) {
 }
 
 /// Column `name` of `t` as numbers (null as NaN).
-fn numbers(t: &BTreeMap<String, Vec<String>>, name: &str) -> Vec<f64> {
+pub(crate) fn numbers(t: &BTreeMap<String, Vec<String>>, name: &str) -> Vec<f64> {
     t[name]
         .iter()
         .map(|v| v.parse().unwrap_or(f64::NAN))
@@ -231,7 +231,7 @@ fn compare_two_folders() {
     }
 }
 
-fn spawn(spec: &Path, out: &Path) -> std::process::Child {
+pub(crate) fn spawn(spec: &Path, out: &Path) -> std::process::Child {
     Command::new(binary())
         .arg("sweep")
         .arg(spec)
@@ -255,7 +255,7 @@ fn spawn(spec: &Path, out: &Path) -> std::process::Child {
         .unwrap()
 }
 
-fn same_files(a: &Path, b: &Path) {
+pub(crate) fn same_files(a: &Path, b: &Path) {
     for file in ["runs.parquet", "summary.parquet", "mesh.parquet"] {
         assert_eq!(
             without_timing(table(&a.join(file))),
@@ -268,14 +268,19 @@ fn same_files(a: &Path, b: &Path) {
 #[test]
 fn kill_9_and_sigint_during_a_level_resume_to_the_same_files() {
     let (dir, _, adaptive) = runs();
-    let spec = dir.join("adaptive.toml");
+    interrupt_and_resume(&dir.join("adaptive.toml"), adaptive);
+}
+
+/// Runs `spec` with a SIGKILL or SIGINT every few hundred milliseconds, resumes it, and
+/// checks that the final files equal those of the uninterrupted run `reference`.
+pub(crate) fn interrupt_and_resume(spec: &Path, adaptive: &Path) {
     let out = tempfile::tempdir().unwrap();
     let killed = out.path().join("killed");
     let mut interruptions = 0;
     // Short delays: the whole adaptive run takes well under a second of compute, and each
     // interruption must land before it ends.
     for (i, delay) in [120u64, 200, 150, 250, 100, 150].into_iter().enumerate() {
-        let mut child = spawn(&spec, &killed);
+        let mut child = spawn(spec, &killed);
         std::thread::sleep(Duration::from_millis(delay));
         if child.try_wait().unwrap().is_some() {
             break;
@@ -302,7 +307,7 @@ fn kill_9_and_sigint_during_a_level_resume_to_the_same_files() {
     );
     let status = stdout_of(&ok(flocksweep().arg("status").arg(&killed)));
     assert!(status.contains("refine: level "), "{status}");
-    let output = spawn(&spec, &killed).wait_with_output().unwrap();
+    let output = spawn(spec, &killed).wait_with_output().unwrap();
     output.assert().success();
     same_files(adaptive, &killed);
 }
@@ -328,7 +333,7 @@ fn dropping_refine_runs_exactly_the_missing_jobs_and_equals_the_full_sweep() {
     }
 }
 
-fn copy_tree(from: &Path, to: &Path) {
+pub(crate) fn copy_tree(from: &Path, to: &Path) {
     for rel in files_under(from) {
         let target = to.join(&rel);
         std::fs::create_dir_all(target.parent().unwrap()).unwrap();

@@ -356,6 +356,9 @@ fn execute_levels(
 ) -> Result<Outcome, SweepError> {
     let started_at = SystemTime::now();
     let mut ran = 0u64;
+    // With `one_level`, set once a level's jobs are done: the next pass writes that level's
+    // mesh and stops.
+    let mut level_done = false;
     loop {
         let collected = collect_records(sweep, dir, on_event)?;
         let plan = mesh::plan(sweep, refine, &collected.records);
@@ -403,6 +406,16 @@ fn execute_levels(
             jobs_so_far: plan.jobs_so_far,
             mesh_jobs: sweep.job_count(),
         });
+        if level_done && !plan.complete {
+            return Ok(Outcome {
+                total,
+                done,
+                failed,
+                ran,
+                interrupted: false,
+                finalized: false,
+            });
+        }
         if plan.complete || mine.is_empty() || config.stop.load(Ordering::SeqCst) {
             let interrupted = !plan.complete && !mine.is_empty();
             let mut outcome = Outcome {
@@ -438,7 +451,8 @@ fn execute_levels(
             on_event,
         )?;
         ran += n;
-        if abandoned || n < outstanding || config.one_level {
+        level_done = config.one_level;
+        if abandoned || n < outstanding {
             return Ok(Outcome {
                 total,
                 done,

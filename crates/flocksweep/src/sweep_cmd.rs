@@ -322,6 +322,12 @@ pub(crate) fn sweep(args: SweepArgs) -> anyhow::Result<u8> {
                 Err(e) => eprintln!("warning: the figures could not be drawn: {e:#}"),
             }
         }
+    } else if sweep.refine.is_some() && shard.is_whole() {
+        eprintln!(
+            "level done (--one-level): run the same command again for the next level; the \
+             diagram so far is in {}",
+            dir.join("mesh.parquet").display()
+        );
     } else if sweep.refine.is_some() {
         eprintln!(
             "shard {}/{} done with its share of the current level; when every shard is done, run the same command again for the next level (or `flocksweep merge {}` once every level is done)",
