@@ -734,6 +734,16 @@ fn lines(
             }
         ));
     }
+    // A refined line's mesh: say how much of it was computed (level is null where filled).
+    if let Some(levels) = summary.column("level") {
+        let computed = rows.iter().filter(|&&i| levels[i].is_some()).count();
+        if computed < rows.len() {
+            notes.push(format!(
+                "{computed} of {} points computed; the rest filled from their neighbours",
+                rows.len()
+            ));
+        }
+    }
     notes.extend(held_notes(held));
     Lines {
         title: title(summary),

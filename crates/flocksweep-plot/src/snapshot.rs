@@ -220,7 +220,7 @@ impl Snapshot {
                     fmt_num(err, 3)
                 );
                 snap.subtitle = format!(
-                    "N = {n}, r = {}, K = {}, v = {}, D_θ = {} · step {}",
+                    "N = {n}, r = {}, K = {}, v = {}, noise D_θ = {} · step {}",
                     fmt_num(r, 4),
                     p("k"),
                     p("v"),

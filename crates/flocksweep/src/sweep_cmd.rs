@@ -666,9 +666,14 @@ fn print_refine(sweep: &Sweep, r: &Refine) -> (u64, u64) {
         sweep.job_count()
     );
     println!(
-        "  estimated jobs: {} to {} (one boundary line across each plane: about {}; every cell refined: {})",
+        "  estimated jobs: {} to {} (one boundary {}: about {}; every cell refined: {})",
         range.0,
         sweep.job_count(),
+        if what == "line" {
+            "point on each line"
+        } else {
+            "line across each plane"
+        },
         range.1,
         sweep.job_count()
     );
@@ -753,11 +758,16 @@ fn refine_range(sweep: &Sweep, r: &Refine) -> (u64, u64) {
     let (nx, ny) = r.shape;
     // Per level l ≥ 1: the boundary crosses about max(cells per axis) cells of level l − 1;
     // with the halo a strip (2·halo + 1) cells wide is refined, each adding about 3 nodes.
+    // On a line the boundary is a point: a strip of (2·halo + 1) intervals, a node each.
     let mut nodes = 0u64;
     for l in 1..=r.levels as u32 {
         let stride = 1usize << (r.levels as u32 - l + 1);
-        let cells = nx.div_ceil(stride).max(ny.div_ceil(stride)) as u64;
-        nodes += cells * (2 * r.halo as u64 + 1) * 3;
+        let (cells, per_cell) = if ny == 1 {
+            (1, 1)
+        } else {
+            (nx.div_ceil(stride).max(ny.div_ceil(stride)) as u64, 3)
+        };
+        nodes += cells * (2 * r.halo as u64 + 1) * per_cell;
     }
     let line = level0 + nodes * r.planes.len() as u64 * sweep.realizations as u64;
     (level0, line.min(sweep.job_count()))
