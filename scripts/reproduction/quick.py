@@ -1,6 +1,7 @@
 """`--quick`: the same presets and runs at reduced sizes, to check the pipeline end to end.
 
-Every axis keeps its first and last value and at most MAX_VALUES in all; run lengths are cut by
+Every axis keeps its first and last value and at most MAX_VALUES in all (a linspace of 2^m + 1
+values, and a refined axis, becomes a linspace of 5); run lengths are cut by
 TIME_CUT (to a whole number of steps); realizations are capped at REALIZATIONS; a refining spec
 keeps one level. The numbers that come out are not the paper's: only the pipeline is checked.
 """
@@ -44,6 +45,11 @@ def cut_time(t: float, dt: float = 0.01) -> float:
     return round(steps * dt, 10)
 
 
+def _dyadic(n: int) -> bool:
+    """Whether n = 2^m + 1 for some m >= 2."""
+    return n >= 5 and (n - 1) & (n - 2) == 0
+
+
 def reduce_spec(spec: dict) -> dict:
     """The reduced spec."""
     out = dict(spec)
@@ -56,8 +62,15 @@ def reduce_spec(spec: dict) -> dict:
     grid = {}
     refine = spec.get("refine")
     for name, value in spec.get("grid", {}).items():
-        if refine:
-            # A refining plane keeps its linspace form, at the smallest size one level takes.
+        if refine and name in refine.get("axes", [name]):
+            # A refined axis becomes a linspace over its range, at the smallest size one
+            # level takes.
+            values = axis_values(value)
+            grid[name] = {"linspace": [values[0], values[-1], 5]}
+            continue
+        if isinstance(value, dict) and "linspace" in value and _dyadic(value["linspace"][2]):
+            # A linspace of 2^m + 1 values (a mesh a refinement check compares with its
+            # refined sweep) keeps its form, at the size a refined axis takes below.
             lo, hi, _ = value["linspace"]
             grid[name] = {"linspace": [lo, hi, 5]}
             continue

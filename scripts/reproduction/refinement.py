@@ -77,6 +77,17 @@ def compare(full: Path, reseeded: Path, adaptive: Path) -> dict:
     return out
 
 
+def shared_points(a: Path, b: Path, columns: list[str]) -> dict:
+    """The points of two summaries at the same (k, r), bit for bit, and whether their
+    `columns` are equal there."""
+    ta = {(x["k"], x["r"]): x for x in pq.read_table(a, columns=["k", "r", *columns]).to_pylist()}
+    tb = {(x["k"], x["r"]): x for x in pq.read_table(b, columns=["k", "r", *columns]).to_pylist()}
+    both = sorted(ta.keys() & tb.keys())
+    differing = [p for p in both if ta[p] != tb[p]]
+    return {"points": len(both), "differing": len(differing),
+            "equal": bool(both) and not differing}
+
+
 if __name__ == "__main__":
     import json
     import sys

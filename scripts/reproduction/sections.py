@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 from collections import defaultdict
 
+from . import refinement
 from .engine import Engine, final_headings, final_positions, observables, rows
 from .stats import (angle_gap_deg, circular_mean_deg, compass, first_crossing, mean,
                     nearest, onset, ou_theta_err, sd, spearman)
@@ -357,10 +358,15 @@ def fig5_100(e: Engine) -> dict:
         levels[m["level"]] += 1
     s = rows(folder / "summary.parquet")
     out = plane_numbers(mesh, None)
-    realizations = e.sweep_log["fig5_k_r_adaptive"]["jobs"] // max(1, len(computed))
+    log = e.sweep_log["fig5_k_r_adaptive"]
+    realizations = log["jobs"] // max(1, len(computed))
+    mesh_jobs = len(mesh) * realizations
     out.update({
         "points": len(mesh), "computed": len(computed),
         "computed_share": len(computed) / len(mesh),
+        "jobs": log["jobs"], "mesh_jobs": mesh_jobs, "jobs_share": log["jobs"] / mesh_jobs,
+        "elapsed_s": log.get("elapsed_s"), "job_cpu_s": log.get("job_cpu_s"),
+        "threads": log.get("threads"),
         "per_level": [{"level": lv, "points": n, "jobs": n * realizations}
                       for lv, n in sorted(levels.items())],
         "summary_points": len(s),
@@ -371,13 +377,85 @@ def fig5_100(e: Engine) -> dict:
                                ["--z", "clusters", *HEATMAP_KR]),
             "computed": e.plot(folder, "fig5-computed-k-r-100.png",
                                ["--z", "theta_err", "--show", "computed", *HEATMAP_KR]),
+            "sync": e.plot(folder, "fig5-sync-k-r-100.png",
+                           ["--z", "sync_fraction", "--show", "computed", *HEATMAP_KR]),
         },
     })
     wanted = (0.0, 0.02, 0.04, 0.06, 0.08, 0.1, 0.2, 0.5, 1.0, 2.0)
     ks = out["ks"]
     picked = sorted({nearest(ks, k) for k in wanted})
     out["onsets"] = [p for p in out["per_k"] if p["k"] in picked]
+    out["claims"] = {"at most 12 % of the full mesh's jobs": out["jobs_share"] <= 0.12}
     return out
+
+
+# -- The refinement against the full mesh (33 × 33) -------------------------------------------
+
+def refine_check(e: Engine) -> dict:
+    full = e.sweep("fig5_k_r_33")
+    reseeded = e.sweep("fig5_k_r_33_reseeded")
+    adaptive = e.sweep("fig5_k_r_33_adaptive")
+    before = e.sweep("fig5_k_r_33_adaptive_delta")
+    out = refinement.compare(full, reseeded, adaptive)
+    out["before"] = refinement.compare(full, reseeded, before)
+    out["before"].pop("claims")
+    out["jobs_full"] = e.sweep_log["fig5_k_r_33"]["jobs"]
+    out["figures"] = {
+        "computed": e.plot(adaptive, "refine-computed-33.png",
+                           ["--z", "theta_err", "--show", "computed", *HEATMAP_KR]),
+        "before": e.plot(before, "refine-computed-33-before.png",
+                         ["--z", "theta_err", "--show", "computed", *HEATMAP_KR]),
+        "sync_full": e.plot(full, "refine-sync-33-full.png", ["--z", "sync_fraction",
+                                                              *HEATMAP_KR]),
+        "sync_adaptive": e.plot(adaptive, "refine-sync-33-adaptive.png",
+                                ["--z", "sync_fraction", *HEATMAP_KR]),
+    }
+    return out
+
+
+# -- Fig. 4 refined on r -----------------------------------------------------------------------
+
+def fig4_refined(e: Engine) -> dict:
+    folder = e.sweep("fig4_r_refined")
+    mesh = rows(folder / "mesh.parquet")
+    ks = values(mesh, "k")
+    per_k = []
+    for k in ks:
+        line = sorted((m for m in mesh if round(m["k"], 9) == k), key=lambda m: m["r"])
+        done = [m for m in line if m["computed"]]
+        rs = [m["r"] for m in done]
+        lam = [m["lambda2_g0_mean"] for m in done]
+        rc = first_crossing(rs, lam, 0.1)
+        # The resolution: the spacing of the computed points that bracket the crossing.
+        bracket = next((b[0] - a[0] for a, b in zip(zip(rs, lam), zip(rs[1:], lam[1:]))
+                        if a[1] < 0.1 <= b[1]), None)
+        spacings = sorted({round(b - a, 9) for a, b in zip(rs, rs[1:])})
+        per_k.append({
+            "k": k, "computed": len(done), "points": len(line),
+            "rc": rc, "rc_resolution": bracket,
+            "onset": onset(rs, [m["sync_fraction"] >= 0.5 for m in done]),
+            "finest": spacings[0] if spacings else None,
+        })
+    # The computed points that the 0.1-spaced fig4_r preset also ran (the same r, bit for
+    # bit): their summary rows must be equal.
+    coarse = e.sweep("fig4_r")
+    shared = refinement.shared_points(folder / "summary.parquet", coarse / "summary.parquet",
+                                      ["theta_err_mean", "clusters_mean", "lambda2_g0_mean",
+                                       "sync_fraction"])
+    jobs = e.sweep_log["fig4_r_refined"]["jobs"]
+    full_jobs = sum(p["points"] for p in per_k) * (jobs // max(1, sum(p["computed"]
+                                                                      for p in per_k)))
+    return {
+        "ks": ks, "per_k": per_k, "jobs": jobs, "full_jobs": full_jobs,
+        "jobs_share": jobs / full_jobs, "shared": shared,
+        "figures": {
+            "theta_err": e.plot(folder, "fig4-refined-theta_err-r.png",
+                                ["--z", "theta_err", *LINES_R]),
+            "clusters": e.plot(folder, "fig4-refined-clusters-r.png",
+                               ["--z", "clusters", *LINES_R]),
+        },
+        "claims": {"the points both presets ran are equal": shared["equal"]},
+    }
 
 
 # -- Fig. 6 ---------------------------------------------------------------------------------
@@ -639,7 +717,9 @@ SECTIONS = {
     "fig8bc": fig8bc,
     "fig4": fig4,
     "fig5_25": fig5_25,
+    "fig4_refined": fig4_refined,
     "fig5_100": fig5_100,
+    "refine_check": refine_check,
     "exp_c": exp_c,
     "fig6": fig6,
 }

@@ -164,6 +164,14 @@ def levels(n: dict) -> str:
                  [[str(lv["level"]), f(lv["points"]), f(lv["jobs"])] for lv in x["per_level"]])
 
 
+def fig4_refined(n: dict) -> str:
+    return table(["K", "points computed", "finest spacing", "r_c (λ2(G0) = 0.1)",
+                  "bracketed within", "sync fraction ≥ 0.5 at every r from"],
+                 [[f(p["k"]), f"{p['computed']} of {p['points']}", f(p["finest"]), f(p["rc"]),
+                   f(p["rc_resolution"]), f(p["onset"]) if p["onset"] is not None else "never"]
+                  for p in n["fig4_refined"]["per_k"]])
+
+
 def fig5_100_onsets(n: dict) -> str:
     return table(["K", "mean θ_err < θ_T at every r from"],
                  [[f(p["k"]), f(p["onset"]) if p["onset"] is not None else "never"]
@@ -254,6 +262,7 @@ TABLES = {
     "fig5_25_ca": ca("fig5_25"),
     "fig5_100_levels": levels,
     "fig5_100_onsets": fig5_100_onsets,
+    "fig4_refined": fig4_refined,
     "fig5_100_ca": ca("fig5_100"),
     "fig6": fig6,
     "t_end_sync": scan_sync("t_end", "t_end", "t_end"),
