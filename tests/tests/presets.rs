@@ -29,8 +29,13 @@ fn every_preset_parses() {
             "fig2_g0.toml",
             "fig3_r.toml",
             "fig4_r.toml",
+            "fig4_r_refined.toml",
             "fig5_k_r.toml",
             "fig5_k_r_25.toml",
+            "fig5_k_r_33.toml",
+            "fig5_k_r_33_adaptive.toml",
+            "fig5_k_r_33_adaptive_delta.toml",
+            "fig5_k_r_33_reseeded.toml",
             "fig5_k_r_adaptive.toml",
             "fig6_v_r.toml",
             "fig8_noise_k.toml",
@@ -65,6 +70,41 @@ fn presets_follow_the_papers_design() {
     );
     assert_eq!(distinct(&fig4, |p| p.radius).len(), 46);
     assert_eq!(fig4.job_count(), 2 * 46 * 20);
+
+    // The refined Fig. 4: the same lines at 0.01 spacing, refined on r alone.
+    let fine = preset("fig4_r_refined.toml");
+    assert_eq!(distinct(&fine, |p| p.coupling), [0.05, 0.2]);
+    assert_eq!(distinct(&fine, |p| p.radius).len(), 451);
+    let refine = fine.refine.as_ref().unwrap();
+    assert_eq!((refine.axes.clone(), refine.planes.len()), (vec!["r"], 2));
+    // The refinement check: the three 33 × 33 meshes are the same mesh and seeds but one.
+    let full = preset("fig5_k_r_33.toml");
+    for name in [
+        "fig5_k_r_33_reseeded.toml",
+        "fig5_k_r_33_adaptive.toml",
+        "fig5_k_r_33_adaptive_delta.toml",
+    ] {
+        let other = preset(name);
+        assert_eq!(other.job_count(), full.job_count(), "{name}");
+        assert_eq!(
+            (other.seed == full.seed, other.refine.is_some()),
+            (name.contains("adaptive"), name.contains("adaptive")),
+            "{name}"
+        );
+        for i in 0..full.points.len() {
+            assert_eq!(
+                other.points.params(i),
+                full.points.params(i),
+                "{name}, point {i}"
+            );
+        }
+    }
+    let adaptive = preset("fig5_k_r_adaptive.toml").refine.unwrap();
+    let check = preset("fig5_k_r_33_adaptive.toml").refine.unwrap();
+    assert_eq!(
+        adaptive.criteria, check.criteria,
+        "the check tests the preset's criteria"
+    );
 
     let spread = preset("spread_r.toml");
     assert_eq!(distinct(&spread, |p| p.coupling), [0.05, 1.0, 2.0]);
