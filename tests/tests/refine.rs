@@ -405,7 +405,7 @@ fn bad_refine_tables_exit_2_naming_the_key_and_write_nothing() {
             "refine.on[1].obs",
         ),
         (
-            good.replace("axes = [\"k\", \"r\"]", "axes = [\"k\"]"),
+            good.replace("axes = [\"k\", \"r\"]", "axes = [\"k\", \"r\", \"n\"]"),
             "refine.axes",
         ),
         (
