@@ -296,3 +296,24 @@ def test_a_refining_sweep_equals_the_cli_and_hands_over_its_mesh(cli, tmp_path):
     assert 0 < sum(computed) < 81
     assert s.summary.num_rows == sum(computed)
     assert "level" in s.summary.column_names
+
+
+def test_load_shows_a_refining_sweep_as_far_as_its_levels_have_got(cli, tmp_path):
+    spec = tmp_path / "refine.toml"
+    spec.write_text(REFINE_SPEC)
+    folder = tmp_path / "partial"
+    cli("sweep", spec, "--out", folder, "--one-level", "--progress", "none", "--no-plot")
+    s = flocksweep.load(folder)
+    mesh = s.mesh
+    assert mesh is not None and mesh.num_rows == 81
+    meta = pq.read_metadata(folder / "mesh.parquet").metadata
+    assert meta[b"flocksweep.mesh_level"] == b"0"
+    assert meta[b"flocksweep.mesh_complete"] == b"false"
+    levels = {lv for lv in mesh.column("level").to_pylist() if lv is not None}
+    assert levels == {0}
+    # Every value has its interval, and a computed point's contains its value.
+    for row in mesh.to_pylist():
+        if row["computed"] and row["sync_fraction"] is not None:
+            assert row["sync_fraction_lo"] <= row["sync_fraction"] <= row["sync_fraction_hi"]
+    with pytest.raises(FileNotFoundError, match="not written yet"):
+        s.runs

@@ -650,6 +650,18 @@ fn points(summary: &Summary, o: &Obs, x: &str, rows: &[usize]) -> Vec<(f64, f64,
     pts
 }
 
+/// A refined line's mesh: how much of it was computed (`level` is null where filled).
+fn computed_note(summary: &Summary, rows: &[usize]) -> Option<String> {
+    let levels = summary.column("level")?;
+    let computed = rows.iter().filter(|&&i| levels[i].is_some()).count();
+    (computed < rows.len()).then(|| {
+        format!(
+            "{computed} of {} points computed; the rest filled from their neighbours",
+            rows.len()
+        )
+    })
+}
+
 #[allow(clippy::too_many_arguments)]
 fn lines(
     summary: &Summary,
@@ -734,16 +746,7 @@ fn lines(
             }
         ));
     }
-    // A refined line's mesh: say how much of it was computed (level is null where filled).
-    if let Some(levels) = summary.column("level") {
-        let computed = rows.iter().filter(|&&i| levels[i].is_some()).count();
-        if computed < rows.len() {
-            notes.push(format!(
-                "{computed} of {} points computed; the rest filled from their neighbours",
-                rows.len()
-            ));
-        }
-    }
+    notes.extend(computed_note(summary, rows));
     notes.extend(held_notes(held));
     Lines {
         title: title(summary),

@@ -342,6 +342,49 @@ fn run_jobs(
     Ok((ran, abandoned))
 }
 
+/// This shard's jobs of the levels decided so far, and how many of them failed.
+fn shard_counts(
+    sweep: &Sweep,
+    plan: &mesh::Plan,
+    records: &[JobRecord],
+    shard: &Shard,
+) -> (u64, u64) {
+    let mut total = 0u64;
+    for (point, &level) in plan.point_level.iter().enumerate() {
+        if level != NOT_COMPUTED {
+            total += sweep
+                .jobs_of_point(point as u32)
+                .filter(|job| shard.owns(&job.key))
+                .count() as u64;
+        }
+    }
+    let failed = records
+        .iter()
+        .filter(|rec| plan.computed(rec.point) && !rec.is_ok() && shard.owns(&rec.key))
+        .count() as u64;
+    (total, failed)
+}
+
+/// The picture so far of a whole refining sweep at `plan.level`: the levels before it are
+/// finished, so their `mesh.parquet` is written and reported.
+fn mesh_so_far(
+    sweep: &Sweep,
+    dir: &Path,
+    records: &[JobRecord],
+    plan: &mesh::Plan,
+    run: RunInfo,
+    on_event: &(dyn Fn(RunnerEvent) + Sync),
+) -> Result<(), SweepError> {
+    let level = plan.level - 1;
+    let path = write_level_mesh(sweep, dir, records, plan, level, &run)?;
+    on_event(RunnerEvent::LevelWritten {
+        level,
+        levels: plan.levels,
+        path,
+    });
+    Ok(())
+}
+
 /// [`execute_with_faults`] for a refining sweep: level by level, each level's jobs (this
 /// shard's share) decided from the finished jobs of the levels before it. A shard whose share
 /// of a level is done while other shards' jobs of it are not stops there (not interrupted);
@@ -362,24 +405,7 @@ fn execute_levels(
     loop {
         let collected = collect_records(sweep, dir, on_event)?;
         let plan = mesh::plan(sweep, refine, &collected.records);
-        // This shard's jobs of the levels decided so far.
-        let mut total = 0u64;
-        let mut failed = 0u64;
-        for (point, &level) in plan.point_level.iter().enumerate() {
-            if level == NOT_COMPUTED {
-                continue;
-            }
-            for job in sweep.jobs_of_point(point as u32) {
-                if config.shard.owns(&job.key) {
-                    total += 1;
-                }
-            }
-        }
-        for rec in &collected.records {
-            if plan.computed(rec.point) && !rec.is_ok() && config.shard.owns(&rec.key) {
-                failed += 1;
-            }
-        }
+        let (total, mut failed) = shard_counts(sweep, &plan, &collected.records, &config.shard);
         let mine: Vec<u64> = plan
             .outstanding
             .iter()
@@ -387,16 +413,15 @@ fn execute_levels(
             .filter(|&i| config.shard.owns(&sweep.job(i).key))
             .collect();
         let mut done = total - mine.len() as u64;
-        // The picture so far: the levels before this one are finished.
         if !plan.complete && plan.level > 0 && config.shard.is_whole() {
-            let level = plan.level - 1;
-            let run = config.run_info(started_at);
-            let path = write_level_mesh(sweep, dir, &collected.records, &plan, level, &run)?;
-            on_event(RunnerEvent::LevelWritten {
-                level,
-                levels: plan.levels,
-                path,
-            });
+            mesh_so_far(
+                sweep,
+                dir,
+                &collected.records,
+                &plan,
+                config.run_info(started_at),
+                on_event,
+            )?;
         }
         on_event(RunnerEvent::Level {
             level: plan.level,
