@@ -20,10 +20,11 @@ pub fn wilson_interval(p: f64, n: u32, confidence: f64) -> Estimate {
     let z2n = z * z / n;
     let centre = (p + z2n / 2.0) / (1.0 + z2n);
     let half = z / (1.0 + z2n) * (p * (1.0 - p) / n + z2n / (4.0 * n)).sqrt();
+    // The interval holds p exactly (at p = 0 or 1 the two terms cancel up to rounding).
     Estimate {
         value: p,
-        lo: (centre - half).max(0.0),
-        hi: (centre + half).min(1.0),
+        lo: (centre - half).clamp(0.0, p),
+        hi: (centre + half).clamp(p, 1.0),
     }
 }
 
@@ -66,6 +67,11 @@ mod tests {
         let t = student_t_interval(1.0, Some(0.1), 10, 0.95);
         assert!((t.hi - 1.0 - 0.22622).abs() < 1e-4, "{t:?}");
         assert!((1.0 - t.lo - 0.22622).abs() < 1e-4);
+        for n in [1, 3, 10, 7919] {
+            let (zero, all) = (wilson_interval(0.0, n, 0.99), wilson_interval(1.0, n, 0.99));
+            assert_eq!((zero.lo, all.hi), (0.0, 1.0), "n = {n}");
+            assert!(zero.hi > 0.0 && all.lo < 1.0);
+        }
         let one = student_t_interval(1.0, None, 1, 0.95);
         assert!(one.lo.is_infinite() && one.hi.is_infinite());
         assert_eq!(wilson_interval(0.3, 0, 0.9).hi, 1.0);
