@@ -57,12 +57,14 @@ class Engine:
 
     # -- sweeps ---------------------------------------------------------------------------
 
-    def sweep(self, preset: str) -> Path:
-        """Runs (or resumes) `sweeps/<preset>.toml` into results/<preset>/ and returns it."""
-        spec = Path(__file__).resolve().parent.parent.parent / "sweeps" / f"{preset}.toml"
+    def sweep(self, preset: str, spec: Path | None = None) -> Path:
+        """Runs (or resumes) `sweeps/<preset>.toml` into results/<preset>/ and returns it; with
+        `spec`, that spec file as it is (one this script wrote) under the name `preset`."""
         folder = self.results / preset
-        if self.quick:
-            spec = quick_specs.write_reduced(spec, self.results / "specs")
+        if spec is None:
+            spec = Path(__file__).resolve().parent.parent.parent / "sweeps" / f"{preset}.toml"
+            if self.quick:
+                spec = quick_specs.write_reduced(spec, self.results / "specs")
         if self.finished(folder, spec):
             # Rerunning would rewrite the final files (and their provenance) for nothing.
             print(f"   {preset}: finished, spec unchanged", flush=True)

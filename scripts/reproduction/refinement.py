@@ -77,6 +77,34 @@ def compare(full: Path, reseeded: Path, adaptive: Path) -> dict:
     return out
 
 
+def line_check_spec(spec_text: str, mesh: Path, name: str) -> str:
+    """A spec of exactly the points a refined sweep of lines (`spec_text`, its mesh.parquet)
+    computed, without [refine]: one case per line, its r values as the mesh holds them (a
+    float's repr reads back to the same bits, so every job has the refined sweep's key)."""
+    rows_ = pq.read_table(mesh, columns=["k", "r", "computed"]).to_pylist()
+    head = spec_text[:spec_text.index("[grid]")]
+    head = "\n".join(f'name = "{name}"' if line.startswith("name = ") else line
+                     for line in head.split("\n"))
+    cases = []
+    for k in sorted({x["k"] for x in rows_}):
+        rs = [repr(x["r"]) for x in sorted(rows_, key=lambda x: x["r"])
+              if x["k"] == k and x["computed"]]
+        cases.append(f"[[cases]]\nk = {repr(k)}\nr = [{', '.join(rs)}]\n")
+    return head + "\n".join(cases)
+
+
+def same_jobs(a: Path, b: Path) -> dict:
+    """Whether two folders ran the same jobs (by key) with the same values (wall_s and the
+    point index aside)."""
+    ta, tb = pq.read_table(a / "runs.parquet"), pq.read_table(b / "runs.parquet")
+    cols = [c for c in ta.column_names if c not in ("wall_s", "point")]
+    ka = {r["job_key"]: r for r in ta.select(cols).to_pylist()}
+    kb = {r["job_key"]: r for r in tb.select(cols).to_pylist()}
+    differing = sum(ka[k] != kb[k] for k in ka.keys() & kb.keys())
+    return {"jobs": len(ka), "same_keys": ka.keys() == kb.keys(), "differing": differing,
+            "equal": ka.keys() == kb.keys() and differing == 0}
+
+
 def shared_points(a: Path, b: Path, columns: list[str]) -> dict:
     """The points of two summaries at the same (k, r), bit for bit, and whether their
     `columns` are equal there."""

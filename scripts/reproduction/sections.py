@@ -442,19 +442,27 @@ def fig4_refined(e: Engine) -> dict:
     shared = refinement.shared_points(folder / "summary.parquet", coarse / "summary.parquet",
                                       ["theta_err_mean", "clusters_mean", "lambda2_g0_mean",
                                        "sync_fraction"])
+    # Every computed point against the full 0.01 line: the same jobs run without [refine].
+    spec = e.results / "specs" / "fig4_r_refined_check.toml"
+    spec.parent.mkdir(parents=True, exist_ok=True)
+    spec.write_text(refinement.line_check_spec((folder / "spec.toml").read_text(),
+                                               folder / "mesh.parquet", "fig4_r_refined_check"))
+    check = refinement.same_jobs(folder, e.sweep("fig4_r_refined_check", spec))
     jobs = e.sweep_log["fig4_r_refined"]["jobs"]
     full_jobs = sum(p["points"] for p in per_k) * (jobs // max(1, sum(p["computed"]
                                                                       for p in per_k)))
     return {
         "ks": ks, "per_k": per_k, "jobs": jobs, "full_jobs": full_jobs,
-        "jobs_share": jobs / full_jobs, "shared": shared,
+        "jobs_share": jobs / full_jobs, "shared": shared, "check": check,
         "figures": {
             "theta_err": e.plot(folder, "fig4-refined-theta_err-r.png",
                                 ["--z", "theta_err", *LINES_R]),
             "clusters": e.plot(folder, "fig4-refined-clusters-r.png",
                                ["--z", "clusters", *LINES_R]),
         },
-        "claims": {"the points both presets ran are equal": shared["equal"]},
+        "claims": {"the points both presets ran are equal": shared["equal"],
+                   "every computed job equals the same job run without [refine]":
+                       check["equal"]},
     }
 
 
