@@ -94,6 +94,9 @@ def main(argv: list[str]) -> int:
         docs.mkdir(parents=True, exist_ok=True)
         write_atomically(numbers_path, json.dumps(numbers, indent=1, sort_keys=True) + "\n")
         print(f"numbers: {numbers_path}")
+        # Rendered from the file as written (its keys sorted), so that --render-only and the
+        # CI check render the same report.
+        numbers = json.loads(numbers_path.read_text())
     try:
         report = render.render(TEMPLATE.read_text(), numbers)
     except render.RenderError as e:
