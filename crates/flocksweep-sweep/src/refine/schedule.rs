@@ -52,6 +52,20 @@ struct Cell {
     carried: Wants,
 }
 
+impl Cell {
+    /// A cell with nothing computed inside (level 0, or a square the halo takes).
+    fn fresh((x0, x1): (usize, usize), (y0, y1): (usize, usize)) -> Cell {
+        Cell {
+            x0,
+            x1,
+            y0,
+            y1,
+            parent: None,
+            carried: Wants::default(),
+        }
+    }
+}
+
 /// One level: its stride and its cells, sorted by `(x0, y0)`.
 #[derive(Debug, Clone)]
 struct Level {
@@ -105,16 +119,9 @@ impl PlaneSchedule {
             }
         }
         let mut cells = Vec::new();
-        for &(x0, x1) in &intervals(&xs) {
-            for &(y0, y1) in &intervals(&ys) {
-                cells.push(Cell {
-                    x0,
-                    x1,
-                    y0,
-                    y1,
-                    parent: None,
-                    carried: Wants::default(),
-                });
+        for &x in &intervals(&xs) {
+            for &y in &intervals(&ys) {
+                cells.push(Cell::fresh(x, y));
             }
         }
         PlaneSchedule {
@@ -289,14 +296,7 @@ impl PlaneSchedule {
         let Some((x0, x1, y0, y1)) = c.parent else {
             return Wants::BOTH;
         };
-        let parent = &Cell {
-            x0,
-            x1,
-            y0,
-            y1,
-            parent: None,
-            carried: Wants::default(),
-        };
+        let parent = &Cell::fresh((x0, x1), (y0, y1));
         let corners = self.corners(parent).map(|n| values[n]);
         let Some(v) = corners
             .iter()
@@ -396,19 +396,11 @@ impl PlaneSchedule {
             }
         }
         let mut squares = Vec::new();
+        let (ix, iy) = (intervals(&xs), intervals(&ys));
         for a in 0..gx {
             for b in 0..gy {
                 if taken[a * gy + b].any() {
-                    let (x0, x1) = intervals(&xs)[a];
-                    let (y0, y1) = intervals(&ys)[b];
-                    squares.push(Cell {
-                        x0,
-                        x1,
-                        y0,
-                        y1,
-                        parent: None,
-                        carried: Wants::default(),
-                    });
+                    squares.push(Cell::fresh(ix[a], iy[b]));
                     split.push(taken[a * gy + b]);
                 }
             }
