@@ -334,7 +334,8 @@ array_id=$(awk '$1 == "array" {print $2}' "$work/refine-submit.out")
 merge_id=$(awk '$1 == "plan" {print $2}' "$work/refine-submit.out")
 [ -n "$array_id" ] && [ -n "$merge_id" ] || die "flocksweep slurm printed no array and plan job ids"
 deadline=$(($(date +%s) + timeout_s))
-until [ -s "$work/refined/mesh.parquet" ]; do
+# mesh.parquet alone is no end signal: a one-task level writes the diagram so far after it.
+until grep -qs "merged every level" "$work"/refined/slurm/logs/*plan*.out; do
     if grep -l "error" "$work"/refined/slurm/logs/*plan*.out 2>/dev/null | grep -q .; then
         die "a planning job failed: $(cat "$work"/refined/slurm/logs/*plan*.out)"
     fi
