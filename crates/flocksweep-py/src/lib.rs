@@ -378,6 +378,62 @@ fn sweep_dir(
     Ok(out.unwrap_or_else(|| default_out(&sweep)))
 }
 
+/// Hands the runner's events since the last call to `progress` (see [`run_sweep`]): finished
+/// jobs as one `("jobs", n, failed)` call, the rest one call each.
+fn report_events(
+    py: Python<'_>,
+    events: impl Iterator<Item = RunnerEvent>,
+    progress: Option<&Bound<'_, PyAny>>,
+) -> PyResult<()> {
+    let (mut ok, mut failed) = (0u64, 0u64);
+    for event in events {
+        match event {
+            RunnerEvent::JobFinished { ok: true } => ok += 1,
+            RunnerEvent::JobFinished { ok: false } => failed += 1,
+            RunnerEvent::Started { total, done, .. } => {
+                if let Some(cb) = progress {
+                    cb.call1(("start", total, done))?;
+                }
+            }
+            RunnerEvent::CorruptCheckpoint { path, reason } => {
+                let msg = format!(
+                    "unreadable checkpoint set aside as {} ({reason}); its jobs run again",
+                    path.display()
+                );
+                if let Some(cb) = progress {
+                    cb.call1(("warning", msg, py.None()))?;
+                }
+            }
+            RunnerEvent::StaleLock { path, holder } => {
+                let msg = format!(
+                    "took over the lock {} left by a process that is gone ({holder})",
+                    path.display()
+                );
+                if let Some(cb) = progress {
+                    cb.call1(("warning", msg, py.None()))?;
+                }
+            }
+            RunnerEvent::Level { level, levels, .. } => {
+                if let Some(cb) = progress {
+                    cb.call1(("level", level, levels))?;
+                }
+            }
+            RunnerEvent::LevelWritten { level, levels, .. } => {
+                if let Some(cb) = progress {
+                    cb.call1(("level_written", level, levels))?;
+                }
+            }
+            RunnerEvent::Checkpoint { .. } => {}
+        }
+    }
+    if ok + failed > 0
+        && let Some(cb) = &progress
+    {
+        cb.call1(("jobs", ok + failed, failed))?;
+    }
+    Ok(())
+}
+
 /// Runs or resumes a sweep as `flocksweep sweep` does; returns (folder, outcome dict).
 /// `progress(kind, a, b)` is called on the calling thread: `("start", total, done)`,
 /// `("jobs", finished_since_last_call, failed_since_last_call)`, `("warning", message, None)`.
@@ -427,55 +483,7 @@ fn run_sweep<'py>(
             })
         }
     };
-    let on_tick = |py: Python<'_>| -> PyResult<()> {
-        let (mut ok, mut failed) = (0u64, 0u64);
-        for event in rx.try_iter() {
-            match event {
-                RunnerEvent::JobFinished { ok: true } => ok += 1,
-                RunnerEvent::JobFinished { ok: false } => failed += 1,
-                RunnerEvent::Started { total, done, .. } => {
-                    if let Some(cb) = &progress {
-                        cb.call1(("start", total, done))?;
-                    }
-                }
-                RunnerEvent::CorruptCheckpoint { path, reason } => {
-                    let msg = format!(
-                        "unreadable checkpoint set aside as {} ({reason}); its jobs run again",
-                        path.display()
-                    );
-                    if let Some(cb) = &progress {
-                        cb.call1(("warning", msg, py.None()))?;
-                    }
-                }
-                RunnerEvent::StaleLock { path, holder } => {
-                    let msg = format!(
-                        "took over the lock {} left by a process that is gone ({holder})",
-                        path.display()
-                    );
-                    if let Some(cb) = &progress {
-                        cb.call1(("warning", msg, py.None()))?;
-                    }
-                }
-                RunnerEvent::Level { level, levels, .. } => {
-                    if let Some(cb) = &progress {
-                        cb.call1(("level", level, levels))?;
-                    }
-                }
-                RunnerEvent::LevelWritten { level, levels, .. } => {
-                    if let Some(cb) = &progress {
-                        cb.call1(("level_written", level, levels))?;
-                    }
-                }
-                RunnerEvent::Checkpoint { .. } => {}
-            }
-        }
-        if ok + failed > 0
-            && let Some(cb) = &progress
-        {
-            cb.call1(("jobs", ok + failed, failed))?;
-        }
-        Ok(())
-    };
+    let on_tick = |py: Python<'_>| report_events(py, rx.try_iter(), progress.as_ref());
     let outcome = wait_for(py, work, on_tick, |abandon_now| {
         stop.store(true, Ordering::SeqCst);
         if abandon_now {

@@ -38,8 +38,6 @@ pub struct Plan {
     pub level_jobs: u64,
     /// Jobs of levels 0 to [`Plan::level`].
     pub jobs_so_far: u64,
-    /// Jobs of level 0.
-    pub level0_jobs: u64,
     /// Jobs of each level decided so far (0 to [`Plan::level`]).
     pub per_level: Vec<u64>,
 }
@@ -76,7 +74,6 @@ pub fn plan(sweep: &Sweep, refine: &Refine, records: &[JobRecord]) -> Plan {
     let mut schedules: Vec<PlaneSchedule> =
         refine.planes.iter().map(|_| refine.schedule()).collect();
     let mut jobs_so_far = 0;
-    let mut level0_jobs = 0;
     let mut per_level = Vec::new();
     loop {
         let level = schedules[0].level();
@@ -95,9 +92,6 @@ pub fn plan(sweep: &Sweep, refine: &Refine, records: &[JobRecord]) -> Plan {
         }
         jobs_so_far += level_jobs;
         per_level.push(level_jobs);
-        if level == 0 {
-            level0_jobs = level_jobs;
-        }
         let is_final = schedules[0].is_final();
         if !outstanding.is_empty() || is_final {
             outstanding.sort_unstable();
@@ -116,7 +110,6 @@ pub fn plan(sweep: &Sweep, refine: &Refine, records: &[JobRecord]) -> Plan {
                 outstanding,
                 level_jobs,
                 jobs_so_far,
-                level0_jobs,
                 per_level,
             };
         }

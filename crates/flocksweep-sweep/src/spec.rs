@@ -176,6 +176,10 @@ impl Sweep {
         self.points.len() as u64 * self.realizations as u64
     }
 
+    /// (Long: one pass in a fixed order — [model], then each case's axes, its points and their
+    /// validation, and the refine planes' node indices — whose errors name where each value came
+    /// from, which every step reads; splitting it wants that source map as a type of its own,
+    /// left for the house issue, 26.)
     fn expand(spec: SweepSpec, text: &str, file: &str) -> Result<Sweep, SpecError> {
         if spec.version != 1 {
             return Err(SpecError::at(

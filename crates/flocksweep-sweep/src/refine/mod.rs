@@ -168,16 +168,6 @@ impl Criterion {
         let node = if log { node.ln() } else { node };
         node.outside(fill) > tol
     }
-
-    /// Whether any two of `values` disagree (the rule of a cell split along both axes).
-    pub fn disagree(&self, values: &[Option<f64>]) -> bool {
-        let e: Vec<Option<Estimate>> = values
-            .iter()
-            .map(|v| v.filter(|x| !x.is_nan()).map(Estimate::exact))
-            .collect();
-        let log = self.log() && e.iter().all(|v| v.is_some_and(|v| v.value > 0.0));
-        (0..e.len()).any(|i| (i + 1..e.len()).any(|j| self.pair_disagrees(e[i], e[j], log)))
-    }
 }
 
 /// How a cell that is not resolved is split.
@@ -311,6 +301,16 @@ pub fn coords(n: usize, stride: usize) -> Vec<usize> {
 mod tests {
     use super::*;
 
+    /// Whether any two of `values` disagree (the rule of a cell split along both axes).
+    fn disagree(c: &Criterion, values: &[Option<f64>]) -> bool {
+        let e: Vec<Option<Estimate>> = values
+            .iter()
+            .map(|v| v.filter(|x| !x.is_nan()).map(Estimate::exact))
+            .collect();
+        let log = c.log() && e.iter().all(|v| v.is_some_and(|v| v.value > 0.0));
+        (0..e.len()).any(|i| (i + 1..e.len()).any(|j| c.pair_disagrees(e[i], e[j], log)))
+    }
+
     fn criterion(rule: Rule, confidence: Option<f64>) -> Criterion {
         Criterion {
             obs: "clusters".into(),
@@ -328,16 +328,22 @@ mod tests {
             rule: Rule::Threshold(1e-5),
             confidence: None,
         };
-        assert!(!t.disagree(&[Some(1e-6), Some(2e-6), Some(0.0), Some(9e-6)]));
-        assert!(t.disagree(&[Some(1e-6), Some(2e-5), Some(0.0), Some(9e-6)]));
-        assert!(t.disagree(&[Some(1e-6), None, Some(0.0), Some(9e-6)]));
-        assert!(!t.disagree(&[None, None, None, None]));
+        assert!(!disagree(
+            &t,
+            &[Some(1e-6), Some(2e-6), Some(0.0), Some(9e-6)]
+        ));
+        assert!(disagree(
+            &t,
+            &[Some(1e-6), Some(2e-5), Some(0.0), Some(9e-6)]
+        ));
+        assert!(disagree(&t, &[Some(1e-6), None, Some(0.0), Some(9e-6)]));
+        assert!(!disagree(&t, &[None, None, None, None]));
         let d = Criterion {
             rule: Rule::Delta(0.5),
             ..t
         };
-        assert!(!d.disagree(&[Some(1.0), Some(1.5), Some(1.2), Some(1.0)]));
-        assert!(d.disagree(&[Some(1.0), Some(1.51), Some(1.2), Some(1.0)]));
+        assert!(!disagree(&d, &[Some(1.0), Some(1.5), Some(1.2), Some(1.0)]));
+        assert!(disagree(&d, &[Some(1.0), Some(1.51), Some(1.2), Some(1.0)]));
     }
 
     /// With a confidence, a corner whose interval straddles the threshold is on no side, and

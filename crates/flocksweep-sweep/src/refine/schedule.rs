@@ -165,6 +165,7 @@ impl PlaneSchedule {
     }
 
     /// The cells of the deepest level.
+    #[cfg(test)]
     pub fn cells(&self) -> usize {
         self.steps.last().expect("level 0").cells.len()
     }
@@ -317,11 +318,7 @@ impl PlaneSchedule {
                     continue;
                 }
                 let Some(e) = values[node] else { continue };
-                let (u, w) = weights(parent, x, y);
-                let fill = (1.0 - u) * (1.0 - w) * f(v[0])
-                    + (1.0 - u) * w * f(v[1])
-                    + u * (1.0 - w) * f(v[2])
-                    + u * w * f(v[3]);
+                let fill = bilinear(&v, weights(parent, x, y), f);
                 if crit.misses(fill, e, log) {
                     match (inside_x, inside_y) {
                         (true, false) => mx = true,
@@ -434,12 +431,8 @@ impl PlaneSchedule {
                         continue;
                     }
                     out[x * ny + y] = v.as_ref().map(|v| {
-                        let (u, w) = weights(c, x, y);
                         let f = |q: f64| if use_log { q.ln() } else { q };
-                        let g = (1.0 - u) * (1.0 - w) * f(v[0])
-                            + (1.0 - u) * w * f(v[1])
-                            + u * (1.0 - w) * f(v[2])
-                            + u * w * f(v[3]);
+                        let g = bilinear(v, weights(c, x, y), f);
                         if use_log { g.exp() } else { g }
                     });
                 }
@@ -447,6 +440,15 @@ impl PlaneSchedule {
         }
         out
     }
+}
+
+/// The bilinear interpolation of `f` of the corners `v` (in [`PlaneSchedule::corners`] order)
+/// at weights `(u, w)`.
+fn bilinear(v: &[f64], (u, w): (f64, f64), f: impl Fn(f64) -> f64) -> f64 {
+    (1.0 - u) * (1.0 - w) * f(v[0])
+        + (1.0 - u) * w * f(v[1])
+        + u * (1.0 - w) * f(v[2])
+        + u * w * f(v[3])
 }
 
 /// The bilinear weights of node `(x, y)` in cell `c` (0 along a one-value axis).
