@@ -123,53 +123,38 @@ pub fn format_bytes(bytes: f64) -> String {
 }
 
 /// Parses a memory size: bytes, or a number with K, M, G or T (powers of 1000; KiB, MiB, GiB,
-/// TiB for powers of 1024), e.g. `12G`, `500MB`, `1.5GiB`.
+/// TiB for powers of 1024; P and E too), e.g. `12G`, `500MB`, `1.5GiB` (the `bytesize` crate).
 pub fn parse_bytes(text: &str) -> Result<u64, String> {
     let t = text.trim();
-    let split = t
-        .find(|c: char| !(c.is_ascii_digit() || c == '.'))
-        .unwrap_or(t.len());
-    let (num, unit) = t.split_at(split);
-    let value: f64 = num
-        .parse()
-        .map_err(|_| format!("--max-memory {text:?}: expected a size such as 12G or 500MB"))?;
-    let scale = match unit.trim().to_ascii_uppercase().as_str() {
-        "" | "B" => 1.0,
-        "K" | "KB" => 1e3,
-        "M" | "MB" => 1e6,
-        "G" | "GB" => 1e9,
-        "T" | "TB" => 1e12,
-        "KIB" => 1024.0,
-        "MIB" => 1024.0f64.powi(2),
-        "GIB" => 1024.0f64.powi(3),
-        "TIB" => 1024.0f64.powi(4),
-        _ => {
-            return Err(format!(
-                "--max-memory {text:?}: unknown unit {unit:?} (use K, M, G, T or KiB, MiB, GiB, TiB)"
-            ));
-        }
+    // bytesize reads a bare fraction only with a unit; a bare number is bytes, as it was here.
+    let sized = if t.bytes().all(|b| b.is_ascii_digit() || b == b'.') {
+        format!("{t}B")
+    } else {
+        t.to_string()
     };
-    let bytes = value * scale;
-    if !(bytes.is_finite() && bytes >= 1.0) {
+    let bytes = sized.parse::<bytesize::ByteSize>().map_err(|_| {
+        format!(
+            "--max-memory {text:?}: expected a size such as 12G or 500MB (units K, M, G, T or KiB, MiB, GiB, TiB)"
+        )
+    })?;
+    if bytes.as_u64() == 0 {
         return Err(format!("--max-memory {text:?}: give a positive size"));
     }
-    Ok(bytes as u64)
+    Ok(bytes.as_u64())
 }
 
-/// The default budget: half the machine's memory (`MemTotal` of `/proc/meminfo`), or 4 GB
-/// where that cannot be read.
+/// The default budget: half the machine's memory (its total RAM as `sysinfo` reads it:
+/// `MemTotal` of `/proc/meminfo` on Linux, `hw.memsize` on macOS), or 4 GB where that cannot
+/// be read.
 pub fn default_budget() -> u64 {
-    std::fs::read_to_string("/proc/meminfo")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("MemTotal:"))?
-                .split_whitespace()
-                .nth(1)?
-                .parse::<u64>()
-                .ok()
-        })
-        .map_or(4_000_000_000, |kib| kib * 1024 / 2)
+    use sysinfo::{MemoryRefreshKind, RefreshKind, System};
+    let system = System::new_with_specifics(
+        RefreshKind::nothing().with_memory(MemoryRefreshKind::nothing().with_ram()),
+    );
+    match system.total_memory() {
+        0 => 4_000_000_000,
+        total => total / 2,
+    }
 }
 
 /// A job over the memory budget.
@@ -269,5 +254,49 @@ mod tests {
             let e = parse_bytes(bad).unwrap_err();
             assert!(e.starts_with("--max-memory"), "{bad}: {e}");
         }
+    }
+
+    #[test]
+    fn sizes_read_as_before_bytesize() {
+        // What the hand-written parser gave, worked out by hand.
+        for (text, bytes) in [
+            ("12 G", 12_000_000_000),
+            (" 8g ", 8_000_000_000),
+            ("1.5GiB", 1_610_612_736),
+            ("2KiB", 2048),
+            ("3T", 3_000_000_000_000),
+            ("0.5MB", 500_000),
+            ("7B", 7),
+            ("1.5", 1),
+        ] {
+            assert_eq!(parse_bytes(text), Ok(bytes), "{text}");
+        }
+        for bad in ["0.1", "inf", "1e3", "12 Q", "1.2.3G"] {
+            let e = parse_bytes(bad).unwrap_err();
+            assert!(e.contains(&format!("{bad:?}")), "{bad}: {e}");
+        }
+    }
+
+    /// Half of `MemTotal` in `/proc/meminfo`, read by hand as the budget was before `sysinfo`.
+    #[cfg(target_os = "linux")]
+    fn proc_budget() -> u64 {
+        let kib: u64 = std::fs::read_to_string("/proc/meminfo")
+            .unwrap()
+            .lines()
+            .find_map(|l| l.strip_prefix("MemTotal:"))
+            .unwrap()
+            .trim()
+            .trim_end_matches("kB")
+            .trim()
+            .parse()
+            .unwrap();
+        kib * 1024 / 2
+    }
+
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn on_linux_the_budget_is_half_of_memtotal_as_before() {
+        // MemTotal does not change between two reads (only memory hotplug would change it).
+        assert_eq!(default_budget(), proc_budget());
     }
 }

@@ -290,14 +290,7 @@ pub struct RunInfo {
 
 /// The provenance record written into every final Parquet file; `finished` is now.
 pub fn provenance(sweep: &Sweep, run: &RunInfo) -> String {
-    let cpu = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("model name"))
-                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
-        })
-        .unwrap_or_else(|| std::env::consts::ARCH.to_string());
+    let cpu = cpu_name();
     serde_json::json!({
         "tool": run.tool.0,
         "git_commit": run.tool.1,
@@ -311,6 +304,20 @@ pub fn provenance(sweep: &Sweep, run: &RunInfo) -> String {
         "engine": flocksweep_model::ENGINE_VERSION,
     })
     .to_string()
+}
+
+/// The CPU's name as `sysinfo` reads it (`model name` of `/proc/cpuinfo` on x86 Linux,
+/// `machdep.cpu.brand_string` on macOS), else the architecture.
+fn cpu_name() -> String {
+    use sysinfo::{CpuRefreshKind, RefreshKind, System};
+    let system =
+        System::new_with_specifics(RefreshKind::nothing().with_cpu(CpuRefreshKind::nothing()));
+    system
+        .cpus()
+        .first()
+        .map(|c| c.brand().trim().to_string())
+        .filter(|b| !b.is_empty())
+        .unwrap_or_else(|| std::env::consts::ARCH.to_string())
 }
 
 /// Writes `runs.parquet` and `summary.parquet` from every checkpoint of `dir`, streaming.
@@ -613,6 +620,23 @@ mod tests {
     use crate::Shard;
     use crate::store::{read_parquet, records_from_batch};
     use crate::testutil::{TINY, record, tiny_sweep, write_part};
+
+    /// On x86 Linux: the CPU name is `/proc/cpuinfo`'s first `model name`, as it was read here
+    /// before `sysinfo` (on ARM, sysinfo names the core from `CPU part` instead).
+    #[cfg(all(target_os = "linux", any(target_arch = "x86_64", target_arch = "x86")))]
+    #[test]
+    fn on_linux_the_cpu_name_is_the_model_name_of_proc_cpuinfo() {
+        let cpuinfo = std::fs::read_to_string("/proc/cpuinfo").unwrap();
+        let model = cpuinfo
+            .lines()
+            .find(|l| l.starts_with("model name"))
+            .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+            .unwrap();
+        assert_eq!(cpu_name(), model);
+        let record: serde_json::Value =
+            serde_json::from_str(&provenance(&tiny_sweep(), &run_info())).unwrap();
+        assert_eq!(record["cpu"], model.as_str());
+    }
 
     fn run_info() -> RunInfo {
         RunInfo {

@@ -8,7 +8,8 @@
 //! holder ends.
 //!
 //! A lock is stale, and is taken over, when its holder is on this host and its process is
-//! gone (no `/proc/<pid>`, or a process of that pid that started at another time), or when
+//! gone (no process of that pid, or one that started at another second: the process table
+//! as `sysinfo` reads it, on Linux and macOS), or when
 //! its heartbeat is older than the timeout ([`DEFAULT_TIMEOUT`], or
 //! `FLOCKSWEEP_LOCK_TIMEOUT` seconds). Across hosts this assumes that the clocks agree to well
 //! within the timeout (NTP) and that the file system updates modification times (NFS, Lustre
@@ -41,9 +42,12 @@ pub struct Holder {
     pub host: String,
     /// Process id on that host.
     pub pid: u32,
-    /// The process's start time in clock ticks since boot (`/proc/<pid>/stat`), telling a
-    /// reused pid apart; absent where unknown.
-    pub start_ticks: Option<u64>,
+    /// The process's start time in seconds since the Unix epoch, telling a reused pid apart;
+    /// absent where unknown. (The release before issue 26 wrote `start_ticks`, clock ticks
+    /// since boot, instead: its locks have no `start_time`, so only their pid is checked, and
+    /// it reads this release's locks the same way.)
+    #[serde(default)]
+    pub start_time: Option<u64>,
     /// When the lock was taken (RFC 3339).
     pub since: String,
     /// What holds it: `sweep` or `merge`.
@@ -124,12 +128,18 @@ pub fn lock_path(dir: &Path, tag: &str) -> PathBuf {
     dir.join(format!(".lock-{tag}"))
 }
 
-/// This process's start time in clock ticks since boot, from `/proc/<pid>/stat` field 22.
-fn start_ticks(pid: u32) -> Option<u64> {
-    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
-    // The command name (field 2) is in parentheses and may hold spaces: count after it.
-    let rest = &stat[stat.rfind(')')? + 1..];
-    rest.split_whitespace().nth(19)?.parse().ok()
+/// The start time of process `pid` in seconds since the Unix epoch, or None when no such
+/// process runs (or the process table cannot be read on this system).
+fn start_time(pid: u32) -> Option<u64> {
+    use sysinfo::{Pid, ProcessRefreshKind, ProcessesToUpdate, System};
+    let pid = Pid::from_u32(pid);
+    let mut system = System::new();
+    system.refresh_processes_specifics(
+        ProcessesToUpdate::Some(&[pid]),
+        false,
+        ProcessRefreshKind::nothing(),
+    );
+    system.process(pid).map(|p| p.start_time())
 }
 
 fn host() -> String {
@@ -147,11 +157,11 @@ pub fn timeout() -> Duration {
 
 /// Whether the holder of a lock whose file was last touched at `touched` is alive.
 fn is_live(holder: &Holder, touched: SystemTime, timeout: Duration) -> bool {
-    if holder.host == host() && Path::new("/proc/self/stat").exists() {
+    if holder.host == host() && sysinfo::IS_SUPPORTED_SYSTEM {
         // Same host: the process table decides, whatever the heartbeat says.
-        return match start_ticks(holder.pid) {
+        return match start_time(holder.pid) {
             None => false,
-            Some(t) => holder.start_ticks.is_none_or(|want| want == t),
+            Some(t) => holder.start_time.is_none_or(|want| want == t),
         };
     }
     let age = SystemTime::now()
@@ -209,7 +219,7 @@ impl FolderLock {
         let holder = Holder {
             host: host(),
             pid,
-            start_ticks: start_ticks(pid),
+            start_time: start_time(pid),
             since: humantime::format_rfc3339_seconds(SystemTime::now()).to_string(),
             what: what.to_string(),
         };
@@ -290,7 +300,7 @@ impl FolderLock {
             let unknown = Holder {
                 host: "unknown".into(),
                 pid: 0,
-                start_ticks: None,
+                start_time: None,
                 since: humantime::format_rfc3339_seconds(touched).to_string(),
                 what: "process".into(),
             };
@@ -405,7 +415,7 @@ mod tests {
         let dead = Holder {
             host: host(),
             pid: 4_194_305,
-            start_ticks: Some(1),
+            start_time: Some(1),
             since: "2020-01-01T00:00:00Z".into(),
             what: "sweep".into(),
         };
@@ -416,7 +426,7 @@ mod tests {
         drop(lock);
         let reused = Holder {
             pid: std::process::id(),
-            start_ticks: Some(start_ticks(std::process::id()).unwrap() + 1),
+            start_time: Some(start_time(std::process::id()).unwrap() + 1),
             ..dead.clone()
         };
         plant(dir.path(), &reused, Duration::ZERO);
@@ -429,7 +439,7 @@ mod tests {
         let far = Holder {
             host: "some-other-node".into(),
             pid: 1,
-            start_ticks: None,
+            start_time: None,
             since: "2020-01-01T00:00:00Z".into(),
             what: "sweep".into(),
         };
@@ -438,6 +448,64 @@ mod tests {
         assert!(e.contains("host some-other-node, pid 1"), "{e}");
         plant(dir.path(), &far, DEFAULT_TIMEOUT + Duration::from_secs(1));
         assert_eq!(take(dir.path()).unwrap().took_over, Some(far));
+    }
+
+    /// The start time of `pid` read from `/proc` by hand, as the lock did before `sysinfo`:
+    /// field 22 of `/proc/<pid>/stat` (clock ticks since boot) over `_SC_CLK_TCK`, plus
+    /// `btime` of `/proc/stat`.
+    #[cfg(target_os = "linux")]
+    fn proc_start_time(pid: u32) -> Option<u64> {
+        let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+        // The command name (field 2) is in parentheses and may hold spaces: count after it.
+        let rest = &stat[stat.rfind(')')? + 1..];
+        let ticks: u64 = rest.split_whitespace().nth(19)?.parse().ok()?;
+        let btime: u64 = std::fs::read_to_string("/proc/stat")
+            .ok()?
+            .lines()
+            .find_map(|l| l.strip_prefix("btime "))?
+            .trim()
+            .parse()
+            .ok()?;
+        // SAFETY: sysconf only reads a configuration value.
+        let per_second = unsafe { libc::sysconf(libc::_SC_CLK_TCK) } as u64;
+        Some(btime + ticks / per_second)
+    }
+
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn on_linux_pid_liveness_and_start_time_agree_with_proc() {
+        // This process: alive, with the start time /proc gives.
+        let me = std::process::id();
+        assert!(proc_start_time(me).is_some());
+        assert_eq!(start_time(me), proc_start_time(me));
+        // A child that has ended and been reaped: gone from /proc, and not alive here.
+        let mut child = std::process::Command::new("true").spawn().unwrap();
+        let pid = child.id();
+        child.wait().unwrap();
+        assert_eq!(proc_start_time(pid), None);
+        assert_eq!(start_time(pid), None);
+        let dead = Holder {
+            host: host(),
+            pid,
+            start_time: None,
+            since: "2020-01-01T00:00:00Z".into(),
+            what: "sweep".into(),
+        };
+        assert!(!is_live(&dead, SystemTime::now(), DEFAULT_TIMEOUT));
+        let alive = Holder {
+            pid: me,
+            start_time: proc_start_time(me),
+            ..dead
+        };
+        assert!(is_live(&alive, SystemTime::now(), DEFAULT_TIMEOUT));
+    }
+
+    #[test]
+    fn a_lock_file_of_the_release_before_sysinfo_reads_with_an_unknown_start_time() {
+        // Written by the release before issue 26, whose start time was in clock ticks.
+        let text = r#"{"host":"n1","pid":7,"start_ticks":123,"since":"2020-01-01T00:00:00Z","what":"sweep"}"#;
+        let h: Holder = serde_json::from_str(text).unwrap();
+        assert_eq!((h.pid, h.start_time), (7, None));
     }
 
     #[test]

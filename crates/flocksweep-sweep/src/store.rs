@@ -70,30 +70,40 @@ fn fmt_err(path: &Path, e: impl std::fmt::Display) -> StoreError {
     }
 }
 
-/// Writes `path` through a temporary file in the same folder: write, fsync, rename, fsync the
-/// folder. A crash leaves either the old file or the new one, never half of one.
+/// Writes `path` through a temporary file in the same folder (`tempfile`'s `NamedTempFile`,
+/// named `.<name>.tmp-…`, with the mode `File::create` gives): write, fsync, rename
+/// (`persist`), fsync the folder. A crash leaves either the old file or the new one, never half
+/// of one; an error removes the temporary file.
 pub fn atomic_write(
     path: &Path,
     write: impl FnOnce(&mut File) -> Result<(), StoreError>,
 ) -> Result<(), StoreError> {
-    let dir = path.parent().unwrap_or(Path::new("."));
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
     let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    let result = (|| {
-        let mut file = File::create(&tmp).map_err(io_err(&tmp))?;
-        write(&mut file)?;
-        file.flush().map_err(io_err(&tmp))?;
-        file.sync_all().map_err(io_err(&tmp))?;
-        std::fs::rename(&tmp, path).map_err(io_err(path))?;
-        if let Ok(d) = File::open(dir) {
-            let _ = d.sync_all();
-        }
-        Ok(())
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
+    let prefix = format!(".{name}.tmp-");
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(&prefix);
+    // Read and write for everyone the umask allows, as `File::create`; tempfile's own is 0600.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        builder.permissions(std::fs::Permissions::from_mode(0o666));
     }
-    result
+    let mut tmp = builder.tempfile_in(dir).map_err(io_err(dir))?;
+    let tmp_path = tmp.path().to_path_buf();
+    let file = tmp.as_file_mut();
+    write(file)?;
+    file.flush().map_err(io_err(&tmp_path))?;
+    file.sync_all().map_err(io_err(&tmp_path))?;
+    // On failure the returned temporary file is dropped, which removes it.
+    tmp.persist(path).map_err(|e| io_err(path)(e.error))?;
+    if let Ok(d) = File::open(dir) {
+        let _ = d.sync_all();
+    }
+    Ok(())
 }
 
 fn writer_props(metadata: &[(String, String)]) -> WriterProperties {
@@ -799,6 +809,51 @@ pub fn f64_column(batch: &RecordBatch, name: &str) -> Option<Vec<Option<f64>>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn names_in(dir: &Path) -> Vec<String> {
+        let mut names: Vec<String> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .collect();
+        names.sort();
+        names
+    }
+
+    #[test]
+    fn atomic_write_leaves_the_whole_file_with_file_creates_mode_or_the_old_one() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("a.txt");
+        atomic_write(&path, |f| {
+            // The temporary file is in the destination's folder, hidden, while it is written.
+            let names = names_in(dir.path());
+            assert_eq!(names.len(), 1, "{names:?}");
+            assert!(names[0].starts_with(".a.txt.tmp-"), "{names:?}");
+            f.write_all(b"first").map_err(io_err(&path))
+        })
+        .unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), b"first");
+        assert_eq!(names_in(dir.path()), ["a.txt"]);
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let plain = dir.path().join("plain");
+            File::create(&plain).unwrap();
+            let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode();
+            assert_eq!(mode(&path), mode(&plain));
+            std::fs::remove_file(&plain).unwrap();
+        }
+        // A failed write keeps the old file and removes the temporary one.
+        let failed = atomic_write(&path, |f| {
+            f.write_all(b"half").map_err(io_err(&path))?;
+            Err(fmt_err(&path, "stopped"))
+        });
+        assert!(failed.is_err());
+        assert_eq!(std::fs::read(&path).unwrap(), b"first");
+        assert_eq!(names_in(dir.path()), ["a.txt"]);
+        // Replacing it.
+        atomic_write(&path, |f| f.write_all(b"second").map_err(io_err(&path))).unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), b"second");
+    }
 
     #[test]
     fn stats_match_a_hand_computation() {
