@@ -1,4 +1,9 @@
-//! Reading the `[refine]` table: every key and value checked, every error naming its key.
+//! Reading the `[refine]` table: serde with `deny_unknown_fields`, each value checked by the
+//! type it is read into, every error naming its key (the path `serde_path_to_error` reports)
+//! and its value as written.
+
+use serde::Deserialize;
+use serde_path_to_error::Segment;
 
 use super::{
     Criterion, FRACTION_COLUMNS, MAX_LEVELS, RefineError, RefineTable, Rule, Split,
@@ -14,77 +19,141 @@ fn refused(key: &str, value: impl std::fmt::Display, message: impl Into<String>)
     }
 }
 
-/// The keys of `[refine]` and of each `[[refine.on]]` entry.
-const TABLE_KEYS: [&str; 5] = ["axes", "levels", "halo", "split", "on"];
-const ENTRY_KEYS: [&str; 5] = ["obs", "threshold", "delta", "tolerance", "confidence"];
+/// `[refine]` as written. Missing keys are `None` here, refused below with their own message.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TableSpec {
+    axes: Option<Axes>,
+    levels: Option<Levels>,
+    halo: Option<Halo>,
+    split: Option<SplitSpec>,
+    on: Option<Vec<EntrySpec>>,
+}
+
+/// One `[[refine.on]]` entry as written.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, expecting = "a [[refine.on]] table")]
+struct EntrySpec {
+    obs: Option<ObsName>,
+    threshold: Option<Finite>,
+    delta: Option<Finite>,
+    tolerance: Option<Finite>,
+    confidence: Option<Confidence>,
+}
+
+/// A value type read from any TOML value, refusing the others with `$message` (a
+/// `format!` argument list).
+macro_rules! checked_value {
+    ($(#[$doc:meta])* $name:ident($inner:ty), |$v:ident| $read:expr, $($message:tt)+) => {
+        $(#[$doc])*
+        #[derive(Debug, Deserialize)]
+        #[serde(try_from = "toml::Value")]
+        struct $name($inner);
+
+        impl TryFrom<toml::Value> for $name {
+            type Error = String;
+
+            fn try_from($v: toml::Value) -> Result<Self, String> {
+                let read: Option<$inner> = $read;
+                read.map($name).ok_or_else(|| format!($($message)+))
+            }
+        }
+    };
+}
+
+checked_value!(
+    /// The one or two grid axes of a line or a plane.
+    Axes(Vec<String>),
+    |v| v
+        .as_array()
+        .and_then(|a| a.iter().map(|x| x.as_str().map(String::from)).collect::<Option<Vec<_>>>())
+        .filter(|n| n.len() == 1 || n.len() == 2),
+    "give the two grid axes of a plane, e.g. [\"k\", \"r\"], or the one of a line, e.g. [\"r\"]"
+);
+
+checked_value!(
+    /// Levels, 1 to [`MAX_LEVELS`].
+    Levels(u8),
+    |v| v
+        .as_integer()
+        .filter(|l| (1..=MAX_LEVELS as i64).contains(l))
+        .map(|l| l as u8),
+    "give a whole number from 1 to {MAX_LEVELS}"
+);
+
+checked_value!(
+    /// The halo, in cells.
+    Halo(u32),
+    |v| v
+        .as_integer()
+        .filter(|h| (0..=1000).contains(h))
+        .map(|h| h as u32),
+    "give a whole number >= 0"
+);
+
+checked_value!(
+    /// How a cell splits.
+    SplitSpec(Split),
+    |v| match v.as_str() {
+        Some("both") => Some(Split::Both),
+        Some("as-needed") => Some(Split::AsNeeded),
+        _ => None,
+    },
+    "give \"both\" (halve both axes of a cell) or \"as-needed\" (halve the axes along which \
+     the cell is not resolved)"
+);
+
+checked_value!(
+    /// An observable's name (checked against the observables below).
+    ObsName(String),
+    |v| v.as_str().map(String::from),
+    "give an observable name"
+);
+
+checked_value!(
+    /// A finite number, integer or float.
+    Finite(f64),
+    |v| finite(&v),
+    "give a finite number"
+);
+
+checked_value!(
+    /// A confidence level, strictly between 0 and 1.
+    Confidence(f64),
+    |v| finite(&v).filter(|c| *c > 0.0 && *c < 1.0),
+    "give a confidence between 0 and 1 (exclusive), e.g. 0.95"
+);
+
+fn finite(v: &toml::Value) -> Option<f64> {
+    v.as_float()
+        .or_else(|| v.as_integer().map(|i| i as f64))
+        .filter(|x| x.is_finite())
+}
 
 /// Reads a `[refine]` table (its keys named `refine.…` in errors).
 pub fn parse_table(table: &toml::Table) -> Result<RefineTable, RefineError> {
-    for (key, value) in table {
-        if !TABLE_KEYS.contains(&key.as_str()) {
+    let spec: TableSpec = serde_path_to_error::deserialize(toml::Value::Table(table.clone()))
+        .map_err(|e| {
+            let key = match e.path().iter().next() {
+                None => "refine".to_string(),
+                Some(_) => format!("refine.{}", e.path()),
+            };
+            let value =
+                value_at(table, e.path()).map_or("(missing)".to_string(), |v| v.to_string());
+            refused(&key, value, e.into_inner().message())
+        })?;
+    let Some(Levels(levels)) = spec.levels else {
+        return Err(refused("refine.levels", "(missing)", "give levels >= 1"));
+    };
+    let entries = match spec.on {
+        Some(entries) if !entries.is_empty() => entries,
+        Some(_) => {
             return Err(refused(
-                &format!("refine.{key}"),
-                value,
-                format!("unknown key (known: {})", TABLE_KEYS.join(", ")),
+                "refine.on",
+                "[]",
+                "give at least one [[refine.on]] criterion",
             ));
         }
-    }
-    let axes = match table.get("axes") {
-        None => None,
-        Some(v) => {
-            let names: Option<Vec<String>> = v
-                .as_array()
-                .map(|a| a.iter().map(|x| x.as_str().map(String::from)).collect())
-                .unwrap_or(None);
-            match names {
-                Some(n) if n.len() == 1 || n.len() == 2 => Some(n),
-                _ => {
-                    return Err(refused(
-                        "refine.axes",
-                        v,
-                        "give the two grid axes of a plane, e.g. [\"k\", \"r\"], or the one of \
-                         a line, e.g. [\"r\"]",
-                    ));
-                }
-            }
-        }
-    };
-    let levels = match table.get("levels") {
-        None => return Err(refused("refine.levels", "(missing)", "give levels >= 1")),
-        Some(v) => match v.as_integer() {
-            Some(l) if (1..=MAX_LEVELS as i64).contains(&l) => l as u8,
-            _ => {
-                return Err(refused(
-                    "refine.levels",
-                    v,
-                    format!("give a whole number from 1 to {MAX_LEVELS}"),
-                ));
-            }
-        },
-    };
-    let halo = match table.get("halo") {
-        None => 1,
-        Some(v) => match v.as_integer() {
-            Some(h) if (0..=1000).contains(&h) => h as u32,
-            _ => return Err(refused("refine.halo", v, "give a whole number >= 0")),
-        },
-    };
-    let split = match table.get("split") {
-        None => Split::default(),
-        Some(v) => match v.as_str() {
-            Some("both") => Split::Both,
-            Some("as-needed") => Split::AsNeeded,
-            _ => {
-                return Err(refused(
-                    "refine.split",
-                    v,
-                    "give \"both\" (halve both axes of a cell) or \"as-needed\" (halve the \
-                     axes along which the cell is not resolved)",
-                ));
-            }
-        },
-    };
-    let entries = match table.get("on") {
         None => {
             return Err(refused(
                 "refine.on",
@@ -92,69 +161,52 @@ pub fn parse_table(table: &toml::Table) -> Result<RefineTable, RefineError> {
                 "give at least one [[refine.on]] criterion",
             ));
         }
-        Some(toml::Value::Array(a)) if !a.is_empty() => a,
-        Some(v) => {
-            return Err(refused(
-                "refine.on",
-                v,
-                "give at least one [[refine.on]] criterion",
-            ));
-        }
     };
     let criteria = entries
-        .iter()
+        .into_iter()
         .enumerate()
         .map(|(n, entry)| criterion(n, entry))
         .collect::<Result<Vec<_>, _>>()?;
     Ok(RefineTable {
-        axes,
+        axes: spec.axes.map(|a| a.0),
         levels,
-        halo,
-        split,
+        halo: spec.halo.map_or(1, |h| h.0),
+        split: spec.split.map_or_else(Split::default, |s| s.0),
         criteria,
     })
 }
 
-/// Reads entry `n` of `[[refine.on]]`.
-fn criterion(n: usize, entry: &toml::Value) -> Result<Criterion, RefineError> {
+/// The value at `path` in `table`, if there is one.
+fn value_at<'t>(
+    table: &'t toml::Table,
+    path: &serde_path_to_error::Path,
+) -> Option<&'t toml::Value> {
+    let mut segments = path.iter();
+    let Some(Segment::Map { key }) = segments.next() else {
+        return None;
+    };
+    segments.try_fold(table.get(key)?, |v, s| match s {
+        Segment::Seq { index } => v.get(*index),
+        Segment::Map { key } => v.get(key.as_str()),
+        _ => None,
+    })
+}
+
+/// Checks entry `n` of `[[refine.on]]`: one rule, a rule's bound, an observable a criterion
+/// can compare.
+fn criterion(n: usize, entry: EntrySpec) -> Result<Criterion, RefineError> {
     let at = |k: &str| format!("refine.on[{n}].{k}");
-    let Some(t) = entry.as_table() else {
-        return Err(refused(
-            &format!("refine.on[{n}]"),
-            entry,
-            "expected a table",
-        ));
+    let Some(ObsName(obs)) = entry.obs else {
+        return Err(refused(&at("obs"), "(missing)", "give an observable name"));
     };
-    for (key, value) in t {
-        if !ENTRY_KEYS.contains(&key.as_str()) {
-            return Err(refused(
-                &at(key),
-                value,
-                format!("unknown key (known: {})", ENTRY_KEYS.join(", ")),
-            ));
-        }
-    }
-    let obs = match t.get("obs") {
-        Some(toml::Value::String(s)) => s.clone(),
-        Some(v) => return Err(refused(&at("obs"), v, "give an observable name")),
-        None => return Err(refused(&at("obs"), "(missing)", "give an observable name")),
-    };
-    let number = |key: &str| -> Result<Option<f64>, RefineError> {
-        match t.get(key) {
-            None => Ok(None),
-            Some(v) => match v.as_float().or_else(|| v.as_integer().map(|i| i as f64)) {
-                Some(x) if x.is_finite() => Ok(Some(x)),
-                _ => Err(refused(&at(key), v, "give a finite number")),
-            },
-        }
-    };
-    let rules: Vec<(&str, f64)> = ["threshold", "delta", "tolerance"]
-        .into_iter()
-        .map(|k| number(k).map(|v| v.map(|v| (k, v))))
-        .collect::<Result<Vec<_>, _>>()?
-        .into_iter()
-        .flatten()
-        .collect();
+    let rules: Vec<(&str, f64)> = [
+        ("threshold", entry.threshold),
+        ("delta", entry.delta),
+        ("tolerance", entry.tolerance),
+    ]
+    .into_iter()
+    .filter_map(|(k, v)| v.map(|v| (k, v.0)))
+    .collect();
     check_observable(&obs, &at, rules.first().map(|r| r.0))?;
     let rule = match rules.as_slice() {
         [("threshold", t)] => Rule::Threshold(*t),
@@ -180,17 +232,6 @@ fn criterion(n: usize, entry: &toml::Value) -> Result<Criterion, RefineError> {
             ));
         }
     };
-    let confidence = match number("confidence")? {
-        None => None,
-        Some(c) if c > 0.0 && c < 1.0 => Some(c),
-        Some(c) => {
-            return Err(refused(
-                &at("confidence"),
-                c,
-                "give a confidence between 0 and 1 (exclusive), e.g. 0.95",
-            ));
-        }
-    };
     let column = if FRACTION_COLUMNS.contains(&obs.as_str()) {
         obs.clone()
     } else {
@@ -200,7 +241,7 @@ fn criterion(n: usize, entry: &toml::Value) -> Result<Criterion, RefineError> {
         obs,
         column,
         rule,
-        confidence,
+        confidence: entry.confidence.map(|c| c.0),
     })
 }
 
