@@ -176,72 +176,12 @@ impl Sweep {
         self.points.len() as u64 * self.realizations as u64
     }
 
-    /// (Long: one pass in a fixed order — [model], then each case's axes, its points and their
-    /// validation, and the refine planes' node indices — whose errors name where each value came
-    /// from, which every step reads; splitting it wants that source map as a type of its own,
-    /// left for the house issue, 26.)
+    /// One pass in a fixed order: the header, `[model]`, then each case's axes, its points and
+    /// their validation, and the refine planes' node indices; every error names where its
+    /// value came from (`Case::source`).
     fn expand(spec: SweepSpec, text: &str, file: &str) -> Result<Sweep, SpecError> {
-        if spec.version != 1 {
-            return Err(SpecError::at(
-                file,
-                "version",
-                spec.version,
-                "this flocksweep reads version = 1",
-            ));
-        }
-        if spec.name.is_empty()
-            || !spec
-                .name
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || "._-".contains(c))
-            || spec.name.starts_with('.')
-        {
-            return Err(SpecError::at(
-                file,
-                "name",
-                format!("{:?}", spec.name),
-                "use letters, digits, '.', '_' and '-' only (it names the output folder)",
-            ));
-        }
-        if spec.realizations == 0 {
-            return Err(SpecError::at(
-                file,
-                "realizations",
-                0,
-                "need at least 1 realization",
-            ));
-        }
-        check_names(&spec.model, file, "model")?;
-        check_names(&spec.grid, file, "grid")?;
-        if let Some((key, value)) = spec.grid.iter().find(|(k, _)| spec.model.contains_key(*k)) {
-            return Err(SpecError::at(
-                file,
-                &format!("grid.{key}"),
-                value,
-                &format!(
-                    "{key} is also fixed in [model] ({key} = {}): set it in one place",
-                    spec.model[key]
-                ),
-            ));
-        }
-        let mut base = Params::paper_defaults();
-        let mut base_source: BTreeMap<&str, String> = BTreeMap::new();
-        for (key, value) in &spec.model {
-            let loc = format!("model.{key}");
-            if is_axis(value) {
-                return Err(SpecError::at(
-                    file,
-                    &loc,
-                    value,
-                    "[model] holds fixed values; put axes in [grid]",
-                ));
-            }
-            let def = param(key).expect("check_names let only known names through");
-            let typed = typed_value(def, &scalar(value).map_err(SpecError::located(file, &loc))?)
-                .map_err(|m| SpecError::at(file, &loc, value, &m))?;
-            def.set(&mut base, typed);
-            base_source.insert(def.name, loc);
-        }
+        check_header(&spec, file)?;
+        let (base, base_source) = fixed_params(&spec, file)?;
         let refine_table = match &spec.refine {
             None => None,
             Some(t) => Some(refine_axes(t, &spec, file)?),
@@ -254,138 +194,27 @@ impl Sweep {
         };
         let mut points = Points::new();
         let mut all_axes: Vec<&'static str> = Vec::new();
-        for (case_idx, case) in cases.iter().enumerate() {
+        for (case_idx, table) in cases.iter().enumerate() {
             let prefix = format!("cases[{case_idx}]");
-            check_names(case, file, &prefix)?;
-            let mut params = base.clone();
-            let mut source = base_source.clone();
-            // (parameter, typed values) per axis, in canonical order.
-            let mut axes: Vec<(&'static ParamDef, Vec<ParamValue>)> = Vec::new();
-            for def in &PARAMS {
-                let name = def.name;
-                let in_grid = spec.grid.get(name);
-                let in_case = case.get(name);
-                if let (Some(_), Some(v)) = (in_grid, in_case) {
-                    return Err(SpecError::at(
-                        file,
-                        &format!("{prefix}.{name}"),
-                        v,
-                        "also set in [grid]: set it in one place",
-                    ));
-                }
-                let (loc, value) = match (in_grid, in_case) {
-                    (Some(v), None) => (format!("grid.{name}"), v),
-                    (None, Some(v)) => (format!("{prefix}.{name}"), v),
-                    _ => continue,
-                };
-                // Each value is read and type-checked here, once; the points below only copy
-                // typed values in.
-                let values = axis_values(value)
-                    .map_err(SpecError::located(file, &loc))?
-                    .iter()
-                    .map(|v| typed_value(def, v).map_err(|m| SpecError::at(file, &loc, v, &m)))
-                    .collect::<Result<Vec<_>, _>>()?;
-                if values.len() == 1 && !is_axis(value) {
-                    def.set(&mut params, values[0]);
-                } else {
-                    axes.push((def, values));
-                }
-                source.insert(name, loc);
-            }
-            let count: f64 = axes.iter().map(|a| a.1.len() as f64).product();
-            if count * spec.realizations as f64 > MAX_JOBS as f64 {
-                return Err(SpecError::at(
-                    file,
-                    &prefix,
-                    format!("{count} points"),
-                    "more than 1e9 jobs: split the sweep",
-                ));
-            }
-            if points.len() as f64 + count > MAX_POINTS as f64 {
-                return Err(SpecError::at(
-                    file,
-                    &prefix,
-                    format!("{} points", points.len() as f64 + count),
-                    "more than 1e7 grid points: split the sweep",
-                ));
-            }
-            for name in axes.iter().map(|a| a.0.name) {
+            check_names(table, file, &prefix)?;
+            let case = Case::read(&spec, table, &prefix, &base, &base_source, file)?;
+            let count = case.check_size(points.len(), spec.realizations, &prefix, file)?;
+            for name in case.axes.iter().map(|a| a.0.name) {
                 if !all_axes.contains(&name) {
                     all_axes.push(name);
                 }
             }
-            // The planes of this case: node (i, j) of plane `rest` (the other axes' flat index).
-            let plane_of = refine_table.as_ref().map(|(t, _)| {
-                let pos: Vec<usize> = t
-                    .axes
-                    .iter()
-                    .map(|&a| {
-                        axes.iter()
-                            .position(|x| x.0.name == a)
-                            .expect("refine axes are grid axes")
-                    })
-                    .collect();
-                let ny = pos.get(1).map_or(1, |&p| axes[p].1.len());
-                let per_plane = axes[pos[0]].1.len() * ny;
-                let first = planes.len();
-                planes.extend((0..count as usize / per_plane).map(|_| vec![0u32; per_plane]));
-                (pos, ny, first)
-            });
+            let layout = refine_table
+                .as_ref()
+                .map(|(t, _)| PlaneLayout::new(&t.axes, &case.axes, count, &mut planes));
             for flat in 0..count as u64 {
-                // Mixed-radix decoding of the flat index, last axis fastest.
-                let mut rest = flat;
-                let mut index = vec![0usize; axes.len()];
-                for (d, a) in axes.iter().enumerate().rev() {
-                    index[d] = (rest % a.1.len() as u64) as usize;
-                    rest /= a.1.len() as u64;
-                }
-                let mut p = params.clone();
-                for ((def, values), &i) in axes.iter().zip(&index) {
-                    def.set(&mut p, values[i]);
-                }
-                if let Err(e) = p.validate() {
-                    let field = e.field();
-                    let loc = source
-                        .get(field)
-                        .cloned()
-                        .unwrap_or_else(|| format!("model.{field} (default)"));
-                    let at_point: Vec<String> = axes
-                        .iter()
-                        .zip(&index)
-                        .map(|((def, values), &i)| {
-                            format!("{} = {}", def.name, as_written(&values[i]))
-                        })
-                        .collect();
-                    let value = param_value(&p, field);
-                    let mut message = e.to_string();
-                    if !at_point.is_empty() {
-                        message = format!("{message} (at the point {})", at_point.join(", "));
-                    }
-                    return Err(SpecError::at(file, &loc, value, &message));
-                }
-                if let Some((pos, ny, first)) = &plane_of {
-                    let mut rest = 0usize;
-                    for (d, a) in axes.iter().enumerate() {
-                        if !pos.contains(&d) {
-                            rest = rest * a.1.len() + index[d];
-                        }
-                    }
-                    let j = pos.get(1).map_or(0, |&p| index[p]);
-                    planes[first + rest][index[pos[0]] * ny + j] =
-                        (points.len() as u64 + flat) as u32;
+                let index = case.index_of(flat);
+                case.validate_point(&index, file)?;
+                if let Some(layout) = &layout {
+                    layout.place(&mut planes, &case.axes, &index, points.len() as u64 + flat);
                 }
             }
-            let rows = axes
-                .into_iter()
-                .map(|(def, values)| {
-                    let row = PARAMS
-                        .iter()
-                        .position(|d| d.name == def.name)
-                        .expect("axes are rows of PARAMS");
-                    (row, values)
-                })
-                .collect();
-            points.push_block(case_idx as u32, params, rows);
+            points.push_block(case_idx as u32, case.params, param_rows(case.axes));
         }
         all_axes.sort_by_key(|n| PARAM_NAMES.iter().position(|p| p == n));
         if points.len() > u32::MAX as usize {
@@ -416,6 +245,269 @@ impl Sweep {
                 planes,
             }),
         })
+    }
+}
+
+/// Checks `version`, `name` and `realizations`, the names of `[model]` and `[grid]`, and that
+/// no parameter is set in both.
+fn check_header(spec: &SweepSpec, file: &str) -> Result<(), SpecError> {
+    if spec.version != 1 {
+        return Err(SpecError::at(
+            file,
+            "version",
+            spec.version,
+            "this flocksweep reads version = 1",
+        ));
+    }
+    if spec.name.is_empty()
+        || !spec
+            .name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || "._-".contains(c))
+        || spec.name.starts_with('.')
+    {
+        return Err(SpecError::at(
+            file,
+            "name",
+            format!("{:?}", spec.name),
+            "use letters, digits, '.', '_' and '-' only (it names the output folder)",
+        ));
+    }
+    if spec.realizations == 0 {
+        return Err(SpecError::at(
+            file,
+            "realizations",
+            0,
+            "need at least 1 realization",
+        ));
+    }
+    check_names(&spec.model, file, "model")?;
+    check_names(&spec.grid, file, "grid")?;
+    if let Some((key, value)) = spec.grid.iter().find(|(k, _)| spec.model.contains_key(*k)) {
+        return Err(SpecError::at(
+            file,
+            &format!("grid.{key}"),
+            value,
+            &format!(
+                "{key} is also fixed in [model] ({key} = {}): set it in one place",
+                spec.model[key]
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Where each parameter's value came from (`model.r`, `grid.k`, `cases[1].n`), for messages.
+type Sources = BTreeMap<&'static str, String>;
+
+/// The paper's defaults with `[model]` set, and where each set value came from.
+fn fixed_params(spec: &SweepSpec, file: &str) -> Result<(Params, Sources), SpecError> {
+    let mut base = Params::paper_defaults();
+    let mut source = Sources::new();
+    for (key, value) in &spec.model {
+        let loc = format!("model.{key}");
+        if is_axis(value) {
+            return Err(SpecError::at(
+                file,
+                &loc,
+                value,
+                "[model] holds fixed values; put axes in [grid]",
+            ));
+        }
+        let def = param(key).expect("check_names let only known names through");
+        let typed = typed_value(def, &scalar(value).map_err(SpecError::located(file, &loc))?)
+            .map_err(|m| SpecError::at(file, &loc, value, &m))?;
+        def.set(&mut base, typed);
+        source.insert(def.name, loc);
+    }
+    Ok((base, source))
+}
+
+/// An axis: its parameter and typed values.
+type Axis = (&'static ParamDef, Vec<ParamValue>);
+
+/// One case crossed with `[grid]`: its fixed parameters, its axes in canonical order, and
+/// where each value came from.
+struct Case {
+    params: Params,
+    axes: Vec<Axis>,
+    source: Sources,
+}
+
+impl Case {
+    /// Reads case `table` (`prefix`, e.g. `cases[1]`) over `[grid]` and the fixed `base`.
+    fn read(
+        spec: &SweepSpec,
+        table: &toml::Table,
+        prefix: &str,
+        base: &Params,
+        base_source: &Sources,
+        file: &str,
+    ) -> Result<Case, SpecError> {
+        let mut case = Case {
+            params: base.clone(),
+            axes: Vec::new(),
+            source: base_source.clone(),
+        };
+        for def in &PARAMS {
+            let name = def.name;
+            let (loc, value) = match (spec.grid.get(name), table.get(name)) {
+                (Some(_), Some(v)) => {
+                    return Err(SpecError::at(
+                        file,
+                        &format!("{prefix}.{name}"),
+                        v,
+                        "also set in [grid]: set it in one place",
+                    ));
+                }
+                (Some(v), None) => (format!("grid.{name}"), v),
+                (None, Some(v)) => (format!("{prefix}.{name}"), v),
+                (None, None) => continue,
+            };
+            // Each value is read and type-checked here, once; the points only copy typed
+            // values in.
+            let values = axis_values(value)
+                .map_err(SpecError::located(file, &loc))?
+                .iter()
+                .map(|v| typed_value(def, v).map_err(|m| SpecError::at(file, &loc, v, &m)))
+                .collect::<Result<Vec<_>, _>>()?;
+            if values.len() == 1 && !is_axis(value) {
+                def.set(&mut case.params, values[0]);
+            } else {
+                case.axes.push((def, values));
+            }
+            case.source.insert(name, loc);
+        }
+        Ok(case)
+    }
+
+    /// The case's point count, refused over the job and point limits (`before`: the points of
+    /// the cases before it).
+    fn check_size(
+        &self,
+        before: usize,
+        realizations: u32,
+        prefix: &str,
+        file: &str,
+    ) -> Result<usize, SpecError> {
+        let count: f64 = self.axes.iter().map(|a| a.1.len() as f64).product();
+        if count * realizations as f64 > MAX_JOBS as f64 {
+            return Err(SpecError::at(
+                file,
+                prefix,
+                format!("{count} points"),
+                "more than 1e9 jobs: split the sweep",
+            ));
+        }
+        if before as f64 + count > MAX_POINTS as f64 {
+            return Err(SpecError::at(
+                file,
+                prefix,
+                format!("{} points", before as f64 + count),
+                "more than 1e7 grid points: split the sweep",
+            ));
+        }
+        Ok(count as usize)
+    }
+
+    /// The axis indices of point `flat` of the case (mixed radix, last axis fastest).
+    fn index_of(&self, flat: u64) -> Vec<usize> {
+        let mut rest = flat;
+        let mut index = vec![0usize; self.axes.len()];
+        for (d, a) in self.axes.iter().enumerate().rev() {
+            index[d] = (rest % a.1.len() as u64) as usize;
+            rest /= a.1.len() as u64;
+        }
+        index
+    }
+
+    /// Validates the point at `index`, naming the key its bad value came from and the point.
+    fn validate_point(&self, index: &[usize], file: &str) -> Result<(), SpecError> {
+        let mut p = self.params.clone();
+        for ((def, values), &i) in self.axes.iter().zip(index) {
+            def.set(&mut p, values[i]);
+        }
+        let Err(e) = p.validate() else {
+            return Ok(());
+        };
+        let field = e.field();
+        let loc = self
+            .source
+            .get(field)
+            .cloned()
+            .unwrap_or_else(|| format!("model.{field} (default)"));
+        let at_point: Vec<String> = self
+            .axes
+            .iter()
+            .zip(index)
+            .map(|((def, values), &i)| format!("{} = {}", def.name, as_written(&values[i])))
+            .collect();
+        let value = param_value(&p, field);
+        let mut message = e.to_string();
+        if !at_point.is_empty() {
+            message = format!("{message} (at the point {})", at_point.join(", "));
+        }
+        Err(SpecError::at(file, &loc, value, &message))
+    }
+}
+
+/// The rows of `PARAMS` of a case's axes, with their values, as `Points` keeps them.
+fn param_rows(axes: Vec<Axis>) -> Vec<(usize, Vec<ParamValue>)> {
+    axes.into_iter()
+        .map(|(def, values)| {
+            let row = PARAMS
+                .iter()
+                .position(|d| d.name == def.name)
+                .expect("axes are rows of PARAMS");
+            (row, values)
+        })
+        .collect()
+}
+
+/// Where a case's points go in the refine planes: node (i, j) of plane `rest` (the other
+/// axes' flat index) of the case's first plane `first`.
+struct PlaneLayout {
+    /// The case-axis positions of the plane's axes.
+    pos: Vec<usize>,
+    /// Nodes along the second axis (1 for a line).
+    ny: usize,
+    /// The index in `planes` of the case's first plane.
+    first: usize,
+}
+
+impl PlaneLayout {
+    /// Lays out the planes of a case of `count` points and adds them (all zero) to `planes`.
+    fn new(
+        refine_axes: &[&'static str],
+        axes: &[Axis],
+        count: usize,
+        planes: &mut Vec<Vec<u32>>,
+    ) -> PlaneLayout {
+        let pos: Vec<usize> = refine_axes
+            .iter()
+            .map(|&a| {
+                axes.iter()
+                    .position(|x| x.0.name == a)
+                    .expect("refine axes are grid axes")
+            })
+            .collect();
+        let ny = pos.get(1).map_or(1, |&p| axes[p].1.len());
+        let per_plane = axes[pos[0]].1.len() * ny;
+        let first = planes.len();
+        planes.extend((0..count / per_plane).map(|_| vec![0u32; per_plane]));
+        PlaneLayout { pos, ny, first }
+    }
+
+    /// Records that the point at `index` is grid point `point`.
+    fn place(&self, planes: &mut [Vec<u32>], axes: &[Axis], index: &[usize], point: u64) {
+        let mut rest = 0usize;
+        for (d, a) in axes.iter().enumerate() {
+            if !self.pos.contains(&d) {
+                rest = rest * a.1.len() + index[d];
+            }
+        }
+        let j = self.pos.get(1).map_or(0, |&p| index[p]);
+        planes[self.first + rest][index[self.pos[0]] * self.ny + j] = point as u32;
     }
 }
 
