@@ -4,18 +4,21 @@
 //! Each crate's module tree is read from its root (`src/lib.rs`, `src/main.rs`, `src/bin/*`,
 //! `tests/*`, `benches/*`) through its `mod x;` declarations, `x.rs` and `x/mod.rs` alike. A
 //! module depends on another where it names it by a path: `use crate::…`, `crate::x::…`,
-//! `super::…`, `self::…`, or a path that starts with one of its own child modules. Comments,
-//! string and character literals are dropped first, and so is every item marked
-//! `#[cfg(test)]`: a `mod tests` may reach anywhere in its crate (its `super::` is its own file)
-//! without making the crate's layers circular. Two kinds of reference are not dependencies: a
-//! module naming one of its ancestors (the parent that declares it, whose `mod.rs` only
-//! re-exports), and paths through the crate root, which declares every module.
+//! `super::…`, `self::…`, or a path that starts with one of its own child modules. Each file
+//! is parsed with `syn`, so comments and literals are no paths; every item marked
+//! `#[cfg(test)]` is left out: a `mod tests` may reach anywhere in its crate (its `super::` is
+//! its own file) without making the crate's layers circular. The arguments of a macro are read
+//! where they parse as expressions (`vec![…]`, `format!(…)`). Two kinds of reference are not
+//! dependencies: a module naming one of its ancestors (the parent that declares it, whose
+//! `mod.rs` only re-exports), and paths through the crate root, which declares every module.
 //!
-//! The same rules as the project's stand-alone script, written with std only so that it runs
-//! in `cargo test`.
+//! The same rules as the project's stand-alone script, in Rust so that it runs in `cargo test`.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
+
+use syn::punctuated::Punctuated;
+use syn::visit::Visit;
 
 /// The module graph of one crate: its modules (by path, `a::b`) and who names whom.
 #[derive(Debug)]
@@ -104,135 +107,6 @@ fn package_graphs(dir: &Path) -> Vec<CrateGraph> {
         .collect()
 }
 
-/// A token of Rust source, once comments and literals are gone.
-#[derive(Debug, Clone, PartialEq, Eq)]
-enum Token {
-    Ident(String),
-    /// `::`
-    PathSep,
-    Punct(char),
-}
-
-/// The identifiers, `::` and punctuation of `src`, without comments, string, character and
-/// number literals, or lifetimes.
-fn tokens(src: &str) -> Vec<Token> {
-    let c: Vec<char> = src.chars().collect();
-    let at = |i: usize| c.get(i).copied().unwrap_or('\0');
-    let mut out = Vec::new();
-    let mut i = 0;
-    while i < c.len() {
-        let ch = c[i];
-        if ch.is_whitespace() {
-            i += 1;
-        } else if ch == '/' && at(i + 1) == '/' {
-            while i < c.len() && c[i] != '\n' {
-                i += 1;
-            }
-        } else if ch == '/' && at(i + 1) == '*' {
-            // Block comments nest.
-            let mut depth = 0;
-            while i < c.len() {
-                if c[i] == '/' && at(i + 1) == '*' {
-                    depth += 1;
-                    i += 2;
-                } else if c[i] == '*' && at(i + 1) == '/' {
-                    depth -= 1;
-                    i += 2;
-                    if depth == 0 {
-                        break;
-                    }
-                } else {
-                    i += 1;
-                }
-            }
-        } else if ch == '"' {
-            i = skip_string(&c, i);
-        } else if ch == '\'' {
-            if at(i + 1) == '\\' {
-                // An escaped character literal ('\n', '\'', '\u{…}'): past the quote, the
-                // backslash and the escaped character, then up to the closing quote.
-                i += 3;
-                while i < c.len() && c[i] != '\'' {
-                    i += 1;
-                }
-                i += 1;
-            } else if at(i + 2) == '\'' {
-                i += 3; // 'x'
-            } else {
-                // A lifetime or a loop label: the quote and its name.
-                i += 1;
-                while i < c.len() && (c[i].is_alphanumeric() || c[i] == '_') {
-                    i += 1;
-                }
-            }
-        } else if ch.is_ascii_digit() {
-            while i < c.len() && (c[i].is_alphanumeric() || c[i] == '_') {
-                i += 1;
-            }
-        } else if ch.is_alphabetic() || ch == '_' {
-            let start = i;
-            while i < c.len() && (c[i].is_alphanumeric() || c[i] == '_') {
-                i += 1;
-            }
-            let word: String = c[start..i].iter().collect();
-            match (word.as_str(), at(i)) {
-                // Raw strings r"…", r#"…"#, br"…", cr"…".
-                ("r" | "br" | "cr", '"') => i = skip_raw_string(&c, i),
-                ("r" | "br" | "cr", '#') if matches!(at(i + 1), '#' | '"') => {
-                    i = skip_raw_string(&c, i)
-                }
-                // A raw identifier r#name.
-                ("r", '#') => {}
-                // Byte and C strings b"…", c"…"; a byte character b'x'.
-                ("b" | "c", '"') => i = skip_string(&c, i),
-                ("b", '\'') => {
-                    i += if at(i + 1) == '\\' { 4 } else { 3 };
-                    while i < c.len() && c[i - 1] != '\'' {
-                        i += 1;
-                    }
-                }
-                _ => out.push(Token::Ident(word)),
-            }
-        } else if ch == ':' && at(i + 1) == ':' {
-            out.push(Token::PathSep);
-            i += 2;
-        } else {
-            out.push(Token::Punct(ch));
-            i += 1;
-        }
-    }
-    out
-}
-
-/// The index just past the string literal whose opening quote is at `i`.
-fn skip_string(c: &[char], mut i: usize) -> usize {
-    i += 1;
-    while i < c.len() && c[i] != '"' {
-        i += if c[i] == '\\' { 2 } else { 1 };
-    }
-    i + 1
-}
-
-/// The index just past the raw string literal whose `#`s or opening quote start at `i`.
-fn skip_raw_string(c: &[char], mut i: usize) -> usize {
-    let hashes = c[i..].iter().take_while(|&&h| h == '#').count();
-    i += hashes + 1;
-    while i < c.len() {
-        if c[i] == '"'
-            && c[i + 1..]
-                .iter()
-                .take(hashes)
-                .filter(|&&h| h == '#')
-                .count()
-                == hashes
-        {
-            return i + 1 + hashes;
-        }
-        i += 1;
-    }
-    i
-}
-
 /// One source file of a crate and the module it is.
 #[derive(Debug)]
 struct ModuleFile {
@@ -266,7 +140,7 @@ fn module_tree(root: &Path) -> ModuleTree {
             module: module.clone(),
         });
         tree.modules.insert(module.clone(), file);
-        let scan = scan_file(&tokens(&src), &module);
+        let scan = scan_file(&src, &module, &path);
         for inline in scan.inline_modules {
             tree.modules.insert(inline, file);
         }
@@ -363,185 +237,147 @@ struct FileScan {
     paths: Vec<(Vec<String>, Vec<String>)>,
 }
 
-/// Reads the declarations and paths of a file that is module `module`.
-fn scan_file(tokens: &[Token], module: &[String]) -> FileScan {
-    use Token::{Ident, PathSep, Punct};
-    let mut scan = FileScan::default();
-    let mut scope = module.to_vec();
-    // The brace depth at which each open inline module closes.
-    let mut inline_ends: Vec<usize> = Vec::new();
-    let mut depth = 0usize;
-    let mut i = 0;
-    let ident = |i: usize| match tokens.get(i) {
-        Some(Ident(s)) => Some(s.as_str()),
-        _ => None,
+/// Reads the declarations and paths of `src`, the file `path` that is module `module`.
+fn scan_file(src: &str, module: &[String], path: &Path) -> FileScan {
+    let file = syn::parse_file(src).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut scanner = Scanner {
+        scope: module.to_vec(),
+        scan: FileScan::default(),
     };
-    while i < tokens.len() {
-        match &tokens[i] {
-            Punct('#') if tokens.get(i + 1) == Some(&Punct('[')) => {
-                let end = matching(tokens, i + 1);
-                let inner = &tokens[i + 2..end];
-                i = end + 1;
-                let cfg_test = [
-                    Ident("cfg".into()),
-                    Punct('('),
-                    Ident("test".into()),
-                    Punct(')'),
-                ];
-                if inner == cfg_test {
-                    i = skip_item(tokens, i);
-                }
-            }
-            Punct('{') => {
-                depth += 1;
-                i += 1;
-            }
-            Punct('}') => {
-                depth = depth.saturating_sub(1);
-                if inline_ends.last() == Some(&depth) {
-                    inline_ends.pop();
-                    scope.pop();
-                }
-                i += 1;
-            }
-            Ident(word) if word == "mod" && ident(i + 1).is_some() => {
-                let mut child = scope.clone();
-                child.push(ident(i + 1).unwrap().to_string());
-                match tokens.get(i + 2) {
-                    Some(Punct(';')) => scan.child_files.push(child),
-                    Some(Punct('{')) => {
-                        scan.inline_modules.push(child.clone());
-                        scope = child;
-                        inline_ends.push(depth);
-                        depth += 1;
-                        i += 1;
-                    }
-                    _ => {}
-                }
-                i += 2;
-            }
-            Ident(word) if word == "use" => {
-                let mut j = i + 1;
-                if tokens.get(j) == Some(&PathSep) {
-                    j += 1; // `use ::other_crate::…`
-                }
-                let mut leaves = Vec::new();
-                let end = use_tree(tokens, j, Vec::new(), &mut leaves);
-                for leaf in leaves.into_iter().filter(|l| !l.is_empty()) {
-                    scan.paths.push((scope.clone(), leaf));
-                }
-                i = end;
-            }
-            Ident(first)
-                if tokens.get(i + 1) == Some(&PathSep) && (i == 0 || tokens[i - 1] != PathSep) =>
-            {
-                let mut segments = vec![first.clone()];
-                let mut j = i + 1;
-                while tokens.get(j) == Some(&PathSep) {
-                    match ident(j + 1) {
-                        Some(next) => {
-                            segments.push(next.to_string());
-                            j += 2;
-                        }
-                        None => break,
-                    }
-                }
-                scan.paths.push((scope.clone(), segments));
-                i = j;
-            }
-            _ => i += 1,
-        }
-    }
-    scan
+    scanner.visit_file(&file);
+    scanner.scan
 }
 
-/// The index of the bracket that closes the one at `open` (`[`, `(` or `{`).
-fn matching(tokens: &[Token], open: usize) -> usize {
-    let mut depth = 0;
-    for (j, t) in tokens.iter().enumerate().skip(open) {
-        match t {
-            Token::Punct('[' | '(' | '{') => depth += 1,
-            Token::Punct(']' | ')' | '}') => {
-                depth -= 1;
-                if depth == 0 {
-                    return j;
-                }
-            }
-            _ => {}
-        }
-    }
-    tokens.len() - 1
+/// Walks a parsed file, in the module `scope` (inline modules push onto it).
+struct Scanner {
+    scope: Vec<String>,
+    scan: FileScan,
 }
 
-/// The index just past the item starting at `i` (after any further attributes): past its
-/// `;`, or past the braces of its body.
-fn skip_item(tokens: &[Token], mut i: usize) -> usize {
-    while tokens.get(i) == Some(&Token::Punct('#')) {
-        i = matching(tokens, i + 1) + 1;
-    }
-    while i < tokens.len() {
-        match tokens[i] {
-            Token::Punct(';') => return i + 1,
-            Token::Punct('{') => {
-                let end = matching(tokens, i) + 1;
-                // `use a::{b, c};` goes on to its `;`; a body ends the item.
-                return if tokens.get(end) == Some(&Token::Punct(';')) {
-                    end + 1
-                } else {
-                    end
-                };
-            }
-            Token::Punct('(' | '[') => i = matching(tokens, i) + 1,
-            _ => i += 1,
-        }
-    }
-    i
+/// Whether `attrs` hold `#[cfg(test)]` (exactly: not `cfg(all(test, …))`).
+fn is_cfg_test(attrs: &[syn::Attribute]) -> bool {
+    attrs.iter().any(|a| {
+        a.path().is_ident("cfg") && a.parse_args::<syn::Ident>().is_ok_and(|i| i == "test")
+    })
 }
 
-/// Reads one use tree at `i` under `prefix`, pushing each imported path (`self` kept as a
-/// segment, a glob as its module) into `out`; returns the index after the tree.
-fn use_tree(
-    tokens: &[Token],
-    mut i: usize,
-    prefix: Vec<String>,
-    out: &mut Vec<Vec<String>>,
-) -> usize {
-    let mut path = prefix;
-    loop {
-        match tokens.get(i) {
-            Some(Token::Ident(word)) => {
-                path.push(word.clone());
-                i += 1;
-                if tokens.get(i) == Some(&Token::PathSep) {
-                    i += 1;
-                    continue;
+/// The attributes of an item.
+fn item_attrs(item: &syn::Item) -> &[syn::Attribute] {
+    use syn::Item;
+    match item {
+        Item::Const(i) => &i.attrs,
+        Item::Enum(i) => &i.attrs,
+        Item::ExternCrate(i) => &i.attrs,
+        Item::Fn(i) => &i.attrs,
+        Item::ForeignMod(i) => &i.attrs,
+        Item::Impl(i) => &i.attrs,
+        Item::Macro(i) => &i.attrs,
+        Item::Mod(i) => &i.attrs,
+        Item::Static(i) => &i.attrs,
+        Item::Struct(i) => &i.attrs,
+        Item::Trait(i) => &i.attrs,
+        Item::TraitAlias(i) => &i.attrs,
+        Item::Type(i) => &i.attrs,
+        Item::Union(i) => &i.attrs,
+        Item::Use(i) => &i.attrs,
+        _ => &[],
+    }
+}
+
+impl<'ast> Visit<'ast> for Scanner {
+    fn visit_item(&mut self, item: &'ast syn::Item) {
+        if !is_cfg_test(item_attrs(item)) {
+            syn::visit::visit_item(self, item);
+        }
+    }
+
+    fn visit_impl_item(&mut self, item: &'ast syn::ImplItem) {
+        let attrs: &[syn::Attribute] = match item {
+            syn::ImplItem::Const(i) => &i.attrs,
+            syn::ImplItem::Fn(i) => &i.attrs,
+            syn::ImplItem::Type(i) => &i.attrs,
+            syn::ImplItem::Macro(i) => &i.attrs,
+            _ => &[],
+        };
+        if !is_cfg_test(attrs) {
+            syn::visit::visit_impl_item(self, item);
+        }
+    }
+
+    fn visit_item_mod(&mut self, m: &'ast syn::ItemMod) {
+        let mut child = self.scope.clone();
+        child.push(m.ident.to_string());
+        match &m.content {
+            None => self.scan.child_files.push(child),
+            Some((_, items)) => {
+                self.scan.inline_modules.push(child.clone());
+                let outer = std::mem::replace(&mut self.scope, child);
+                for item in items {
+                    self.visit_item(item);
                 }
-                if tokens.get(i) == Some(&Token::Ident("as".into())) {
-                    i += 2;
-                }
-                out.push(path);
-                return i;
+                self.scope = outer;
             }
-            Some(Token::Punct('{')) => {
-                i += 1;
-                while i < tokens.len() && tokens[i] != Token::Punct('}') {
-                    if tokens[i] == Token::Punct(',') {
-                        i += 1;
-                        continue;
-                    }
-                    i = use_tree(tokens, i, path.clone(), out);
-                }
-                return i + 1;
+        }
+    }
+
+    fn visit_item_use(&mut self, u: &'ast syn::ItemUse) {
+        // `use ::other_crate::…` names another crate.
+        if u.leading_colon.is_some() {
+            return;
+        }
+        let mut leaves = Vec::new();
+        use_tree(&u.tree, Vec::new(), &mut leaves);
+        for leaf in leaves {
+            self.scan.paths.push((self.scope.clone(), leaf));
+        }
+    }
+
+    fn visit_path(&mut self, p: &'ast syn::Path) {
+        if p.leading_colon.is_none() && p.segments.len() > 1 {
+            let segments = p.segments.iter().map(|s| s.ident.to_string()).collect();
+            self.scan.paths.push((self.scope.clone(), segments));
+        }
+        // Generic arguments hold paths too.
+        syn::visit::visit_path(self, p);
+    }
+
+    fn visit_macro(&mut self, mac: &'ast syn::Macro) {
+        syn::visit::visit_macro(self, mac);
+        // The arguments of a macro that takes expressions (`vec![…]`, `format!(…)`,
+        // `assert_eq!(…)`); syn leaves a macro's body unparsed.
+        let exprs = Punctuated::<syn::Expr, syn::Token![,]>::parse_terminated;
+        if let Ok(args) = mac.parse_body_with(exprs) {
+            for e in &args {
+                self.visit_expr(e);
             }
-            Some(Token::Punct('*')) => {
-                out.push(path);
-                return i + 1;
+        }
+    }
+}
+
+/// Pushes each path that use tree `tree` under `prefix` imports into `out` (`self` kept as a
+/// segment, a glob as its module, a rename as the name it renames).
+fn use_tree(tree: &syn::UseTree, mut prefix: Vec<String>, out: &mut Vec<Vec<String>>) {
+    match tree {
+        syn::UseTree::Path(p) => {
+            prefix.push(p.ident.to_string());
+            use_tree(&p.tree, prefix, out);
+        }
+        syn::UseTree::Name(n) => {
+            prefix.push(n.ident.to_string());
+            out.push(prefix);
+        }
+        syn::UseTree::Rename(r) => {
+            prefix.push(r.ident.to_string());
+            out.push(prefix);
+        }
+        syn::UseTree::Glob(_) => {
+            if !prefix.is_empty() {
+                out.push(prefix);
             }
-            _ => {
-                if !path.is_empty() {
-                    out.push(path);
-                }
-                return i;
+        }
+        syn::UseTree::Group(g) => {
+            for t in &g.items {
+                use_tree(t, prefix.clone(), out);
             }
         }
     }
