@@ -29,7 +29,7 @@ pub(crate) struct SlurmArgs {
     /// The sweep spec (TOML).
     pub spec: PathBuf,
     /// Array tasks: each runs one shard, about jobs/N jobs of the sweep.
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = exit::at_least_one::<u32>())]
     pub tasks: u32,
     /// Sweep output folder, on a filesystem every node shares [default: results/<name>/].
     #[arg(long, value_name = "DIR")]
@@ -45,7 +45,7 @@ pub(crate) struct SlurmArgs {
     #[arg(long, value_name = "T")]
     pub time: Option<String>,
     /// CPUs of each array task; the shard runs this many threads.
-    #[arg(long, value_name = "C", default_value_t = 1)]
+    #[arg(long, value_name = "C", default_value_t = 1, value_parser = exit::at_least_one::<u32>())]
     pub cpus_per_task: u32,
     /// Memory of each task, in sbatch's --mem format (e.g. 4G) [default: the partition's].
     #[arg(long, value_name = "MEM")]
@@ -57,7 +57,7 @@ pub(crate) struct SlurmArgs {
     #[arg(long, value_name = "PATH")]
     pub flocksweep: Option<PathBuf>,
     /// The cluster's MaxArraySize [default: from `scontrol show config`, else 1001].
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = exit::at_least_one::<u32>())]
     pub max_array_size: Option<u32>,
     /// Move an existing, incompatible output folder aside and start over.
     #[arg(long)]
@@ -85,124 +85,36 @@ struct Plan {
     /// The spec the tasks run: the output folder's copy.
     spec: PathBuf,
     out: PathBuf,
+    /// Where the two scripts go.
+    script_dir: PathBuf,
     logs: PathBuf,
     flocksweep: PathBuf,
 }
 
-/// Runs `flocksweep slurm`. (Long: it writes two scripts line by line and prints how to follow
-/// them; issue 26 splits it.)
+/// Runs `flocksweep slurm`: checks the flags, for a refining sweep finds the level to submit
+/// (or merges when every level is done), prepares the output folder, writes the two scripts,
+/// and prints how to submit them or submits them.
 pub(crate) fn slurm(args: SlurmArgs) -> anyhow::Result<u8> {
     let sweep = Sweep::from_file(&args.spec).map_err(bad)?;
-    if args.tasks == 0 {
-        return Err(bad(anyhow!("--tasks 0: give at least 1")));
-    }
-    if args.cpus_per_task == 0 {
-        return Err(bad(anyhow!("--cpus-per-task 0: give at least 1")));
-    }
-    for (flag, value) in [
-        ("--partition", &args.partition),
-        ("--time", &args.time),
-        ("--mem", &args.mem),
-        ("--job-name", &args.job_name),
-    ] {
-        if let Some(v) = value {
-            check_word(flag, v)?;
-        }
-    }
-    let max_array_size = match args.max_array_size {
-        Some(0) => return Err(bad(anyhow!("--max-array-size 0: give at least 1"))),
-        Some(m) => m,
-        None => cluster_max_array_size().unwrap_or(DEFAULT_MAX_ARRAY_SIZE),
-    };
+    let max_array_size = check_flags(&args)?;
     // A refining sweep submits one level at a time: the array runs the level's outstanding jobs
     // and a planning job (afterok) runs this command again, which merges when every level is
     // done, or decides the next level and submits its array and planner.
     let level = match &sweep.refine {
         None => None,
-        Some(refine) => {
-            let dir = absolute(&args.out.clone().unwrap_or_else(|| default_out(&sweep)))?;
-            let records = if dir.join("spec.toml").exists() {
-                collect_records(&sweep, &dir, &|_| {})?.records
-            } else {
-                Vec::new()
-            };
-            let plan = refine_plan(&sweep, refine, &records);
-            if plan.complete {
-                prepare_output(&dir, &sweep, args.force).map_err(bad)?;
-                let run = RunInfo {
-                    tool: tool_info(),
-                    threads: 0,
-                    kernel: flocksweep_model::Kernel::detect(),
-                    started: std::time::SystemTime::now(),
-                };
-                drop(records);
-                // Under the folder's lock, as `flocksweep merge`.
-                merge(&sweep, &dir, &run, &|_| {}).map_err(|e| match e {
-                    MergeError::Locked(e) => bad(e),
-                    MergeError::Store(e) => anyhow::Error::from(e),
-                })?;
-                println!("merged every level into {}", dir.display());
-                return Ok(exit::OK);
-            }
-            Some((plan.level, plan.levels, plan.outstanding.len() as u64))
-        }
+        Some(refine) => match next_level(&args, &sweep, refine)? {
+            Some(level) => Some(level),
+            None => return Ok(exit::OK),
+        },
     };
-    let jobs = level.map_or(sweep.job_count(), |l| l.2);
+    let jobs = level.map_or(sweep.job_count(), |l| l.jobs);
     let (tasks, note) = clamp_tasks(args.tasks, jobs, max_array_size);
     if let Some(note) = note {
         eprintln!("note: {note}");
     }
-
-    let out = absolute(&args.out.clone().unwrap_or_else(|| default_out(&sweep)))?;
-    let script_dir = match &args.script_dir {
-        Some(d) => absolute(d)?,
-        None => out.join("slurm"),
-    };
-    let logs = script_dir.join("logs");
-    for path in [&out, &logs] {
-        check_path(path)?;
-    }
-    let flocksweep = match &args.flocksweep {
-        Some(p) => absolute(p)?,
-        None => std::env::current_exe().context("cannot find the running flocksweep binary")?,
-    };
-    // The shards must not race to create the folder, and a folder of another spec must be
-    // refused now rather than by every array task.
-    match prepare_output(&out, &sweep, args.force).map_err(bad)? {
-        Prepared::MovedAside(old) => {
-            eprintln!("moved the earlier folder aside to {}", old.display())
-        }
-        Prepared::Resume => eprintln!(
-            "{} already holds part of this sweep: the tasks resume it",
-            out.display()
-        ),
-        Prepared::Fresh => {}
-    }
-    std::fs::create_dir_all(&logs)
-        .with_context(|| format!("cannot create {}", logs.display()))
-        .map_err(bad)?;
-
-    let plan = Plan {
-        sweep_name: sweep.name.clone(),
-        job_count: jobs,
-        level: level.map(|l| (l.0, l.1)),
-        replan: level.map(|_| replan_command(&args, &out, &script_dir, &flocksweep)),
-        tasks,
-        cpus_per_task: args.cpus_per_task,
-        partition: args.partition.clone(),
-        time: args.time.clone(),
-        mem: args.mem.clone(),
-        job_name: args
-            .job_name
-            .clone()
-            .unwrap_or_else(|| format!("flocksweep-{}", job_name_part(&sweep.name))),
-        spec: out.join("spec.toml"),
-        out: out.clone(),
-        logs,
-        flocksweep,
-    };
-    let array_path = script_dir.join("array.sbatch");
-    let merge_path = script_dir.join(if plan.level.is_some() {
+    let plan = prepare(&args, &sweep, level, jobs, tasks)?;
+    let array_path = plan.script_dir.join("array.sbatch");
+    let merge_path = plan.script_dir.join(if plan.level.is_some() {
         "plan.sbatch"
     } else {
         "merge.sbatch"
@@ -221,7 +133,6 @@ pub(crate) fn slurm(args: SlurmArgs) -> anyhow::Result<u8> {
         plan.job_count,
         merge_path.display()
     );
-
     if !args.submit {
         println!("submit them with:");
         println!(
@@ -232,11 +143,140 @@ pub(crate) fn slurm(args: SlurmArgs) -> anyhow::Result<u8> {
         println!("or run `flocksweep slurm ... --submit` to do both");
         return Ok(exit::OK);
     }
+    submit(&plan, &array_path, &merge_path)?;
+    Ok(exit::OK)
+}
 
-    let array_id = sbatch(&[], &array_path)?;
+/// Checks the flags that go into `#SBATCH` lines as they are, and returns the MaxArraySize to
+/// use: the flag, else the cluster's, else Slurm's default.
+fn check_flags(args: &SlurmArgs) -> anyhow::Result<u32> {
+    for (flag, value) in [
+        ("--partition", &args.partition),
+        ("--time", &args.time),
+        ("--mem", &args.mem),
+        ("--job-name", &args.job_name),
+    ] {
+        if let Some(v) = value {
+            check_word(flag, v)?;
+        }
+    }
+    Ok(args
+        .max_array_size
+        .or_else(cluster_max_array_size)
+        .unwrap_or(DEFAULT_MAX_ARRAY_SIZE))
+}
+
+/// The level of a refining sweep to submit.
+#[derive(Debug, Clone, Copy)]
+struct Level {
+    level: u8,
+    levels: u8,
+    /// Its outstanding jobs.
+    jobs: u64,
+}
+
+/// The level of a refining sweep to submit next, from the folder's finished jobs; None when
+/// every level is done, after merging them (under the folder's lock, as `flocksweep merge`).
+fn next_level(
+    args: &SlurmArgs,
+    sweep: &Sweep,
+    refine: &flocksweep_sweep::refine::Refine,
+) -> anyhow::Result<Option<Level>> {
+    let dir = absolute(&args.out.clone().unwrap_or_else(|| default_out(sweep)))?;
+    let records = if dir.join("spec.toml").exists() {
+        collect_records(sweep, &dir, &|_| {})?.records
+    } else {
+        Vec::new()
+    };
+    let plan = refine_plan(sweep, refine, &records);
+    if !plan.complete {
+        return Ok(Some(Level {
+            level: plan.level,
+            levels: plan.levels,
+            jobs: plan.outstanding.len() as u64,
+        }));
+    }
+    prepare_output(&dir, sweep, args.force).map_err(bad)?;
+    let run = RunInfo {
+        tool: tool_info(),
+        threads: 0,
+        kernel: flocksweep_model::Kernel::detect(),
+        started: std::time::SystemTime::now(),
+    };
+    drop(records);
+    merge(sweep, &dir, &run, &|_| {}).map_err(|e| match e {
+        MergeError::Locked(e) => bad(e),
+        MergeError::Store(e) => anyhow::Error::from(e),
+    })?;
+    println!("merged every level into {}", dir.display());
+    Ok(None)
+}
+
+/// Resolves the folders and the binary, prepares the output folder (so that the shards do not
+/// race to create it, and a folder of another spec is refused now rather than by every array
+/// task) and its logs/, and returns what the scripts say.
+fn prepare(
+    args: &SlurmArgs,
+    sweep: &Sweep,
+    level: Option<Level>,
+    jobs: u64,
+    tasks: u32,
+) -> anyhow::Result<Plan> {
+    let out = absolute(&args.out.clone().unwrap_or_else(|| default_out(sweep)))?;
+    let script_dir = match &args.script_dir {
+        Some(d) => absolute(d)?,
+        None => out.join("slurm"),
+    };
+    let logs = script_dir.join("logs");
+    for path in [&out, &logs] {
+        check_path(path)?;
+    }
+    let flocksweep = match &args.flocksweep {
+        Some(p) => absolute(p)?,
+        None => std::env::current_exe().context("cannot find the running flocksweep binary")?,
+    };
+    match prepare_output(&out, sweep, args.force).map_err(bad)? {
+        Prepared::MovedAside(old) => {
+            eprintln!("moved the earlier folder aside to {}", old.display())
+        }
+        Prepared::Resume => eprintln!(
+            "{} already holds part of this sweep: the tasks resume it",
+            out.display()
+        ),
+        Prepared::Fresh => {}
+    }
+    std::fs::create_dir_all(&logs)
+        .with_context(|| format!("cannot create {}", logs.display()))
+        .map_err(bad)?;
+    Ok(Plan {
+        sweep_name: sweep.name.clone(),
+        job_count: jobs,
+        level: level.map(|l| (l.level, l.levels)),
+        replan: level.map(|_| replan_command(args, &out, &script_dir, &flocksweep)),
+        tasks,
+        cpus_per_task: args.cpus_per_task,
+        partition: args.partition.clone(),
+        time: args.time.clone(),
+        mem: args.mem.clone(),
+        job_name: args
+            .job_name
+            .clone()
+            .unwrap_or_else(|| format!("flocksweep-{}", job_name_part(&sweep.name))),
+        spec: out.join("spec.toml"),
+        out,
+        script_dir,
+        logs,
+        flocksweep,
+    })
+}
+
+/// Submits the array and, depending on it, the merge (or planning) job, and prints their ids
+/// and how to follow them.
+fn submit(plan: &Plan, array_path: &Path, merge_path: &Path) -> anyhow::Result<()> {
+    let array_id = sbatch(&[], array_path)?;
     println!("array {array_id}");
     let dependency = format!("--dependency=afterok:{array_id}");
-    let merge_id = match sbatch(&[&dependency], &merge_path) {
+    let merge_id = match sbatch(&[&dependency], merge_path) {
         Ok(id) => id,
         Err(e) => {
             eprintln!(
@@ -257,13 +297,13 @@ pub(crate) fn slurm(args: SlurmArgs) -> anyhow::Result<u8> {
     eprintln!("check them with: squeue -j {array_id},{merge_id}");
     eprintln!(
         "progress:        flocksweep status {}",
-        shell_quote(&out.display().to_string())
+        shell_quote(&plan.out.display().to_string())
     );
     eprintln!(
         "logs:            {}",
         shell_quote(&plan.logs.display().to_string())
     );
-    Ok(exit::OK)
+    Ok(())
 }
 
 /// The task count to use: at most one task per job, and array indices `0..N-1` below
@@ -606,6 +646,7 @@ mod tests {
             job_name: "flocksweep-quick".into(),
             spec: "/scratch/q/spec.toml".into(),
             out: "/scratch/q".into(),
+            script_dir: "/scratch/q/slurm".into(),
             logs: "/scratch/q/slurm/logs".into(),
             flocksweep: "/opt/bin/flocksweep".into(),
             level: None,

@@ -34,7 +34,7 @@ pub(crate) struct SweepArgs {
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Worker threads [default: $SLURM_CPUS_PER_TASK, else every core].
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = exit::at_least_one::<usize>())]
     pub threads: Option<usize>,
     /// Move an existing, incompatible output folder aside and start over.
     #[arg(long)]
@@ -89,7 +89,7 @@ pub(crate) struct PlanArgs {
     /// so far, and the rest extrapolated from them).
     pub spec: PathBuf,
     /// Threads to estimate the wall time for [default: every core].
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = exit::at_least_one::<usize>())]
     pub threads: Option<usize>,
     /// Skip the calibration run and print the job count only.
     #[arg(long)]
@@ -118,13 +118,10 @@ fn load_spec(path: &Path) -> anyhow::Result<Sweep> {
     Sweep::from_file(path).map_err(bad)
 }
 
-/// The thread count: the flag, else $SLURM_CPUS_PER_TASK, else every core.
+/// The thread count: the flag (at least 1: clap checks it), else $SLURM_CPUS_PER_TASK, else
+/// every core.
 fn threads(flag: Option<usize>) -> anyhow::Result<usize> {
-    match flag {
-        Some(0) => Err(bad(anyhow!("--threads 0: give at least 1"))),
-        Some(t) => Ok(t),
-        None => Ok(default_threads()),
-    }
+    Ok(flag.unwrap_or_else(default_threads))
 }
 
 /// The shard: the flag, else the Slurm array task, else the whole sweep.
