@@ -157,8 +157,9 @@ pub fn timeout() -> Duration {
 
 /// Whether the holder of a lock whose file was last touched at `touched` is alive.
 fn is_live(holder: &Holder, touched: SystemTime, timeout: Duration) -> bool {
-    if holder.host == host() && sysinfo::IS_SUPPORTED_SYSTEM {
-        // Same host: the process table decides, whatever the heartbeat says.
+    // Same host, and a process table that shows this process (not so without /proc, or where
+    // sysinfo cannot read one): the process table decides, whatever the heartbeat says.
+    if holder.host == host() && start_time(std::process::id()).is_some() {
         return match start_time(holder.pid) {
             None => false,
             Some(t) => holder.start_time.is_none_or(|want| want == t),
