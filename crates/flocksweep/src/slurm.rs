@@ -561,17 +561,12 @@ fn max_array_size_in(config: &str) -> Option<u32> {
     })
 }
 
-/// Quotes `text` for bash when it needs it.
+/// Quotes `text` for bash when it needs it (`shlex`; a path or flag value holds no NUL byte,
+/// the one thing it refuses to quote).
 pub(crate) fn shell_quote(text: &str) -> String {
-    let plain = !text.is_empty()
-        && text
-            .bytes()
-            .all(|b| b.is_ascii_alphanumeric() || b"/._-+:=,@%".contains(&b));
-    if plain {
-        text.to_string()
-    } else {
-        format!("'{}'", text.replace('\'', r"'\''"))
-    }
+    shlex::try_quote(text)
+        .map(|quoted| quoted.into_owned())
+        .unwrap_or_else(|_| panic!("a NUL byte in a shell word: {text:?}"))
 }
 
 /// The part of a sweep name that is safe in a Slurm job name.
@@ -713,11 +708,28 @@ mod tests {
         assert!(script.contains("\nexec /opt/bin/flocksweep merge /scratch/q\n"));
     }
 
+    /// The words bash reads from `text`, as `printf '%s\n'` prints them.
+    fn bash_words(text: &str) -> Vec<String> {
+        let out = std::process::Command::new("bash")
+            .arg("-c")
+            .arg(format!("printf '%s\\n' {text}"))
+            .output()
+            .unwrap();
+        String::from_utf8(out.stdout)
+            .unwrap()
+            .lines()
+            .map(String::from)
+            .collect()
+    }
+
     #[test]
     fn odd_paths_are_quoted_for_bash() {
         let mut p = plan();
         p.flocksweep = "/home/o'neil/bin/flocksweep".into();
-        assert!(array_script(&p).contains(r"'/home/o'\''neil/bin/flocksweep' sweep "));
+        let script = array_script(&p);
+        let line = script.lines().find(|l| l.contains("neil")).unwrap();
+        let quoted = line.split(" sweep ").next().unwrap().trim();
+        assert_eq!(bash_words(quoted), ["/home/o'neil/bin/flocksweep"]);
         assert_eq!(shell_quote("/a/b-c_d.e"), "/a/b-c_d.e");
         assert_eq!(shell_quote("a b"), "'a b'");
         assert_eq!(shell_quote(""), "''");
