@@ -25,7 +25,7 @@
 //! since the build (checked at every step), rebuilt otherwise and after every re-sort. The
 //! candidate lists and the test only change how fast the step is, never its bits.
 
-use crate::kernel::LANES;
+use crate::lanes::LANES;
 
 /// Steps between two sorts of the canonical order (a sort at step 0, then every this many).
 /// Part of the engine's bits: another value sums in another order.

@@ -12,7 +12,8 @@
 //! Results equal all-pairs up to the order of summation. Everything here is integer or
 //! exactly rounded arithmetic on the state, so the same state gives the same bits everywhere.
 
-use crate::kernel::{Buffers, Kernel, PairBuffers, padded};
+use crate::kernel::Kernel;
+use crate::lanes::{Buffers, PairBuffers, padded};
 
 /// The cell side is r·(1 + CELL_SLACK), so that rounding in ⌊x/side⌋ can never put two
 /// agents closer than r two cells apart (for |x|/r below [`MAX_CELL_COORD`]).

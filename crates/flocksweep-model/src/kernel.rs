@@ -1,86 +1,145 @@
-//! The bottom layer of the pair loops: which compiled version runs ([`Kernel`]) and the one
-//! place that picks it ([`dispatch!`]), the lane primitives every loop is written in, and the
-//! aligned buffers they run over.
+//! Which compiled version of the hot loops runs: the kernel families ([`Kernel`], the one
+//! table of them, from which every front end takes its list), the instruction sets that build
+//! them ([`Isa`], one module each), and the one place that picks a build at run time
+//! ([`Kernel::dispatch`]).
 //!
-//! The pair loops are written over fixed-size lanes of [`LANES`] values with branch-free
-//! selects, so LLVM turns them into SIMD code; the lane count and the order of every sum are
-//! fixed by the source, never by the instruction set, so the portable, AVX2 and AVX-512 builds
-//! of the same loop give the same bits: IEEE `+ − ×` and fused multiply–add are correctly
-//! rounded everywhere, Rust never contracts `a·b + c` on its own, and every fused operation is
-//! written out ([`fma`]). The pair loops use no `÷` or `√` (see [`rsqrt_seed`]).
+//! The shape is pulp's: an instruction set is a zero-sized **token** that only its detection
+//! (`try_new`) makes, so holding one is the proof that the CPU has the instructions. A loop is a
+//! [`Job`], written once and generic over the token; the token's [`Isa::vectorize`] is the
+//! instruction set's one `#[target_feature]` site, which runs the job with the instructions
+//! enabled, so the whole inlined loop is compiled for them. Hand-written intrinsics (the
+//! tiles' passes, see [`crate::tiles::TileIsa`]) are methods of the token and need no other
+//! proof. Every build of a family gives the same bits (see [`crate::lanes`]).
 //!
-//! Nothing here imports another module of the crate except [`crate::rsqrt14`] (the AVX-512
-//! hardware gate), so every loop module can stand on it.
+//! Adding an instruction set: one module beside `avx2.rs` (its token, `try_new`, and
+//! `impl Isa` and `impl TileIsa`), one variant of [`Kernel`], and one line in
+//! [`Kernel::native`]; docs/PERFORMANCE.md, "How to add a kernel", says what the tests then
+//! check on their own.
 
-/// Number of independent accumulators of the pair loop (one AVX-512 register of f64).
-pub(crate) const LANES: usize = 8;
+#[cfg(target_arch = "x86_64")]
+mod avx2;
+#[cfg(target_arch = "x86_64")]
+mod avx512;
 
-/// Which compiled version of the pair loop runs. The portable and AVX2 builds give identical
-/// results; the AVX-512 build's all-pairs loop seeds 1/|d| with `vrsqrt14pd` and agrees with
-/// them to rounding (identical bits among AVX-512 CPUs whose estimate matches Intel's, which
-/// [`Kernel::is_supported`] checks).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+use crate::lanes::newton;
+use crate::rsqrt14::rsqrt14_lane;
+use crate::tiles::TileIsa;
+
+/// A kernel family: which compiled version of the pair loops runs. The portable and AVX2
+/// builds give identical results; the AVX-512 build's all-pairs loop seeds 1/|d| with
+/// `vrsqrt14pd` and agrees with them to rounding (identical bits among AVX-512 CPUs whose
+/// estimate matches Intel's, which [`Kernel::is_supported`] checks). Listed slowest first:
+/// [`Kernel::detect`] takes the last one the CPU runs.
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Hash,
+    strum::IntoStaticStr,
+    strum::VariantArray,
+    strum::EnumMessage,
+)]
+#[strum(serialize_all = "lowercase")]
 pub enum Kernel {
     /// Baseline x86-64 (SSE2) or any other target.
+    #[strum(message = "Baseline instructions only (the fallback)")]
     Portable,
     /// x86-64 with AVX2 and FMA enabled (FMA only where the source writes `fma`).
+    #[strum(message = "AVX2 + FMA")]
     Avx2,
     /// x86-64 with AVX-512F enabled.
+    #[strum(message = "AVX-512F, with a vrsqrt14pd that matches Intel's specification")]
     Avx512,
 }
 
 impl Kernel {
-    /// The fastest version this CPU can run.
+    /// Every family, slowest first (the CLI's, Python's and the benchmark's list).
+    pub const ALL: &'static [Kernel] = <Kernel as strum::VariantArray>::VARIANTS;
+
+    /// The fastest family this CPU can run.
     pub fn detect() -> Kernel {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if Kernel::Avx512.is_supported() {
-                return Kernel::Avx512;
-            }
-            if std::arch::is_x86_feature_detected!("avx2")
-                && std::arch::is_x86_feature_detected!("fma")
-            {
-                return Kernel::Avx2;
-            }
-        }
-        Kernel::Portable
+        Kernel::ALL
+            .iter()
+            .rev()
+            .copied()
+            .find(|k| k.is_supported())
+            .unwrap_or(Kernel::Portable)
     }
 
-    /// Whether this CPU can run `self`.
+    /// Whether this CPU can run `self` (for AVX-512, that includes the check that its
+    /// `vrsqrt14pd` gives the bits of [`crate::rsqrt14::rsqrt14`]).
     pub fn is_supported(self) -> bool {
-        match self {
-            Kernel::Portable => true,
-            #[cfg(target_arch = "x86_64")]
-            Kernel::Avx2 => {
-                std::arch::is_x86_feature_detected!("avx2")
-                    && std::arch::is_x86_feature_detected!("fma")
-            }
-            // AVX-512F, and the estimate `vrsqrt14pd` exactly as Intel specifies it (checked
-            // once against [`crate::rsqrt14::rsqrt14`]): the AVX-512 results depend on it.
-            #[cfg(target_arch = "x86_64")]
-            Kernel::Avx512 => crate::rsqrt14::hardware_matches(),
-            #[cfg(not(target_arch = "x86_64"))]
-            _ => false,
-        }
+        self.native(Nothing).is_ok()
     }
 
     /// Lower-case name (`portable`, `avx2`, `avx512`).
     pub fn name(self) -> &'static str {
-        match self {
-            Kernel::Portable => "portable",
-            Kernel::Avx2 => "avx2",
-            Kernel::Avx512 => "avx512",
-        }
+        self.into()
+    }
+
+    /// What the family needs of the CPU, in a few words (for help texts and errors).
+    pub fn needs(self) -> &'static str {
+        strum::EnumMessage::get_message(&self).unwrap_or("")
     }
 
     /// Parses [`Kernel::name`].
     pub fn from_name(name: &str) -> Option<Kernel> {
-        match name {
-            "portable" => Some(Kernel::Portable),
-            "avx2" => Some(Kernel::Avx2),
-            "avx512" => Some(Kernel::Avx512),
-            _ => None,
+        Kernel::ALL.iter().copied().find(|k| k.name() == name)
+    }
+
+    /// The names of [`Kernel::ALL`], comma-separated (for error messages).
+    pub fn names() -> String {
+        let names: Vec<_> = Kernel::ALL.iter().map(|k| k.name()).collect();
+        names.join(", ")
+    }
+
+    /// Runs `job` in the build of `self`: with [`Kernel::native`] and [`Kernel::fallback`],
+    /// the only `match` on a kernel in the hot loops. A family this CPU lacks runs its
+    /// fallback (for AVX-512, the tiles give the family's bits; every other loop gives the
+    /// same bits in every build, so it loses speed, not results).
+    #[inline]
+    pub(crate) fn dispatch<J: Job>(self, job: J) -> J::Output {
+        match self.native(job) {
+            Ok(out) => out,
+            Err(job) => self.fallback(job),
         }
+    }
+
+    /// Runs `job` in the build that stands in for `self` where the CPU lacks it, with the
+    /// family's bits: the AVX-512 family's emulation, the portable build for the others (the
+    /// oracle each family is tested against).
+    #[inline]
+    pub(crate) fn fallback<J: Job>(self, job: J) -> J::Output {
+        match self {
+            Kernel::Avx512 => Emulated.vectorize(job),
+            _ => Portable.vectorize(job),
+        }
+    }
+
+    /// The detection: runs `job` on the instruction set of `self` if this CPU has it, else
+    /// hands it back. One line per family.
+    #[inline]
+    fn native<J: Job>(self, job: J) -> Result<J::Output, J> {
+        match self {
+            Kernel::Portable => on(Some(Portable), job),
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx2 => on(avx2::Avx2::try_new(), job),
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx512 => on(avx512::Avx512::try_new(), job),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => Err(job),
+        }
+    }
+}
+
+/// `job` on `isa` if there is one, else `job` back.
+#[inline(always)]
+fn on<S: Isa, J: Job>(isa: Option<S>, job: J) -> Result<J::Output, J> {
+    match isa {
+        Some(isa) => Ok(isa.vectorize(job)),
+        None => Err(job),
     }
 }
 
@@ -89,298 +148,134 @@ impl std::str::FromStr for Kernel {
 
     /// [`Kernel::from_name`], with an error that names the value and the choices.
     fn from_str(s: &str) -> Result<Kernel, String> {
-        Kernel::from_name(s).ok_or_else(|| format!("unknown kernel {s:?} (portable, avx2, avx512)"))
+        Kernel::from_name(s).ok_or_else(|| format!("unknown kernel {s:?} ({})", Kernel::names()))
     }
 }
 
-/// A buffer of f64 whose first element sits on a 64-byte boundary, so that every block of
-/// [`LANES`] is one cache line and one aligned AVX-512 load (unaligned, every load and store
-/// of a block straddles two lines).
-#[derive(Debug, Default)]
-pub(crate) struct Aligned {
-    data: Vec<f64>,
-    offset: usize,
-    len: usize,
+/// An instruction set: a token whose value proves that the CPU has it (made only by its
+/// detection, or by [`Portable`], which needs nothing). The tiles' hand-written passes come
+/// with it ([`TileIsa`]; the defaults are the lane code).
+pub(crate) trait Isa: TileIsa {
+    /// Runs `job` compiled with this instruction set enabled: its one `#[target_feature]`
+    /// site. `job` is inlined into it (every [`Job::run`] is `#[inline(always)]`).
+    fn vectorize<J: Job>(self, job: J) -> J::Output;
 }
 
-impl Aligned {
-    /// `len` copies of `value`.
-    pub(crate) fn new(len: usize, value: f64) -> Aligned {
-        let data = vec![value; len + LANES];
-        let offset = data.as_ptr().align_offset(64);
-        assert!(offset < LANES, "f64 buffers are 8-byte aligned");
-        Aligned { data, offset, len }
+/// A loop written once for every instruction set (pulp's `WithSimd`): a struct holding its
+/// arguments, so that the body is inlined into each [`Isa::vectorize`] (closures are not
+/// reliably inlined).
+pub(crate) trait Job {
+    /// What the loop returns.
+    type Output;
+    /// The loop, on `isa`; `#[inline(always)]` in every implementation.
+    fn run<S: Isa>(self, isa: S) -> Self::Output;
+}
+
+/// Baseline instructions: the build every CPU runs, and the fallback.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Portable;
+
+impl Isa for Portable {
+    #[inline(always)]
+    fn vectorize<J: Job>(self, job: J) -> J::Output {
+        job.run(self)
     }
 }
 
-impl Clone for Aligned {
-    fn clone(&self) -> Aligned {
-        let mut new = Aligned::new(self.len, 0.0);
-        new.copy_from_slice(self);
-        new
+impl TileIsa for Portable {}
+
+/// The AVX-512 family's arithmetic without its instructions: the lane code with the estimate
+/// `vrsqrt14pd` emulated ([`crate::rsqrt14::rsqrt14_lane`]) and two Newton steps, the bits of
+/// the AVX-512 build, slowly. Runs the AVX-512 family where the CPU lacks it (and is the
+/// oracle the AVX-512 build is tested against).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Emulated;
+
+impl Isa for Emulated {
+    #[inline(always)]
+    fn vectorize<J: Job>(self, job: J) -> J::Output {
+        job.run(self)
     }
 }
 
-impl std::ops::Deref for Aligned {
-    type Target = [f64];
-    fn deref(&self) -> &[f64] {
-        &self.data[self.offset..self.offset + self.len]
+impl TileIsa for Emulated {
+    #[inline(always)]
+    fn inv_start(d2: f64, h: f64) -> f64 {
+        newton(rsqrt14_lane(d2), h)
+    }
+
+    #[inline(always)]
+    fn inv_finish(y: f64, h: f64) -> f64 {
+        newton(y, h)
     }
 }
 
-impl std::ops::DerefMut for Aligned {
-    fn deref_mut(&mut self) -> &mut [f64] {
-        &mut self.data[self.offset..self.offset + self.len]
-    }
+/// The job that does nothing: [`Kernel::is_supported`] asks [`Kernel::native`] whether it
+/// would run.
+struct Nothing;
+
+impl Job for Nothing {
+    type Output = ();
+    #[inline(always)]
+    fn run<S: Isa>(self, _: S) {}
 }
-
-/// The eight per-agent arrays of the pair loop (x, y, cos θ, sin θ, and the four sums), in
-/// one cache-line-aligned allocation, `len` each. Consecutive arrays start 512 bytes apart
-/// modulo 4 KiB: arrays whose addresses agree in their low 12 bits make the CPU mistake a load
-/// of one for a load of a just-stored other ("4K aliasing") and stall the pair loop.
-#[derive(Debug, Clone, Default)]
-pub(crate) struct Buffers {
-    data: Aligned,
-    stride: usize,
-    len: usize,
-}
-
-impl Buffers {
-    /// Eight arrays of `len`: x and y filled with `ghost`, the others with 0.
-    pub(crate) fn new(len: usize, ghost: f64) -> Buffers {
-        // A whole number of 4 KiB pages (512 f64) plus 512 bytes.
-        let stride = len.div_ceil(512) * 512 + 64;
-        let mut data = Aligned::new(8 * stride, 0.0);
-        data[..2 * stride].fill(ghost);
-        Buffers { data, stride, len }
-    }
-
-    /// Length of each array.
-    pub(crate) fn len(&self) -> usize {
-        self.len
-    }
-
-    /// The arrays [x, y, cos, sin, fx, fy, ft, count].
-    pub(crate) fn parts(&mut self) -> [&mut [f64]; 8] {
-        let len = self.len;
-        let mut it = self.data.chunks_exact_mut(self.stride);
-        std::array::from_fn(|_| &mut it.next().expect("eight arrays")[..len])
-    }
-}
-
-/// `n` rounded up to whole blocks of [`LANES`].
-pub(crate) fn padded(n: usize) -> usize {
-    n.div_ceil(LANES) * LANES
-}
-
-/// The pass buffers of a chunk for two rows, each on a cache-line boundary and 512 bytes
-/// longer than a chunk, so that they start at different offsets modulo 4 KiB (see
-/// [`Buffers`]).
-#[repr(C, align(64))]
-#[derive(Clone)]
-pub(crate) struct ChunkBuffers(pub(crate) [[f64; CHUNK + 64]; 8]);
-
-/// The pass buffers of the row loop (20 KiB), allocated once per run with the step's scratch
-/// space rather than cleared on the stack at every step (2 % of a step at N = 100).
-#[derive(Clone)]
-pub(crate) struct PairBuffers(pub(crate) Box<ChunkBuffers>);
-
-impl Default for PairBuffers {
-    fn default() -> PairBuffers {
-        PairBuffers(Box::new(ChunkBuffers([[0.0; CHUNK + 64]; 8])))
-    }
-}
-
-impl std::fmt::Debug for PairBuffers {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str("PairBuffers")
-    }
-}
-
-/// Agents j per chunk of the row loop: the pass results stay in L1.
-pub(crate) const CHUNK: usize = 32 * LANES;
-
-/// The magic constant of the reciprocal-square-root estimate (Lomont's f64 constant): the
-/// bits of `d²` shifted right by one, subtracted from it, give 1/√d² to within 3.5 %.
-pub(crate) const RSQRT_MAGIC: u64 = 0x5fe6_eb50_c7b5_37a9;
-
-/// a·b + c with a single rounding (IEEE fused multiply–add). One instruction in the AVX2 and
-/// AVX-512 builds; a call to the correctly rounded libm `fma` in the portable build on x86-64
-/// CPUs without FMA (slow, but the same bits), one instruction on AArch64.
-#[inline(always)]
-pub(crate) fn fma(a: f64, b: f64, c: f64) -> f64 {
-    a.mul_add(b, c)
-}
-
-/// A slice of exactly [`LANES`] values as one block (panics on another length).
-#[inline(always)]
-pub(crate) fn lanes(s: &[f64]) -> &[f64; LANES] {
-    s.try_into().unwrap()
-}
-
-/// [`lanes`], mutable.
-#[inline(always)]
-pub(crate) fn lanes_mut(s: &mut [f64]) -> &mut [f64; LANES] {
-    s.try_into().unwrap()
-}
-
-/// The first guess of 1/√d² (bit-level, 3.5 % error), refined by four [`newton`] steps (two in
-/// pass 1, two in the sums), each of which squares the relative error (3.5e-2 → 1.8e-3 →
-/// 4.6e-6 → 3.2e-11 → rounding). Only fused and plain `+ − ×` and integer bit operations, so the
-/// result is the same on every CPU and instruction set (unlike the hardware estimates
-/// `rsqrt14` or `rsqrtps`, whose bits differ between vendors); within a few ulp of
-/// `1/d2.sqrt()` for normal positive `d2` (tested below). Values for d² ≥ r² are discarded.
-#[inline(always)]
-pub(crate) fn rsqrt_seed(d2: f64) -> f64 {
-    f64::from_bits(RSQRT_MAGIC.wrapping_sub(d2.to_bits() >> 1))
-}
-
-/// One Newton step for y ≈ 1/√d², given h = d²/2: y + y·(1/2 − h·y·y), fused; squares the
-/// relative error.
-#[inline(always)]
-pub(crate) fn newton(y: f64, h: f64) -> f64 {
-    fma(y, fma(-(h * y), y, 0.5), y)
-}
-
-/// Sums lanes in a fixed tree order, ((0+4)+(2+6))+((1+5)+(3+7)): halves of the register
-/// first, which is three shuffles and three adds in SIMD code.
-#[inline(always)]
-pub(crate) fn lane_sum(a: &[f64; LANES]) -> f64 {
-    ((a[0] + a[4]) + (a[2] + a[6])) + ((a[1] + a[5]) + (a[3] + a[7]))
-}
-
-/// Lane-wise minimum of two lane arrays.
-#[inline(always)]
-pub(crate) fn lanes_min(a: &mut [f64; LANES], b: &[f64; LANES]) {
-    for l in 0..LANES {
-        a[l] = if b[l] < a[l] { b[l] } else { a[l] };
-    }
-}
-
-/// The smallest lane (∞ for none smaller; a NaN lane is never the smallest).
-#[inline(always)]
-pub(crate) fn lane_min(a: &[f64; LANES]) -> f64 {
-    a.iter()
-        .fold(f64::INFINITY, |m, &v| if v < m { v } else { m })
-}
-
-/// The pair loops' result from their lane-wise smallest h = d²/2: the smallest squared
-/// distance of a pair closer than r (∞ if none).
-#[inline(always)]
-pub(crate) fn smallest_neighbour_d2(mins: &[f64; LANES], r2: f64) -> f64 {
-    let min_d2 = 2.0 * lane_min(mins);
-    if min_d2 < r2 { min_d2 } else { f64::INFINITY }
-}
-
-/// Checks that the pair loops' buffers are padded alike (lengths equal, whole blocks of
-/// [`LANES`]), zeroes the four sums and returns the number of blocks.
-pub(crate) fn check_and_clear(pos: [&[f64]; 4], sums: [&mut [f64]; 4]) -> usize {
-    let m = pos[0].len();
-    assert!(m.is_multiple_of(LANES));
-    assert!(pos.iter().all(|p| p.len() == m) && sums.iter().all(|s| s.len() == m));
-    for s in sums {
-        s.fill(0.0);
-    }
-    m / LANES
-}
-
-/// Runs one function in the compiled version `kernel` names: the only `match kernel` of the
-/// crate. It defines the two `#[target_feature]` trampolines (AVX-512F; AVX2 with FMA), each
-/// calling its version, and picks one at run time. The arguments are the caller's variables of
-/// the names listed, passed on as they are:
-///
-/// ```text
-/// dispatch!(kernel; fn(x: &[f64], r2: f64) -> f64;
-///     avx512: loop_fn, avx2: loop_fn, [emulated: loop_r14,] portable: loop_fn)
-/// ```
-///
-/// Each version is an `#[inline(always)]` function (or, for AVX-512, one already compiled with
-/// the feature), so the trampoline is where the wider instructions are enabled and the whole
-/// loop is compiled inside it. A kernel runs only where [`Kernel::is_supported`] says so (for
-/// AVX-512 that includes the `vrsqrt14pd` check, which only the tiles' bits depend on: every
-/// other loop gives the same bits in every build, so where it fails they lose speed, not
-/// results); the AVX-512 kernel elsewhere runs `emulated` when given (the AVX-512 family's
-/// arithmetic without the instruction), and every other case runs `portable`.
-macro_rules! dispatch {
-    (
-        $kernel:expr;
-        fn($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)?;
-        avx512: $avx512:expr,
-        avx2: $avx2:expr,
-        $(emulated: $emulated:expr,)?
-        portable: $portable:expr $(,)?
-    ) => {{
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx512f")]
-        #[allow(clippy::too_many_arguments)]
-        fn avx512($($arg: $ty),*) $(-> $ret)? {
-            $avx512($($arg),*)
-        }
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2,fma")]
-        #[allow(clippy::too_many_arguments)]
-        fn avx2($($arg: $ty),*) $(-> $ret)? {
-            $avx2($($arg),*)
-        }
-        let kernel: $crate::kernel::Kernel = $kernel;
-        match kernel {
-            #[cfg(target_arch = "x86_64")]
-            $crate::kernel::Kernel::Avx512 if $crate::kernel::Kernel::Avx512.is_supported() => {
-                // SAFETY: the CPU supports AVX-512F (checked just above).
-                unsafe { avx512($($arg),*) }
-            }
-            #[cfg(target_arch = "x86_64")]
-            $crate::kernel::Kernel::Avx2 if $crate::kernel::Kernel::Avx2.is_supported() => {
-                // SAFETY: the CPU supports AVX2 and FMA (checked just above).
-                unsafe { avx2($($arg),*) }
-            }
-            _ => $crate::kernel::dispatch!(
-                @fallback kernel; ($($arg),*); [$($emulated)?]; $portable
-            ),
-        }
-    }};
-    // What runs when the kernel's instructions are missing: `emulated` for the AVX-512 kernel
-    // where one is given, else `portable`. (A rule of its own because the arguments cannot be
-    // repeated inside the optional `emulated`.)
-    (@fallback $kernel:ident; ($($arg:ident),*); []; $portable:expr) => {
-        $portable($($arg),*)
-    };
-    (@fallback $kernel:ident; ($($arg:ident),*); [$emulated:expr]; $portable:expr) => {
-        match $kernel {
-            $crate::kernel::Kernel::Avx512 => $emulated($($arg),*),
-            _ => $portable($($arg),*),
-        }
-    };
-}
-pub(crate) use dispatch;
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rand::{RngExt, SeedableRng};
-    use rand_xoshiro::Xoshiro256PlusPlus;
 
-    /// What the pair loop computes for 1/|d|, in one place.
-    fn inv_sqrt(d2: f64) -> f64 {
-        let (mut y, h) = (rsqrt_seed(d2), 0.5 * d2);
-        for _ in 0..4 {
-            y = newton(y, h);
+    #[test]
+    fn the_names_parse_back_and_the_fastest_supported_family_is_detected() {
+        for &k in Kernel::ALL {
+            assert_eq!(k.name().parse::<Kernel>(), Ok(k));
+            assert!(!k.needs().is_empty());
         }
-        y
+        assert_eq!(Kernel::names(), "portable, avx2, avx512");
+        let err = "sse9".parse::<Kernel>().unwrap_err();
+        assert_eq!(err, "unknown kernel \"sse9\" (portable, avx2, avx512)");
+        let detected = Kernel::detect();
+        assert!(detected.is_supported() && Kernel::Portable.is_supported());
+        let after = &Kernel::ALL[Kernel::ALL.iter().position(|&k| k == detected).unwrap() + 1..];
+        assert!(
+            after.iter().all(|k| !k.is_supported()),
+            "{detected:?} is not the fastest"
+        );
+        #[cfg(target_arch = "x86_64")]
+        assert_eq!(
+            Kernel::Avx2.is_supported(),
+            std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+        );
+    }
+
+    /// A job that says which build ran it.
+    struct Which;
+
+    impl Job for Which {
+        type Output = &'static str;
+        #[inline(always)]
+        fn run<S: Isa>(self, _: S) -> &'static str {
+            std::any::type_name::<S>().rsplit("::").next().unwrap()
+        }
     }
 
     #[test]
-    fn four_newton_steps_from_the_bit_level_guess_give_1_over_sqrt_to_a_few_ulp() {
-        let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
-        let mut worst: f64 = 0.0;
-        for _ in 0..200_000 {
-            // d² over 24 decades, every mantissa and both exponent parities.
-            let d2 = 10f64.powf(24.0 * rng.random::<f64>() - 12.0);
-            let exact = 1.0 / d2.sqrt();
-            worst = worst.max((inv_sqrt(d2) - exact).abs() / exact);
+    fn each_family_runs_its_own_build_or_its_fallback() {
+        assert_eq!(Kernel::Portable.dispatch(Which), "Portable");
+        let avx2 = if Kernel::Avx2.is_supported() {
+            "Avx2"
+        } else {
+            "Portable"
+        };
+        assert_eq!(Kernel::Avx2.dispatch(Which), avx2);
+        #[cfg(target_arch = "x86_64")]
+        {
+            let avx512 = if Kernel::Avx512.is_supported() {
+                "Avx512"
+            } else {
+                "Emulated"
+            };
+            assert_eq!(Kernel::Avx512.dispatch(Which), avx512);
         }
-        assert!(worst < 4.0 * f64::EPSILON, "worst relative error {worst:e}");
-        assert_eq!(inv_sqrt(1.0), 1.0);
-        assert_eq!(inv_sqrt(4.0), 0.5);
     }
 }

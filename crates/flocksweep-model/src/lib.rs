@@ -45,6 +45,7 @@ mod blocks;
 mod cells;
 pub mod graph;
 mod kernel;
+mod lanes;
 mod neighbours;
 pub mod observables;
 pub mod params;

@@ -4,7 +4,8 @@
 /// How the flocking step finds each agent's neighbours. `Auto` and `AllPairs` give the same
 /// bits; `Cells` sums in another order (agreement to about 1e-15 per step). Each is
 /// deterministic.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, strum::IntoStaticStr, strum::VariantArray)]
+#[strum(serialize_all = "kebab-case")]
 pub enum Neighbours {
     /// The all-pairs tiles, leaving out the tiles whose blocks' bounding boxes are at least r
     /// apart (see `blocks.rs`): the bits of [`Neighbours::AllPairs`], faster wherever agents
@@ -18,23 +19,17 @@ pub enum Neighbours {
 }
 
 impl Neighbours {
+    /// Every neighbour search.
+    pub const ALL: &'static [Neighbours] = <Neighbours as strum::VariantArray>::VARIANTS;
+
     /// Lower-case name (`auto`, `all-pairs`, `cells`).
     pub fn name(self) -> &'static str {
-        match self {
-            Neighbours::Auto => "auto",
-            Neighbours::AllPairs => "all-pairs",
-            Neighbours::Cells => "cells",
-        }
+        self.into()
     }
 
     /// Parses [`Neighbours::name`].
     pub fn from_name(name: &str) -> Option<Neighbours> {
-        match name {
-            "auto" => Some(Neighbours::Auto),
-            "all-pairs" => Some(Neighbours::AllPairs),
-            "cells" => Some(Neighbours::Cells),
-            _ => None,
-        }
+        Neighbours::ALL.iter().copied().find(|k| k.name() == name)
     }
 }
 
@@ -43,7 +38,27 @@ impl std::str::FromStr for Neighbours {
 
     /// [`Neighbours::from_name`], with an error that names the value and the choices.
     fn from_str(s: &str) -> Result<Neighbours, String> {
-        Neighbours::from_name(s)
-            .ok_or_else(|| format!("unknown neighbour search {s:?} (auto, all-pairs, cells)"))
+        Neighbours::from_name(s).ok_or_else(|| {
+            let names: Vec<_> = Neighbours::ALL.iter().map(|n| n.name()).collect();
+            format!("unknown neighbour search {s:?} ({})", names.join(", "))
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_are_those_of_the_command_line_and_parse_back() {
+        let names: Vec<_> = Neighbours::ALL.iter().map(|n| n.name()).collect();
+        assert_eq!(names, ["auto", "all-pairs", "cells"]);
+        for &n in Neighbours::ALL {
+            assert_eq!(n.name().parse::<Neighbours>(), Ok(n));
+        }
+        assert_eq!(
+            "grid".parse::<Neighbours>().unwrap_err(),
+            "unknown neighbour search \"grid\" (auto, all-pairs, cells)"
+        );
     }
 }

@@ -7,18 +7,19 @@
 //! sides of each pair ([`interaction_block`]). Consecutive rows over the same j's go two at a
 //! time, sharing the j side's loads and stores. The all-pairs flocking step at small and
 //! moderate N uses the tiles of [`crate::tiles`] instead, which share the lane primitives of
-//! [`crate::kernel`] but not this loop.
+//! [`crate::lanes`] but not this loop.
 
-use crate::kernel::{
-    CHUNK, ChunkBuffers, Kernel, LANES, PairBuffers, check_and_clear, dispatch, fma, lane_min,
-    lane_sum, lanes, lanes_min, lanes_mut, newton, rsqrt_seed, smallest_neighbour_d2,
+use crate::kernel::{Isa, Kernel};
+use crate::lanes::{
+    CHUNK, ChunkBuffers, LANES, PairBuffers, check_and_clear, fma, lane_min, lane_sum, lanes,
+    lanes_min, lanes_mut, newton, rsqrt_seed, smallest_neighbour_d2,
 };
 
 /// The flocking pair sums over `rows` (see `flocking_lanes`) with the chosen compiled
 /// version: for every agent i, Σ_j d_ij (1/|d| − 1/|d|²), Σ_j sin(θ_j − θ_i) and |N_i| over
 /// its neighbours, written into `fx`, `fy`, `ft`, `count`. Returns the smallest squared
 /// neighbour distance (∞ if no pair is closer than r). All buffers are padded
-/// ([`crate::kernel::padded`]) beyond the largest index the rows name. `chunk` is the loop's
+/// ([`crate::lanes::padded`]) beyond the largest index the rows name. `chunk` is the loop's
 /// scratch space.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn flocking_pairs(
@@ -37,25 +38,27 @@ pub(crate) fn flocking_pairs(
     assert!(rows.len() <= x.len());
     // A row naming j ≥ m panics in the kernel's (checked) slicing; no need for an O(N) pass
     // over the rows at every step.
-    dispatch!(kernel;
-        fn(
-            x: &[f64],
-            y: &[f64],
-            cos: &[f64],
-            sin: &[f64],
-            rows: &[[u32; 4]],
-            r2: f64,
-            fx: &mut [f64],
-            fy: &mut [f64],
-            ft: &mut [f64],
-            count: &mut [f64],
-            chunk: &mut ChunkBuffers,
-        ) -> f64;
-        avx512: flocking_lanes,
-        avx2: flocking_lanes,
-        portable: flocking_lanes,
-    )
+    struct Job<'a>(Rows<'a>, [&'a mut [f64]; 4], &'a mut ChunkBuffers);
+    impl crate::kernel::Job for Job<'_> {
+        type Output = f64;
+        #[inline(always)]
+        fn run<S: Isa>(self, _: S) -> f64 {
+            let Job((x, y, cos, sin, rows, r2), [fx, fy, ft, count], chunk) = self;
+            flocking_lanes(x, y, cos, sin, rows, r2, fx, fy, ft, count, chunk)
+        }
+    }
+    kernel.dispatch(Job((x, y, cos, sin, rows, r2), [fx, fy, ft, count], chunk))
 }
+
+/// The inputs of the flocking row loop: x, y, cos θ, sin θ, the rows, r².
+type Rows<'a> = (
+    &'a [f64],
+    &'a [f64],
+    &'a [f64],
+    &'a [f64],
+    &'a [[u32; 4]],
+    f64,
+);
 
 /// The aggregation pair sums Σ_{j≠i} [A d_ij − B d_ij/|d_ij|²] into `fx`, `fy`. Returns the
 /// smallest squared distance of a pair closer than r (∞ if none).
@@ -72,20 +75,16 @@ pub(crate) fn aggregation_pairs(
 ) -> f64 {
     let n = x.len();
     assert!(y.len() == n && fx.len() == n && fy.len() == n);
-    dispatch!(kernel;
-        fn(
-            x: &[f64],
-            y: &[f64],
-            a: f64,
-            b: f64,
-            r2: f64,
-            fx: &mut [f64],
-            fy: &mut [f64],
-        ) -> f64;
-        avx512: aggregation_lanes,
-        avx2: aggregation_lanes,
-        portable: aggregation_lanes,
-    )
+    struct Job<'a>([&'a [f64]; 2], [f64; 3], [&'a mut [f64]; 2]);
+    impl crate::kernel::Job for Job<'_> {
+        type Output = f64;
+        #[inline(always)]
+        fn run<S: Isa>(self, _: S) -> f64 {
+            let Job([x, y], [a, b, r2], [fx, fy]) = self;
+            aggregation_lanes(x, y, a, b, r2, fx, fy)
+        }
+    }
+    kernel.dispatch(Job([x, y], [a, b, r2], [fx, fy]))
 }
 
 /// The sums of a block of pairs (i, j): finishes 1/|d| with its last two Newton steps; with

@@ -2,7 +2,7 @@
 //!
 //! The all-pairs tiles ([`crate::tiles`]) seed 1/|d| with this estimate (relative error below
 //! 2⁻¹⁴) and refine it with two Newton steps, where the bit-level guess of
-//! [`crate::kernel::rsqrt_seed`] needs four. The AVX-512 build uses the instruction; the
+//! [`crate::lanes::rsqrt_seed`] needs four. The AVX-512 build uses the instruction; the
 //! portable and AVX2 builds use [`rsqrt14`] (branch-free: `rsqrt14_lane`), which compute the
 //! same bits, so that every build still gives the same results.
 //!
@@ -302,7 +302,7 @@ mod tests {
 
     #[test]
     fn the_estimate_and_two_newton_steps_give_1_over_sqrt_to_a_few_ulp() {
-        use crate::kernel::newton;
+        use crate::lanes::newton;
         let mut worst: f64 = 0.0;
         let mut state = 1u64;
         for _ in 0..200_000 {

@@ -13,11 +13,12 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 
 use crate::blocks::{RESORT_EVERY, Skipping, hilbert_sort};
 use crate::cells::CellList;
-use crate::kernel::{Buffers, Kernel, PairBuffers, dispatch, padded};
+use crate::kernel::{Isa, Job, Kernel};
+use crate::lanes::{Buffers, LANES, PairBuffers, padded};
 use crate::neighbours::Neighbours;
 use crate::params::{ModelKind, Params};
 use crate::state::State;
-use crate::tiles::Sparse;
+use crate::tiles::{Sparse, TileSums};
 
 /// The generator of the noise stream.
 pub type NoiseStream = Xoshiro256PlusPlus;
@@ -83,7 +84,7 @@ impl Scratch {
         if self.cells.in_use {
             return (0, 0);
         }
-        let nb = self.n.div_ceil(crate::kernel::LANES) as u64;
+        let nb = self.n.div_ceil(LANES) as u64;
         (self.skipping.tiles, nb * nb.saturating_sub(1) / 2)
     }
 }
@@ -103,9 +104,6 @@ impl Scratch {
 /// Aggregation (docs/MODEL.md §2): x_i += dt·(1/N) Σ_{j≠i} [A d_ij − B d_ij/|d_ij|²].
 ///
 /// A state that turns non-finite stays non-finite; the caller checks (the step cannot fail).
-///
-/// (Long: the simulation's one step, both models, with its buffers borrowed once; splitting it
-/// would pass the same dozen slices through several calls of the hot loop.)
 pub fn step(
     params: &Params,
     kernel: Kernel,
@@ -113,105 +111,132 @@ pub fn step(
     scratch: &mut Scratch,
     noise: &mut NoiseStream,
 ) -> f64 {
+    assert!(
+        scratch.n == state.len(),
+        "scratch made for {} agents, not {}",
+        scratch.n,
+        state.len()
+    );
+    match params.model {
+        ModelKind::Flocking => flocking_step(params, kernel, state, scratch, noise),
+        ModelKind::Aggregation => aggregation_step(params, kernel, state, scratch),
+    }
+}
+
+/// The flocking [`step`].
+///
+/// (Long: the model's one step with its buffers borrowed once; splitting it further would
+/// pass the same dozen slices through several calls of the hot loop.)
+fn flocking_step(
+    params: &Params,
+    kernel: Kernel,
+    state: &mut State,
+    s: &mut Scratch,
+    noise: &mut NoiseStream,
+) -> f64 {
     let r2 = params.radius * params.radius;
     let n = state.len();
     let (x, y, theta) = state.columns_mut();
-    let s = scratch;
-    assert!(s.n == n, "scratch made for {} agents, not {n}", s.n);
-    match params.model {
-        ModelKind::Flocking => {
-            // The canonical order (see [`crate::blocks`]): sorted on a fixed schedule of the
-            // step count, then the positions and headings gathered in it.
-            let resorted = s.steps.is_multiple_of(RESORT_EVERY);
-            if resorted {
-                hilbert_sort(x, y, &mut s.order);
-            }
-            s.steps += 1;
-            let order = &s.order[..];
-            {
-                let [px, py, cos, sin, ..] = s.bufs.parts();
-                for (p, &i) in order.iter().enumerate() {
-                    let i = i as usize;
-                    px[p] = x[i];
-                    py[p] = y[i];
-                    s.theta[p] = theta[i];
-                }
-                crate::trig::sin_cos_with(kernel, &s.theta, &mut sin[..n], &mut cos[..n]);
-            }
-            let [px, py, cos, sin, fx, fy, ft, count] = s.bufs.parts();
-            let use_cells = match s.neighbours {
-                Neighbours::Cells => s.cells.build(&px[..n], &py[..n], params.radius),
-                _ => false,
-            };
-            s.cells.in_use = use_cells;
-            let min_d2 = if use_cells {
-                let sums = [&mut *fx, &mut *fy, &mut *ft, &mut *count];
-                let cs = [&cos[..], &sin[..]];
-                let (px, py) = (&px[..n], &py[..n]);
-                s.cells
-                    .flocking_pairs(kernel, px, py, cs, params.radius, sums, &mut s.chunk)
-            } else {
-                let auto = s.neighbours == Neighbours::Auto;
-                s.sparse.begin(auto);
-                let partners = if auto {
-                    s.skipping.partners(px, py, n, params.radius, resorted)
-                } else {
-                    s.skipping.all(n.div_ceil(crate::kernel::LANES))
-                };
-                crate::tiles::flocking_all_pairs(
-                    kernel,
-                    px,
-                    py,
-                    cos,
-                    sin,
-                    r2,
-                    fx,
-                    fy,
-                    ft,
-                    count,
-                    partners,
-                    &mut s.sparse,
-                )
-            };
-            let dt = params.dt;
-            let (v, k) = (params.speed, params.coupling);
-            let sigma = params.noise_scheme.increment_sd(params.noise, dt);
-            let sums = [&mut fx[..n], &mut fy[..n], &mut ft[..n], &mut count[..n]];
-            update(
-                kernel,
-                (dt, v, k),
-                order,
-                [x, y, theta],
-                [&cos[..n], &sin[..n]],
-                sums,
-            );
-            if params.noise > 0.0 {
-                for t in theta.iter_mut() {
-                    let xi: f64 = StandardNormal.sample(noise);
-                    *t += sigma * xi;
-                }
-            }
-            min_d2
+    // The canonical order (see [`crate::blocks`]): sorted on a fixed schedule of the step
+    // count, then the positions and headings gathered in it.
+    let resorted = s.steps.is_multiple_of(RESORT_EVERY);
+    if resorted {
+        hilbert_sort(x, y, &mut s.order);
+    }
+    s.steps += 1;
+    let order = &s.order[..];
+    {
+        let [px, py, cos, sin, ..] = s.bufs.parts();
+        for (p, &i) in order.iter().enumerate() {
+            let i = i as usize;
+            px[p] = x[i];
+            py[p] = y[i];
+            s.theta[p] = theta[i];
         }
-        ModelKind::Aggregation => {
-            let [_, _, _, _, fx, fy, ..] = s.bufs.parts();
-            let min_d2 = crate::rows::aggregation_pairs(
-                kernel,
-                x,
-                y,
-                params.attraction,
-                params.repulsion,
-                r2,
-                &mut fx[..n],
-                &mut fy[..n],
-            );
-            let scale = params.dt / n as f64;
-            for i in 0..n {
-                x[i] += scale * fx[i];
-                y[i] += scale * fy[i];
-            }
-            min_d2
+        crate::trig::sin_cos_with(kernel, &s.theta, &mut sin[..n], &mut cos[..n]);
+    }
+    let [px, py, cos, sin, fx, fy, ft, count] = s.bufs.parts();
+    let use_cells = match s.neighbours {
+        Neighbours::Cells => s.cells.build(&px[..n], &py[..n], params.radius),
+        _ => false,
+    };
+    s.cells.in_use = use_cells;
+    let min_d2 = if use_cells {
+        let sums = [&mut *fx, &mut *fy, &mut *ft, &mut *count];
+        let cs = [&cos[..], &sin[..]];
+        let (px, py) = (&px[..n], &py[..n]);
+        s.cells
+            .flocking_pairs(kernel, px, py, cs, params.radius, sums, &mut s.chunk)
+    } else {
+        let auto = s.neighbours == Neighbours::Auto;
+        s.sparse.begin(auto);
+        let partners = if auto {
+            s.skipping.partners(px, py, n, params.radius, resorted)
+        } else {
+            s.skipping.all(n.div_ceil(LANES))
+        };
+        kernel.dispatch(AllPairs(TileSums {
+            pos: [px, py, cos, sin],
+            r2,
+            sums: [&mut *fx, &mut *fy, &mut *ft, &mut *count],
+            partners,
+            sparse: &mut s.sparse,
+        }))
+    };
+    let dt = params.dt;
+    let (v, k) = (params.speed, params.coupling);
+    let sigma = params.noise_scheme.increment_sd(params.noise, dt);
+    let sums = [&mut fx[..n], &mut fy[..n], &mut ft[..n], &mut count[..n]];
+    update(
+        kernel,
+        (dt, v, k),
+        order,
+        [x, y, theta],
+        [&cos[..n], &sin[..n]],
+        sums,
+    );
+    if params.noise > 0.0 {
+        for t in theta.iter_mut() {
+            let xi: f64 = StandardNormal.sample(noise);
+            *t += sigma * xi;
         }
+    }
+    min_d2
+}
+
+/// The aggregation [`step`].
+fn aggregation_step(params: &Params, kernel: Kernel, state: &mut State, s: &mut Scratch) -> f64 {
+    let r2 = params.radius * params.radius;
+    let n = state.len();
+    let (x, y, _) = state.columns_mut();
+    let [_, _, _, _, fx, fy, ..] = s.bufs.parts();
+    let min_d2 = crate::rows::aggregation_pairs(
+        kernel,
+        x,
+        y,
+        params.attraction,
+        params.repulsion,
+        r2,
+        &mut fx[..n],
+        &mut fy[..n],
+    );
+    let scale = params.dt / n as f64;
+    for i in 0..n {
+        x[i] += scale * fx[i];
+        y[i] += scale * fy[i];
+    }
+    min_d2
+}
+
+/// The all-pairs tiles ([`crate::tiles`]) as a job: each instruction set's
+/// [`crate::tiles::TileIsa::flocking_tiles`].
+pub(crate) struct AllPairs<'a>(pub(crate) TileSums<'a>);
+
+impl Job for AllPairs<'_> {
+    type Output = f64;
+    #[inline(always)]
+    fn run<S: Isa>(self, isa: S) -> f64 {
+        isa.flocking_tiles(self.0)
     }
 }
 
@@ -227,18 +252,17 @@ fn update(
     cs: [&[f64]; 2],
     sums: [&mut [f64]; 4],
 ) {
-    dispatch!(kernel;
-        fn(
-            dvk: (f64, f64, f64),
-            order: &[u32],
-            state: [&mut [f64]; 3],
-            cs: [&[f64]; 2],
-            sums: [&mut [f64]; 4],
-        );
-        avx512: update_lanes,
-        avx2: update_lanes,
-        portable: update_lanes,
-    )
+    struct Update<'a>(Inputs<'a>, [&'a mut [f64]; 3], [&'a mut [f64]; 4]);
+    type Inputs<'a> = ((f64, f64, f64), &'a [u32], [&'a [f64]; 2]);
+    impl Job for Update<'_> {
+        type Output = ();
+        #[inline(always)]
+        fn run<S: Isa>(self, _: S) {
+            let Update((dvk, order, cs), state, sums) = self;
+            update_lanes(dvk, order, state, cs, sums)
+        }
+    }
+    kernel.dispatch(Update((dvk, order, cs), state, sums))
 }
 
 #[inline(always)]

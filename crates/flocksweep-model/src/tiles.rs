@@ -12,77 +12,36 @@
 //! d²/2 and the first part of 1/|d|, then the rest of 1/|d| and the sums.
 //!
 //! 1/|d| comes in two arithmetics (two "families" of bits):
-//! - the **AVX-512 build** starts from the hardware estimate `vrsqrt14pd` (relative error
-//!   below 2⁻¹⁴, specified bit for bit by Intel, emulated in [`crate::rsqrt14`]) and refines
-//!   it with two Newton steps: 28 operations per block of 8 pairs instead of 35;
+//! - the **AVX-512 family** starts from the hardware estimate `vrsqrt14pd` (relative error
+//!   below 2⁻¹⁴, specified bit for bit by Intel) and refines it with two Newton steps: 28
+//!   operations per block of 8 pairs instead of 35. Its builds: the instruction (the AVX-512
+//!   build, `kernel/avx512.rs`), or the emulation [`crate::rsqrt14::rsqrt14_lane`] in this
+//!   lane code (`kernel::avx512::Emulated`, where the instruction is missing or differs);
 //! - the **portable and AVX2 builds** start from the bit-level guess of
-//!   [`crate::kernel::rsqrt_seed`] and take four Newton steps (emulating the estimate
+//!   [`crate::lanes::rsqrt_seed`] and take four Newton steps (emulating the estimate
 //!   costs the AVX2 build more than the two steps it saves: it has no fast table lookup).
 //!
 //! Both are within a few ulp of 1/|d|. Every sum has an order fixed by the source alone
 //! (agent a of block B receives: the tiles (I, B) of the blocks I < B in order of I, each
 //! rotation in order; then the diagonal tile; then its own block's rotations, each summed over
 //! J in order and the eight rotations added in order 0..8), so builds of one family give the
-//! same bits: the portable and AVX2 builds always, the AVX-512 build and its emulation (the
-//! `R14` lane code, tested against each other bit for bit). The AVX-512 build is written in
-//! intrinsics, operation for operation as that lane code: LLVM's vectorizers make poor code
-//! of the tile loop in its lane form.
+//! same bits: the portable and AVX2 builds always, the AVX-512 build and its emulation (tested
+//! against each other bit for bit).
+//!
+//! The loop is written once, here, generic over [`TileIsa`]: an instruction set may replace
+//! its passes by intrinsics (the AVX2 build, `kernel/avx2.rs`) or the whole loop (the AVX-512
+//! build, `kernel/avx512.rs`, which keeps the passes in registers); the defaults are the lane
+//! code below. LLVM's vectorizers make poor code of the tile loop in its lane form, hence the
+//! intrinsics.
 //!
 //! Ghost lanes hold NaN positions: every comparison with NaN is false, so a pair with a ghost
 //! is never near, never the smallest distance, and its terms are selected away (each term is
 //! computed first and selected after, so NaN never reaches a sum).
 
 use crate::blocks::{BOTH_HALVES, Partners};
-use crate::kernel::{
-    Kernel, LANES, check_and_clear, dispatch, fma, newton, rsqrt_seed, smallest_neighbour_d2,
-};
-use crate::rsqrt14::rsqrt14_lane;
+use crate::lanes::{LANES, check_and_clear, fma, newton, rsqrt_seed, smallest_neighbour_d2};
 
-type Block = [f64; LANES];
-
-/// The per-block-I buffers of the lane tile loop, on cache lines (2 KiB each; the pass buffer
-/// 256 bytes further on, so that a rotation's pass-1 stores do not alias, modulo 4 KiB, the
-/// rotated block and sums that pass 2 loads next; see [`crate::kernel::Buffers`]).
-#[repr(C, align(64))]
-struct Tile {
-    /// Block I rotated: `rot[q][k][l]` is quantity q (x, y, cos θ, sin θ) of agent
-    /// 8I + (l + k) mod 8.
-    rot: [[Block; LANES]; 4],
-    /// Block I's sums per rotation, in the lanes of `rot`: Σ coef·dx, Σ coef·dy, Σ sin, |N|.
-    acc: [[Block; LANES]; 4],
-    _gap: [f64; 32],
-    /// Pass 1 of the current tile per rotation: dx, dy, h = d²/2 and 1/|d| partly refined
-    /// ([`pass1`]).
-    pass: [[Block; LANES]; 4],
-}
-
-/// `a` rotated by `k` lanes: lane l gets `a[(l + k) mod 8]`. With a constant `k` (every
-/// caller below) this is one shuffle.
-#[inline(always)]
-fn rotated(a: &Block, k: usize) -> Block {
-    std::array::from_fn(|l| a[(l + k) % LANES])
-}
-
-#[inline(always)]
-fn block(s: &[f64], b: usize) -> &Block {
-    s[b * LANES..(b + 1) * LANES].try_into().unwrap()
-}
-
-#[inline(always)]
-fn block_mut(s: &mut [f64], b: usize) -> &mut Block {
-    (&mut s[b * LANES..(b + 1) * LANES]).try_into().unwrap()
-}
-
-/// The lanes of block J's halves `H` (bit 0: lanes 0–3, bit 1: lanes 4–7; one of them or
-/// both), out of `lanes` = [`LANES`].
-#[inline(always)]
-const fn lanes_of<const H: u8>(lanes: usize) -> (usize, usize) {
-    match H {
-        0b01 => (0, lanes / 2),
-        0b10 => (lanes / 2, lanes),
-        _ => (0, lanes),
-    }
-}
+pub(crate) type Block = [f64; LANES];
 
 /// Runs `$body` with `$k` bound to each of the constants listed (so every rotation index is a
 /// compile-time constant and every rotation one shuffle, whatever LLVM decides to unroll).
@@ -95,10 +54,124 @@ macro_rules! each {
     };
 }
 
+/// The arguments of the tile sums: positions and headings `[x, y, cos θ, sin θ]` (padded to
+/// whole blocks; ghosts hold NaN positions), r², the sums `[fx, fy, ft, count]` they write, the
+/// partner blocks of each block, and the rotation test's state.
+pub(crate) struct TileSums<'a> {
+    pub(crate) pos: [&'a [f64]; 4],
+    pub(crate) r2: f64,
+    pub(crate) sums: [&'a mut [f64]; 4],
+    pub(crate) partners: Partners<'a>,
+    pub(crate) sparse: &'a mut Sparse,
+}
+
+/// What an instruction set brings to the tiles: each method defaults to the lane code, and
+/// an instruction set overrides those it writes in intrinsics. The arithmetic of 1/|d| is that
+/// of the portable family unless overridden (the AVX-512 family's emulation does).
+pub(crate) trait TileIsa: Copy {
+    /// Pass 1's part of 1/|d| from d² and h = d²/2: the bit-level guess and two Newton steps.
+    #[inline(always)]
+    fn inv_start(d2: f64, h: f64) -> f64 {
+        newton(newton(rsqrt_seed(d2), h), h)
+    }
+
+    /// Pass 2's part: the last two Newton steps.
+    #[inline(always)]
+    fn inv_finish(y: f64, h: f64) -> f64 {
+        newton(newton(y, h), h)
+    }
+
+    /// Pass 1 of rotation `k`, block J's halves `H` ([`pass1`]).
+    #[inline(always)]
+    fn pass1<const H: u8>(self, t: &mut Tile, k: usize, lanes: usize, xj: &Block, yj: &Block) {
+        pass1::<Self, H>(t, k, lanes, xj, yj)
+    }
+
+    /// The rotations `ks` with a near pair ([`near_rotations`]).
+    #[inline(always)]
+    fn near_rotations<const H: u8>(self, t: &Tile, ks: std::ops::Range<usize>, hr2: f64) -> u32 {
+        near_rotations::<H>(t, ks, hr2)
+    }
+
+    /// Pass 2 of rotation `k` ([`pass2`]).
+    #[inline(always)]
+    fn pass2<const H: u8>(self, t: &mut Tile, k: usize, hr2: f64, j: JSide<'_>) {
+        pass2::<Self, H>(t, k, hr2, j)
+    }
+
+    /// Pass 2 of the rotations set in `near`, in order.
+    #[inline(always)]
+    fn pass2_of<const H: u8>(self, t: &mut Tile, near: u32, hr2: f64, j: JSide<'_>) {
+        let JSide { cs, sums, mins } = j;
+        each!(K in [0, 1, 2, 3, 4, 5, 6, 7] {
+            if near >> K & 1 != 0 {
+                self.pass2::<H>(t, K, hr2, JSide { cs, sums: &mut *sums, mins: &mut *mins });
+            }
+        });
+    }
+
+    /// The whole tile sums ([`flocking_tiles`]); returns the smallest squared neighbour
+    /// distance (∞ if none).
+    #[inline(always)]
+    fn flocking_tiles(self, a: TileSums<'_>) -> f64 {
+        flocking_tiles(self, a)
+    }
+}
+
+/// Block J's side of a tile in pass 2: its cos θ and sin θ, its sums (fx, fy, ft, count;
+/// kept in registers through the tile), and the smallest h lane-wise.
+pub(crate) struct JSide<'a> {
+    pub(crate) cs: (&'a Block, &'a Block),
+    pub(crate) sums: &'a mut [Block; 4],
+    pub(crate) mins: &'a mut Block,
+}
+
+/// The per-block-I buffers of the lane tile loop, on cache lines (2 KiB each; the pass buffer
+/// 256 bytes further on, so that a rotation's pass-1 stores do not alias, modulo 4 KiB, the
+/// rotated block and sums that pass 2 loads next; see [`crate::lanes::Buffers`]).
+#[repr(C, align(64))]
+pub(crate) struct Tile {
+    /// Block I rotated: `rot[q][k][l]` is quantity q (x, y, cos θ, sin θ) of agent
+    /// 8I + (l + k) mod 8.
+    pub(crate) rot: [[Block; LANES]; 4],
+    /// Block I's sums per rotation, in the lanes of `rot`: Σ coef·dx, Σ coef·dy, Σ sin, |N|.
+    pub(crate) acc: [[Block; LANES]; 4],
+    _gap: [f64; 32],
+    /// Pass 1 of the current tile per rotation: dx, dy, h = d²/2 and 1/|d| partly refined
+    /// ([`pass1`]).
+    pub(crate) pass: [[Block; LANES]; 4],
+}
+
+/// `a` rotated by `k` lanes: lane l gets `a[(l + k) mod 8]`. With a constant `k` (every
+/// caller below) this is one shuffle.
+#[inline(always)]
+fn rotated(a: &Block, k: usize) -> Block {
+    std::array::from_fn(|l| a[(l + k) % LANES])
+}
+
+#[inline(always)]
+pub(crate) fn block(s: &[f64], b: usize) -> &Block {
+    s[b * LANES..(b + 1) * LANES].try_into().unwrap()
+}
+
+#[inline(always)]
+pub(crate) fn block_mut(s: &mut [f64], b: usize) -> &mut Block {
+    (&mut s[b * LANES..(b + 1) * LANES]).try_into().unwrap()
+}
+
+/// The lanes of block J's halves `H` (bit 0: lanes 0–3, bit 1: lanes 4–7; one of them or
+/// both), out of `lanes` = [`LANES`].
+#[inline(always)]
+pub(crate) const fn lanes_of<const H: u8>(lanes: usize) -> (usize, usize) {
+    match H {
+        0b01 => (0, lanes / 2),
+        0b10 => (lanes / 2, lanes),
+        _ => (0, lanes),
+    }
+}
+
 /// Pass 1 of rotation `k`: d = x_j − x_i (j in block J's lane, i rotated), h = d²/2 and 1/|d|
-/// partly refined, into `pass[..][k]`: with `R14`, the estimate [`crate::rsqrt14::rsqrt14`]
-/// and the first of two Newton steps (the AVX-512 family); without, the bit-level guess of
-/// [`crate::kernel::rsqrt_seed`] and the first two of four.
+/// partly refined ([`TileIsa::inv_start`]), into `pass[..][k]`.
 ///
 /// `lanes` is [`LANES`], passed as a value the compiler cannot see (`black_box`): with a known
 /// trip count of 8, LLVM unrolls this loop and its SLP vectorizer splits the Newton chain into
@@ -106,20 +179,7 @@ macro_rules! each {
 /// eight lanes at a time, as the row loop's pass 1 is.
 /// Only the lanes of block J's halves `H` are computed (see [`lanes_of`]).
 #[inline(always)]
-fn pass1<const R14: bool, const AVX2: bool, const H: u8>(
-    t: &mut Tile,
-    k: usize,
-    lanes: usize,
-    xj: &Block,
-    yj: &Block,
-) {
-    #[cfg(target_arch = "x86_64")]
-    if AVX2 && !R14 {
-        // SAFETY: only the AVX2 build sets AVX2 (the `avx2` trampoline of
-        // `flocking_all_pairs`, compiled with AVX2 and FMA).
-        unsafe { x86::pass1_avx2::<H>(t, k, xj, yj) };
-        return;
-    }
+fn pass1<S: TileIsa, const H: u8>(t: &mut Tile, k: usize, lanes: usize, xj: &Block, yj: &Block) {
     let (lo, hi) = lanes_of::<H>(lanes);
     let (xr, yr) = (&t.rot[0][k][lo..hi], &t.rot[1][k][lo..hi]);
     let [pdx, pdy, ph, pinv] = &mut t.pass;
@@ -140,34 +200,21 @@ fn pass1<const R14: bool, const AVX2: bool, const H: u8>(
         *pdx = dx;
         *pdy = dy;
         *ph = h;
-        *pinv = if R14 {
-            newton(rsqrt14_lane(d2), h)
-        } else {
-            newton(newton(rsqrt_seed(d2), h), h)
-        };
+        *pinv = S::inv_start(d2, h);
     }
 }
 
-/// Pass 2 of rotation `k`: the last two Newton steps, then, where near = h < r²/2, the terms
-/// (coef·dx, coef·dy, sin θ_j cos θ_i − cos θ_j sin θ_i, 1) with coef = 1/|d| − 1/|d|², added to
-/// block I's rotated sums and subtracted from block J's (`jf`); the smallest h lane-wise. Only
-/// the lanes of block J's halves `H`.
+/// Pass 2 of rotation `k`: 1/|d| finished ([`TileIsa::inv_finish`]), then, where near =
+/// h < r²/2, the terms (coef·dx, coef·dy, sin θ_j cos θ_i − cos θ_j sin θ_i, 1) with
+/// coef = 1/|d| − 1/|d|², added to block I's rotated sums and subtracted from block J's; the
+/// smallest h lane-wise. Only the lanes of block J's halves `H`.
 #[inline(always)]
-fn pass2<const R14: bool, const AVX2: bool, const H: u8>(
-    t: &mut Tile,
-    k: usize,
-    half_r2: f64,
-    (cj, sj): (&Block, &Block),
-    jf: &mut [Block; 4],
-    mins: &mut Block,
-) {
-    #[cfg(target_arch = "x86_64")]
-    if AVX2 && !R14 {
-        // SAFETY: only the AVX2 build sets AVX2 (the `avx2` trampoline of
-        // `flocking_all_pairs`, compiled with AVX2 and FMA).
-        unsafe { x86::pass2_avx2::<H>(t, k, half_r2, (cj, sj), jf, mins) };
-        return;
-    }
+fn pass2<S: TileIsa, const H: u8>(t: &mut Tile, k: usize, half_r2: f64, j: JSide<'_>) {
+    let JSide {
+        cs: (cj, sj),
+        sums: jf,
+        mins,
+    } = j;
     let [dx, dy, h, inv] = &t.pass;
     let (ci, si) = (&t.rot[2][k], &t.rot[3][k]);
     let [ax, ay, at, an] = &mut t.acc;
@@ -177,11 +224,7 @@ fn pass2<const R14: bool, const AVX2: bool, const H: u8>(
         let hh = h[k][l];
         mins[l] = if hh < mins[l] { hh } else { mins[l] };
         let near = hh < half_r2;
-        let y = if R14 {
-            newton(inv[k][l], hh)
-        } else {
-            newton(newton(inv[k][l], hh), hh)
-        };
+        let y = S::inv_finish(inv[k][l], hh);
         let coef = fma(-y, y, y);
         let px = if near { coef * dx[k][l] } else { 0.0 };
         let py = if near { coef * dy[k][l] } else { 0.0 };
@@ -231,7 +274,7 @@ impl Sparse {
 
     /// Counts a tile's test of `of` rotations (`near`, as [`near_rotations`] gives it).
     #[inline(always)]
-    fn count(&mut self, near: u32, of: u32) -> u32 {
+    pub(crate) fn count(&mut self, near: u32, of: u32) -> u32 {
         self.tested += u64::from(of);
         self.left_out += u64::from(of - near.count_ones());
         near
@@ -243,477 +286,38 @@ impl Sparse {
 /// be left out without changing a bit (see [`crate::blocks`]).
 /// Only the lanes of block J's halves `H` are looked at (the others were not computed).
 #[inline(always)]
-fn near_rotations<const AVX2: bool, const H: u8>(
-    t: &Tile,
-    ks: std::ops::Range<usize>,
-    half_r2: f64,
-) -> u32 {
-    #[cfg(target_arch = "x86_64")]
-    if AVX2 {
-        // SAFETY: only the AVX2 build sets AVX2 (the `avx2` trampoline of
-        // `flocking_all_pairs`, compiled with AVX2 and FMA).
-        return unsafe { x86::near_rotations_avx2::<H>(t, ks, half_r2) };
-    }
+fn near_rotations<const H: u8>(t: &Tile, ks: std::ops::Range<usize>, half_r2: f64) -> u32 {
     let (lo, hi) = lanes_of::<H>(LANES);
     ks.filter(|&k| t.pass[2][k][lo..hi].iter().any(|&h| h < half_r2))
         .fold(0, |m, k| m | 1 << k)
 }
 
-/// [`pass2`] of the rotations set in `near`, in order.
+/// The tile loop of the lane code ([`TileIsa::flocking_tiles`]'s default).
 #[inline(always)]
-fn pass2_of<const R14: bool, const AVX2: bool, const H: u8>(
-    t: &mut Tile,
-    near: u32,
-    half_r2: f64,
-    cs_j: (&Block, &Block),
-    jf: &mut [Block; 4],
-    mins: &mut Block,
-) {
-    #[cfg(target_arch = "x86_64")]
-    if AVX2 && !R14 {
-        // SAFETY: only the AVX2 build sets AVX2 (the `avx2` trampoline of
-        // `flocking_all_pairs`, compiled with AVX2 and FMA).
-        unsafe { x86::pass2_of_avx2::<H>(t, near, half_r2, cs_j, jf, mins) };
-        return;
-    }
-    each!(K in [0, 1, 2, 3, 4, 5, 6, 7] {
-        if near >> K & 1 != 0 {
-            pass2::<R14, AVX2, H>(t, K, half_r2, cs_j, jf, mins);
-        }
-    });
-}
-
-/// The flocking pair sums over all pairs of the `x.len()` agents (a multiple of
-/// [`LANES`]; ghosts beyond the real agents hold NaN positions): for every agent i,
-/// Σ_j d_ij (1/|d| − 1/|d|²), Σ_j sin(θ_j − θ_i) and |N_i| over its neighbours, written into
-/// `fx`, `fy`, `ft`, `count`. Returns the smallest squared neighbour distance (∞ if none).
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn flocking_all_pairs(
-    kernel: Kernel,
-    x: &[f64],
-    y: &[f64],
-    cos: &[f64],
-    sin: &[f64],
-    r2: f64,
-    fx: &mut [f64],
-    fy: &mut [f64],
-    ft: &mut [f64],
-    count: &mut [f64],
-    partners: Partners<'_>,
-    sparse: &mut Sparse,
-) -> f64 {
-    dispatch!(kernel;
-        fn(
-            x: &[f64],
-            y: &[f64],
-            cos: &[f64],
-            sin: &[f64],
-            r2: f64,
-            fx: &mut [f64],
-            fy: &mut [f64],
-            ft: &mut [f64],
-            count: &mut [f64],
-            partners: Partners<'_>,
-            sparse: &mut Sparse,
-        ) -> f64;
-        avx512: avx512::flocking_tiles,
-        avx2: flocking_tiles::<false, true>,
-        // The AVX-512 family's arithmetic where the instruction is missing (or differs from
-        // Intel's): the same bits, slowly.
-        emulated: flocking_tiles::<true, false>,
-        portable: flocking_tiles::<false, false>,
-    )
-}
-
-#[cfg(target_arch = "x86_64")]
-mod x86 {
-    //! The AVX2 build's two passes of [`super::flocking_tiles`] in intrinsics (the lane code's
-    //! selects became `vmaskmovpd` loads).
-    use super::{Block, Tile};
-    use std::arch::x86_64::*;
-
-    #[inline]
-    #[target_feature(enable = "avx2,fma")]
-    fn ld(b: &Block, half: usize) -> __m256d {
-        // SAFETY: four f64 of the eight.
-        unsafe { _mm256_loadu_pd(b[4 * half..].as_ptr()) }
-    }
-
-    #[inline]
-    #[target_feature(enable = "avx2,fma")]
-    fn st(b: &mut Block, half: usize, v: __m256d) {
-        // SAFETY: four f64 of the eight.
-        unsafe { _mm256_storeu_pd(b[4 * half..].as_mut_ptr(), v) }
-    }
-
-    /// [`crate::kernel::newton`].
-    #[inline]
-    #[target_feature(enable = "avx2,fma")]
-    fn newton(y: __m256d, h: __m256d) -> __m256d {
-        let hy = _mm256_mul_pd(h, y);
-        let u = _mm256_fnmadd_pd(hy, y, _mm256_set1_pd(0.5));
-        _mm256_fmadd_pd(y, u, y)
-    }
-
-    /// [`super::pass1`] without `R14`, operation for operation.
-    #[inline]
-    #[target_feature(enable = "avx2,fma")]
-    pub(super) fn pass1_avx2<const H: u8>(t: &mut Tile, k: usize, xj: &Block, yj: &Block) {
-        for half in (0..2).filter(|h| H >> h & 1 != 0) {
-            let dx = _mm256_sub_pd(ld(xj, half), ld(&t.rot[0][k], half));
-            let dy = _mm256_sub_pd(ld(yj, half), ld(&t.rot[1][k], half));
-            let d2 = _mm256_fmadd_pd(dx, dx, _mm256_mul_pd(dy, dy));
-            let h = _mm256_mul_pd(_mm256_set1_pd(0.5), d2);
-            let bits = _mm256_srli_epi64::<1>(_mm256_castpd_si256(d2));
-            let magic = _mm256_set1_epi64x(crate::kernel::RSQRT_MAGIC as i64);
-            let seed = _mm256_castsi256_pd(_mm256_sub_epi64(magic, bits));
-            st(&mut t.pass[0][k], half, dx);
-            st(&mut t.pass[1][k], half, dy);
-            st(&mut t.pass[2][k], half, h);
-            st(&mut t.pass[3][k], half, newton(newton(seed, h), h));
-        }
-    }
-
-    /// [`super::near_rotations`].
-    #[inline]
-    #[target_feature(enable = "avx2,fma")]
-    pub(super) fn near_rotations_avx2<const H: u8>(
-        t: &Tile,
-        ks: std::ops::Range<usize>,
-        half_r2: f64,
-    ) -> u32 {
-        let hr = _mm256_set1_pd(half_r2);
-        let mut mask = 0;
-        for k in ks {
-            let h = &t.pass[2][k];
-            // Each half compared on its own: a NaN (ghost) lane must not hide a near one.
-            let near = match H {
-                0b01 => _mm256_cmp_pd::<_CMP_LT_OQ>(ld(h, 0), hr),
-                0b10 => _mm256_cmp_pd::<_CMP_LT_OQ>(ld(h, 1), hr),
-                _ => _mm256_or_pd(
-                    _mm256_cmp_pd::<_CMP_LT_OQ>(ld(h, 0), hr),
-                    _mm256_cmp_pd::<_CMP_LT_OQ>(ld(h, 1), hr),
-                ),
-            };
-            mask |= u32::from(_mm256_movemask_pd(near) != 0) << k;
-        }
-        mask
-    }
-
-    /// [`super::pass2_of`], kept out of line: the tile loop's code stays as it is without it.
-    #[inline(never)]
-    #[target_feature(enable = "avx2,fma")]
-    pub(super) fn pass2_of_avx2<const H: u8>(
-        t: &mut Tile,
-        near: u32,
-        half_r2: f64,
-        cs_j: (&Block, &Block),
-        jf: &mut [Block; 4],
-        mins: &mut Block,
-    ) {
-        let mut m = near;
-        while m != 0 {
-            pass2_avx2::<H>(t, m.trailing_zeros() as usize, half_r2, cs_j, jf, mins);
-            m &= m - 1;
-        }
-    }
-
-    /// [`super::pass2`] without `R14`, operation for operation.
-    #[inline]
-    #[target_feature(enable = "avx2,fma")]
-    pub(super) fn pass2_avx2<const H: u8>(
-        t: &mut Tile,
-        k: usize,
-        half_r2: f64,
-        (cj, sj): (&Block, &Block),
-        jf: &mut [Block; 4],
-        mins: &mut Block,
-    ) {
-        for half in (0..2).filter(|h| H >> h & 1 != 0) {
-            let h = ld(&t.pass[2][k], half);
-            let m = _mm256_min_pd(h, ld(mins, half));
-            st(mins, half, m);
-            let near = _mm256_cmp_pd::<_CMP_LT_OQ>(h, _mm256_set1_pd(half_r2));
-            let y = newton(newton(ld(&t.pass[3][k], half), h), h);
-            let coef = _mm256_fnmadd_pd(y, y, y);
-            let px = _mm256_and_pd(_mm256_mul_pd(coef, ld(&t.pass[0][k], half)), near);
-            let py = _mm256_and_pd(_mm256_mul_pd(coef, ld(&t.pass[1][k], half)), near);
-            let (ci, si) = (ld(&t.rot[2][k], half), ld(&t.rot[3][k], half));
-            let cjsi = _mm256_mul_pd(ld(cj, half), si);
-            let pt = _mm256_and_pd(_mm256_fmsub_pd(ld(sj, half), ci, cjsi), near);
-            let pn = _mm256_and_pd(_mm256_set1_pd(1.0), near);
-            for (q, p) in [px, py, pt, pn].into_iter().enumerate() {
-                let a = _mm256_add_pd(ld(&t.acc[q][k], half), p);
-                st(&mut t.acc[q][k], half, a);
-            }
-            for (q, p) in [px, py, pt].into_iter().enumerate() {
-                let v = _mm256_sub_pd(ld(&jf[q], half), p);
-                st(&mut jf[q], half, v);
-            }
-            let n = _mm256_add_pd(ld(&jf[3], half), pn);
-            st(&mut jf[3], half, n);
-        }
-    }
-}
-
-/// [`flocking_tiles`]`::<true>` written out in AVX-512 intrinsics, operation for operation
-/// (the same sums in the same order, so the same bits). LLVM's vectorizers make poor code of
-/// the tile loop in its lane form (partial registers, general-purpose register spills); here
-/// each block of eight lanes is one register and each lane operation one instruction, and
-/// pass 1 of the next rotation runs beside pass 2 of this one, in registers.
-#[cfg(target_arch = "x86_64")]
-mod avx512 {
-    #![allow(clippy::too_many_arguments)]
-    use super::{
-        Block, LANES, Partners, Sparse, block, block_mut, check_and_clear, smallest_neighbour_d2,
-    };
-
-    /// The per-block-I buffers: block I twice over, so that rotation k of it is the eight
-    /// values from position k (an unaligned load instead of a shuffle and a copy per
-    /// rotation), and block I's sums per rotation, as in [`super::Tile`].
-    #[repr(C, align(64))]
-    struct Tile {
-        rot: [[f64; 2 * LANES]; 4],
-        acc: [[Block; LANES]; 4],
-    }
-
-    /// Rotation `k` of quantity `q` of block I.
-    #[inline]
-    #[target_feature(enable = "avx512f")]
-    fn rot(t: &Tile, q: usize, k: usize) -> __m512d {
-        let r: &Block = t.rot[q][k..k + LANES].try_into().unwrap();
-        ld(r)
-    }
-    use std::arch::x86_64::*;
-
-    #[inline]
-    #[target_feature(enable = "avx512f")]
-    fn ld(p: &Block) -> __m512d {
-        // SAFETY: a Block is eight f64, the width of the load.
-        unsafe { _mm512_loadu_pd(p.as_ptr()) }
-    }
-
-    #[inline]
-    #[target_feature(enable = "avx512f")]
-    fn st(p: &mut Block, v: __m512d) {
-        // SAFETY: a Block is eight f64, the width of the store.
-        unsafe { _mm512_storeu_pd(p.as_mut_ptr(), v) }
-    }
-
-    /// [`crate::kernel::newton`]: y + y·(1/2 − h·y·y), fused.
-    #[inline]
-    #[target_feature(enable = "avx512f")]
-    fn newton(y: __m512d, h: __m512d) -> __m512d {
-        let hy = _mm512_mul_pd(h, y);
-        let u = _mm512_fnmadd_pd(hy, y, _mm512_set1_pd(0.5));
-        _mm512_fmadd_pd(y, u, y)
-    }
-
-    /// `rotated(b, k)` of every lane: lane l gets `b[(l + k) mod 8]`.
-    #[inline]
-    #[target_feature(enable = "avx512f")]
-    fn rotate(b: __m512d, k: usize) -> __m512d {
-        let iota = _mm512_set_epi64(7, 6, 5, 4, 3, 2, 1, 0);
-        let idx = _mm512_and_si512(
-            _mm512_add_epi64(iota, _mm512_set1_epi64(k as i64)),
-            _mm512_set1_epi64(LANES as i64 - 1),
-        );
-        _mm512_permutexvar_pd(idx, b)
-    }
-
-    /// [`super::pass1`] of rotation `k`, kept in registers: [dx, dy, h, 1/|d| after the
-    /// estimate `vrsqrt14pd` and one Newton step].
-    #[inline]
-    #[target_feature(enable = "avx512f")]
-    fn pass1(t: &Tile, k: usize, xj: __m512d, yj: __m512d) -> [__m512d; 4] {
-        let dx = _mm512_sub_pd(xj, rot(t, 0, k));
-        let dy = _mm512_sub_pd(yj, rot(t, 1, k));
-        let d2 = _mm512_fmadd_pd(dx, dx, _mm512_mul_pd(dy, dy));
-        let h = _mm512_mul_pd(_mm512_set1_pd(0.5), d2);
-        [dx, dy, h, newton(_mm512_rsqrt14_pd(d2), h)]
-    }
-
-    /// [`super::pass2`] of rotation `k`, given its [`pass1`]: the second Newton step and the
-    /// sums.
-    #[inline]
-    #[target_feature(enable = "avx512f")]
-    fn pass2(
-        t: &mut Tile,
-        k: usize,
-        [dx, dy, h, inv]: [__m512d; 4],
-        half_r2: __m512d,
-        (cj, sj): (__m512d, __m512d),
-        jf: &mut [__m512d; 4],
-        mins: &mut __m512d,
-    ) {
-        *mins = _mm512_min_pd(h, *mins);
-        let near = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(h, half_r2);
-        let y = newton(inv, h);
-        let coef = _mm512_fnmadd_pd(y, y, y);
-        let px = _mm512_maskz_mul_pd(near, coef, dx);
-        let py = _mm512_maskz_mul_pd(near, coef, dy);
-        let (ci, si) = (rot(t, 2, k), rot(t, 3, k));
-        let pt = _mm512_maskz_fmsub_pd(near, sj, ci, _mm512_mul_pd(cj, si));
-        for (q, p) in [px, py, pt].into_iter().enumerate() {
-            let a = _mm512_add_pd(ld(&t.acc[q][k]), p);
-            st(&mut t.acc[q][k], a);
-        }
-        // The count: + 1 where near (the lane code adds 1 or 0; a count is never −0, so
-        // adding 0 leaves its bits alone).
-        let one = _mm512_set1_pd(1.0);
-        let n = ld(&t.acc[3][k]);
-        st(&mut t.acc[3][k], _mm512_mask_add_pd(n, near, n, one));
-        jf[0] = _mm512_sub_pd(jf[0], px);
-        jf[1] = _mm512_sub_pd(jf[1], py);
-        jf[2] = _mm512_sub_pd(jf[2], pt);
-        jf[3] = _mm512_mask_add_pd(jf[3], near, jf[3], one);
-    }
-
-    #[inline]
-    #[target_feature(enable = "avx512f")]
-    fn load_sums(sums: &[&mut [f64]; 4], b: usize) -> [__m512d; 4] {
-        std::array::from_fn(|q| ld(block(sums[q], b)))
-    }
-
-    #[inline]
-    #[target_feature(enable = "avx512f")]
-    fn store_sums(sums: &mut [&mut [f64]; 4], b: usize, v: [__m512d; 4]) {
-        for (s, v) in sums.iter_mut().zip(v) {
-            st(block_mut(s, b), v);
-        }
-    }
-
-    /// [`super::flocking_tiles`].
-    #[target_feature(enable = "avx512f")]
-    pub(super) fn flocking_tiles(
-        x: &[f64],
-        y: &[f64],
-        cos: &[f64],
-        sin: &[f64],
-        r2: f64,
-        fx: &mut [f64],
-        fy: &mut [f64],
-        ft: &mut [f64],
-        count: &mut [f64],
-        partners: Partners<'_>,
-        _sparse: &mut Sparse,
-    ) -> f64 {
-        let nb = check_and_clear(
-            [x, y, cos, sin],
-            [&mut *fx, &mut *fy, &mut *ft, &mut *count],
-        );
-        let mut sums = [fx, fy, ft, count];
-        let half_r2 = _mm512_set1_pd(0.5 * r2);
-        let mut mins = _mm512_set1_pd(f64::INFINITY);
-        let mut t = Tile {
-            rot: [[0.0; 2 * LANES]; 4],
-            acc: [[[0.0; LANES]; LANES]; 4],
-        };
-        for bi in 0..nb {
-            for (q, src) in [x, y, cos, sin].into_iter().enumerate() {
-                let b = *block(src, bi);
-                t.rot[q][..LANES].copy_from_slice(&b);
-                t.rot[q][LANES..].copy_from_slice(&b);
-            }
-            let zero = _mm512_setzero_pd();
-            for acc in t.acc.iter_mut().flatten() {
-                st(acc, zero);
-            }
-
-            let (xj, yj) = (ld(block(x, bi)), ld(block(y, bi)));
-            let cs_j = (ld(block(cos, bi)), ld(block(sin, bi)));
-            let mut jf = load_sums(&sums, bi);
-            // Pass 1 of the next rotation beside pass 2 of this one, in registers.
-            let mut cur = pass1(&t, 1, xj, yj);
-            for k in 1..LANES / 2 {
-                let mut next = pass1(&t, k + 1, xj, yj);
-                if k + 1 == LANES / 2 {
-                    next[2] = _mm512_mask_mov_pd(next[2], 0xf0, _mm512_set1_pd(f64::INFINITY));
-                }
-                pass2(&mut t, k, cur, half_r2, cs_j, &mut jf, &mut mins);
-                cur = next;
-            }
-            pass2(&mut t, LANES / 2, cur, half_r2, cs_j, &mut jf, &mut mins);
-            store_sums(&mut sums, bi, jf);
-
-            for &bj in partners.of(bi) {
-                let bj = bj as usize;
-                let (xj, yj) = (ld(block(x, bj)), ld(block(y, bj)));
-                let cs_j = (ld(block(cos, bj)), ld(block(sin, bj)));
-                let mut jf = load_sums(&sums, bj);
-                // Pass 1 of the next rotation beside pass 2 of this one, in registers.
-                let mut cur = pass1(&t, 0, xj, yj);
-                for k in 0..LANES - 1 {
-                    let next = pass1(&t, k + 1, xj, yj);
-                    pass2(&mut t, k, cur, half_r2, cs_j, &mut jf, &mut mins);
-                    cur = next;
-                }
-                pass2(&mut t, LANES - 1, cur, half_r2, cs_j, &mut jf, &mut mins);
-                store_sums(&mut sums, bj, jf);
-            }
-
-            for (q, dst) in sums.iter_mut().enumerate() {
-                let mut total = ld(&t.acc[q][0]);
-                for k in 1..LANES {
-                    total = _mm512_add_pd(total, rotate(ld(&t.acc[q][k]), LANES - k));
-                }
-                let own = _mm512_add_pd(ld(block(dst, bi)), total);
-                st(block_mut(dst, bi), own);
-            }
-        }
-        let mut lanes = [0.0; LANES];
-        st(&mut lanes, mins);
-        smallest_neighbour_d2(&lanes, r2)
-    }
-}
-
-/// The tile loop, inlined into each compiled version. `R14`: 1/|d| from the estimate
-/// `vrsqrt14pd` (emulated) and two Newton steps, the arithmetic of the AVX-512 build; else the
-/// bit-level guess and four Newton steps, that of the portable and AVX2 builds.
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn flocking_tiles<const R14: bool, const AVX2: bool>(
-    x: &[f64],
-    y: &[f64],
-    cos: &[f64],
-    sin: &[f64],
-    r2: f64,
-    fx: &mut [f64],
-    fy: &mut [f64],
-    ft: &mut [f64],
-    count: &mut [f64],
-    partners: Partners<'_>,
-    sparse: &mut Sparse,
-) -> f64 {
+fn flocking_tiles<S: TileIsa>(isa: S, a: TileSums<'_>) -> f64 {
     // Two copies of the loop: with the test, and without it (as fast as before the test
     // existed; one copy with a branch on it was measured 2–5 % slower on dense states).
-    if sparse.on {
-        tile_loop::<R14, AVX2, true>(x, y, cos, sin, r2, fx, fy, ft, count, partners, sparse)
+    if a.sparse.on {
+        tile_loop::<S, true>(isa, a)
     } else {
-        tile_loop::<R14, AVX2, false>(x, y, cos, sin, r2, fx, fy, ft, count, partners, sparse)
+        tile_loop::<S, false>(isa, a)
     }
 }
 
-/// [`flocking_tiles`], with the test of [`Sparse`] (`SPARSE`) or without.
+/// [`flocking_tiles`], with the test of [`Sparse`] (`SPARSE`) or without: for each block I,
+/// its rotations, its diagonal tile, its tiles with the partner blocks J, and its own sums
+/// rotated back.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn tile_loop<const R14: bool, const AVX2: bool, const SPARSE: bool>(
-    x: &[f64],
-    y: &[f64],
-    cos: &[f64],
-    sin: &[f64],
-    r2: f64,
-    fx: &mut [f64],
-    fy: &mut [f64],
-    ft: &mut [f64],
-    count: &mut [f64],
-    partners: Partners<'_>,
-    sparse: &mut Sparse,
-) -> f64 {
-    let nb = check_and_clear(
-        [x, y, cos, sin],
-        [&mut *fx, &mut *fy, &mut *ft, &mut *count],
-    );
+fn tile_loop<S: TileIsa, const SPARSE: bool>(isa: S, a: TileSums<'_>) -> f64 {
+    let TileSums {
+        pos,
+        r2,
+        sums: [fx, fy, ft, count],
+        partners,
+        sparse,
+    } = a;
+    let nb = check_and_clear(pos, [&mut *fx, &mut *fy, &mut *ft, &mut *count]);
+    let mut sums = [fx, fy, ft, count];
     let half_r2 = 0.5 * r2;
     let mut mins = [f64::INFINITY; LANES];
     let lanes = std::hint::black_box(LANES);
@@ -729,157 +333,184 @@ fn tile_loop<const R14: bool, const AVX2: bool, const SPARSE: bool>(
         // Their sums would be +0 throughout, and leaving out a +0 changes no bit (the sums
         // are never −0; see `crate::blocks`).
         let alone = partners.of(bi).is_empty();
-        for (q, src) in [x, y, cos, sin].into_iter().enumerate() {
-            let b = block(src, bi);
-            each!(K in [1, 2, 3, 4] {
-                t.rot[q][K] = rotated(b, K);
-            });
-            if !alone {
-                each!(K in [0, 5, 6, 7] {
-                    t.rot[q][K] = rotated(b, K);
-                });
-            }
-        }
-        // Cleared in place (an assignment of a zero array compiles to a copy of one).
-        if alone {
-            for acc in &mut t.acc {
-                acc[1..5].fill([0.0; LANES]);
-            }
-        } else {
-            t.acc.as_flattened_mut().fill([0.0; LANES]);
-        }
-
-        // The diagonal tile: rotations 1, 2, 3 pair every lane with the lane k after it; the
-        // first four lanes of rotation 4 pair l with l + 4.
+        load_block(&mut t, pos, bi, alone);
         {
-            let (xj, yj) = (*block(x, bi), *block(y, bi));
-            let (cj, sj) = (*block(cos, bi), *block(sin, bi));
-            let mut jf = [
-                *block(fx, bi),
-                *block(fy, bi),
-                *block(ft, bi),
-                *block(count, bi),
-            ];
-            each!(K in [1, 2, 3, 4] {
-                pass1::<R14, AVX2, BOTH_HALVES>(&mut t, K, lanes, &xj, &yj);
-            });
-            for l in LANES / 2..LANES {
-                t.pass[2][4][l] = f64::INFINITY;
-            }
-            let near = if SPARSE {
-                sparse.count(near_rotations::<AVX2, BOTH_HALVES>(&t, 1..5, half_r2), 4)
-            } else {
-                0b11110
-            };
+            let mut j = load_j(pos, &sums, bi);
+            let near = diagonal::<S, SPARSE>(isa, &mut t, &j, half_r2, lanes, sparse);
+            let cs = (&j.2, &j.3);
             each!(K in [1, 2, 3, 4] {
                 if near >> K & 1 != 0 {
-                    let cs_j = (&cj, &sj);
-                    pass2::<R14, AVX2, BOTH_HALVES>(&mut t, K, half_r2, cs_j, &mut jf, &mut mins);
+                    let j = JSide { cs, sums: &mut j.4, mins: &mut mins };
+                    isa.pass2::<BOTH_HALVES>(&mut t, K, half_r2, j);
                 }
             });
-            *block_mut(fx, bi) = jf[0];
-            *block_mut(fy, bi) = jf[1];
-            *block_mut(ft, bi) = jf[2];
-            *block_mut(count, bi) = jf[3];
+            store_j(&mut sums, bi, &j.4);
         }
-
         let halves = partners.halves_of(bi);
         for (p, &bj) in partners.of(bi).iter().enumerate() {
             let bj = bj as usize;
+            let [x, y, cos, sin] = pos;
             let (xj, yj) = (block(x, bj), block(y, bj));
-            let cs_j = (block(cos, bj), block(sin, bj));
-            let mut jf = [
-                *block(fx, bj),
-                *block(fy, bj),
-                *block(ft, bj),
-                *block(count, bj),
-            ];
-            // One compiled tile per set of halves: the usual one (both) has no branch on it.
-            let j = (xj, yj);
-            let (t, jf, mins) = (&mut t, &mut jf, &mut mins);
-            match halves.map_or(BOTH_HALVES, |h| h[p]) {
-                0b01 => {
-                    tile::<R14, AVX2, SPARSE, 0b01>(t, j, cs_j, jf, mins, half_r2, lanes, sparse)
-                }
-                0b10 => {
-                    tile::<R14, AVX2, SPARSE, 0b10>(t, j, cs_j, jf, mins, half_r2, lanes, sparse)
-                }
-                _ => tile::<R14, AVX2, SPARSE, BOTH_HALVES>(
-                    t, j, cs_j, jf, mins, half_r2, lanes, sparse,
-                ),
-            }
-            *block_mut(fx, bj) = jf[0];
-            *block_mut(fy, bj) = jf[1];
-            *block_mut(ft, bj) = jf[2];
-            *block_mut(count, bj) = jf[3];
-        }
-
-        // Block I's own sums, rotated back: acc[q][k][l] belongs to agent 8I + (l + k) mod 8.
-        for (q, dst) in [&mut *fx, &mut *fy, &mut *ft, &mut *count]
-            .into_iter()
-            .enumerate()
-        {
-            let add_back = |total: &mut Block, acc: &Block, k: usize| {
-                let back = rotated(acc, LANES - k);
-                for l in 0..LANES {
-                    total[l] += back[l];
-                }
+            let cs = (block(cos, bj), block(sin, bj));
+            let mut jf = std::array::from_fn(|q| *block(sums[q], bj));
+            let j = JSide {
+                cs,
+                sums: &mut jf,
+                mins: &mut mins,
             };
-            // Alone: +0 + s = s for the rotation 0 left out, s + (+0) = s for 5, 6, 7.
-            let mut total = rotated(&t.acc[q][1], LANES - 1);
-            if !alone {
-                total = t.acc[q][0];
-                add_back(&mut total, &t.acc[q][1], 1);
+            // One compiled tile per set of halves: the usual one (both) has no branch on it.
+            let (t, xy) = (&mut t, (xj, yj));
+            match halves.map_or(BOTH_HALVES, |h| h[p]) {
+                0b01 => tile::<S, SPARSE, 0b01>(isa, t, xy, j, half_r2, lanes, sparse),
+                0b10 => tile::<S, SPARSE, 0b10>(isa, t, xy, j, half_r2, lanes, sparse),
+                _ => tile::<S, SPARSE, BOTH_HALVES>(isa, t, xy, j, half_r2, lanes, sparse),
             }
-            each!(K in [2, 3, 4] {
-                add_back(&mut total, &t.acc[q][K], K);
-            });
-            if !alone {
-                each!(K in [5, 6, 7] {
-                    add_back(&mut total, &t.acc[q][K], K);
-                });
-            }
-            let own = block_mut(dst, bi);
-            for l in 0..LANES {
-                own[l] += total[l];
-            }
+            store_j(&mut sums, bj, &jf);
         }
+        add_back(&t, &mut sums, bi, alone);
     }
     smallest_neighbour_d2(&mins, r2)
+}
+
+/// Block `bi`'s quantities and sums as block J: x, y, cos θ, sin θ, and the four sums.
+type JBlock = (Block, Block, Block, Block, [Block; 4]);
+
+#[inline(always)]
+fn load_j(pos: [&[f64]; 4], sums: &[&mut [f64]; 4], b: usize) -> JBlock {
+    let [x, y, cos, sin] = pos;
+    let jf = std::array::from_fn(|q| *block(sums[q], b));
+    (
+        *block(x, b),
+        *block(y, b),
+        *block(cos, b),
+        *block(sin, b),
+        jf,
+    )
+}
+
+#[inline(always)]
+fn store_j(sums: &mut [&mut [f64]; 4], b: usize, jf: &[Block; 4]) {
+    for (s, v) in sums.iter_mut().zip(jf) {
+        *block_mut(s, b) = *v;
+    }
+}
+
+/// Block I's rotations into `t` (only 1 to 4 when it is `alone`), its sums per rotation
+/// cleared.
+#[inline(always)]
+fn load_block(t: &mut Tile, pos: [&[f64]; 4], bi: usize, alone: bool) {
+    for (q, src) in pos.into_iter().enumerate() {
+        let b = block(src, bi);
+        each!(K in [1, 2, 3, 4] {
+            t.rot[q][K] = rotated(b, K);
+        });
+        if !alone {
+            each!(K in [0, 5, 6, 7] {
+                t.rot[q][K] = rotated(b, K);
+            });
+        }
+    }
+    // Cleared in place (an assignment of a zero array compiles to a copy of one).
+    if alone {
+        for acc in &mut t.acc {
+            acc[1..5].fill([0.0; LANES]);
+        }
+    } else {
+        t.acc.as_flattened_mut().fill([0.0; LANES]);
+    }
+}
+
+/// Pass 1 of the diagonal tile (I, I), block I as J (`j`): rotations 1, 2, 3 pair every lane
+/// with the lane k after it; the first four lanes of rotation 4 pair l with l + 4 (the others
+/// are set far). Returns the rotations whose pass 2 is to run (bits 1 to 4).
+#[inline(always)]
+fn diagonal<S: TileIsa, const SPARSE: bool>(
+    isa: S,
+    t: &mut Tile,
+    j: &JBlock,
+    half_r2: f64,
+    lanes: usize,
+    sparse: &mut Sparse,
+) -> u32 {
+    each!(K in [1, 2, 3, 4] {
+        isa.pass1::<BOTH_HALVES>(t, K, lanes, &j.0, &j.1);
+    });
+    for l in LANES / 2..LANES {
+        t.pass[2][4][l] = f64::INFINITY;
+    }
+    if SPARSE {
+        sparse.count(isa.near_rotations::<BOTH_HALVES>(t, 1..5, half_r2), 4)
+    } else {
+        0b11110
+    }
+}
+
+/// Block I's own sums, rotated back into `sums`: acc[q][k][l] belongs to agent
+/// 8I + (l + k) mod 8, and the rotations are added in order 0..8.
+#[inline(always)]
+fn add_back(t: &Tile, sums: &mut [&mut [f64]; 4], bi: usize, alone: bool) {
+    for (q, dst) in sums.iter_mut().enumerate() {
+        let add = |total: &mut Block, acc: &Block, k: usize| {
+            let back = rotated(acc, LANES - k);
+            for l in 0..LANES {
+                total[l] += back[l];
+            }
+        };
+        // Alone: +0 + s = s for the rotation 0 left out, s + (+0) = s for 5, 6, 7.
+        let mut total = rotated(&t.acc[q][1], LANES - 1);
+        if !alone {
+            total = t.acc[q][0];
+            add(&mut total, &t.acc[q][1], 1);
+        }
+        each!(K in [2, 3, 4] {
+            add(&mut total, &t.acc[q][K], K);
+        });
+        if !alone {
+            each!(K in [5, 6, 7] {
+                add(&mut total, &t.acc[q][K], K);
+            });
+        }
+        let own = block_mut(dst, bi);
+        for l in 0..LANES {
+            own[l] += total[l];
+        }
+    }
 }
 
 /// One tile (I, J) of [`tile_loop`], block I in `t`, block J's lanes of halves `H` only:
 /// pass 1 for the eight rotations, then pass 2 (measured faster than interleaving them, in
 /// this lane form; the AVX-512 build interleaves, in registers).
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn tile<const R14: bool, const AVX2: bool, const SPARSE: bool, const H: u8>(
+fn tile<S: TileIsa, const SPARSE: bool, const H: u8>(
+    isa: S,
     t: &mut Tile,
     (xj, yj): (&Block, &Block),
-    cs_j: (&Block, &Block),
-    jf: &mut [Block; 4],
-    mins: &mut Block,
+    j: JSide<'_>,
     half_r2: f64,
     lanes: usize,
     sparse: &mut Sparse,
 ) {
     for k in 0..LANES {
-        pass1::<R14, AVX2, H>(t, k, lanes, xj, yj);
+        isa.pass1::<H>(t, k, lanes, xj, yj);
     }
     let near = if SPARSE {
-        sparse.count(
-            near_rotations::<AVX2, H>(t, 0..LANES, half_r2),
-            LANES as u32,
-        )
+        let near = isa.near_rotations::<H>(t, 0..LANES, half_r2);
+        sparse.count(near, LANES as u32)
     } else {
         0xff
     };
     if near == 0xff {
+        let JSide { cs, sums, mins } = j;
         for k in 0..LANES {
-            pass2::<R14, AVX2, H>(t, k, half_r2, cs_j, jf, mins);
+            let j = JSide {
+                cs,
+                sums: &mut *sums,
+                mins: &mut *mins,
+            };
+            isa.pass2::<H>(t, k, half_r2, j);
         }
     } else {
-        pass2_of::<R14, AVX2, H>(t, near, half_r2, cs_j, jf, mins);
+        isa.pass2_of::<H>(t, near, half_r2, j);
     }
 }
 
@@ -887,6 +518,7 @@ fn tile<const R14: bool, const AVX2: bool, const SPARSE: bool, const H: u8>(
 mod tests {
     use super::*;
     use crate::blocks::Skipping;
+    use crate::kernel::{Emulated, Kernel, Portable};
     use rand::{RngExt, SeedableRng};
     use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -926,30 +558,12 @@ mod tests {
         r2: f64,
         skip: Option<usize>,
     ) -> (f64, Vec<u64>, u64) {
-        let m = a[0].len();
-        let mut s = [vec![0.0; m], vec![0.0; m], vec![0.0; m], vec![0.0; m]];
-        let [fx, fy, ft, count] = &mut s;
-        let (x, y, c, sn) = (&a[0][..], &a[1][..], &a[2][..], &a[3][..]);
-        let mut skipping = Skipping::default();
-        let p = match skip {
-            None => skipping.all(m / LANES),
-            Some(n) => skipping.partners(x, y, n, r2.sqrt(), true),
+        let run = |t: TileSums<'_>| match r14 {
+            None => kernel.dispatch(crate::step::AllPairs(t)),
+            Some(true) => Emulated.flocking_tiles(t),
+            Some(false) => Portable.flocking_tiles(t),
         };
-        let f = &mut Sparse {
-            on: skip.is_some(),
-            ..Sparse::default()
-        };
-        let min = match r14 {
-            None => flocking_all_pairs(kernel, x, y, c, sn, r2, fx, fy, ft, count, p, f),
-            Some(true) => flocking_tiles::<true, false>(x, y, c, sn, r2, fx, fy, ft, count, p, f),
-            Some(false) => flocking_tiles::<false, false>(x, y, c, sn, r2, fx, fy, ft, count, p, f),
-        };
-        let left_out = f.left_out;
-        (
-            min,
-            s.iter().flatten().map(|v| v.to_bits()).collect(),
-            left_out,
-        )
+        sums_with(run, a, r2, skip)
     }
 
     /// `n` agents, padded, in the canonical order: a lattice of spacing r (pairs exactly r
@@ -1143,5 +757,85 @@ mod tests {
             assert_eq!(hardware.0.to_bits(), emulated.0.to_bits(), "n = {n}");
             assert!(hardware.1 == emulated.1, "n = {n}: sums differ");
         }
+    }
+
+    /// Writes past the test harness's capture, so that a family this CPU lacks is reported
+    /// in every run, not only in a failing one.
+    fn report(line: &str) {
+        use std::io::Write;
+        let _ = writeln!(std::io::stderr(), "{line}");
+    }
+
+    #[test]
+    fn every_family_the_cpu_has_gives_the_bits_of_its_fallback_with_and_without_skipping() {
+        // The fallback is the portable build, or the AVX-512 family's emulation: the lane
+        // code, which `tiles_match_the_plain_double_loop` checks against the plain loop.
+        let mut checked = 0;
+        for &kernel in Kernel::ALL {
+            if !kernel.is_supported() {
+                report(&format!(
+                    "tiles: skipped the {} family: this CPU lacks it ({})",
+                    kernel.name(),
+                    kernel.needs()
+                ));
+                continue;
+            }
+            let fallback = |a: TileSums<'_>| kernel.fallback(crate::step::AllPairs(a));
+            for (n, r) in [
+                (1, 2.0),
+                (9, 1.5),
+                (37, 2.0),
+                (100, 1.0),
+                (300, 2.0),
+                (700, 1.0),
+            ] {
+                let a = awkward(n, r, 11 * n as u64);
+                for skip in [None, Some(n)] {
+                    let own = sums_over(kernel, None, &a, r * r, skip);
+                    let oracle = sums_with(fallback, &a, r * r, skip);
+                    let what = format!("{kernel:?}, n = {n}, skipping: {}", skip.is_some());
+                    assert_eq!(own.0.to_bits(), oracle.0.to_bits(), "{what}: smallest d²");
+                    assert!(own.1 == oracle.1, "{what}: sums differ");
+                    assert_eq!(own.2, oracle.2, "{what}: rotations left out");
+                }
+            }
+            checked += 1;
+        }
+        assert!(checked >= 1, "the portable family runs everywhere");
+    }
+
+    /// [`sums_over`] through any build `run`.
+    fn sums_with(
+        run: impl FnOnce(TileSums<'_>) -> f64,
+        a: &[Vec<f64>; 4],
+        r2: f64,
+        skip: Option<usize>,
+    ) -> (f64, Vec<u64>, u64) {
+        let m = a[0].len();
+        let mut s = [vec![0.0; m], vec![0.0; m], vec![0.0; m], vec![0.0; m]];
+        let [fx, fy, ft, count] = &mut s;
+        let (x, y, c, sn) = (&a[0][..], &a[1][..], &a[2][..], &a[3][..]);
+        let mut skipping = Skipping::default();
+        let partners = match skip {
+            None => skipping.all(m / LANES),
+            Some(n) => skipping.partners(x, y, n, r2.sqrt(), true),
+        };
+        let sparse = &mut Sparse {
+            on: skip.is_some(),
+            ..Sparse::default()
+        };
+        let min = run(TileSums {
+            pos: [x, y, c, sn],
+            r2,
+            sums: [fx, fy, ft, count],
+            partners,
+            sparse,
+        });
+        let left_out = sparse.left_out;
+        (
+            min,
+            s.iter().flatten().map(|v| v.to_bits()).collect(),
+            left_out,
+        )
     }
 }

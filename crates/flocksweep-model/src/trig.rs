@@ -13,7 +13,7 @@
 // The constants are quoted with the digits Cephes publishes; each parses to the intended f64.
 #![allow(clippy::excessive_precision)]
 
-use crate::kernel::{Kernel, dispatch};
+use crate::kernel::Kernel;
 
 /// Above this |θ| the three-part reduction is no longer exact and `f64::sin_cos` is used.
 pub(crate) const REDUCTION_LIMIT: f64 = 1.0e8;
@@ -77,16 +77,20 @@ fn in_range(theta: f64) -> bool {
 /// Writes sin θ_i and cos θ_i of every heading into `sin` and `cos`, with the instruction set of
 /// `kernel` (all give the same bits: the same operations, lane by lane).
 pub(crate) fn sin_cos_with(kernel: Kernel, theta: &[f64], sin: &mut [f64], cos: &mut [f64]) {
-    dispatch!(kernel;
-        fn(theta: &[f64], sin: &mut [f64], cos: &mut [f64]);
-        avx512: sin_cos_inline,
-        avx2: sin_cos_inline,
-        portable: sin_cos,
-    )
+    struct Job<'a>(&'a [f64], &'a mut [f64], &'a mut [f64]);
+    impl crate::kernel::Job for Job<'_> {
+        type Output = ();
+        #[inline(always)]
+        fn run<S: crate::kernel::Isa>(self, _: S) {
+            sin_cos_inline(self.0, self.1, self.2)
+        }
+    }
+    kernel.dispatch(Job(theta, sin, cos))
 }
 
 /// Writes sin θ_i and cos θ_i of every heading into `sin` and `cos` (baseline instructions).
-pub(crate) fn sin_cos(theta: &[f64], sin: &mut [f64], cos: &mut [f64]) {
+#[cfg(test)]
+fn sin_cos(theta: &[f64], sin: &mut [f64], cos: &mut [f64]) {
     sin_cos_inline(theta, sin, cos)
 }
 

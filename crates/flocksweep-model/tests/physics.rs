@@ -67,14 +67,18 @@ fn reference_step(p: &Params, x: &mut [f64], y: &mut [f64], th: &mut [f64]) {
     }
 }
 
-/// Every kernel this CPU supports; the others are named on stderr, so that a machine without
-/// them shows what it did not check.
+/// Every kernel family this CPU supports (of [`Kernel::ALL`], so a new family is checked
+/// without an edit here); the others are named on stderr, past the harness's capture, so
+/// that every run on a machine without them shows what it did not check.
 fn kernels() -> Vec<Kernel> {
-    [Kernel::Portable, Kernel::Avx2, Kernel::Avx512]
-        .into_iter()
+    use std::io::Write;
+    Kernel::ALL
+        .iter()
+        .copied()
         .filter(|k| {
             if !k.is_supported() {
-                eprintln!("skipped: this CPU lacks the {} kernel", k.name());
+                let line = format!("skipped: this CPU lacks the {} kernel", k.name());
+                let _ = writeln!(std::io::stderr(), "{line}");
             }
             k.is_supported()
         })

@@ -69,12 +69,14 @@ fn kernel(name: Option<&str>) -> PyResult<Kernel> {
     }
     let k = Kernel::from_name(name).ok_or_else(|| {
         spec_error(format!(
-            "kernel={name:?}: not a kernel (auto, portable, avx2, avx512)"
+            "kernel={name:?}: not a kernel (auto, {})",
+            Kernel::names()
         ))
     })?;
     if !k.is_supported() {
         return Err(spec_error(format!(
-            "kernel={name:?}: this CPU does not support it"
+            "kernel={name:?}: this CPU does not support it ({})",
+            k.needs()
         )));
     }
     Ok(k)

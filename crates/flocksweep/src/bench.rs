@@ -169,20 +169,11 @@ pub(crate) fn bench(args: BenchArgs) -> anyhow::Result<u8> {
         return bare(spec);
     }
     println!("detected kernel: {}", Kernel::detect().name());
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx512f") {
+    for &kernel in Kernel::ALL.iter().filter(|k| !k.is_supported()) {
         println!(
-            "AVX-512: this CPU's vrsqrt14pd {} Intel's specification{}",
-            if Kernel::Avx512.is_supported() {
-                "matches"
-            } else {
-                "differs from"
-            },
-            if Kernel::Avx512.is_supported() {
-                ""
-            } else {
-                " (the AVX-512 build is not used)"
-            }
+            "{}: not on this CPU (needs {})",
+            kernel.name(),
+            kernel.needs()
         );
     }
     println!(
@@ -190,7 +181,7 @@ pub(crate) fn bench(args: BenchArgs) -> anyhow::Result<u8> {
         "kernel", "pairs", "N", "ns/pair", "steps/s", "tiles"
     );
     for &n in &args.n {
-        for kernel in [Kernel::Portable, Kernel::Avx2, Kernel::Avx512] {
+        for &kernel in Kernel::ALL {
             if !kernel.is_supported()
                 || !(args.kernels.is_empty() || args.kernels.contains(&kernel))
             {

@@ -53,17 +53,35 @@ enum Command {
     Bench(bench::BenchArgs),
 }
 
-/// Which compiled pair loop to use.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+/// Which compiled pair loop to use: `auto` or one of the model's kernel families
+/// ([`Kernel::ALL`], whose names and help the choices are).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum KernelChoice {
     /// The fastest one this CPU supports.
     Auto,
-    /// Baseline instructions only (the fallback).
-    Portable,
-    /// AVX2 + FMA.
-    Avx2,
-    /// AVX-512F.
-    Avx512,
+    /// This family.
+    Family(Kernel),
+}
+
+impl ValueEnum for KernelChoice {
+    fn value_variants<'a>() -> &'a [Self] {
+        static ALL: std::sync::LazyLock<Vec<KernelChoice>> = std::sync::LazyLock::new(|| {
+            let families = Kernel::ALL.iter().map(|&k| KernelChoice::Family(k));
+            std::iter::once(KernelChoice::Auto)
+                .chain(families)
+                .collect()
+        });
+        &ALL
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        Some(match self {
+            KernelChoice::Auto => {
+                clap::builder::PossibleValue::new("auto").help("The fastest one this CPU supports")
+            }
+            KernelChoice::Family(k) => clap::builder::PossibleValue::new(k.name()).help(k.needs()),
+        })
+    }
 }
 
 impl KernelChoice {
@@ -71,19 +89,13 @@ impl KernelChoice {
     pub fn resolve(self) -> anyhow::Result<Kernel> {
         let kernel = match self {
             KernelChoice::Auto => return Ok(Kernel::detect()),
-            KernelChoice::Portable => Kernel::Portable,
-            KernelChoice::Avx2 => Kernel::Avx2,
-            KernelChoice::Avx512 => Kernel::Avx512,
+            KernelChoice::Family(k) => k,
         };
         if !kernel.is_supported() {
             return Err(bad(anyhow::anyhow!(
-                "--kernel {}: this CPU does not support it{}",
+                "--kernel {}: this CPU does not support it ({})",
                 kernel.name(),
-                if kernel == Kernel::Avx512 {
-                    " (AVX-512F, with a vrsqrt14pd that matches Intel's specification)"
-                } else {
-                    ""
-                }
+                kernel.needs()
             )));
         }
         Ok(kernel)
