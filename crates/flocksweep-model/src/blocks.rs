@@ -555,46 +555,10 @@ impl Skipping {
         if live.is_empty() || !(reach > 0.0 && reach.is_finite()) {
             return false;
         }
-        let (mut x0, mut y0, mut x1, mut y1) = (
-            f64::INFINITY,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            f64::NEG_INFINITY,
-        );
-        let mut extent = 0.0;
-        for &b in &live {
-            let bx = &boxes[b];
-            x0 = x0.min(bx[0]);
-            x1 = x1.max(bx[1]);
-            y0 = y0.min(bx[2]);
-            y1 = y1.max(bx[3]);
-            extent += (bx[1] - bx[0]).max(bx[3] - bx[2]);
-        }
-        // Positions rounded to more than a part in 10⁹ of the skin would make the skin's
-        // check loose: leave such states to the direct test.
-        let largest = x0.abs().max(x1.abs()).max(y0.abs()).max(y1.abs());
-        if largest * 1e-9 >= reach {
+        let Some(grid) = BlockGrid::new(boxes, &live, reach) else {
             return false;
-        }
-        // Each block is entered in every cell its box widened by reach/2 covers: two blocks
-        // whose boxes are less than reach apart (in x and in y) share a cell.
-        let e = 0.5 * reach;
-        let side = reach.max(extent / live.len() as f64);
-        let (ox, oy) = (x0 - e, y0 - e);
-        let cells_x = ((x1 + e - ox) / side).floor() + 1.0;
-        let cells_y = ((y1 + e - oy) / side).floor() + 1.0;
-        if !(cells_x < 2e9 && cells_y < 2e9) {
-            return false;
-        }
-        let cell = |v: f64, o: f64| ((v - o) / side).floor() as i64;
-        let range = |bx: &BoundingBox| {
-            (
-                cell(bx[0] - e, ox),
-                cell(bx[1] + e, ox),
-                cell(bx[2] - e, oy),
-                cell(bx[3] + e, oy),
-            )
         };
+        let range = |bx: &BoundingBox| grid.range(bx);
         let key = |cx: i64, cy: i64| ((cy as u64) << 32) | cx as u64;
         let mut entries: Vec<(u64, u32)> = Vec::with_capacity(4 * live.len());
         let mut wide: Vec<u32> = Vec::new();
@@ -661,6 +625,66 @@ impl Skipping {
             self.cand_start.push(self.cand.len() as u32);
         }
         true
+    }
+}
+
+/// The grid of the candidate lists ([`Skipping`]'s `build`): square cells of `side` from
+/// (`ox`, `oy`), each block entered in every cell its box widened by `e` = reach/2 covers, so
+/// that two blocks whose boxes are less than reach apart (in x and in y) share a cell.
+struct BlockGrid {
+    ox: f64,
+    oy: f64,
+    side: f64,
+    e: f64,
+}
+
+impl BlockGrid {
+    /// The grid over the `live` blocks' boxes, or None where it cannot be built: boxes so
+    /// far apart or so large that the rounding of positions could exceed the skin, or more
+    /// than 2·10⁹ cells a side.
+    fn new(boxes: &[BoundingBox], live: &[usize], reach: f64) -> Option<BlockGrid> {
+        let (mut x0, mut y0, mut x1, mut y1) = (
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        );
+        let mut extent = 0.0;
+        for &b in live {
+            let bx = &boxes[b];
+            x0 = x0.min(bx[0]);
+            x1 = x1.max(bx[1]);
+            y0 = y0.min(bx[2]);
+            y1 = y1.max(bx[3]);
+            extent += (bx[1] - bx[0]).max(bx[3] - bx[2]);
+        }
+        // Positions rounded to more than a part in 10⁹ of the skin would make the skin's
+        // check loose: leave such states to the direct test.
+        let largest = x0.abs().max(x1.abs()).max(y0.abs()).max(y1.abs());
+        if largest * 1e-9 >= reach {
+            return None;
+        }
+        let e = 0.5 * reach;
+        let side = reach.max(extent / live.len() as f64);
+        let (ox, oy) = (x0 - e, y0 - e);
+        let cells_x = ((x1 + e - ox) / side).floor() + 1.0;
+        let cells_y = ((y1 + e - oy) / side).floor() + 1.0;
+        if !(cells_x < 2e9 && cells_y < 2e9) {
+            return None;
+        }
+        Some(BlockGrid { ox, oy, side, e })
+    }
+
+    /// The cells (x from, x to, y from, y to; inclusive) of box `bx` widened by `e`.
+    fn range(&self, bx: &BoundingBox) -> (i64, i64, i64, i64) {
+        let cell = |v: f64, o: f64| ((v - o) / self.side).floor() as i64;
+        let e = self.e;
+        (
+            cell(bx[0] - e, self.ox),
+            cell(bx[1] + e, self.ox),
+            cell(bx[2] - e, self.oy),
+            cell(bx[3] + e, self.oy),
+        )
     }
 }
 

@@ -1,20 +1,21 @@
 //! Which compiled version of the hot loops runs: the kernel families ([`Kernel`], the one
-//! table of them, from which every front end takes its list), the instruction sets that build
-//! them ([`Isa`], one module each), and the one place that picks a build at run time
-//! ([`Kernel::dispatch`]).
+//! table of them, from which every front end takes its list), the builds that run them
+//! ([`Build`], each holding an instruction set's token, one module each), and the one place
+//! that enables each instruction set ([`dispatch!`]).
 //!
 //! The shape is pulp's: an instruction set is a zero-sized **token** that only its detection
-//! (`try_new`) makes, so holding one is the proof that the CPU has the instructions. A loop is a
-//! [`Job`], written once and generic over the token; the token's [`Isa::vectorize`] is the
-//! instruction set's one `#[target_feature]` site, which runs the job with the instructions
-//! enabled, so the whole inlined loop is compiled for them. Hand-written intrinsics (the
-//! tiles' passes, see [`crate::tiles::TileIsa`]) are methods of the token and need no other
-//! proof. Every build of a family gives the same bits (see [`crate::lanes`]).
+//! (`try_new`) makes, so holding one is the proof that the CPU has the instructions. A loop is
+//! written once, as an `#[inline(always)]` function generic over the token (`S:` [`Isa`]);
+//! [`dispatch!`] compiles it once per instruction set inside a `#[target_feature]` function
+//! that takes the token. Hand-written intrinsics (the tiles' passes, see
+//! [`crate::tiles::TileIsa`]) are methods of the token and need no other proof. Every build
+//! of a family gives the same bits (see [`crate::lanes`]).
 //!
 //! Adding an instruction set: one module beside `avx2.rs` (its token, `try_new`, and
-//! `impl Isa` and `impl TileIsa`), one variant of [`Kernel`], and one line in
-//! [`Kernel::native`]; docs/PERFORMANCE.md, "How to add a kernel", says what the tests then
-//! check on their own.
+//! `impl Isa` and `impl TileIsa`), one variant of [`Kernel`] and of [`Build`], one line in
+//! [`Kernel::native`] (the detection), and its `#[target_feature]` function and arm in
+//! [`dispatch!`]; docs/PERFORMANCE.md, "How to add a kernel", says what the tests then check
+//! on their own.
 
 #[cfg(target_arch = "x86_64")]
 mod avx2;
@@ -71,7 +72,7 @@ impl Kernel {
     /// Whether this CPU can run `self` (for AVX-512, that includes the check that its
     /// `vrsqrt14pd` gives the bits of [`crate::rsqrt14::rsqrt14`]).
     pub fn is_supported(self) -> bool {
-        self.native(Nothing).is_ok()
+        self.native().is_some()
     }
 
     /// Lower-case name (`portable`, `avx2`, `avx512`).
@@ -95,53 +96,101 @@ impl Kernel {
         names.join(", ")
     }
 
-    /// Runs `job` in the build of `self`: with [`Kernel::native`] and [`Kernel::fallback`],
-    /// the only `match` on a kernel in the hot loops. A family this CPU lacks runs its
-    /// fallback (for AVX-512, the tiles give the family's bits; every other loop gives the
-    /// same bits in every build, so it loses speed, not results).
+    /// The build that runs `self` on this CPU ([`dispatch!`] takes it): its own where the CPU
+    /// has it, else its [`Kernel::fallback`] (for AVX-512, the tiles give the family's bits;
+    /// every other loop gives the same bits in every build, so it loses speed, not results).
     #[inline]
-    pub(crate) fn dispatch<J: Job>(self, job: J) -> J::Output {
-        match self.native(job) {
-            Ok(out) => out,
-            Err(job) => self.fallback(job),
-        }
+    pub(crate) fn build(self) -> Build {
+        self.native().unwrap_or_else(|| self.fallback())
     }
 
-    /// Runs `job` in the build that stands in for `self` where the CPU lacks it, with the
-    /// family's bits: the AVX-512 family's emulation, the portable build for the others (the
-    /// oracle each family is tested against).
+    /// The detection: the build of `self`, holding its token, if this CPU has the
+    /// instructions. One line per family.
     #[inline]
-    pub(crate) fn fallback<J: Job>(self, job: J) -> J::Output {
+    fn native(self) -> Option<Build> {
         match self {
-            Kernel::Avx512 => Emulated.vectorize(job),
-            _ => Portable.vectorize(job),
-        }
-    }
-
-    /// The detection: runs `job` on the instruction set of `self` if this CPU has it, else
-    /// hands it back. One line per family.
-    #[inline]
-    fn native<J: Job>(self, job: J) -> Result<J::Output, J> {
-        match self {
-            Kernel::Portable => on(Some(Portable), job),
+            Kernel::Portable => Some(Build::Portable(Portable)),
             #[cfg(target_arch = "x86_64")]
-            Kernel::Avx2 => on(avx2::Avx2::try_new(), job),
+            Kernel::Avx2 => avx2::Avx2::try_new().map(Build::Avx2),
             #[cfg(target_arch = "x86_64")]
-            Kernel::Avx512 => on(avx512::Avx512::try_new(), job),
+            Kernel::Avx512 => avx512::Avx512::try_new().map(Build::Avx512),
             #[cfg(not(target_arch = "x86_64"))]
-            _ => Err(job),
+            _ => None,
+        }
+    }
+
+    /// The build that stands in for `self` where the CPU lacks it, with the family's bits:
+    /// the AVX-512 family's emulation, the portable build for the others (the oracle each
+    /// family is tested against).
+    #[inline]
+    pub(crate) fn fallback(self) -> Build {
+        match self {
+            Kernel::Avx512 => Build::Emulated(Emulated),
+            _ => Build::Portable(Portable),
         }
     }
 }
 
-/// `job` on `isa` if there is one, else `job` back.
-#[inline(always)]
-fn on<S: Isa, J: Job>(isa: Option<S>, job: J) -> Result<J::Output, J> {
-    match isa {
-        Some(isa) => Ok(isa.vectorize(job)),
-        None => Err(job),
-    }
+/// A compiled version of the loops, holding the token that proves the CPU runs it.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Build {
+    /// Baseline instructions.
+    Portable(Portable),
+    /// The AVX-512 family's arithmetic on baseline instructions.
+    Emulated(Emulated),
+    /// AVX2 and FMA.
+    #[cfg(target_arch = "x86_64")]
+    Avx2(avx2::Avx2),
+    /// AVX-512F.
+    #[cfg(target_arch = "x86_64")]
+    Avx512(avx512::Avx512),
 }
+
+/// Runs one loop in a [`Build`]: the only `match` on a build of the crate, and the one place
+/// that enables each instruction set. The loop is a generic `#[inline(always)]` function
+/// whose first argument is the build's token (`S:` [`Isa`]); the others are the caller's
+/// variables of the names listed, passed on as they are:
+///
+/// ```text
+/// dispatch!(kernel.build(); fn(x: &[f64], r2: f64) -> f64; loop_fn)
+/// ```
+///
+/// For each instruction set the macro writes one `#[target_feature]` function with those
+/// arguments, which takes the token (so that only detection can lead to it) and inlines the
+/// loop, so the whole loop is compiled with the instructions enabled. (Not one generic
+/// function per instruction set taking the arguments in a struct: the slices would lose the
+/// no-alias facts that function arguments carry, and with them the vectorized row loop, 2.3
+/// times slower in the AVX2 build.)
+macro_rules! dispatch {
+    ($build:expr; fn($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)?; $loop:path $(,)?) => {{
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2,fma")]
+        #[allow(clippy::too_many_arguments)]
+        fn avx2(isa: $crate::kernel::Avx2, $($arg: $ty),*) $(-> $ret)? {
+            $loop(isa, $($arg),*)
+        }
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx512f")]
+        #[allow(clippy::too_many_arguments)]
+        fn avx512(isa: $crate::kernel::Avx512, $($arg: $ty),*) $(-> $ret)? {
+            $loop(isa, $($arg),*)
+        }
+        match $build {
+            $crate::kernel::Build::Portable(isa) => $loop(isa, $($arg),*),
+            $crate::kernel::Build::Emulated(isa) => $loop(isa, $($arg),*),
+            // SAFETY: an `Avx2` exists only where the CPU has AVX2 and FMA (its `try_new`).
+            #[cfg(target_arch = "x86_64")]
+            $crate::kernel::Build::Avx2(isa) => unsafe { avx2(isa, $($arg),*) },
+            // SAFETY: an `Avx512` exists only where the CPU has AVX-512F (its `try_new`).
+            #[cfg(target_arch = "x86_64")]
+            $crate::kernel::Build::Avx512(isa) => unsafe { avx512(isa, $($arg),*) },
+        }
+    }};
+}
+pub(crate) use dispatch;
+
+#[cfg(target_arch = "x86_64")]
+pub(crate) use {avx2::Avx2, avx512::Avx512};
 
 impl std::str::FromStr for Kernel {
     type Err = String;
@@ -153,34 +202,15 @@ impl std::str::FromStr for Kernel {
 }
 
 /// An instruction set: a token whose value proves that the CPU has it (made only by its
-/// detection, or by [`Portable`], which needs nothing). The tiles' hand-written passes come
-/// with it ([`TileIsa`]; the defaults are the lane code).
-pub(crate) trait Isa: TileIsa {
-    /// Runs `job` compiled with this instruction set enabled: its one `#[target_feature]`
-    /// site. `job` is inlined into it (every [`Job::run`] is `#[inline(always)]`).
-    fn vectorize<J: Job>(self, job: J) -> J::Output;
-}
-
-/// A loop written once for every instruction set (pulp's `WithSimd`): a struct holding its
-/// arguments, so that the body is inlined into each [`Isa::vectorize`] (closures are not
-/// reliably inlined).
-pub(crate) trait Job {
-    /// What the loop returns.
-    type Output;
-    /// The loop, on `isa`; `#[inline(always)]` in every implementation.
-    fn run<S: Isa>(self, isa: S) -> Self::Output;
-}
+/// detection, or, for [`Portable`] and [`Emulated`], which need nothing, by anyone). The tiles'
+/// hand-written passes come with it ([`TileIsa`]; the defaults are the lane code).
+pub(crate) trait Isa: TileIsa {}
 
 /// Baseline instructions: the build every CPU runs, and the fallback.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Portable;
 
-impl Isa for Portable {
-    #[inline(always)]
-    fn vectorize<J: Job>(self, job: J) -> J::Output {
-        job.run(self)
-    }
-}
+impl Isa for Portable {}
 
 impl TileIsa for Portable {}
 
@@ -191,12 +221,7 @@ impl TileIsa for Portable {}
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Emulated;
 
-impl Isa for Emulated {
-    #[inline(always)]
-    fn vectorize<J: Job>(self, job: J) -> J::Output {
-        job.run(self)
-    }
-}
+impl Isa for Emulated {}
 
 impl TileIsa for Emulated {
     #[inline(always)]
@@ -208,16 +233,6 @@ impl TileIsa for Emulated {
     fn inv_finish(y: f64, h: f64) -> f64 {
         newton(y, h)
     }
-}
-
-/// The job that does nothing: [`Kernel::is_supported`] asks [`Kernel::native`] whether it
-/// would run.
-struct Nothing;
-
-impl Job for Nothing {
-    type Output = ();
-    #[inline(always)]
-    fn run<S: Isa>(self, _: S) {}
 }
 
 #[cfg(test)]
@@ -248,34 +263,27 @@ mod tests {
         );
     }
 
-    /// A job that says which build ran it.
-    struct Which;
-
-    impl Job for Which {
-        type Output = &'static str;
-        #[inline(always)]
-        fn run<S: Isa>(self, _: S) -> &'static str {
-            std::any::type_name::<S>().rsplit("::").next().unwrap()
-        }
+    /// Which build `isa` is.
+    #[inline(always)]
+    fn which<S: Isa>(_: S) -> &'static str {
+        std::any::type_name::<S>().rsplit("::").next().unwrap()
     }
 
     #[test]
     fn each_family_runs_its_own_build_or_its_fallback() {
-        assert_eq!(Kernel::Portable.dispatch(Which), "Portable");
+        let run = |k: Kernel| dispatch!(k.build(); fn() -> &'static str; which);
+        assert_eq!(run(Kernel::Portable), "Portable");
         let avx2 = if Kernel::Avx2.is_supported() {
             "Avx2"
         } else {
             "Portable"
         };
-        assert_eq!(Kernel::Avx2.dispatch(Which), avx2);
-        #[cfg(target_arch = "x86_64")]
-        {
-            let avx512 = if Kernel::Avx512.is_supported() {
-                "Avx512"
-            } else {
-                "Emulated"
-            };
-            assert_eq!(Kernel::Avx512.dispatch(Which), avx512);
-        }
+        assert_eq!(run(Kernel::Avx2), avx2);
+        let avx512 = if Kernel::Avx512.is_supported() {
+            "Avx512"
+        } else {
+            "Emulated"
+        };
+        assert_eq!(run(Kernel::Avx512), avx512);
     }
 }

@@ -18,18 +18,20 @@
 //! it (no module imports one that imports it back):
 //! 1. `rsqrt14`: the AVX-512 estimate `vrsqrt14pd`, emulated bit for bit, and the check that
 //!    this CPU's instruction matches it.
-//! 2. `kernel`: [`Kernel`] and its detection, the lane primitives (`fma`, `newton`,
-//!    `rsqrt_seed`, lane sums and minima), the aligned buffers, and `dispatch!`, the one
-//!    `match kernel` that compiles a loop per instruction set. `neighbours`: [`Neighbours`].
-//!    `blocks`: the canonical agent order of the flocking step (a Hilbert curve, re-sorted
-//!    every 64 steps) and which tiles of it can interact (the default skips the others, with
-//!    the bits of all-pairs).
-//! 3. `rows`: the row loop (flocking pairs over ranges of later agents, aggregation pairs).
-//! 4. `trig` (sin and cos of the headings), `tiles` (the flocking tiles, over the partner
-//!    blocks `blocks` lists) and `cells`
-//!    (the cell list, which runs the row loop on its sorted copies).
-//! 5. `step`: [`Scratch`] and [`step()`], on top of all of them.
-//! 6. `run`: a whole run, above `step` and the observables.
+//! 2. `lanes`: the lane primitives (`fma`, `newton`, `rsqrt_seed`, lane sums and minima) and
+//!    the aligned buffers. `neighbours`: [`Neighbours`]. `blocks`: the canonical agent order
+//!    of the flocking step (a Hilbert curve, re-sorted every 64 steps) and which tiles of it
+//!    can interact (the default skips the others, with the bits of all-pairs).
+//! 3. `tiles`: the flocking tiles over the partner blocks `blocks` lists, lane code generic
+//!    over `TileIsa` (what an instruction set may write in intrinsics).
+//! 4. `kernel`: [`Kernel`], the one table of kernel families, its detection, and `dispatch!`,
+//!    the one `match` that compiles a loop per instruction set; one module per instruction
+//!    set (`kernel/avx2.rs`, `kernel/avx512.rs`), each with its token and its intrinsics.
+//! 5. `rows` (the row loop: flocking pairs over ranges of later agents, aggregation pairs),
+//!    `trig` (sin and cos of the headings) and `cells` (the cell list, which runs the row
+//!    loop on its sorted copies).
+//! 6. `step`: [`Scratch`] and [`step()`], on top of all of them.
+//! 7. `run`: a whole run, above `step` and the observables.
 //!
 //! ```
 //! use flocksweep_model::{Params, Seeds, Kernel, RunOptions, run};

@@ -9,7 +9,7 @@
 //! moderate N uses the tiles of [`crate::tiles`] instead, which share the lane primitives of
 //! [`crate::lanes`] but not this loop.
 
-use crate::kernel::{Isa, Kernel};
+use crate::kernel::{Isa, Kernel, dispatch};
 use crate::lanes::{
     CHUNK, ChunkBuffers, LANES, PairBuffers, check_and_clear, fma, lane_min, lane_sum, lanes,
     lanes_min, lanes_mut, newton, rsqrt_seed, smallest_neighbour_d2,
@@ -38,27 +38,23 @@ pub(crate) fn flocking_pairs(
     assert!(rows.len() <= x.len());
     // A row naming j ≥ m panics in the kernel's (checked) slicing; no need for an O(N) pass
     // over the rows at every step.
-    struct Job<'a>(Rows<'a>, [&'a mut [f64]; 4], &'a mut ChunkBuffers);
-    impl crate::kernel::Job for Job<'_> {
-        type Output = f64;
-        #[inline(always)]
-        fn run<S: Isa>(self, _: S) -> f64 {
-            let Job((x, y, cos, sin, rows, r2), [fx, fy, ft, count], chunk) = self;
-            flocking_lanes(x, y, cos, sin, rows, r2, fx, fy, ft, count, chunk)
-        }
-    }
-    kernel.dispatch(Job((x, y, cos, sin, rows, r2), [fx, fy, ft, count], chunk))
+    dispatch!(kernel.build();
+        fn(
+            x: &[f64],
+            y: &[f64],
+            cos: &[f64],
+            sin: &[f64],
+            rows: &[[u32; 4]],
+            r2: f64,
+            fx: &mut [f64],
+            fy: &mut [f64],
+            ft: &mut [f64],
+            count: &mut [f64],
+            chunk: &mut ChunkBuffers,
+        ) -> f64;
+        flocking_lanes,
+    )
 }
-
-/// The inputs of the flocking row loop: x, y, cos θ, sin θ, the rows, r².
-type Rows<'a> = (
-    &'a [f64],
-    &'a [f64],
-    &'a [f64],
-    &'a [f64],
-    &'a [[u32; 4]],
-    f64,
-);
 
 /// The aggregation pair sums Σ_{j≠i} [A d_ij − B d_ij/|d_ij|²] into `fx`, `fy`. Returns the
 /// smallest squared distance of a pair closer than r (∞ if none).
@@ -75,16 +71,18 @@ pub(crate) fn aggregation_pairs(
 ) -> f64 {
     let n = x.len();
     assert!(y.len() == n && fx.len() == n && fy.len() == n);
-    struct Job<'a>([&'a [f64]; 2], [f64; 3], [&'a mut [f64]; 2]);
-    impl crate::kernel::Job for Job<'_> {
-        type Output = f64;
-        #[inline(always)]
-        fn run<S: Isa>(self, _: S) -> f64 {
-            let Job([x, y], [a, b, r2], [fx, fy]) = self;
-            aggregation_lanes(x, y, a, b, r2, fx, fy)
-        }
-    }
-    kernel.dispatch(Job([x, y], [a, b, r2], [fx, fy]))
+    dispatch!(kernel.build();
+        fn(
+            x: &[f64],
+            y: &[f64],
+            a: f64,
+            b: f64,
+            r2: f64,
+            fx: &mut [f64],
+            fy: &mut [f64],
+        ) -> f64;
+        aggregation_lanes,
+    )
 }
 
 /// The sums of a block of pairs (i, j): finishes 1/|d| with its last two Newton steps; with
@@ -383,7 +381,8 @@ fn sums_two(
 /// i < j in row order, then its own row's lanes in the [`lane_sum`] tree order.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn flocking_lanes(
+fn flocking_lanes<S: Isa>(
+    _: S,
     x: &[f64],
     y: &[f64],
     cos: &[f64],
@@ -476,7 +475,8 @@ fn aggregation_pair(xi: f64, yi: f64, xj: f64, yj: f64, a: f64, b: f64, r2: f64)
 
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn aggregation_lanes(
+fn aggregation_lanes<S: Isa>(
+    _: S,
     x: &[f64],
     y: &[f64],
     a: f64,

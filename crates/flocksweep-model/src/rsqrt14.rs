@@ -1,17 +1,21 @@
 //! The AVX-512 reciprocal-square-root estimate `vrsqrt14pd`, bit for bit, on every CPU.
 //!
-//! The all-pairs tiles ([`crate::tiles`]) seed 1/|d| with this estimate (relative error below
-//! 2⁻¹⁴) and refine it with two Newton steps, where the bit-level guess of
-//! [`crate::lanes::rsqrt_seed`] needs four. The AVX-512 build uses the instruction; the
-//! portable and AVX2 builds use [`rsqrt14`] (branch-free: `rsqrt14_lane`), which compute the
-//! same bits, so that every build still gives the same results.
+//! The all-pairs tiles of the AVX-512 family ([`crate::tiles`]) seed 1/|d| with this estimate
+//! (relative error below 2⁻¹⁴) and refine it with two Newton steps, where the bit-level guess
+//! of [`crate::lanes::rsqrt_seed`] needs four. The AVX-512 build uses the instruction. The
+//! emulation here ([`rsqrt14`], and its branch-free form `rsqrt14_lane`) computes the same
+//! bits, and serves twice: [`hardware_matches`] checks the instruction against it before the
+//! AVX-512 build is used, and the AVX-512 family's fallback (`kernel::Emulated`, the lane
+//! tiles on the emulated estimate: what `Kernel::Avx512` runs on a CPU without it, and the
+//! oracle the AVX-512 build is tested against) computes with it. The portable and AVX2 builds
+//! do not use it: they are the other family of bits (bit-level guess, four Newton steps).
 //!
 //! Intel specifies the instruction exactly (its reference implementation of the "14-bit"
 //! approximation instructions): for x scaled by 4ⁿ into [1, 4), segment i of the top five
 //! fraction bits, x truncated to 15 fraction bits, the midpoint y_i of the segment,
 //! r = trunc₁₆(c_i − s·d_i·(x − y_i)) / 2¹⁹ with s = 256 on [1, 2) and 128 on [2, 4), every
 //! step exact in f64, and r = 1 at x = 1. The 64 pairs (c_i, d_i) in `COEFFS` were recovered
-//! from this machine's `vrsqrt14pd` (Intel Xeon, Ice Lake) by fitting that form to all 1,024
+//! from the `vrsqrt14pd` of an earlier development machine (Intel Xeon, Ice Lake) by fitting that form to all 1,024
 //! inputs of each segment (each pair is the only one that reproduces all of them); the test
 //! `emulation_matches_the_instruction` checks every input class against the instruction on
 //! any AVX-512 CPU, and [`hardware_matches`] repeats the check at run time before the AVX-512

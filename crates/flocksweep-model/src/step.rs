@@ -11,9 +11,9 @@
 use rand_distr::{Distribution, StandardNormal};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
-use crate::blocks::{RESORT_EVERY, Skipping, hilbert_sort};
+use crate::blocks::{Partners, RESORT_EVERY, Skipping, hilbert_sort};
 use crate::cells::CellList;
-use crate::kernel::{Isa, Job, Kernel};
+use crate::kernel::{Isa, Kernel, dispatch};
 use crate::lanes::{Buffers, LANES, PairBuffers, padded};
 use crate::neighbours::Neighbours;
 use crate::params::{ModelKind, Params};
@@ -175,13 +175,23 @@ fn flocking_step(
         } else {
             s.skipping.all(n.div_ceil(LANES))
         };
-        kernel.dispatch(AllPairs(TileSums {
-            pos: [px, py, cos, sin],
-            r2,
-            sums: [&mut *fx, &mut *fy, &mut *ft, &mut *count],
-            partners,
-            sparse: &mut s.sparse,
-        }))
+        let sparse = &mut s.sparse;
+        dispatch!(kernel.build();
+            fn(
+                px: &[f64],
+                py: &[f64],
+                cos: &[f64],
+                sin: &[f64],
+                r2: f64,
+                fx: &mut [f64],
+                fy: &mut [f64],
+                ft: &mut [f64],
+                count: &mut [f64],
+                partners: Partners<'_>,
+                sparse: &mut Sparse,
+            ) -> f64;
+            all_pairs,
+        )
     };
     let dt = params.dt;
     let (v, k) = (params.speed, params.coupling);
@@ -228,16 +238,31 @@ fn aggregation_step(params: &Params, kernel: Kernel, state: &mut State, s: &mut 
     min_d2
 }
 
-/// The all-pairs tiles ([`crate::tiles`]) as a job: each instruction set's
+/// The all-pairs tiles ([`crate::tiles`]) in the build `S`: its
 /// [`crate::tiles::TileIsa::flocking_tiles`].
-pub(crate) struct AllPairs<'a>(pub(crate) TileSums<'a>);
-
-impl Job for AllPairs<'_> {
-    type Output = f64;
-    #[inline(always)]
-    fn run<S: Isa>(self, isa: S) -> f64 {
-        isa.flocking_tiles(self.0)
-    }
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn all_pairs<S: Isa>(
+    isa: S,
+    x: &[f64],
+    y: &[f64],
+    cos: &[f64],
+    sin: &[f64],
+    r2: f64,
+    fx: &mut [f64],
+    fy: &mut [f64],
+    ft: &mut [f64],
+    count: &mut [f64],
+    partners: Partners<'_>,
+    sparse: &mut Sparse,
+) -> f64 {
+    isa.flocking_tiles(TileSums {
+        pos: [x, y, cos, sin],
+        r2,
+        sums: [fx, fy, ft, count],
+        partners,
+        sparse,
+    })
 }
 
 /// The flocking update of every agent from its sums (see [`step`]), compiled per kernel (at
@@ -252,21 +277,21 @@ fn update(
     cs: [&[f64]; 2],
     sums: [&mut [f64]; 4],
 ) {
-    struct Update<'a>(Inputs<'a>, [&'a mut [f64]; 3], [&'a mut [f64]; 4]);
-    type Inputs<'a> = ((f64, f64, f64), &'a [u32], [&'a [f64]; 2]);
-    impl Job for Update<'_> {
-        type Output = ();
-        #[inline(always)]
-        fn run<S: Isa>(self, _: S) {
-            let Update((dvk, order, cs), state, sums) = self;
-            update_lanes(dvk, order, state, cs, sums)
-        }
-    }
-    kernel.dispatch(Update((dvk, order, cs), state, sums))
+    dispatch!(kernel.build();
+        fn(
+            dvk: (f64, f64, f64),
+            order: &[u32],
+            state: [&mut [f64]; 3],
+            cs: [&[f64]; 2],
+            sums: [&mut [f64]; 4],
+        );
+        update_lanes,
+    )
 }
 
 #[inline(always)]
-fn update_lanes(
+fn update_lanes<S: Isa>(
+    _: S,
     (dt, v, k): (f64, f64, f64),
     order: &[u32],
     [x, y, theta]: [&mut [f64]; 3],

@@ -13,7 +13,7 @@
 // The constants are quoted with the digits Cephes publishes; each parses to the intended f64.
 #![allow(clippy::excessive_precision)]
 
-use crate::kernel::Kernel;
+use crate::kernel::{Isa, Kernel, dispatch};
 
 /// Above this |θ| the three-part reduction is no longer exact and `f64::sin_cos` is used.
 pub(crate) const REDUCTION_LIMIT: f64 = 1.0e8;
@@ -77,15 +77,16 @@ fn in_range(theta: f64) -> bool {
 /// Writes sin θ_i and cos θ_i of every heading into `sin` and `cos`, with the instruction set of
 /// `kernel` (all give the same bits: the same operations, lane by lane).
 pub(crate) fn sin_cos_with(kernel: Kernel, theta: &[f64], sin: &mut [f64], cos: &mut [f64]) {
-    struct Job<'a>(&'a [f64], &'a mut [f64], &'a mut [f64]);
-    impl crate::kernel::Job for Job<'_> {
-        type Output = ();
-        #[inline(always)]
-        fn run<S: crate::kernel::Isa>(self, _: S) {
-            sin_cos_inline(self.0, self.1, self.2)
-        }
-    }
-    kernel.dispatch(Job(theta, sin, cos))
+    dispatch!(kernel.build();
+        fn(theta: &[f64], sin: &mut [f64], cos: &mut [f64]);
+        sin_cos_in,
+    )
+}
+
+/// [`sin_cos_inline`] in the build `S`.
+#[inline(always)]
+fn sin_cos_in<S: Isa>(_: S, theta: &[f64], sin: &mut [f64], cos: &mut [f64]) {
+    sin_cos_inline(theta, sin, cos)
 }
 
 /// Writes sin θ_i and cos θ_i of every heading into `sin` and `cos` (baseline instructions).

@@ -1,14 +1,14 @@
 //! The AVX2 (+ FMA) instruction set: its token, and the tiles' two passes in intrinsics (the
 //! lane code's selects became masks), operation for operation as the lane code of
 //! [`crate::tiles`], so that they give its bits. Every other loop is the lane code, compiled
-//! with AVX2 and FMA enabled by [`Avx2::vectorize`].
+//! with AVX2 and FMA enabled by [`super::dispatch!`].
 //!
 //! The intrinsics are safe inside the `#[target_feature]` functions below (Rust 1.87); calling
 //! those from the generic tile loop takes the token, which only [`Avx2::try_new`] makes.
 
 use std::arch::x86_64::*;
 
-use super::{Isa, Job};
+use super::Isa;
 use crate::tiles::{Block, JSide, Tile, TileIsa};
 
 /// The proof that this CPU has AVX2 and FMA: made only by [`Avx2::try_new`].
@@ -23,17 +23,7 @@ impl Avx2 {
     }
 }
 
-impl Isa for Avx2 {
-    #[inline(always)]
-    fn vectorize<J: Job>(self, job: J) -> J::Output {
-        #[target_feature(enable = "avx2,fma")]
-        fn with_avx2<J: Job>(isa: Avx2, job: J) -> J::Output {
-            job.run(isa)
-        }
-        // SAFETY: an `Avx2` exists only where the CPU has AVX2 and FMA (`try_new`).
-        unsafe { with_avx2(self, job) }
-    }
-}
+impl Isa for Avx2 {}
 
 impl TileIsa for Avx2 {
     #[inline(always)]

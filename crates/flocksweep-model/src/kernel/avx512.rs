@@ -17,7 +17,7 @@
 
 use std::arch::x86_64::*;
 
-use super::{Isa, Job};
+use super::Isa;
 use crate::blocks::Partners;
 use crate::lanes::{LANES, check_and_clear, smallest_neighbour_d2};
 use crate::tiles::{Block, Sparse, TileIsa, TileSums, block, block_mut};
@@ -37,17 +37,7 @@ impl Avx512 {
     }
 }
 
-impl Isa for Avx512 {
-    #[inline(always)]
-    fn vectorize<J: Job>(self, job: J) -> J::Output {
-        #[target_feature(enable = "avx512f")]
-        fn with_avx512<J: Job>(isa: Avx512, job: J) -> J::Output {
-            job.run(isa)
-        }
-        // SAFETY: an `Avx512` exists only where the CPU has AVX-512F (`try_new`).
-        unsafe { with_avx512(self, job) }
-    }
-}
+impl Isa for Avx512 {}
 
 impl TileIsa for Avx512 {
     // The lane passes are never used by this build (it replaces the whole loop); their
