@@ -757,6 +757,25 @@ mod tests {
             assert_eq!(hardware.0.to_bits(), emulated.0.to_bits(), "n = {n}");
             assert!(hardware.1 == emulated.1, "n = {n}: sums differ");
         }
+        // With the skipping (tiles, lone blocks, far rotations): the bits of the emulation
+        // over every tile, and the same rotations left out as the emulation's.
+        for (n, r) in [(9, 1.0), (100, 1.0), (200, 0.5), (300, 2.0), (700, 1.0)] {
+            let a = awkward(n, r, n as u64);
+            let every = sums_over(Kernel::Portable, Some(true), &a, r * r, None);
+            let emulated = sums_over(Kernel::Portable, Some(true), &a, r * r, Some(n));
+            let hardware = sums_over(Kernel::Avx512, None, &a, r * r, Some(n));
+            assert_eq!(
+                hardware.0.to_bits(),
+                every.0.to_bits(),
+                "n = {n}: smallest d²"
+            );
+            assert!(
+                hardware.1 == every.1,
+                "n = {n}: sums differ from every tile's"
+            );
+            assert_eq!(hardware.2, emulated.2, "n = {n}: rotations left out");
+            assert!(hardware.2 > 0, "n = {n}: some far rotations were left out");
+        }
     }
 
     /// Writes past the test harness's capture, so that a family this CPU lacks is reported
