@@ -70,7 +70,7 @@ impl Kernel {
     }
 
     /// Whether this CPU can run `self` (for AVX-512, that includes the check that its
-    /// `vrsqrt14pd` gives the bits of [`crate::rsqrt14::rsqrt14`]).
+    /// `vrsqrt14pd` gives the bits of its emulation, `rsqrt14.rs`).
     pub fn is_supported(self) -> bool {
         self.native().is_some()
     }

@@ -445,7 +445,7 @@ fn diagonal<S: TileIsa, const SPARSE: bool>(
     }
 }
 
-/// Block I's own sums, rotated back into `sums`: acc[q][k][l] belongs to agent
+/// Block I's own sums, rotated back into `sums`: `acc[q][k][l]` belongs to agent
 /// 8I + (l + k) mod 8, and the rotations are added in order 0..8.
 #[inline(always)]
 fn add_back(t: &Tile, sums: &mut [&mut [f64]; 4], bi: usize, alone: bool) {
