@@ -7,18 +7,19 @@
 //! sides of each pair ([`interaction_block`]). Consecutive rows over the same j's go two at a
 //! time, sharing the j side's loads and stores. The all-pairs flocking step at small and
 //! moderate N uses the tiles of [`crate::tiles`] instead, which share the lane primitives of
-//! [`crate::kernel`] but not this loop.
+//! [`crate::lanes`] but not this loop.
 
-use crate::kernel::{
-    CHUNK, ChunkBuffers, Kernel, LANES, PairBuffers, check_and_clear, dispatch, fma, lane_min,
-    lane_sum, lanes, lanes_min, lanes_mut, newton, rsqrt_seed, smallest_neighbour_d2,
+use crate::kernel::{Isa, Kernel, dispatch};
+use crate::lanes::{
+    CHUNK, ChunkBuffers, LANES, PairBuffers, check_and_clear, fma, lane_min, lane_sum, lanes,
+    lanes_min, lanes_mut, newton, rsqrt_seed, smallest_neighbour_d2,
 };
 
 /// The flocking pair sums over `rows` (see `flocking_lanes`) with the chosen compiled
 /// version: for every agent i, Σ_j d_ij (1/|d| − 1/|d|²), Σ_j sin(θ_j − θ_i) and |N_i| over
 /// its neighbours, written into `fx`, `fy`, `ft`, `count`. Returns the smallest squared
 /// neighbour distance (∞ if no pair is closer than r). All buffers are padded
-/// ([`crate::kernel::padded`]) beyond the largest index the rows name. `chunk` is the loop's
+/// ([`crate::lanes::padded`]) beyond the largest index the rows name. `chunk` is the loop's
 /// scratch space.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn flocking_pairs(
@@ -37,7 +38,7 @@ pub(crate) fn flocking_pairs(
     assert!(rows.len() <= x.len());
     // A row naming j ≥ m panics in the kernel's (checked) slicing; no need for an O(N) pass
     // over the rows at every step.
-    dispatch!(kernel;
+    dispatch!(kernel.build();
         fn(
             x: &[f64],
             y: &[f64],
@@ -51,9 +52,7 @@ pub(crate) fn flocking_pairs(
             count: &mut [f64],
             chunk: &mut ChunkBuffers,
         ) -> f64;
-        avx512: flocking_lanes,
-        avx2: flocking_lanes,
-        portable: flocking_lanes,
+        flocking_lanes,
     )
 }
 
@@ -72,7 +71,7 @@ pub(crate) fn aggregation_pairs(
 ) -> f64 {
     let n = x.len();
     assert!(y.len() == n && fx.len() == n && fy.len() == n);
-    dispatch!(kernel;
+    dispatch!(kernel.build();
         fn(
             x: &[f64],
             y: &[f64],
@@ -82,9 +81,7 @@ pub(crate) fn aggregation_pairs(
             fx: &mut [f64],
             fy: &mut [f64],
         ) -> f64;
-        avx512: aggregation_lanes,
-        avx2: aggregation_lanes,
-        portable: aggregation_lanes,
+        aggregation_lanes,
     )
 }
 
@@ -384,7 +381,8 @@ fn sums_two(
 /// i < j in row order, then its own row's lanes in the [`lane_sum`] tree order.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn flocking_lanes(
+fn flocking_lanes<S: Isa>(
+    _: S,
     x: &[f64],
     y: &[f64],
     cos: &[f64],
@@ -477,7 +475,8 @@ fn aggregation_pair(xi: f64, yi: f64, xj: f64, yj: f64, a: f64, b: f64, r2: f64)
 
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn aggregation_lanes(
+fn aggregation_lanes<S: Isa>(
+    _: S,
     x: &[f64],
     y: &[f64],
     a: f64,
