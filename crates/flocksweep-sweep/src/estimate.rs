@@ -175,7 +175,7 @@ pub fn default_budget() -> u64 {
 /// A job over the memory budget.
 #[derive(Debug, Error)]
 #[error(
-    "{what}: the largest job ({estimate}) needs more than the memory budget of {budget}; lower n or r, raise l, or pass --max-memory (default: half the machine's memory)",
+    "{what}: the largest job ({estimate}) needs more than the memory budget of {budget}; lower n or r, or raise l",
     budget = format_bytes(*budget as f64)
 )]
 pub struct OverBudget {

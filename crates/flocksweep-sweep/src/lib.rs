@@ -38,6 +38,7 @@ pub mod record;
 pub mod refine;
 pub mod resume;
 mod runner;
+pub mod session;
 mod shard;
 pub mod spec;
 pub mod status;

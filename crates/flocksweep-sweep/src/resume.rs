@@ -1,5 +1,5 @@
 //! The output folder: a fresh one, or an existing sweep that this spec may resume or extend
-//! (refused when the spec changed, moved aside with `--force`).
+//! (refused when the spec changed, moved aside on request).
 
 use std::path::{Path, PathBuf};
 
@@ -13,7 +13,7 @@ use crate::store::{StoreError, atomic_write};
 #[derive(Debug, Error)]
 pub enum OutputError {
     /// The folder holds files that are not a sweep of this spec.
-    #[error("{dir}: {reason}; pass --force to move it aside and start over")]
+    #[error("{dir}: {reason}")]
     Occupied {
         /// The folder.
         dir: PathBuf,
@@ -47,15 +47,24 @@ pub enum OutputError {
         what: String,
     },
     /// The folder's spec cannot be read.
-    #[error(
-        "{path}: the existing spec cannot be read ({message}); pass --force to move the folder aside"
-    )]
+    #[error("{path}: the existing spec cannot be read ({message})")]
     BadSpec {
         /// The spec file.
         path: PathBuf,
         /// Why.
         message: String,
     },
+}
+
+impl OutputError {
+    /// Whether moving the folder aside (`prepare_output`'s `force`) gets past this error: a
+    /// front end names its own way of asking for it.
+    pub fn force_helps(&self) -> bool {
+        matches!(
+            self,
+            OutputError::Occupied { .. } | OutputError::BadSpec { .. }
+        )
+    }
 }
 
 /// What [`prepare_output`] found.
@@ -65,7 +74,7 @@ pub enum Prepared {
     Fresh,
     /// An existing sweep that the spec resumes or extends.
     Resume,
-    /// An existing folder moved aside to this path (`--force`).
+    /// An existing folder moved aside to this path (`force`).
     MovedAside(PathBuf),
 }
 

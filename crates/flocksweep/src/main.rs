@@ -2,6 +2,7 @@
 
 mod bench;
 mod exit;
+mod hints;
 mod progress;
 mod run_cmd;
 mod slurm;

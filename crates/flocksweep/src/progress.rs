@@ -5,6 +5,7 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use clap::ValueEnum;
+use flocksweep_sweep::session::SessionEvent;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 /// How progress is shown.
@@ -47,11 +48,12 @@ struct Counts {
     done: u64,
     failed: u64,
     ran: u64,
-    levels: bool,
     /// The level being computed, and the finest, of a refining sweep.
     level: Option<(u8, u8)>,
     started: Instant,
     last_line: Instant,
+    /// The summary line is printed.
+    finished: bool,
 }
 
 impl SweepProgress {
@@ -78,10 +80,10 @@ impl SweepProgress {
                 done: 0,
                 failed: 0,
                 ran: 0,
-                levels: false,
                 level: None,
                 started: now,
                 last_line: now,
+                finished: false,
             }),
         }
     }
@@ -96,37 +98,41 @@ impl SweepProgress {
         self.bar.set_position(done);
         self.bar.reset_eta();
         self.bar.set_message(format!("{failed} failed"));
-        if done > 0 && !s.levels {
-            self.bar.suspend(|| {
-                eprintln!("resuming: {done} of {total} jobs already done ({failed} failed)")
-            });
-        }
     }
 
-    /// A refining sweep reached `level` (of 0 to `levels`): `jobs` of the level, `outstanding`
-    /// of them to run, `so_far` jobs of levels up to it, `mesh` jobs of the full mesh.
-    pub(crate) fn level(
-        &self,
-        (level, levels): (u8, u8),
-        jobs: u64,
-        outstanding: u64,
-        so_far: u64,
-        mesh: u64,
-    ) {
+    /// A refining sweep reached `level` (of 0 to `levels`).
+    pub(crate) fn level(&self, level: u8, levels: u8) {
         {
             let mut s = self.state.lock().expect("progress lock");
-            s.levels = true;
             s.level = Some((level, levels));
         }
         self.bar.set_prefix(format!("level {level}/{levels}"));
-        if self.mode == ProgressMode::None {
-            return;
+    }
+
+    /// A session's event: drawn on the bar, and its line ([`SessionEvent::describe`])
+    /// printed above it (a level's line not with `--progress none`); the end prints the
+    /// summary.
+    pub(crate) fn event(&self, event: &SessionEvent) {
+        match *event {
+            SessionEvent::Started {
+                total,
+                done,
+                failed,
+                ..
+            } => self.start(total, done, failed),
+            SessionEvent::JobFinished { ok } => self.job(ok),
+            SessionEvent::Level { level, levels, .. } => {
+                self.level(level, levels);
+                if self.mode == ProgressMode::None {
+                    return;
+                }
+            }
+            SessionEvent::Ended(_) => self.finish(),
+            _ => {}
         }
-        let pct = 100.0 * so_far as f64 / mesh.max(1) as f64;
-        self.note(&format!(
-            "level {level}/{levels}: {jobs} jobs, {} done, {outstanding} queued; total so far {so_far} of the full mesh's {mesh} jobs ({pct:.1} %)",
-            jobs - outstanding
-        ));
+        if let Some(line) = event.describe() {
+            self.note(&line);
+        }
     }
 
     /// One job finished.
@@ -150,11 +156,14 @@ impl SweepProgress {
         self.bar.suspend(|| eprintln!("{message}"));
     }
 
-    /// Removes the bar and prints the one-line summary.
+    /// Removes the bar and prints the one-line summary (once).
     pub(crate) fn finish(&self) {
         self.bar.finish_and_clear();
-        let s = self.state.lock().expect("progress lock");
-        eprintln!("{}", s.line());
+        let mut s = self.state.lock().expect("progress lock");
+        if !s.finished {
+            s.finished = true;
+            eprintln!("{}", s.line());
+        }
     }
 }
 

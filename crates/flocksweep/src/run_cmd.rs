@@ -229,7 +229,7 @@ pub(crate) fn run(args: RunArgs) -> anyhow::Result<u8> {
         "flocksweep run",
         crate::sweep_cmd::budget(args.max_memory),
     )
-    .map_err(bad)?;
+    .map_err(crate::hints::over_budget)?;
     if args.record_every == Some(0) {
         return Err(bad(anyhow!(
             "--record-every 0: give a number of steps >= 1"

@@ -128,7 +128,7 @@ pub(crate) fn slurm(args: SlurmArgs) -> anyhow::Result<u8> {
             };
             let plan = refine_plan(&sweep, refine, &records);
             if plan.complete {
-                prepare_output(&dir, &sweep, args.force).map_err(bad)?;
+                prepare_output(&dir, &sweep, args.force).map_err(crate::hints::output)?;
                 let run = RunInfo {
                     tool: tool_info(),
                     threads: 0,
@@ -168,7 +168,7 @@ pub(crate) fn slurm(args: SlurmArgs) -> anyhow::Result<u8> {
     };
     // The shards must not race to create the folder, and a folder of another spec must be
     // refused now rather than by every array task.
-    match prepare_output(&out, &sweep, args.force).map_err(bad)? {
+    match prepare_output(&out, &sweep, args.force).map_err(crate::hints::output)? {
         Prepared::MovedAside(old) => {
             eprintln!("moved the earlier folder aside to {}", old.display())
         }

@@ -1,8 +1,7 @@
 //! `flocksweep sweep`, `plan`, `status` and `merge`.
 
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
+use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant, SystemTime};
 
 use anyhow::{Context, anyhow};
@@ -13,15 +12,14 @@ use flocksweep_sweep::finalize::{MergeError, RunInfo, merge as merge_folder};
 use flocksweep_sweep::frontend::{BATCH_SIZE, CHECKPOINT_EVERY_S, default_out, default_threads};
 use flocksweep_sweep::mesh::level0_jobs;
 use flocksweep_sweep::refine::{Refine, Rule};
-use flocksweep_sweep::resume::{Prepared, prepare_output};
+use flocksweep_sweep::session::{Session, SessionEvent, SessionObserver, SessionOptions, Stopper};
 use flocksweep_sweep::spec::param_value;
 use flocksweep_sweep::status::{refine_status, status as read_status};
 use flocksweep_sweep::store::StoreError;
-use flocksweep_sweep::{
-    FaultInjection, RunnerConfig, RunnerEvent, Shard, Sweep, SweepError, execute_with_faults,
-};
+use flocksweep_sweep::{FaultInjection, Outcome, RunnerEvent, Shard, Sweep};
 
 use crate::exit::{self, bad};
+use crate::hints;
 use crate::progress::{ProgressMode, SweepProgress, format_secs};
 use crate::{KernelChoice, tool_info};
 
@@ -153,11 +151,8 @@ fn shard(flag: Option<&str>) -> anyhow::Result<Shard> {
     Ok(Shard { index, count })
 }
 
-/// Runs `flocksweep sweep`. (Long: prepare, lock, run plain or by levels, finalize, each with
-/// its CLI messages; issue 26 moves this sequence into a sweep session of the sweep crate that
-/// the CLI and Python share.)
-pub(crate) fn sweep(args: SweepArgs) -> anyhow::Result<u8> {
-    let sweep = load_spec(&args.spec)?;
+/// The session's options from the flags; every flag is checked before anything is written.
+fn session_options(args: &SweepArgs, sweep: &Sweep) -> anyhow::Result<SessionOptions> {
     let kernel = args.kernel.resolve()?;
     let threads = threads(args.threads)?;
     let shard = shard(args.shard.as_deref())?;
@@ -167,187 +162,119 @@ pub(crate) fn sweep(args: SweepArgs) -> anyhow::Result<u8> {
             args.checkpoint_every
         )));
     }
-    // Before anything is written: no job may take the machine down.
-    estimate::check_sweep(
-        &sweep,
-        &args.spec.display().to_string(),
-        budget(args.max_memory),
-    )
-    .map_err(bad)?;
-    let dir = args.out.clone().unwrap_or_else(|| default_out(&sweep));
-    match prepare_output(&dir, &sweep, args.force).map_err(bad)? {
-        Prepared::MovedAside(old) => {
-            eprintln!("moved the earlier folder aside to {}", old.display())
-        }
-        Prepared::Resume | Prepared::Fresh => {}
-    }
-
-    let stop = Arc::new(AtomicBool::new(false));
-    let abandon = Arc::new(AtomicBool::new(false));
-    let signals = Arc::new(AtomicU32::new(0));
-    {
-        let (stop, abandon, signals) = (stop.clone(), abandon.clone(), signals.clone());
-        ctrlc::set_handler(move || {
-            let n = signals.fetch_add(1, Ordering::SeqCst) + 1;
-            stop.store(true, Ordering::SeqCst);
-            if n == 1 {
-                eprintln!(
-                    "\nstopping: running jobs finish and are saved (signal again to abandon them)"
-                );
-            } else {
-                abandon.store(true, Ordering::SeqCst);
-            }
-        })
-        .context("cannot install the signal handler")?;
-    }
-    let config = RunnerConfig {
+    let out = args.out.clone().unwrap_or_else(|| default_out(sweep));
+    let spec_name = args.spec.display().to_string();
+    Ok(SessionOptions {
+        force: args.force,
+        budget: budget(args.max_memory),
         threads,
         kernel,
         neighbours: args.neighbours,
         checkpoint_interval: Duration::from_secs_f64(args.checkpoint_every),
-        batch_size: args.batch_size.max(1),
-        stop: stop.clone(),
-        abandon,
+        batch_size: args.batch_size,
         shard,
-        tool: tool_info(),
         one_level: args.one_level,
-    };
-    let progress = SweepProgress::new(args.progress);
-    if !shard.is_whole() {
-        progress.note(&format!(
-            "shard {}/{} of {} jobs",
-            shard.index,
-            shard.count,
-            sweep.job_count()
-        ));
+        // FLOCKSWEEP_FAIL_AFTER_CHECKPOINTS: the e2e tests' way to simulate a full disk.
+        faults: FaultInjection::from_env(),
+        ..SessionOptions::new(out, &spec_name, tool_info())
+    })
+}
+
+/// The command line's view of a session: the progress display draws and prints its events,
+/// and the figures are drawn unless `--no-plot`.
+struct CliObserver<'a> {
+    progress: &'a SweepProgress,
+    plot: bool,
+}
+
+impl SessionObserver for CliObserver<'_> {
+    fn event(&self, event: SessionEvent) {
+        self.progress.event(&event);
     }
-    // FLOCKSWEEP_FAIL_AFTER_CHECKPOINTS: the e2e tests' way to simulate a full disk.
-    let faults = FaultInjection::from_env();
-    let outcome = execute_with_faults(&sweep, &dir, &config, faults, &|event| match event {
-        RunnerEvent::Started {
-            total,
-            done,
-            failed,
-        } => progress.start(total, done, failed),
-        RunnerEvent::JobFinished { ok } => progress.job(ok),
-        RunnerEvent::CorruptCheckpoint { path, reason } => progress.note(&format!(
-            "warning: unreadable checkpoint set aside as {} ({reason}); its jobs run again",
-            path.display()
-        )),
-        RunnerEvent::StaleLock { path, holder } => progress.note(&format!(
-            "note: took over the lock {} left by a process that is gone ({holder})",
-            path.display()
-        )),
-        RunnerEvent::Checkpoint { .. } => {}
-        RunnerEvent::Level {
-            level,
-            levels,
-            jobs,
-            outstanding,
-            jobs_so_far,
-            mesh_jobs,
-        } => progress.level((level, levels), jobs, outstanding, jobs_so_far, mesh_jobs),
-        RunnerEvent::LevelWritten {
-            level,
-            levels,
-            path,
-        } => {
-            let mut wrote = vec![path.display().to_string()];
-            if !args.no_plot {
-                match flocksweep_plot::default_figures(&dir) {
-                    Ok(paths) => wrote.extend(paths.iter().map(|p| p.display().to_string())),
-                    Err(e) => progress.note(&format!(
-                        "warning: the figures of level {level} could not be drawn: {e:#}"
-                    )),
-                }
-            }
-            progress.note(&format!(
-                "level {level} of {levels} finished: the diagram so far is in {}",
-                wrote.join(", ")
-            ));
+
+    fn figures(&self, dir: &Path) -> Result<Vec<PathBuf>, String> {
+        if !self.plot {
+            return Ok(Vec::new());
         }
-    });
-    progress.finish();
-    let outcome = match outcome {
-        Err(SweepError::Locked(e)) => return Err(bad(e)),
-        Err(SweepError::Store(e @ StoreError::ForeignPart { .. })) => {
-            return Err(bad(anyhow!(e).context(format!(
-                "{}: resume refused: parts/ holds a part of another sweep or engine",
-                dir.display()
-            ))));
+        flocksweep_plot::default_figures(dir).map_err(|e| format!("{e:#}"))
+    }
+}
+
+/// The first SIGINT or SIGTERM stops starting jobs (running ones finish and are saved); the
+/// second abandons them.
+fn stop_on_signals(stopper: Stopper) -> anyhow::Result<()> {
+    let signals = AtomicU32::new(0);
+    ctrlc::set_handler(move || {
+        if signals.fetch_add(1, Ordering::SeqCst) == 0 {
+            stopper.stop();
+            eprintln!(
+                "\nstopping: running jobs finish and are saved (signal again to abandon them)"
+            );
+        } else {
+            stopper.abandon();
         }
-        other => other,
+    })
+    .context("cannot install the signal handler")
+}
+
+/// Runs `flocksweep sweep`: a sweep session, drawn by the progress display.
+pub(crate) fn sweep(args: SweepArgs) -> anyhow::Result<u8> {
+    let sweep = load_spec(&args.spec)?;
+    let options = session_options(&args, &sweep)?;
+    let progress = SweepProgress::new(args.progress);
+    let observer = CliObserver {
+        progress: &progress,
+        plot: !args.no_plot,
     };
-    let outcome = outcome.with_context(|| {
-        format!(
-            "the sweep stopped; every job up to the last checkpoint is saved in {}: fix the cause and rerun the same command to resume",
-            dir.display()
-        )
-    })?;
-    let resume_cmd = format!(
-        "flocksweep sweep {}{}",
-        args.spec.display(),
-        args.out
-            .as_ref()
-            .map_or(String::new(), |o| format!(" --out {}", o.display()))
-    );
+    let session = Session::prepare(sweep, options, &observer).map_err(hints::session)?;
+    stop_on_signals(session.stopper())?;
+    let ended = session.run(&observer);
+    progress.finish();
+    let ended = ended.map_err(hints::session)?;
+    Ok(report_end(&args, &session, &ended.outcome))
+}
+
+/// What the command says when a session has ended, and its exit code.
+fn report_end(args: &SweepArgs, session: &Session, outcome: &Outcome) -> u8 {
+    let (dir, shard) = (session.dir().display(), session.shard());
+    let refining = session.sweep().refine.is_some();
     if outcome.interrupted {
+        let out = args
+            .out
+            .as_ref()
+            .map_or(String::new(), |o| format!(" --out {}", o.display()));
         eprintln!(
-            "interrupted: {} of {} jobs saved in {}; resume with: {resume_cmd}",
+            "interrupted: {} of {} jobs saved in {dir}; resume with: flocksweep sweep {}{out}",
             outcome.done,
             outcome.total,
-            dir.display()
+            args.spec.display(),
         );
-        return Ok(exit::INTERRUPTED);
+        return exit::INTERRUPTED;
     }
     if outcome.finalized {
-        eprintln!(
-            "wrote {} and {}",
-            dir.join("runs.parquet").display(),
-            dir.join("summary.parquet").display()
-        );
-        if sweep.refine.is_some() {
-            eprintln!(
-                "wrote {} ({} of the full mesh's {} jobs computed)",
-                dir.join("mesh.parquet").display(),
-                outcome.total,
-                sweep.job_count()
-            );
-        }
-        if !args.no_plot {
-            match flocksweep_plot::default_figures(&dir) {
-                Ok(paths) => paths
-                    .iter()
-                    .for_each(|p| eprintln!("wrote {}", p.display())),
-                Err(e) => eprintln!("warning: the figures could not be drawn: {e:#}"),
-            }
-        }
-    } else if sweep.refine.is_some() && shard.is_whole() {
+        // The final files and figures are the session's events, printed already.
+    } else if refining && shard.is_whole() {
         eprintln!(
             "level done (--one-level): run the same command again for the next level; the \
              diagram so far is in {}",
-            dir.join("mesh.parquet").display()
+            session.dir().join("mesh.parquet").display()
         );
-    } else if sweep.refine.is_some() {
+    } else if refining {
         eprintln!(
-            "shard {}/{} done with its share of the current level; when every shard is done, run the same command again for the next level (or `flocksweep merge {}` once every level is done)",
-            shard.index,
-            shard.count,
-            dir.display()
+            "shard {}/{} done with its share of the current level; when every shard is done, run the same command again for the next level (or `flocksweep merge {dir}` once every level is done)",
+            shard.index, shard.count,
         );
     } else {
         eprintln!(
-            "shard {}/{} done; when every shard is done: flocksweep merge {}",
-            shard.index,
-            shard.count,
-            dir.display()
+            "shard {}/{} done; when every shard is done: flocksweep merge {dir}",
+            shard.index, shard.count,
         );
     }
-    Ok(if outcome.failed > 0 {
+    if outcome.failed > 0 {
         exit::JOBS_FAILED
     } else {
         exit::OK
-    })
+    }
 }
 
 /// Most pilot runs of one `plan`: past this many distinct (model, N, r), pilots are spread
