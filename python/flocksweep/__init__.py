@@ -19,7 +19,7 @@ import os
 import sys
 import warnings
 from pathlib import Path
-from typing import Any, Dict, Optional, Tuple, Union
+from typing import Any, Callable, Dict, Optional, Tuple, Union
 
 import numpy as np
 import pyarrow as pa
@@ -201,13 +201,17 @@ def _tqdm_class() -> Any:
 
 
 class _Progress:
-    """Draws the runner's progress with tqdm when asked and installed (see `_tqdm_class`);
-    passes the runner's warnings on either way."""
+    """Draws the session's progress with tqdm when asked and installed (see `_tqdm_class`),
+    prints its lines (the command line's words) on stderr, or hands them to ``on_text``
+    instead; passes its warnings on as warnings either way."""
 
-    def __init__(self, enabled: bool, name: str) -> None:
-        self.enabled = enabled
+    def __init__(
+        self, enabled: bool, name: str, on_text: Optional[Callable[[str], Any]] = None
+    ) -> None:
+        self.enabled = enabled and on_text is None
         self.name = name
         self.desc = name
+        self.on_text = on_text
         self.bar: Any = None
 
     def __call__(self, kind: str, a: Any, b: Any) -> None:
@@ -222,8 +226,20 @@ class _Progress:
         elif kind == "jobs":
             if self.bar is not None:
                 self.bar.update(a)
-        elif kind == "warning":
-            warnings.warn(f"flocksweep: {a}", RuntimeWarning, stacklevel=3)
+        elif kind == "text":
+            self.text(a, warning=bool(b))
+
+    def text(self, line: str, warning: bool) -> None:
+        if warning:
+            message = line[len("warning: "):] if line.startswith("warning: ") else line
+            warnings.warn(f"flocksweep: {message}", RuntimeWarning, stacklevel=4)
+        if self.on_text is not None:
+            self.on_text(line)
+        elif self.enabled and not warning:
+            if self.bar is not None:
+                self.bar.write(line, file=sys.stderr)
+            else:
+                print(line, file=sys.stderr)
 
     def close(self) -> None:
         if self.bar is not None:
@@ -295,12 +311,19 @@ def sweep(
     out: Union[None, str, "os.PathLike[str]"] = None,
     threads: Optional[int] = None,
     force: bool = False,
-    progress: bool = True,
+    kernel: Optional[str] = None,
+    progress: Union[bool, Callable[[str], Any]] = True,
 ) -> Sweep:
     """Runs or resumes a sweep exactly as ``flocksweep sweep SPEC [--out OUT]`` does: the
-    same folder (default ``results/<name>/``), the same files, figures included. ``spec`` is
-    a path, TOML text or a dict of the spec's tables. ``force`` moves an incompatible folder
-    aside; ``threads`` defaults to ``$SLURM_CPUS_PER_TASK``, else every core.
+    same folder (default ``results/<name>/``), the same files, figures included (a refining
+    sweep's after each level too). ``spec`` is a path, TOML text or a dict of the spec's
+    tables. ``force`` moves an incompatible folder aside; ``threads`` defaults to
+    ``$SLURM_CPUS_PER_TASK``, else every core; ``kernel`` is ``"auto"`` (default),
+    ``"portable"``, ``"avx2"`` or ``"avx512"`` (a ValueError names one this CPU lacks).
+
+    ``progress=True`` draws a tqdm bar and prints the command line's lines (a folder moved
+    aside, a level finished, the files written) on stderr; ``False`` prints nothing; a
+    callable gets each of those lines instead (no bar). Warnings are warnings either way.
 
     Ctrl-C stops it as SIGINT stops the command line: running jobs get a moment to finish,
     everything finished is saved, the folder stays resumable, and ``KeyboardInterrupt`` is
@@ -308,9 +331,10 @@ def sweep(
     path, text, file = _spec_source(spec)
     out_s = None if out is None else os.fspath(out)
     dir = _ext.sweep_dir(path, text, file, out_s)
-    bar = _Progress(progress, Path(dir).name)
+    on_text = progress if callable(progress) else None
+    bar = _Progress(bool(progress), Path(dir).name, on_text)
     try:
-        dir, outcome = _ext.run_sweep(path, text, file, out_s, threads, force, bar)
+        dir, outcome = _ext.run_sweep(path, text, file, out_s, threads, force, kernel, bar)
     except KeyboardInterrupt:
         bar.close()
         raise KeyboardInterrupt(

@@ -2,7 +2,7 @@
 # engine's parameter table at import time (see `inspect.signature(flocksweep.run)`).
 import os
 from pathlib import Path
-from typing import Any, Dict, Literal, Optional, Tuple, Union
+from typing import Any, Callable, Dict, Literal, Optional, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -69,7 +69,8 @@ def sweep(
     out: Optional[PathLike] = ...,
     threads: Optional[int] = ...,
     force: bool = ...,
-    progress: bool = ...,
+    kernel: Optional[Literal["auto", "portable", "avx2", "avx512"]] = ...,
+    progress: Union[bool, Callable[[str], Any]] = ...,
 ) -> Sweep: ...
 def plan(spec: SpecLike) -> Dict[str, Any]: ...
 def load(dir: PathLike) -> Sweep: ...

@@ -31,6 +31,7 @@ def run_sweep(
     out: Optional[str],
     threads: Optional[int],
     force: bool,
+    kernel_name: Optional[str],
     progress: Optional[Callable[[str, Any, Any], None]],
 ) -> Tuple[Path, Dict[str, Any]]: ...
 def read_table(path: str) -> pa.Table: ...

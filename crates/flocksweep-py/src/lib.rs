@@ -10,6 +10,7 @@
 //! touch Python: they report over the runner's event callback, which only sends on a channel.
 
 use std::path::{Path, PathBuf};
+use std::str::FromStr;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
@@ -18,14 +19,14 @@ use std::time::{Duration, Instant, SystemTime};
 use arrow::record_batch::RecordBatch;
 use flocksweep_model::params::{PARAMS, ParamField, ParamValue, param};
 use flocksweep_model::{Event, Kernel, ModelKind, Params, RunOptions, Seeds, State};
-use flocksweep_sweep::frontend::{
-    BATCH_SIZE, CHECKPOINT_EVERY_S, default_out, default_threads, run_record,
+use flocksweep_sweep::frontend::{default_out, run_record};
+use flocksweep_sweep::resume::{OutputError, Prepared};
+use flocksweep_sweep::session::{
+    Session, SessionError, SessionEvent, SessionObserver, SessionOptions, SessionOutcome,
 };
-use flocksweep_sweep::resume::{Prepared, prepare_output};
 use flocksweep_sweep::status::status as read_status;
-use flocksweep_sweep::store::StoreError;
 use flocksweep_sweep::store::{StatesWriter, read_parquet, states_batch};
-use flocksweep_sweep::{RunnerConfig, RunnerEvent, Shard, Sweep, SweepError, estimate, execute};
+use flocksweep_sweep::Sweep;
 use numpy::PyReadonlyArray1;
 use pyo3::create_exception;
 use pyo3::exceptions::{PyKeyboardInterrupt, PyOSError, PyRuntimeError, PyValueError};
@@ -62,16 +63,14 @@ fn spec_error(e: impl std::fmt::Display) -> PyErr {
     SpecError::new_err(e.to_string())
 }
 
+/// The kernel a `kernel=` keyword names: `None` or `"auto"` detects one, anything else is
+/// the model's name of a kernel family (its `FromStr`), refused where this CPU lacks it.
 fn kernel(name: Option<&str>) -> PyResult<Kernel> {
-    let name = name.unwrap_or("auto");
-    if name == "auto" {
-        return Ok(Kernel::detect());
-    }
-    let k = Kernel::from_name(name).ok_or_else(|| {
-        spec_error(format!(
-            "kernel={name:?}: not a kernel (auto, portable, avx2, avx512)"
-        ))
-    })?;
+    let name = match name {
+        None | Some("auto") => return Ok(Kernel::detect()),
+        Some(name) => name,
+    };
+    let k = Kernel::from_str(name).map_err(|e| spec_error(format!("kernel={name:?}: {e}")))?;
     if !k.is_supported() {
         return Err(spec_error(format!(
             "kernel={name:?}: this CPU does not support it"
@@ -378,67 +377,118 @@ fn sweep_dir(
     Ok(out.unwrap_or_else(|| default_out(&sweep)))
 }
 
-/// Hands the runner's events since the last call to `progress` (see [`run_sweep`]): finished
-/// jobs as one `("jobs", n, failed)` call, the rest one call each.
+/// Hands the session's events since the last call to `progress` (see [`run_sweep`]):
+/// finished jobs as one `("jobs", n, failed)` call, the rest one call each, and every event's
+/// line (the command line's words) as `("text", line, is_warning)`.
 fn report_events(
-    py: Python<'_>,
-    events: impl Iterator<Item = RunnerEvent>,
+    events: impl Iterator<Item = SessionEvent>,
     progress: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<()> {
+    let Some(cb) = progress else {
+        return Ok(());
+    };
     let (mut ok, mut failed) = (0u64, 0u64);
     for event in events {
         match event {
-            RunnerEvent::JobFinished { ok: true } => ok += 1,
-            RunnerEvent::JobFinished { ok: false } => failed += 1,
-            RunnerEvent::Started { total, done, .. } => {
-                if let Some(cb) = progress {
-                    cb.call1(("start", total, done))?;
-                }
+            SessionEvent::JobFinished { ok: true } => ok += 1,
+            SessionEvent::JobFinished { ok: false } => failed += 1,
+            SessionEvent::Started { total, done, .. } => {
+                cb.call1(("start", total, done))?;
             }
-            RunnerEvent::CorruptCheckpoint { path, reason } => {
-                let msg = format!(
-                    "unreadable checkpoint set aside as {} ({reason}); its jobs run again",
-                    path.display()
-                );
-                if let Some(cb) = progress {
-                    cb.call1(("warning", msg, py.None()))?;
-                }
+            SessionEvent::Level { level, levels, .. } => {
+                cb.call1(("level", level, levels))?;
             }
-            RunnerEvent::StaleLock { path, holder } => {
-                let msg = format!(
-                    "took over the lock {} left by a process that is gone ({holder})",
-                    path.display()
-                );
-                if let Some(cb) = progress {
-                    cb.call1(("warning", msg, py.None()))?;
-                }
+            SessionEvent::LevelWritten { level, levels, .. } => {
+                cb.call1(("level_written", level, levels))?;
             }
-            RunnerEvent::Level { level, levels, .. } => {
-                if let Some(cb) = progress {
-                    cb.call1(("level", level, levels))?;
-                }
-            }
-            RunnerEvent::LevelWritten { level, levels, .. } => {
-                if let Some(cb) = progress {
-                    cb.call1(("level_written", level, levels))?;
-                }
-            }
-            RunnerEvent::Checkpoint { .. } => {}
+            _ => {}
+        }
+        if let Some(line) = event.describe() {
+            cb.call1(("text", line, event.is_warning()))?;
         }
     }
-    if ok + failed > 0
-        && let Some(cb) = &progress
-    {
+    if ok + failed > 0 {
         cb.call1(("jobs", ok + failed, failed))?;
     }
     Ok(())
 }
 
-/// Runs or resumes a sweep as `flocksweep sweep` does; returns (folder, outcome dict).
-/// `progress(kind, a, b)` is called on the calling thread: `("start", total, done)`,
-/// `("jobs", finished_since_last_call, failed_since_last_call)`, `("warning", message, None)`.
+/// Python's view of a session: events go over a channel to the waiting thread, which hands
+/// them to the progress callable; figures are drawn on the engine's thread.
+struct PyObserver {
+    events: mpsc::Sender<SessionEvent>,
+}
+
+impl SessionObserver for PyObserver {
+    fn event(&self, event: SessionEvent) {
+        let _ = self.events.send(event);
+    }
+
+    fn figures(&self, dir: &Path) -> Result<Vec<PathBuf>, String> {
+        flocksweep_plot::default_figures(dir).map_err(|e| format!("{e:#}"))
+    }
+}
+
+/// A session's error as a Python exception, with the keyword that gets past it: bad input is
+/// `SpecError`, a folder held by another process or holding another sweep's part is
+/// `RuntimeError`, a sweep that stopped is `OSError` (and resumes).
+fn session_error(e: SessionError) -> PyErr {
+    match e {
+        SessionError::OverBudget(e) => {
+            spec_error(format!("{e} (the budget is half of this machine's memory)"))
+        }
+        SessionError::Output(e @ OutputError::Occupied { .. }) => {
+            spec_error(format!("{e}; pass force=True to move it aside and start over"))
+        }
+        SessionError::Output(e @ OutputError::BadSpec { .. }) => {
+            spec_error(format!("{e}; pass force=True to move the folder aside"))
+        }
+        SessionError::Output(e) => spec_error(e),
+        e @ (SessionError::Locked(_) | SessionError::ForeignPart { .. }) => {
+            PyRuntimeError::new_err(chain(&e))
+        }
+        e @ SessionError::Stopped { .. } => PyOSError::new_err(format!(
+            "{}; fix the cause and call flocksweep.sweep again to resume",
+            chain(&e)
+        )),
+    }
+}
+
+/// An error and its causes, joined by `: `.
+fn chain(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut source = e.source();
+    while let Some(cause) = source {
+        text = format!("{text}: {cause}");
+        source = cause.source();
+    }
+    text
+}
+
+/// The outcome as the package's `Sweep.outcome` dict.
+fn outcome_dict<'py>(py: Python<'py>, ended: SessionOutcome) -> PyResult<Bound<'py, PyDict>> {
+    let (o, d) = (&ended.outcome, PyDict::new(py));
+    d.set_item("total", o.total)?;
+    d.set_item("done", o.done)?;
+    d.set_item("failed", o.failed)?;
+    d.set_item("ran", o.ran)?;
+    d.set_item("interrupted", o.interrupted)?;
+    d.set_item("finalized", o.finalized)?;
+    let moved = match ended.prepared {
+        Prepared::MovedAside(old) => Some(old),
+        Prepared::Fresh | Prepared::Resume => None,
+    };
+    d.set_item("moved_aside", moved)?;
+    d.set_item("figures", PyList::new(py, ended.figures)?)?;
+    Ok(d)
+}
+
+/// Runs or resumes a sweep as `flocksweep sweep` does (one sweep session); returns (folder,
+/// outcome dict). `progress(kind, a, b)` is called on the calling thread: `("start", total,
+/// done)`, `("jobs", finished_since_last_call, failed_since_last_call)`, `("level", level,
+/// levels)`, `("level_written", level, levels)` and `("text", line, is_warning)`.
 #[pyfunction]
-#[pyo3(signature = (path, text, file, out, threads, force, progress))]
+#[pyo3(signature = (path, text, file, out, threads, force, kernel_name, progress))]
 #[allow(clippy::too_many_arguments)]
 fn run_sweep<'py>(
     py: Python<'py>,
@@ -448,92 +498,35 @@ fn run_sweep<'py>(
     out: Option<PathBuf>,
     threads: Option<usize>,
     force: bool,
+    kernel_name: Option<&str>,
     progress: Option<Bound<'py, PyAny>>,
 ) -> PyResult<(PathBuf, Bound<'py, PyDict>)> {
     let sweep = load_sweep(path, text, file)?;
-    let threads = match threads {
-        Some(0) => return Err(spec_error("threads=0: give at least 1")),
-        Some(t) => t,
-        None => default_threads(),
-    };
-    // Before anything is written: no job may take the machine down (as `flocksweep sweep`).
-    estimate::check_sweep(&sweep, file, estimate::default_budget()).map_err(spec_error)?;
     let dir = out.unwrap_or_else(|| default_out(&sweep));
-    let prepared = prepare_output(&dir, &sweep, force).map_err(spec_error)?;
-    let stop = Arc::new(AtomicBool::new(false));
-    let abandon = Arc::new(AtomicBool::new(false));
-    let config = RunnerConfig {
-        threads,
-        kernel: Kernel::detect(),
-        neighbours: flocksweep_model::Neighbours::Auto,
-        checkpoint_interval: Duration::from_secs_f64(CHECKPOINT_EVERY_S),
-        batch_size: BATCH_SIZE,
-        stop: stop.clone(),
-        abandon: abandon.clone(),
-        shard: Shard::WHOLE,
-        tool: tool_info(),
-        one_level: false,
-    };
-    let (tx, rx) = mpsc::channel::<RunnerEvent>();
-    let work = {
-        let (sweep, dir) = (&sweep, dir.as_path());
-        move || {
-            execute(sweep, dir, &config, &move |event| {
-                let _ = tx.send(event);
-            })
-        }
-    };
-    let on_tick = |py: Python<'_>| report_events(py, rx.try_iter(), progress.as_ref());
-    let outcome = wait_for(py, work, on_tick, |abandon_now| {
-        stop.store(true, Ordering::SeqCst);
+    let mut options = SessionOptions::new(dir.clone(), file, tool_info());
+    match threads {
+        Some(0) => return Err(spec_error("threads=0: give at least 1")),
+        Some(t) => options.threads = t,
+        None => {}
+    }
+    options.kernel = kernel(kernel_name)?;
+    options.force = force;
+    let (tx, rx) = mpsc::channel::<SessionEvent>();
+    let observer = PyObserver { events: tx };
+    let session = Session::prepare(sweep, options, &observer).map_err(session_error)?;
+    let stopper = session.stopper();
+    let on_tick = |_: Python<'_>| report_events(rx.try_iter(), progress.as_ref());
+    let ended = wait_for(py, || session.run(&observer), on_tick, |abandon_now| {
         if abandon_now {
-            abandon.store(true, Ordering::SeqCst);
+            stopper.abandon()
+        } else {
+            stopper.stop()
         }
     });
-    let outcome = outcome?.map_err(|e| match e {
-        // Refused before any job ran: another process holds the folder, or a part of another
-        // sweep sits in it (the CLI's exit 2).
-        SweepError::Locked(_) | SweepError::Store(StoreError::ForeignPart { .. }) => {
-            PyRuntimeError::new_err(e.to_string())
-        }
-        e => PyOSError::new_err(format!(
-            "{e}; the sweep stopped, every job up to the last checkpoint is saved in {}: fix \
-             the cause and call flocksweep.sweep again to resume",
-            dir.display()
-        )),
-    })?;
-    let d = PyDict::new(py);
-    d.set_item("total", outcome.total)?;
-    d.set_item("done", outcome.done)?;
-    d.set_item("failed", outcome.failed)?;
-    d.set_item("ran", outcome.ran)?;
-    d.set_item("interrupted", outcome.interrupted)?;
-    d.set_item("finalized", outcome.finalized)?;
-    d.set_item(
-        "moved_aside",
-        match prepared {
-            Prepared::MovedAside(old) => Some(old),
-            Prepared::Fresh | Prepared::Resume => None,
-        },
-    )?;
-    let figures = PyList::empty(py);
-    if outcome.finalized {
-        // Figures as the binary draws them; a figure that fails is a warning, not an error.
-        match py.detach(|| flocksweep_plot::default_figures(&dir)) {
-            Ok(paths) => paths.iter().try_for_each(|p| figures.append(p))?,
-            Err(e) => {
-                if let Some(cb) = &progress {
-                    cb.call1((
-                        "warning",
-                        format!("the figures could not be drawn: {e:#}"),
-                        py.None(),
-                    ))?;
-                }
-            }
-        }
-    }
-    d.set_item("figures", figures)?;
-    Ok((dir, d))
+    // The events of the end (the final files and figures) are handed over before returning.
+    report_events(rx.try_iter(), progress.as_ref())?;
+    let ended = ended?.map_err(session_error)?;
+    Ok((dir, outcome_dict(py, ended)?))
 }
 
 /// A whole Parquet file as a pyarrow Table, handed over through the Arrow C stream interface

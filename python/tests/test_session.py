@@ -1,0 +1,111 @@
+"""One sweep session behind both front ends: `flocksweep sweep` and `flocksweep.sweep` print
+the same lines for the same sweep, and `sweep(kernel=...)` pins a kernel family."""
+
+import json
+import re
+
+import pyarrow.parquet as pq
+import pytest
+
+import flocksweep
+from conftest import SMALL_SPEC
+from test_sweep import REFINE_SPEC
+
+# The command line's progress counter (a non-terminal stderr): jobs done with rates and
+# times. Python draws a tqdm bar instead, so these are the lines the two do not share.
+COUNTER = re.compile(
+    r"^(level \d+/\d+: )?\d+/\d+ jobs done, \d+ failed, [\d.]+ jobs/s, elapsed \S+, ETA \S+$"
+)
+
+
+def cli_lines(cli, *args):
+    """The event lines `flocksweep sweep ARGS` prints on a non-terminal stderr."""
+    p = cli("sweep", *args, env={"CI": "1"})
+    return [line for line in p.stderr.splitlines() if line and not COUNTER.match(line)]
+
+
+def py_lines(spec, **kwargs):
+    """The lines `flocksweep.sweep(spec, **kwargs)` hands to a progress callable."""
+    lines = []
+    flocksweep.sweep(spec, progress=lines.append, **kwargs)
+    return lines
+
+
+def normalized(lines, dir):
+    """The lines with the output folder as <out> and a moved-aside folder's time stamp as
+    <stamp>, so that two folders' lines compare."""
+    text = "\n".join(lines).replace(str(dir), "<out>")
+    return re.sub(r"<out>\.old-\d+(-\d+)?", "<out>.old-<stamp>", text).splitlines()
+
+
+def test_a_refining_sweep_prints_the_same_lines_in_the_cli_and_python(cli, tmp_path):
+    spec = tmp_path / "refine.toml"
+    spec.write_text(REFINE_SPEC)
+    ours = normalized(py_lines(spec, out=tmp_path / "py", threads=2), tmp_path / "py")
+    theirs = normalized(
+        cli_lines(cli, spec, "--out", tmp_path / "cli", "--threads", 2), tmp_path / "cli"
+    )
+    assert ours == theirs
+    # The events behind them, in order: each level started (level 2 again when found
+    # finished), levels 0 and 1 finished with their mesh and figures, then the final files
+    # and figures.
+    starts = [line[:9] for line in ours if re.match(r"level \d/2: \d+ jobs, ", line)]
+    assert starts == ["level 0/2", "level 1/2", "level 2/2", "level 2/2"], ours
+    for level in (0, 1):
+        finished = [line for line in ours if line.startswith(f"level {level} of 2 finished")]
+        assert len(finished) == 1, ours
+        assert "<out>/mesh.parquet, <out>/figures/" in finished[0], finished
+    assert "wrote <out>/runs.parquet and <out>/summary.parquet" in ours
+    assert any(re.match(r"wrote <out>/mesh\.parquet \(\d+ of the full mesh's 162 jobs", line)
+               for line in ours), ours
+    assert ours[-1].startswith("wrote <out>/figures/"), ours
+    # Python redraws the figures after each level as the command line does.
+    assert sorted(p.name for p in (tmp_path / "py" / "figures").iterdir()) == sorted(
+        p.name for p in (tmp_path / "cli" / "figures").iterdir()
+    )
+
+
+def test_a_folder_moved_aside_prints_the_same_lines(cli, tmp_path, small_spec):
+    changed = tmp_path / "changed.toml"
+    changed.write_text(SMALL_SPEC.replace("t_end = 2.0", "t_end = 1.0"))
+    folders = {}
+    for who in ("py", "cli"):
+        folders[who] = tmp_path / who
+        cli("sweep", small_spec, "--out", folders[who], "--progress", "none", "--no-plot")
+    ours = normalized(py_lines(changed, out=folders["py"], force=True), folders["py"])
+    theirs = normalized(
+        cli_lines(cli, changed, "--out", folders["cli"], "--force"), folders["cli"]
+    )
+    assert ours == theirs
+    assert ours[0] == "moved the earlier folder aside to <out>.old-<stamp>", ours
+    assert ours[1] == "wrote <out>/runs.parquet and <out>/summary.parquet", ours
+
+
+def test_a_refused_folder_names_the_keyword_not_the_flag(tmp_path, small_spec):
+    d = tmp_path / "s"
+    flocksweep.sweep(small_spec, out=d, progress=False)
+    changed = tmp_path / "changed.toml"
+    changed.write_text(SMALL_SPEC.replace("seed = 7", "seed = 8"))
+    with pytest.raises(flocksweep.SpecError) as e:
+        flocksweep.sweep(changed, out=d, progress=False)
+    assert "force=True" in str(e.value) and "--force" not in str(e.value), e.value
+
+
+def test_sweep_takes_a_kernel_by_name(tmp_path, small_spec):
+    d = tmp_path / "portable"
+    s = flocksweep.sweep(small_spec, out=d, kernel="portable", progress=False)
+    meta = pq.read_metadata(d / "runs.parquet").metadata
+    assert json.loads(meta[b"flocksweep.provenance"])["kernel"] == "portable"
+    assert s.outcome["finalized"]
+    # The default detects one; it is one of the names sweep() takes.
+    auto = tmp_path / "auto"
+    flocksweep.sweep(small_spec, out=auto, progress=False)
+    meta = pq.read_metadata(auto / "runs.parquet").metadata
+    assert json.loads(meta[b"flocksweep.provenance"])["kernel"] in ("portable", "avx2", "avx512")
+
+
+def test_an_unknown_kernel_is_a_value_error_naming_the_keyword(tmp_path, small_spec):
+    out = tmp_path / "never"
+    with pytest.raises(ValueError, match=r'^kernel="neon": '):
+        flocksweep.sweep(small_spec, out=out, kernel="neon", progress=False)
+    assert not out.exists(), "nothing is written"
