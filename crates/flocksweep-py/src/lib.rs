@@ -20,13 +20,14 @@ use arrow::record_batch::RecordBatch;
 use flocksweep_model::params::{PARAMS, ParamField, ParamValue, param};
 use flocksweep_model::{Event, Kernel, ModelKind, Params, RunOptions, Seeds, State};
 use flocksweep_sweep::frontend::{default_out, run_record};
+use flocksweep_sweep::overview::Overview;
 use flocksweep_sweep::resume::{OutputError, Prepared};
 use flocksweep_sweep::session::{
     Session, SessionError, SessionEvent, SessionObserver, SessionOptions, SessionOutcome,
 };
 use flocksweep_sweep::status::status as read_status;
 use flocksweep_sweep::store::{StatesWriter, read_parquet, states_batch};
-use flocksweep_sweep::Sweep;
+use flocksweep_sweep::{RunnerEvent, Sweep};
 use numpy::PyReadonlyArray1;
 use pyo3::create_exception;
 use pyo3::exceptions::{PyKeyboardInterrupt, PyOSError, PyRuntimeError, PyValueError};
@@ -390,12 +391,12 @@ fn report_events(
     let (mut ok, mut failed) = (0u64, 0u64);
     for event in events {
         match event {
-            SessionEvent::JobFinished { ok: true } => ok += 1,
-            SessionEvent::JobFinished { ok: false } => failed += 1,
+            SessionEvent::Runner(RunnerEvent::JobFinished { ok: true }) => ok += 1,
+            SessionEvent::Runner(RunnerEvent::JobFinished { ok: false }) => failed += 1,
             SessionEvent::Started { total, done, .. } => {
                 cb.call1(("start", total, done))?;
             }
-            SessionEvent::Level { level, levels, .. } => {
+            SessionEvent::Runner(RunnerEvent::Level { level, levels, .. }) => {
                 cb.call1(("level", level, levels))?;
             }
             SessionEvent::LevelWritten { level, levels, .. } => {
@@ -437,9 +438,9 @@ fn session_error(e: SessionError) -> PyErr {
         SessionError::OverBudget(e) => {
             spec_error(format!("{e} (the budget is half of this machine's memory)"))
         }
-        SessionError::Output(e @ OutputError::Occupied { .. }) => {
-            spec_error(format!("{e}; pass force=True to move it aside and start over"))
-        }
+        SessionError::Output(e @ OutputError::Occupied { .. }) => spec_error(format!(
+            "{e}; pass force=True to move it aside and start over"
+        )),
         SessionError::Output(e @ OutputError::BadSpec { .. }) => {
             spec_error(format!("{e}; pass force=True to move the folder aside"))
         }
@@ -516,13 +517,18 @@ fn run_sweep<'py>(
     let session = Session::prepare(sweep, options, &observer).map_err(session_error)?;
     let stopper = session.stopper();
     let on_tick = |_: Python<'_>| report_events(rx.try_iter(), progress.as_ref());
-    let ended = wait_for(py, || session.run(&observer), on_tick, |abandon_now| {
-        if abandon_now {
-            stopper.abandon()
-        } else {
-            stopper.stop()
-        }
-    });
+    let ended = wait_for(
+        py,
+        || session.run(&observer),
+        on_tick,
+        |abandon_now| {
+            if abandon_now {
+                stopper.abandon()
+            } else {
+                stopper.stop()
+            }
+        },
+    );
     // The events of the end (the final files and figures) are handed over before returning.
     report_events(rx.try_iter(), progress.as_ref())?;
     let ended = ended?.map_err(session_error)?;
@@ -597,42 +603,27 @@ fn plan_spec<'py>(
     text: Option<&str>,
     file: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let sweep = load_sweep(path, text, file)?;
+    let o = Overview::of(&load_sweep(path, text, file)?);
     let d = PyDict::new(py);
-    d.set_item("name", &sweep.name)?;
-    d.set_item("description", sweep.description.trim())?;
+    d.set_item("name", &o.name)?;
+    d.set_item("description", &o.description)?;
     let axes = PyDict::new(py);
-    for &axis in &sweep.axes {
-        let def = param(axis).expect("axes are parameters");
-        let mut seen: Vec<ParamValue> = Vec::new();
-        for point in sweep.points.iter() {
-            let v = def.get(&point.params);
-            if !seen.contains(&v) {
-                seen.push(v);
-            }
-        }
-        let values = seen
+    for axis in o.axes {
+        let values = axis
+            .values
             .into_iter()
             .map(|v| param_to_py(py, v))
             .collect::<PyResult<Vec<_>>>()?;
-        axes.set_item(axis, values)?;
+        axes.set_item(axis.name, values)?;
     }
     d.set_item("axes", axes)?;
-    d.set_item("points", sweep.points.len())?;
-    d.set_item(
-        "cases",
-        sweep
-            .points
-            .iter()
-            .map(|p| p.case)
-            .max()
-            .map_or(1, |c| c + 1),
-    )?;
-    d.set_item("realizations", sweep.realizations)?;
-    d.set_item("seeding", format!("{:?}", sweep.seeding).to_lowercase())?;
-    d.set_item("seed", sweep.seed)?;
-    d.set_item("jobs", sweep.job_count())?;
-    d.set_item("spec_hash", &sweep.spec_hash)?;
+    d.set_item("points", o.points)?;
+    d.set_item("cases", o.cases)?;
+    d.set_item("realizations", o.realizations)?;
+    d.set_item("seeding", format!("{:?}", o.seeding).to_lowercase())?;
+    d.set_item("seed", o.seed)?;
+    d.set_item("jobs", o.jobs)?;
+    d.set_item("spec_hash", &o.spec_hash)?;
     Ok(d)
 }
 

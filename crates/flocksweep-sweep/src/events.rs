@@ -7,7 +7,7 @@
 use std::path::PathBuf;
 
 /// What the runner reports while it goes.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum RunnerEvent {
     /// Jobs known before starting: `total` in this shard, `done` of them already finished.
     Started {
@@ -67,4 +67,42 @@ pub enum RunnerEvent {
         /// The file.
         path: PathBuf,
     },
+}
+
+impl RunnerEvent {
+    /// The line a front end prints for this event, or `None` for the events only a progress
+    /// display draws (a start, a job, a checkpoint) and a finished level.
+    pub fn describe(&self) -> Option<String> {
+        match self {
+            RunnerEvent::CorruptCheckpoint { path, reason } => Some(format!(
+                "warning: unreadable checkpoint set aside as {} ({reason}); its jobs run again",
+                path.display()
+            )),
+            RunnerEvent::StaleLock { path, holder } => Some(format!(
+                "note: took over the lock {} left by a process that is gone ({holder})",
+                path.display()
+            )),
+            RunnerEvent::Level {
+                level,
+                levels,
+                jobs,
+                outstanding,
+                jobs_so_far,
+                mesh_jobs,
+            } => {
+                let pct = 100.0 * *jobs_so_far as f64 / (*mesh_jobs).max(1) as f64;
+                Some(format!(
+                    "level {level}/{levels}: {jobs} jobs, {} done, {outstanding} queued; total \
+                     so far {jobs_so_far} of the full mesh's {mesh_jobs} jobs ({pct:.1} %)",
+                    jobs - outstanding
+                ))
+            }
+            // A finished level is told with its figures, by the session
+            // (`session::SessionEvent::LevelWritten`).
+            RunnerEvent::Started { .. }
+            | RunnerEvent::JobFinished { .. }
+            | RunnerEvent::Checkpoint { .. }
+            | RunnerEvent::LevelWritten { .. } => None,
+        }
+    }
 }

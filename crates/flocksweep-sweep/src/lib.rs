@@ -33,6 +33,7 @@ pub mod job;
 mod key;
 pub mod lock;
 pub mod mesh;
+pub mod overview;
 pub mod points;
 pub mod record;
 pub mod refine;

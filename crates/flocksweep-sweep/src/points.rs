@@ -109,6 +109,16 @@ impl Points {
         out
     }
 
+    /// The number of cases: one more than the largest case of a point (1 with no points).
+    pub fn cases(&self) -> u32 {
+        self.blocks
+            .iter()
+            .filter(|b| b.len > 0)
+            .map(|b| b.case + 1)
+            .max()
+            .unwrap_or(1)
+    }
+
     /// Points `range`, in order.
     pub fn range(
         &self,

@@ -110,45 +110,10 @@ pub enum SessionEvent {
         /// A refining sweep (its levels say what is resumed).
         refining: bool,
     },
-    /// One job finished.
-    JobFinished {
-        /// Whether it succeeded.
-        ok: bool,
-    },
-    /// A checkpoint was written.
-    Checkpoint {
-        /// Rows in it.
-        rows: usize,
-    },
-    /// A checkpoint file that could not be read, set aside; its jobs run again.
-    CorruptCheckpoint {
-        /// The file, renamed aside.
-        path: PathBuf,
-        /// Why it was refused.
-        reason: String,
-    },
-    /// The folder's lock was left by a process that is gone; this one took it over.
-    StaleLock {
-        /// The lock file.
-        path: PathBuf,
-        /// Who held it.
-        holder: String,
-    },
-    /// A refining sweep starts (or finds finished) a level.
-    Level {
-        /// The level, from 0.
-        level: u8,
-        /// The finest level.
-        levels: u8,
-        /// Jobs of this level (every shard).
-        jobs: u64,
-        /// Of them, not yet finished (every shard).
-        outstanding: u64,
-        /// Jobs of the levels up to this one.
-        jobs_so_far: u64,
-        /// Jobs of the full mesh.
-        mesh_jobs: u64,
-    },
+    /// What the runner reports as it goes: a job finished, a checkpoint written, a corrupt
+    /// checkpoint or a stale lock met, a level started (its start and finished levels are
+    /// the session's own events).
+    Runner(RunnerEvent),
     /// The figures could not be drawn (after `level`, or at the end when `None`).
     FiguresFailed {
         /// The level just finished, or `None` at the end.
@@ -209,15 +174,7 @@ impl SessionEvent {
             } if *done > 0 => {
                 format!("resuming: {done} of {total} jobs already done ({failed} failed)")
             }
-            SessionEvent::CorruptCheckpoint { path, reason } => format!(
-                "warning: unreadable checkpoint set aside as {} ({reason}); its jobs run again",
-                path.display()
-            ),
-            SessionEvent::StaleLock { path, holder } => format!(
-                "note: took over the lock {} left by a process that is gone ({holder})",
-                path.display()
-            ),
-            SessionEvent::Level { .. } => self.level_line()?,
+            SessionEvent::Runner(event) => return event.describe(),
             SessionEvent::FiguresFailed { level, reason } => match level {
                 Some(level) => {
                     format!("warning: the figures of level {level} could not be drawn: {reason}")
@@ -244,10 +201,7 @@ impl SessionEvent {
                 path.display()
             ),
             SessionEvent::WroteFigure { path } => format!("wrote {}", path.display()),
-            SessionEvent::Started { .. }
-            | SessionEvent::JobFinished { .. }
-            | SessionEvent::Checkpoint { .. }
-            | SessionEvent::Ended(_) => return None,
+            SessionEvent::Started { .. } | SessionEvent::Ended(_) => return None,
         })
     }
 
@@ -255,28 +209,9 @@ impl SessionEvent {
     pub fn is_warning(&self) -> bool {
         matches!(
             self,
-            SessionEvent::CorruptCheckpoint { .. } | SessionEvent::FiguresFailed { .. }
+            SessionEvent::Runner(RunnerEvent::CorruptCheckpoint { .. })
+                | SessionEvent::FiguresFailed { .. }
         )
-    }
-
-    fn level_line(&self) -> Option<String> {
-        let SessionEvent::Level {
-            level,
-            levels,
-            jobs,
-            outstanding,
-            jobs_so_far,
-            mesh_jobs,
-        } = self
-        else {
-            return None;
-        };
-        let pct = 100.0 * *jobs_so_far as f64 / (*mesh_jobs).max(1) as f64;
-        Some(format!(
-            "level {level}/{levels}: {jobs} jobs, {} done, {outstanding} queued; total so far \
-             {jobs_so_far} of the full mesh's {mesh_jobs} jobs ({pct:.1} %)",
-            jobs - outstanding
-        ))
     }
 }
 
@@ -485,27 +420,6 @@ impl Session {
                 failed,
                 refining,
             },
-            RunnerEvent::JobFinished { ok } => SessionEvent::JobFinished { ok },
-            RunnerEvent::Checkpoint { rows } => SessionEvent::Checkpoint { rows },
-            RunnerEvent::CorruptCheckpoint { path, reason } => {
-                SessionEvent::CorruptCheckpoint { path, reason }
-            }
-            RunnerEvent::StaleLock { path, holder } => SessionEvent::StaleLock { path, holder },
-            RunnerEvent::Level {
-                level,
-                levels,
-                jobs,
-                outstanding,
-                jobs_so_far,
-                mesh_jobs,
-            } => SessionEvent::Level {
-                level,
-                levels,
-                jobs,
-                outstanding,
-                jobs_so_far,
-                mesh_jobs,
-            },
             RunnerEvent::LevelWritten {
                 level,
                 levels,
@@ -525,6 +439,7 @@ impl Session {
                     paths,
                 }
             }
+            event => SessionEvent::Runner(event),
         });
     }
 
@@ -574,5 +489,154 @@ impl Session {
                 source,
             },
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Mutex;
+
+    use super::*;
+    use crate::testutil::{TINY, tiny_sweep};
+
+    /// Records every event, and draws one made-up figure (or fails to).
+    #[derive(Default)]
+    struct Recorder {
+        events: Mutex<Vec<SessionEvent>>,
+        broken_figures: bool,
+    }
+
+    impl SessionObserver for Recorder {
+        fn event(&self, event: SessionEvent) {
+            self.events.lock().unwrap().push(event);
+        }
+
+        fn figures(&self, dir: &Path) -> Result<Vec<PathBuf>, String> {
+            if self.broken_figures {
+                return Err("no summary".into());
+            }
+            Ok(vec![dir.join("figures/a.png")])
+        }
+    }
+
+    impl Recorder {
+        /// The lines of the events, in order.
+        fn lines(&self) -> Vec<String> {
+            let events = self.events.lock().unwrap();
+            events.iter().filter_map(SessionEvent::describe).collect()
+        }
+    }
+
+    fn options(dir: &Path) -> SessionOptions {
+        SessionOptions {
+            threads: 2,
+            kernel: Kernel::Portable,
+            ..SessionOptions::new(dir.to_path_buf(), "tiny.toml", ("test".into(), None))
+        }
+    }
+
+    #[test]
+    fn a_session_reports_its_jobs_the_final_files_and_figures_in_order() {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("out");
+        let seen = Recorder::default();
+        let session = Session::prepare(tiny_sweep(), options(&dir), &seen).unwrap();
+        let ended = session.run(&seen).unwrap();
+        assert!(
+            ended.outcome.finalized && ended.outcome.done == 6,
+            "{ended:?}"
+        );
+        assert_eq!(ended.prepared, Prepared::Fresh);
+        assert_eq!(ended.figures, vec![dir.join("figures/a.png")]);
+        let events = seen.events.lock().unwrap().clone();
+        let started = SessionEvent::Started {
+            total: 6,
+            done: 0,
+            failed: 0,
+            refining: false,
+        };
+        assert_eq!(events[0], started);
+        let jobs = events
+            .iter()
+            .filter(|e| {
+                matches!(
+                    e,
+                    SessionEvent::Runner(RunnerEvent::JobFinished { ok: true })
+                )
+            })
+            .count();
+        assert_eq!(jobs, 6);
+        let d = dir.display();
+        assert_eq!(
+            seen.lines(),
+            [
+                format!("wrote {d}/runs.parquet and {d}/summary.parquet"),
+                format!("wrote {d}/figures/a.png"),
+            ]
+        );
+        // Ended comes after every job and before the final files.
+        let ended_at = events
+            .iter()
+            .position(|e| matches!(e, SessionEvent::Ended(_)));
+        let final_at = events
+            .iter()
+            .position(|e| matches!(e, SessionEvent::WroteFinal { .. }));
+        assert_eq!(ended_at.unwrap() + 1, final_at.unwrap());
+
+        // Again: nothing to run, and every job said to be done already.
+        let again = Recorder {
+            broken_figures: true,
+            ..Recorder::default()
+        };
+        let session = Session::prepare(tiny_sweep(), options(&dir), &again).unwrap();
+        assert_eq!(session.run(&again).unwrap().outcome.ran, 0);
+        assert_eq!(
+            again.lines(),
+            [
+                "resuming: 6 of 6 jobs already done (0 failed)".to_string(),
+                format!("wrote {d}/runs.parquet and {d}/summary.parquet"),
+                "warning: the figures could not be drawn: no summary".to_string(),
+            ]
+        );
+    }
+
+    #[test]
+    fn refusals_are_typed_and_name_no_flag() {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("out");
+        let seen = Recorder::default();
+        // Over the memory budget: nothing is written.
+        let tiny = SessionOptions {
+            budget: 1,
+            ..options(&dir)
+        };
+        let over = Session::prepare(tiny_sweep(), tiny, &seen).unwrap_err();
+        assert!(matches!(over, SessionError::OverBudget(_)), "{over}");
+        assert!(over.is_refusal() && !dir.exists());
+        // A folder of another spec: refused, and moved aside with `force`.
+        let session = Session::prepare(tiny_sweep(), options(&dir), &seen).unwrap();
+        session.run(&seen).unwrap();
+        let other = Sweep::from_str(&TINY.replace("seed = 7", "seed = 8"), "other.toml").unwrap();
+        let e = Session::prepare(other.clone(), options(&dir), &seen).unwrap_err();
+        assert!(
+            matches!(e, SessionError::Output(OutputError::Occupied { .. })),
+            "{e}"
+        );
+        for text in [over.to_string(), e.to_string()] {
+            assert!(!text.contains("--") && !text.contains("force"), "{text}");
+        }
+        let moved = SessionOptions {
+            force: true,
+            ..options(&dir)
+        };
+        let seen = Recorder::default();
+        let session = Session::prepare(other, moved, &seen).unwrap();
+        let Prepared::MovedAside(old) = session.run(&seen).unwrap().prepared else {
+            panic!("not moved aside");
+        };
+        assert_eq!(
+            seen.lines()[0],
+            format!("moved the earlier folder aside to {}", old.display())
+        );
     }
 }

@@ -5,6 +5,7 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use clap::ValueEnum;
+use flocksweep_sweep::RunnerEvent;
 use flocksweep_sweep::session::SessionEvent;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
@@ -120,8 +121,8 @@ impl SweepProgress {
                 failed,
                 ..
             } => self.start(total, done, failed),
-            SessionEvent::JobFinished { ok } => self.job(ok),
-            SessionEvent::Level { level, levels, .. } => {
+            SessionEvent::Runner(RunnerEvent::JobFinished { ok }) => self.job(ok),
+            SessionEvent::Runner(RunnerEvent::Level { level, levels, .. }) => {
                 self.level(level, levels);
                 if self.mode == ProgressMode::None {
                     return;

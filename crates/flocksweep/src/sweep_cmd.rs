@@ -11,9 +11,9 @@ use flocksweep_sweep::estimate;
 use flocksweep_sweep::finalize::{MergeError, RunInfo, merge as merge_folder};
 use flocksweep_sweep::frontend::{BATCH_SIZE, CHECKPOINT_EVERY_S, default_out, default_threads};
 use flocksweep_sweep::mesh::level0_jobs;
+use flocksweep_sweep::overview::{Axis, Overview};
 use flocksweep_sweep::refine::{Refine, Rule};
 use flocksweep_sweep::session::{Session, SessionEvent, SessionObserver, SessionOptions, Stopper};
-use flocksweep_sweep::spec::param_value;
 use flocksweep_sweep::status::{refine_status, status as read_status};
 use flocksweep_sweep::store::StoreError;
 use flocksweep_sweep::{FaultInjection, Outcome, RunnerEvent, Shard, Sweep};
@@ -396,51 +396,59 @@ fn readable(text: &str) -> String {
         .to_string()
 }
 
-/// Runs `flocksweep plan`. (Long: one printed line after another, in the order a user reads
-/// them; issue 26 moves the sweep session, and these lines with it, into the sweep crate.)
+/// The spec `plan` reads, and the folder when it was given one.
+fn plan_source(path: &Path) -> anyhow::Result<(Option<PathBuf>, PathBuf)> {
+    if !path.is_dir() {
+        return Ok((None, path.to_path_buf()));
+    }
+    let spec = path.join("spec.toml");
+    if !spec.is_file() {
+        return Err(bad(anyhow!(
+            "{}: not a sweep folder (no spec.toml): give a spec, or the folder that \
+             `flocksweep sweep SPEC --out DIR` wrote",
+            path.display()
+        )));
+    }
+    Ok((Some(path.to_path_buf()), spec))
+}
+
+/// Runs `flocksweep plan`: the spec's overview, a refining spec's levels, then the
+/// calibrated cost.
 pub(crate) fn plan(args: PlanArgs) -> anyhow::Result<u8> {
-    let folder = args.spec.is_dir().then(|| args.spec.clone());
-    let spec = match &folder {
-        Some(dir) if !dir.join("spec.toml").is_file() => {
-            return Err(bad(anyhow!(
-                "{}: not a sweep folder (no spec.toml): give a spec, or the folder that \
-                 `flocksweep sweep SPEC --out DIR` wrote",
-                dir.display()
-            )));
-        }
-        Some(dir) => dir.join("spec.toml"),
-        None => args.spec.clone(),
-    };
+    let (folder, spec) = plan_source(&args.spec)?;
     let sweep = load_spec(&spec)?;
     let threads = threads(args.threads)?;
-    println!("sweep {:?}: {}", sweep.name, sweep.description.trim());
-    print_axes(&sweep);
-    let cases = sweep
-        .points
-        .iter()
-        .map(|p| p.case)
-        .max()
-        .map_or(1, |c| c + 1);
-    println!(
-        "points: {} ({} case{})",
-        sweep.points.len(),
-        cases,
-        if cases == 1 { "" } else { "s" }
-    );
+    print_overview(&Overview::of(&sweep), budget(args.max_memory));
+    let refine = sweep.refine.as_ref().map(|r| print_refine(&sweep, r));
+    if let (Some(dir), Some(r)) = (&folder, &sweep.refine) {
+        print_folder_levels(dir, &sweep, r, threads)?;
+    }
+    if !args.no_calibrate {
+        print_calibration(&sweep, threads, refine);
+    }
+    Ok(exit::OK)
+}
+
+/// Prints the overview: name, axes, points, realizations, jobs, the largest job against the
+/// memory budget.
+fn print_overview(o: &Overview, budget: u64) {
+    println!("sweep {:?}: {}", o.name, o.description);
+    print_axes(&o.axes);
+    let plural = if o.cases == 1 { "" } else { "s" };
+    println!("points: {} ({} case{plural})", o.points, o.cases);
     println!(
         "realizations: {} ({}, seed {})",
-        sweep.realizations,
-        match sweep.seeding {
+        o.realizations,
+        match o.seeding {
             flocksweep_sweep::Seeding::Common =>
                 "common random numbers: every point runs realization k from the same streams",
             flocksweep_sweep::Seeding::Independent =>
                 "independent seeding: every point draws its own streams",
         },
-        sweep.seed
+        o.seed
     );
-    println!("jobs: {}", sweep.job_count());
-    if let Some(e) = estimate::largest(&sweep) {
-        let budget = budget(args.max_memory);
+    println!("jobs: {}", o.jobs);
+    if let Some(e) = &o.largest {
         println!("largest job: {e}");
         println!(
             "memory budget per job: {} ({})",
@@ -452,13 +460,11 @@ pub(crate) fn plan(args: PlanArgs) -> anyhow::Result<u8> {
             }
         );
     }
-    let refine = sweep.refine.as_ref().map(|r| print_refine(&sweep, r));
-    if let (Some(dir), Some(r)) = (&folder, &sweep.refine) {
-        print_folder_levels(dir, &sweep, r, threads)?;
-    }
-    if args.no_calibrate {
-        return Ok(exit::OK);
-    }
+}
+
+/// Prints the calibration runs and the estimated cost (for a refining spec, with level 0's
+/// jobs and the one-line guide of [`refine_range`]).
+fn print_calibration(sweep: &Sweep, threads: usize, refine: Option<(u64, u64)>) {
     let kernel = Kernel::detect();
     let (cpu_s, pilots, spread) = estimate_cpu_seconds(&sweep, kernel);
     let mut ns: Vec<usize> = pilots.iter().map(|p| p.0).collect();
@@ -524,28 +530,29 @@ pub(crate) fn plan(args: PlanArgs) -> anyhow::Result<u8> {
             );
         }
     }
-    Ok(exit::OK)
 }
 
 /// Prints a spec's axes with their values (all of them when few, else the ends).
-fn print_axes(sweep: &Sweep) {
+fn print_axes(axes: &[Axis]) {
     println!("axes (expansion order, last fastest):");
-    for &axis in &sweep.axes {
-        let mut values: Vec<String> = sweep
-            .points
+    for axis in axes {
+        let mut distinct: Vec<String> = axis
+            .values
             .iter()
-            .map(|p| readable(&param_value(&p.params, axis)))
+            .map(|v| readable(&v.to_string()))
             .collect();
-        values.dedup();
-        let mut distinct = values.clone();
         distinct.sort();
         distinct.dedup();
         let shown = if distinct.len() <= 6 {
             distinct.join(", ")
         } else {
-            format!("{} … {}", values[0], values[values.len() - 1])
+            format!(
+                "{} … {}",
+                readable(&axis.first.to_string()),
+                readable(&axis.last.to_string())
+            )
         };
-        println!("  {axis:<12} {:>6} values: {shown}", distinct.len());
+        println!("  {:<12} {:>6} values: {shown}", axis.name, distinct.len());
     }
 }
 
