@@ -254,6 +254,25 @@ fn wait_for<T: Send>(
 /// panic hook, so nothing is printed); the model has no other way to stop part-way.
 struct Stopped;
 
+/// The initial condition of `run_one`; it sets N, which must agree with `n` where given.
+fn initial_state((x, y, theta): InitColumns<'_>, p: &mut Params, n_given: bool) -> PyResult<State> {
+    let col = |a: &PyReadonlyArray1<'_, f64>| a.as_array().to_vec();
+    let (x, y) = (col(&x), col(&y));
+    let theta = match &theta {
+        Some(t) => col(t),
+        None => vec![0.0; x.len()],
+    };
+    let rows = x.len();
+    if n_given && p.n_agents != rows {
+        return Err(PyValueError::new_err(format!(
+            "n={} disagrees with init, which has {rows} agents: drop n",
+            p.n_agents
+        )));
+    }
+    p.n_agents = rows;
+    State::from_columns(x, y, theta).map_err(|e| PyValueError::new_err(format!("init: {e}")))
+}
+
 /// One run; returns (`observables.json` text, states table). See `flocksweep.run`.
 #[pyfunction]
 #[pyo3(signature = (params, seed, realization, record_every, init, kernel_name))]
@@ -269,28 +288,7 @@ fn run_one<'py>(
     let kernel = kernel(kernel_name)?;
     let (mut p, n_given) = params_from(params)?;
     let initial = match init {
-        Some((x, y, theta)) => {
-            let col = |a: &PyReadonlyArray1<'py, f64>| -> PyResult<Vec<f64>> {
-                Ok(a.as_array().to_vec())
-            };
-            let (x, y) = (col(&x)?, col(&y)?);
-            let theta = match &theta {
-                Some(t) => col(t)?,
-                None => vec![0.0; x.len()],
-            };
-            let rows = x.len();
-            if n_given && p.n_agents != rows {
-                return Err(PyValueError::new_err(format!(
-                    "n={} disagrees with init, which has {rows} agents: drop n",
-                    p.n_agents
-                )));
-            }
-            p.n_agents = rows;
-            Some(
-                State::from_columns(x, y, theta)
-                    .map_err(|e| PyValueError::new_err(format!("init: {e}")))?,
-            )
-        }
+        Some(columns) => Some(initial_state(columns, &mut p, n_given)?),
         None => None,
     };
     if record_every == Some(0) {
@@ -438,13 +436,15 @@ fn session_error(e: SessionError) -> PyErr {
         SessionError::OverBudget(e) => {
             spec_error(format!("{e} (the budget is half of this machine's memory)"))
         }
-        SessionError::Output(e @ OutputError::Occupied { .. }) => spec_error(format!(
-            "{e}; pass force=True to move it aside and start over"
-        )),
-        SessionError::Output(e @ OutputError::BadSpec { .. }) => {
-            spec_error(format!("{e}; pass force=True to move the folder aside"))
-        }
-        SessionError::Output(e) => spec_error(e),
+        SessionError::Output(e) => match *e {
+            e @ OutputError::Occupied { .. } => spec_error(format!(
+                "{e}; pass force=True to move it aside and start over"
+            )),
+            e @ OutputError::BadSpec { .. } => {
+                spec_error(format!("{e}; pass force=True to move the folder aside"))
+            }
+            e => spec_error(e),
+        },
         e @ (SessionError::Locked(_) | SessionError::ForeignPart { .. }) => {
             PyRuntimeError::new_err(chain(&e))
         }

@@ -54,7 +54,7 @@ impl Overview {
             .iter()
             .filter_map(|&name| {
                 let all = sweep.points.values_of(name);
-                let (first, last) = (all.first()?.clone(), all.last()?.clone());
+                let (first, last) = (*all.first()?, *all.last()?);
                 let mut values: Vec<ParamValue> = Vec::new();
                 for v in all {
                     if !values.contains(&v) {

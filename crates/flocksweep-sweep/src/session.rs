@@ -239,10 +239,10 @@ pub trait SessionObserver: Sync {
 pub enum SessionError {
     /// The largest job is over the memory budget; nothing was written.
     #[error(transparent)]
-    OverBudget(#[from] OverBudget),
+    OverBudget(Box<OverBudget>),
     /// The output folder cannot be used for this spec.
     #[error(transparent)]
-    Output(#[from] OutputError),
+    Output(Box<OutputError>),
     /// Another live process runs this folder and shard.
     #[error(transparent)]
     Locked(LockError),
@@ -264,6 +264,18 @@ pub enum SessionError {
         #[source]
         source: SweepError,
     },
+}
+
+impl From<OverBudget> for SessionError {
+    fn from(e: OverBudget) -> SessionError {
+        SessionError::OverBudget(Box::new(e))
+    }
+}
+
+impl From<OutputError> for SessionError {
+    fn from(e: OutputError) -> SessionError {
+        SessionError::Output(Box::new(e))
+    }
 }
 
 impl SessionError {
@@ -619,7 +631,7 @@ mod tests {
         let other = Sweep::from_str(&TINY.replace("seed = 7", "seed = 8"), "other.toml").unwrap();
         let e = Session::prepare(other.clone(), options(&dir), &seen).unwrap_err();
         assert!(
-            matches!(e, SessionError::Output(OutputError::Occupied { .. })),
+            matches!(&e, SessionError::Output(o) if matches!(**o, OutputError::Occupied { .. })),
             "{e}"
         );
         for text in [over.to_string(), e.to_string()] {

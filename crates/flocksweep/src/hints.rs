@@ -30,8 +30,8 @@ pub(crate) fn output(e: OutputError) -> anyhow::Error {
 /// failure (exit 1) that the same command resumes.
 pub(crate) fn session(e: SessionError) -> anyhow::Error {
     match e {
-        SessionError::OverBudget(e) => over_budget(e),
-        SessionError::Output(e) => output(e),
+        SessionError::OverBudget(e) => over_budget(*e),
+        SessionError::Output(e) => output(*e),
         SessionError::Stopped { dir, source } => {
             // The library's words (what stopped, where the jobs are), then the command's.
             let text = SessionError::stopped_text(&dir);

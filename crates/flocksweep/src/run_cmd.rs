@@ -1,14 +1,17 @@
 //! `flocksweep run`: one simulation from the command line.
 
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, anyhow};
 use clap::builder::{PossibleValue, PossibleValuesParser};
 use clap::{Arg, ArgMatches, Args, Command, FromArgMatches};
 use flocksweep_model::params::{PARAMS, ParamDef, ParamField, ParamValue, param};
-use flocksweep_model::{Event, ModelKind, Neighbours, Params, RunOptions, Seeds, run as run_model};
+use flocksweep_model::{
+    Event, ModelKind, Neighbours, Observables, Params, RunError, RunOptions, Seeds,
+    run as run_model,
+};
 use flocksweep_sweep::frontend::run_record;
 use flocksweep_sweep::init::read_initial_state;
 use flocksweep_sweep::store::{StatesWriter, atomic_write};
@@ -211,10 +214,9 @@ impl RunArgs {
     }
 }
 
-/// Runs `flocksweep run`. (Long: parameters, initial state, memory check, the run with its
-/// recording and progress, then the outputs, in one readable sequence; issue 26 splits it.)
+/// Runs `flocksweep run`: everything is checked before anything is written, then the run
+/// records its states and writes `observables.json`, whose record is also printed.
 pub(crate) fn run(args: RunArgs) -> anyhow::Result<u8> {
-    // Everything is checked before anything is written.
     let kernel = args.kernel.resolve()?;
     let flocking = args.params.to_params().model == ModelKind::Flocking;
     let initial = match &args.init {
@@ -235,10 +237,42 @@ pub(crate) fn run(args: RunArgs) -> anyhow::Result<u8> {
             "--record-every 0: give a number of steps >= 1"
         )));
     }
-    let out = &args.out;
+    let (obs_path, states_path) = output_files(&args.out, args.force)?;
+    let options = RunOptions {
+        record_every: args.record_every,
+        initial_state: initial,
+        neighbours: args.neighbours,
+        ..RunOptions::new(kernel)
+    };
+    let seeds = Seeds::common(args.seed, args.realization);
+    let started = Instant::now();
+    let result = run_to(&states_path, &params, &seeds, options)?;
+    let wall_s = started.elapsed().as_secs_f64();
+    let m = run_record(
+        &params,
+        args.seed,
+        args.realization,
+        wall_s,
+        kernel,
+        &result,
+    );
+    if let Err(e) = &result {
+        eprintln!("error: the run failed: {e}");
+    }
+    write_record(&obs_path, m)?;
+    Ok(if result.is_ok() {
+        exit::OK
+    } else {
+        exit::JOBS_FAILED
+    })
+}
+
+/// `observables.json` and `states.parquet` in `out`, which is created; refused where an
+/// earlier run's results are there, unless `force`.
+fn output_files(out: &Path, force: bool) -> anyhow::Result<(PathBuf, PathBuf)> {
     let obs_path = out.join("observables.json");
     let states_path = out.join("states.parquet");
-    if !args.force && (obs_path.exists() || states_path.exists()) {
+    if !force && (obs_path.exists() || states_path.exists()) {
         return Err(bad(anyhow!(
             "{}: holds results of an earlier run; pass --force to overwrite them",
             out.display()
@@ -253,10 +287,19 @@ pub(crate) fn run(args: RunArgs) -> anyhow::Result<u8> {
     std::fs::create_dir_all(out)
         .with_context(|| format!("{}: cannot create the output folder", out.display()))
         .map_err(bad)?;
+    Ok((obs_path, states_path))
+}
 
-    let seeds = Seeds::common(args.seed, args.realization);
+/// The run, its recorded states written to `states_path`, with a bar on stderr once it has
+/// taken a second.
+fn run_to(
+    states_path: &Path,
+    params: &Params,
+    seeds: &Seeds,
+    options: RunOptions,
+) -> anyhow::Result<Result<Observables, RunError>> {
     let meta = vec![("flocksweep.tool".to_string(), tool_info().0)];
-    let mut states = StatesWriter::create(&states_path, params.dt, &meta).map_err(bad)?;
+    let mut states = StatesWriter::create(states_path, params.dt, &meta).map_err(bad)?;
     let bar = ProgressBar::with_draw_target(Some(params.steps()), ProgressDrawTarget::hidden());
     bar.set_style(
         ProgressStyle::with_template("[{elapsed_precise}] {wide_bar} {pos}/{len} steps ETA {eta}")
@@ -265,13 +308,7 @@ pub(crate) fn run(args: RunArgs) -> anyhow::Result<u8> {
     let started = Instant::now();
     let mut shown = false;
     let mut write_error = None;
-    let options = RunOptions {
-        record_every: args.record_every,
-        initial_state: initial,
-        neighbours: args.neighbours,
-        ..RunOptions::new(kernel)
-    };
-    let result = run_model(&params, &seeds, options, &mut |event| match event {
+    let result = run_model(params, seeds, options, &mut |event| match event {
         Event::State { step, state } => {
             if write_error.is_none()
                 && let Err(e) = states.write(step, state)
@@ -292,34 +329,21 @@ pub(crate) fn run(args: RunArgs) -> anyhow::Result<u8> {
         return Err(e.into());
     }
     states.finish()?;
-    let wall_s = started.elapsed().as_secs_f64();
+    Ok(result)
+}
 
-    let m = run_record(
-        &params,
-        args.seed,
-        args.realization,
-        wall_s,
-        kernel,
-        &result,
-    );
-    if let Err(e) = &result {
-        eprintln!("error: the run failed: {e}");
-    }
-    let code = if result.is_ok() {
-        exit::OK
-    } else {
-        exit::JOBS_FAILED
-    };
+/// Writes the record to `path` (atomically) and prints it as one line.
+fn write_record(path: &Path, m: serde_json::Map<String, Value>) -> anyhow::Result<()> {
     let line = serde_json::to_string(&Value::Object(m.clone()))?;
-    atomic_write(&obs_path, |f| {
+    atomic_write(path, |f| {
         let text = serde_json::to_string_pretty(&Value::Object(m)).expect("JSON");
         f.write_all(format!("{text}\n").as_bytes())
             .map_err(|source| flocksweep_sweep::store::StoreError::Io {
-                path: obs_path.clone(),
+                path: path.to_path_buf(),
                 source,
             })
     })?;
     let mut stdout = std::io::stdout().lock();
     writeln!(stdout, "{line}")?;
-    Ok(code)
+    Ok(())
 }

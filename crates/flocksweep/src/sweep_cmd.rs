@@ -466,7 +466,7 @@ fn print_overview(o: &Overview, budget: u64) {
 /// jobs and the one-line guide of [`refine_range`]).
 fn print_calibration(sweep: &Sweep, threads: usize, refine: Option<(u64, u64)>) {
     let kernel = Kernel::detect();
-    let (cpu_s, pilots, spread) = estimate_cpu_seconds(&sweep, kernel);
+    let (cpu_s, pilots, spread) = estimate_cpu_seconds(sweep, kernel);
     let mut ns: Vec<usize> = pilots.iter().map(|p| p.0).collect();
     ns.dedup();
     for n in ns {
