@@ -1,8 +1,8 @@
 //! `flocksweep._flocksweep`: the engine as a Python extension module. The Python package
 //! (`python/flocksweep/`) wraps these functions; they call the same library entry points as
-//! the `flocksweep` binary (`Sweep::from_file`/`from_str`, `resume::prepare_output`,
-//! `execute`, `flocksweep_plot::default_figures`, `frontend::run_record`), so a folder or a
-//! record made by one is the one the other makes.
+//! the `flocksweep` binary (`Sweep::from_file`/`from_str`, `session::Session`,
+//! `overview::Overview`, `flocksweep_plot::default_figures`, `frontend::run_record`), so a
+//! folder or a record made by one is the one the other makes, and both print the same lines.
 //!
 //! The engine runs on a thread of its own with the GIL released; the calling thread waits on
 //! a channel, draws progress through a Python callable, and polls `check_signals` every

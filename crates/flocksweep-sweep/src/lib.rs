@@ -3,6 +3,8 @@
 //! The flow is TOML text → [`SweepSpec`] → [`Sweep`] (validated and expanded) → [`Job`]s →
 //! [`execute`], which runs the outstanding jobs on a rayon pool, checkpoints them into
 //! `parts/`, and writes `runs.parquet` and `summary.parquet` when all are done.
+//! [`session::Session`] is that flow as every front end runs it (memory guard, folder, lock,
+//! execution, final files, figures through its observer), with typed events and errors.
 //!
 //! The modules of the output folder import one way: [`RunnerEvent`] (what is reported) at the
 //! bottom; [`checkpoint`] (the part format: names, hashes, reading, writing, corrupt parts)

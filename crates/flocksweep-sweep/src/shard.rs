@@ -17,7 +17,7 @@ impl Shard {
 
     /// Parses `I/N` with 1 ≤ I ≤ N.
     pub fn parse(text: &str) -> Result<Shard, String> {
-        let err = || format!("--shard {text:?}: expected I/N with 1 <= I <= N, e.g. 2/8");
+        let err = || format!("{text:?}: expected I/N with 1 <= I <= N, e.g. 2/8");
         let (i, n) = text.split_once('/').ok_or_else(err)?;
         let (index, count) = (
             i.trim().parse::<u32>().map_err(|_| err())?,

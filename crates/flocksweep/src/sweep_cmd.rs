@@ -128,7 +128,7 @@ fn threads(flag: Option<usize>) -> anyhow::Result<usize> {
 /// The shard: the flag, else the Slurm array task, else the whole sweep.
 fn shard(flag: Option<&str>) -> anyhow::Result<Shard> {
     if let Some(text) = flag {
-        return Shard::parse(text).map_err(|e| bad(anyhow!(e)));
+        return Shard::parse(text).map_err(|e| bad(anyhow!("--shard {e}")));
     }
     let var = |name: &str| {
         std::env::var(name)
