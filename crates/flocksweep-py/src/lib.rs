@@ -1,8 +1,8 @@
 //! `flocksweep._flocksweep`: the engine as a Python extension module. The Python package
 //! (`python/flocksweep/`) wraps these functions; they call the same library entry points as
-//! the `flocksweep` binary (`Sweep::from_file`/`from_str`, `resume::prepare_output`,
-//! `execute`, `flocksweep_plot::default_figures`, `frontend::run_record`), so a folder or a
-//! record made by one is the one the other makes.
+//! the `flocksweep` binary (`Sweep::from_file`/`from_str`, `session::Session`,
+//! `overview::Overview`, `flocksweep_plot::default_figures`, `frontend::run_record`), so a
+//! folder or a record made by one is the one the other makes, and both print the same lines.
 //!
 //! The engine runs on a thread of its own with the GIL released; the calling thread waits on
 //! a channel, draws progress through a Python callable, and polls `check_signals` every
@@ -10,6 +10,7 @@
 //! touch Python: they report over the runner's event callback, which only sends on a channel.
 
 use std::path::{Path, PathBuf};
+use std::str::FromStr;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
@@ -18,14 +19,15 @@ use std::time::{Duration, Instant, SystemTime};
 use arrow::record_batch::RecordBatch;
 use flocksweep_model::params::{PARAMS, ParamField, ParamValue, param};
 use flocksweep_model::{Event, Kernel, ModelKind, Params, RunOptions, Seeds, State};
-use flocksweep_sweep::frontend::{
-    BATCH_SIZE, CHECKPOINT_EVERY_S, default_out, default_threads, run_record,
+use flocksweep_sweep::frontend::{default_out, run_record};
+use flocksweep_sweep::overview::Overview;
+use flocksweep_sweep::resume::{OutputError, Prepared};
+use flocksweep_sweep::session::{
+    Session, SessionError, SessionEvent, SessionObserver, SessionOptions, SessionOutcome,
 };
-use flocksweep_sweep::resume::{Prepared, prepare_output};
 use flocksweep_sweep::status::status as read_status;
-use flocksweep_sweep::store::StoreError;
 use flocksweep_sweep::store::{StatesWriter, read_parquet, states_batch};
-use flocksweep_sweep::{RunnerConfig, RunnerEvent, Shard, Sweep, SweepError, estimate, execute};
+use flocksweep_sweep::{RunnerEvent, Sweep};
 use numpy::PyReadonlyArray1;
 use pyo3::create_exception;
 use pyo3::exceptions::{PyKeyboardInterrupt, PyOSError, PyRuntimeError, PyValueError};
@@ -62,6 +64,8 @@ fn spec_error(e: impl std::fmt::Display) -> PyErr {
     SpecError::new_err(e.to_string())
 }
 
+/// The kernel a `kernel=` keyword names: `None` or `"auto"` detects one, anything else is
+/// the model's name of a kernel family (its `FromStr`), refused where this CPU lacks it.
 fn kernel(name: Option<&str>) -> PyResult<Kernel> {
     let name = name.unwrap_or("auto");
     if name == "auto" {
@@ -256,6 +260,25 @@ fn wait_for<T: Send>(
 /// panic hook, so nothing is printed); the model has no other way to stop part-way.
 struct Stopped;
 
+/// The initial condition of `run_one`; it sets N, which must agree with `n` where given.
+fn initial_state((x, y, theta): InitColumns<'_>, p: &mut Params, n_given: bool) -> PyResult<State> {
+    let col = |a: &PyReadonlyArray1<'_, f64>| a.as_array().to_vec();
+    let (x, y) = (col(&x), col(&y));
+    let theta = match &theta {
+        Some(t) => col(t),
+        None => vec![0.0; x.len()],
+    };
+    let rows = x.len();
+    if n_given && p.n_agents != rows {
+        return Err(PyValueError::new_err(format!(
+            "n={} disagrees with init, which has {rows} agents: drop n",
+            p.n_agents
+        )));
+    }
+    p.n_agents = rows;
+    State::from_columns(x, y, theta).map_err(|e| PyValueError::new_err(format!("init: {e}")))
+}
+
 /// One run; returns (`observables.json` text, states table). See `flocksweep.run`.
 #[pyfunction]
 #[pyo3(signature = (params, seed, realization, record_every, init, kernel_name))]
@@ -271,28 +294,7 @@ fn run_one<'py>(
     let kernel = kernel(kernel_name)?;
     let (mut p, n_given) = params_from(params)?;
     let initial = match init {
-        Some((x, y, theta)) => {
-            let col = |a: &PyReadonlyArray1<'py, f64>| -> PyResult<Vec<f64>> {
-                Ok(a.as_array().to_vec())
-            };
-            let (x, y) = (col(&x)?, col(&y)?);
-            let theta = match &theta {
-                Some(t) => col(t)?,
-                None => vec![0.0; x.len()],
-            };
-            let rows = x.len();
-            if n_given && p.n_agents != rows {
-                return Err(PyValueError::new_err(format!(
-                    "n={} disagrees with init, which has {rows} agents: drop n",
-                    p.n_agents
-                )));
-            }
-            p.n_agents = rows;
-            Some(
-                State::from_columns(x, y, theta)
-                    .map_err(|e| PyValueError::new_err(format!("init: {e}")))?,
-            )
-        }
+        Some(columns) => Some(initial_state(columns, &mut p, n_given)?),
         None => None,
     };
     if record_every == Some(0) {
@@ -380,67 +382,120 @@ fn sweep_dir(
     Ok(out.unwrap_or_else(|| default_out(&sweep)))
 }
 
-/// Hands the runner's events since the last call to `progress` (see [`run_sweep`]): finished
-/// jobs as one `("jobs", n, failed)` call, the rest one call each.
+/// Hands the session's events since the last call to `progress` (see [`run_sweep`]):
+/// finished jobs as one `("jobs", n, failed)` call, the rest one call each, and every event's
+/// line (the command line's words) as `("text", line, is_warning)`.
 fn report_events(
-    py: Python<'_>,
-    events: impl Iterator<Item = RunnerEvent>,
+    events: impl Iterator<Item = SessionEvent>,
     progress: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<()> {
+    let Some(cb) = progress else {
+        return Ok(());
+    };
     let (mut ok, mut failed) = (0u64, 0u64);
     for event in events {
         match event {
-            RunnerEvent::JobFinished { ok: true } => ok += 1,
-            RunnerEvent::JobFinished { ok: false } => failed += 1,
-            RunnerEvent::Started { total, done, .. } => {
-                if let Some(cb) = progress {
-                    cb.call1(("start", total, done))?;
-                }
+            SessionEvent::Runner(RunnerEvent::JobFinished { ok: true }) => ok += 1,
+            SessionEvent::Runner(RunnerEvent::JobFinished { ok: false }) => failed += 1,
+            SessionEvent::Started { total, done, .. } => {
+                cb.call1(("start", total, done))?;
             }
-            RunnerEvent::CorruptCheckpoint { path, reason } => {
-                let msg = format!(
-                    "unreadable checkpoint set aside as {} ({reason}); its jobs run again",
-                    path.display()
-                );
-                if let Some(cb) = progress {
-                    cb.call1(("warning", msg, py.None()))?;
-                }
+            SessionEvent::Runner(RunnerEvent::Level { level, levels, .. }) => {
+                cb.call1(("level", level, levels))?;
             }
-            RunnerEvent::StaleLock { path, holder } => {
-                let msg = format!(
-                    "took over the lock {} left by a process that is gone ({holder})",
-                    path.display()
-                );
-                if let Some(cb) = progress {
-                    cb.call1(("warning", msg, py.None()))?;
-                }
+            SessionEvent::LevelWritten { level, levels, .. } => {
+                cb.call1(("level_written", level, levels))?;
             }
-            RunnerEvent::Level { level, levels, .. } => {
-                if let Some(cb) = progress {
-                    cb.call1(("level", level, levels))?;
-                }
-            }
-            RunnerEvent::LevelWritten { level, levels, .. } => {
-                if let Some(cb) = progress {
-                    cb.call1(("level_written", level, levels))?;
-                }
-            }
-            RunnerEvent::Checkpoint { .. } => {}
+            _ => {}
+        }
+        if let Some(line) = event.describe() {
+            cb.call1(("text", line, event.is_warning()))?;
         }
     }
-    if ok + failed > 0
-        && let Some(cb) = &progress
-    {
+    if ok + failed > 0 {
         cb.call1(("jobs", ok + failed, failed))?;
     }
     Ok(())
 }
 
-/// Runs or resumes a sweep as `flocksweep sweep` does; returns (folder, outcome dict).
-/// `progress(kind, a, b)` is called on the calling thread: `("start", total, done)`,
-/// `("jobs", finished_since_last_call, failed_since_last_call)`, `("warning", message, None)`.
+/// Python's view of a session: events go over a channel to the waiting thread, which hands
+/// them to the progress callable; figures are drawn on the engine's thread.
+struct PyObserver {
+    events: mpsc::Sender<SessionEvent>,
+}
+
+impl SessionObserver for PyObserver {
+    fn event(&self, event: SessionEvent) {
+        let _ = self.events.send(event);
+    }
+
+    fn figures(&self, dir: &Path) -> Result<Vec<PathBuf>, String> {
+        flocksweep_plot::default_figures(dir).map_err(|e| format!("{e:#}"))
+    }
+}
+
+/// A session's error as a Python exception, with the keyword that gets past it: bad input is
+/// `SpecError`, a folder held by another process or holding another sweep's part is
+/// `RuntimeError`, a sweep that stopped is `OSError` (and resumes).
+fn session_error(e: SessionError) -> PyErr {
+    match e {
+        SessionError::OverBudget(e) => {
+            spec_error(format!("{e} (the budget is half of this machine's memory)"))
+        }
+        SessionError::Output(e) => match *e {
+            e @ OutputError::Occupied { .. } => spec_error(format!(
+                "{e}; pass force=True to move it aside and start over"
+            )),
+            e @ OutputError::BadSpec { .. } => {
+                spec_error(format!("{e}; pass force=True to move the folder aside"))
+            }
+            e => spec_error(e),
+        },
+        e @ (SessionError::Locked(_) | SessionError::ForeignPart { .. }) => {
+            PyRuntimeError::new_err(chain(&e))
+        }
+        e @ SessionError::Stopped { .. } => PyOSError::new_err(format!(
+            "{}; fix the cause and call flocksweep.sweep again to resume",
+            chain(&e)
+        )),
+    }
+}
+
+/// An error and its causes, joined by `: `.
+fn chain(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut source = e.source();
+    while let Some(cause) = source {
+        text = format!("{text}: {cause}");
+        source = cause.source();
+    }
+    text
+}
+
+/// The outcome as the package's `Sweep.outcome` dict.
+fn outcome_dict<'py>(py: Python<'py>, ended: SessionOutcome) -> PyResult<Bound<'py, PyDict>> {
+    let (o, d) = (&ended.outcome, PyDict::new(py));
+    d.set_item("total", o.total)?;
+    d.set_item("done", o.done)?;
+    d.set_item("failed", o.failed)?;
+    d.set_item("ran", o.ran)?;
+    d.set_item("interrupted", o.interrupted)?;
+    d.set_item("finalized", o.finalized)?;
+    let moved = match ended.prepared {
+        Prepared::MovedAside(old) => Some(old),
+        Prepared::Fresh | Prepared::Resume => None,
+    };
+    d.set_item("moved_aside", moved)?;
+    d.set_item("figures", PyList::new(py, ended.figures)?)?;
+    Ok(d)
+}
+
+/// Runs or resumes a sweep as `flocksweep sweep` does (one sweep session); returns (folder,
+/// outcome dict). `progress(kind, a, b)` is called on the calling thread: `("start", total,
+/// done)`, `("jobs", finished_since_last_call, failed_since_last_call)`, `("level", level,
+/// levels)`, `("level_written", level, levels)` and `("text", line, is_warning)`.
 #[pyfunction]
-#[pyo3(signature = (path, text, file, out, threads, force, progress))]
+#[pyo3(signature = (path, text, file, out, threads, force, kernel_name, progress))]
 #[allow(clippy::too_many_arguments)]
 fn run_sweep<'py>(
     py: Python<'py>,
@@ -450,92 +505,40 @@ fn run_sweep<'py>(
     out: Option<PathBuf>,
     threads: Option<usize>,
     force: bool,
+    kernel_name: Option<&str>,
     progress: Option<Bound<'py, PyAny>>,
 ) -> PyResult<(PathBuf, Bound<'py, PyDict>)> {
     let sweep = load_sweep(path, text, file)?;
-    let threads = match threads {
-        Some(0) => return Err(spec_error("threads=0: give at least 1")),
-        Some(t) => t,
-        None => default_threads(),
-    };
-    // Before anything is written: no job may take the machine down (as `flocksweep sweep`).
-    estimate::check_sweep(&sweep, file, estimate::default_budget()).map_err(spec_error)?;
     let dir = out.unwrap_or_else(|| default_out(&sweep));
-    let prepared = prepare_output(&dir, &sweep, force).map_err(spec_error)?;
-    let stop = Arc::new(AtomicBool::new(false));
-    let abandon = Arc::new(AtomicBool::new(false));
-    let config = RunnerConfig {
-        threads,
-        kernel: Kernel::detect(),
-        neighbours: flocksweep_model::Neighbours::Auto,
-        checkpoint_interval: Duration::from_secs_f64(CHECKPOINT_EVERY_S),
-        batch_size: BATCH_SIZE,
-        stop: stop.clone(),
-        abandon: abandon.clone(),
-        shard: Shard::WHOLE,
-        tool: tool_info(),
-        one_level: false,
-    };
-    let (tx, rx) = mpsc::channel::<RunnerEvent>();
-    let work = {
-        let (sweep, dir) = (&sweep, dir.as_path());
-        move || {
-            execute(sweep, dir, &config, &move |event| {
-                let _ = tx.send(event);
-            })
-        }
-    };
-    let on_tick = |py: Python<'_>| report_events(py, rx.try_iter(), progress.as_ref());
-    let outcome = wait_for(py, work, on_tick, |abandon_now| {
-        stop.store(true, Ordering::SeqCst);
-        if abandon_now {
-            abandon.store(true, Ordering::SeqCst);
-        }
-    });
-    let outcome = outcome?.map_err(|e| match e {
-        // Refused before any job ran: another process holds the folder, or a part of another
-        // sweep sits in it (the CLI's exit 2).
-        SweepError::Locked(_) | SweepError::Store(StoreError::ForeignPart { .. }) => {
-            PyRuntimeError::new_err(e.to_string())
-        }
-        e => PyOSError::new_err(format!(
-            "{e}; the sweep stopped, every job up to the last checkpoint is saved in {}: fix \
-             the cause and call flocksweep.sweep again to resume",
-            dir.display()
-        )),
-    })?;
-    let d = PyDict::new(py);
-    d.set_item("total", outcome.total)?;
-    d.set_item("done", outcome.done)?;
-    d.set_item("failed", outcome.failed)?;
-    d.set_item("ran", outcome.ran)?;
-    d.set_item("interrupted", outcome.interrupted)?;
-    d.set_item("finalized", outcome.finalized)?;
-    d.set_item(
-        "moved_aside",
-        match prepared {
-            Prepared::MovedAside(old) => Some(old),
-            Prepared::Fresh | Prepared::Resume => None,
-        },
-    )?;
-    let figures = PyList::empty(py);
-    if outcome.finalized {
-        // Figures as the binary draws them; a figure that fails is a warning, not an error.
-        match py.detach(|| flocksweep_plot::default_figures(&dir)) {
-            Ok(paths) => paths.iter().try_for_each(|p| figures.append(p))?,
-            Err(e) => {
-                if let Some(cb) = &progress {
-                    cb.call1((
-                        "warning",
-                        format!("the figures could not be drawn: {e:#}"),
-                        py.None(),
-                    ))?;
-                }
-            }
-        }
+    let mut options = SessionOptions::new(dir.clone(), file, tool_info());
+    match threads {
+        Some(0) => return Err(spec_error("threads=0: give at least 1")),
+        Some(t) => options.threads = t,
+        None => {}
     }
-    d.set_item("figures", figures)?;
-    Ok((dir, d))
+    options.kernel = kernel(kernel_name)?;
+    options.force = force;
+    let (tx, rx) = mpsc::channel::<SessionEvent>();
+    let observer = PyObserver { events: tx };
+    let session = Session::prepare(sweep, options, &observer).map_err(session_error)?;
+    let stopper = session.stopper();
+    let on_tick = |_: Python<'_>| report_events(rx.try_iter(), progress.as_ref());
+    let ended = wait_for(
+        py,
+        || session.run(&observer),
+        on_tick,
+        |abandon_now| {
+            if abandon_now {
+                stopper.abandon()
+            } else {
+                stopper.stop()
+            }
+        },
+    );
+    // The events of the end (the final files and figures) are handed over before returning.
+    report_events(rx.try_iter(), progress.as_ref())?;
+    let ended = ended?.map_err(session_error)?;
+    Ok((dir, outcome_dict(py, ended)?))
 }
 
 /// A whole Parquet file as a pyarrow Table, handed over through the Arrow C stream interface
@@ -606,42 +609,27 @@ fn plan_spec<'py>(
     text: Option<&str>,
     file: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let sweep = load_sweep(path, text, file)?;
+    let o = Overview::of(&load_sweep(path, text, file)?);
     let d = PyDict::new(py);
-    d.set_item("name", &sweep.name)?;
-    d.set_item("description", sweep.description.trim())?;
+    d.set_item("name", &o.name)?;
+    d.set_item("description", &o.description)?;
     let axes = PyDict::new(py);
-    for &axis in &sweep.axes {
-        let def = param(axis).expect("axes are parameters");
-        let mut seen: Vec<ParamValue> = Vec::new();
-        for point in sweep.points.iter() {
-            let v = def.get(&point.params);
-            if !seen.contains(&v) {
-                seen.push(v);
-            }
-        }
-        let values = seen
+    for axis in o.axes {
+        let values = axis
+            .values
             .into_iter()
             .map(|v| param_to_py(py, v))
             .collect::<PyResult<Vec<_>>>()?;
-        axes.set_item(axis, values)?;
+        axes.set_item(axis.name, values)?;
     }
     d.set_item("axes", axes)?;
-    d.set_item("points", sweep.points.len())?;
-    d.set_item(
-        "cases",
-        sweep
-            .points
-            .iter()
-            .map(|p| p.case)
-            .max()
-            .map_or(1, |c| c + 1),
-    )?;
-    d.set_item("realizations", sweep.realizations)?;
-    d.set_item("seeding", format!("{:?}", sweep.seeding).to_lowercase())?;
-    d.set_item("seed", sweep.seed)?;
-    d.set_item("jobs", sweep.job_count())?;
-    d.set_item("spec_hash", &sweep.spec_hash)?;
+    d.set_item("points", o.points)?;
+    d.set_item("cases", o.cases)?;
+    d.set_item("realizations", o.realizations)?;
+    d.set_item("seeding", format!("{:?}", o.seeding).to_lowercase())?;
+    d.set_item("seed", o.seed)?;
+    d.set_item("jobs", o.jobs)?;
+    d.set_item("spec_hash", &o.spec_hash)?;
     Ok(d)
 }
 

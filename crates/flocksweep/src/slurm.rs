@@ -196,7 +196,7 @@ fn next_level(
             jobs: plan.outstanding.len() as u64,
         }));
     }
-    prepare_output(&dir, sweep, args.force).map_err(bad)?;
+    prepare_output(&dir, sweep, args.force).map_err(crate::hints::output)?;
     let run = RunInfo {
         tool: tool_info(),
         threads: 0,
@@ -235,7 +235,7 @@ fn prepare(
         Some(p) => absolute(p)?,
         None => std::env::current_exe().context("cannot find the running flocksweep binary")?,
     };
-    match prepare_output(&out, sweep, args.force).map_err(bad)? {
+    match prepare_output(&out, sweep, args.force).map_err(crate::hints::output)? {
         Prepared::MovedAside(old) => {
             eprintln!("moved the earlier folder aside to {}", old.display())
         }
