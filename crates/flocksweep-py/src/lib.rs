@@ -10,7 +10,6 @@
 //! touch Python: they report over the runner's event callback, which only sends on a channel.
 
 use std::path::{Path, PathBuf};
-use std::str::FromStr;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;

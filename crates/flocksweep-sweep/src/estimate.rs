@@ -134,11 +134,11 @@ pub fn parse_bytes(text: &str) -> Result<u64, String> {
     };
     let bytes = sized.parse::<bytesize::ByteSize>().map_err(|_| {
         format!(
-            "--max-memory {text:?}: expected a size such as 12G or 500MB (units K, M, G, T or KiB, MiB, GiB, TiB)"
+            "{text:?}: expected a size such as 12G or 500MB (units K, M, G, T or KiB, MiB, GiB, TiB)"
         )
     })?;
     if bytes.as_u64() == 0 {
-        return Err(format!("--max-memory {text:?}: give a positive size"));
+        return Err(format!("{text:?}: give a positive size"));
     }
     Ok(bytes.as_u64())
 }
@@ -245,14 +245,16 @@ mod tests {
     }
 
     #[test]
-    fn sizes_parse_with_units_and_bad_ones_name_the_flag() {
+    fn sizes_parse_with_units_and_bad_ones_name_the_value() {
         assert_eq!(parse_bytes("12G"), Ok(12_000_000_000));
         assert_eq!(parse_bytes("500MB"), Ok(500_000_000));
         assert_eq!(parse_bytes("1GiB"), Ok(1 << 30));
         assert_eq!(parse_bytes("4096"), Ok(4096));
         for bad in ["", "G", "12Q", "-1G", "0"] {
             let e = parse_bytes(bad).unwrap_err();
-            assert!(e.starts_with("--max-memory"), "{bad}: {e}");
+            // The value, not a flag: the front end names its flag (clap: `--max-memory`, the
+            // e2e `faults` test) or keyword.
+            assert!(e.starts_with(&format!("{bad:?}: ")), "{bad}: {e}");
         }
     }
 
