@@ -71,7 +71,7 @@ class Run:
 
 def _init_columns(init: Any, model: str) -> Tuple[np.ndarray, np.ndarray, Optional[np.ndarray]]:
     """x, y and theta (None for a two-column aggregation state) as float64 arrays."""
-    need_theta = model == "flocking"
+    need_theta = model in _ext.heading_models()
     columns = getattr(init, "columns", None)
     if columns is not None and not isinstance(init, np.ndarray):
         names = [str(c) for c in columns]

@@ -4,7 +4,9 @@
 //! [`Event`], into recorded states). The contract is `docs/MODEL.md` of the project.
 //!
 //! The public modules and items:
-//! - [`Params`], [`ModelKind`] ([`params`]): what is integrated (docs/MODEL.md §1–2).
+//! - [`Params`], [`ModelKind`] ([`params`]): what is integrated (docs/MODEL.md §1–2), with
+//!   the tables [`PARAMS`] and [`MODELS`].
+//! - [`Observables`], [`OBSERVABLES`] ([`obs_table`]): what a run measures (docs/MODEL.md §3).
 //! - [`State`]: positions and headings as a structure of arrays.
 //! - [`step()`]: one Euler–Maruyama step, the hot loop, in the compiled version a [`Kernel`]
 //!   names, with the neighbour search a [`Neighbours`] names and its buffers in [`Scratch`].
@@ -46,6 +48,7 @@ mod cells;
 pub mod graph;
 mod kernel;
 mod neighbours;
+pub mod obs_table;
 pub mod observables;
 pub mod params;
 pub mod rng;
@@ -69,10 +72,9 @@ pub const ENGINE_VERSION: u32 = 2;
 
 pub use kernel::Kernel;
 pub use neighbours::Neighbours;
-pub use params::{ModelKind, NoiseScheme, Params, ParamsError};
+pub use obs_table::{OBSERVABLES, Observables, SYNC_THRESHOLD};
+pub use params::{MODELS, ModelKind, ModelSet, NoiseScheme, Params, ParamsError};
 pub use rng::Seeds;
-pub use run::{
-    Event, InitialGraph, Observables, RunError, RunOptions, SYNC_THRESHOLD, is_sample_step, run,
-};
+pub use run::{Event, InitialGraph, RunError, RunOptions, is_sample_step, run};
 pub use state::{State, StateError};
 pub use step::{NoiseStream, Scratch, step};

@@ -10,38 +10,135 @@ use std::fmt;
 
 use thiserror::Error;
 
-/// Which equations of motion a run integrates.
+/// Which equations of motion a run integrates: one row of [`MODELS`] each, in its order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum ModelKind {
     /// The flocking–swarming model, paper eqs. 12–13 (docs/MODEL.md §1).
-    Flocking,
+    Flocking = 0,
     /// The all-to-all aggregation model, paper eq. 2 (docs/MODEL.md §2).
-    Aggregation,
+    Aggregation = 1,
 }
 
+/// One model: everything outside its equations of motion (`step.rs`, `state.rs`) that the
+/// rest of the project needs to name and describe it. Which parameters act on it and which
+/// observables it has are the sets in the rows of [`PARAMS`] and of
+/// [`crate::obs_table::OBSERVABLES`]; [`ModelKind::params`] and
+/// [`ModelKind::observables`] read them.
+#[derive(Debug, Clone, Copy)]
+pub struct ModelDef {
+    /// The variant the row describes; `MODELS[i].kind as usize == i`.
+    pub kind: ModelKind,
+    /// The name on the command line, in specs, in `observables.json` and in Parquet's `model`
+    /// column. Never rename one: job keys hash it.
+    pub name: &'static str,
+    /// One line saying which equations it integrates, for help texts.
+    pub summary: &'static str,
+    /// Whether its agents carry a heading θ (and so move at speed v and have the heading
+    /// observables); the rows of every such model share [`ModelSet::WITH_HEADINGS`].
+    pub headings: bool,
+    /// The observables `flocksweep plot` draws when none is asked for.
+    pub default_plots: &'static [&'static str],
+}
+
+/// Every model, in the order they are listed to users.
+pub const MODELS: [ModelDef; 2] = [
+    ModelDef {
+        kind: ModelKind::Flocking,
+        name: "flocking",
+        summary: "Flocking–swarming, paper eqs. 12–13",
+        headings: true,
+        default_plots: &["theta_err", "clusters"],
+    },
+    ModelDef {
+        kind: ModelKind::Aggregation,
+        name: "aggregation",
+        summary: "All-to-all aggregation, paper eq. 2",
+        headings: false,
+        default_plots: &["radius", "mean_nn_distance"],
+    },
+];
+
 impl ModelKind {
-    /// Every model kind, in the order they are listed to users.
-    pub const ALL: [ModelKind; 2] = [ModelKind::Flocking, ModelKind::Aggregation];
+    /// Every model kind, in the order of [`MODELS`].
+    pub const ALL: [ModelKind; MODELS.len()] = {
+        let mut all = [ModelKind::Flocking; MODELS.len()];
+        let mut i = 0;
+        while i < MODELS.len() {
+            all[i] = MODELS[i].kind;
+            i += 1;
+        }
+        all
+    };
+
+    /// Its row of [`MODELS`].
+    pub const fn def(self) -> &'static ModelDef {
+        &MODELS[self as usize]
+    }
 
     /// The name used on the command line, in specs and in output files.
     pub fn name(self) -> &'static str {
-        match self {
-            ModelKind::Flocking => "flocking",
-            ModelKind::Aggregation => "aggregation",
-        }
+        self.def().name
     }
 
     /// Parses the name written by [`ModelKind::name`].
     pub fn from_name(name: &str) -> Option<ModelKind> {
-        ModelKind::ALL.into_iter().find(|m| m.name() == name)
+        MODELS.iter().find(|m| m.name == name).map(|m| m.kind)
     }
 
     /// One line saying which equations the kind integrates, for help texts.
     pub fn summary(self) -> &'static str {
-        match self {
-            ModelKind::Flocking => "Flocking–swarming, paper eqs. 12–13",
-            ModelKind::Aggregation => "All-to-all aggregation, paper eq. 2",
+        self.def().summary
+    }
+
+    /// The parameters that act on this model, in [`PARAMS`] order.
+    pub fn params(self) -> impl Iterator<Item = &'static ParamDef> {
+        PARAMS.iter().filter(move |d| d.acts_on.contains(self))
+    }
+}
+
+/// A set of models, for the rows of [`PARAMS`] and of the observable table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ModelSet(u32);
+
+impl ModelSet {
+    /// Every model.
+    pub const ALL: ModelSet = ModelSet::of(&ModelKind::ALL);
+
+    /// Every model whose agents carry a heading ([`ModelDef::headings`]): what the flocking
+    /// parameters act on and the heading observables exist for.
+    pub const WITH_HEADINGS: ModelSet = {
+        let mut bits = 0;
+        let mut i = 0;
+        while i < MODELS.len() {
+            if MODELS[i].headings {
+                bits |= 1 << i;
+            }
+            i += 1;
         }
+        ModelSet(bits)
+    };
+
+    /// The set of `models`.
+    pub const fn of(models: &[ModelKind]) -> ModelSet {
+        let mut bits = 0;
+        let mut i = 0;
+        while i < models.len() {
+            bits |= 1 << models[i] as u32;
+            i += 1;
+        }
+        ModelSet(bits)
+    }
+
+    /// Whether `model` is in the set.
+    pub const fn contains(self, model: ModelKind) -> bool {
+        self.0 & (1 << model as u32) != 0
+    }
+
+    /// The models of the set, in [`MODELS`] order.
+    pub fn iter(self) -> impl Iterator<Item = ModelKind> {
+        ModelKind::ALL
+            .into_iter()
+            .filter(move |&m| self.contains(m))
     }
 }
 
@@ -336,8 +433,8 @@ pub struct ParamDef {
     pub field: ParamField,
     /// The values it may take.
     pub domain: Domain,
-    /// The model it acts on; `None` where both models use it.
-    pub only_for: Option<ModelKind>,
+    /// The models whose motion it enters (their equations of motion or initial condition).
+    pub acts_on: ModelSet,
     /// A human label for plot axes, e.g. "coupling K".
     pub label: &'static str,
     /// The paper's symbol, for legends and titles, e.g. "K".
@@ -479,7 +576,7 @@ pub const PARAMS: [ParamDef; 14] = [
         name: "model",
         field: ParamField::Model(|p| p.model, |p, v| p.model = v),
         domain: Domain::Any,
-        only_for: None,
+        acts_on: ModelSet::ALL,
         label: "model",
         symbol: "model",
         unit: None,
@@ -491,7 +588,7 @@ pub const PARAMS: [ParamDef; 14] = [
         name: "n",
         field: ParamField::U32(|p| p.n_agents as u64, |p, v| p.n_agents = v as usize),
         domain: Domain::Agents,
-        only_for: None,
+        acts_on: ModelSet::ALL,
         label: "agents N",
         symbol: "N",
         unit: None,
@@ -503,7 +600,7 @@ pub const PARAMS: [ParamDef; 14] = [
         name: "l",
         field: ParamField::F64(|p| p.box_side, |p, v| p.box_side = v),
         domain: Domain::Positive,
-        only_for: Some(ModelKind::Flocking),
+        acts_on: ModelSet::WITH_HEADINGS,
         label: "initial square side L",
         symbol: "L",
         unit: None,
@@ -515,7 +612,7 @@ pub const PARAMS: [ParamDef; 14] = [
         name: "v",
         field: ParamField::F64(|p| p.speed, |p, v| p.speed = v),
         domain: Domain::NonNegative,
-        only_for: Some(ModelKind::Flocking),
+        acts_on: ModelSet::WITH_HEADINGS,
         label: "speed v",
         symbol: "v",
         unit: None,
@@ -528,7 +625,7 @@ pub const PARAMS: [ParamDef; 14] = [
         field: ParamField::F64(|p| p.radius, |p, v| p.radius = v),
         domain: Domain::Positive,
         // The aggregation model ignores r in its motion, but its graph observables use it.
-        only_for: None,
+        acts_on: ModelSet::WITH_HEADINGS,
         label: "interaction radius r",
         symbol: "r",
         unit: None,
@@ -540,7 +637,7 @@ pub const PARAMS: [ParamDef; 14] = [
         name: "k",
         field: ParamField::F64(|p| p.coupling, |p, v| p.coupling = v),
         domain: Domain::Finite,
-        only_for: Some(ModelKind::Flocking),
+        acts_on: ModelSet::WITH_HEADINGS,
         label: "coupling K",
         symbol: "K",
         unit: None,
@@ -552,7 +649,7 @@ pub const PARAMS: [ParamDef; 14] = [
         name: "noise",
         field: ParamField::F64(|p| p.noise, |p, v| p.noise = v),
         domain: Domain::NonNegative,
-        only_for: Some(ModelKind::Flocking),
+        acts_on: ModelSet::WITH_HEADINGS,
         label: "noise D_θ",
         symbol: "D_θ",
         unit: None,
@@ -564,7 +661,7 @@ pub const PARAMS: [ParamDef; 14] = [
         name: "dt",
         field: ParamField::F64(|p| p.dt, |p, v| p.dt = v),
         domain: Domain::Positive,
-        only_for: None,
+        acts_on: ModelSet::ALL,
         label: "time step dt",
         symbol: "dt",
         unit: None,
@@ -576,7 +673,7 @@ pub const PARAMS: [ParamDef; 14] = [
         name: "t_end",
         field: ParamField::F64(|p| p.t_end, |p, v| p.t_end = v),
         domain: Domain::Positive,
-        only_for: None,
+        acts_on: ModelSet::ALL,
         label: "final time t",
         symbol: "t",
         unit: None,
@@ -588,7 +685,7 @@ pub const PARAMS: [ParamDef; 14] = [
         name: "sample_every",
         field: ParamField::U64(|p| p.sample_every, |p, v| p.sample_every = v),
         domain: Domain::AtLeastOne,
-        only_for: None,
+        acts_on: ModelSet::ALL,
         label: "sampling stride",
         symbol: "sample_every",
         unit: Some("steps"),
@@ -600,7 +697,7 @@ pub const PARAMS: [ParamDef; 14] = [
         name: "a",
         field: ParamField::F64(|p| p.attraction, |p, v| p.attraction = v),
         domain: Domain::NonNegative,
-        only_for: Some(ModelKind::Aggregation),
+        acts_on: ModelSet::of(&[ModelKind::Aggregation]),
         label: "attraction A",
         symbol: "A",
         unit: None,
@@ -612,7 +709,7 @@ pub const PARAMS: [ParamDef; 14] = [
         name: "b",
         field: ParamField::F64(|p| p.repulsion, |p, v| p.repulsion = v),
         domain: Domain::NonNegative,
-        only_for: Some(ModelKind::Aggregation),
+        acts_on: ModelSet::of(&[ModelKind::Aggregation]),
         label: "repulsion B",
         symbol: "B",
         unit: None,
@@ -628,7 +725,7 @@ pub const PARAMS: [ParamDef; 14] = [
             |p, i| p.noise_scheme = NoiseScheme::ALL[i],
         ),
         domain: Domain::Any,
-        only_for: Some(ModelKind::Flocking),
+        acts_on: ModelSet::WITH_HEADINGS,
         label: "noise scheme",
         symbol: "noise scheme",
         unit: None,
@@ -641,7 +738,7 @@ pub const PARAMS: [ParamDef; 14] = [
         name: "window",
         field: ParamField::F64(|p| p.window, |p, v| p.window = v),
         domain: Domain::Fraction,
-        only_for: None,
+        acts_on: ModelSet::ALL,
         label: "averaged fraction of the run",
         symbol: "window",
         unit: None,
@@ -820,6 +917,58 @@ mod tests {
         let stride = param("sample_every").unwrap();
         assert_eq!(stride.axis_label(), "sampling stride (steps)");
         assert_eq!(param("k").unwrap().axis_label(), "coupling K");
+    }
+
+    #[test]
+    fn the_model_table_names_each_kind_once_in_its_place() {
+        for (i, def) in MODELS.iter().enumerate() {
+            assert_eq!(def.kind as usize, i, "{}", def.name);
+            assert_eq!(ModelKind::from_name(def.name), Some(def.kind));
+            assert_eq!(def.kind.def().name, def.name);
+        }
+        assert_eq!(
+            ModelKind::ALL,
+            [ModelKind::Flocking, ModelKind::Aggregation]
+        );
+        assert_eq!(ModelKind::from_name("Flocking"), None);
+        assert_eq!(
+            ModelSet::ALL.iter().collect::<Vec<_>>(),
+            ModelKind::ALL.to_vec()
+        );
+        assert_eq!(
+            ModelSet::WITH_HEADINGS.iter().collect::<Vec<_>>(),
+            [ModelKind::Flocking]
+        );
+    }
+
+    #[test]
+    fn the_parameter_sets_are_the_lists_they_replace() {
+        // The old `only_for`: l, v, k, noise and noise_scheme for flocking, a and b for
+        // aggregation; and r, which figures.rs's `["v", "r", "k", "noise"]` left out of the
+        // aggregation subtitles because the aggregation motion ignores it.
+        let only = |m: ModelKind| -> Vec<&str> {
+            PARAMS
+                .iter()
+                .filter(|d| d.acts_on == ModelSet::of(&[m]))
+                .map(|d| d.name)
+                .collect()
+        };
+        assert_eq!(
+            only(ModelKind::Flocking),
+            ["l", "v", "r", "k", "noise", "noise_scheme"]
+        );
+        assert_eq!(only(ModelKind::Aggregation), ["a", "b"]);
+        let subtitle = ["n", "v", "r", "k", "noise", "t_end"];
+        let shown: Vec<&str> = subtitle
+            .into_iter()
+            .filter(|p| param(p).unwrap().acts_on.contains(ModelKind::Aggregation))
+            .collect();
+        assert_eq!(shown, ["n", "t_end"]);
+        assert_eq!(
+            ModelKind::Aggregation.params().count() + 6,
+            PARAMS.len(),
+            "all but the six flocking rows"
+        );
     }
 
     #[test]

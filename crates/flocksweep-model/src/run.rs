@@ -5,17 +5,15 @@ use thiserror::Error;
 use crate::graph::{Clusters, connected_proximity_lambda2, proximity_clusters};
 use crate::kernel::Kernel;
 use crate::neighbours::Neighbours;
+use crate::obs_table::{Observables, SYNC_THRESHOLD};
 use crate::observables::{
     disc_radius, mean_nearest_neighbour_distance, min_neighbour_distance_sq, polarization, spread,
     theta_err_sample,
 };
-use crate::params::{DEFAULT_WINDOW, ModelKind, Params, ParamsError};
+use crate::params::{DEFAULT_WINDOW, Params, ParamsError};
 use crate::rng::{STREAM_NOISE, Seeds};
 use crate::state::State;
 use crate::step::{Scratch, step};
-
-/// θ_T: a run is synchronized when θ_err < θ_T (docs/MODEL.md §3).
-pub const SYNC_THRESHOLD: f64 = 1e-5;
 
 /// What the initial proximity graph G0 gives: λ2(G0) and its number of components.
 ///
@@ -117,44 +115,6 @@ pub enum RunError {
     },
 }
 
-/// The observables of docs/MODEL.md §3 for one run.
-///
-/// Heading observables are `None` for the aggregation model, which has no headings; `radius`
-/// and `mean_nn_distance` are `Some` only for it.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Observables {
-    /// Steps S = t_end / dt.
-    pub steps: u64,
-    /// Samples in the averaging window.
-    pub samples: u64,
-    /// λ2(G0).
-    pub lambda2_g0: f64,
-    /// Components of G0.
-    pub clusters_g0: u32,
-    /// C: components of G(t_end).
-    pub clusters: u32,
-    /// θ_err with the circular distance, averaged over the window.
-    pub theta_err: Option<f64>,
-    /// θ_err with the literal (unwrapped) difference.
-    pub theta_err_raw: Option<f64>,
-    /// θ_err < θ_T.
-    pub synchronized: Option<bool>,
-    /// The cluster partition was the same at every sample of the window.
-    pub clusters_stable: bool,
-    /// Spread 𝒟 at t_end.
-    pub spread: f64,
-    /// Polarization averaged over the window.
-    pub polarization: Option<f64>,
-    /// Size of the largest cluster at t_end.
-    pub largest_cluster: u32,
-    /// Smallest distance of a pair closer than r over every state of the run.
-    pub min_distance: Option<f64>,
-    /// Aggregation: largest distance from the centroid at t_end.
-    pub radius: Option<f64>,
-    /// Aggregation: mean nearest-neighbour distance at t_end.
-    pub mean_nn_distance: Option<f64>,
-}
-
 /// Whether step s (of S, stride e) is a sample of the averaging window of the last fraction w
 /// of the run: s = S, S − e, S − 2e, … while S − s < w·S (docs/MODEL.md §3.3). At the default
 /// w = 0.05 this is decided in integers, 20·s > 19·S, as every release has decided it (0.05 has
@@ -191,7 +151,9 @@ pub fn run(
         .initial_graph
         .unwrap_or_else(|| InitialGraph::of(&state, params.radius));
     let steps = params.steps();
-    let flocking = params.model == ModelKind::Flocking;
+    // Each observable is computed for the models its row of the table names.
+    let has = |name: &str| params.model.has(name);
+    let headings = params.model.def().headings;
     let mut noise = seeds.stream(STREAM_NOISE);
     let mut scratch = Scratch::with_neighbours(params.n_agents, options.neighbours);
     on_event(Event::State {
@@ -214,7 +176,7 @@ pub fn run(
             });
         }
         if is_sample_step(s, steps, params.sample_every, params.window) {
-            window.sample(&state, params.radius, flocking);
+            window.sample(&state, params.radius, headings);
         }
         if s % 1024 == 0 {
             on_event(Event::Progress { step: s, steps });
@@ -229,7 +191,7 @@ pub fn run(
         .take()
         .expect("the final step is always a sample");
     let n_samples = window.samples as f64;
-    let theta_err = flocking.then(|| window.theta_err / n_samples);
+    let theta_err = has("theta_err").then(|| window.theta_err / n_samples);
     Ok(Observables {
         steps,
         samples: window.samples,
@@ -237,15 +199,17 @@ pub fn run(
         clusters_g0: g0.clusters,
         clusters: last.count() as u32,
         theta_err,
-        theta_err_raw: flocking.then(|| window.theta_err_raw / n_samples),
-        synchronized: theta_err.map(|e| e < SYNC_THRESHOLD),
+        theta_err_raw: has("theta_err_raw").then(|| window.theta_err_raw / n_samples),
+        synchronized: theta_err
+            .filter(|_| has("synchronized"))
+            .map(|e| e < SYNC_THRESHOLD),
         clusters_stable: window.stable,
         spread: spread(x, y, &last),
-        polarization: flocking.then(|| window.polarization / n_samples),
+        polarization: has("polarization").then(|| window.polarization / n_samples),
         largest_cluster: last.largest(),
         min_distance: min_d2.is_finite().then(|| min_d2.sqrt()),
-        radius: (!flocking).then(|| disc_radius(x, y)),
-        mean_nn_distance: (!flocking).then(|| mean_nearest_neighbour_distance(x, y)),
+        radius: has("radius").then(|| disc_radius(x, y)),
+        mean_nn_distance: has("mean_nn_distance").then(|| mean_nearest_neighbour_distance(x, y)),
     })
 }
 
@@ -273,9 +237,10 @@ impl Default for Window {
 }
 
 impl Window {
-    fn sample(&mut self, state: &State, radius: f64, flocking: bool) {
+    /// Adds the sample of `state`; `headings`: the model has the heading observables.
+    fn sample(&mut self, state: &State, radius: f64, headings: bool) {
         let clusters = proximity_clusters(state.x(), state.y(), radius);
-        if flocking {
+        if headings {
             self.theta_err += theta_err_sample(state.theta(), &clusters, true);
             self.theta_err_raw += theta_err_sample(state.theta(), &clusters, false);
             self.polarization += polarization(state.theta());

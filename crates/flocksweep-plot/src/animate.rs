@@ -7,7 +7,6 @@
 
 use std::path::PathBuf;
 
-use clap::{Args, ValueEnum};
 use rayon::prelude::*;
 
 use crate::error::{PlotError, Result};
@@ -16,7 +15,8 @@ use crate::snapshot::{Snapshot, View, style_of};
 use crate::states::{Frame, Run};
 
 /// How the view box moves.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum ViewMode {
     /// One box around every agent of every frame.
     Fixed,
@@ -25,27 +25,28 @@ pub enum ViewMode {
 }
 
 /// Flags of `flocksweep animate`.
-#[derive(Debug, Args)]
+#[derive(Debug)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
 pub struct AnimateArgs {
     /// A `flocksweep run` output folder recorded with --record-every.
     pub run_dir: PathBuf,
     /// Output GIF [default: RUN_DIR/animation.gif].
-    #[arg(long, value_name = "FILE")]
+    #[cfg_attr(feature = "clap", arg(long, value_name = "FILE"))]
     pub out: Option<PathBuf>,
     /// Frames per second.
-    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..=50))]
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..=50)))]
     pub fps: u32,
     /// Use every M-th recorded state (the final one is always shown).
-    #[arg(long, value_name = "M", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+    #[cfg_attr(feature = "clap", arg(long, value_name = "M", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..)))]
     pub every: u64,
     /// View box: fixed over the run, or following the centroid.
-    #[arg(long, value_enum, default_value = "fixed")]
+    #[cfg_attr(feature = "clap", arg(long, value_enum, default_value = "fixed"))]
     pub view: ViewMode,
     /// Draw the proximity graph instead of heading arrows.
-    #[arg(long)]
+    #[cfg_attr(feature = "clap", arg(long))]
     pub graph: bool,
     /// Width of the frames in pixels.
-    #[arg(long, value_name = "PX", default_value_t = 600, value_parser = clap::value_parser!(u32).range(200..=2000))]
+    #[cfg_attr(feature = "clap", arg(long, value_name = "PX", default_value_t = 600, value_parser = clap::value_parser!(u32).range(200..=2000)))]
     pub width: u32,
 }
 

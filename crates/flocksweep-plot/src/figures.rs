@@ -2,8 +2,8 @@
 
 use std::path::{Path, PathBuf};
 
-use clap::{Args, ValueEnum};
-use flocksweep_model::SYNC_THRESHOLD;
+use flocksweep_model::obs_table::{Display, observable};
+use flocksweep_model::params::param;
 
 use crate::error::{PlotError, Result};
 use crate::heatmap::{Guide, Heatmap};
@@ -13,7 +13,8 @@ use crate::style::{Cmap, fmt_num, param_label, param_symbol};
 use crate::summary::{Axis, ErrorBars, Obs, Summary, index_of};
 
 /// Which kind of figure to draw.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Kind {
     /// Heatmaps for two many-valued axes, else line plots.
     Auto,
@@ -24,7 +25,8 @@ pub enum Kind {
 }
 
 /// Scale of the observable's axis or colour bar.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum ScaleArg {
     /// Logarithmic for θ_err (values span 10⁻¹⁵ to 1) and for C_a on heatmaps, linear
     /// otherwise.
@@ -36,57 +38,59 @@ pub enum ScaleArg {
 }
 
 /// Flags of `flocksweep plot`.
-#[derive(Debug, Args)]
+#[derive(Debug)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
 pub struct PlotArgs {
     /// A sweep output folder (reads its summary.parquet; nothing is recomputed).
     pub dir: PathBuf,
     /// Observables to draw, one figure each (repeat or separate with commas): theta_err,
     /// clusters (C_a), spread, lambda2_g0, polarization, sync_fraction, …, or a statistic
     /// column such as theta_err_max [default: theta_err,clusters; radius for aggregation].
-    #[arg(long, value_name = "OBS", value_delimiter = ',')]
+    #[cfg_attr(feature = "clap", arg(long, value_name = "OBS", value_delimiter = ','))]
     pub z: Vec<String>,
     /// Grid axis on the horizontal axis (r, k, v, noise, n, …) [default: the axis with the
     /// most values; for heatmaps, the one that is not r].
-    #[arg(long, value_name = "PARAM")]
+    #[cfg_attr(feature = "clap", arg(long, value_name = "PARAM"))]
     pub x: Option<String>,
     /// Grid axis on the vertical axis of heatmaps (implies --kind heatmap) [default: r].
-    #[arg(long, value_name = "PARAM")]
+    #[cfg_attr(feature = "clap", arg(long, value_name = "PARAM"))]
     pub y: Option<String>,
     /// Grid axis drawn as one line per value (implies --kind lines) [default: the axis with
     /// fewer values].
-    #[arg(long, value_name = "PARAM")]
+    #[cfg_attr(feature = "clap", arg(long, value_name = "PARAM"))]
     pub series: Option<String>,
     /// Figure kind; auto draws lines when one axis has at most 4 values and the other many.
-    #[arg(long, value_enum, default_value = "auto")]
+    #[cfg_attr(feature = "clap", arg(long, value_enum, default_value = "auto"))]
     pub kind: Kind,
     /// Scale of the observable.
-    #[arg(long, value_enum, default_value = "auto")]
+    #[cfg_attr(feature = "clap", arg(long, value_enum, default_value = "auto"))]
     pub scale: ScaleArg,
     /// Error bars of line plots.
-    #[arg(long, value_enum, default_value = "sem")]
+    #[cfg_attr(feature = "clap", arg(long, value_enum, default_value = "sem"))]
     pub errors: ErrorBars,
     /// Observable on a right-hand axis of line plots, or "none" [default: lambda2_g0 when x
     /// is r, as in the paper's Fig. 4].
-    #[arg(long, value_name = "OBS")]
+    #[cfg_attr(feature = "clap", arg(long, value_name = "OBS"))]
     pub right: Option<String>,
     /// Hold a further grid axis at one of its values, e.g. --fix noise=0.04 (repeatable)
     /// [default: its first value].
-    #[arg(long, value_name = "PARAM=VALUE")]
+    #[cfg_attr(feature = "clap", arg(long, value_name = "PARAM=VALUE"))]
     pub fix: Vec<String>,
     /// Colour map of heatmaps.
-    #[arg(long, value_enum, default_value = "viridis")]
+    #[cfg_attr(feature = "clap", arg(long, value_enum, default_value = "viridis"))]
     pub cmap: Cmap,
     /// Output folder [default: DIR/figures].
-    #[arg(long, value_name = "DIR")]
+    #[cfg_attr(feature = "clap", arg(long, value_name = "DIR"))]
     pub out: Option<PathBuf>,
     /// Overlay on heatmaps: `computed` draws a dot at each point a refining sweep computed
     /// (read from mesh.parquet's level column).
-    #[arg(long, value_enum, value_name = "WHAT")]
+    #[cfg_attr(feature = "clap", arg(long, value_enum, value_name = "WHAT"))]
     pub show: Option<Show>,
 }
 
 /// What `--show` overlays.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Show {
     /// A dot at each computed point of a refining sweep's mesh.
     Computed,
@@ -250,14 +254,12 @@ pub(crate) fn choose_layout(
     }
 }
 
-/// The observables drawn without --z.
+/// The observables drawn without --z: the model's `default_plots` that hold a value.
 fn default_obs(summary: &Summary) -> Vec<String> {
-    let wanted: &[&str] = if summary.model == "aggregation" {
-        &["radius", "mean_nn_distance"]
-    } else {
-        &["theta_err", "clusters"]
-    };
-    wanted
+    summary
+        .model
+        .def()
+        .default_plots
         .iter()
         .filter(|o| {
             summary
@@ -268,15 +270,32 @@ fn default_obs(summary: &Summary) -> Vec<String> {
         .collect()
 }
 
-/// Whether `obs` is drawn on a log scale: θ_err always (it spans 10⁻¹⁵ to 1), and C_a on a
-/// heatmap, whose colour scale must resolve 1 to 10 next to the 100 of isolated agents (the
-/// range the paper's "C_a ≈ 4" is about).
+/// Whether `obs` is drawn on a log scale: as its row's [`Display`] says (θ_err always, C_a on
+/// a heatmap) unless the flags choose.
 fn use_log(obs: &Obs, scale: ScaleArg, heatmap: bool) -> bool {
     match scale {
         ScaleArg::Log => true,
         ScaleArg::Linear => false,
-        ScaleArg::Auto => obs.base.starts_with("theta_err") || (heatmap && obs.base == "clusters"),
+        ScaleArg::Auto => observable(&obs.base).is_some_and(|def| match def.display {
+            Display::Log => true,
+            Display::LogOnHeatmaps => heatmap,
+            Display::Linear => false,
+        }),
     }
+}
+
+/// The threshold marked on the figures of `obs` (θ_T for θ_err), where the sweep's model has
+/// the observable.
+fn threshold(summary: &Summary, obs: &Obs) -> Option<f64> {
+    observable(&obs.base)
+        .filter(|def| def.models.contains(summary.model))
+        .and_then(|def| def.threshold)
+}
+
+/// Whether the parameter `name` acts on the sweep's model (the subtitle names only those, and
+/// the r_c guide is drawn only where r moves the agents).
+fn acts_on_model(summary: &Summary, name: &str) -> bool {
+    param(name).is_some_and(|def| def.acts_on.contains(summary.model))
 }
 
 /// A grid axis that is not drawn, held at one value.
@@ -354,7 +373,7 @@ fn subtitle(summary: &Summary, held: &[Held], what: &str) -> String {
     let mut parts = vec![format!("{}: {what}", summary.name)];
     let mut fixed = Vec::new();
     for p in ["n", "v", "r", "k", "noise", "t_end"] {
-        if summary.model == "aggregation" && ["v", "r", "k", "noise"].contains(&p) {
+        if !acts_on_model(summary, p) {
             continue;
         }
         if let Some(v) = summary.fixed_value(p) {
@@ -569,9 +588,8 @@ fn heatmap(
     }
     let log = use_log(o, args.scale, true);
     let mut notes = Vec::new();
-    let threshold = (o.base.starts_with("theta_err") && summary.model != "aggregation")
-        .then_some(SYNC_THRESHOLD);
-    let guide = if summary.model != "aggregation" && (x == "r" || y == "r") {
+    let threshold = threshold(summary, o);
+    let guide = if acts_on_model(summary, "r") && (x == "r" || y == "r") {
         critical_radius(summary, rows).map(|rc| Guide {
             vertical: x == "r",
             value: rc,
@@ -728,8 +746,9 @@ fn lines(
         )
     });
     let log = use_log(o, args.scale, false);
-    let reference = (o.base.starts_with("theta_err") && log && summary.model != "aggregation")
-        .then(|| (SYNC_THRESHOLD, reference_label("θ_T", SYNC_THRESHOLD)));
+    let reference = threshold(summary, o)
+        .filter(|_| log)
+        .map(|t| (t, reference_label("θ_T", t)));
     let mut notes = Vec::new();
     // Say what the bars are only where some are drawn (one realization has none).
     let bars = all.iter().any(|s| {

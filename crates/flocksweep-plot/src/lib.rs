@@ -13,9 +13,11 @@
 //! routine (`axes::Scale::ticks`) whose values and labels plotters' mesh draws. Text is drawn in an embedded DejaVu Sans,
 //! since the ab_glyph backend reads no system fonts.
 //!
-//! The flag structs ([`PlotArgs`], [`SnapshotArgs`], [`AnimateArgs`]) derive clap's `Args`, so
-//! the `flocksweep` binary mounts them as its subcommands and the flags, defaults and help
-//! texts live next to the code that reads them.
+//! The flag structs ([`PlotArgs`], [`SnapshotArgs`], [`AnimateArgs`]) are plain structs; with
+//! the `clap` feature (off by default, turned on by the `flocksweep` binary alone) they derive
+//! clap's `Args`, so the binary mounts them as its subcommands and the flags, defaults and help
+//! texts live next to the code that reads them, while the library and the Python extension
+//! build without clap.
 
 #![warn(missing_docs)]
 

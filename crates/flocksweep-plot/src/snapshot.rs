@@ -4,7 +4,6 @@
 
 use std::path::PathBuf;
 
-use clap::Args;
 use flocksweep_model::graph::{Clusters, proximity_clusters, proximity_edges, proximity_lambda2};
 use flocksweep_model::observables::{disc_radius, theta_err_sample};
 use plotters::coord::Shift;
@@ -19,24 +18,25 @@ use crate::states::{Frame as State, Run};
 use crate::style::{CLUSTERS, GREY, INK, Sizes, fmt_num};
 
 /// Flags of `flocksweep snapshot`.
-#[derive(Debug, Args)]
+#[derive(Debug)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
 pub struct SnapshotArgs {
     /// A `flocksweep run` output folder (reads its states.parquet and observables.json).
     pub run_dir: PathBuf,
     /// Recorded step to draw [default: the final step].
-    #[arg(long, value_name = "S")]
+    #[cfg_attr(feature = "clap", arg(long, value_name = "S"))]
     pub step: Option<u64>,
     /// Draw the proximity graph G(t) (edges |d_ij| < r) and its λ2, as in the paper's Fig. 2.
-    #[arg(long)]
+    #[cfg_attr(feature = "clap", arg(long))]
     pub graph: bool,
     /// Leave out the heading arrows (dots only).
-    #[arg(long)]
+    #[cfg_attr(feature = "clap", arg(long))]
     pub no_arrows: bool,
     /// Output image, PNG or SVG by its extension [default: RUN_DIR/snapshot-<step>.png].
-    #[arg(long, value_name = "FILE")]
+    #[cfg_attr(feature = "clap", arg(long, value_name = "FILE"))]
     pub out: Option<PathBuf>,
     /// Width of the image in pixels.
-    #[arg(long, value_name = "PX", default_value_t = 820, value_parser = clap::value_parser!(u32).range(200..=8000))]
+    #[cfg_attr(feature = "clap", arg(long, value_name = "PX", default_value_t = 820, value_parser = clap::value_parser!(u32).range(200..=8000)))]
     pub width: u32,
 }
 
@@ -382,9 +382,9 @@ impl Figure for Snapshot {
     }
 }
 
-/// The style a run's figures use: the disc for the aggregation model.
+/// The style a run's figures use: the disc for a model without headings (aggregation).
 pub(crate) fn style_of(run: &Run, graph: bool) -> Style {
-    if run.model == "aggregation" {
+    if !run.model.def().headings {
         Style::Disc
     } else if graph {
         Style::Graph

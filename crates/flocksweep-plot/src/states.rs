@@ -4,6 +4,8 @@
 use std::path::{Path, PathBuf};
 
 use arrow::array::{Array, UInt64Array};
+use flocksweep_model::ModelKind;
+use flocksweep_model::params::param;
 use flocksweep_sweep::store::{f64_column, read_parquet};
 use serde_json::{Map, Value};
 
@@ -31,8 +33,8 @@ pub(crate) struct Run {
     pub(crate) states_path: PathBuf,
     /// `observables.json` as written by `flocksweep run`.
     pub(crate) info: Map<String, Value>,
-    /// Model name (`flocking` or `aggregation`).
-    pub(crate) model: String,
+    /// The model (flocking where the record names none).
+    pub(crate) model: ModelKind,
     /// Recorded states, ascending in step.
     pub(crate) frames: Vec<Frame>,
 }
@@ -56,11 +58,14 @@ impl Run {
             Ok(_) => return Err(info_error("is not a JSON object".into())),
             Err(e) => return Err(info_error(e.to_string())),
         };
-        let model = info
-            .get("model")
-            .and_then(Value::as_str)
-            .unwrap_or("flocking")
-            .to_string();
+        let model = match info.get("model").and_then(Value::as_str) {
+            None => ModelKind::Flocking,
+            Some(name) => ModelKind::from_name(name).ok_or_else(|| {
+                info_error(format!(
+                    "key model: {name:?} is a model this build does not know"
+                ))
+            })?,
+        };
         if !states_path.is_file() {
             return Err(PlotError::NoStates { path: states_path });
         }
@@ -77,7 +82,9 @@ impl Run {
             model,
             frames,
         };
-        if run.model != "aggregation" && run.param("r").is_none() {
+        // The figures of a model that r moves draw its neighbourhoods.
+        let needs_r = param("r").is_some_and(|def| def.acts_on.contains(run.model));
+        if needs_r && run.param("r").is_none() {
             return Err(info_error(
                 "key r (the sensing radius) is missing or not a number".into(),
             ));

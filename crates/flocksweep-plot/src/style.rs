@@ -2,7 +2,7 @@
 
 use std::sync::Once;
 
-use clap::ValueEnum;
+use flocksweep_model::obs_table::{fraction_of, observable};
 use flocksweep_model::params::param;
 use plotters::style::colors::colormaps::{ColorMap, ViridisRGB};
 use plotters::style::{FontDesc, FontStyle, RGBColor, register_font};
@@ -102,7 +102,8 @@ pub(crate) const CLUSTERS: [RGBColor; 10] = [
 ];
 
 /// A colour map for heatmaps.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Cmap {
     /// Perceptually uniform, readable in grey scale.
     Viridis,
@@ -149,44 +150,29 @@ pub(crate) fn param_symbol(name: &str) -> String {
     }
 }
 
-/// The paper's symbol of an observable (a `summary.parquet` base name).
-///
-/// The spread is the paper's script 𝒟, which DejaVu Sans lacks, so it is a plain D.
+/// The paper's symbol of an observable or fraction (a `summary.parquet` base name), from its
+/// row of [`flocksweep_model::OBSERVABLES`]; other names as they are.
 pub(crate) fn obs_symbol(base: &str) -> &str {
-    match base {
-        "lambda2_g0" => "λ₂(G₀)",
-        "clusters_g0" => "C(G₀)",
-        "clusters" => "Cₐ",
-        "theta_err" => "θ_err",
-        "theta_err_raw" => "θ_err (unwrapped)",
-        "spread" => "spread D",
-        "polarization" => "polarization",
-        "largest_cluster" => "largest cluster",
-        "min_distance" => "min. distance",
-        "radius" => "disc radius R",
-        "mean_nn_distance" => "mean NN distance",
-        "sync_fraction" => "P(θ_err < θ_T)",
-        "stable_fraction" => "P(stable clusters)",
-        other => other,
+    if let Some(def) = observable(base) {
+        def.symbol
+    } else if let Some((_, fraction)) = fraction_of(base) {
+        fraction.symbol
+    } else {
+        base
     }
 }
 
-/// The axis label of an observable: its name and symbol, e.g. "synchronization error θ_err".
+/// The axis label of an observable or fraction from its row of [`flocksweep_model::OBSERVABLES`], e.g.
+/// "synchronization error θ_err"; the realization counts of `summary.parquet`; other names as
+/// they are.
 pub(crate) fn obs_label(base: &str) -> String {
+    if let Some(def) = observable(base) {
+        return def.axis_label();
+    }
+    if let Some((_, fraction)) = fraction_of(base) {
+        return fraction.label.into();
+    }
     match base {
-        "lambda2_g0" => "algebraic connectivity λ₂(G₀)".into(),
-        "clusters_g0" => "clusters of G₀, C(G₀)".into(),
-        "clusters" => "mean number of clusters Cₐ".into(),
-        "theta_err" => "synchronization error θ_err".into(),
-        "theta_err_raw" => "θ_err, unwrapped angles".into(),
-        "spread" => "spread D (largest centroid distance)".into(),
-        "polarization" => "polarization |⟨e^{iθ}⟩|".into(),
-        "largest_cluster" => "size of the largest cluster".into(),
-        "min_distance" => "smallest distance |d_ij| < r".into(),
-        "radius" => "disc radius R".into(),
-        "mean_nn_distance" => "mean nearest-neighbour distance".into(),
-        "sync_fraction" => "fraction synchronized (θ_err < θ_T)".into(),
-        "stable_fraction" => "fraction with stable clusters".into(),
         "realizations" => "realizations".into(),
         "failed" => "failed realizations".into(),
         other => other.into(),
@@ -253,6 +239,8 @@ fn trim_zeros(s: String) -> String {
 
 #[cfg(test)]
 mod tests {
+    use flocksweep_model::{OBSERVABLES, obs_table};
+
     use super::*;
 
     #[test]
@@ -288,21 +276,8 @@ mod tests {
             texts.push(param_label(p));
             texts.push(param_symbol(p));
         }
-        for o in [
-            "lambda2_g0",
-            "clusters_g0",
-            "clusters",
-            "theta_err",
-            "theta_err_raw",
-            "spread",
-            "polarization",
-            "largest_cluster",
-            "min_distance",
-            "radius",
-            "mean_nn_distance",
-            "sync_fraction",
-            "stable_fraction",
-        ] {
+        let fractions = obs_table::fractions().map(|(_, f)| f.column);
+        for o in OBSERVABLES.iter().map(|d| d.name).chain(fractions) {
             texts.push(obs_label(o));
             texts.push(obs_symbol(o).to_string());
         }

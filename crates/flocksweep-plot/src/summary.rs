@@ -4,6 +4,7 @@ use std::path::{Path, PathBuf};
 
 use arrow::array::{Array, StringArray};
 use flocksweep_model::params::PARAMS;
+use flocksweep_model::{ModelKind, OBSERVABLES};
 use flocksweep_sweep::Sweep;
 use flocksweep_sweep::spec::PARAM_NAMES;
 use flocksweep_sweep::store::{f64_column, read_parquet};
@@ -32,8 +33,8 @@ pub(crate) struct Summary {
     pub(crate) name: String,
     /// The spec's `description`.
     pub(crate) description: String,
-    /// The model of the first row.
-    pub(crate) model: String,
+    /// The model of the first row (flocking where the file has no model column).
+    pub(crate) model: ModelKind,
     /// Number of rows (grid points).
     pub(crate) rows: usize,
     /// Every numeric column, cast to f64.
@@ -46,7 +47,8 @@ pub(crate) struct Summary {
 pub(crate) const STATS: [&str; 5] = ["mean", "std", "sem", "min", "max"];
 
 /// Which error bars to draw.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum ErrorBars {
     /// Standard error of the mean over realizations.
     Sem,
@@ -114,7 +116,14 @@ impl Summary {
             .column_by_name("model")
             .and_then(|c| c.as_any().downcast_ref::<StringArray>().cloned())
             .filter(|a| !a.is_empty() && a.is_valid(0))
-            .map_or_else(|| "flocking".to_string(), |a| a.value(0).to_string());
+            .map_or(Some(ModelKind::Flocking), |a| {
+                ModelKind::from_name(a.value(0))
+            })
+            .ok_or_else(|| PlotError::Column {
+                path: path.clone(),
+                column: "model".into(),
+                problem: "names a model this build does not know",
+            })?;
         let spec_text = meta
             .iter()
             .find(|(k, _)| k == "flocksweep.spec")
@@ -230,12 +239,10 @@ impl Summary {
     /// aliases `C_a` and `lambda2`), or a column such as `theta_err_max` or `sync_fraction`.
     pub(crate) fn obs(&self, name: &str, errors: ErrorBars) -> Result<Obs> {
         let lower = name.to_ascii_lowercase();
-        let base = match lower.as_str() {
-            "c_a" | "ca" | "c" => "clusters",
-            "lambda2" | "λ2" | "lambda_2" | "λ₂" => "lambda2_g0",
-            "theta" | "θ_err" => "theta_err",
-            other => other,
-        };
+        let base = OBSERVABLES
+            .iter()
+            .find(|def| def.aliases.contains(&lower.as_str()))
+            .map_or(lower.as_str(), |def| def.name);
         if self.column(&format!("{base}_mean")).is_some() {
             let err = match errors {
                 ErrorBars::Sem => Some(format!("{base}_sem")),

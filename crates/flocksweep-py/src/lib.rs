@@ -119,6 +119,16 @@ fn model_names() -> Vec<&'static str> {
     ModelKind::ALL.iter().map(|m| m.name()).collect()
 }
 
+/// The names of the models whose agents carry headings (an initial state needs theta).
+#[pyfunction]
+fn heading_models() -> Vec<&'static str> {
+    ModelKind::ALL
+        .iter()
+        .filter(|m| m.def().headings)
+        .map(|m| m.name())
+        .collect()
+}
+
 fn param_to_py(py: Python<'_>, v: ParamValue) -> PyResult<Py<PyAny>> {
     Ok(match v {
         ParamValue::Model(m) => m.name().into_pyobject(py)?.into_any().unbind(),
@@ -650,6 +660,7 @@ fn _flocksweep(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_function(wrap_pyfunction!(param_table, m)?)?;
     m.add_function(wrap_pyfunction!(model_names, m)?)?;
+    m.add_function(wrap_pyfunction!(heading_models, m)?)?;
     m.add_function(wrap_pyfunction!(run_one, m)?)?;
     m.add_function(wrap_pyfunction!(toml_from_json, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_dir, m)?)?;

@@ -4,11 +4,11 @@
 
 use std::path::PathBuf;
 
+use flocksweep_model::obs_table::{Absent, ObsField};
 use flocksweep_model::params::{PARAMS, ParamValue};
-use flocksweep_model::{Kernel, Observables, Params, RunError};
+use flocksweep_model::{Kernel, ModelKind, OBSERVABLES, Observables, Params, RunError};
 use serde_json::{Map, Value, json};
 
-use crate::record::{OBSERVABLE_COLUMNS, ObsColumn};
 use crate::spec::Sweep;
 
 /// Seconds between checkpoints while jobs finish (`flocksweep sweep --checkpoint-every`).
@@ -50,20 +50,19 @@ pub fn params_json(p: &Params) -> Map<String, Value> {
         .collect()
 }
 
-/// Adds the observables under the names used by `observables.json` and `runs.parquet`.
-pub fn observables_json(o: &Observables, m: &mut Map<String, Value>) {
+/// Adds the observables of a run of `model` under the names used by `observables.json` and
+/// `runs.parquet`; one the model does not have is null or left out, as its row says.
+pub fn observables_json(o: &Observables, model: ModelKind, m: &mut Map<String, Value>) {
     // The same table names the Parquet columns, so the two outputs cannot drift apart.
-    for (name, col) in OBSERVABLE_COLUMNS {
-        let value = match *col {
-            ObsColumn::F64(get, _) => json!(get(o)),
-            ObsColumn::U32(get, _) => json!(get(o)),
-            ObsColumn::U64(get, _) => json!(get(o)),
-            ObsColumn::Bool(get, _) => json!(get(o)),
+    for def in &OBSERVABLES {
+        let value = match def.field {
+            ObsField::F64(get, _) => json!(get(o)),
+            ObsField::U32(get, _) => json!(get(o)),
+            ObsField::U64(get, _) => json!(get(o)),
+            ObsField::Bool(get, _) => json!(get(o)),
         };
-        // The disc observables exist for the aggregation model only.
-        let aggregation_only = matches!(*name, "radius" | "mean_nn_distance");
-        if !(aggregation_only && o.radius.is_none()) {
-            m.insert((*name).into(), value);
+        if def.models.contains(model) || def.absent == Absent::Null {
+            m.insert(def.name.into(), value);
         }
     }
 }
@@ -86,7 +85,7 @@ pub fn run_record(
     m.insert("kernel".into(), json!(kernel.name()));
     match result {
         Ok(obs) => {
-            observables_json(obs, &mut m);
+            observables_json(obs, params.model, &mut m);
             m.insert("status".into(), json!("ok"));
         }
         Err(e) => {
@@ -119,10 +118,10 @@ mod tests {
         for def in &PARAMS {
             assert!(m.contains_key(def.name), "{}", def.name);
         }
-        for (name, _) in OBSERVABLE_COLUMNS {
+        for name in OBSERVABLES.map(|d| d.name) {
             // The disc observables are absent for the flocking model.
-            let expected = !matches!(*name, "radius" | "mean_nn_distance");
-            assert_eq!(m.contains_key(*name), expected, "{name}");
+            let expected = !matches!(name, "radius" | "mean_nn_distance");
+            assert_eq!(m.contains_key(name), expected, "{name}");
         }
         assert_eq!(m["status"], json!("ok"));
         assert_eq!(m["n"], json!(10));

@@ -10,11 +10,12 @@ use std::sync::Arc;
 use arrow::array::{ArrayRef, BooleanArray, Float64Array, UInt8Array, UInt32Array};
 use arrow::datatypes::{DataType, Field, Schema};
 use arrow::record_batch::RecordBatch;
+use flocksweep_model::obs_table;
 
-use crate::record::{JobRecord, OBSERVABLE_COLUMNS, ObsColumn};
+use crate::record::JobRecord;
 use crate::refine::{
-    Estimate, FRACTION_COLUMNS, LOG_INTERPOLATED, NOT_COMPUTED, PlaneSchedule, Refine,
-    student_t_interval, wilson_interval,
+    Estimate, NOT_COMPUTED, PlaneSchedule, Refine, is_fraction, is_log, student_t_interval,
+    wilson_interval,
 };
 use crate::spec::Sweep;
 use crate::store::{f64_column, param_arrays, param_fields, summary_batch, summary_schema};
@@ -139,7 +140,7 @@ pub fn estimates(
             .map(|v| v.filter(|x| !x.is_nan()).map(Estimate::exact))
             .collect();
     };
-    if FRACTION_COLUMNS.contains(&column) {
+    if is_fraction(column) {
         let reals = f64_column(summary, "realizations").expect("summary has realizations");
         let failed = f64_column(summary, "failed").expect("summary has failed");
         return values
@@ -254,11 +255,9 @@ pub fn refined_summary(plan: &Plan, summary: &RecordBatch) -> RecordBatch {
 /// The value columns of `mesh.parquet`: `<obs>_mean` of every numeric observable, then the
 /// fractions.
 pub fn mesh_value_columns() -> Vec<String> {
-    OBSERVABLE_COLUMNS
-        .iter()
-        .filter(|(_, c)| matches!(c, ObsColumn::F64(..) | ObsColumn::U32(..)))
-        .map(|(n, _)| format!("{n}_mean"))
-        .chain(FRACTION_COLUMNS.iter().map(|s| s.to_string()))
+    obs_table::with_stats()
+        .map(|o| format!("{}_mean", o.name))
+        .chain(obs_table::fractions().map(|(_, f)| f.column.to_string()))
         .collect()
 }
 
@@ -324,9 +323,7 @@ pub fn mesh_batch(
     )));
     let confidence = refine.mesh_confidence();
     for name in mesh_value_columns() {
-        let log = LOG_INTERPOLATED
-            .iter()
-            .any(|o| name.strip_suffix("_mean") == Some(o));
+        let log = name.strip_suffix("_mean").is_some_and(is_log);
         let est = estimates(summary, &name, Some(confidence));
         let parts: [fn(&Estimate) -> f64; 3] = [|e| e.value, |e| e.lo, |e| e.hi];
         for part in parts {

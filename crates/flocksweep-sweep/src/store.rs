@@ -12,8 +12,9 @@ use arrow::array::{
 };
 use arrow::datatypes::{DataType, Field, Schema};
 use arrow::record_batch::RecordBatch;
+use flocksweep_model::obs_table::{self, ObsDef, ObsField};
 use flocksweep_model::params::{PARAMS, ParamField};
-use flocksweep_model::{Params, State};
+use flocksweep_model::{OBSERVABLES, Observables, Params, State};
 use parquet::arrow::ArrowWriter;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use parquet::basic::{Compression, ZstdLevel};
@@ -21,7 +22,7 @@ use parquet::file::metadata::KeyValue;
 use parquet::file::properties::WriterProperties;
 use thiserror::Error;
 
-use crate::record::{JobRecord, OBSERVABLE_COLUMNS, ObsColumn, blank_observables};
+use crate::record::JobRecord;
 use crate::spec::Sweep;
 
 /// Version of the Parquet layout written here.
@@ -352,14 +353,14 @@ pub fn runs_schema() -> Arc<Schema> {
         Field::new("seed", DataType::UInt64, false),
     ];
     fields.extend(param_fields());
-    for (name, col) in OBSERVABLE_COLUMNS {
-        let dt = match col {
-            ObsColumn::F64(..) => DataType::Float64,
-            ObsColumn::U32(..) => DataType::UInt32,
-            ObsColumn::U64(..) => DataType::UInt64,
-            ObsColumn::Bool(..) => DataType::Boolean,
+    for def in &OBSERVABLES {
+        let dt = match def.field {
+            ObsField::F64(..) => DataType::Float64,
+            ObsField::U32(..) => DataType::UInt32,
+            ObsField::U64(..) => DataType::UInt64,
+            ObsField::Bool(..) => DataType::Boolean,
         };
-        fields.push(Field::new(*name, dt, true));
+        fields.push(Field::new(def.name, dt, true));
     }
     fields.push(Field::new("status", DataType::Utf8, false));
     fields.push(Field::new("wall_s", DataType::Float64, false));
@@ -387,25 +388,25 @@ pub fn runs_batch(sweep: &Sweep, records: &[JobRecord]) -> RecordBatch {
         .map(|r| sweep.points.params(r.point as usize))
         .collect();
     columns.extend(param_arrays(params.iter()));
-    for (_, col) in OBSERVABLE_COLUMNS {
+    for def in &OBSERVABLES {
         let obs = records.iter().map(|r| r.observables.as_ref());
-        let array: ArrayRef = match *col {
-            ObsColumn::F64(get, _) => {
+        let array: ArrayRef = match def.field {
+            ObsField::F64(get, _) => {
                 let mut b = Float64Builder::with_capacity(records.len());
                 obs.for_each(|o| b.append_option(o.and_then(get)));
                 Arc::new(b.finish())
             }
-            ObsColumn::U32(get, _) => {
+            ObsField::U32(get, _) => {
                 let mut b = UInt32Builder::with_capacity(records.len());
                 obs.for_each(|o| b.append_option(o.map(get)));
                 Arc::new(b.finish())
             }
-            ObsColumn::U64(get, _) => {
+            ObsField::U64(get, _) => {
                 let mut b = UInt64Builder::with_capacity(records.len());
                 obs.for_each(|o| b.append_option(o.map(get)));
                 Arc::new(b.finish())
             }
-            ObsColumn::Bool(get, _) => {
+            ObsField::Bool(get, _) => {
                 let mut b = BooleanBuilder::with_capacity(records.len());
                 obs.for_each(|o| b.append_option(o.and_then(get)));
                 Arc::new(b.finish())
@@ -460,34 +461,34 @@ pub fn records_from_batch(batch: &RecordBatch, path: &Path) -> Result<Vec<JobRec
             seed: seeds.value(row),
             status: status.value(row).to_string(),
             wall_s: wall.value(row),
-            observables: ok.then(blank_observables),
+            observables: ok.then(Observables::blank),
         });
     }
-    for (name, col) in OBSERVABLE_COLUMNS {
-        let fill = |out: &mut Vec<JobRecord>,
-                    f: &dyn Fn(&mut flocksweep_model::Observables, usize)| {
+    for def in &OBSERVABLES {
+        let name = def.name;
+        let fill = |out: &mut Vec<JobRecord>, f: &dyn Fn(&mut Observables, usize)| {
             for (row, rec) in out.iter_mut().enumerate() {
                 if let Some(o) = rec.observables.as_mut() {
                     f(o, row);
                 }
             }
         };
-        match *col {
-            ObsColumn::F64(_, set) => {
+        match def.field {
+            ObsField::F64(_, set) => {
                 let a = column::<Float64Array>(batch, name, path)?;
                 fill(&mut out, &|o, row| {
                     set(o, a.is_valid(row).then(|| a.value(row)))
                 });
             }
-            ObsColumn::U32(_, set) => {
+            ObsField::U32(_, set) => {
                 let a = column::<UInt32Array>(batch, name, path)?;
                 fill(&mut out, &|o, row| set(o, a.value(row)));
             }
-            ObsColumn::U64(_, set) => {
+            ObsField::U64(_, set) => {
                 let a = column::<UInt64Array>(batch, name, path)?;
                 fill(&mut out, &|o, row| set(o, a.value(row)));
             }
-            ObsColumn::Bool(_, set) => {
+            ObsField::Bool(_, set) => {
                 let a = column::<BooleanArray>(batch, name, path)?;
                 fill(&mut out, &|o, row| {
                     set(o, a.is_valid(row).then(|| a.value(row)))
@@ -540,19 +541,18 @@ pub fn summary_schema() -> Arc<Schema> {
     fields.extend(param_fields());
     fields.push(Field::new("realizations", DataType::UInt32, false));
     fields.push(Field::new("failed", DataType::UInt32, false));
-    for (name, col) in OBSERVABLE_COLUMNS {
-        if matches!(col, ObsColumn::F64(..) | ObsColumn::U32(..)) {
-            for stat in ["mean", "std", "sem", "min", "max"] {
-                fields.push(Field::new(
-                    format!("{name}_{stat}"),
-                    DataType::Float64,
-                    true,
-                ));
-            }
+    for def in obs_table::with_stats() {
+        for stat in ["mean", "std", "sem", "min", "max"] {
+            fields.push(Field::new(
+                format!("{}_{stat}", def.name),
+                DataType::Float64,
+                true,
+            ));
         }
     }
-    fields.push(Field::new("sync_fraction", DataType::Float64, true));
-    fields.push(Field::new("stable_fraction", DataType::Float64, true));
+    for (_, fraction) in obs_table::fractions() {
+        fields.push(Field::new(fraction.column, DataType::Float64, true));
+    }
     Arc::new(Schema::new(fields))
 }
 
@@ -570,34 +570,31 @@ pub fn summary_batch(sweep: &Sweep, records: &[JobRecord]) -> RecordBatch {
 /// per point of the sweep, a batch of at most `rows` points at a time.
 ///
 /// `realizations` counts the point's jobs, `failed` those that failed; statistics use the
-/// successful ones. `sync_fraction` is the share of them with θ_err < 1e-5, `stable_fraction`
-/// the share whose cluster partition stayed the same over the averaging window. Memory: the
-/// current point's observables and the rows of one batch.
+/// successful ones. The fraction of a flag ([`obs_table::Fraction`]: `sync_fraction`, the
+/// share with θ_err < 1e-5; `stable_fraction`, the share whose cluster partition stayed the
+/// same over the averaging window) is its share of true among the successful realizations
+/// that define it. Memory: the current point's observables and the rows of one batch.
 pub struct SummaryBuilder<'a> {
     sweep: &'a Sweep,
     rows: usize,
-    numeric: Vec<(&'static str, ObsColumn)>,
+    numeric: Vec<&'static ObsDef>,
     /// The first point of the batch being built.
     batch_start: u32,
     /// The point whose records are being gathered.
     point: u32,
     group_len: u32,
-    ok: Vec<flocksweep_model::Observables>,
+    ok: Vec<Observables>,
     reals: Vec<u32>,
     failed: Vec<u32>,
     stat_cols: Vec<[Float64Builder; 5]>,
-    sync: Float64Builder,
-    stable: Float64Builder,
+    /// Each flag with a fraction, and its column.
+    fractions: Vec<(&'static ObsDef, Float64Builder)>,
 }
 
 impl<'a> SummaryBuilder<'a> {
     /// A builder for `sweep`'s summary in batches of `rows` points.
     pub fn new(sweep: &'a Sweep, rows: usize) -> SummaryBuilder<'a> {
-        let numeric: Vec<(&str, ObsColumn)> = OBSERVABLE_COLUMNS
-            .iter()
-            .filter(|(_, c)| matches!(c, ObsColumn::F64(..) | ObsColumn::U32(..)))
-            .copied()
-            .collect();
+        let numeric: Vec<&ObsDef> = obs_table::with_stats().collect();
         let stat_cols = numeric.iter().map(|_| Default::default()).collect();
         SummaryBuilder {
             sweep,
@@ -610,8 +607,9 @@ impl<'a> SummaryBuilder<'a> {
             reals: Vec::new(),
             failed: Vec::new(),
             stat_cols,
-            sync: Float64Builder::new(),
-            stable: Float64Builder::new(),
+            fractions: obs_table::fractions()
+                .map(|(def, _)| (def, Float64Builder::new()))
+                .collect(),
         }
     }
 
@@ -636,12 +634,8 @@ impl<'a> SummaryBuilder<'a> {
         let ok = std::mem::take(&mut self.ok);
         self.reals.push(self.group_len);
         self.failed.push(self.group_len - ok.len() as u32);
-        for ((_, col), builders) in self.numeric.iter().zip(self.stat_cols.iter_mut()) {
-            let values: Vec<f64> = match *col {
-                ObsColumn::F64(get, _) => ok.iter().filter_map(get).collect(),
-                ObsColumn::U32(get, _) => ok.iter().map(|o| get(o) as f64).collect(),
-                _ => unreachable!("filtered above"),
-            };
+        for (def, builders) in self.numeric.iter().zip(self.stat_cols.iter_mut()) {
+            let values: Vec<f64> = ok.iter().filter_map(|o| def.field.real(o)).collect();
             let s = stats(&values);
             for (b, v) in builders
                 .iter_mut()
@@ -650,18 +644,16 @@ impl<'a> SummaryBuilder<'a> {
                 b.append_option(v);
             }
         }
-        let with_theta: Vec<f64> = ok.iter().filter_map(|o| o.theta_err).collect();
-        self.sync.append_option((!with_theta.is_empty()).then(|| {
-            with_theta
-                .iter()
-                .filter(|&&e| e < flocksweep_model::SYNC_THRESHOLD)
-                .count() as f64
-                / with_theta.len() as f64
-        }));
-        self.stable.append_option(
-            (!ok.is_empty())
-                .then(|| ok.iter().filter(|o| o.clusters_stable).count() as f64 / ok.len() as f64),
-        );
+        for (def, builder) in &mut self.fractions {
+            let ObsField::Bool(get, _) = def.field else {
+                unreachable!("a fraction is a flag's")
+            };
+            let flags: Vec<bool> = ok.iter().filter_map(get).collect();
+            builder.append_option(
+                (!flags.is_empty())
+                    .then(|| flags.iter().filter(|&&f| f).count() as f64 / flags.len() as f64),
+            );
+        }
         self.ok = ok;
         self.ok.clear();
         self.group_len = 0;
@@ -691,8 +683,9 @@ impl<'a> SummaryBuilder<'a> {
                 columns.push(Arc::new(b.finish()));
             }
         }
-        columns.push(Arc::new(self.sync.finish()));
-        columns.push(Arc::new(self.stable.finish()));
+        for (_, builder) in &mut self.fractions {
+            columns.push(Arc::new(builder.finish()));
+        }
         RecordBatch::try_new(summary_schema(), columns).expect("columns match the schema")
     }
 

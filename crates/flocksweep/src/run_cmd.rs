@@ -216,9 +216,10 @@ impl RunArgs {
 pub(crate) fn run(args: RunArgs) -> anyhow::Result<u8> {
     // Everything is checked before anything is written.
     let kernel = args.kernel.resolve()?;
-    let flocking = args.params.to_params().model == ModelKind::Flocking;
+    // A model whose agents carry headings needs a theta column.
+    let headings = args.params.to_params().model.def().headings;
     let initial = match &args.init {
-        Some(path) => Some(read_initial_state(path, flocking).map_err(bad)?),
+        Some(path) => Some(read_initial_state(path, headings).map_err(bad)?),
         None => None,
     };
     let params = args

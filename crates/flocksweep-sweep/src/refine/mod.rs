@@ -22,7 +22,7 @@ pub use interval::{student_t_interval, wilson_interval};
 pub use schedule::PlaneSchedule;
 pub use table::parse_table;
 
-use crate::record::{OBSERVABLE_COLUMNS, ObsColumn};
+use flocksweep_model::obs_table::{self, Space};
 
 /// `node_level` of a node that no level computes.
 pub const NOT_COMPUTED: u8 = u8::MAX;
@@ -30,11 +30,17 @@ pub const NOT_COMPUTED: u8 = u8::MAX;
 /// The most levels a spec may ask for (2^16 + 1 values per axis).
 pub const MAX_LEVELS: u32 = 16;
 
-/// Summary columns besides `<obs>_mean` that a criterion may use (fractions of realizations).
-pub const FRACTION_COLUMNS: [&str; 2] = ["sync_fraction", "stable_fraction"];
+/// Whether `column` is a fraction column of `summary.parquet` (`sync_fraction`, …), which a
+/// criterion may name besides the observables with a `<obs>_mean`.
+pub fn is_fraction(column: &str) -> bool {
+    obs_table::fraction_of(column).is_some()
+}
 
-/// Observables whose means are interpolated in log space (they span decades).
-pub const LOG_INTERPOLATED: [&str; 2] = ["theta_err", "theta_err_raw"];
+/// Whether the means of the observable `obs` are interpolated, and their tolerances compared,
+/// in log space (its row's [`obs_table::ObsDef::fill`]: θ_err, which spans decades).
+pub fn is_log(obs: &str) -> bool {
+    obs_table::observable(obs).is_some_and(|o| o.fill == Space::Log)
+}
 
 /// The confidence of `mesh.parquet`'s intervals when no criterion names one.
 pub const DEFAULT_CONFIDENCE: f64 = 0.95;
@@ -46,7 +52,7 @@ pub enum Rule {
     Threshold(f64),
     /// Corners whose values are further apart than `delta` disagree.
     Delta(f64),
-    /// The fill must be accurate to this (in log space for [`LOG_INTERPOLATED`] observables):
+    /// The fill must be accurate to this (in log space for the observables [`is_log`] names):
     /// a cell is split while its corners differ by more than it and, below level 0, its
     /// parent's fill missed one of the parent's new nodes by more than it.
     Tolerance(f64),
@@ -88,7 +94,7 @@ impl Estimate {
         }
     }
 
-    /// The estimate in log space (for [`LOG_INTERPOLATED`] observables; `value > 0`); an
+    /// The estimate in log space (for the observables [`is_log`] names; `value > 0`); an
     /// interval reaching 0 becomes unbounded below.
     fn ln(self) -> Estimate {
         Estimate {
@@ -120,7 +126,7 @@ enum Side {
 impl Criterion {
     /// Whether this criterion compares in log space.
     pub fn log(&self) -> bool {
-        LOG_INTERPOLATED.contains(&self.obs.as_str())
+        is_log(&self.obs)
     }
 
     /// Whether two corners disagree. A corner without a value disagrees with one that has a
@@ -260,11 +266,9 @@ pub struct RefineTable {
 /// The observables a criterion may name: every numeric observable column, then the
 /// fractions.
 pub fn criterion_observables() -> Vec<&'static str> {
-    OBSERVABLE_COLUMNS
-        .iter()
-        .filter(|(_, c)| matches!(c, ObsColumn::F64(..) | ObsColumn::U32(..)))
-        .map(|(n, _)| *n)
-        .chain(FRACTION_COLUMNS)
+    obs_table::with_stats()
+        .map(|o| o.name)
+        .chain(obs_table::fractions().map(|(_, f)| f.column))
         .collect()
 }
 

@@ -1,10 +1,7 @@
 //! Reading the `[refine]` table: every key and value checked, every error naming its key.
 
-use super::{
-    Criterion, FRACTION_COLUMNS, MAX_LEVELS, RefineError, RefineTable, Rule, Split,
-    criterion_observables,
-};
-use crate::record::{OBSERVABLE_COLUMNS, ObsColumn};
+use super::{Criterion, MAX_LEVELS, RefineError, RefineTable, Rule, Split, criterion_observables};
+use flocksweep_model::obs_table::observable;
 
 fn refused(key: &str, value: impl std::fmt::Display, message: impl Into<String>) -> RefineError {
     RefineError {
@@ -191,7 +188,7 @@ fn criterion(n: usize, entry: &toml::Value) -> Result<Criterion, RefineError> {
             ));
         }
     };
-    let column = if FRACTION_COLUMNS.contains(&obs.as_str()) {
+    let column = if super::is_fraction(&obs) {
         obs.clone()
     } else {
         format!("{obs}_mean")
@@ -215,9 +212,7 @@ fn check_observable(
     if known.contains(&obs) {
         return Ok(());
     }
-    let flag = OBSERVABLE_COLUMNS
-        .iter()
-        .any(|(name, c)| *name == obs && matches!(c, ObsColumn::Bool(..) | ObsColumn::U64(..)));
+    let flag = observable(obs).is_some_and(|o| !o.field.has_stats());
     let message = if flag {
         format!(
             "{obs} has no per-point mean to compare (it is not a numeric observable); use one \

@@ -1,0 +1,540 @@
+//! What a run measures: [`Observables`], and [`OBSERVABLES`], the one table that names them.
+//!
+//! Every other place that needs an observable's name, type, label or scale (`runs.parquet`
+//! and `summary.parquet` columns, `observables.json`, the refinement's criteria and fill, plot
+//! labels and scales) reads it from [`OBSERVABLES`], as the parameters are read from
+//! [`crate::params::PARAMS`]. Adding an observable is a field of [`Observables`] (and of
+//! [`Observables::blank`]), the line in `run.rs` that computes it, and one row here.
+
+use std::fmt;
+
+use crate::params::{ModelKind, ModelSet};
+
+/// The observables of docs/MODEL.md §3 for one run.
+///
+/// Heading observables are `None` for the aggregation model, which has no headings; `radius`
+/// and `mean_nn_distance` are `Some` only for it ([`ObsDef::models`] says which model has
+/// which).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Observables {
+    /// Steps S = t_end / dt.
+    pub steps: u64,
+    /// Samples in the averaging window.
+    pub samples: u64,
+    /// λ2(G0).
+    pub lambda2_g0: f64,
+    /// Components of G0.
+    pub clusters_g0: u32,
+    /// C: components of G(t_end).
+    pub clusters: u32,
+    /// θ_err with the circular distance, averaged over the window.
+    pub theta_err: Option<f64>,
+    /// θ_err with the literal (unwrapped) difference.
+    pub theta_err_raw: Option<f64>,
+    /// θ_err < θ_T.
+    pub synchronized: Option<bool>,
+    /// The cluster partition was the same at every sample of the window.
+    pub clusters_stable: bool,
+    /// Spread 𝒟 at t_end.
+    pub spread: f64,
+    /// Polarization averaged over the window.
+    pub polarization: Option<f64>,
+    /// Size of the largest cluster at t_end.
+    pub largest_cluster: u32,
+    /// Smallest distance of a pair closer than r over every state of the run.
+    pub min_distance: Option<f64>,
+    /// Aggregation: largest distance from the centroid at t_end.
+    pub radius: Option<f64>,
+    /// Aggregation: mean nearest-neighbour distance at t_end.
+    pub mean_nn_distance: Option<f64>,
+}
+
+impl Observables {
+    /// Observables with every field zero or absent, to be filled from columns.
+    pub fn blank() -> Observables {
+        Observables {
+            steps: 0,
+            samples: 0,
+            lambda2_g0: 0.0,
+            clusters_g0: 0,
+            clusters: 0,
+            theta_err: None,
+            theta_err_raw: None,
+            synchronized: None,
+            clusters_stable: false,
+            spread: 0.0,
+            polarization: None,
+            largest_cluster: 0,
+            min_distance: None,
+            radius: None,
+            mean_nn_distance: None,
+        }
+    }
+}
+
+/// How an observable is read from and written to [`Observables`], and so its type. A value
+/// the field cannot be absent from is read as `Some` and written from `None` as NaN or false.
+#[derive(Clone, Copy)]
+pub enum ObsField {
+    /// A real number.
+    F64(
+        fn(&Observables) -> Option<f64>,
+        fn(&mut Observables, Option<f64>),
+    ),
+    /// A count of 32 bits.
+    U32(fn(&Observables) -> u32, fn(&mut Observables, u32)),
+    /// A count of 64 bits (the step count, the same for every realization of a point).
+    U64(fn(&Observables) -> u64, fn(&mut Observables, u64)),
+    /// A flag.
+    Bool(
+        fn(&Observables) -> Option<bool>,
+        fn(&mut Observables, Option<bool>),
+    ),
+}
+
+impl ObsField {
+    /// Whether `summary.parquet` has its statistics (`_mean`, `_std`, `_sem`, `_min`,
+    /// `_max`): the reals and the 32-bit counts. A flag is summarised by its fraction, if its
+    /// row names one; the step count is fixed by the parameters.
+    pub fn has_stats(self) -> bool {
+        matches!(self, ObsField::F64(..) | ObsField::U32(..))
+    }
+
+    /// The value in `o` as a real, for a field with statistics.
+    pub fn real(self, o: &Observables) -> Option<f64> {
+        match self {
+            ObsField::F64(get, _) => get(o),
+            ObsField::U32(get, _) => Some(get(o) as f64),
+            ObsField::U64(get, _) => Some(get(o) as f64),
+            ObsField::Bool(..) => None,
+        }
+    }
+}
+
+/// How figures scale an observable's axis or colour bar by default.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Display {
+    /// Linear.
+    Linear,
+    /// Logarithmic (the values span decades).
+    Log,
+    /// Logarithmic on heatmaps, whose colour scale must resolve small values next to large
+    /// ones, linear on line plots.
+    LogOnHeatmaps,
+}
+
+/// The space in which the refinement interpolates (fills) an observable's means and compares
+/// its tolerances.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Space {
+    /// The values themselves.
+    Linear,
+    /// Their logarithms (the values are positive and span decades).
+    Log,
+}
+
+/// The `summary.parquet` column of a flag: the share of the successful realizations (among
+/// those that define the flag) where it holds.
+#[derive(Debug, Clone, Copy)]
+pub struct Fraction {
+    /// The column's name; `<name>_fraction` for a new flag (the first release's two are
+    /// `sync_fraction` and `stable_fraction`).
+    pub column: &'static str,
+    /// A human label for plot axes.
+    pub label: &'static str,
+    /// A short symbol for legends and titles.
+    pub symbol: &'static str,
+}
+
+/// How `observables.json` writes an observable of a run whose model does not have it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Absent {
+    /// As null (the heading observables, written so by every release).
+    Null,
+    /// Left out (the aggregation model's disc observables, added after the first release).
+    Omitted,
+}
+
+/// One observable: everything the rest of the project needs to store, read back, summarise,
+/// refine on, label and scale it.
+#[derive(Clone, Copy)]
+pub struct ObsDef {
+    /// The name of its `runs.parquet` column and `observables.json` key, and the stem of its
+    /// `summary.parquet` columns. Never rename one: existing folders are read by name.
+    pub name: &'static str,
+    /// The field of [`Observables`] it reads and writes, and so its type.
+    pub field: ObsField,
+    /// A human label for plot axes, e.g. "synchronization error θ_err".
+    pub label: &'static str,
+    /// The paper's symbol, for legends and titles, e.g. "θ_err".
+    pub symbol: &'static str,
+    /// Its unit; the model is dimensionless.
+    pub unit: Option<&'static str>,
+    /// The models that have it; for the others its value is absent (null in Parquet).
+    pub models: ModelSet,
+    /// How `observables.json` writes it for a model that does not have it.
+    pub absent: Absent,
+    /// The default scale of its figures.
+    pub display: Display,
+    /// Where the refinement interpolates it.
+    pub fill: Space,
+    /// For a flag: its fraction in `summary.parquet`, if it has one.
+    pub fraction: Option<Fraction>,
+    /// A value its figures mark (θ_T on the θ_err figures), if any.
+    pub threshold: Option<f64>,
+    /// Other spellings a user may type for it in plot options (compared in lower case).
+    pub aliases: &'static [&'static str],
+}
+
+impl fmt::Debug for ObsDef {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("ObsDef")
+            .field("name", &self.name)
+            .finish_non_exhaustive()
+    }
+}
+
+impl ObsDef {
+    /// The label with its unit, for an axis.
+    pub fn axis_label(&self) -> String {
+        match self.unit {
+            Some(unit) => format!("{} ({unit})", self.label),
+            None => self.label.to_string(),
+        }
+    }
+}
+
+impl ModelKind {
+    /// The observables this model has, in [`OBSERVABLES`] order.
+    pub fn observables(self) -> impl Iterator<Item = &'static ObsDef> {
+        OBSERVABLES.iter().filter(move |o| o.models.contains(self))
+    }
+
+    /// Whether this model has the observable called `name`.
+    ///
+    /// # Panics
+    /// If no row is called `name`: callers name rows of the table, so that is a bug.
+    pub fn has(self, name: &str) -> bool {
+        observable(name)
+            .unwrap_or_else(|| panic!("no observable {name}"))
+            .models
+            .contains(self)
+    }
+}
+
+/// θ_T: a run is synchronized when θ_err < θ_T (docs/MODEL.md §3).
+pub const SYNC_THRESHOLD: f64 = 1e-5;
+
+/// The models with headings (the flocking family), which the heading observables exist for.
+const HEADINGS: ModelSet = ModelSet::WITH_HEADINGS;
+
+/// The row defaults of a real observable of every model, drawn linearly: rows spell out the
+/// rest.
+const REAL: ObsDef = ObsDef {
+    name: "",
+    field: ObsField::F64(|_| None, |_, _| {}),
+    label: "",
+    symbol: "",
+    unit: None,
+    models: ModelSet::ALL,
+    absent: Absent::Null,
+    display: Display::Linear,
+    fill: Space::Linear,
+    fraction: None,
+    threshold: None,
+    aliases: &[],
+};
+
+/// Every observable column of `runs.parquet`, in order, named as in `observables.json`; the
+/// statistics of `summary.parquet` follow the same order, then the fractions. Reordering rows
+/// reorders existing files' columns; append new observables at the end.
+pub const OBSERVABLES: [ObsDef; 14] = [
+    ObsDef {
+        name: "steps",
+        field: ObsField::U64(|o| o.steps, |o, v| o.steps = v),
+        label: "steps",
+        symbol: "S",
+        ..REAL
+    },
+    ObsDef {
+        name: "lambda2_g0",
+        field: ObsField::F64(
+            |o| Some(o.lambda2_g0),
+            |o, v| o.lambda2_g0 = v.unwrap_or(f64::NAN),
+        ),
+        label: "algebraic connectivity λ₂(G₀)",
+        symbol: "λ₂(G₀)",
+        aliases: &["lambda2", "λ2", "lambda_2", "λ₂"],
+        ..REAL
+    },
+    ObsDef {
+        name: "clusters_g0",
+        field: ObsField::U32(|o| o.clusters_g0, |o, v| o.clusters_g0 = v),
+        label: "clusters of G₀, C(G₀)",
+        symbol: "C(G₀)",
+        ..REAL
+    },
+    ObsDef {
+        name: "clusters",
+        field: ObsField::U32(|o| o.clusters, |o, v| o.clusters = v),
+        label: "mean number of clusters Cₐ",
+        symbol: "Cₐ",
+        // A heatmap's colour scale must resolve 1 to 10 next to the 100 of isolated agents
+        // (the range the paper's "C_a ≈ 4" is about).
+        display: Display::LogOnHeatmaps,
+        aliases: &["c_a", "ca", "c"],
+        ..REAL
+    },
+    ObsDef {
+        name: "theta_err",
+        field: ObsField::F64(|o| o.theta_err, |o, v| o.theta_err = v),
+        label: "synchronization error θ_err",
+        symbol: "θ_err",
+        models: HEADINGS,
+        // It spans 10⁻¹⁵ to 1.
+        display: Display::Log,
+        fill: Space::Log,
+        threshold: Some(SYNC_THRESHOLD),
+        aliases: &["theta", "θ_err"],
+        ..REAL
+    },
+    ObsDef {
+        name: "theta_err_raw",
+        field: ObsField::F64(|o| o.theta_err_raw, |o, v| o.theta_err_raw = v),
+        label: "θ_err, unwrapped angles",
+        symbol: "θ_err (unwrapped)",
+        models: HEADINGS,
+        display: Display::Log,
+        fill: Space::Log,
+        threshold: Some(SYNC_THRESHOLD),
+        ..REAL
+    },
+    ObsDef {
+        name: "synchronized",
+        field: ObsField::Bool(|o| o.synchronized, |o, v| o.synchronized = v),
+        label: "synchronized (θ_err < θ_T)",
+        symbol: "θ_err < θ_T",
+        models: HEADINGS,
+        fraction: Some(Fraction {
+            column: "sync_fraction",
+            label: "fraction synchronized (θ_err < θ_T)",
+            symbol: "P(θ_err < θ_T)",
+        }),
+        ..REAL
+    },
+    ObsDef {
+        name: "clusters_stable",
+        field: ObsField::Bool(
+            |o| Some(o.clusters_stable),
+            |o, v| o.clusters_stable = v.unwrap_or(false),
+        ),
+        label: "stable clusters",
+        symbol: "stable clusters",
+        fraction: Some(Fraction {
+            column: "stable_fraction",
+            label: "fraction with stable clusters",
+            symbol: "P(stable clusters)",
+        }),
+        ..REAL
+    },
+    ObsDef {
+        name: "spread",
+        field: ObsField::F64(|o| Some(o.spread), |o, v| o.spread = v.unwrap_or(f64::NAN)),
+        label: "spread D (largest centroid distance)",
+        // The paper's script 𝒟, which DejaVu Sans lacks, so a plain D.
+        symbol: "spread D",
+        ..REAL
+    },
+    ObsDef {
+        name: "polarization",
+        field: ObsField::F64(|o| o.polarization, |o, v| o.polarization = v),
+        label: "polarization |⟨e^{iθ}⟩|",
+        symbol: "polarization",
+        models: HEADINGS,
+        ..REAL
+    },
+    ObsDef {
+        name: "largest_cluster",
+        field: ObsField::U32(|o| o.largest_cluster, |o, v| o.largest_cluster = v),
+        label: "size of the largest cluster",
+        symbol: "largest cluster",
+        ..REAL
+    },
+    ObsDef {
+        name: "min_distance",
+        field: ObsField::F64(|o| o.min_distance, |o, v| o.min_distance = v),
+        label: "smallest distance |d_ij| < r",
+        symbol: "min. distance",
+        ..REAL
+    },
+    ObsDef {
+        name: "radius",
+        field: ObsField::F64(|o| o.radius, |o, v| o.radius = v),
+        label: "disc radius R",
+        symbol: "disc radius R",
+        models: ModelSet::of(&[ModelKind::Aggregation]),
+        absent: Absent::Omitted,
+        ..REAL
+    },
+    ObsDef {
+        name: "mean_nn_distance",
+        field: ObsField::F64(|o| o.mean_nn_distance, |o, v| o.mean_nn_distance = v),
+        label: "mean nearest-neighbour distance",
+        symbol: "mean NN distance",
+        models: ModelSet::of(&[ModelKind::Aggregation]),
+        absent: Absent::Omitted,
+        ..REAL
+    },
+];
+
+/// The row of the observable called `name`, if there is one.
+pub fn observable(name: &str) -> Option<&'static ObsDef> {
+    OBSERVABLES.iter().find(|o| o.name == name)
+}
+
+/// The observables with statistics in `summary.parquet` ([`ObsField::has_stats`]), in order.
+pub fn with_stats() -> impl Iterator<Item = &'static ObsDef> {
+    OBSERVABLES.iter().filter(|o| o.field.has_stats())
+}
+
+/// The flags with a fraction in `summary.parquet`, in order, with their fractions.
+pub fn fractions() -> impl Iterator<Item = (&'static ObsDef, &'static Fraction)> {
+    OBSERVABLES
+        .iter()
+        .filter_map(|o| o.fraction.as_ref().map(|f| (o, f)))
+}
+
+/// The row whose fraction column is `column`, if one is.
+pub fn fraction_of(column: &str) -> Option<(&'static ObsDef, &'static Fraction)> {
+    fractions().find(|(_, f)| f.column == column)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    // Moved from the sweep crate's record.rs (`every_observable_column_reads_back_what_it_wrote`).
+    fn every_row_reads_back_what_it_wrote_and_names_a_field_of_its_own() {
+        let mut seen = std::collections::HashSet::new();
+        for def in &OBSERVABLES {
+            assert!(seen.insert(def.name), "{} twice", def.name);
+            assert!(
+                !def.label.is_empty() && !def.symbol.is_empty(),
+                "{}",
+                def.name
+            );
+            let mut o = Observables::blank();
+            match def.field {
+                ObsField::F64(get, set) => {
+                    set(&mut o, Some(1.25));
+                    assert_eq!(get(&o), Some(1.25), "{}", def.name);
+                }
+                ObsField::U32(get, set) => {
+                    set(&mut o, 7);
+                    assert_eq!(get(&o), 7, "{}", def.name);
+                }
+                ObsField::U64(get, set) => {
+                    set(&mut o, 1 << 40);
+                    assert_eq!(get(&o), 1 << 40, "{}", def.name);
+                }
+                ObsField::Bool(get, set) => {
+                    set(&mut o, Some(true));
+                    assert_eq!(get(&o), Some(true), "{}", def.name);
+                }
+            }
+            assert_ne!(o, Observables::blank(), "{} sets nothing", def.name);
+            // A fraction is a flag's.
+            assert_eq!(
+                def.fraction.is_some(),
+                def.name == "synchronized" || def.name == "clusters_stable",
+                "{}",
+                def.name
+            );
+            assert_eq!(observable(def.name).map(|d| d.name), Some(def.name));
+        }
+        assert!(observable("bogus").is_none());
+        // Every field but `samples` (a count of the window, not a result) has a column.
+        assert_eq!(OBSERVABLES.len(), 14);
+    }
+
+    #[test]
+    fn the_derived_lists_are_the_hand_kept_ones_they_replace() {
+        let names = |it: &mut dyn Iterator<Item = &'static str>| it.collect::<Vec<_>>();
+        // record.rs's OBSERVABLE_COLUMNS, in its order.
+        assert_eq!(
+            names(&mut OBSERVABLES.iter().map(|o| o.name)),
+            [
+                "steps",
+                "lambda2_g0",
+                "clusters_g0",
+                "clusters",
+                "theta_err",
+                "theta_err_raw",
+                "synchronized",
+                "clusters_stable",
+                "spread",
+                "polarization",
+                "largest_cluster",
+                "min_distance",
+                "radius",
+                "mean_nn_distance"
+            ]
+        );
+        // refine's FRACTION_COLUMNS and LOG_INTERPOLATED.
+        assert_eq!(
+            names(&mut fractions().map(|(_, f)| f.column)),
+            ["sync_fraction", "stable_fraction"]
+        );
+        assert_eq!(
+            names(
+                &mut OBSERVABLES
+                    .iter()
+                    .filter(|o| o.fill == Space::Log)
+                    .map(|o| o.name)
+            ),
+            ["theta_err", "theta_err_raw"]
+        );
+        // figures.rs's use_log: θ_err always (`starts_with("theta_err")`), C_a on heatmaps.
+        for o in &OBSERVABLES {
+            let log = o.name.starts_with("theta_err");
+            assert_eq!(o.display == Display::Log, log, "{}", o.name);
+            assert_eq!(
+                o.display == Display::LogOnHeatmaps,
+                o.name == "clusters",
+                "{}",
+                o.name
+            );
+            assert_eq!(o.threshold.is_some(), log, "{}", o.name);
+        }
+        // run.rs's `flocking` flag: the heading observables for flocking, the disc for the rest.
+        assert_eq!(
+            names(
+                &mut ModelKind::Flocking
+                    .observables()
+                    .map(|o| o.name)
+                    .filter(|n| !ModelKind::Aggregation.has(n))
+            ),
+            ["theta_err", "theta_err_raw", "synchronized", "polarization"]
+        );
+        assert_eq!(
+            names(
+                &mut ModelKind::Aggregation
+                    .observables()
+                    .map(|o| o.name)
+                    .filter(|n| !ModelKind::Flocking.has(n))
+            ),
+            ["radius", "mean_nn_distance"]
+        );
+        // frontend.rs: only the disc observables are left out of observables.json.
+        assert_eq!(
+            names(
+                &mut OBSERVABLES
+                    .iter()
+                    .filter(|o| o.absent == Absent::Omitted)
+                    .map(|o| o.name)
+            ),
+            ["radius", "mean_nn_distance"]
+        );
+    }
+}
