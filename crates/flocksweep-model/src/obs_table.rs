@@ -151,7 +151,8 @@ pub struct Fraction {
 pub enum Absent {
     /// As null (the heading observables, written so by every release).
     Null,
-    /// Left out (the aggregation model's disc observables, added after the first release).
+    /// Left out (the aggregation model's disc observables, as every release has left them out
+    /// of a flocking run's record).
     Omitted,
 }
 
@@ -244,6 +245,11 @@ const REAL: ObsDef = ObsDef {
     threshold: None,
     aliases: &[],
 };
+
+/// The rows of the first release, which every folder's files hold. A row added after them
+/// may be missing from an older folder's parts, which then read back without it (absent), so
+/// such a row's field must be an `Option`.
+pub const FIRST_RELEASE: usize = 14;
 
 /// Every observable column of `runs.parquet`, in order, named as in `observables.json`; the
 /// statistics of `summary.parquet` follow the same order, then the fractions. Reordering rows
@@ -417,7 +423,7 @@ mod tests {
     // Moved from the sweep crate's record.rs (`every_observable_column_reads_back_what_it_wrote`).
     fn every_row_reads_back_what_it_wrote_and_names_a_field_of_its_own() {
         let mut seen = std::collections::HashSet::new();
-        for def in &OBSERVABLES {
+        for (i, def) in OBSERVABLES.iter().enumerate() {
             assert!(seen.insert(def.name), "{} twice", def.name);
             assert!(
                 !def.label.is_empty() && !def.symbol.is_empty(),
@@ -445,25 +451,43 @@ mod tests {
             }
             assert_ne!(o, Observables::blank(), "{} sets nothing", def.name);
             // A fraction is a flag's.
-            assert_eq!(
-                def.fraction.is_some(),
-                def.name == "synchronized" || def.name == "clusters_stable",
+            assert!(
+                def.fraction.is_none() || matches!(def.field, ObsField::Bool(..)),
                 "{}",
                 def.name
             );
+            if i >= FIRST_RELEASE {
+                // An older folder's parts lack the column: the field must be able to be absent.
+                let blank = Observables::blank();
+                let absent = match def.field {
+                    ObsField::F64(get, _) => get(&blank).is_none(),
+                    ObsField::Bool(get, _) => get(&blank).is_none(),
+                    ObsField::U32(..) | ObsField::U64(..) => false,
+                };
+                assert!(
+                    absent,
+                    "{} is added after the first release: make it an Option",
+                    def.name
+                );
+            }
             assert_eq!(observable(def.name).map(|d| d.name), Some(def.name));
         }
         assert!(observable("bogus").is_none());
-        // Every field but `samples` (a count of the window, not a result) has a column.
-        assert_eq!(OBSERVABLES.len(), 14);
+        // Every field but `samples` (a count of the window, not a result) has a column: the
+        // fields counted in the Debug text, which names each once.
+        let fields = format!("{:?}", Observables::blank()).matches(": ").count();
+        assert_eq!(OBSERVABLES.len(), fields - 1);
+        assert!(OBSERVABLES.len() >= FIRST_RELEASE);
     }
 
     #[test]
     fn the_derived_lists_are_the_hand_kept_ones_they_replace() {
         let names = |it: &mut dyn Iterator<Item = &'static str>| it.collect::<Vec<_>>();
+        // The first release's rows: a row added later comes after them.
+        let first = &OBSERVABLES[..FIRST_RELEASE];
         // record.rs's OBSERVABLE_COLUMNS, in its order.
         assert_eq!(
-            names(&mut OBSERVABLES.iter().map(|o| o.name)),
+            names(&mut first.iter().map(|o| o.name)),
             [
                 "steps",
                 "lambda2_g0",
@@ -483,12 +507,16 @@ mod tests {
         );
         // refine's FRACTION_COLUMNS and LOG_INTERPOLATED.
         assert_eq!(
-            names(&mut fractions().map(|(_, f)| f.column)),
+            names(
+                &mut first
+                    .iter()
+                    .filter_map(|o| o.fraction.as_ref().map(|f| f.column))
+            ),
             ["sync_fraction", "stable_fraction"]
         );
         assert_eq!(
             names(
-                &mut OBSERVABLES
+                &mut first
                     .iter()
                     .filter(|o| o.fill == Space::Log)
                     .map(|o| o.name)
@@ -496,7 +524,7 @@ mod tests {
             ["theta_err", "theta_err_raw"]
         );
         // figures.rs's use_log: θ_err always (`starts_with("theta_err")`), C_a on heatmaps.
-        for o in &OBSERVABLES {
+        for o in first {
             let log = o.name.starts_with("theta_err");
             assert_eq!(o.display == Display::Log, log, "{}", o.name);
             assert_eq!(
@@ -508,28 +536,24 @@ mod tests {
             assert_eq!(o.threshold.is_some(), log, "{}", o.name);
         }
         // run.rs's `flocking` flag: the heading observables for flocking, the disc for the rest.
+        let (flocking, aggregation) = (ModelKind::Flocking, ModelKind::Aggregation);
+        let only = |m: ModelKind, not: ModelKind| -> Vec<&str> {
+            first
+                .iter()
+                .filter(|o| o.models.contains(m) && !o.models.contains(not))
+                .map(|o| o.name)
+                .collect()
+        };
         assert_eq!(
-            names(
-                &mut ModelKind::Flocking
-                    .observables()
-                    .map(|o| o.name)
-                    .filter(|n| !ModelKind::Aggregation.has(n))
-            ),
+            only(flocking, aggregation),
             ["theta_err", "theta_err_raw", "synchronized", "polarization"]
         );
-        assert_eq!(
-            names(
-                &mut ModelKind::Aggregation
-                    .observables()
-                    .map(|o| o.name)
-                    .filter(|n| !ModelKind::Flocking.has(n))
-            ),
-            ["radius", "mean_nn_distance"]
-        );
+        assert_eq!(only(aggregation, flocking), ["radius", "mean_nn_distance"]);
+        assert!(ModelKind::Flocking.has("theta_err") && !ModelKind::Aggregation.has("theta_err"));
         // frontend.rs: only the disc observables are left out of observables.json.
         assert_eq!(
             names(
-                &mut OBSERVABLES
+                &mut first
                     .iter()
                     .filter(|o| o.absent == Absent::Omitted)
                     .map(|o| o.name)

@@ -926,8 +926,9 @@ mod tests {
             assert_eq!(ModelKind::from_name(def.name), Some(def.kind));
             assert_eq!(def.kind.def().name, def.name);
         }
+        // The first two rows, whose names every existing folder and job key holds.
         assert_eq!(
-            ModelKind::ALL,
+            ModelKind::ALL[..2],
             [ModelKind::Flocking, ModelKind::Aggregation]
         );
         assert_eq!(ModelKind::from_name("Flocking"), None);
@@ -935,10 +936,11 @@ mod tests {
             ModelSet::ALL.iter().collect::<Vec<_>>(),
             ModelKind::ALL.to_vec()
         );
-        assert_eq!(
-            ModelSet::WITH_HEADINGS.iter().collect::<Vec<_>>(),
-            [ModelKind::Flocking]
-        );
+        for m in ModelKind::ALL {
+            assert_eq!(ModelSet::WITH_HEADINGS.contains(m), m.def().headings);
+        }
+        assert!(ModelSet::WITH_HEADINGS.contains(ModelKind::Flocking));
+        assert!(!ModelSet::WITH_HEADINGS.contains(ModelKind::Aggregation));
     }
 
     #[test]
@@ -946,28 +948,30 @@ mod tests {
         // The old `only_for`: l, v, k, noise and noise_scheme for flocking, a and b for
         // aggregation; and r, which figures.rs's `["v", "r", "k", "noise"]` left out of the
         // aggregation subtitles because the aggregation motion ignores it.
-        let only = |m: ModelKind| -> Vec<&str> {
+        let (flocking, aggregation) = (ModelKind::Flocking, ModelKind::Aggregation);
+        let only = |m: ModelKind, not: ModelKind| -> Vec<&str> {
             PARAMS
                 .iter()
-                .filter(|d| d.acts_on == ModelSet::of(&[m]))
+                .filter(|d| d.acts_on.contains(m) && !d.acts_on.contains(not))
                 .map(|d| d.name)
                 .collect()
         };
         assert_eq!(
-            only(ModelKind::Flocking),
+            only(flocking, aggregation),
             ["l", "v", "r", "k", "noise", "noise_scheme"]
         );
-        assert_eq!(only(ModelKind::Aggregation), ["a", "b"]);
+        assert_eq!(only(aggregation, flocking), ["a", "b"]);
         let subtitle = ["n", "v", "r", "k", "noise", "t_end"];
         let shown: Vec<&str> = subtitle
             .into_iter()
-            .filter(|p| param(p).unwrap().acts_on.contains(ModelKind::Aggregation))
+            .filter(|p| param(p).unwrap().acts_on.contains(aggregation))
             .collect();
         assert_eq!(shown, ["n", "t_end"]);
-        assert_eq!(
-            ModelKind::Aggregation.params().count() + 6,
-            PARAMS.len(),
-            "all but the six flocking rows"
+        let flocking_only = only(flocking, aggregation);
+        assert!(
+            aggregation
+                .params()
+                .all(|d| !flocking_only.contains(&d.name))
         );
     }
 

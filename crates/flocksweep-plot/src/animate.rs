@@ -76,9 +76,6 @@ fn output_path(args: &AnimateArgs) -> Result<PathBuf> {
 /// selected, so the chosen frames are at least two).
 const MIN_STATES: usize = 3;
 
-/// (Long: frame selection, the view boxes, and rendering the frames in parallel chunks into
-/// one encoder, which share the frames and the layout.)
-///
 /// Runs `flocksweep animate`: renders the GIF and returns the path written. `on_frame` is
 /// called once per rendered frame, from the rendering threads, with the number of frames.
 pub fn animate(args: &AnimateArgs, on_frame: impl Fn(usize) + Sync) -> Result<PathBuf> {
@@ -100,37 +97,10 @@ pub fn animate(args: &AnimateArgs, on_frame: impl Fn(usize) + Sync) -> Result<Pa
         .filter(|(i, _)| (*i as u64).is_multiple_of(args.every) || *i == last)
         .map(|(_, f)| f)
         .collect();
-    let fixed = View::around(frames.iter().copied());
-    // Following: the largest distance of any agent from its frame's centroid sets the box.
-    let centroid = |f: &Frame| {
-        let n = f.x.len().max(1) as f64;
-        (f.x.iter().sum::<f64>() / n, f.y.iter().sum::<f64>() / n)
-    };
-    let follow_half = frames
-        .iter()
-        .map(|f| {
-            let (cx, cy) = centroid(f);
-            f.x.iter()
-                .zip(&f.y)
-                .map(|(x, y)| (x - cx).abs().max((y - cy).abs()))
-                .filter(|d| d.is_finite())
-                .fold(1e-3, f64::max)
-        })
-        .fold(0.0, f64::max)
-        * 1.08;
-    let view_of = |f: &Frame| match args.view {
-        ViewMode::Fixed => fixed,
-        ViewMode::Follow => {
-            let (cx, cy) = centroid(f);
-            View {
-                cx,
-                cy,
-                half: follow_half,
-            }
-        }
-    };
+    let views = Views::of(&frames, args.view);
     let style = style_of(&run, args.graph);
-    let figure = |f: &Frame| Snapshot::of(&run, f, style, !args.graph, view_of(f), args.width);
+    let figure =
+        |f: &Frame| Snapshot::of(&run, f, style, !args.graph, views.of_frame(f), args.width);
     // Every frame has the same size and frame: the same width and notes, and the title lines
     // and left margin that the most demanding frame needs.
     let (title_lines, min_left) = frames
@@ -146,43 +116,105 @@ pub fn animate(args: &AnimateArgs, on_frame: impl Fn(usize) + Sync) -> Result<Pa
     if w > u16::MAX as u32 || h > u16::MAX as u32 {
         return Err(PlotError::TooWide { width: args.width });
     }
-
     let delay = (100.0 / args.fps as f64).round() as u16;
-    let gif_err = |what: &str, e: gif::EncodingError| PlotError::render(what, e);
-    let mut bytes: Vec<u8> = Vec::new();
-    {
-        let mut encoder = gif::Encoder::new(&mut bytes, w as u16, h as u16, &[])
-            .map_err(|e| gif_err("cannot start the GIF", e))?;
-        encoder
-            .set_repeat(gif::Repeat::Infinite)
-            .map_err(|e| gif_err("cannot start the GIF", e))?;
-        for chunk in frames.chunks(CHUNK) {
-            let encoded: Vec<Result<gif::Frame<'static>>> = chunk
-                .par_iter()
-                .map(|f| {
-                    let fig = figure(f);
-                    let rgb = render_rgb(&fig)?;
-                    if fig.size() != (w, h) {
-                        return Err(PlotError::render(
-                            "cannot encode a GIF frame",
-                            format!("frame at step {} has another size", f.step),
-                        ));
-                    }
-                    let mut frame = gif::Frame::from_rgb_speed(w as u16, h as u16, &rgb, 10);
-                    frame.delay = delay;
-                    on_frame(frames.len());
-                    Ok(frame)
-                })
-                .collect();
-            for frame in encoded {
-                encoder
-                    .write_frame(&frame?)
-                    .map_err(|e| gif_err("cannot encode a GIF frame", e))?;
+    let bytes = encode(&frames, &figure, (w as u16, h as u16), delay, &on_frame)?;
+    write_file(&out, &bytes)?;
+    Ok(out)
+}
+
+/// The box each frame is drawn in: one around every frame (fixed), or one centred on each
+/// frame's centroid whose half side is the largest distance of any agent from its frame's
+/// centroid (following).
+struct Views {
+    mode: ViewMode,
+    fixed: View,
+    follow_half: f64,
+}
+
+impl Views {
+    fn of(frames: &[&Frame], mode: ViewMode) -> Views {
+        let follow_half = frames
+            .iter()
+            .map(|f| {
+                let (cx, cy) = centroid(f);
+                f.x.iter()
+                    .zip(&f.y)
+                    .map(|(x, y)| (x - cx).abs().max((y - cy).abs()))
+                    .filter(|d| d.is_finite())
+                    .fold(1e-3, f64::max)
+            })
+            .fold(0.0, f64::max)
+            * 1.08;
+        Views {
+            mode,
+            fixed: View::around(frames.iter().copied()),
+            follow_half,
+        }
+    }
+
+    fn of_frame(&self, f: &Frame) -> View {
+        match self.mode {
+            ViewMode::Fixed => self.fixed,
+            ViewMode::Follow => {
+                let (cx, cy) = centroid(f);
+                View {
+                    cx,
+                    cy,
+                    half: self.follow_half,
+                }
             }
         }
     }
-    write_file(&out, &bytes)?;
-    Ok(out)
+}
+
+/// The mean position of a frame's agents.
+fn centroid(f: &Frame) -> (f64, f64) {
+    let n = f.x.len().max(1) as f64;
+    (f.x.iter().sum::<f64>() / n, f.y.iter().sum::<f64>() / n)
+}
+
+/// The GIF of `frames`, each drawn by `figure` at `size` and shown for `delay` hundredths of a
+/// second: frames are rendered in parallel, [`CHUNK`] at a time, and written in order.
+fn encode(
+    frames: &[&Frame],
+    figure: &(dyn Fn(&Frame) -> Snapshot + Sync),
+    (w, h): (u16, u16),
+    delay: u16,
+    on_frame: &(dyn Fn(usize) + Sync),
+) -> Result<Vec<u8>> {
+    let gif_err = |what: &str, e: gif::EncodingError| PlotError::render(what, e);
+    let mut bytes: Vec<u8> = Vec::new();
+    let mut encoder =
+        gif::Encoder::new(&mut bytes, w, h, &[]).map_err(|e| gif_err("cannot start the GIF", e))?;
+    encoder
+        .set_repeat(gif::Repeat::Infinite)
+        .map_err(|e| gif_err("cannot start the GIF", e))?;
+    for chunk in frames.chunks(CHUNK) {
+        let encoded: Vec<Result<gif::Frame<'static>>> = chunk
+            .par_iter()
+            .map(|f| {
+                let fig = figure(f);
+                let rgb = render_rgb(&fig)?;
+                if fig.size() != (w as u32, h as u32) {
+                    return Err(PlotError::render(
+                        "cannot encode a GIF frame",
+                        format!("frame at step {} has another size", f.step),
+                    ));
+                }
+                let mut frame = gif::Frame::from_rgb_speed(w, h, &rgb, 10);
+                frame.delay = delay;
+                on_frame(frames.len());
+                Ok(frame)
+            })
+            .collect();
+        for frame in encoded {
+            encoder
+                .write_frame(&frame?)
+                .map_err(|e| gif_err("cannot encode a GIF frame", e))?;
+        }
+    }
+    drop(encoder);
+    Ok(bytes)
 }
 
 #[cfg(test)]

@@ -5,7 +5,9 @@ use plotters::element::{Circle, EmptyElement, PathElement, Rectangle, Text};
 use plotters::prelude::{Color, DashedLineSeries, DrawingArea, DrawingBackend, RGBColor, WHITE};
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use crate::axes::{Axis, Scale, build, draw_mesh, font, max_ticks, x_label_area, y_label_area};
+use crate::axes::{
+    Axis, Chart, Scale, build, draw_mesh, font, max_ticks, x_label_area, y_label_area,
+};
 use crate::error::Result;
 use crate::header::{CAP, Header, draw_notes, notes_height, pad};
 use crate::render::{Figure, draw_err};
@@ -227,8 +229,8 @@ impl Figure for Heatmap {
         self.layout().size
     }
 
-    // Long: one chart drawn layer by layer (cells, contour, dots, guide, colour bar, notes),
-    // each layer a few lines on the same chart and layout.
+    /// One chart drawn layer by layer (cells, contour, dots, guide), then the colour bar and
+    /// the notes.
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()> {
         let l = self.layout();
         let s = &l.sizes;
@@ -244,13 +246,37 @@ impl Figure for Heatmap {
             Axis::of_grid(l.x, &self.xs, max_ticks(pw, s)),
             Axis::of_grid(l.y, &self.ys, max_ticks(ph, s)),
         )?;
+        let edges = (edges(&self.xs, l.x.log), edges(&self.ys, l.y.log));
+        self.draw_cells(&mut chart, &l, &edges)?;
+        if let Some(t) = self.threshold {
+            self.draw_contour(&mut chart, s, &edges, t)?;
+        }
+        self.draw_dots(&mut chart)?;
+        if let Some(g) = &self.guide {
+            draw_guide(&mut chart, &l, g)?;
+        }
+        draw_mesh(&mut chart, s, Some(&self.x_label), &self.y_label, &INK)?;
+        self.draw_bar(root, &l, area.dim_in_pixel().1)?;
+        let notes_top = l.top + ph + x_label_area(s) + s.note * 0.2;
+        draw_notes(root, &l.notes, notes_top, s, w)?;
+        Ok(())
+    }
+}
 
-        let xe = edges(&self.xs, l.x.log);
-        let ye = edges(&self.ys, l.y.log);
+/// The cell edges along x and along y.
+type Edges = (Vec<f64>, Vec<f64>);
+
+impl Heatmap {
+    /// One rectangle per grid point, in its colour (or the no-data grey).
+    fn draw_cells<DB: DrawingBackend>(
+        &self,
+        chart: &mut Chart<'_, DB>,
+        l: &Layout,
+        (xe, ye): &Edges,
+    ) -> Result<()> {
         let nx = self.xs.len();
         // Neighbouring cells share their edge values, which map to the same pixel: no seams.
         let cells = self.z.chunks(nx).enumerate().flat_map(|(iy, row)| {
-            let (xe, ye) = (&xe, &ye);
             row.iter().enumerate().map(move |(ix, v)| {
                 let colour = v.map_or(NO_DATA, |v| self.colour(&l.z, v));
                 Rectangle::new(
@@ -260,96 +286,78 @@ impl Figure for Heatmap {
             })
         });
         chart.draw_series(cells).map_err(draw_err)?;
+        Ok(())
+    }
 
-        if let Some(t) = self.threshold {
-            let below = |v: &Option<f64>| v.map(|v| v < t);
-            let mut segments = Vec::new();
-            for iy in 0..self.ys.len() {
-                for ix in 0..nx {
-                    let here = below(&self.z[iy * nx + ix]);
-                    if ix + 1 < nx {
-                        let right = below(&self.z[iy * nx + ix + 1]);
-                        if here.is_some() && right.is_some() && here != right {
-                            segments.push([(xe[ix + 1], ye[iy]), (xe[ix + 1], ye[iy + 1])]);
-                        }
+    /// The contour of `threshold`: the cell edges between a value below it and one not below.
+    fn draw_contour<DB: DrawingBackend>(
+        &self,
+        chart: &mut Chart<'_, DB>,
+        s: &Sizes,
+        (xe, ye): &Edges,
+        threshold: f64,
+    ) -> Result<()> {
+        let nx = self.xs.len();
+        let below = |v: &Option<f64>| v.map(|v| v < threshold);
+        let mut segments = Vec::new();
+        for iy in 0..self.ys.len() {
+            for ix in 0..nx {
+                let here = below(&self.z[iy * nx + ix]);
+                if ix + 1 < nx {
+                    let right = below(&self.z[iy * nx + ix + 1]);
+                    if here.is_some() && right.is_some() && here != right {
+                        segments.push([(xe[ix + 1], ye[iy]), (xe[ix + 1], ye[iy + 1])]);
                     }
-                    if iy + 1 < self.ys.len() {
-                        let up = below(&self.z[(iy + 1) * nx + ix]);
-                        if here.is_some() && up.is_some() && here != up {
-                            segments.push([(xe[ix], ye[iy + 1]), (xe[ix + 1], ye[iy + 1])]);
-                        }
+                }
+                if iy + 1 < self.ys.len() {
+                    let up = below(&self.z[(iy + 1) * nx + ix]);
+                    if here.is_some() && up.is_some() && here != up {
+                        segments.push([(xe[ix], ye[iy + 1]), (xe[ix + 1], ye[iy + 1])]);
                     }
                 }
             }
-            // A white line with a black rim stays visible on every colour of the map.
-            for (color, width) in [(INK, s.line + 2), (WHITE, s.line)] {
-                chart
-                    .draw_series(
-                        segments
-                            .iter()
-                            .map(|seg| PathElement::new(seg.to_vec(), color.stroke_width(width))),
-                    )
-                    .map_err(draw_err)?;
-            }
         }
-
-        if !self.dots.is_empty() {
-            // Small enough that a 100 × 100 mesh's dots stay apart; a dark dot with a white
-            // rim shows on every colour.
-            let cell = (pw / self.xs.len().max(1) as f64).min(ph / self.ys.len().max(1) as f64);
-            let r = (cell * 0.22).clamp(1.0, 4.0).round() as i32;
-            for (style, radius) in [(WHITE.filled(), r + 1), (INK.filled(), r)] {
-                chart
-                    .draw_series(self.dots.iter().map(|&p| Circle::new(p, radius, style)))
-                    .map_err(draw_err)?;
-            }
-        }
-
-        if let Some(g) = &self.guide {
-            let (a, b) = if g.vertical {
-                ((g.value, l.y.lo), (g.value, l.y.hi))
-            } else {
-                ((l.x.lo, g.value), (l.x.hi, g.value))
-            };
-            let dash = (s.tick * 0.6).round() as i32;
-            for (color, width) in [(INK, s.line + 2), (WHITE, s.line)] {
-                chart
-                    .draw_series(DashedLineSeries::new(
-                        [a, b],
-                        dash,
-                        dash,
-                        color.stroke_width(width),
-                    ))
-                    .map_err(draw_err)?;
-            }
-            // The label sits on a pale box at the line's far end: inside the top edge beside a
-            // vertical line, above a horizontal one at the right edge.
-            let tw = text_width(&g.label, s.note);
-            let (anchor, (bx, by)) = if g.vertical {
-                (b, (s.note * 0.4, s.note * 0.6))
-            } else {
-                (b, (-s.note * 0.5 - tw, -s.note * (0.5 + CAP)))
-            };
-            let (bx, by) = (bx.round() as i32, by.round() as i32);
-            let (tw, th) = (tw.round() as i32, (s.note * CAP).round() as i32);
-            let label = EmptyElement::at(anchor)
-                + Rectangle::new(
-                    [(bx - 3, by - 3), (bx + tw + 3, by + th + 4)],
-                    WHITE.mix(0.8).filled(),
+        // A white line with a black rim stays visible on every colour of the map.
+        for (color, width) in [(INK, s.line + 2), (WHITE, s.line)] {
+            chart
+                .draw_series(
+                    segments
+                        .iter()
+                        .map(|seg| PathElement::new(seg.to_vec(), color.stroke_width(width))),
                 )
-                + Text::new(
-                    g.label.clone(),
-                    (bx, by),
-                    font(s.note, &INK).pos(Pos::new(HPos::Left, VPos::Top)),
-                );
-            chart.plotting_area().draw(&label).map_err(draw_err)?;
+                .map_err(draw_err)?;
         }
-        draw_mesh(&mut chart, s, Some(&self.x_label), &self.y_label, &INK)?;
+        Ok(())
+    }
 
-        // The colour bar is a chart of its own: x spans the bar's width, y is the colour scale,
-        // with its ticks and label on the right.
+    /// A dot at each computed point, if any are given.
+    fn draw_dots<DB: DrawingBackend>(&self, chart: &mut Chart<'_, DB>) -> Result<()> {
+        if self.dots.is_empty() {
+            return Ok(());
+        }
+        let (pw, ph) = PLOT;
+        // Small enough that a 100 × 100 mesh's dots stay apart; a dark dot with a white rim
+        // shows on every colour.
+        let cell = (pw / self.xs.len().max(1) as f64).min(ph / self.ys.len().max(1) as f64);
+        let r = (cell * 0.22).clamp(1.0, 4.0).round() as i32;
+        for (style, radius) in [(WHITE.filled(), r + 1), (INK.filled(), r)] {
+            chart
+                .draw_series(self.dots.iter().map(|&p| Circle::new(p, radius, style)))
+                .map_err(draw_err)?;
+        }
+        Ok(())
+    }
+
+    /// The colour bar, a chart of its own: x spans the bar's width, y is the colour scale,
+    /// with its ticks and label on the right.
+    fn draw_bar<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+        l: &Layout,
+        chart_h: u32,
+    ) -> Result<()> {
+        let s = &l.sizes;
         let (bar_x0, bar_w) = l.bar;
-        let chart_h = area.dim_in_pixel().1;
         let bar_area = root.clone().shrink(
             (bar_x0.round() as i32, 0),
             ((bar_w + l.bar_labels).round() as u32, chart_h),
@@ -361,7 +369,7 @@ impl Figure for Heatmap {
             Axis::new(Scale::linear(0.0, 1.0), 2),
             z_axis,
         )?;
-        let rows = ph.round() as usize;
+        let rows = PLOT.1.round() as usize;
         bar.draw_series((0..rows).map(|i| {
             let (t0, t1) = (i as f64 / rows as f64, (i + 1) as f64 / rows as f64);
             let colour = self.cmap.at((t0 + t1) / 2.0);
@@ -369,11 +377,51 @@ impl Figure for Heatmap {
         }))
         .map_err(draw_err)?;
         draw_mesh(&mut bar, s, None, &self.z_label, &INK)?;
-
-        let notes_top = l.top + ph + x_label_area(s) + s.note * 0.2;
-        draw_notes(root, &l.notes, notes_top, s, w)?;
         Ok(())
     }
+}
+
+/// A dashed line across the map at the guide's value, its label on a pale box at the line's
+/// far end.
+fn draw_guide<DB: DrawingBackend>(chart: &mut Chart<'_, DB>, l: &Layout, g: &Guide) -> Result<()> {
+    let s = &l.sizes;
+    let (a, b) = if g.vertical {
+        ((g.value, l.y.lo), (g.value, l.y.hi))
+    } else {
+        ((l.x.lo, g.value), (l.x.hi, g.value))
+    };
+    let dash = (s.tick * 0.6).round() as i32;
+    for (color, width) in [(INK, s.line + 2), (WHITE, s.line)] {
+        chart
+            .draw_series(DashedLineSeries::new(
+                [a, b],
+                dash,
+                dash,
+                color.stroke_width(width),
+            ))
+            .map_err(draw_err)?;
+    }
+    // Inside the top edge beside a vertical line, above a horizontal one at the right edge.
+    let tw = text_width(&g.label, s.note);
+    let (anchor, (bx, by)) = if g.vertical {
+        (b, (s.note * 0.4, s.note * 0.6))
+    } else {
+        (b, (-s.note * 0.5 - tw, -s.note * (0.5 + CAP)))
+    };
+    let (bx, by) = (bx.round() as i32, by.round() as i32);
+    let (tw, th) = (tw.round() as i32, (s.note * CAP).round() as i32);
+    let label = EmptyElement::at(anchor)
+        + Rectangle::new(
+            [(bx - 3, by - 3), (bx + tw + 3, by + th + 4)],
+            WHITE.mix(0.8).filled(),
+        )
+        + Text::new(
+            g.label.clone(),
+            (bx, by),
+            font(s.note, &INK).pos(Pos::new(HPos::Left, VPos::Top)),
+        );
+    chart.plotting_area().draw(&label).map_err(draw_err)?;
+    Ok(())
 }
 
 #[cfg(test)]

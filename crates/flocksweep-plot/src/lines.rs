@@ -392,8 +392,8 @@ impl Figure for Lines {
         self.layout().size
     }
 
-    // Long: one chart drawn layer by layer (reference line, series, right axis, legend,
-    // notes), each layer a few lines on the same chart and layout.
+    /// One chart drawn layer by layer: the reference line, the series, the right axis, the
+    /// legend, then the notes.
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()> {
         let l = self.layout();
         let s = &l.sizes;
@@ -409,32 +409,40 @@ impl Figure for Lines {
             Axis::of_grid(l.x, &xs, max_ticks(pw, s)),
             Axis::new(l.y, max_ticks(ph, s)),
         )?;
-
         if let Some((v, label)) = &self.reference {
-            let style = ShapeStyle::from(GREY).stroke_width(s.line.div_ceil(2));
-            let dash = (s.tick * 0.5).round() as i32;
-            chart
-                .draw_series(DashedLineSeries::new(
-                    [(l.x.lo, *v), (l.x.hi, *v)],
-                    dash,
-                    dash,
-                    style,
-                ))
-                .map_err(draw_err)?;
-            let offset = (
-                -(s.note * 0.4).round() as i32,
-                -(s.note * 0.35).round() as i32,
-            );
-            let text = EmptyElement::at((l.x.hi, *v))
-                + Text::new(
-                    label.clone(),
-                    offset,
-                    font(s.note, &GREY).pos(Pos::new(HPos::Right, VPos::Bottom)),
-                );
-            chart.plotting_area().draw(&text).map_err(draw_err)?;
+            draw_reference(&mut chart, &l, *v, label)?;
         }
-        // What the legend should not cover, in plot-box pixels: markers, error bar ends, the
-        // middle of each line segment and the reference line's label.
+        let pixels = self.legend_avoids(&l);
+        self.draw_lines(&mut chart, &l)?;
+        if let (Some((label, _)), Some(scale)) = (&self.right, &l.right) {
+            let mut dual = chart.set_secondary_coord(
+                Axis::new(l.x, max_ticks(pw, s)),
+                Axis::new(*scale, max_ticks(ph, s)),
+            );
+            dual.configure_secondary_axes()
+                .label_style(font(s.tick, &PINK))
+                .axis_desc_style(font(s.label, &PINK))
+                .axis_style(frame_style(s, &PINK))
+                .set_all_tick_mark_size(tick_len(s))
+                .y_desc(label.as_str())
+                .draw()
+                .map_err(draw_err)?;
+            finish(&mut dual, &l, &self.x_label, &self.y_label, &pixels)?;
+        } else {
+            finish(&mut chart, &l, &self.x_label, &self.y_label, &pixels)?;
+        }
+        let notes_top = l.top + ph + x_label_area(s) + s.note * 0.2;
+        draw_notes(root, &l.notes, notes_top, s, w)?;
+        Ok(())
+    }
+}
+
+impl Lines {
+    /// What the legend should not cover, in plot-box pixels: markers, error bar ends, the
+    /// middle of each line segment and the reference line's label.
+    fn legend_avoids(&self, l: &Layout) -> Vec<(f64, f64)> {
+        let s = &l.sizes;
+        let (pw, ph) = PLOT;
         let mut pixels: Vec<(f64, f64)> = Vec::new();
         if let Some((v, label)) = &self.reference {
             let y = (1.0 - l.y.frac(*v)) * ph;
@@ -458,9 +466,25 @@ impl Figure for Lines {
                 }
             }
         };
-        let legend = |i: usize| l.legend.get(i).map(|e| e.2.as_str());
         if let (Some((_, r)), Some(scale)) = (&self.right, &l.right) {
             project(scale, r);
+        }
+        for series in &self.series {
+            project(&l.y, series);
+        }
+        pixels
+    }
+
+    /// The right-hand series (first, under the others), every series with its error bars,
+    /// and the right-hand series' legend entry (last).
+    fn draw_lines<'a, DB: DrawingBackend + 'a>(
+        &self,
+        chart: &mut Chart<'a, DB>,
+        l: &Layout,
+    ) -> Result<()> {
+        let s = &l.sizes;
+        let legend = |i: usize| l.legend.get(i).map(|e| e.2.as_str());
+        if let (Some((_, r)), Some(scale)) = (&self.right, &l.right) {
             // The right-hand series is drawn in the left axis's coordinates, at the same
             // height as on its own axis, so that every series goes through one drawing path.
             let to_left = |v: f64| l.y.at(scale.frac(v));
@@ -468,14 +492,12 @@ impl Figure for Lines {
                 .into_iter()
                 .map(|(x, y, e)| (x, to_left(y), e.map(|(lo, hi)| (to_left(lo), to_left(hi)))))
                 .collect();
-            // Drawn first, under the others; its legend entry comes last, below.
-            draw_series(&mut chart, &points, &l.y, s, 0, PINK, true, None)?;
+            draw_series(chart, &points, &l.y, s, 0, PINK, true, None)?;
         }
         for (i, series) in self.series.iter().enumerate() {
-            project(&l.y, series);
             let color = SERIES[i % SERIES.len()];
             let points = bar_ends(&series.points);
-            draw_series(&mut chart, &points, &l.y, s, i, color, false, legend(i))?;
+            draw_series(chart, &points, &l.y, s, i, color, false, legend(i))?;
         }
         if let (Some(_), Some((shape, color, text))) = (&self.right, l.legend.last()) {
             let anno = chart
@@ -483,27 +505,40 @@ impl Figure for Lines {
                 .map_err(draw_err)?;
             label(anno, text, s, *shape, *color);
         }
-        if let (Some((label, _)), Some(scale)) = (&self.right, &l.right) {
-            let mut dual = chart.set_secondary_coord(
-                Axis::new(l.x, max_ticks(pw, s)),
-                Axis::new(*scale, max_ticks(ph, s)),
-            );
-            dual.configure_secondary_axes()
-                .label_style(font(s.tick, &PINK))
-                .axis_desc_style(font(s.label, &PINK))
-                .axis_style(frame_style(s, &PINK))
-                .set_all_tick_mark_size(tick_len(s))
-                .y_desc(label.as_str())
-                .draw()
-                .map_err(draw_err)?;
-            finish(&mut dual, &l, &self.x_label, &self.y_label, &pixels)?;
-        } else {
-            finish(&mut chart, &l, &self.x_label, &self.y_label, &pixels)?;
-        }
-        let notes_top = l.top + ph + x_label_area(s) + s.note * 0.2;
-        draw_notes(root, &l.notes, notes_top, s, w)?;
         Ok(())
     }
+}
+
+/// The dashed reference line at `v` across the plot, its label at the right end.
+fn draw_reference<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    l: &Layout,
+    v: f64,
+    label: &str,
+) -> Result<()> {
+    let s = &l.sizes;
+    let style = ShapeStyle::from(GREY).stroke_width(s.line.div_ceil(2));
+    let dash = (s.tick * 0.5).round() as i32;
+    chart
+        .draw_series(DashedLineSeries::new(
+            [(l.x.lo, v), (l.x.hi, v)],
+            dash,
+            dash,
+            style,
+        ))
+        .map_err(draw_err)?;
+    let offset = (
+        -(s.note * 0.4).round() as i32,
+        -(s.note * 0.35).round() as i32,
+    );
+    let text = EmptyElement::at((l.x.hi, v))
+        + Text::new(
+            label.to_string(),
+            offset,
+            font(s.note, &GREY).pos(Pos::new(HPos::Right, VPos::Bottom)),
+        );
+    chart.plotting_area().draw(&text).map_err(draw_err)?;
+    Ok(())
 }
 
 /// Draws the mesh of the left and bottom axes and the legend, in the corner that covers the

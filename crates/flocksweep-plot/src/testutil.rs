@@ -13,19 +13,7 @@ use flocksweep_sweep::store::{StatesWriter, summary_schema, write_parquet};
 /// fastest), with smooth made-up observables, and the spec as metadata.
 pub(crate) fn write_summary(dir: &Path, axes: &[(&str, Vec<f64>)]) {
     std::fs::create_dir_all(dir).unwrap();
-    let mut points: Vec<Vec<(String, f64)>> = vec![Vec::new()];
-    for (name, values) in axes {
-        points = points
-            .into_iter()
-            .flat_map(|p| {
-                values.iter().map(move |v| {
-                    let mut q = p.clone();
-                    q.push((name.to_string(), *v));
-                    q
-                })
-            })
-            .collect();
-    }
+    let points = grid_points(axes);
     let defaults = [
         ("n", 100.0),
         ("l", 10.0),
@@ -46,33 +34,8 @@ pub(crate) fn write_summary(dir: &Path, axes: &[(&str, Vec<f64>)]) {
             .map(|(_, v)| *v)
             .unwrap_or_else(|| defaults.iter().find(|(n, _)| *n == name).unwrap().1)
     };
-    // Synchronized (θ_err ~ 1e-12) where K and r are large, 0 where r is tiny, ~1 elsewhere.
-    let obs = |p: &[(String, f64)], name: &str| -> Option<f64> {
-        let (r, k, d) = (param(p, "r"), param(p, "k"), param(p, "noise"));
-        let base = name.rsplit_once('_').map_or(name, |b| b.0);
-        let stat = name.rsplit_once('_').map_or("", |b| b.1);
-        let mean = match base {
-            "theta_err" | "theta_err_raw" => {
-                if r < 0.6 {
-                    0.0
-                } else if k * r > 2.0 && d == 0.0 {
-                    1e-12 * (1.0 + r)
-                } else {
-                    (0.5 + d * 5.0) / (1.0 + k * r)
-                }
-            }
-            "clusters" => 1.0 + 30.0 * (-(r - 0.5) * 2.0).exp(),
-            "lambda2_g0" => (r - 1.5).max(0.0).powi(2),
-            "spread" => (6.0 - r).max(0.0),
-            "polarization" => 1.0 - 1.0 / (1.0 + k * r),
-            _ => 1.0,
-        };
-        match stat {
-            "mean" | "min" | "max" => Some(mean),
-            "std" => Some(mean * 0.2),
-            "sem" => Some(mean * 0.1),
-            _ => Some(mean),
-        }
+    let obs = |p: &[(String, f64)], name: &str| {
+        made_up(name, param(p, "r"), param(p, "k"), param(p, "noise"))
     };
     let schema = summary_schema();
     let n = points.len();
@@ -130,6 +93,53 @@ pub(crate) fn write_summary(dir: &Path, axes: &[(&str, Vec<f64>)]) {
         &[("flocksweep.spec".to_string(), spec)],
     )
     .unwrap();
+}
+
+/// Every point of the product of `axes` (the last varies fastest), as (name, value) pairs.
+fn grid_points(axes: &[(&str, Vec<f64>)]) -> Vec<Vec<(String, f64)>> {
+    let mut points: Vec<Vec<(String, f64)>> = vec![Vec::new()];
+    for (name, values) in axes {
+        points = points
+            .into_iter()
+            .flat_map(|p| {
+                values.iter().map(move |v| {
+                    let mut q = p.clone();
+                    q.push((name.to_string(), *v));
+                    q
+                })
+            })
+            .collect();
+    }
+    points
+}
+
+/// A made-up value of the summary column `name` at (r, K, D): synchronized (θ_err ~ 1e-12)
+/// where K and r are large, 0 where r is tiny, ~1 elsewhere.
+fn made_up(name: &str, r: f64, k: f64, d: f64) -> Option<f64> {
+    let base = name.rsplit_once('_').map_or(name, |b| b.0);
+    let stat = name.rsplit_once('_').map_or("", |b| b.1);
+    let mean = match base {
+        "theta_err" | "theta_err_raw" => {
+            if r < 0.6 {
+                0.0
+            } else if k * r > 2.0 && d == 0.0 {
+                1e-12 * (1.0 + r)
+            } else {
+                (0.5 + d * 5.0) / (1.0 + k * r)
+            }
+        }
+        "clusters" => 1.0 + 30.0 * (-(r - 0.5) * 2.0).exp(),
+        "lambda2_g0" => (r - 1.5).max(0.0).powi(2),
+        "spread" => (6.0 - r).max(0.0),
+        "polarization" => 1.0 - 1.0 / (1.0 + k * r),
+        _ => 1.0,
+    };
+    match stat {
+        "mean" | "min" | "max" => Some(mean),
+        "std" => Some(mean * 0.2),
+        "sem" => Some(mean * 0.1),
+        _ => Some(mean),
+    }
 }
 
 /// Writes a run folder: `observables.json` and `states.parquet` with the given steps, the

@@ -92,6 +92,51 @@ mod tests {
         assert_eq!(round_trip(std::slice::from_ref(&rec)), vec![rec]);
     }
 
+    /// The README's column table of `runs.parquet` is written by hand: it must name every
+    /// observable of the table with its type, and its summary paragraph every fraction.
+    #[test]
+    fn the_readme_column_table_agrees_with_the_observable_table() {
+        use flocksweep_model::obs_table::{ObsField, fractions};
+        let readme = include_str!("../../../README.md");
+        let start = readme
+            .find("| column | type | |")
+            .expect("the column table");
+        let table = &readme[start..];
+        let table = &table[..table.find("\n\n").expect("the table ends")];
+        let mut types = std::collections::HashMap::new();
+        for row in table.lines().skip(2) {
+            let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+            for name in cells[1].split(", ") {
+                types.insert(name.trim_matches('`'), cells[2]);
+            }
+        }
+        for def in &flocksweep_model::OBSERVABLES {
+            let want = match def.field {
+                ObsField::F64(..) => "f64",
+                ObsField::U32(..) => "u32",
+                ObsField::U64(..) => "u64",
+                ObsField::Bool(..) => "bool",
+            };
+            assert_eq!(
+                types.get(def.name),
+                Some(&want),
+                "README row of {}",
+                def.name
+            );
+        }
+        let summary = &readme[readme
+            .find("`summary.parquet`, one row per grid point")
+            .unwrap()..];
+        let summary = &summary[..summary.find("\n\n").unwrap()];
+        for (_, f) in fractions() {
+            assert!(
+                summary.contains(&format!("`{}`", f.column)),
+                "the README's summary paragraph names {}",
+                f.column
+            );
+        }
+    }
+
     #[test]
     fn the_status_says_whether_a_job_succeeded() {
         let sweep = tiny_sweep();

@@ -464,8 +464,12 @@ pub fn records_from_batch(batch: &RecordBatch, path: &Path) -> Result<Vec<JobRec
             observables: ok.then(Observables::blank),
         });
     }
-    for def in &OBSERVABLES {
+    for (i, def) in OBSERVABLES.iter().enumerate() {
         let name = def.name;
+        if i >= obs_table::FIRST_RELEASE && batch.column_by_name(name).is_none() {
+            // A part written before the observable existed: it stays absent, as blank.
+            continue;
+        }
         let fill = |out: &mut Vec<JobRecord>, f: &dyn Fn(&mut Observables, usize)| {
             for (row, rec) in out.iter_mut().enumerate() {
                 if let Some(o) = rec.observables.as_mut() {
