@@ -2,7 +2,8 @@
 
 use std::path::Path;
 
-use flocksweep_model::Observables;
+use flocksweep_model::obs_table::{FIRST_RELEASE, ObsField};
+use flocksweep_model::{OBSERVABLES, Observables};
 
 use crate::checkpoint::{FaultInjection, PartWriter};
 use crate::record::{JobRecord, STATUS_OK};
@@ -28,11 +29,15 @@ pub(crate) fn tiny_sweep() -> Sweep {
 
 /// The record of job `index`, with observables that differ from job to job and from field to
 /// field (so that a column read into the wrong field shows), absent ones on odd jobs; failed
-/// jobs have none. `samples` is 0 because `runs.parquet` does not store it.
+/// jobs have none. `samples` is 0 because `runs.parquet` does not store it. Observables added
+/// after the first release get values from their rows, so that a new row is checked too.
 pub(crate) fn record(sweep: &Sweep, index: u64, ok: bool) -> JobRecord {
     let job = sweep.job(index);
     let x = index as f64;
     let some = index.is_multiple_of(2);
+    // Every field of the first release is written out; the update gives a field added later
+    // its blank value (clippy finds it needless while there is none).
+    #[allow(clippy::needless_update)]
     let observables = ok.then(|| Observables {
         steps: 50 + index,
         samples: 0,
@@ -49,6 +54,19 @@ pub(crate) fn record(sweep: &Sweep, index: u64, ok: bool) -> JobRecord {
         min_distance: some.then_some(0.01 + x),
         radius: (!some).then_some(2.5 + x),
         mean_nn_distance: (!some).then_some(0.75 + x),
+        ..Observables::blank()
+    });
+    let observables = observables.map(|mut o| {
+        for (c, def) in OBSERVABLES.iter().enumerate().skip(FIRST_RELEASE) {
+            match def.field {
+                ObsField::F64(_, set) => set(&mut o, some.then_some(x + c as f64 / 16.0)),
+                ObsField::Bool(_, set) => {
+                    set(&mut o, some.then_some((index + c as u64).is_multiple_of(3)))
+                }
+                ObsField::U32(..) | ObsField::U64(..) => unreachable!("a later row is an Option"),
+            }
+        }
+        o
     });
     JobRecord {
         key: job.key,
