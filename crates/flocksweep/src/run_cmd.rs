@@ -216,8 +216,7 @@ impl RunArgs {
 pub(crate) fn run(args: RunArgs) -> anyhow::Result<u8> {
     // Everything is checked before anything is written.
     let kernel = args.kernel.resolve()?;
-    // A model whose agents carry headings needs a theta column.
-    let headings = args.params.to_params().model.def().headings;
+    let headings = args.params.to_params().model.def().headings; // --init needs theta then
     let initial = match &args.init {
         Some(path) => Some(read_initial_state(path, headings).map_err(bad)?),
         None => None,
