@@ -218,9 +218,9 @@ impl RunArgs {
 /// records its states and writes `observables.json`, whose record is also printed.
 pub(crate) fn run(args: RunArgs) -> anyhow::Result<u8> {
     let kernel = args.kernel.resolve()?;
-    let flocking = args.params.to_params().model == ModelKind::Flocking;
+    let headings = args.params.to_params().model.def().headings; // --init needs theta then
     let initial = match &args.init {
-        Some(path) => Some(read_initial_state(path, flocking).map_err(bad)?),
+        Some(path) => Some(read_initial_state(path, headings).map_err(bad)?),
         None => None,
     };
     let params = args

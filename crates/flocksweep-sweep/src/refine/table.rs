@@ -5,11 +5,8 @@
 use serde::Deserialize;
 use serde_path_to_error::Segment;
 
-use super::{
-    Criterion, FRACTION_COLUMNS, MAX_LEVELS, RefineError, RefineTable, Rule, Split,
-    criterion_observables,
-};
-use crate::record::{OBSERVABLE_COLUMNS, ObsColumn};
+use super::{Criterion, MAX_LEVELS, RefineError, RefineTable, Rule, Split, criterion_observables};
+use flocksweep_model::obs_table::observable;
 
 fn refused(key: &str, value: impl std::fmt::Display, message: impl Into<String>) -> RefineError {
     RefineError {
@@ -232,7 +229,7 @@ fn criterion(n: usize, entry: EntrySpec) -> Result<Criterion, RefineError> {
             ));
         }
     };
-    let column = if FRACTION_COLUMNS.contains(&obs.as_str()) {
+    let column = if super::is_fraction(&obs) {
         obs.clone()
     } else {
         format!("{obs}_mean")
@@ -256,9 +253,7 @@ fn check_observable(
     if known.contains(&obs) {
         return Ok(());
     }
-    let flag = OBSERVABLE_COLUMNS
-        .iter()
-        .any(|(name, c)| *name == obs && matches!(c, ObsColumn::Bool(..) | ObsColumn::U64(..)));
+    let flag = observable(obs).is_some_and(|o| !o.field.has_stats());
     let message = if flag {
         format!(
             "{obs} has no per-point mean to compare (it is not a numeric observable); use one \
