@@ -88,11 +88,7 @@ pub fn prepare_output(dir: &Path, sweep: &Sweep, force: bool) -> Result<Prepared
         move |source| OutputError::Unwritable { path, source }
     };
     let mut prepared = Prepared::Fresh;
-    let occupied = dir.exists()
-        && std::fs::read_dir(dir)
-            .map_err(unwritable(dir))?
-            .next()
-            .is_some();
+    let occupied = dir.exists() && !only_an_unfinished_start(dir).map_err(unwritable(dir))?;
     if occupied {
         let problem = check_existing(dir, sweep);
         match (problem, force) {
@@ -144,6 +140,27 @@ pub fn prepare_output(dir: &Path, sweep: &Sweep, force: bool) -> Result<Prepared
         })?;
     }
     Ok(prepared)
+}
+
+/// Whether `dir` holds nothing but what this function leaves when it is killed before
+/// `spec.toml` is in place: an empty `parts/` and the temporary files of `spec.toml`'s atomic
+/// write. Such a folder is started afresh, so a kill -9 at any instant leaves a folder the
+/// same command resumes.
+fn only_an_unfinished_start(dir: &Path) -> std::io::Result<bool> {
+    for entry in std::fs::read_dir(dir)? {
+        let entry = entry?;
+        let name = entry.file_name();
+        let name = name.to_string_lossy();
+        let leftover = if entry.path() == parts_dir(dir) {
+            entry.file_type()?.is_dir() && std::fs::read_dir(entry.path())?.next().is_none()
+        } else {
+            name.starts_with(".spec.toml.tmp-")
+        };
+        if !leftover {
+            return Ok(false);
+        }
+    }
+    Ok(true)
 }
 
 fn check_existing(dir: &Path, sweep: &Sweep) -> Result<(), OutputError> {
@@ -206,4 +223,45 @@ fn check_spec(dir: &Path, sweep: &Sweep) -> Result<(), OutputError> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SPEC: &str = "version = 1\nname = \"t\"\nseed = 1\nrealizations = 1\n\
+                        [model]\nn = 4\nt_end = 0.1\n[grid]\nr = [1.0, 2.0]\n";
+
+    #[test]
+    fn a_folder_left_by_a_start_killed_before_spec_toml_starts_afresh() {
+        let sweep = Sweep::from_str(SPEC, "t.toml").unwrap();
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("out");
+        // What a kill -9 between `parts/` and `spec.toml`'s rename leaves.
+        std::fs::create_dir_all(parts_dir(&dir)).unwrap();
+        std::fs::write(dir.join(".spec.toml.tmp-Ab12"), "version = 1\nna").unwrap();
+        assert_eq!(
+            prepare_output(&dir, &sweep, false).unwrap(),
+            Prepared::Fresh
+        );
+        assert_eq!(
+            std::fs::read_to_string(dir.join("spec.toml")).unwrap(),
+            SPEC
+        );
+        // Anything else is somebody's: refused, and left as it was.
+        let other = tmp.path().join("other");
+        std::fs::create_dir_all(parts_dir(&other)).unwrap();
+        std::fs::write(parts_dir(&other).join("x.parquet"), "x").unwrap();
+        let e = prepare_output(&other, &sweep, false).unwrap_err();
+        assert!(e.to_string().contains("no spec.toml"), "{e}");
+        assert!(!other.join("spec.toml").exists());
+        let notes = tmp.path().join("notes");
+        std::fs::create_dir_all(&notes).unwrap();
+        std::fs::write(notes.join("README"), "mine").unwrap();
+        assert!(prepare_output(&notes, &sweep, false).is_err());
+        assert_eq!(
+            std::fs::read_to_string(notes.join("README")).unwrap(),
+            "mine"
+        );
+    }
 }
