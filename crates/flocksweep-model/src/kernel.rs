@@ -11,49 +11,174 @@
 //! [`crate::tiles::TileIsa`]) are methods of the token and need no other proof. Every build
 //! of a family gives the same bits (see [`crate::lanes`]).
 //!
-//! Adding an instruction set: one module beside `avx2.rs` (its token, `try_new`, and
-//! `impl Isa` and `impl TileIsa`), one variant of [`Kernel`] and of [`Build`], one line in
-//! [`Kernel::native`] (the detection), and its `#[target_feature]` function and arm in
-//! [`dispatch!`]; docs/PERFORMANCE.md, "How to add a kernel", says what the tests then check
-//! on their own.
-
-#[cfg(target_arch = "x86_64")]
-mod avx2;
-#[cfg(target_arch = "x86_64")]
-mod avx512;
+//! Adding an instruction set is one module beside `avx2.rs` (its token, `try_new`, and
+//! `impl Isa` and `impl TileIsa`) and one entry in the list of [`instruction_sets!`] below,
+//! from which the macro writes the module's declaration, the variants of [`Kernel`] and
+//! [`Build`], the detection line of [`Kernel::native`], the arm of [`Kernel::fallback`], and
+//! the instruction set's `#[target_feature]` function and arm in [`dispatch!`];
+//! docs/PERFORMANCE.md, "How to add a kernel", says what the tests then check on their own.
 
 use crate::lanes::newton;
 use crate::rsqrt14::rsqrt14_lane;
 use crate::tiles::TileIsa;
 
-/// A kernel family: which compiled version of the pair loops runs. The portable and AVX2
-/// builds give identical results; the AVX-512 build's all-pairs loop seeds 1/|d| with
-/// `vrsqrt14pd` and agrees with them to rounding (identical bits among AVX-512 CPUs whose
-/// estimate matches Intel's, which [`Kernel::is_supported`] checks). Listed slowest first:
-/// [`Kernel::detect`] takes the last one the CPU runs.
-#[derive(
-    Debug,
-    Clone,
-    Copy,
-    PartialEq,
-    Eq,
-    Hash,
-    strum::IntoStaticStr,
-    strum::VariantArray,
-    strum::EnumMessage,
-)]
-#[strum(serialize_all = "lowercase")]
-pub enum Kernel {
-    /// Baseline x86-64 (SSE2) or any other target.
-    #[strum(message = "Baseline instructions only (the fallback)")]
-    Portable,
+// The instruction sets, slowest first (after the portable build): the one list of them.
+instruction_sets! {
     /// x86-64 with AVX2 and FMA enabled (FMA only where the source writes `fma`).
-    #[strum(message = "AVX2 + FMA")]
-    Avx2,
+    Avx2 { module: avx2, cfg: target_arch = "x86_64", enable: "avx2,fma", fallback: Portable,
+           needs: "AVX2 + FMA" },
     /// x86-64 with AVX-512F enabled.
-    #[strum(message = "AVX-512F, with a vrsqrt14pd that matches Intel's specification")]
-    Avx512,
+    Avx512 { module: avx512, cfg: target_arch = "x86_64", enable: "avx512f", fallback: Emulated,
+             needs: "AVX-512F, with a vrsqrt14pd that matches Intel's specification" },
 }
+
+/// Writes everything that names the instruction sets from their one list (above): for each
+/// entry `Name { module, cfg, enable, fallback, needs }`, the module `module` (compiled where
+/// `cfg` holds), whose token is `module::Name`; the variant `Kernel::Name` (its doc and
+/// [`Kernel::needs`] from the entry) and `Build::Name` (holding the token); the detection
+/// line of [`Kernel::native`] (`Name::try_new`); the arm of [`Kernel::fallback`]; and in
+/// [`dispatch!`] the `#[target_feature(enable = …)]` function and its arm. The portable build
+/// and the AVX-512 family's emulation, which need no instructions, are written out here.
+/// `enable` names what `Name::try_new` checks: the `unsafe` call of the `#[target_feature]`
+/// function rests on it.
+///
+/// The first rule passes a `$` to the second, which writes it as `$d` in `dispatch!`, a macro
+/// of its own (stable Rust has no other way to write a macro that writes a macro).
+macro_rules! instruction_sets {
+    (@with ($d:tt) $(
+        $(#[doc = $doc:literal])*
+        $isa:ident {
+            module: $module:ident, cfg: $cfg:meta, enable: $features:literal,
+            fallback: $fallback:ident, needs: $needs:literal $(,)?
+        }
+    ),* $(,)?) => {
+        $(
+            #[cfg($cfg)]
+            mod $module;
+            #[cfg($cfg)]
+            pub(crate) use $module::$isa;
+        )*
+
+        /// A kernel family: which compiled version of the pair loops runs. The portable and
+        /// AVX2 builds give identical results; the AVX-512 build's all-pairs loop seeds 1/|d|
+        /// with `vrsqrt14pd` and agrees with them to rounding (identical bits among AVX-512
+        /// CPUs whose estimate matches Intel's, which [`Kernel::is_supported`] checks). Listed
+        /// slowest first: [`Kernel::detect`] takes the last one the CPU runs.
+        #[derive(
+            Debug,
+            Clone,
+            Copy,
+            PartialEq,
+            Eq,
+            Hash,
+            strum::IntoStaticStr,
+            strum::VariantArray,
+            strum::EnumMessage,
+        )]
+        #[strum(serialize_all = "lowercase")]
+        pub enum Kernel {
+            /// Baseline x86-64 (SSE2) or any other target.
+            #[strum(message = "Baseline instructions only (the fallback)")]
+            Portable,
+            $(
+                $(#[doc = $doc])*
+                #[strum(message = $needs)]
+                $isa,
+            )*
+        }
+
+        /// A compiled version of the loops, holding the token that proves the CPU runs it.
+        #[derive(Debug, Clone, Copy)]
+        pub(crate) enum Build {
+            /// Baseline instructions.
+            Portable(Portable),
+            /// The AVX-512 family's arithmetic on baseline instructions.
+            Emulated(Emulated),
+            $(
+                #[doc = concat!("Compiled with `", $features, "` enabled.")]
+                #[cfg($cfg)]
+                $isa($isa),
+            )*
+        }
+
+        impl Kernel {
+            /// The detection: the build of `self`, holding its token, if this CPU has the
+            /// instructions. One line per family.
+            #[inline]
+            fn native(self) -> Option<Build> {
+                match self {
+                    Kernel::Portable => Some(Build::Portable(Portable)),
+                    $(
+                        #[cfg($cfg)]
+                        Kernel::$isa => $isa::try_new().map(Build::$isa),
+                    )*
+                    // The families not compiled for this target.
+                    #[allow(unreachable_patterns)]
+                    _ => None,
+                }
+            }
+
+            /// The build that stands in for `self` where the CPU lacks it, with the family's
+            /// bits: the AVX-512 family's emulation, the portable build for the others (the
+            /// oracle each family is tested against).
+            #[inline]
+            pub(crate) fn fallback(self) -> Build {
+                match self {
+                    Kernel::Portable => Build::Portable(Portable),
+                    $(Kernel::$isa => Build::$fallback($fallback),)*
+                }
+            }
+        }
+
+        /// Runs one loop in a [`Build`]: the only `match` on a build of the crate, and the one
+        /// place that enables each instruction set. The loop is a generic `#[inline(always)]`
+        /// function whose first argument is the build's token (`S:` [`Isa`]); the others are
+        /// the caller's variables of the names listed, passed on as they are:
+        ///
+        /// ```text
+        /// dispatch!(kernel.build(); fn(x: &[f64], r2: f64) -> f64; loop_fn)
+        /// ```
+        ///
+        /// For each instruction set the macro writes one `#[target_feature]` function with
+        /// those arguments, which takes the token (so that only detection can lead to it) and
+        /// inlines the loop, so the whole loop is compiled with the instructions enabled. (Not
+        /// one generic function per instruction set taking the arguments in a struct: the
+        /// slices would lose the no-alias facts that function arguments carry, and with them
+        /// the vectorized row loop, 2.3 times slower in the AVX2 build.)
+        macro_rules! dispatch {
+            (
+                $d build:expr;
+                fn($d($d arg:ident: $d ty:ty),* $d(,)?) $d(-> $d ret:ty)?;
+                $d loop:path $d(,)?
+            ) => {{
+                $(
+                    #[cfg($cfg)]
+                    #[target_feature(enable = $features)]
+                    #[allow(clippy::too_many_arguments)]
+                    fn $module(isa: $crate::kernel::$isa, $d($d arg: $d ty),*) $d(-> $d ret)? {
+                        $d loop(isa, $d($d arg),*)
+                    }
+                )*
+                match $d build {
+                    $crate::kernel::Build::Portable(isa) => $d loop(isa, $d($d arg),*),
+                    $crate::kernel::Build::Emulated(isa) => $d loop(isa, $d($d arg),*),
+                    $(
+                        // SAFETY: the token exists only where its `try_new` found the
+                        // instructions enabled here.
+                        #[cfg($cfg)]
+                        $crate::kernel::Build::$isa(isa) => unsafe { $module(isa, $d($d arg),*) },
+                    )*
+                }
+            }};
+        }
+        pub(crate) use dispatch;
+    };
+    ($($entries:tt)*) => {
+        instruction_sets! { @with ($) $($entries)* }
+    };
+}
+// Imported, so that the list above, written before the macro, resolves it by path.
+use instruction_sets;
 
 impl Kernel {
     /// Every family, slowest first (the CLI's, Python's and the benchmark's list).
@@ -103,94 +228,7 @@ impl Kernel {
     pub(crate) fn build(self) -> Build {
         self.native().unwrap_or_else(|| self.fallback())
     }
-
-    /// The detection: the build of `self`, holding its token, if this CPU has the
-    /// instructions. One line per family.
-    #[inline]
-    fn native(self) -> Option<Build> {
-        match self {
-            Kernel::Portable => Some(Build::Portable(Portable)),
-            #[cfg(target_arch = "x86_64")]
-            Kernel::Avx2 => avx2::Avx2::try_new().map(Build::Avx2),
-            #[cfg(target_arch = "x86_64")]
-            Kernel::Avx512 => avx512::Avx512::try_new().map(Build::Avx512),
-            #[cfg(not(target_arch = "x86_64"))]
-            _ => None,
-        }
-    }
-
-    /// The build that stands in for `self` where the CPU lacks it, with the family's bits:
-    /// the AVX-512 family's emulation, the portable build for the others (the oracle each
-    /// family is tested against).
-    #[inline]
-    pub(crate) fn fallback(self) -> Build {
-        match self {
-            Kernel::Avx512 => Build::Emulated(Emulated),
-            _ => Build::Portable(Portable),
-        }
-    }
 }
-
-/// A compiled version of the loops, holding the token that proves the CPU runs it.
-#[derive(Debug, Clone, Copy)]
-pub(crate) enum Build {
-    /// Baseline instructions.
-    Portable(Portable),
-    /// The AVX-512 family's arithmetic on baseline instructions.
-    Emulated(Emulated),
-    /// AVX2 and FMA.
-    #[cfg(target_arch = "x86_64")]
-    Avx2(avx2::Avx2),
-    /// AVX-512F.
-    #[cfg(target_arch = "x86_64")]
-    Avx512(avx512::Avx512),
-}
-
-/// Runs one loop in a [`Build`]: the only `match` on a build of the crate, and the one place
-/// that enables each instruction set. The loop is a generic `#[inline(always)]` function
-/// whose first argument is the build's token (`S:` [`Isa`]); the others are the caller's
-/// variables of the names listed, passed on as they are:
-///
-/// ```text
-/// dispatch!(kernel.build(); fn(x: &[f64], r2: f64) -> f64; loop_fn)
-/// ```
-///
-/// For each instruction set the macro writes one `#[target_feature]` function with those
-/// arguments, which takes the token (so that only detection can lead to it) and inlines the
-/// loop, so the whole loop is compiled with the instructions enabled. (Not one generic
-/// function per instruction set taking the arguments in a struct: the slices would lose the
-/// no-alias facts that function arguments carry, and with them the vectorized row loop, 2.3
-/// times slower in the AVX2 build.)
-macro_rules! dispatch {
-    ($build:expr; fn($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)?; $loop:path $(,)?) => {{
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2,fma")]
-        #[allow(clippy::too_many_arguments)]
-        fn avx2(isa: $crate::kernel::Avx2, $($arg: $ty),*) $(-> $ret)? {
-            $loop(isa, $($arg),*)
-        }
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx512f")]
-        #[allow(clippy::too_many_arguments)]
-        fn avx512(isa: $crate::kernel::Avx512, $($arg: $ty),*) $(-> $ret)? {
-            $loop(isa, $($arg),*)
-        }
-        match $build {
-            $crate::kernel::Build::Portable(isa) => $loop(isa, $($arg),*),
-            $crate::kernel::Build::Emulated(isa) => $loop(isa, $($arg),*),
-            // SAFETY: an `Avx2` exists only where the CPU has AVX2 and FMA (its `try_new`).
-            #[cfg(target_arch = "x86_64")]
-            $crate::kernel::Build::Avx2(isa) => unsafe { avx2(isa, $($arg),*) },
-            // SAFETY: an `Avx512` exists only where the CPU has AVX-512F (its `try_new`).
-            #[cfg(target_arch = "x86_64")]
-            $crate::kernel::Build::Avx512(isa) => unsafe { avx512(isa, $($arg),*) },
-        }
-    }};
-}
-pub(crate) use dispatch;
-
-#[cfg(target_arch = "x86_64")]
-pub(crate) use {avx2::Avx2, avx512::Avx512};
 
 impl std::str::FromStr for Kernel {
     type Err = String;
