@@ -28,7 +28,7 @@ import pyarrow.compute as pc
 from . import _flocksweep as _ext
 from ._flocksweep import SpecError, __version__
 
-__all__ = ["Run", "Sweep", "SpecError", "load", "plan", "run", "status", "sweep"]
+__all__ = ["Run", "Sweep", "SpecError", "kernels", "load", "plan", "run", "status", "sweep"]
 
 # The engine's parameter table: (name, kind, default, help) per row. `run`'s signature and
 # defaults come from it, never from a copy here.
@@ -109,13 +109,12 @@ def run(
 ) -> Run:
     """Runs one simulation (as ``flocksweep run`` does) and returns a :class:`Run`.
 
-    The model parameters are keywords named as in specs (``model``, ``n``, ``l``, ``v``,
-    ``r``, ``k``, ``noise``, ``dt``, ``t_end``, ``sample_every``, ``a``, ``b``,
-    ``noise_scheme``, ``window``), with the engine's defaults. ``init`` is an initial condition: a numpy array N × 3 (x, y, theta),
+    The model parameters are keywords named as in specs ({params}), with the engine's
+    defaults. ``init`` is an initial condition: a numpy array N × 3 (x, y, theta),
     or N × 2 for the aggregation model, or a pandas/polars frame with columns x, y, theta; it
     sets N. ``record_every`` also records the state every that many steps (step 0 and the
-    final step always are). ``kernel``: ``"auto"`` (default), ``"portable"``, ``"avx2"``,
-    ``"avx512"``. Ctrl-C stops the run and raises ``KeyboardInterrupt``.
+    final step always are). ``kernel``: ``"auto"`` (default) or a family :func:`kernels`
+    names. Ctrl-C stops the run and raises ``KeyboardInterrupt``.
     """
     unknown = [k for k in params if k not in _PARAM_NAMES]
     if unknown:
@@ -136,6 +135,17 @@ def _run_signature() -> inspect.Signature:
 
 
 run.__signature__ = _run_signature()  # type: ignore[attr-defined]
+# The parameters' names in the docstring, from the same table.
+run.__doc__ = (run.__doc__ or "").replace(
+    "{params}", ", ".join(f"``{name}``" for name in _PARAM_NAMES)
+)
+
+
+def kernels() -> dict:
+    """The engine's kernel families, in its order, each mapped to whether this CPU runs it
+    (``{"portable": True, "avx2": True, "avx512": False}`` on an AVX2 machine); ``kernel=``
+    of :func:`run` and :func:`sweep` takes any name here that maps to True, or ``"auto"``."""
+    return {name: runs for name, _needs, runs in _ext.kernel_table()}
 
 SpecLike = Union[str, "os.PathLike[str]", Dict[str, Any]]
 
@@ -318,8 +328,8 @@ def sweep(
     same folder (default ``results/<name>/``), the same files, figures included (a refining
     sweep's after each level too). ``spec`` is a path, TOML text or a dict of the spec's
     tables. ``force`` moves an incompatible folder aside; ``threads`` defaults to
-    ``$SLURM_CPUS_PER_TASK``, else every core; ``kernel`` is ``"auto"`` (default),
-    ``"portable"``, ``"avx2"`` or ``"avx512"`` (a ValueError names one this CPU lacks).
+    ``$SLURM_CPUS_PER_TASK``, else every core; ``kernel`` is ``"auto"`` (default) or
+    a family :func:`kernels` names (a ValueError names one this CPU lacks).
 
     ``progress=True`` draws a tqdm bar and prints the command line's lines (a folder moved
     aside, a level finished, the files written) on stderr; ``False`` prints nothing; a

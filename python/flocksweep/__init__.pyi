@@ -61,7 +61,7 @@ def run(
     realization: int = ...,
     record_every: Optional[int] = ...,
     init: Any = ...,
-    kernel: Optional[Literal["auto", "portable", "avx2", "avx512"]] = ...,
+    kernel: Optional[str] = ...,
 ) -> Run: ...
 def sweep(
     spec: SpecLike,
@@ -69,9 +69,10 @@ def sweep(
     out: Optional[PathLike] = ...,
     threads: Optional[int] = ...,
     force: bool = ...,
-    kernel: Optional[Literal["auto", "portable", "avx2", "avx512"]] = ...,
+    kernel: Optional[str] = ...,
     progress: Union[bool, Callable[[str], Any]] = ...,
 ) -> Sweep: ...
 def plan(spec: SpecLike) -> Dict[str, Any]: ...
+def kernels() -> Dict[str, bool]: ...
 def load(dir: PathLike) -> Sweep: ...
 def status(dir: PathLike) -> Dict[str, Any]: ...

@@ -266,6 +266,10 @@ pub(crate) fn lanczos_lambda2(lap: &impl Laplacian) -> Lambda2Estimate {
 }
 
 /// [`lanczos_lambda2`] with at most `cap` basis vectors (≥ 2; tests force restarts with it).
+// Long on purpose: a numerical kernel, one loop whose state (the basis, H, the product count,
+// the cheap and full convergence checks and their schedule, the thick restart) every stage
+// reads and writes; cut into functions it would pass a dozen mutable locals between them and
+// the order of the floating-point operations, which fixes λ2's bits, would be harder to see.
 fn lanczos_with_cap(lap: &impl Laplacian, cap: usize) -> Lambda2Estimate {
     let n = lap.n();
     let dim = n - 1;

@@ -124,6 +124,16 @@ fn model_names() -> Vec<&'static str> {
     ModelKind::ALL.iter().map(|m| m.name()).collect()
 }
 
+/// The kernel families, in the model's table order: (name, what it needs of the CPU, whether
+/// this CPU runs it).
+#[pyfunction]
+fn kernel_table() -> Vec<(&'static str, &'static str, bool)> {
+    Kernel::ALL
+        .iter()
+        .map(|k| (k.name(), k.needs(), k.is_supported()))
+        .collect()
+}
+
 /// The names of the models whose agents carry headings (an initial state needs theta).
 #[pyfunction]
 fn heading_models() -> Vec<&'static str> {
@@ -650,6 +660,7 @@ fn _flocksweep(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(param_table, m)?)?;
     m.add_function(wrap_pyfunction!(model_names, m)?)?;
     m.add_function(wrap_pyfunction!(heading_models, m)?)?;
+    m.add_function(wrap_pyfunction!(kernel_table, m)?)?;
     m.add_function(wrap_pyfunction!(run_one, m)?)?;
     m.add_function(wrap_pyfunction!(toml_from_json, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_dir, m)?)?;
