@@ -13,7 +13,7 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 
 use crate::blocks::{Partners, RESORT_EVERY, Skipping, hilbert_sort};
 use crate::cells::CellList;
-use crate::kernel::{Isa, Kernel, dispatch};
+use crate::kernel::{Build, Isa, Kernel, dispatch};
 use crate::lanes::{Buffers, LANES, PairBuffers, padded};
 use crate::neighbours::Neighbours;
 use crate::params::{ModelKind, Params};
@@ -175,23 +175,14 @@ fn flocking_step(
         } else {
             s.skipping.all(n.div_ceil(LANES))
         };
-        let sparse = &mut s.sparse;
-        dispatch!(kernel.build();
-            fn(
-                px: &[f64],
-                py: &[f64],
-                cos: &[f64],
-                sin: &[f64],
-                r2: f64,
-                fx: &mut [f64],
-                fy: &mut [f64],
-                ft: &mut [f64],
-                count: &mut [f64],
-                partners: Partners<'_>,
-                sparse: &mut Sparse,
-            ) -> f64;
-            all_pairs,
-        )
+        let tiles = TileSums {
+            pos: [&*px, &*py, &*cos, &*sin],
+            r2,
+            sums: [&mut *fx, &mut *fy, &mut *ft, &mut *count],
+            partners,
+            sparse: &mut s.sparse,
+        };
+        tiles_in(kernel.build(), tiles)
     };
     let dt = params.dt;
     let (v, k) = (params.speed, params.coupling);
@@ -236,6 +227,36 @@ fn aggregation_step(params: &Params, kernel: Kernel, state: &mut State, s: &mut 
         y[i] += scale * fy[i];
     }
     min_d2
+}
+
+/// The all-pairs tiles `a` in `build`: [`all_pairs`] through `dispatch!`, which hands each
+/// instruction set's `#[target_feature]` function the slices one by one (in a struct they
+/// lose their no-alias facts: docs/PERFORMANCE.md). The step and the tiles' tests both call it.
+#[inline(always)]
+pub(crate) fn tiles_in(build: Build, a: TileSums<'_>) -> f64 {
+    let TileSums {
+        pos: [x, y, cos, sin],
+        r2,
+        sums: [fx, fy, ft, count],
+        partners,
+        sparse,
+    } = a;
+    dispatch!(build;
+        fn(
+            x: &[f64],
+            y: &[f64],
+            cos: &[f64],
+            sin: &[f64],
+            r2: f64,
+            fx: &mut [f64],
+            fy: &mut [f64],
+            ft: &mut [f64],
+            count: &mut [f64],
+            partners: Partners<'_>,
+            sparse: &mut Sparse,
+        ) -> f64;
+        all_pairs,
+    )
 }
 
 /// The all-pairs tiles ([`crate::tiles`]) in the build `S`: its

@@ -518,7 +518,7 @@ fn tile<S: TileIsa, const SPARSE: bool, const H: u8>(
 mod tests {
     use super::*;
     use crate::blocks::Skipping;
-    use crate::kernel::{Build, Emulated, Kernel, Portable, dispatch};
+    use crate::kernel::{Emulated, Kernel, Portable};
     use rand::{RngExt, SeedableRng};
     use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -559,7 +559,7 @@ mod tests {
         skip: Option<usize>,
     ) -> (f64, Vec<u64>, u64) {
         let run = |t: TileSums<'_>| match r14 {
-            None => in_build(kernel.build(), t),
+            None => crate::step::tiles_in(kernel.build(), t),
             Some(true) => Emulated.flocking_tiles(t),
             Some(false) => Portable.flocking_tiles(t),
         };
@@ -799,7 +799,7 @@ mod tests {
                 ));
                 continue;
             }
-            let fallback = |a: TileSums<'_>| in_build(kernel.fallback(), a);
+            let fallback = |a: TileSums<'_>| crate::step::tiles_in(kernel.fallback(), a);
             for (n, r) in [
                 (1, 2.0),
                 (9, 1.5),
@@ -821,33 +821,6 @@ mod tests {
             checked += 1;
         }
         assert!(checked >= 1, "the portable family runs everywhere");
-    }
-
-    /// The tile sums `a` in `build`, as the step runs them.
-    fn in_build(build: Build, a: TileSums<'_>) -> f64 {
-        let TileSums {
-            pos: [x, y, cos, sin],
-            r2,
-            sums: [fx, fy, ft, count],
-            partners,
-            sparse,
-        } = a;
-        dispatch!(build;
-            fn(
-                x: &[f64],
-                y: &[f64],
-                cos: &[f64],
-                sin: &[f64],
-                r2: f64,
-                fx: &mut [f64],
-                fy: &mut [f64],
-                ft: &mut [f64],
-                count: &mut [f64],
-                partners: Partners<'_>,
-                sparse: &mut Sparse,
-            ) -> f64;
-            crate::step::all_pairs,
-        )
     }
 
     /// [`sums_over`] through any build `run`.
