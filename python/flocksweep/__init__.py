@@ -307,6 +307,43 @@ class Sweep:
             return None
         return self._final("mesh.parquet")
 
+    def to_xarray(self, table: str = "summary") -> "xarray.Dataset":
+        """``table`` (``"summary"``, ``"mesh"`` or ``"runs"``) as an ``xarray.Dataset``, with
+        one dimension per grid axis. Needs xarray (``pip install xarray``); without it,
+        ImportError.
+
+        - Dimensions: the parameter columns that take more than one value in the table, in
+          the engine's parameter order (the spec's expansion order), then ``realization``
+          for ``"runs"``. Parameters that vary between ``[[cases]]`` blocks are dimensions
+          too, strings (``model``, ``noise_scheme``) included; each dimension's coordinate
+          is its sorted distinct values. Parameters that hold one value are scalar
+          coordinates.
+        - Data variables: every other column (observables, statistics, fractions, ``point``,
+          ``job_key``, ``seed``, ``status``, ``wall_s``, a refined sweep's ``level``,
+          ``plane``, ``computed`` and intervals), each over all the dimensions.
+        - Missing cells: a combination of coordinates that no row holds (one no case
+          covers; a point a refined sweep did not compute, in ``"summary"`` and ``"runs"``)
+          and a null in the file hold NaN for floats; ints and bools keep their dtype while
+          none is missing, else become float64 with NaN (True is 1.0), or object with NaN
+          for ints float64 cannot hold exactly (independent seeding's u64 seeds); strings
+          are object, NaN where missing (pandas' convention; ``.isnull()`` finds every
+          missing cell).
+        - Refined sweeps: ``"mesh"`` holds every node of each plane (filled where not
+          computed), so its planes are full; several planes (a third grid axis or
+          ``[[cases]]``) lie in one Dataset over the union of their coordinates, missing
+          outside each plane. ``"summary"`` and ``"runs"`` hold the computed points only:
+          their coordinates are the values computed, and the cells between are missing
+          (``ds.reindex_like(mesh)`` puts them on the mesh's coordinates).
+        - Attributes: ``table``, ``name``, ``description`` and the file's ``flocksweep.*``
+          metadata without the prefix (``spec``, ``spec_hash``, ``provenance`` as JSON
+          text, ``engine``, ``schema_version``; the mesh's ``mesh_level``…).
+
+        Two rows with the same coordinates (a spec that repeats a point) raise ValueError.
+        """
+        from . import _xarray
+
+        return _xarray.from_sweep(self, table, _PARAM_NAMES, plan(self.dir / "spec.toml"))
+
     def status(self) -> dict:
         """As :func:`status`."""
         return status(self.dir)

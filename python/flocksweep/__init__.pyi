@@ -7,6 +7,7 @@ from typing import Any, Callable, Dict, Literal, Optional, Tuple, Union
 import numpy as np
 import numpy.typing as npt
 import pyarrow as pa
+import xarray as xr  # optional: only Sweep.to_xarray needs it (pip install xarray)
 
 __version__: str
 
@@ -39,6 +40,7 @@ class Sweep:
     def summary(self) -> pa.Table: ...
     @property
     def mesh(self) -> Optional[pa.Table]: ...
+    def to_xarray(self, table: Literal["summary", "mesh", "runs"] = ...) -> xr.Dataset: ...
     def status(self) -> Dict[str, Any]: ...
 
 def run(
