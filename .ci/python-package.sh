@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The Python package (issue 15): a fresh venv, `pip install ./python` (maturin builds the
-# extension crate crates/flocksweep-py), pytest python/tests/, then the example notebook
-# executed with nbclient. Uses target/release/flocksweep for the CLI comparisons.
+# extension crate crates/flocksweep-py), pytest python/tests/ (xarray installed, so that the
+# to_xarray tests run), then the example notebook executed with nbclient. Uses
+# target/release/flocksweep for the CLI comparisons.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 venv="$(mktemp -d)/venv"
@@ -9,7 +10,7 @@ work="$(mktemp -d)"
 trap 'rm -rf "$work" "$(dirname "$venv")"' EXIT
 python3 -m venv "$venv"
 pip() { "$venv/bin/pip" --disable-pip-version-check "$@"; }
-pip install --quiet pytest numpy pandas polars pyarrow matplotlib tqdm nbclient nbformat ipykernel
+pip install --quiet pytest numpy pandas polars pyarrow matplotlib tqdm xarray nbclient nbformat ipykernel
 cargo build --release -q -p flocksweep
 start=$(date +%s)
 pip install --quiet ./python
