@@ -40,6 +40,7 @@ pub mod points;
 pub mod record;
 pub mod refine;
 pub mod resume;
+pub mod run_folder;
 mod runner;
 pub mod session;
 mod shard;

@@ -4,6 +4,7 @@
 use anyhow::anyhow;
 use flocksweep_sweep::estimate::OverBudget;
 use flocksweep_sweep::resume::OutputError;
+use flocksweep_sweep::run_folder::RunFolderError;
 use flocksweep_sweep::session::SessionError;
 
 use crate::exit::bad;
@@ -22,6 +23,14 @@ pub(crate) fn output(e: OutputError) -> anyhow::Error {
             bad(anyhow!("{e}; pass --force to move it aside and start over"))
         }
         OutputError::BadSpec { .. } => bad(anyhow!("{e}; pass --force to move the folder aside")),
+        e => bad(e),
+    }
+}
+
+/// A run folder that cannot be used: bad input, with `--force` where it helps.
+pub(crate) fn run_folder(e: RunFolderError) -> anyhow::Error {
+    match e {
+        RunFolderError::Occupied { .. } => bad(anyhow!("{e}; pass --force to overwrite them")),
         e => bad(e),
     }
 }

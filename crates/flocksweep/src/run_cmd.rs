@@ -1,22 +1,18 @@
 //! `flocksweep run`: one simulation from the command line.
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, anyhow};
+use anyhow::anyhow;
 use clap::builder::{PossibleValue, PossibleValuesParser};
 use clap::{Arg, ArgMatches, Args, Command, FromArgMatches};
 use flocksweep_model::params::{PARAMS, ParamDef, ParamField, ParamValue, param};
-use flocksweep_model::{
-    Event, ModelKind, Neighbours, Observables, Params, RunError, RunOptions, Seeds,
-    run as run_model,
-};
+use flocksweep_model::{ModelKind, Neighbours, Params, RunOptions, Seeds};
 use flocksweep_sweep::frontend::run_record;
 use flocksweep_sweep::init::read_initial_state;
-use flocksweep_sweep::store::{StatesWriter, atomic_write};
+use flocksweep_sweep::run_folder::RunFolder;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use serde_json::Value;
 
 use crate::exit::{self, bad};
 use crate::{KernelChoice, tool_info};
@@ -237,7 +233,9 @@ pub(crate) fn run(args: RunArgs) -> anyhow::Result<u8> {
             "--record-every 0: give a number of steps >= 1"
         )));
     }
-    let (obs_path, states_path) = output_files(&args.out, args.force)?;
+    let meta = vec![("flocksweep.tool".to_string(), tool_info().0)];
+    let folder = RunFolder::create(&args.out, args.force, params.dt, &meta)
+        .map_err(crate::hints::run_folder)?;
     let options = RunOptions {
         record_every: args.record_every,
         initial_state: initial,
@@ -246,7 +244,9 @@ pub(crate) fn run(args: RunArgs) -> anyhow::Result<u8> {
     };
     let seeds = Seeds::common(args.seed, args.realization);
     let started = Instant::now();
-    let result = run_to(&states_path, &params, &seeds, options)?;
+    let mut bar = StepBar::new(params.steps());
+    let (written, result) = folder.run(&params, &seeds, options, &mut |step, _| bar.set(step))?;
+    drop(bar);
     let wall_s = started.elapsed().as_secs_f64();
     let m = run_record(
         &params,
@@ -259,7 +259,7 @@ pub(crate) fn run(args: RunArgs) -> anyhow::Result<u8> {
     if let Err(e) = &result {
         eprintln!("error: the run failed: {e}");
     }
-    write_record(&obs_path, m)?;
+    print_line(&written.write_record(m)?)?;
     Ok(if result.is_ok() {
         exit::OK
     } else {
@@ -267,82 +267,48 @@ pub(crate) fn run(args: RunArgs) -> anyhow::Result<u8> {
     })
 }
 
-/// `observables.json` and `states.parquet` in `out`, which is created; refused where an
-/// earlier run's results are there, unless `force`.
-fn output_files(out: &Path, force: bool) -> anyhow::Result<(PathBuf, PathBuf)> {
-    let obs_path = out.join("observables.json");
-    let states_path = out.join("states.parquet");
-    if !force && (obs_path.exists() || states_path.exists()) {
-        return Err(bad(anyhow!(
-            "{}: holds results of an earlier run; pass --force to overwrite them",
-            out.display()
-        )));
-    }
-    if out.exists() && !out.is_dir() {
-        return Err(bad(anyhow!(
-            "{}: exists and is not a folder",
-            out.display()
-        )));
-    }
-    std::fs::create_dir_all(out)
-        .with_context(|| format!("{}: cannot create the output folder", out.display()))
-        .map_err(bad)?;
-    Ok((obs_path, states_path))
+/// A run's progress bar on stderr, drawn once the run has taken a second.
+pub(crate) struct StepBar {
+    bar: ProgressBar,
+    started: Instant,
+    shown: bool,
 }
 
-/// The run, its recorded states written to `states_path`, with a bar on stderr once it has
-/// taken a second.
-fn run_to(
-    states_path: &Path,
-    params: &Params,
-    seeds: &Seeds,
-    options: RunOptions,
-) -> anyhow::Result<Result<Observables, RunError>> {
-    let meta = vec![("flocksweep.tool".to_string(), tool_info().0)];
-    let mut states = StatesWriter::create(states_path, params.dt, &meta).map_err(bad)?;
-    let bar = ProgressBar::with_draw_target(Some(params.steps()), ProgressDrawTarget::hidden());
-    bar.set_style(
-        ProgressStyle::with_template("[{elapsed_precise}] {wide_bar} {pos}/{len} steps ETA {eta}")
+impl StepBar {
+    /// A hidden bar of `steps` steps.
+    pub(crate) fn new(steps: u64) -> StepBar {
+        let bar = ProgressBar::with_draw_target(Some(steps), ProgressDrawTarget::hidden());
+        bar.set_style(
+            ProgressStyle::with_template(
+                "[{elapsed_precise}] {wide_bar} {pos}/{len} steps ETA {eta}",
+            )
             .expect("valid template"),
-    );
-    let started = Instant::now();
-    let mut shown = false;
-    let mut write_error = None;
-    let result = run_model(params, seeds, options, &mut |event| match event {
-        Event::State { step, state } => {
-            if write_error.is_none()
-                && let Err(e) = states.write(step, state)
-            {
-                write_error = Some(e);
-            }
+        );
+        StepBar {
+            bar,
+            started: Instant::now(),
+            shown: false,
         }
-        Event::Progress { step, .. } => {
-            if !shown && started.elapsed() > Duration::from_secs(1) {
-                bar.set_draw_target(ProgressDrawTarget::stderr());
-                shown = true;
-            }
-            bar.set_position(step);
-        }
-    });
-    bar.finish_and_clear();
-    if let Some(e) = write_error {
-        return Err(e.into());
     }
-    states.finish()?;
-    Ok(result)
+
+    /// Moves the bar to `step`, showing it once a second has passed.
+    pub(crate) fn set(&mut self, step: u64) {
+        if !self.shown && self.started.elapsed() > Duration::from_secs(1) {
+            self.bar.set_draw_target(ProgressDrawTarget::stderr());
+            self.shown = true;
+        }
+        self.bar.set_position(step);
+    }
 }
 
-/// Writes the record to `path` (atomically) and prints it as one line.
-fn write_record(path: &Path, m: serde_json::Map<String, Value>) -> anyhow::Result<()> {
-    let line = serde_json::to_string(&Value::Object(m.clone()))?;
-    atomic_write(path, |f| {
-        let text = serde_json::to_string_pretty(&Value::Object(m)).expect("JSON");
-        f.write_all(format!("{text}\n").as_bytes())
-            .map_err(|source| flocksweep_sweep::store::StoreError::Io {
-                path: path.to_path_buf(),
-                source,
-            })
-    })?;
+impl Drop for StepBar {
+    fn drop(&mut self) {
+        self.bar.finish_and_clear();
+    }
+}
+
+/// Prints a run's record as its one line on stdout.
+pub(crate) fn print_line(line: &str) -> anyhow::Result<()> {
     let mut stdout = std::io::stdout().lock();
     writeln!(stdout, "{line}")?;
     Ok(())
