@@ -39,6 +39,7 @@ pub mod overview;
 pub mod points;
 pub mod record;
 pub mod refine;
+pub mod replay;
 pub mod resume;
 pub mod run_folder;
 mod runner;
