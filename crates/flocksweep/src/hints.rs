@@ -3,6 +3,7 @@
 
 use anyhow::anyhow;
 use flocksweep_sweep::estimate::OverBudget;
+use flocksweep_sweep::replay::ReplayError;
 use flocksweep_sweep::resume::OutputError;
 use flocksweep_sweep::run_folder::RunFolderError;
 use flocksweep_sweep::session::SessionError;
@@ -32,6 +33,24 @@ pub(crate) fn run_folder(e: RunFolderError) -> anyhow::Error {
     match e {
         RunFolderError::Occupied { .. } => bad(anyhow!("{e}; pass --force to overwrite them")),
         e => bad(e),
+    }
+}
+
+/// A replay that cannot be located or written: bad input naming the flag and its value
+/// (`--point`, `--realization`, `--key`, `--out`, `--force`); a file that failed to be read
+/// or written is a failure.
+pub(crate) fn replay(e: ReplayError) -> anyhow::Error {
+    match e {
+        ReplayError::PointOutOfRange { point, .. } => bad(anyhow!("--point {point}: {e}")),
+        ReplayError::RealizationOutOfRange { realization, .. } => {
+            bad(anyhow!("--realization {realization}: {e}"))
+        }
+        ReplayError::UnknownKey { key, .. } => bad(anyhow!("--key {key}: {e}")),
+        ReplayError::RecordEveryZero => bad(anyhow!("--record-every 0: give a number of steps >= 1")),
+        ReplayError::InsideSweep { .. } => bad(anyhow!("--out: {e}")),
+        ReplayError::Folder(e) => run_folder(e),
+        e if e.is_bad_input() => bad(e),
+        e => e.into(),
     }
 }
 

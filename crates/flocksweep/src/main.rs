@@ -4,6 +4,7 @@ mod bench;
 mod exit;
 mod hints;
 mod progress;
+mod replay_cmd;
 mod run_cmd;
 mod slurm;
 mod sweep_cmd;
@@ -34,6 +35,9 @@ enum Command {
     /// Run one simulation and write DIR/observables.json and DIR/states.parquet.
     #[command(allow_negative_numbers = true)]
     Run(run_cmd::RunArgs),
+    /// Rerun one job of a sweep folder exactly as the sweep ran it, into a run folder
+    /// (observables.json equals the job's row of runs.parquet, wall_s aside).
+    Replay(replay_cmd::ReplayArgs),
     /// Run (or resume) a sweep spec on every core and write runs.parquet and summary.parquet.
     Sweep(sweep_cmd::SweepArgs),
     /// Print a spec's axes, job count and estimated cost, without running anything.
@@ -150,6 +154,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run(args) => run_cmd::run(args),
+        Command::Replay(args) => replay_cmd::replay(args),
         Command::Sweep(args) => sweep_cmd::sweep(args),
         Command::Plan(args) => sweep_cmd::plan(args),
         Command::Status(args) => sweep_cmd::status(args),
