@@ -7,6 +7,7 @@ mod layers;
 mod presets;
 mod refine;
 mod refine_criteria;
+mod replay;
 mod resume;
 mod run_cli;
 mod shards;
