@@ -348,6 +348,34 @@ class Sweep:
         """As :func:`status`."""
         return status(self.dir)
 
+    def replay(
+        self,
+        point: Optional[int] = None,
+        realization: int = 0,
+        *,
+        record_every: Optional[int] = None,
+        key: Optional[str] = None,
+        kernel: Optional[str] = None,
+    ) -> Run:
+        """Reruns one job of this sweep exactly as the sweep ran it (``flocksweep replay``,
+        in memory: nothing is written) and returns a :class:`Run`, whose ``observables``
+        equal the job's row of ``runs`` value for value (``wall_s`` aside) and name the job
+        (``job_key``, ``point``, ``sweep_dir``). The job is ``point`` (the ``point`` column:
+        the full grid's index, in a refined sweep too) and ``realization``, or ``key`` (the
+        ``job_key`` column). ``record_every`` also records the state every that many steps.
+        A RuntimeWarning says when the folder has no row of the job yet, or its row failed.
+        """
+        if key is not None and point is not None:
+            raise TypeError("replay(): give point (and realization) or key, not both")
+        if key is None and point is None:
+            raise TypeError("replay(): give point (and realization) or key")
+        text, states, note = _ext.replay_job(
+            os.fspath(self.dir), point, realization, key, record_every, kernel
+        )
+        if note is not None:
+            warnings.warn(f"flocksweep: {note}", RuntimeWarning, stacklevel=2)
+        return Run(json.loads(text), states)
+
     def __repr__(self) -> str:
         return f"Sweep({str(self.dir)!r})"
 

@@ -42,6 +42,15 @@ class Sweep:
     def mesh(self) -> Optional[pa.Table]: ...
     def to_xarray(self, table: Literal["summary", "mesh", "runs"] = ...) -> xr.Dataset: ...
     def status(self) -> Dict[str, Any]: ...
+    def replay(
+        self,
+        point: Optional[int] = ...,
+        realization: int = ...,
+        *,
+        record_every: Optional[int] = ...,
+        key: Optional[str] = ...,
+        kernel: Optional[str] = ...,
+    ) -> Run: ...
 
 def run(
     *,

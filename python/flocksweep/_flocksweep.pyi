@@ -24,6 +24,14 @@ def run_one(
     ],
     kernel_name: Optional[str],
 ) -> Tuple[str, pa.Table]: ...
+def replay_job(
+    dir: str,
+    point: Optional[int],
+    realization: int,
+    key: Optional[str],
+    record_every: Optional[int],
+    kernel_name: Optional[str],
+) -> Tuple[str, pa.Table, Optional[str]]: ...
 def toml_from_json(json: str) -> str: ...
 def sweep_dir(path: Optional[str], text: Optional[str], file: str, out: Optional[str]) -> Path: ...
 def run_sweep(

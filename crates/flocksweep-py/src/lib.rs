@@ -371,6 +371,81 @@ fn run_one<'py>(
     Ok((text, table))
 }
 
+/// Replays one job of the sweep folder `dir` (by `point` and `realization`, or by `key`) in
+/// memory; returns (the record as `observables.json` text, states table, the note on the
+/// folder's row if any). See `flocksweep.Sweep.replay`.
+#[pyfunction]
+#[pyo3(signature = (dir, point, realization, key, record_every, kernel_name))]
+fn replay_job<'py>(
+    py: Python<'py>,
+    dir: PathBuf,
+    point: Option<u32>,
+    realization: u32,
+    key: Option<&str>,
+    record_every: Option<u64>,
+    kernel_name: Option<&str>,
+) -> PyResult<(String, Bound<'py, PyAny>, Option<String>)> {
+    use flocksweep_sweep::replay::{ReplayError, Target, locate, parse_key, replay_with};
+    let kernel = kernel(kernel_name)?;
+    if record_every == Some(0) {
+        return Err(spec_error(
+            "record_every=0: give a number of steps >= 1 (or None)",
+        ));
+    }
+    let target = match (key, point) {
+        (Some(text), _) => Target::Key(parse_key(text).ok_or_else(|| {
+            spec_error(format!(
+                "key={text:?}: not a job key: give the 32 hex digits of runs.parquet's job_key column"
+            ))
+        })?),
+        (None, Some(point)) => Target::Point { point, realization },
+        (None, None) => return Err(PyValueError::new_err("give a point or a key")),
+    };
+    let replay = py.detach(|| locate(&dir, &target)).map_err(|e| match &e {
+        ReplayError::PointOutOfRange { point, .. } => spec_error(format!("point={point}: {e}")),
+        ReplayError::RealizationOutOfRange { realization, .. } => {
+            spec_error(format!("realization={realization}: {e}"))
+        }
+        ReplayError::UnknownKey { key, .. } => {
+            spec_error(format!("key={:?}: {e}", key.to_string()))
+        }
+        e if e.is_bad_input() => spec_error(e),
+        e => PyOSError::new_err(e.to_string()),
+    })?;
+    let stop = Arc::new(AtomicBool::new(false));
+    let work = {
+        let stop = stop.clone();
+        let replay = &replay;
+        move || {
+            let mut batches: Vec<RecordBatch> = Vec::new();
+            let dt = replay.params.dt;
+            let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                replay_with(replay, record_every, kernel, &mut |event| match event {
+                    Event::State { step, state } => batches.push(states_batch(step, dt, state)),
+                    Event::Progress { .. } => {
+                        if stop.load(Ordering::SeqCst) {
+                            std::panic::resume_unwind(Box::new(Stopped));
+                        }
+                    }
+                })
+            }));
+            (run, batches)
+        }
+    };
+    let (run, batches) = wait_for(py, work, |_| Ok(()), |_| stop.store(true, Ordering::SeqCst))?;
+    let record = match run {
+        Ok(record) => record.map_err(spec_error)?,
+        Err(payload) if payload.is::<Stopped>() => {
+            return Err(PyKeyboardInterrupt::new_err(()));
+        }
+        Err(payload) => std::panic::resume_unwind(payload),
+    };
+    let text = serde_json::to_string_pretty(&serde_json::Value::Object(record))
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    let table = PyTable::try_new(batches, StatesWriter::schema())?.into_pyarrow(py)?;
+    Ok((text, table, replay.note()))
+}
+
 /// A spec given as a path or as TOML text (`file` names it in messages).
 fn load_sweep(path: Option<PathBuf>, text: Option<&str>, file: &str) -> PyResult<Sweep> {
     match (path, text) {
@@ -662,6 +737,7 @@ fn _flocksweep(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(heading_models, m)?)?;
     m.add_function(wrap_pyfunction!(kernel_table, m)?)?;
     m.add_function(wrap_pyfunction!(run_one, m)?)?;
+    m.add_function(wrap_pyfunction!(replay_job, m)?)?;
     m.add_function(wrap_pyfunction!(toml_from_json, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_dir, m)?)?;
     m.add_function(wrap_pyfunction!(run_sweep, m)?)?;

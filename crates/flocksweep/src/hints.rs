@@ -46,7 +46,9 @@ pub(crate) fn replay(e: ReplayError) -> anyhow::Error {
             bad(anyhow!("--realization {realization}: {e}"))
         }
         ReplayError::UnknownKey { key, .. } => bad(anyhow!("--key {key}: {e}")),
-        ReplayError::RecordEveryZero => bad(anyhow!("--record-every 0: give a number of steps >= 1")),
+        ReplayError::RecordEveryZero => {
+            bad(anyhow!("--record-every 0: give a number of steps >= 1"))
+        }
         ReplayError::InsideSweep { .. } => bad(anyhow!("--out: {e}")),
         ReplayError::Folder(e) => run_folder(e),
         e if e.is_bad_input() => bad(e),
