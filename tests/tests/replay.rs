@@ -201,15 +201,7 @@ fn replay(dir: &Path, point: u64, realization: u64, out: &Path, extra: &[&str]) 
     let done = ok(flocksweep()
         .arg("replay")
         .arg(dir)
-        .args([
-            "--point",
-            &p,
-            "--realization",
-            &r,
-            "--kernel",
-            "portable",
-            "--out",
-        ])
+        .args(["--point", &p, "--realization", &r, "--out"])
         .arg(out)
         .args(extra));
     let written = read_record(out);
@@ -233,7 +225,10 @@ fn replay_and_compare(dir: &Path, jobs: &[(u64, u64)], replays: &Path) -> usize 
         let replayed = replay(dir, point, realization, &out, &[]);
         let what = format!("{name} point {point} realization {realization}");
         assert_equal(&replayed, row_of(&rows, point, realization), &types, &what);
-        assert_eq!(replayed["kernel"], json!("portable"));
+        // The sweep's kernel too (auto on this machine): AVX-512 gives other bits.
+        if let Some(kernel) = kernel_of(dir) {
+            assert_eq!(replayed["kernel"], json!(kernel));
+        }
         let sweep_dir = std::fs::canonicalize(dir).unwrap();
         assert_eq!(
             replayed["sweep_dir"],
@@ -241,6 +236,23 @@ fn replay_and_compare(dir: &Path, jobs: &[(u64, u64)], replays: &Path) -> usize 
         );
     }
     jobs.len()
+}
+
+/// The kernel the sweep of `dir` ran, from the provenance of its final file (parts do not
+/// carry it).
+fn kernel_of(dir: &Path) -> Option<String> {
+    let runs = dir.join("runs.parquet");
+    if !runs.is_file() {
+        return None;
+    }
+    let (_, meta) = flocksweep_sweep::store::read_parquet(&runs).unwrap();
+    let provenance = &meta
+        .iter()
+        .find(|(k, _)| k == "flocksweep.provenance")
+        .unwrap()
+        .1;
+    let v: Value = serde_json::from_str(provenance).unwrap();
+    Some(v["kernel"].as_str().unwrap().to_string())
 }
 
 /// Every file under `dir` with its length and modification time.
@@ -364,10 +376,7 @@ fn a_key_replays_its_job_and_snapshot_and_animate_read_the_replay() {
         &root.join("by-point"),
         &["--record-every", "20"],
     );
-    let done = ok(flocksweep()
-        .arg("replay")
-        .arg(&dir)
-        .args(["--key", &key, "--kernel", "portable"]));
+    let done = ok(flocksweep().arg("replay").arg(&dir).args(["--key", &key]));
     // No --out: beside the sweep folder.
     let default_out = root.join("flocking-replays/point-2-realization-1");
     assert!(stderr_of(&done).contains(&format!("into {}", default_out.display())));
