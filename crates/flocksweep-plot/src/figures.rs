@@ -8,7 +8,10 @@ use flocksweep_model::params::param;
 use crate::error::{PlotError, Result};
 use crate::heatmap::{Guide, Heatmap};
 use crate::lines::{Lines, Series, reference_label};
-use crate::render::save;
+use plotters::coord::Shift;
+use plotters::prelude::{DrawingArea, DrawingBackend};
+
+use crate::render::{Figure, Frame, save};
 use crate::style::{Cmap, fmt_num, param_label, param_symbol};
 use crate::summary::{Axis, ErrorBars, Obs, Summary, index_of};
 
@@ -133,6 +136,63 @@ pub(crate) enum Layout {
         x: String,
         /// Series parameter, if any.
         series: Option<String>,
+    },
+}
+
+/// A figure laid out, with its file stem and how a click on it picks a summary row.
+pub(crate) struct Planned {
+    /// File name without extension (`theta_err_k-r`).
+    pub(crate) stem: String,
+    /// The figure.
+    pub(crate) drawing: Drawing,
+    /// What a click on its plot box means.
+    pub(crate) picking: Picking,
+}
+
+/// One of the two kinds of phase-diagram figure.
+pub(crate) enum Drawing {
+    /// A heatmap over two axes.
+    Heatmap(Heatmap),
+    /// Lines against one axis.
+    Lines(Lines),
+}
+
+impl Figure for Drawing {
+    fn size(&self) -> (u32, u32) {
+        match self {
+            Drawing::Heatmap(h) => h.size(),
+            Drawing::Lines(l) => l.size(),
+        }
+    }
+
+    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<Frame> {
+        match self {
+            Drawing::Heatmap(h) => h.draw(area),
+            Drawing::Lines(l) => l.draw(area),
+        }
+    }
+}
+
+/// How a click on a figure's plot box picks a row of the summary.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum Picking {
+    /// The cell under the click: the row whose `x` and `y` are the grid values nearest it.
+    Cells {
+        /// Horizontal axis.
+        x: String,
+        /// Vertical axis.
+        y: String,
+        /// The rows drawn (held axes at their values).
+        rows: Vec<usize>,
+    },
+    /// The drawn point nearest the click, in the plot box's proportions.
+    Points {
+        /// Horizontal axis.
+        x: String,
+        /// The column on the left axis.
+        column: String,
+        /// The rows drawn.
+        rows: Vec<usize>,
     },
 }
 
@@ -458,6 +518,24 @@ fn critical_radius(summary: &Summary, rows: &[usize]) -> Option<f64> {
 }
 
 fn draw_summary(summary: &Summary, args: &PlotArgs) -> Result<Vec<PathBuf>> {
+    let out_dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| summary.path.with_file_name("figures"));
+    let mut paths = Vec::new();
+    for fig in plan_figures(summary, args)? {
+        for ext in ["png", "svg"] {
+            let path = out_dir.join(format!("{}.{ext}", fig.stem));
+            save(&fig.drawing, &path)?;
+            paths.push(path);
+        }
+    }
+    Ok(paths)
+}
+
+/// The figures the flags ask for, laid out but not yet drawn, each with how a click on it
+/// picks a row of the summary.
+pub(crate) fn plan_figures(summary: &Summary, args: &PlotArgs) -> Result<Vec<Planned>> {
     if summary.axes.is_empty() {
         return Err(PlotError::NothingVaries {
             path: summary.path.clone(),
@@ -504,27 +582,21 @@ fn draw_summary(summary: &Summary, args: &PlotArgs) -> Result<Vec<PathBuf>> {
         .iter()
         .map(|n| summary.obs(n.trim(), args.errors))
         .collect::<Result<_>>()?;
-    let out_dir = args
-        .out
-        .clone()
-        .unwrap_or_else(|| summary.path.with_file_name("figures"));
-    let mut paths = Vec::new();
-    let mut write = |stem: String, fig: &dyn Fn(&Path) -> Result<()>| {
-        for ext in ["png", "svg"] {
-            let path = out_dir.join(format!("{stem}.{ext}"));
-            fig(&path)?;
-            paths.push(path);
-        }
-        Ok::<(), PlotError>(())
-    };
+    let mut planned = Vec::new();
     match &layout {
         Layout::Heatmap { x, y } => {
             let held = held_axes(summary, &[x, y], &args.fix)?;
             let rows = selected_rows(summary, &held);
             for o in &obs {
-                let map = heatmap(summary, args, o, x, y, &held, &rows);
-                let stem = format!("{}_{x}-{y}{}", stem_of(o), held_suffix(&held));
-                write(stem, &|p| save(&map, p))?;
+                planned.push(Planned {
+                    stem: format!("{}_{x}-{y}{}", stem_of(o), held_suffix(&held)),
+                    drawing: Drawing::Heatmap(heatmap(summary, args, o, x, y, &held, &rows)),
+                    picking: Picking::Cells {
+                        x: x.clone(),
+                        y: y.clone(),
+                        rows: rows.clone(),
+                    },
+                });
             }
         }
         Layout::Lines { x, series } => {
@@ -542,16 +614,31 @@ fn draw_summary(summary: &Summary, args: &PlotArgs) -> Result<Vec<PathBuf>> {
             };
             for o in &obs {
                 let right = right.as_ref().filter(|r| r.column != o.column);
-                let fig = lines(summary, args, o, right, x, series.as_deref(), &held, &rows);
                 let by = series
                     .as_ref()
                     .map_or(String::new(), |s| format!("_by_{s}"));
-                let stem = format!("{}_vs_{x}{by}{}", stem_of(o), held_suffix(&held));
-                write(stem, &|p| save(&fig, p))?;
+                planned.push(Planned {
+                    stem: format!("{}_vs_{x}{by}{}", stem_of(o), held_suffix(&held)),
+                    drawing: Drawing::Lines(lines(
+                        summary,
+                        args,
+                        o,
+                        right,
+                        x,
+                        series.as_deref(),
+                        &held,
+                        &rows,
+                    )),
+                    picking: Picking::Points {
+                        x: x.clone(),
+                        column: o.column.clone(),
+                        rows: rows.clone(),
+                    },
+                });
             }
         }
     }
-    Ok(paths)
+    Ok(planned)
 }
 
 fn stem_of(o: &Obs) -> String {

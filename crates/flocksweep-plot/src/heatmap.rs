@@ -10,7 +10,7 @@ use crate::axes::{
 };
 use crate::error::Result;
 use crate::header::{CAP, Header, draw_notes, notes_height, pad};
-use crate::render::{Figure, draw_err};
+use crate::render::{Figure, Frame, draw_err};
 use crate::style::{Cmap, INK, NO_DATA, Sizes, superscript, text_width};
 
 /// A line drawn across the map at a fixed value of one axis, e.g. r = r_c.
@@ -231,7 +231,7 @@ impl Figure for Heatmap {
 
     /// One chart drawn layer by layer (cells, contour, dots, guide), then the colour bar and
     /// the notes.
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<Frame> {
         let l = self.layout();
         let s = &l.sizes;
         let (pw, ph) = PLOT;
@@ -246,6 +246,7 @@ impl Figure for Heatmap {
             Axis::of_grid(l.x, &self.xs, max_ticks(pw, s)),
             Axis::of_grid(l.y, &self.ys, max_ticks(ph, s)),
         )?;
+        let frame = Frame::of(&chart, l.x, l.y);
         let edges = (edges(&self.xs, l.x.log), edges(&self.ys, l.y.log));
         self.draw_cells(&mut chart, &l, &edges)?;
         if let Some(t) = self.threshold {
@@ -259,7 +260,7 @@ impl Figure for Heatmap {
         self.draw_bar(root, &l, area.dim_in_pixel().1)?;
         let notes_top = l.top + ph + x_label_area(s) + s.note * 0.2;
         draw_notes(root, &l.notes, notes_top, s, w)?;
-        Ok(())
+        Ok(frame)
     }
 }
 

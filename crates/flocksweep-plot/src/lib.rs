@@ -7,6 +7,8 @@
 //!   cluster with heading arrows (Fig. 3), the proximity graph with λ2 (Fig. 2), or the
 //!   aggregation model's disc (Fig. 1).
 //! - [`animate`] renders every recorded state into an animated GIF.
+//! - [`Diagrams`] are a sweep's figures for a web page (`flocksweep serve`): SVG text in
+//!   memory, each with its plot box, and the grid point a click on it picks.
 //!
 //! Figures are plotters charts (`ChartBuilder`, its mesh, series and legends) on one drawing
 //! function per figure, so the PNG and the SVG come from the same code. Ticks come from one
@@ -35,6 +37,7 @@ mod style;
 mod summary;
 #[cfg(test)]
 mod testutil;
+mod web;
 
 pub use animate::{AnimateArgs, ViewMode, animate};
 pub use error::{PlotError, Result};
@@ -42,3 +45,4 @@ pub use figures::{Kind, PlotArgs, ScaleArg, Show, default_figures, plot};
 pub use snapshot::{SnapshotArgs, snapshot};
 pub use style::Cmap;
 pub use summary::ErrorBars;
+pub use web::{Diagram, Diagrams, Picked};

@@ -18,7 +18,7 @@ use crate::axes::{
 use crate::error::Result;
 use crate::header::{Header, draw_notes, notes_height, pad};
 use crate::heatmap::is_geometric;
-use crate::render::{Figure, draw_err};
+use crate::render::{Figure, Frame, draw_err};
 use crate::style::{GREY, INK, PINK, SERIES, Sizes, fmt_num, text_width};
 
 /// One line: points (x, y, error bar half-length).
@@ -394,7 +394,7 @@ impl Figure for Lines {
 
     /// One chart drawn layer by layer: the reference line, the series, the right axis, the
     /// legend, then the notes.
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<Frame> {
         let l = self.layout();
         let s = &l.sizes;
         let (pw, ph) = PLOT;
@@ -409,6 +409,7 @@ impl Figure for Lines {
             Axis::of_grid(l.x, &xs, max_ticks(pw, s)),
             Axis::new(l.y, max_ticks(ph, s)),
         )?;
+        let frame = Frame::of(&chart, l.x, l.y);
         if let Some((v, label)) = &self.reference {
             draw_reference(&mut chart, &l, *v, label)?;
         }
@@ -433,7 +434,7 @@ impl Figure for Lines {
         }
         let notes_top = l.top + ph + x_label_area(s) + s.note * 0.2;
         draw_notes(root, &l.notes, notes_top, s, w)?;
-        Ok(())
+        Ok(frame)
     }
 }
 

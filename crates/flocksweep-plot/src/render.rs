@@ -10,6 +10,7 @@ use plotters::prelude::{
     BitMapBackend, DrawingArea, DrawingAreaErrorKind, DrawingBackend, IntoDrawingArea, SVGBackend,
 };
 
+use crate::axes::{Chart, Scale};
 use crate::error::{PlotError, Result};
 use crate::style::init_fonts;
 
@@ -17,8 +18,49 @@ use crate::style::init_fonts;
 pub(crate) trait Figure {
     /// Canvas size in pixels.
     fn size(&self) -> (u32, u32);
-    /// Draws the figure.
-    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<()>;
+    /// Draws the figure and says where its plot box is.
+    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<Frame>;
+}
+
+/// Where a figure's plot box lies in its pixels and which values its edges stand for: what a
+/// page needs to turn a click on the image into data coordinates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Frame {
+    /// Left and right edges of the plot box, in pixels of the figure.
+    pub(crate) x_px: (i32, i32),
+    /// Top and bottom edges.
+    pub(crate) y_px: (i32, i32),
+    /// The horizontal axis.
+    pub(crate) x: Scale,
+    /// The vertical (left) axis.
+    pub(crate) y: Scale,
+}
+
+impl Frame {
+    /// The frame of `chart`, whose axes are `x` and `y`, as plotters laid it out.
+    pub(crate) fn of<DB: DrawingBackend>(chart: &Chart<'_, DB>, x: Scale, y: Scale) -> Frame {
+        let (xr, yr) = chart.plotting_area().get_pixel_range();
+        Frame {
+            x_px: (xr.start, xr.end),
+            y_px: (yr.start, yr.end),
+            x,
+            y,
+        }
+    }
+
+    /// Where the pixel `(px, py)` falls in the plot box, as fractions of its axes (0 at the
+    /// low end, 1 at the high end; outside the box, outside [0, 1]).
+    pub(crate) fn fractions(&self, px: f64, py: f64) -> (f64, f64) {
+        let (x0, x1) = (self.x_px.0 as f64, self.x_px.1 as f64);
+        let (y0, y1) = (self.y_px.0 as f64, self.y_px.1 as f64);
+        ((px - x0) / (x1 - x0), (y1 - py) / (y1 - y0))
+    }
+
+    /// Whether the pixel lies in the plot box.
+    pub(crate) fn contains(&self, px: f64, py: f64) -> bool {
+        let (fx, fy) = self.fractions(px, py);
+        (0.0..=1.0).contains(&fx) && (0.0..=1.0).contains(&fy)
+    }
 }
 
 /// A plotters drawing error as a [`PlotError`].
@@ -41,16 +83,17 @@ pub(crate) fn render_rgb(fig: &impl Figure) -> Result<Vec<u8>> {
     Ok(buf)
 }
 
-/// Renders `fig` as SVG text.
-pub(crate) fn render_svg(fig: &impl Figure) -> Result<String> {
+/// Renders `fig` as SVG text, with its frame.
+pub(crate) fn render_svg(fig: &impl Figure) -> Result<(String, Frame)> {
     init_fonts();
     let mut text = String::new();
-    {
+    let frame = {
         let area = SVGBackend::with_string(&mut text, fig.size()).into_drawing_area();
-        fig.draw(&area)?;
+        let frame = fig.draw(&area)?;
         area.present().map_err(draw_err)?;
-    }
-    Ok(text)
+        frame
+    };
+    Ok((text, frame))
 }
 
 /// The image format of an output path, from its extension; anything else is bad input.
@@ -74,7 +117,7 @@ pub(crate) fn format_of(path: &Path) -> Result<&'static str> {
 pub(crate) fn save(fig: &impl Figure, path: &Path) -> Result<()> {
     let format = format_of(path)?;
     let bytes = match format {
-        "svg" => render_svg(fig)?.into_bytes(),
+        "svg" => render_svg(fig)?.0.into_bytes(),
         _ => {
             let (w, h) = fig.size();
             encode_png(&render_rgb(fig)?, w, h).map_err(|e| {
@@ -105,7 +148,11 @@ pub(crate) fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
 }
 
 /// A PNG of an RGB buffer.
-fn encode_png(rgb: &[u8], w: u32, h: u32) -> std::result::Result<Vec<u8>, png::EncodingError> {
+pub(crate) fn encode_png(
+    rgb: &[u8],
+    w: u32,
+    h: u32,
+) -> std::result::Result<Vec<u8>, png::EncodingError> {
     let mut out = Vec::new();
     {
         let mut encoder = png::Encoder::new(&mut out, w, h);

@@ -13,7 +13,7 @@ use plotters::prelude::{Color, DrawingArea, DrawingBackend, RGBColor, WHITE};
 use crate::axes::{Axis, Scale, build, draw_mesh, max_ticks, x_label_area, y_label_area};
 use crate::error::Result;
 use crate::header::{Header, draw_notes, notes_height, pad};
-use crate::render::{Figure, draw_err, format_of, save};
+use crate::render::{Figure, Frame, draw_err, format_of, save};
 use crate::states::{Frame as State, Run};
 use crate::style::{CLUSTERS, GREY, INK, Sizes, fmt_num};
 
@@ -302,7 +302,7 @@ impl Figure for Snapshot {
         self.layout().size
     }
 
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<Frame> {
         let l = self.layout();
         let s = &l.sizes;
         let w = l.size.0 as f64;
@@ -323,6 +323,7 @@ impl Figure for Snapshot {
             Axis::new(l.x, ticks),
             Axis::new(l.y, max_ticks(self.width as f64 * 0.8, s)),
         )?;
+        let frame = Frame::of(&chart, l.x, l.y);
         let n = self.x.len();
         let inside = |x: f64, y: f64| x >= l.x.lo && x <= l.x.hi && y >= l.y.lo && y <= l.y.hi;
         let edge = RGBColor(40, 80, 220).mix(0.55).stroke_width(1);
@@ -378,7 +379,7 @@ impl Figure for Snapshot {
         draw_mesh(&mut chart, s, Some("x"), "y", &INK)?;
         let notes_top = l.top + l.side + x_label_area(s) + s.note * 0.2;
         draw_notes(root, &self.notes, notes_top, s, w)?;
-        Ok(())
+        Ok(frame)
     }
 }
 

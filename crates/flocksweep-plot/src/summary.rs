@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use arrow::array::{Array, StringArray};
+use arrow::array::{Array, RecordBatch, StringArray};
 use flocksweep_model::params::PARAMS;
 use flocksweep_model::{ModelKind, OBSERVABLES};
 use flocksweep_sweep::Sweep;
@@ -91,6 +91,16 @@ impl Summary {
             });
         }
         let (batches, meta) = read_parquet(&path).map_err(PlotError::Read)?;
+        Summary::from_batches(path, &batches, &meta)
+    }
+
+    /// The summary held in `batches` (a `summary.parquet` or `mesh.parquet` in memory, with
+    /// its key-value metadata); `path` is where it stands for, for messages and the spec.
+    pub(crate) fn from_batches(
+        path: PathBuf,
+        batches: &[RecordBatch],
+        meta: &[(String, String)],
+    ) -> Result<Summary> {
         let rows: usize = batches.iter().map(|b| b.num_rows()).sum();
         if rows == 0 {
             return Err(PlotError::Empty { path, what: "rows" });
@@ -102,7 +112,7 @@ impl Summary {
                 continue;
             }
             let mut all = Vec::with_capacity(rows);
-            for b in &batches {
+            for b in batches {
                 let col = f64_column(b, field.name()).ok_or_else(|| PlotError::Column {
                     path: path.clone(),
                     column: field.name().clone(),
