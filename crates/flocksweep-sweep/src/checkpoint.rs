@@ -145,6 +145,26 @@ pub fn check_engines(dir: &Path) -> Result<(), StoreError> {
 pub fn for_each_part(
     dir: &Path,
     on_event: &(dyn Fn(RunnerEvent) + Sync),
+    each: impl FnMut(&Path, Vec<JobRecord>) -> Result<(), StoreError>,
+) -> Result<(), StoreError> {
+    for_each_part_as(dir, Damaged::SetAside, on_event, each)
+}
+
+/// What reading the checkpoints does with a part that fails its checks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Damaged {
+    /// Rename it to `*.corrupt` and report it (a run, a merge).
+    SetAside,
+    /// Skip it and leave the folder as it is (readers that must not write: `status`,
+    /// `serve`); its jobs count as not done.
+    Skip,
+}
+
+/// [`for_each_part`], with `damaged` saying what becomes of a damaged part.
+pub fn for_each_part_as(
+    dir: &Path,
+    damaged: Damaged,
+    on_event: &(dyn Fn(RunnerEvent) + Sync),
     mut each: impl FnMut(&Path, Vec<JobRecord>) -> Result<(), StoreError>,
 ) -> Result<(), StoreError> {
     for path in part_files(dir)? {
@@ -152,6 +172,7 @@ pub fn for_each_part(
             Ok(records) => each(&path, records)?,
             // A part of another engine is whole: refused, never moved aside.
             Err(e @ StoreError::ForeignPart { .. }) => return Err(e),
+            Err(_) if damaged == Damaged::Skip => {}
             Err(e) => {
                 let aside = path.with_extension("parquet.corrupt");
                 std::fs::rename(&path, &aside).map_err(|source| StoreError::Io {

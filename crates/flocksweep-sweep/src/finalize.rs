@@ -16,7 +16,7 @@ use std::time::SystemTime;
 
 use flocksweep_model::Kernel;
 
-use crate::checkpoint::{for_each_part, read_part};
+use crate::checkpoint::{Damaged, for_each_part_as, read_part};
 use crate::events::RunnerEvent;
 use crate::job::{Job, JobKey};
 use crate::lock::{FolderLock, LockError};
@@ -110,6 +110,17 @@ impl PartIndex {
         dir: &Path,
         on_event: &(dyn Fn(RunnerEvent) + Sync),
     ) -> Result<PartIndex, StoreError> {
+        PartIndex::build_as(sweep, dir, Damaged::SetAside, on_event)
+    }
+
+    /// [`PartIndex::build`], with `damaged` saying what becomes of a damaged part
+    /// ([`Damaged::Skip`]: nothing in `dir` changes).
+    pub fn build_as(
+        sweep: &Sweep,
+        dir: &Path,
+        damaged: Damaged,
+        on_event: &(dyn Fn(RunnerEvent) + Sync),
+    ) -> Result<PartIndex, StoreError> {
         let job_count = sweep.job_count();
         let words = job_count.div_ceil(64) as usize;
         let mut out = PartIndex {
@@ -121,7 +132,7 @@ impl PartIndex {
             done: 0,
             failed: 0,
         };
-        for_each_part(dir, on_event, |path, records| {
+        for_each_part_as(dir, damaged, on_event, |path, records| {
             let (mut first, mut last) = (u64::MAX, 0);
             let mut named = true;
             for r in &records {
@@ -262,7 +273,18 @@ pub fn collect_records(
     dir: &Path,
     on_event: &(dyn Fn(RunnerEvent) + Sync),
 ) -> Result<Collected, StoreError> {
-    let index = PartIndex::build(sweep, dir, on_event)?;
+    collect_records_as(sweep, dir, Damaged::SetAside, on_event)
+}
+
+/// [`collect_records`], with `damaged` saying what becomes of a damaged part
+/// ([`Damaged::Skip`]: nothing in `dir` changes).
+pub fn collect_records_as(
+    sweep: &Sweep,
+    dir: &Path,
+    damaged: Damaged,
+    on_event: &(dyn Fn(RunnerEvent) + Sync),
+) -> Result<Collected, StoreError> {
+    let index = PartIndex::build_as(sweep, dir, damaged, on_event)?;
     let mut records = Vec::new();
     index.for_each_chunk(sweep, CHUNK_JOBS, |chunk| {
         records.extend(chunk);

@@ -33,6 +33,7 @@ pub mod grid;
 pub mod init;
 pub mod job;
 mod key;
+pub mod live;
 pub mod lock;
 pub mod mesh;
 pub mod overview;

@@ -10,8 +10,9 @@ use parquet::arrow::ProjectionMask;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use rayon::prelude::*;
 
+use crate::checkpoint::Damaged;
 use crate::checkpoint::part_files;
-use crate::finalize::collect_records;
+use crate::finalize::collect_records_as;
 use crate::job::JobKey;
 use crate::mesh;
 use crate::record::STATUS_OK;
@@ -203,12 +204,12 @@ pub struct LevelReport {
 }
 
 /// The level report of `dir` when `sweep` refines (reads every checkpoint in full, since the
-/// levels depend on the results), `None` otherwise.
+/// levels depend on the results; a damaged part is skipped, never moved), `None` otherwise.
 pub fn refine_status(dir: &Path, sweep: &Sweep) -> Result<Option<LevelReport>, StoreError> {
     let Some(refine) = &sweep.refine else {
         return Ok(None);
     };
-    let collected = collect_records(sweep, dir, &|_| {})?;
+    let collected = collect_records_as(sweep, dir, Damaged::Skip, &|_| {})?;
     let plan = mesh::plan(sweep, refine, &collected.records);
     Ok(Some(LevelReport {
         level: plan.level,
