@@ -10,5 +10,6 @@ mod refine_criteria;
 mod replay;
 mod resume;
 mod run_cli;
+mod serve;
 mod shards;
 mod sweep_cli;

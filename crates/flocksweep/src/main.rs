@@ -6,6 +6,7 @@ mod hints;
 mod progress;
 mod replay_cmd;
 mod run_cmd;
+mod serve_cmd;
 mod slurm;
 mod sweep_cmd;
 
@@ -54,6 +55,8 @@ enum Command {
     Animate(flocksweep_plot::AnimateArgs),
     /// Write (and optionally submit) a Slurm array job and its merge job for a spec.
     Slurm(slurm::SlurmArgs),
+    /// Serve a live local web page of the sweep folders under DIR (default results/).
+    Serve(serve_cmd::ServeArgs),
     /// Measure the kernels (ns per pair, steps/s) on this machine; --bare SPEC times a spec's jobs without the engine.
     Bench(bench::BenchArgs),
 }
@@ -169,6 +172,7 @@ fn main() -> ExitCode {
             .map(|p| print_paths(vec![p]))
             .map_err(plot_error),
         Command::Slurm(args) => slurm::slurm(args),
+        Command::Serve(args) => serve_cmd::serve(args),
         Command::Bench(args) => bench::bench(args),
     };
     match result {

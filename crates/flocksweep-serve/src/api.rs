@@ -1,0 +1,370 @@
+//! The routes. Pages are HTML (`pages`); the page scripts read the JSON routes under
+//! `/api/`. Every route takes the sweep's catalog id, never a path, and answers an unknown
+//! sweep, figure or point, or a malformed query, with a 4xx and a message.
+
+use std::sync::Arc;
+
+use arrow::array::RecordBatch;
+use arrow::util::display::{ArrayFormatter, FormatOptions};
+use axum::Router;
+use axum::extract::{Path as UrlPath, Query, State};
+use axum::http::header;
+use axum::response::{Html, IntoResponse, Response};
+use axum::routing::get;
+use serde::Deserialize;
+use serde_json::{Value, json};
+
+use crate::catalog::{Catalog, Entry, plausible_id};
+use crate::error::ApiError;
+use crate::pages;
+use crate::replays::{Image, Replays};
+use crate::views::{StatusView, Views, ago, blocking};
+
+/// What every handler shares.
+pub(crate) struct AppState {
+    pub(crate) catalog: Catalog,
+    pub(crate) views: Views,
+    pub(crate) replays: Replays,
+}
+
+impl AppState {
+    pub(crate) fn new(catalog: Catalog, replays: Replays) -> AppState {
+        AppState {
+            catalog,
+            views: Views::new(),
+            replays,
+        }
+    }
+
+    /// The entry of `id`, or a 400 (an id no catalog could hold: `..`, separators) or 404.
+    async fn entry(&self, id: &str) -> Result<Entry, ApiError> {
+        if !plausible_id(id) {
+            return Err(ApiError::bad_request(format!(
+                "{id:?} is not a sweep id: ids are folder names under the served folders, \
+                 without `.` or `..` segments"
+            )));
+        }
+        self.catalog
+            .find(id)
+            .await
+            .ok_or_else(|| ApiError::not_found(format!("no sweep {id:?} under the served folders")))
+    }
+}
+
+type Shared = State<Arc<AppState>>;
+
+/// The router of every page and API route.
+pub(crate) fn router(state: Arc<AppState>) -> Router {
+    Router::new()
+        .route("/", get(index))
+        .route("/sweep/{*id}", get(sweep_page))
+        .route("/api/sweeps", get(api_sweeps))
+        .route("/api/index-rows", get(api_index_rows))
+        .route("/api/state", get(api_state))
+        .route("/api/figure", get(api_figure))
+        .route("/api/pick", get(api_pick))
+        .route("/api/point", get(api_point))
+        .route("/api/replay", get(api_replay))
+        .route("/assets/app.js", get(app_js))
+        .route("/assets/style.css", get(style_css))
+        .fallback(|| async { ApiError::not_found("no such page") })
+        .with_state(state)
+}
+
+async fn app_js() -> Response {
+    (
+        [(header::CONTENT_TYPE, "text/javascript; charset=utf-8")],
+        include_str!("../assets/app.js"),
+    )
+        .into_response()
+}
+
+async fn style_css() -> Response {
+    (
+        [(header::CONTENT_TYPE, "text/css; charset=utf-8")],
+        include_str!("../assets/style.css"),
+    )
+        .into_response()
+}
+
+/// The index row of one sweep, as JSON.
+fn status_json(entry: &Entry, view: &StatusView) -> Value {
+    let running = flocksweep_sweep::lock::live_holder(&entry.dir).map(|(_, h)| {
+        format!(
+            "{} (pid {} on {}, since {})",
+            h.what, h.pid, h.host, h.since
+        )
+    });
+    let mut row = json!({
+        "id": entry.id,
+        "name": view.name,
+        "description": view.description,
+        "version": view.version.to_string(),
+        "running": running,
+    });
+    match &view.report {
+        Ok((r, level)) => {
+            row["done"] = json!(r.done);
+            row["total"] = json!(r.total);
+            row["failed"] = json!(r.failed);
+            row["final"] = json!(r.finalized);
+            row["throughput"] = json!(r.throughput);
+            // A refining sweep's total is its full mesh, most of which it never computes:
+            // its time left is that of the level it is on.
+            let eta = match level {
+                Some(l) if l.complete => Some(0.0),
+                Some(l) => r
+                    .throughput
+                    .filter(|t| *t > 0.0)
+                    .map(|t| l.outstanding as f64 / t),
+                None => r.eta_secs(),
+            };
+            row["eta_s"] = json!(eta);
+            row["eta"] = json!(eta.map(format_secs));
+            row["last_checkpoint_ago"] = json!(r.last_checkpoint.map(|t| format_secs(ago(t))));
+            row["level"] = json!(level.as_ref().map(|l| json!({
+                "level": l.level,
+                "levels": l.levels,
+                "level_jobs": l.level_jobs,
+                "outstanding": l.outstanding,
+                "complete": l.complete,
+            })));
+        }
+        Err(e) => row["error"] = json!(e),
+    }
+    row
+}
+
+/// Seconds as "2h 5m", "3m 10s", "12s".
+pub(crate) fn format_secs(s: f64) -> String {
+    let s = s.max(0.0).round() as u64;
+    let (h, m, sec) = (s / 3600, s / 60 % 60, s % 60);
+    if h > 0 {
+        format!("{h}h {m}m")
+    } else if m > 0 {
+        format!("{m}m {sec}s")
+    } else {
+        format!("{sec}s")
+    }
+}
+
+/// Every sweep's index row.
+async fn rows(state: &AppState) -> Vec<Value> {
+    let found = state.catalog.snapshot().await;
+    let mut out = Vec::new();
+    for e in &found.entries {
+        match state.views.status(&e.dir).await {
+            Ok(v) => out.push(status_json(e, &v)),
+            Err(err) => out.push(json!({"id": e.id, "name": e.id, "error": err.message})),
+        }
+    }
+    out
+}
+
+async fn index(State(state): Shared) -> Html<String> {
+    let rows = rows(&state).await;
+    Html(pages::index(state.catalog.roots(), &rows).into_string())
+}
+
+async fn api_sweeps(State(state): Shared) -> Response {
+    axum::Json(json!({ "sweeps": rows(&state).await })).into_response()
+}
+
+async fn api_index_rows(State(state): Shared) -> Html<String> {
+    Html(pages::index_rows(&rows(&state).await).into_string())
+}
+
+async fn sweep_page(
+    State(state): Shared,
+    UrlPath(id): UrlPath<String>,
+) -> Result<Html<String>, ApiError> {
+    let entry = state.entry(&id).await?;
+    let status = state.views.status(&entry.dir).await?;
+    let figures = state.views.figures(&entry.dir).await?;
+    let row = status_json(&entry, &status);
+    Ok(Html(
+        pages::sweep(&entry, &status, &figures, &row).into_string(),
+    ))
+}
+
+#[derive(Debug, Deserialize)]
+struct IdQuery {
+    id: String,
+}
+
+/// The state a sweep page polls: the fingerprint, the status row and the figures' sizes.
+async fn api_state(State(state): Shared, Query(q): Query<IdQuery>) -> Result<Response, ApiError> {
+    let entry = state.entry(&q.id).await?;
+    let status = state.views.status(&entry.dir).await?;
+    let figures = state.views.figures(&entry.dir).await?;
+    let mut row = status_json(&entry, &status);
+    row["status_html"] = json!(pages::status_line(&row).into_string());
+    row["figures"] = pages::figure_list(&figures);
+    row["figures_version"] = json!(figures.version.to_string());
+    Ok(axum::Json(row).into_response())
+}
+
+#[derive(Debug, Deserialize)]
+struct FigureQuery {
+    id: String,
+    n: usize,
+}
+
+async fn api_figure(
+    State(state): Shared,
+    Query(q): Query<FigureQuery>,
+) -> Result<Response, ApiError> {
+    let entry = state.entry(&q.id).await?;
+    let view = state.views.figures(&entry.dir).await?;
+    let diagrams = view
+        .diagrams
+        .as_ref()
+        .map_err(|e| ApiError::not_found(format!("{}: no diagrams yet: {e}", q.id)))?;
+    let fig = diagrams.figures().get(q.n).ok_or_else(|| {
+        ApiError::not_found(format!(
+            "{} has {} figure(s); there is no figure {}",
+            q.id,
+            diagrams.figures().len(),
+            q.n
+        ))
+    })?;
+    Ok((
+        [
+            (header::CONTENT_TYPE, "image/svg+xml"),
+            (header::CACHE_CONTROL, "no-cache"),
+        ],
+        fig.svg.clone(),
+    )
+        .into_response())
+}
+
+#[derive(Debug, Deserialize)]
+struct PickQuery {
+    id: String,
+    n: usize,
+    px: f64,
+    py: f64,
+}
+
+/// The grid point under a click on figure `n` (pixels of the figure).
+async fn api_pick(State(state): Shared, Query(q): Query<PickQuery>) -> Result<Response, ApiError> {
+    let entry = state.entry(&q.id).await?;
+    let view = state.views.figures(&entry.dir).await?;
+    let diagrams = view
+        .diagrams
+        .as_ref()
+        .map_err(|e| ApiError::not_found(format!("{}: no diagrams yet: {e}", q.id)))?;
+    if q.n >= diagrams.figures().len() || !q.px.is_finite() || !q.py.is_finite() {
+        return Err(ApiError::bad_request(format!(
+            "figure {} at ({}, {}): no such figure or pixel",
+            q.n, q.px, q.py
+        )));
+    }
+    let picked = diagrams.pick(q.n, q.px, q.py).ok_or_else(|| {
+        ApiError::not_found("no computed point there: click inside the plot box, on a coloured cell or a drawn point")
+    })?;
+    let values: Vec<Value> = picked
+        .values
+        .iter()
+        .map(|(n, v)| json!({"name": n, "value": v}))
+        .collect();
+    Ok(axum::Json(json!({
+        "point": picked.point,
+        "values": values,
+        "snapped": picked.snapped,
+    }))
+    .into_response())
+}
+
+#[derive(Debug, Deserialize)]
+struct PointQuery {
+    id: String,
+    point: u32,
+}
+
+/// The rows of a grid point's realizations: column names and, per realization, its values
+/// as text.
+async fn api_point(
+    State(state): Shared,
+    Query(q): Query<PointQuery>,
+) -> Result<Response, ApiError> {
+    let entry = state.entry(&q.id).await?;
+    let view = state.views.figures(&entry.dir).await?;
+    let (Some(sweep), Some(live)) = (view.sweep.clone(), view.live.clone()) else {
+        return Err(ApiError::not_found(format!(
+            "{}: its folder cannot be read",
+            q.id
+        )));
+    };
+    let points = sweep.points.len();
+    if q.point as usize >= points {
+        return Err(ApiError::not_found(format!(
+            "{} has {points} grid points (0 to {}); there is no point {}",
+            q.id,
+            points.saturating_sub(1),
+            q.point
+        )));
+    }
+    let dir = entry.dir.clone();
+    let point = q.point;
+    let batch = blocking(move || live.point_rows(&dir, &sweep, point))
+        .await?
+        .map_err(|e| ApiError::internal(e.to_string()))?;
+    let (columns, rows) = table_text(&batch)?;
+    Ok(axum::Json(json!({
+        "point": q.point,
+        "realizations": view.sweep.as_ref().map(|s| s.realizations),
+        "columns": columns,
+        "rows": rows,
+    }))
+    .into_response())
+}
+
+/// A batch as column names and rows of display text (nulls empty).
+fn table_text(batch: &RecordBatch) -> Result<(Vec<String>, Vec<Vec<String>>), ApiError> {
+    let options = FormatOptions::default().with_null("");
+    let formatters = batch
+        .columns()
+        .iter()
+        .map(|c| ArrayFormatter::try_new(c.as_ref(), &options))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| ApiError::internal(e.to_string()))?;
+    let columns = batch
+        .schema()
+        .fields()
+        .iter()
+        .map(|f| f.name().clone())
+        .collect();
+    let rows = (0..batch.num_rows())
+        .map(|i| formatters.iter().map(|f| f.value(i).to_string()).collect())
+        .collect();
+    Ok((columns, rows))
+}
+
+#[derive(Debug, Deserialize)]
+struct ReplayQuery {
+    id: String,
+    point: u32,
+    realization: u32,
+    what: Image,
+}
+
+/// A job's replay as an image: its snapshot (PNG) or animation (GIF).
+async fn api_replay(
+    State(state): Shared,
+    Query(q): Query<ReplayQuery>,
+) -> Result<Response, ApiError> {
+    let entry = state.entry(&q.id).await?;
+    let bytes = state
+        .replays
+        .image(&entry.dir, q.point, q.realization, q.what)
+        .await?;
+    Ok((
+        [
+            (header::CONTENT_TYPE, q.what.content_type()),
+            (header::CACHE_CONTROL, "max-age=3600"),
+        ],
+        bytes,
+    )
+        .into_response())
+}

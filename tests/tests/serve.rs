@@ -1,0 +1,383 @@
+//! `flocksweep serve`: the index and a sweep's page over HTTP, live updates, clicks and
+//! replays, and what it refuses (traversal, unknown sweeps and points, malformed requests).
+//! The requests are written by hand on a socket, so that a path goes out exactly as written
+//! (a client library would normalise `..` away). The browser test is `.ci/serve-check.sh`.
+
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::{SocketAddr, TcpStream};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant, SystemTime};
+
+use crate::common::{binary, files_under, flocksweep, ok, write_spec};
+
+const SPEC: &str = r#"
+version = 1
+name = "serve-test"
+description = "a K–r grid for the serve test"
+seed = 3
+realizations = 2
+
+[model]
+n = 20
+t_end = 2.0
+
+[grid]
+k = [0.0, 1.0, 2.0]
+r = [0.5, 1.5]
+"#;
+
+/// A running `flocksweep serve`, killed when dropped.
+struct Server {
+    child: Child,
+    addr: SocketAddr,
+}
+
+impl Server {
+    fn start(roots: &[&Path], cache: &Path, extra: &[&str]) -> Server {
+        let mut child = Command::new(binary())
+            .arg("serve")
+            .args(roots)
+            .args(["--port", "0", "--cache"])
+            .arg(cache)
+            .args(extra)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut line = String::new();
+        BufReader::new(child.stdout.take().unwrap())
+            .read_line(&mut line)
+            .unwrap();
+        let addr = line
+            .split("http://")
+            .nth(1)
+            .and_then(|s| s.split('/').next())
+            .unwrap_or_else(|| panic!("no address in {line:?}"))
+            .parse()
+            .unwrap();
+        Server { child, addr }
+    }
+
+    /// Sends `request_line` (with a Host header) and returns the status and body.
+    fn raw(&self, request_line: &str) -> (u16, String) {
+        let mut s = TcpStream::connect(self.addr).unwrap();
+        s.set_read_timeout(Some(Duration::from_secs(60))).unwrap();
+        write!(
+            s,
+            "{request_line}\r\nHost: {}\r\nConnection: close\r\n\r\n",
+            self.addr
+        )
+        .unwrap();
+        let mut text = Vec::new();
+        s.read_to_end(&mut text).unwrap();
+        let text = String::from_utf8_lossy(&text).into_owned();
+        let status = text
+            .split(' ')
+            .nth(1)
+            .and_then(|c| c.parse().ok())
+            .unwrap_or_else(|| panic!("no status in {text:?}"));
+        let body = text.split_once("\r\n\r\n").map_or("", |b| b.1).to_string();
+        (status, body)
+    }
+
+    fn get(&self, path: &str) -> (u16, String) {
+        self.raw(&format!("GET {path} HTTP/1.1"))
+    }
+
+    fn json(&self, path: &str) -> serde_json::Value {
+        let (status, body) = self.get(path);
+        assert_eq!(status, 200, "{path}: {body}");
+        serde_json::from_str(&body).unwrap_or_else(|e| panic!("{path}: {e}: {body}"))
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Every file under `dir` with its length and time: what must not change.
+fn listing(dir: &Path) -> Vec<(PathBuf, u64, SystemTime)> {
+    files_under(dir)
+        .into_iter()
+        .map(|p| {
+            let m = std::fs::metadata(dir.join(&p)).unwrap();
+            (p, m.len(), m.modified().unwrap())
+        })
+        .collect()
+}
+
+fn finished_sweep(root: &Path) -> PathBuf {
+    let spec = write_spec(root, "serve-test.toml", SPEC);
+    let dir = root.join("results/serve-test");
+    ok(flocksweep().arg("sweep").arg(&spec).arg("--out").arg(&dir));
+    dir
+}
+
+#[test]
+fn the_index_page_figures_clicks_and_replays_of_a_finished_sweep() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = finished_sweep(tmp.path());
+    let before = listing(&dir);
+    let cache = tmp.path().join("cache");
+    let server = Server::start(&[&tmp.path().join("results")], &cache, &[]);
+
+    let sweeps = server.json("/api/sweeps");
+    let row = &sweeps["sweeps"][0];
+    assert_eq!(row["id"], "serve-test");
+    assert_eq!(
+        (row["done"].as_u64(), row["total"].as_u64()),
+        (Some(12), Some(12))
+    );
+    assert_eq!(row["failed"], 0);
+    assert_eq!(row["running"], serde_json::Value::Null);
+    let (status, index) = server.get("/");
+    assert_eq!(status, 200);
+    assert!(
+        index.contains("a K–r grid for the serve test") && index.contains("12/12"),
+        "{index}"
+    );
+
+    let (status, page) = server.get("/sweep/serve-test");
+    assert_eq!(status, 200);
+    assert!(page.contains("img class=\"diagram\""), "{page}");
+    assert!(page.contains("[grid]"), "the spec is on the page");
+    assert!(page.contains("spec_hash"), "the provenance is on the page");
+
+    let state = server.json("/api/state?id=serve-test");
+    let figures = state["figures"].as_array().unwrap();
+    assert!(!figures.is_empty());
+    let (status, svg) = server.get("/api/figure?id=serve-test&n=0");
+    assert_eq!(status, 200);
+    assert!(svg.starts_with("<svg"), "{}", &svg[..svg.len().min(80)]);
+
+    // A click in the middle of the first figure's plot box picks a grid point; its rows are
+    // its two realizations.
+    let (w, h) = (
+        figures[0]["width"].as_f64().unwrap(),
+        figures[0]["height"].as_f64().unwrap(),
+    );
+    let picked = server.json(&format!(
+        "/api/pick?id=serve-test&n=0&px={}&py={}",
+        w / 2.0,
+        h / 2.0
+    ));
+    let point = picked["point"].as_u64().unwrap();
+    assert!(point < 6);
+    let rows = server.json(&format!("/api/point?id=serve-test&point={point}"));
+    assert_eq!(rows["rows"].as_array().unwrap().len(), 2);
+    let pi = rows["columns"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .position(|c| c == "point")
+        .unwrap();
+    assert_eq!(rows["rows"][0][pi], point.to_string());
+    // A click outside the plot box picks nothing.
+    let (status, _) = server.get("/api/pick?id=serve-test&n=0&px=1&py=1");
+    assert_eq!(status, 404);
+
+    // The replay's snapshot and animation come back as images, and the replay lies in the
+    // cache, its record equal to the job's row.
+    let (status, png) = server.get(&format!(
+        "/api/replay?id=serve-test&point={point}&realization=1&what=snapshot"
+    ));
+    assert_eq!(status, 200);
+    assert!(png.starts_with("\u{fffd}PNG"), "a PNG");
+    let (status, gif) = server.get(&format!(
+        "/api/replay?id=serve-test&point={point}&realization=1&what=animation"
+    ));
+    assert_eq!(status, 200);
+    assert!(gif.starts_with("GIF89a"));
+    let records: Vec<PathBuf> = files_under(&cache)
+        .into_iter()
+        .filter(|p| p.ends_with("observables.json"))
+        .collect();
+    assert_eq!(records.len(), 1, "{records:?}");
+    let record: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(cache.join(&records[0])).unwrap()).unwrap();
+    assert_eq!(record["point"], point);
+    assert_eq!(record["realization"], 1);
+
+    assert_eq!(listing(&dir), before, "the sweep folder is left as it was");
+}
+
+#[test]
+fn traversal_unknown_sweeps_and_points_and_malformed_requests_get_a_4xx() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = finished_sweep(tmp.path());
+    let results = tmp.path().join("results");
+    // A sweep folder outside the root, reached through a symlink under it.
+    let outside = tmp.path().join("secret");
+    std::fs::create_dir_all(&outside).unwrap();
+    std::fs::copy(dir.join("spec.toml"), outside.join("spec.toml")).unwrap();
+    #[cfg(unix)]
+    std::os::unix::fs::symlink(&outside, results.join("escape")).unwrap();
+    let server = Server::start(&[&results], &tmp.path().join("cache"), &[]);
+
+    let ids: Vec<String> = server.json("/api/sweeps")["sweeps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["id"].as_str().unwrap().to_string())
+        .collect();
+    assert_eq!(
+        ids,
+        ["serve-test"],
+        "the symlink out of the root is not served"
+    );
+    for (path, want) in [
+        ("/sweep/escape", 404),
+        ("/api/state?id=escape", 404),
+        ("/sweep/../secret", 400),
+        ("/sweep/..%2Fsecret", 400),
+        ("/sweep/%2e%2e/%2e%2e/etc/passwd", 400),
+        ("/api/state?id=..%2F..%2Fetc", 400),
+        ("/api/state?id=%2Fetc%2Fpasswd", 400),
+        ("/api/figure?id=serve-test/../serve-test&n=0", 400),
+        ("/assets/..%2F..%2FCargo.toml", 404),
+        ("/sweep/nope", 404),
+        ("/api/state?id=nope", 404),
+        ("/api/figure?id=serve-test&n=99", 404),
+        ("/api/point?id=serve-test&point=6", 404),
+        (
+            "/api/replay?id=serve-test&point=6&realization=0&what=snapshot",
+            404,
+        ),
+        (
+            "/api/replay?id=serve-test&point=0&realization=2&what=snapshot",
+            404,
+        ),
+        (
+            "/api/replay?id=serve-test&point=0&realization=0&what=movie",
+            400,
+        ),
+        ("/api/pick?id=serve-test&n=zero&px=1&py=1", 400),
+        ("/api/pick?id=serve-test&n=0&px=nan&py=1", 400),
+        ("/api/point?id=serve-test", 400),
+        ("/api/point?id=serve-test&point=-1", 400),
+        ("/nothing/here", 404),
+    ] {
+        let (status, body) = server.get(path);
+        assert_eq!(status, want, "{path}: {body}");
+        assert!(!body.trim().is_empty(), "{path}: a message");
+    }
+    let (status, _) = server.raw("GARBAGE");
+    assert_eq!(status, 400);
+    // The server is still up after all of them.
+    assert_eq!(server.get("/").0, 200);
+}
+
+#[test]
+fn a_running_sweep_shows_its_progress_and_new_checkpoints_change_its_diagrams() {
+    let tmp = tempfile::tempdir().unwrap();
+    let spec = write_spec(
+        tmp.path(),
+        "slow.toml",
+        &SPEC
+            .replace("n = 20\nt_end = 2.0", "n = 200\nt_end = 300.0")
+            .replace("realizations = 2", "realizations = 4"),
+    );
+    let results = tmp.path().join("results");
+    let dir = results.join("slow");
+    std::fs::create_dir_all(&results).unwrap();
+    let server = Server::start(&[&results], &tmp.path().join("cache"), &[]);
+    let mut sweep = Command::new(binary())
+        .args(["sweep"])
+        .arg(&spec)
+        .arg("--out")
+        .arg(&dir)
+        .args([
+            "--threads",
+            "1",
+            "--checkpoint-every",
+            "0.3",
+            "--batch-size",
+            "1",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(120);
+    let mut seen: Vec<(u64, String, bool)> = Vec::new();
+    while Instant::now() < deadline {
+        let (status, body) = server.get("/api/state?id=slow");
+        if status == 200 {
+            let s: serde_json::Value = serde_json::from_str(&body).unwrap();
+            let done = s["done"].as_u64().unwrap_or(0);
+            let version = s["figures_version"].as_str().unwrap_or("").to_string();
+            let running = s["running"].is_string();
+            if seen.last().is_none_or(|l| l.0 != done || l.1 != version) {
+                seen.push((done, version, running));
+            }
+            if s["final"] == true {
+                break;
+            }
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    let _ = sweep.wait();
+    let dones: Vec<u64> = seen.iter().map(|s| s.0).collect();
+    assert!(dones.windows(2).all(|w| w[0] <= w[1]), "{dones:?}");
+    assert!(
+        seen.iter().any(|s| s.2 && s.0 > 0 && s.0 < 24),
+        "seen running part-way: {seen:?}"
+    );
+    let versions: std::collections::HashSet<&String> = seen.iter().map(|s| &s.1).collect();
+    assert!(
+        versions.len() >= 3,
+        "the figures changed as checkpoints came: {seen:?}"
+    );
+    assert_eq!(dones.last(), Some(&24));
+}
+
+#[test]
+fn ctrl_c_stops_it_and_another_bind_address_is_warned_of() {
+    let tmp = tempfile::tempdir().unwrap();
+    let results = tmp.path().join("results");
+    std::fs::create_dir_all(&results).unwrap();
+    let mut server = Server::start(
+        &[&results],
+        &tmp.path().join("cache"),
+        &["--bind", "0.0.0.0"],
+    );
+    assert_eq!(server.addr.ip().to_string(), "0.0.0.0");
+    let pid = server.child.id() as i32;
+    // SAFETY: sending a signal to our own child.
+    unsafe { libc::kill(pid, libc::SIGINT) };
+    let started = Instant::now();
+    let status = loop {
+        if let Some(s) = server.child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(
+            started.elapsed() < Duration::from_secs(10),
+            "still running 10 s after Ctrl-C"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    assert_eq!(status.code(), Some(0));
+    let mut stderr = String::new();
+    server
+        .child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut stderr)
+        .unwrap();
+    assert!(stderr.contains("warning: --bind 0.0.0.0"), "{stderr}");
+    assert!(stderr.contains("stopped"), "{stderr}");
+
+    // A folder that is not there is bad input.
+    let out = flocksweep()
+        .args(["serve", "--port", "0"])
+        .arg(tmp.path().join("missing"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("missing"));
+}
