@@ -259,14 +259,13 @@ fn recorded(dir: &Path, key: &JobKey) -> Result<Option<Row>, ReplayError> {
     if runs.is_file() {
         return Ok(find_in_runs(&runs, key)?);
     }
-    let wanted = key.to_string();
     for path in part_files(dir)? {
         let records = match read_part(&path) {
             Ok(records) => records,
             Err(e @ StoreError::ForeignPart { .. }) => return Err(e.into()),
             Err(_) => continue,
         };
-        if let Some(r) = records.into_iter().find(|r| r.key.to_string() == wanted) {
+        if let Some(r) = records.into_iter().find(|r| r.key == *key) {
             return Ok(Some(Row {
                 point: r.point,
                 realization: r.realization,
