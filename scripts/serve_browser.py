@@ -1,0 +1,295 @@
+#!/usr/bin/env python3
+"""The browser test of `flocksweep serve` (issue 27), run by .ci/serve-check.sh.
+
+Headless Chromium (Debian's `chromium`), driven by Selenium through Debian's `chromedriver`,
+against a server on loopback:
+
+1. the index shows a running sweep whose done count grows, without a reload;
+2. the sweep's page swaps its diagram after a new checkpoint, without a reload (the time from
+   the checkpoint's file to the page showing it is printed);
+3. a click on a point of the diagram shows its realizations' rows; the replay button shows the
+   replay's snapshot image, then its animation;
+4. a traversal attempt is refused with a 400 and a message;
+5. the sweep folder is left as it was.
+
+Then the load check: a 100 x 100 grid's page, load times in the browser (cold: the server
+draws; warm: cached), and 50 concurrent page loads (page, state, every figure) with no error.
+Times are printed, not asserted (speed is measured, never a test's pass condition).
+
+Screenshots go to ARTIFACTS (default ci-artifacts/serve/).
+
+usage: serve_browser.py FLOCKSWEEP_BINARY [ARTIFACTS]
+"""
+
+import concurrent.futures
+import http.client
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from selenium import webdriver
+from selenium.webdriver.chrome.service import Service
+from selenium.webdriver.common.action_chains import ActionChains
+from selenium.webdriver.common.by import By
+from selenium.webdriver.support.ui import WebDriverWait
+
+BIN = Path(sys.argv[1]).resolve()
+ART = Path(sys.argv[2] if len(sys.argv) > 2 else "ci-artifacts/serve").resolve()
+
+SLOW = """
+version = 1
+name = "live"
+description = "a K-r grid that runs while the browser watches"
+seed = 3
+realizations = 4
+[model]
+n = 200
+t_end = 300.0
+[grid]
+k = [0.0, 1.0, 2.0]
+r = [0.5, 1.5]
+"""
+
+BIG = """
+version = 1
+name = "grid100"
+description = "a 100 x 100 K-r grid (the load check)"
+seed = 1
+realizations = 1
+[model]
+n = 8
+t_end = 0.5
+[grid]
+k = { linspace = [0.0, 2.0, 100] }
+r = { linspace = [0.5, 5.0, 100] }
+"""
+
+
+def listing(d: Path):
+    return sorted((str(p.relative_to(d)), p.stat().st_size, p.stat().st_mtime_ns)
+                  for p in d.rglob("*") if p.is_file())
+
+
+def start_server(root: Path, cache: Path):
+    proc = subprocess.Popen([str(BIN), "serve", str(root), "--port", "0", "--cache", str(cache)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    line = proc.stdout.readline()
+    m = re.search(r"http://([0-9.]+):(\d+)/", line)
+    assert m, f"no address in {line!r}"
+    return proc, m.group(1), int(m.group(2))
+
+
+def raw_get(host, port, path):
+    """GET with the path sent exactly as written (no normalisation)."""
+    c = http.client.HTTPConnection(host, port, timeout=60)
+    c.putrequest("GET", path, skip_accept_encoding=True)
+    c.endheaders()
+    r = c.getresponse()
+    body = r.read()
+    c.close()
+    return r.status, body
+
+
+def wait(driver, what, cond, timeout=60):
+    return WebDriverWait(driver, timeout, poll_frequency=0.1).until(lambda d: cond(d), what)
+
+
+def browser():
+    opts = webdriver.ChromeOptions()
+    opts.binary_location = shutil.which("chromium") or "/usr/bin/chromium"
+    for a in ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
+              "--window-size=1500,1300", "--hide-scrollbars"]:
+        opts.add_argument(a)
+    service = Service(executable_path=shutil.which("chromedriver") or "/usr/bin/chromedriver")
+    return webdriver.Chrome(service=service, options=opts)
+
+
+def shot(driver, name):
+    path = ART / name
+    driver.save_screenshot(str(path))
+    print(f"serve-check: screenshot {path}")
+
+
+def newest_part_mtime(d: Path) -> float:
+    parts = list((d / "parts").glob("part-*.parquet"))
+    return max(p.stat().st_mtime for p in parts) if parts else 0.0
+
+
+def live_checks(driver, host, port, root: Path, work: Path):
+    base = f"http://{host}:{port}"
+    spec = work / "live.toml"
+    spec.write_text(SLOW)
+    out = root / "live"
+    sweep = subprocess.Popen([str(BIN), "sweep", str(spec), "--out", str(out), "--threads", "1",
+                              "--checkpoint-every", "0.5", "--batch-size", "1", "--progress", "none"],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        # 1. The index: the running sweep's count grows without a reload.
+        driver.get(base + "/")
+        driver.execute_script("window.__noReload = true;")
+        row = 'tr[data-id="live"]'
+        count = lambda d: d.find_element(By.CSS_SELECTOR, f"{row} .done .count").text
+        wait(driver, "the live sweep listed as running",
+             lambda d: d.find_elements(By.CSS_SELECTOR, f"{row} .live") and count(d).split("/")[0] not in ("", "0"))
+        first = int(count(driver).split("/")[0])
+        shot(driver, "1-index-running.png")
+        wait(driver, "the done count to grow", lambda d: int(count(d).split("/")[0]) > first)
+        grown = int(count(driver).split("/")[0])
+        assert driver.execute_script("return window.__noReload === true;"), "the index reloaded"
+        print(f"serve-check: index: done {first} -> {grown} of 24, no reload")
+        shot(driver, "2-index-grown.png")
+
+        # 2. The sweep's page: its diagram changes after a new checkpoint.
+        driver.get(base + "/sweep/live")
+        driver.execute_script("window.__noReload = true;")
+        wait(driver, "a diagram", lambda d: d.find_elements(By.CSS_SELECTOR, "img.diagram"))
+        version = driver.find_element(By.ID, "diagrams").get_attribute("data-version")
+        src = driver.find_element(By.CSS_SELECTOR, "img.diagram").get_attribute("src")
+        shot(driver, "3-sweep-before.png")
+        # The next checkpoint after this moment, and when the page shows it.
+        t0 = newest_part_mtime(out)
+        wait(driver, "a new checkpoint", lambda d: newest_part_mtime(out) > t0, 60)
+        t_part = newest_part_mtime(out)
+        wait(driver, "the diagram to change",
+             lambda d: d.find_element(By.ID, "diagrams").get_attribute("data-version") != version)
+        shown = time.time()
+        new_src = driver.find_element(By.CSS_SELECTOR, "img.diagram").get_attribute("src")
+        assert new_src != src, "the figure's source did not change"
+        assert driver.execute_script("return window.__noReload === true;"), "the page reloaded"
+        print(f"serve-check: checkpoint -> page showing it: {shown - t_part:.2f} s "
+              f"(the page polls every 1.5 s)")
+        shot(driver, "4-sweep-after-checkpoint.png")
+        wait(driver, "the sweep to finish", lambda d: sweep.poll() is not None, 120)
+        assert sweep.returncode == 0, f"the sweep exited {sweep.returncode}"
+        wait(driver, "the page to show the finished sweep",
+             lambda d: "24/24" in d.find_element(By.ID, "status").text)
+    finally:
+        if sweep.poll() is None:
+            sweep.kill()
+    return out
+
+
+def click_and_replay(driver, host, port):
+    base = f"http://{host}:{port}"
+    # 3. A click on the middle of the first diagram's plot box (left of the colour bar).
+    driver.get(base + "/sweep/live")
+    img = wait(driver, "a diagram", lambda d: d.find_element(By.CSS_SELECTOR, "img.diagram"))
+    wait(driver, "the image loaded", lambda d: d.execute_script("return arguments[0].naturalWidth > 0;", img))
+    w = img.size["width"]
+    ActionChains(driver).move_to_element_with_offset(img, -int(w * 0.12), 0).click().perform()
+    table = wait(driver, "the point's rows", lambda d: d.find_element(By.CSS_SELECTOR, "#point-rows table"))
+    hint = driver.find_element(By.ID, "point-hint").text
+    cols = len(table.find_elements(By.CSS_SELECTOR, "tr:first-child th")) - 1
+    assert cols == 4, f"{cols} realizations shown, not 4"
+    print(f"serve-check: click -> {hint!r}, {cols} realizations")
+    driver.find_elements(By.CSS_SELECTOR, "button.replay-snapshot")[1].click()
+    wait(driver, "the replay's snapshot",
+         lambda d: d.execute_script(
+             "const i = document.getElementById('replay-image');"
+             "return i && i.dataset.what === 'snapshot' && i.complete && i.naturalWidth > 0;"), 120)
+    driver.execute_script("document.getElementById('replay').scrollIntoView();")
+    shot(driver, "5-point-and-snapshot.png")
+    driver.find_elements(By.CSS_SELECTOR, "button.replay-animation")[1].click()
+    wait(driver, "the replay's animation",
+         lambda d: d.execute_script(
+             "const i = document.getElementById('replay-image');"
+             "return i && i.dataset.what === 'animation' && i.complete && i.naturalWidth > 0;"), 180)
+    shot(driver, "6-animation.png")
+
+
+def traversal(driver, host, port):
+    base = f"http://{host}:{port}"
+    for path in ["/sweep/..%2F..%2Fetc%2Fpasswd", "/api/state?id=..%2F..%2Fetc",
+                 "/sweep/%2e%2e/%2e%2e/etc/passwd", "/api/figure?id=/etc/passwd&n=0"]:
+        status, body = raw_get(host, port, path)
+        assert status == 400, f"{path}: {status} {body[:200]!r}"
+        assert b"not a sweep id" in body, body
+    status, _ = raw_get(host, port, "/sweep/../../etc/passwd")
+    assert 400 <= status < 500, status
+    driver.get(base + "/sweep/..%2F..%2Fetc%2Fpasswd")
+    assert "not a sweep id" in driver.page_source
+    shot(driver, "7-traversal-refused.png")
+    print("serve-check: traversal attempts refused (400 with a message)")
+
+
+def load_checks(driver, host, port, root: Path, work: Path):
+    base = f"http://{host}:{port}"
+    spec = work / "grid100.toml"
+    spec.write_text(BIG)
+    started = time.time()
+    subprocess.run([str(BIN), "sweep", str(spec), "--out", str(root / "grid100"), "--progress", "none"],
+                   check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    print(f"serve-check: load: the 100 x 100 sweep ran in {time.time() - started:.1f} s")
+    times = []
+    for i in range(6):
+        driver.get(base + "/sweep/grid100")
+        wait(driver, "the figures loaded", lambda d: d.execute_script(
+            "return document.readyState === 'complete' && "
+            "[...document.querySelectorAll('img.diagram')].every(i => i.complete && i.naturalWidth > 0);"))
+        ms = driver.execute_script(
+            "const n = performance.getEntriesByType('navigation')[0]; return n.loadEventEnd - n.startTime;")
+        times.append(ms)
+    shot(driver, "8-grid100.png")
+    n_fig = len(driver.find_elements(By.CSS_SELECTOR, "img.diagram"))
+    print(f"serve-check: load: 100 x 100 page ({n_fig} figures of 10,000 cells) in the browser, "
+          f"navigation to load event with every figure: first (server draws) {times[0]:.0f} ms, "
+          f"then {', '.join(f'{t:.0f}' for t in times[1:])} ms")
+
+    def page_load(_):
+        paths = ["/sweep/grid100", "/api/state?id=grid100"] + [f"/api/figure?id=grid100&n={k}" for k in range(n_fig)]
+        t = time.time()
+        for p in paths:
+            status, body = raw_get(host, port, p)
+            if status != 200 or not body:
+                return (p, status, time.time() - t)
+        return (None, 200, time.time() - t)
+
+    for round_ in range(2):
+        started = time.time()
+        with concurrent.futures.ThreadPoolExecutor(max_workers=50) as pool:
+            results = list(pool.map(page_load, range(50)))
+        wall = time.time() - started
+        errors = [r for r in results if r[0] is not None]
+        assert not errors, f"errors under load: {errors[:5]}"
+        per = sorted(r[2] for r in results)
+        print(f"serve-check: load: 50 concurrent page loads ({2 + n_fig} requests each) on loopback, "
+              f"round {round_ + 1}: no error, all done in {wall:.2f} s, per load median "
+              f"{per[25]:.2f} s, slowest {per[-1]:.2f} s")
+
+
+def main():
+    ART.mkdir(parents=True, exist_ok=True)
+    work = Path(tempfile.mkdtemp(prefix="serve-check-"))
+    root = work / "results"
+    root.mkdir()
+    proc, host, port = start_server(root, work / "cache")
+    assert host == "127.0.0.1", host
+    driver = browser()
+    try:
+        out = live_checks(driver, host, port, root, work)
+        before = listing(out)
+        click_and_replay(driver, host, port)
+        traversal(driver, host, port)
+        assert listing(out) == before, "the sweep folder changed while it was served"
+        assert not any((out / n).exists() for n in ["snapshot.png", "animation.gif"])
+        load_checks(driver, host, port, root, work)
+    finally:
+        driver.quit()
+        proc.send_signal(2)
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            raise
+        shutil.rmtree(work, ignore_errors=True)
+    assert proc.returncode == 0, f"serve exited {proc.returncode} after Ctrl-C"
+    print("serve-check: OK")
+
+
+if __name__ == "__main__":
+    main()
