@@ -6,7 +6,7 @@ use flocksweep_model::obs_table::{Display, observable};
 use flocksweep_model::params::param;
 
 use crate::error::{PlotError, Result};
-use crate::heatmap::{Guide, Heatmap};
+use crate::heatmap::{Guide, Heatmap, Layers};
 use crate::lines::{Lines, Series, reference_label};
 use plotters::coord::Shift;
 use plotters::prelude::{DrawingArea, DrawingBackend};
@@ -449,6 +449,9 @@ fn subtitle(summary: &Summary, held: &[Held], what: &str) -> String {
             "levels 0–{level} of 0–{levels} so far (the sweep is still running)"
         ));
     }
+    if let Some((done, total)) = summary.running {
+        parts.push(format!("{done} of {total} jobs so far"));
+    }
     if let Some((lo, hi)) = summary.realizations() {
         parts.push(if lo == hi {
             format!("{lo} realization{}", if lo == 1.0 { "" } else { "s" })
@@ -739,6 +742,7 @@ fn heatmap(
         guide,
         notes,
         dots,
+        layers: Layers::All,
     }
 }
 

@@ -55,6 +55,20 @@ pub(crate) struct Heatmap {
     pub(crate) notes: Vec<String>,
     /// A dot at each of these (x, y): the points a refining sweep computed (`--show computed`).
     pub(crate) dots: Vec<(f64, f64)>,
+    /// Which layers to draw (all, but for a web page's raster cell layer).
+    pub(crate) layers: Layers,
+}
+
+/// Which layers of a heatmap are drawn: a web page draws many cells as one raster image
+/// under the vector rest (`web.rs`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Layers {
+    /// Every layer.
+    All,
+    /// Every layer but the cells.
+    NoCells,
+    /// The cells alone.
+    CellsOnly,
 }
 
 /// Plot box size in pixels.
@@ -248,7 +262,12 @@ impl Figure for Heatmap {
         )?;
         let frame = Frame::of(&chart, l.x, l.y);
         let edges = (edges(&self.xs, l.x.log), edges(&self.ys, l.y.log));
-        self.draw_cells(&mut chart, &l, &edges)?;
+        if self.layers != Layers::NoCells {
+            self.draw_cells(&mut chart, &l, &edges)?;
+        }
+        if self.layers == Layers::CellsOnly {
+            return Ok(frame);
+        }
         if let Some(t) = self.threshold {
             self.draw_contour(&mut chart, s, &edges, t)?;
         }

@@ -29,6 +29,8 @@ pub(crate) struct Summary {
     /// A refining sweep's mesh written after a level while the next runs: (that level, the
     /// finest level).
     pub(crate) partial: Option<(u8, u8)>,
+    /// The summary of a sweep still running, made from its checkpoints: (jobs done, jobs).
+    pub(crate) running: Option<(u64, u64)>,
     /// The spec's `name`.
     pub(crate) name: String,
     /// The spec's `description`.
@@ -157,9 +159,13 @@ impl Summary {
             (Some("false"), Some(l), Some(n)) => Some((l, n)),
             _ => None,
         };
+        let running = meta_value(flocksweep_sweep::live::JOBS_SO_FAR)
+            .and_then(|v| v.split_once('/'))
+            .and_then(|(a, b)| Some((a.parse().ok()?, b.parse().ok()?)));
         let mut summary = Summary {
             path,
             partial,
+            running,
             name,
             description,
             model,

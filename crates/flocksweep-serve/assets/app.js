@@ -131,10 +131,21 @@ function sweepPage() {
     t.columns.forEach((c, i) => {
       if (i === ri) return;
       const tr = el("tr", {}, el("th", {}, c));
-      for (const row of t.rows) tr.append(el("td", {}, row[i]));
+      for (const row of t.rows) tr.append(cell(row[i]));
       table.append(tr);
     });
     box.replaceChildren(table);
+  }
+
+  // A long number shown to 6 significant digits, a long text (a job key) cut short; either
+  // in full on hover.
+  function cell(text) {
+    const x = Number(text);
+    if (text !== "" && Number.isFinite(x) && text.length > 10) {
+      return el("td", { title: text }, String(+x.toPrecision(6)));
+    }
+    if (text.length > 16) return el("td", { title: text }, text.slice(0, 10) + "…");
+    return el("td", {}, text);
   }
 
   async function replay(point, r, what) {

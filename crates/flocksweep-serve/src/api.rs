@@ -127,6 +127,7 @@ fn status_json(entry: &Entry, view: &StatusView) -> Value {
                 "levels": l.levels,
                 "level_jobs": l.level_jobs,
                 "outstanding": l.outstanding,
+                "jobs_so_far": l.jobs_so_far,
                 "complete": l.complete,
             })));
         }

@@ -26,10 +26,16 @@ fn progress(row: &Value) -> Markup {
     let (Some(done), Some(total)) = (row["done"].as_u64(), row["total"].as_u64()) else {
         return html! { "–" };
     };
-    let pct = 100.0 * done as f64 / total.max(1) as f64;
+    // A refining sweep counts against the jobs of its levels so far, not its full mesh.
+    let (of, mesh) = match row["level"]["jobs_so_far"].as_u64() {
+        Some(so_far) => (so_far, Some(total)),
+        None => (total, None),
+    };
+    let pct = 100.0 * done as f64 / of.max(1) as f64;
     html! {
-        span.count { (done) "/" (total) }
+        span.count { (done) "/" (of) }
         span.bar { span.fill style=(format!("width:{pct:.1}%")) {} }
+        @if let Some(m) = mesh { br; span.mesh { "of a " (m) "-job mesh" } }
     }
 }
 
@@ -135,12 +141,14 @@ pub(crate) fn figure_list(view: &FigureView) -> Value {
 
 /// The status line of a sweep's page.
 pub(crate) fn status_line(row: &Value) -> Markup {
+    let finished = row["final"] == json!(true);
     html! {
         span.done { (progress(row)) }
         " · failed " span.failed { (row["failed"].as_u64().map_or("–".into(), |f| f.to_string())) }
-        " · level " span.level { (level_text(row)) }
+        @if row["level"].is_object() { " · refine level " span.level { (level_text(row)) } }
         " · " span.throughput { (throughput_text(row)) }
-        " · time left " span.eta { (eta_text(row)) }
+        @if finished { " · " span.eta { "finished" } }
+        @else { " · time left " span.eta { (eta_text(row)) } }
         " · " span.running {
             @if let Some(r) = row["running"].as_str() { span.live title=(r) { "running" } }
             @else { "not running" }
@@ -171,7 +179,7 @@ pub(crate) fn sweep(
                     p #status { (status_line(row)) }
                     @if let Err(e) = &status.report { p.error { (e) } }
                 }
-                main {
+                main.sweep {
                     section #diagrams {
                         @match &figures.diagrams {
                             Ok(d) => {
@@ -190,8 +198,8 @@ pub(crate) fn sweep(
                     section #point {
                         h2 { "Point" }
                         p #point-hint { "Click a point of a diagram to see its realizations and replay one." }
-                        div #point-rows {}
                         div #replay {}
+                        div #point-rows {}
                     }
                     details #spec open {
                         summary { "Spec (" (entry.dir.join("spec.toml").display()) ")" }

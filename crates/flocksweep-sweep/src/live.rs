@@ -17,6 +17,9 @@ use crate::record::JobRecord;
 use crate::spec::Sweep;
 use crate::store::{Metadata, StoreError, read_parquet, runs_batch, summary_batch};
 
+/// The metadata key of a summary of a sweep that is not finished: `done/total` jobs.
+pub const JOBS_SO_FAR: &str = "flocksweep.jobs_so_far";
+
 /// A summary (or mesh) table with the file it stands for.
 #[derive(Debug, Clone)]
 pub struct Table {
@@ -78,7 +81,10 @@ impl Live {
             Some(Table {
                 path: dir.join("summary.parquet"),
                 batches: vec![summary_batch(sweep, &records)],
-                meta: Vec::new(),
+                meta: vec![(
+                    JOBS_SO_FAR.to_string(),
+                    format!("{}/{}", records.len(), sweep.job_count()),
+                )],
             })
         };
         Ok(Live {
@@ -137,5 +143,89 @@ impl Live {
             path,
             message: e.to_string(),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Shard;
+    use crate::finalize::write_final;
+    use crate::testutil::{record, tiny_sweep, write_part};
+
+    fn listing(dir: &Path) -> Vec<(PathBuf, u64)> {
+        let mut out: Vec<(PathBuf, u64)> = std::fs::read_dir(dir.join("parts"))
+            .unwrap()
+            .map(|e| {
+                let p = e.unwrap().path();
+                let len = std::fs::metadata(&p).unwrap().len();
+                (p, len)
+            })
+            .collect();
+        out.sort();
+        out
+    }
+
+    #[test]
+    fn a_running_folder_is_read_from_its_checkpoints_and_a_finished_one_from_its_files() {
+        let sweep = tiny_sweep();
+        let dir = tempfile::tempdir().unwrap();
+        assert!(
+            Live::read(dir.path(), &sweep).unwrap().table.is_none(),
+            "nothing yet"
+        );
+        // Jobs 0, 1 and 3 of 6 are done: two realizations of point 0, one of point 1 (failed).
+        let done: Vec<JobRecord> = [0, 1, 3]
+            .iter()
+            .map(|&i| record(&sweep, i, i != 3))
+            .collect();
+        write_part(&sweep, dir.path(), Shard::WHOLE, done.clone());
+        std::fs::write(
+            dir.path()
+                .join("parts/part-all-000009-0123456789abcdef.parquet"),
+            b"damaged",
+        )
+        .unwrap();
+        let before = listing(dir.path());
+        let live = Live::read(dir.path(), &sweep).unwrap();
+        assert_eq!(
+            listing(dir.path()),
+            before,
+            "the damaged part is left where it is"
+        );
+        let table = live.table.as_ref().unwrap();
+        assert_eq!(table.batches, vec![summary_batch(&sweep, &done)]);
+        assert_eq!(
+            table.meta,
+            vec![(JOBS_SO_FAR.to_string(), "3/6".to_string())]
+        );
+        let point = done[2].point;
+        let rows = live.point_rows(dir.path(), &sweep, point).unwrap();
+        let want: Vec<JobRecord> = done.iter().filter(|r| r.point == point).cloned().collect();
+        assert_eq!(rows, runs_batch(&sweep, &want));
+
+        // Finished: the final files are what is read, and a point's rows come from runs.parquet.
+        std::fs::remove_file(
+            dir.path()
+                .join("parts/part-all-000009-0123456789abcdef.parquet"),
+        )
+        .unwrap();
+        let all: Vec<JobRecord> = (0..sweep.job_count())
+            .map(|i| record(&sweep, i, true))
+            .collect();
+        write_final(&sweep, dir.path(), &all, "{}").unwrap();
+        let live = Live::read(dir.path(), &sweep).unwrap();
+        assert!(live.records().is_none());
+        let table = live.table.as_ref().unwrap();
+        assert_eq!(table.path, dir.path().join("summary.parquet"));
+        assert_eq!(table.batches, read_parquet(&table.path).unwrap().0);
+        for point in 0..sweep.points.len() as u32 {
+            let want: Vec<JobRecord> = all.iter().filter(|r| r.point == point).cloned().collect();
+            let rows = live.point_rows(dir.path(), &sweep, point).unwrap();
+            assert_eq!(
+                crate::store::records_from_batch(&rows, Path::new("t")).unwrap(),
+                want
+            );
+        }
     }
 }
