@@ -91,6 +91,9 @@ pub struct Picked {
     /// The click fell on a node the refinement filled in and this is the nearest one it
     /// computed.
     pub snapped: bool,
+    /// Where the point is drawn, in pixels of the figure (a heatmap's cell centre, a line
+    /// plot's marker), for the page to mark it.
+    pub at: (f64, f64),
 }
 
 impl Diagrams {
@@ -210,6 +213,15 @@ impl Diagrams {
                 (nearest(&mut candidates, x, column)?, false)
             }
         };
+        let (ax, ay) = match &fig.picking {
+            Picking::Cells { x, y, .. } => at(row, x, y)?,
+            Picking::Points { x, column, .. } => at(row, x, column)?,
+        };
+        let f = &fig.frame;
+        let at = (
+            f.x_px.0 as f64 + ax * (f.x_px.1 - f.x_px.0) as f64,
+            f.y_px.1 as f64 - ay * (f.y_px.1 - f.y_px.0) as f64,
+        );
         let point = s.column("point")?[row]? as u32;
         let values = s
             .axes
@@ -220,6 +232,7 @@ impl Diagrams {
             point,
             values,
             snapped,
+            at,
         })
     }
 }
@@ -252,6 +265,11 @@ mod tests {
                 assert_eq!(p.point as usize, ir * ks.len() + ik, "k = {k}, r = {r}");
                 assert_eq!(p.values, [("r".to_string(), r), ("k".to_string(), k)]);
                 assert!(!p.snapped);
+                assert!(
+                    (p.at.0 - px).abs() < 1e-6 && (p.at.1 - py).abs() < 1e-6,
+                    "{:?}",
+                    p.at
+                );
             }
         }
         // Outside the plot box (the title, the colour bar) nothing is picked.

@@ -99,11 +99,22 @@ function sweepPage() {
     const py = (ev.clientY - rect.top) * img.naturalHeight / rect.height;
     try {
       const p = await getJSON(`/api/pick?id=${q}&n=${img.dataset.n}&px=${px.toFixed(1)}&py=${py.toFixed(1)}`);
+      mark(img, p.at);
       await showPoint(p);
     } catch (e) {
       hint.textContent = e.message;
     }
   });
+
+  // A ring on the picked point, over the figure (kept where it is as the figure updates).
+  function mark(img, at) {
+    document.querySelectorAll(".picked").forEach((m) => m.remove());
+    const fig = img.closest("figure");
+    const ring = el("span", { class: "picked" });
+    ring.style.left = `${img.offsetLeft + at[0] * img.clientWidth / img.naturalWidth}px`;
+    ring.style.top = `${img.offsetTop + at[1] * img.clientHeight / img.naturalHeight}px`;
+    fig.append(ring);
+  }
 
   async function showPoint(p) {
     const where = p.values.map((v) => `${v.name} = ${+v.value.toPrecision(6)}`).join(", ");

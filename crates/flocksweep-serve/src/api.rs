@@ -273,6 +273,7 @@ async fn api_pick(State(state): Shared, Query(q): Query<PickQuery>) -> Result<Re
         "point": picked.point,
         "values": values,
         "snapped": picked.snapped,
+        "at": [picked.at.0, picked.at.1],
     }))
     .into_response())
 }
