@@ -14,7 +14,7 @@ use plotters::prelude::{
 };
 
 use crate::error::Result;
-use crate::render::draw_err;
+use crate::error::draw_err;
 use crate::style::{FONT, INK, Sizes, fmt_num, superscript, text_width};
 
 /// A map from data values to [0, 1].

@@ -223,3 +223,10 @@ impl PlotError {
 
 /// Results of this crate.
 pub type Result<T, E = PlotError> = std::result::Result<T, E>;
+
+/// A plotters drawing error as a [`PlotError`].
+pub(crate) fn draw_err<E: std::error::Error + Send + Sync>(
+    e: plotters::prelude::DrawingAreaErrorKind<E>,
+) -> PlotError {
+    PlotError::render("drawing failed", e)
+}

@@ -585,63 +585,72 @@ pub(crate) fn plan_figures(summary: &Summary, args: &PlotArgs) -> Result<Vec<Pla
         .iter()
         .map(|n| summary.obs(n.trim(), args.errors))
         .collect::<Result<_>>()?;
-    let mut planned = Vec::new();
     match &layout {
-        Layout::Heatmap { x, y } => {
-            let held = held_axes(summary, &[x, y], &args.fix)?;
-            let rows = selected_rows(summary, &held);
-            for o in &obs {
-                planned.push(Planned {
-                    stem: format!("{}_{x}-{y}{}", stem_of(o), held_suffix(&held)),
-                    drawing: Drawing::Heatmap(heatmap(summary, args, o, x, y, &held, &rows)),
-                    picking: Picking::Cells {
-                        x: x.clone(),
-                        y: y.clone(),
-                        rows: rows.clone(),
-                    },
-                });
-            }
-        }
-        Layout::Lines { x, series } => {
-            let mut drawn = vec![x.as_str()];
-            drawn.extend(series.as_deref());
-            let held = held_axes(summary, &drawn, &args.fix)?;
-            let rows = selected_rows(summary, &held);
-            let right = match args.right.as_deref() {
-                Some("none") => None,
-                Some(name) => Some(summary.obs(name, args.errors)?),
-                None if x == "r" && summary.column("lambda2_g0_mean").is_some() => {
-                    Some(summary.obs("lambda2_g0", args.errors)?)
-                }
-                None => None,
-            };
-            for o in &obs {
-                let right = right.as_ref().filter(|r| r.column != o.column);
-                let by = series
-                    .as_ref()
-                    .map_or(String::new(), |s| format!("_by_{s}"));
-                planned.push(Planned {
-                    stem: format!("{}_vs_{x}{by}{}", stem_of(o), held_suffix(&held)),
-                    drawing: Drawing::Lines(lines(
-                        summary,
-                        args,
-                        o,
-                        right,
-                        x,
-                        series.as_deref(),
-                        &held,
-                        &rows,
-                    )),
-                    picking: Picking::Points {
-                        x: x.clone(),
-                        column: o.column.clone(),
-                        rows: rows.clone(),
-                    },
-                });
-            }
-        }
+        Layout::Heatmap { x, y } => plan_heatmaps(summary, args, &obs, x, y),
+        Layout::Lines { x, series } => plan_lines(summary, args, &obs, x, series.as_deref()),
     }
-    Ok(planned)
+}
+
+/// One heatmap over `x` and `y` per observable.
+fn plan_heatmaps(
+    summary: &Summary,
+    args: &PlotArgs,
+    obs: &[Obs],
+    x: &str,
+    y: &str,
+) -> Result<Vec<Planned>> {
+    let held = held_axes(summary, &[x, y], &args.fix)?;
+    let rows = selected_rows(summary, &held);
+    Ok(obs
+        .iter()
+        .map(|o| Planned {
+            stem: format!("{}_{x}-{y}{}", stem_of(o), held_suffix(&held)),
+            drawing: Drawing::Heatmap(heatmap(summary, args, o, x, y, &held, &rows)),
+            picking: Picking::Cells {
+                x: x.to_string(),
+                y: y.to_string(),
+                rows: rows.clone(),
+            },
+        })
+        .collect())
+}
+
+/// One line plot against `x` per observable, a line per value of `series`.
+fn plan_lines(
+    summary: &Summary,
+    args: &PlotArgs,
+    obs: &[Obs],
+    x: &str,
+    series: Option<&str>,
+) -> Result<Vec<Planned>> {
+    let mut drawn = vec![x];
+    drawn.extend(series);
+    let held = held_axes(summary, &drawn, &args.fix)?;
+    let rows = selected_rows(summary, &held);
+    let right = match args.right.as_deref() {
+        Some("none") => None,
+        Some(name) => Some(summary.obs(name, args.errors)?),
+        None if x == "r" && summary.column("lambda2_g0_mean").is_some() => {
+            Some(summary.obs("lambda2_g0", args.errors)?)
+        }
+        None => None,
+    };
+    let by = series.map_or(String::new(), |s| format!("_by_{s}"));
+    Ok(obs
+        .iter()
+        .map(|o| {
+            let right = right.as_ref().filter(|r| r.column != o.column);
+            Planned {
+                stem: format!("{}_vs_{x}{by}{}", stem_of(o), held_suffix(&held)),
+                drawing: Drawing::Lines(lines(summary, args, o, right, x, series, &held, &rows)),
+                picking: Picking::Points {
+                    x: x.to_string(),
+                    column: o.column.clone(),
+                    rows: rows.clone(),
+                },
+            }
+        })
+        .collect())
 }
 
 fn stem_of(o: &Obs) -> String {

@@ -9,7 +9,7 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use crate::axes::{font, x_label_area};
 use crate::error::Result;
-use crate::render::draw_err;
+use crate::error::draw_err;
 use crate::style::{GREY, INK, Sizes, text_width};
 
 /// Cap height of DejaVu Sans as a fraction of the font size.

@@ -9,8 +9,9 @@ use crate::axes::{
     Axis, Chart, Scale, build, draw_mesh, font, max_ticks, x_label_area, y_label_area,
 };
 use crate::error::Result;
+use crate::error::draw_err;
 use crate::header::{CAP, Header, draw_notes, notes_height, pad};
-use crate::render::{Figure, Frame, draw_err};
+use crate::render::{Figure, Frame};
 use crate::style::{Cmap, INK, NO_DATA, Sizes, superscript, text_width};
 
 /// A line drawn across the map at a fixed value of one axis, e.g. r = r_c.

@@ -16,9 +16,10 @@ use crate::axes::{
     y_label_area,
 };
 use crate::error::Result;
+use crate::error::draw_err;
 use crate::header::{Header, draw_notes, notes_height, pad};
 use crate::heatmap::is_geometric;
-use crate::render::{Figure, Frame, draw_err};
+use crate::render::{Figure, Frame};
 use crate::style::{GREY, INK, PINK, SERIES, Sizes, fmt_num, text_width};
 
 /// One line: points (x, y, error bar half-length).

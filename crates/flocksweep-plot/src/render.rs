@@ -6,12 +6,10 @@
 use std::path::Path;
 
 use plotters::coord::Shift;
-use plotters::prelude::{
-    BitMapBackend, DrawingArea, DrawingAreaErrorKind, DrawingBackend, IntoDrawingArea, SVGBackend,
-};
+use plotters::prelude::{BitMapBackend, DrawingArea, DrawingBackend, IntoDrawingArea, SVGBackend};
 
 use crate::axes::{Chart, Scale};
-use crate::error::{PlotError, Result};
+use crate::error::{PlotError, Result, draw_err};
 use crate::style::init_fonts;
 
 /// Something that draws itself on a drawing area of its own size.
@@ -61,13 +59,6 @@ impl Frame {
         let (fx, fy) = self.fractions(px, py);
         (0.0..=1.0).contains(&fx) && (0.0..=1.0).contains(&fy)
     }
-}
-
-/// A plotters drawing error as a [`PlotError`].
-pub(crate) fn draw_err<E: std::error::Error + Send + Sync>(
-    e: DrawingAreaErrorKind<E>,
-) -> PlotError {
-    PlotError::render("drawing failed", e)
 }
 
 /// Renders `fig` into an RGB buffer (width × height × 3 bytes).

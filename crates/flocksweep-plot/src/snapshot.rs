@@ -12,8 +12,9 @@ use plotters::prelude::{Color, DrawingArea, DrawingBackend, RGBColor, WHITE};
 
 use crate::axes::{Axis, Scale, build, draw_mesh, max_ticks, x_label_area, y_label_area};
 use crate::error::Result;
+use crate::error::draw_err;
 use crate::header::{Header, draw_notes, notes_height, pad};
-use crate::render::{Figure, Frame, draw_err, format_of, save};
+use crate::render::{Figure, Frame, format_of, save};
 use crate::states::{Frame as State, Run};
 use crate::style::{CLUSTERS, GREY, INK, Sizes, fmt_num};
 

@@ -18,7 +18,8 @@ use crate::catalog::{Catalog, Entry, plausible_id};
 use crate::error::ApiError;
 use crate::pages;
 use crate::replays::{Image, Replays};
-use crate::views::{StatusView, Views, ago, blocking};
+use crate::views::{FigureView, StatusView, Views, ago, blocking};
+use flocksweep_plot::Diagrams;
 
 /// What every handler shares.
 pub(crate) struct AppState {
@@ -49,6 +50,21 @@ impl AppState {
             .await
             .ok_or_else(|| ApiError::not_found(format!("no sweep {id:?} under the served folders")))
     }
+}
+
+impl AppState {
+    /// The figures' view of sweep `id`.
+    async fn figures(&self, id: &str) -> Result<Arc<FigureView>, ApiError> {
+        let entry = self.entry(id).await?;
+        self.views.figures(&entry.dir).await
+    }
+}
+
+/// The diagrams of a view, or a 404 saying why there are none yet.
+fn diagrams_of<'a>(view: &'a FigureView, id: &str) -> Result<&'a Diagrams, ApiError> {
+    view.diagrams
+        .as_ref()
+        .map_err(|e| ApiError::not_found(format!("{id}: no diagrams yet: {e}")))
 }
 
 type Shared = State<Arc<AppState>>;
@@ -215,12 +231,8 @@ async fn api_figure(
     State(state): Shared,
     Query(q): Query<FigureQuery>,
 ) -> Result<Response, ApiError> {
-    let entry = state.entry(&q.id).await?;
-    let view = state.views.figures(&entry.dir).await?;
-    let diagrams = view
-        .diagrams
-        .as_ref()
-        .map_err(|e| ApiError::not_found(format!("{}: no diagrams yet: {e}", q.id)))?;
+    let view = state.figures(&q.id).await?;
+    let diagrams = diagrams_of(&view, &q.id)?;
     let fig = diagrams.figures().get(q.n).ok_or_else(|| {
         ApiError::not_found(format!(
             "{} has {} figure(s); there is no figure {}",
@@ -249,12 +261,8 @@ struct PickQuery {
 
 /// The grid point under a click on figure `n` (pixels of the figure).
 async fn api_pick(State(state): Shared, Query(q): Query<PickQuery>) -> Result<Response, ApiError> {
-    let entry = state.entry(&q.id).await?;
-    let view = state.views.figures(&entry.dir).await?;
-    let diagrams = view
-        .diagrams
-        .as_ref()
-        .map_err(|e| ApiError::not_found(format!("{}: no diagrams yet: {e}", q.id)))?;
+    let view = state.figures(&q.id).await?;
+    let diagrams = diagrams_of(&view, &q.id)?;
     if q.n >= diagrams.figures().len() || !q.px.is_finite() || !q.py.is_finite() {
         return Err(ApiError::bad_request(format!(
             "figure {} at ({}, {}): no such figure or pixel",
