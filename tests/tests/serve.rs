@@ -336,6 +336,66 @@ fn a_running_sweep_shows_its_progress_and_new_checkpoints_change_its_diagrams() 
 }
 
 #[test]
+fn replays_beyond_max_replays_are_asked_to_wait_and_the_rest_are_served() {
+    let tmp = tempfile::tempdir().unwrap();
+    let spec = write_spec(
+        tmp.path(),
+        "slow.toml",
+        &SPEC.replace("n = 20\nt_end = 2.0", "n = 100\nt_end = 50.0"),
+    );
+    let dir = tmp.path().join("results/slow");
+    ok(flocksweep().arg("sweep").arg(&spec).arg("--out").arg(&dir));
+    let server = Server::start(
+        &[&tmp.path().join("results")],
+        &tmp.path().join("cache"),
+        &["--max-replays", "1"],
+    );
+    // Four replays asked at once, each of a job that takes a good part of a second.
+    let answers: Vec<(u16, String)> = std::thread::scope(|s| {
+        let asks: Vec<_> = (0..4u32)
+            .map(|i| {
+                let server = &server;
+                s.spawn(move || {
+                    server.get(&format!(
+                        "/api/replay?id=slow&point={}&realization={}&what=snapshot",
+                        i / 2,
+                        i % 2
+                    ))
+                })
+            })
+            .collect();
+        asks.into_iter().map(|a| a.join().unwrap()).collect()
+    });
+    let busy: Vec<&(u16, String)> = answers.iter().filter(|a| a.0 == 503).collect();
+    let served = answers.iter().filter(|a| a.0 == 200).count();
+    assert_eq!(
+        busy.len() + served,
+        4,
+        "{:?}",
+        answers.iter().map(|a| a.0).collect::<Vec<_>>()
+    );
+    assert!(
+        served >= 1 && !busy.is_empty(),
+        "one at a time: {served} served, {} busy",
+        busy.len()
+    );
+    assert!(
+        busy[0].1.contains("at most 1 replay at once"),
+        "{}",
+        busy[0].1
+    );
+    // Once they are done, asking again is served (from the cache for those that ran).
+    for i in 0..4u32 {
+        let path = format!(
+            "/api/replay?id=slow&point={}&realization={}&what=snapshot",
+            i / 2,
+            i % 2
+        );
+        assert_eq!(server.get(&path).0, 200, "{path}");
+    }
+}
+
+#[test]
 fn ctrl_c_stops_it_and_another_bind_address_is_warned_of() {
     let tmp = tempfile::tempdir().unwrap();
     let results = tmp.path().join("results");

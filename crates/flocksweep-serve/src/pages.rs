@@ -82,7 +82,7 @@ fn index_row(row: &Value) -> Markup {
     let id = row["id"].as_str().unwrap_or("");
     html! {
         tr data-id=(id) {
-            td.name { a href=(format!("/sweep/{id}")) { (row["name"].as_str().unwrap_or(id)) } br; span.id { (id) } }
+            td.name { a href=(format!("/sweep/{}", urlencode(id))) { (row["name"].as_str().unwrap_or(id)) } br; span.id { (id) } }
             td.description { (row["description"].as_str().unwrap_or("")) }
             td.done { (progress(row)) }
             td.failed { (row["failed"].as_u64().map_or("–".into(), |f| f.to_string())) }

@@ -98,8 +98,10 @@ impl Replays {
             return Err(ApiError::new(
                 StatusCode::SERVICE_UNAVAILABLE,
                 format!(
-                    "{} replays are running, the most this server runs at once; try again when one has finished",
-                    self.max
+                    "this server runs at most {} replay{} at once and as many are running; try \
+                     again when one has finished",
+                    self.max,
+                    if self.max == 1 { "" } else { "s" }
                 ),
             ));
         };
