@@ -19,6 +19,8 @@ Times are printed, not asserted (speed is measured, never a test's pass conditio
 Screenshots go to ARTIFACTS (default ci-artifacts/serve/).
 
 usage: serve_browser.py FLOCKSWEEP_BINARY [ARTIFACTS]
+       serve_browser.py FLOCKSWEEP_BINARY ARTIFACTS --load ROOT SWEEP_ID   (the load check alone,
+                                                  on an existing folder)
 """
 
 import concurrent.futures
@@ -39,7 +41,7 @@ from selenium.webdriver.common.by import By
 from selenium.webdriver.support.ui import WebDriverWait
 
 BIN = Path(sys.argv[1]).resolve()
-ART = Path(sys.argv[2] if len(sys.argv) > 2 else "ci-artifacts/serve").resolve()
+ART = Path(sys.argv[2] if len(sys.argv) > 2 and not sys.argv[2].startswith("--") else "ci-artifacts/serve").resolve()
 
 SLOW = """
 version = 1
@@ -217,31 +219,35 @@ def traversal(driver, host, port):
     print("serve-check: traversal attempts refused (400 with a message)")
 
 
-def load_checks(driver, host, port, root: Path, work: Path):
-    base = f"http://{host}:{port}"
+def make_grid100(root: Path, work: Path):
     spec = work / "grid100.toml"
     spec.write_text(BIG)
     started = time.time()
     subprocess.run([str(BIN), "sweep", str(spec), "--out", str(root / "grid100"), "--progress", "none"],
                    check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     print(f"serve-check: load: the 100 x 100 sweep ran in {time.time() - started:.1f} s")
+
+
+def load_checks(driver, host, port, sweep_id="grid100"):
+    base = f"http://{host}:{port}"
     times = []
     for i in range(6):
-        driver.get(base + "/sweep/grid100")
+        driver.get(f"{base}/sweep/{sweep_id}")
         wait(driver, "the figures loaded", lambda d: d.execute_script(
             "return document.readyState === 'complete' && "
             "[...document.querySelectorAll('img.diagram')].every(i => i.complete && i.naturalWidth > 0);"))
         ms = driver.execute_script(
             "const n = performance.getEntriesByType('navigation')[0]; return n.loadEventEnd - n.startTime;")
         times.append(ms)
-    shot(driver, "8-grid100.png")
+    shot(driver, f"8-{sweep_id.replace('/', '_')}.png")
     n_fig = len(driver.find_elements(By.CSS_SELECTOR, "img.diagram"))
-    print(f"serve-check: load: 100 x 100 page ({n_fig} figures of 10,000 cells) in the browser, "
+    print(f"serve-check: load: {sweep_id}'s page ({n_fig} figures) in the browser, "
           f"navigation to load event with every figure: first (server draws) {times[0]:.0f} ms, "
           f"then {', '.join(f'{t:.0f}' for t in times[1:])} ms")
 
     def page_load(_):
-        paths = ["/sweep/grid100", "/api/state?id=grid100"] + [f"/api/figure?id=grid100&n={k}" for k in range(n_fig)]
+        paths = [f"/sweep/{sweep_id}", f"/api/state?id={sweep_id}"] + [
+            f"/api/figure?id={sweep_id}&n={k}" for k in range(n_fig)]
         t = time.time()
         for p in paths:
             status, body = raw_get(host, port, p)
@@ -262,8 +268,25 @@ def load_checks(driver, host, port, root: Path, work: Path):
               f"{per[25]:.2f} s, slowest {per[-1]:.2f} s")
 
 
+def load_only(root: Path, sweep_id: str):
+    """The load check alone, on a sweep folder that exists (`--load ROOT ID`)."""
+    work = Path(tempfile.mkdtemp(prefix="serve-load-"))
+    proc, host, port = start_server(root, work / "cache")
+    driver = browser()
+    try:
+        load_checks(driver, host, port, sweep_id)
+    finally:
+        driver.quit()
+        proc.terminate()
+        proc.wait()
+        shutil.rmtree(work, ignore_errors=True)
+
+
 def main():
     ART.mkdir(parents=True, exist_ok=True)
+    if "--load" in sys.argv:
+        i = sys.argv.index("--load")
+        return load_only(Path(sys.argv[i + 1]), sys.argv[i + 2])
     work = Path(tempfile.mkdtemp(prefix="serve-check-"))
     root = work / "results"
     root.mkdir()
@@ -277,7 +300,8 @@ def main():
         traversal(driver, host, port)
         assert listing(out) == before, "the sweep folder changed while it was served"
         assert not any((out / n).exists() for n in ["snapshot.png", "animation.gif"])
-        load_checks(driver, host, port, root, work)
+        make_grid100(root, work)
+        load_checks(driver, host, port)
     finally:
         driver.quit()
         proc.send_signal(2)

@@ -74,7 +74,12 @@ fn eta_text(row: &Value) -> String {
 
 /// The rows of the index table, for the script to swap in.
 pub(crate) fn index_rows(rows: &[Value]) -> Markup {
-    html! { @for row in rows { (index_row(row)) } }
+    html! {
+        @for row in rows { (index_row(row)) }
+        @if rows.is_empty() {
+            tr.empty { td colspan="8" { "No sweep folder (a folder with a spec.toml) here yet." } }
+        }
+    }
 }
 
 /// One row of the index table.
@@ -115,7 +120,6 @@ pub(crate) fn index(roots: &[(String, PathBuf)], rows: &[Value]) -> Markup {
                         } }
                         tbody { (index_rows(rows)) }
                     }
-                    @if rows.is_empty() { p.empty { "No sweep folder (a folder with a spec.toml) here yet." } }
                     p.note #updated { "Updates by itself every 2 s." }
                 }
             }
