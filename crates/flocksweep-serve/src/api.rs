@@ -300,13 +300,13 @@ async fn api_point(
 ) -> Result<Response, ApiError> {
     let entry = state.entry(&q.id).await?;
     let view = state.views.figures(&entry.dir).await?;
-    let (Some(sweep), Some(live)) = (view.sweep.clone(), view.live.clone()) else {
+    let (Some(sweep), Some(_)) = (&view.sweep, &view.live) else {
         return Err(ApiError::not_found(format!(
             "{}: its folder cannot be read",
             q.id
         )));
     };
-    let points = sweep.points.len();
+    let (points, realizations) = (sweep.points.len(), sweep.realizations);
     if q.point as usize >= points {
         return Err(ApiError::not_found(format!(
             "{} has {points} grid points (0 to {}); there is no point {}",
@@ -315,15 +315,20 @@ async fn api_point(
             q.point
         )));
     }
-    let dir = entry.dir.clone();
     let point = q.point;
-    let batch = blocking(move || live.point_rows(&dir, &sweep, point))
-        .await?
-        .map_err(|e| ApiError::internal(e.to_string()))?;
+    // The view is shared, not copied: a running sweep's holds every record read so far.
+    let batch = blocking(move || {
+        let (Some(sweep), Some(live)) = (&view.sweep, &view.live) else {
+            unreachable!("checked above");
+        };
+        live.point_rows(&entry.dir, sweep, point)
+    })
+    .await?
+    .map_err(|e| ApiError::internal(e.to_string()))?;
     let (columns, rows) = table_text(&batch)?;
     Ok(axum::Json(json!({
         "point": q.point,
-        "realizations": view.sweep.as_ref().map(|s| s.realizations),
+        "realizations": realizations,
         "columns": columns,
         "rows": rows,
     }))
