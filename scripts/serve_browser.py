@@ -135,9 +135,14 @@ def live_checks(driver, host, port, root: Path, work: Path):
         driver.get(base + "/")
         driver.execute_script("window.__noReload = true;")
         row = 'tr[data-id="live"]'
-        count = lambda d: d.find_element(By.CSS_SELECTOR, f"{row} .done .count").text
+        # Read in one script call: the refresh replaces the rows, so an element found in one
+        # call may be gone by the next.
+        count = lambda d: d.execute_script(
+            "const e = document.querySelector(arguments[0]); return e ? e.textContent : '';",
+            f"{row} .done .count")
         wait(driver, "the live sweep listed as running",
-             lambda d: d.find_elements(By.CSS_SELECTOR, f"{row} .live") and count(d).split("/")[0] not in ("", "0"))
+             lambda d: d.execute_script("return !!document.querySelector(arguments[0]);", f"{row} .live")
+             and count(d).split("/")[0] not in ("", "0"))
         first = int(count(driver).split("/")[0])
         shot(driver, "1-index-running.png")
         wait(driver, "the done count to grow", lambda d: int(count(d).split("/")[0]) > first)
