@@ -54,6 +54,13 @@ impl Frame {
         ((px - x0) / (x1 - x0), (y1 - py) / (y1 - y0))
     }
 
+    /// The pixel at fractions `(fx, fy)` of the axes, the inverse of [`Frame::fractions`].
+    pub(crate) fn pixel(&self, fx: f64, fy: f64) -> (f64, f64) {
+        let (x0, x1) = (self.x_px.0 as f64, self.x_px.1 as f64);
+        let (y0, y1) = (self.y_px.0 as f64, self.y_px.1 as f64);
+        (x0 + fx * (x1 - x0), y1 - fy * (y1 - y0))
+    }
+
     /// Whether the pixel lies in the plot box.
     pub(crate) fn contains(&self, px: f64, py: f64) -> bool {
         let (fx, fy) = self.fractions(px, py);

@@ -61,6 +61,12 @@ fn crisp_rects(svg: String) -> String {
     }
 }
 
+/// A mesh's `level` column (null where a node was filled in, not computed); None for a
+/// summary, every row of which was computed.
+fn mesh_levels(s: &Summary) -> Option<&[Option<f64>]> {
+    s.column("level").filter(|_| s.column("plane").is_some())
+}
+
 /// The diagrams of one summary table.
 #[derive(Debug)]
 pub struct Diagrams {
@@ -122,7 +128,7 @@ impl Diagrams {
         }
         let mut args = PlotArgs::defaults(&summary.path);
         // A mesh marks the nodes its levels computed.
-        if summary.column("level").is_some() && summary.column("plane").is_some() {
+        if mesh_levels(&summary).is_some() {
             args.show = Some(Show::Computed);
         }
         let planned = plan_figures(&summary, &args)?;
@@ -168,7 +174,7 @@ impl Diagrams {
         }
         let (fx, fy) = fig.frame.fractions(px, py);
         let s = &self.summary;
-        let levels = s.column("level").filter(|_| s.column("plane").is_some());
+        let levels = mesh_levels(s);
         let computed = |i: usize| levels.is_none_or(|l| l[i].is_some());
         let at = |i: usize, x: &str, y: &str| -> Option<(f64, f64)> {
             Some((
@@ -217,11 +223,7 @@ impl Diagrams {
             Picking::Cells { x, y, .. } => at(row, x, y)?,
             Picking::Points { x, column, .. } => at(row, x, column)?,
         };
-        let f = &fig.frame;
-        let at = (
-            f.x_px.0 as f64 + ax * (f.x_px.1 - f.x_px.0) as f64,
-            f.y_px.1 as f64 - ay * (f.y_px.1 - f.y_px.0) as f64,
-        );
+        let at = fig.frame.pixel(ax, ay);
         let point = s.column("point")?[row]? as u32;
         let values = s
             .axes

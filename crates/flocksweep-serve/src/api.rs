@@ -11,6 +11,8 @@ use axum::extract::{Path as UrlPath, Query, State};
 use axum::http::header;
 use axum::response::{Html, IntoResponse, Response};
 use axum::routing::get;
+use flocksweep_plot::Diagrams;
+use flocksweep_sweep::status::format_secs;
 use serde::Deserialize;
 use serde_json::{Value, json};
 
@@ -19,7 +21,6 @@ use crate::error::ApiError;
 use crate::pages;
 use crate::replays::{Image, Replays};
 use crate::views::{FigureView, StatusView, Views, ago, blocking};
-use flocksweep_plot::Diagrams;
 
 /// What every handler shares.
 pub(crate) struct AppState {
@@ -150,19 +151,6 @@ fn status_json(entry: &Entry, view: &StatusView) -> Value {
         Err(e) => row["error"] = json!(e),
     }
     row
-}
-
-/// Seconds as "2h 5m", "3m 10s", "12s".
-pub(crate) fn format_secs(s: f64) -> String {
-    let s = s.max(0.0).round() as u64;
-    let (h, m, sec) = (s / 3600, s / 60 % 60, s % 60);
-    if h > 0 {
-        format!("{h}h {m}m")
-    } else if m > 0 {
-        format!("{m}m {sec}s")
-    } else {
-        format!("{sec}s")
-    }
 }
 
 /// Every sweep's index row.
@@ -300,31 +288,10 @@ async fn api_point(
 ) -> Result<Response, ApiError> {
     let entry = state.entry(&q.id).await?;
     let view = state.views.figures(&entry.dir).await?;
-    let (Some(sweep), Some(_)) = (&view.sweep, &view.live) else {
-        return Err(ApiError::not_found(format!(
-            "{}: its folder cannot be read",
-            q.id
-        )));
-    };
-    let (points, realizations) = (sweep.points.len(), sweep.realizations);
-    if q.point as usize >= points {
-        return Err(ApiError::not_found(format!(
-            "{} has {points} grid points (0 to {}); there is no point {}",
-            q.id,
-            points.saturating_sub(1),
-            q.point
-        )));
-    }
-    let point = q.point;
+    let (id, point) = (q.id.clone(), q.point);
     // The view is shared, not copied: a running sweep's holds every record read so far.
-    let batch = blocking(move || {
-        let (Some(sweep), Some(live)) = (&view.sweep, &view.live) else {
-            unreachable!("checked above");
-        };
-        live.point_rows(&entry.dir, sweep, point)
-    })
-    .await?
-    .map_err(|e| ApiError::internal(e.to_string()))?;
+    let (batch, realizations) =
+        blocking(move || point_rows(&view, &entry.dir, &id, point)).await??;
     let (columns, rows) = table_text(&batch)?;
     Ok(axum::Json(json!({
         "point": q.point,
@@ -333,6 +300,32 @@ async fn api_point(
         "rows": rows,
     }))
     .into_response())
+}
+
+/// The `runs.parquet` rows of grid point `point` of the folder `dir` (sweep `id`), and the
+/// sweep's realizations.
+fn point_rows(
+    view: &FigureView,
+    dir: &std::path::Path,
+    id: &str,
+    point: u32,
+) -> Result<(RecordBatch, u32), ApiError> {
+    let Some((sweep, live)) = &view.folder else {
+        return Err(ApiError::not_found(format!(
+            "{id}: its folder cannot be read"
+        )));
+    };
+    let points = sweep.points.len();
+    if point as usize >= points {
+        return Err(ApiError::not_found(format!(
+            "{id} has {points} grid points (0 to {}); there is no point {point}",
+            points.saturating_sub(1),
+        )));
+    }
+    let rows = live
+        .point_rows(dir, sweep, point)
+        .map_err(|e| ApiError::internal(e.to_string()))?;
+    Ok((rows, sweep.realizations))
 }
 
 /// A batch as column names and rows of display text (nulls empty).

@@ -139,29 +139,29 @@ impl Replays {
     }
 }
 
-/// Draws `image` of the run folder `run` into `file`, through a temporary name.
+/// Draws `image` of the run folder `run` into `file`, through a temporary file.
 fn draw(run: &Path, file: &Path, image: Image) -> Result<(), ApiError> {
-    let tmp = file.with_extension(format!(
-        "tmp-{}.{}",
-        std::process::id(),
-        match image {
-            Image::Snapshot => "png",
-            Image::Animation => "gif",
-        }
-    ));
+    // A name of its own, so that two requests drawing the same image do not share a file
+    // (removed if drawing fails; after the rename there is nothing left to remove).
+    let tmp = tempfile::Builder::new()
+        .prefix(".tmp-")
+        .suffix(image.file())
+        .tempfile_in(file.parent().unwrap_or(Path::new(".")))
+        .map_err(io_error)?
+        .into_temp_path();
     let drawn = match image {
         Image::Snapshot => flocksweep_plot::snapshot(&SnapshotArgs {
             run_dir: run.to_path_buf(),
             step: None,
             graph: false,
             no_arrows: false,
-            out: Some(tmp.clone()),
+            out: Some(tmp.to_path_buf()),
             width: 640,
         }),
         Image::Animation => flocksweep_plot::animate(
             &AnimateArgs {
                 run_dir: run.to_path_buf(),
-                out: Some(tmp.clone()),
+                out: Some(tmp.to_path_buf()),
                 fps: 12,
                 every: 1,
                 view: ViewMode::Fixed,

@@ -64,22 +64,41 @@ pub(crate) struct StatusView {
 /// What a sweep's page draws.
 pub(crate) struct FigureView {
     pub(crate) version: u64,
-    pub(crate) sweep: Option<Arc<Sweep>>,
-    pub(crate) live: Option<Live>,
+    /// The sweep and what its folder holds; None where either cannot be read (`diagrams`
+    /// says why).
+    pub(crate) folder: Option<(Sweep, Live)>,
     /// The diagrams, or why there are none yet.
     pub(crate) diagrams: Result<Diagrams, String>,
 }
 
+/// A view read at a fingerprint.
+trait Versioned {
+    /// The fingerprint it was read at.
+    fn version(&self) -> u64;
+}
+
+impl Versioned for StatusView {
+    fn version(&self) -> u64 {
+        self.version
+    }
+}
+
+impl Versioned for FigureView {
+    fn version(&self) -> u64 {
+        self.version
+    }
+}
+
 /// One folder's view, while it is read: held locked so that concurrent requests wait for
 /// one reading.
-type Slot<V> = Arc<Mutex<Option<(u64, Arc<V>)>>>;
+type Slot<V> = Arc<Mutex<Option<Arc<V>>>>;
 
 /// Views of one kind, by folder, each kept with the fingerprint it was read at.
 struct Cached<V> {
     slots: Mutex<HashMap<PathBuf, Slot<V>>>,
 }
 
-impl<V: Send + Sync + 'static> Cached<V> {
+impl<V: Versioned + Send + Sync + 'static> Cached<V> {
     fn new() -> Cached<V> {
         Cached {
             slots: Mutex::new(HashMap::new()),
@@ -98,12 +117,12 @@ impl<V: Send + Sync + 'static> Cached<V> {
         let mut held = slot.lock().await;
         let d = dir.to_path_buf();
         let version = blocking(move || fingerprint(&d)).await?;
-        if let Some((_, v)) = held.as_ref().filter(|(at, _)| *at == version) {
+        if let Some(v) = held.as_ref().filter(|v| v.version() == version) {
             return Ok(v.clone());
         }
         let d = dir.to_path_buf();
         let view = Arc::new(blocking(move || read(&d, version)).await?);
-        *held = Some((version, view.clone()));
+        *held = Some(view.clone());
         Ok(view)
     }
 }
@@ -187,36 +206,20 @@ fn provenance(dir: &Path) -> Option<String> {
 }
 
 fn read_figures(dir: &Path, version: u64) -> FigureView {
-    let sweep = match load_sweep(dir) {
-        Ok(s) => s,
-        Err(e) => {
-            return FigureView {
-                version,
-                sweep: None,
-                live: None,
-                diagrams: Err(e),
-            };
-        }
-    };
-    let live = match Live::read(dir, &sweep) {
-        Ok(l) => l,
-        Err(e) => {
-            return FigureView {
-                version,
-                sweep: Some(Arc::new(sweep)),
-                live: None,
-                diagrams: Err(e.to_string()),
-            };
-        }
-    };
-    let diagrams = match &live.table {
-        None => Err("no job has finished yet".to_string()),
-        Some(t) => Diagrams::of_table(&t.path, &t.batches, &t.meta).map_err(|e| e.to_string()),
+    let folder = load_sweep(dir).and_then(|sweep| {
+        let live = Live::read(dir, &sweep).map_err(|e| e.to_string())?;
+        Ok((sweep, live))
+    });
+    let diagrams = match &folder {
+        Err(e) => Err(e.clone()),
+        Ok((_, live)) => match &live.table {
+            None => Err("no job has finished yet".to_string()),
+            Some(t) => Diagrams::of_table(&t.path, &t.batches, &t.meta).map_err(|e| e.to_string()),
+        },
     };
     FigureView {
         version,
-        sweep: Some(Arc::new(sweep)),
-        live: Some(live),
+        folder: folder.ok(),
         diagrams,
     }
 }

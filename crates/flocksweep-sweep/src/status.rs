@@ -55,6 +55,23 @@ impl StatusReport {
     }
 }
 
+/// Seconds as `flocksweep status` writes them (its time left, its last checkpoint's age) and
+/// `serve` shows them: `1h02m03s`, `4m05s` or `6.7s`.
+pub fn format_secs(s: f64) -> String {
+    if s < 60.0 {
+        format!("{s:.1}s")
+    } else if s < 3600.0 {
+        format!("{}m{:02}s", (s / 60.0) as u64, (s % 60.0) as u64)
+    } else {
+        format!(
+            "{}h{:02}m{:02}s",
+            (s / 3600.0) as u64,
+            ((s % 3600.0) / 60.0) as u64,
+            (s % 60.0) as u64
+        )
+    }
+}
+
 /// Reads the status of `dir` for `sweep` (its `spec.toml`).
 pub fn status(dir: &Path, sweep: &Sweep) -> Result<StatusReport, StoreError> {
     let mut statuses: HashMap<JobKey, bool> = HashMap::new();

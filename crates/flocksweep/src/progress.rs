@@ -7,6 +7,7 @@ use std::time::{Duration, Instant};
 use clap::ValueEnum;
 use flocksweep_sweep::RunnerEvent;
 use flocksweep_sweep::session::SessionEvent;
+use flocksweep_sweep::status::format_secs;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 /// How progress is shown.
@@ -189,22 +190,6 @@ impl Counts {
             rate,
             format_secs(elapsed),
             eta
-        )
-    }
-}
-
-/// Seconds as `1h02m03s`, `4m05s` or `6.7s`.
-pub(crate) fn format_secs(s: f64) -> String {
-    if s < 60.0 {
-        format!("{s:.1}s")
-    } else if s < 3600.0 {
-        format!("{}m{:02}s", (s / 60.0) as u64, (s % 60.0) as u64)
-    } else {
-        format!(
-            "{}h{:02}m{:02}s",
-            (s / 3600.0) as u64,
-            ((s % 3600.0) / 60.0) as u64,
-            (s % 60.0) as u64
         )
     }
 }

@@ -20,8 +20,9 @@ use flocksweep_sweep::{FaultInjection, Outcome, RunnerEvent, Shard, Sweep};
 
 use crate::exit::{self, bad};
 use crate::hints;
-use crate::progress::{ProgressMode, SweepProgress, format_secs};
+use crate::progress::{ProgressMode, SweepProgress};
 use crate::{KernelChoice, tool_info};
+use flocksweep_sweep::status::format_secs;
 
 /// Flags of `flocksweep sweep`.
 #[derive(Debug, Args)]
