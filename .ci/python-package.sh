@@ -18,6 +18,8 @@ echo "python-package: pip install ./python took $(( $(date +%s) - start )) s"
 export FLOCKSWEEP_BIN="$PWD/${CARGO_TARGET_DIR:-target}/release/flocksweep"
 # Run from outside the checkout so that `import flocksweep` is the installed package.
 (cd "$work" && "$venv/bin/python" -m pytest -q -p no:cacheprovider "$OLDPWD/python/tests")
+# The guide's Python snippets (docs/guide/src/python.py), run as the guide shows them.
+(cd "$work" && MPLBACKEND=Agg "$venv/bin/python" "$OLDPWD/docs/guide/src/python.py")
 (cd "$work" && MPLBACKEND=Agg "$venv/bin/python" - "$OLDPWD/examples/phase_diagram.ipynb" <<'PY'
 import sys
 import nbformat

@@ -6,7 +6,9 @@ against a server on loopback:
 
 1. the index shows a running sweep whose done count grows, without a reload;
 2. the sweep's page swaps its diagram after a new checkpoint, without a reload (the time from
-   the checkpoint's file to the page showing it is printed);
+   the checkpoint's file to the page showing it is printed).
+   Both pages are opened while the sweep is paused (SIGSTOP) with jobs left, then it goes on:
+   the checks wait on what the pages show, never on a race with the sweep's speed;
 3. a click on a point of the diagram shows its realizations' rows; the replay button shows the
    replay's snapshot image, then its animation;
 4. a traversal attempt is refused with a 400 and a message;
@@ -28,6 +30,7 @@ import http.client
 import os
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -117,12 +120,37 @@ def shot(driver, name):
     print(f"serve-check: screenshot {path}")
 
 
-def newest_part_mtime(d: Path) -> float:
-    parts = list((d / "parts").glob("part-*.parquet"))
-    return max(p.stat().st_mtime for p in parts) if parts else 0.0
+def part_count(d: Path) -> int:
+    return len(list((d / "parts").glob("part-*.parquet")))
+
+
+def newest_output_mtime(d: Path) -> float:
+    """The newest checkpoint part or final file: what the page's next version comes from."""
+    files = list((d / "parts").glob("part-*.parquet")) + [
+        p for p in (d / "runs.parquet", d / "summary.parquet") if p.exists()]
+    return max(p.stat().st_mtime for p in files) if files else 0.0
+
+
+def pause_after_first_part(sweep: subprocess.Popen, out: Path):
+    """Lets the sweep run in short bursts (SIGCONT, 20 ms, SIGSTOP) until its first checkpoint
+    part is written, and leaves it stopped. However fast the machine, a burst finishes at most a
+    few jobs, so the sweep is paused with jobs left to do; the checks below then wait on what the
+    page shows, not on a race with the sweep."""
+    sweep.send_signal(signal.SIGSTOP)
+    deadline = time.time() + 120
+    while part_count(out) == 0:
+        assert sweep.poll() is None, f"the sweep exited {sweep.returncode} before its first part"
+        assert time.time() < deadline, "no checkpoint part in 120 s of bursts"
+        sweep.send_signal(signal.SIGCONT)
+        time.sleep(0.02)
+        sweep.send_signal(signal.SIGSTOP)
+        time.sleep(0.01)
 
 
 def live_checks(driver, host, port, root: Path, work: Path):
+    """The index and the sweep's page are opened while the sweep is paused (SIGSTOP) with jobs
+    left; then it continues (SIGCONT), and each page must change without a reload: the index's
+    done count grows and the diagram is redrawn, whatever the machine's speed or kernel."""
     base = f"http://{host}:{port}"
     spec = work / "live.toml"
     spec.write_text(SLOW)
@@ -130,8 +158,10 @@ def live_checks(driver, host, port, root: Path, work: Path):
     sweep = subprocess.Popen([str(BIN), "sweep", str(spec), "--out", str(out), "--threads", "1",
                               "--checkpoint-every", "0.5", "--batch-size", "1", "--progress", "none"],
                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    page = browser()
     try:
-        # 1. The index: the running sweep's count grows without a reload.
+        pause_after_first_part(sweep, out)
+        # 1. The index, while the sweep is paused: listed as running, with its done count.
         driver.get(base + "/")
         driver.execute_script("window.__noReload = true;")
         row = 'tr[data-id="live"]'
@@ -140,43 +170,46 @@ def live_checks(driver, host, port, root: Path, work: Path):
         count = lambda d: d.execute_script(
             "const e = document.querySelector(arguments[0]); return e ? e.textContent : '';",
             f"{row} .done .count")
-        wait(driver, "the live sweep listed as running",
+        wait(driver, "the paused sweep listed as running with its done count",
              lambda d: d.execute_script("return !!document.querySelector(arguments[0]);", f"{row} .live")
              and count(d).split("/")[0] not in ("", "0"))
         first = int(count(driver).split("/")[0])
+        assert first < 24, f"the paused sweep shows {first}/24 done: no job left to watch"
         shot(driver, "1-index-running.png")
-        wait(driver, "the done count to grow", lambda d: int(count(d).split("/")[0]) > first)
+
+        # 2. The sweep's page, in a second browser, while the sweep is paused: its diagram.
+        page.get(base + "/sweep/live")
+        page.execute_script("window.__noReload = true;")
+        wait(page, "a diagram", lambda d: d.find_elements(By.CSS_SELECTOR, "img.diagram"))
+        version = page.find_element(By.ID, "diagrams").get_attribute("data-version")
+        src = page.find_element(By.CSS_SELECTOR, "img.diagram").get_attribute("src")
+        shot(page, "3-sweep-before.png")
+
+        # The sweep goes on; both pages must follow it.
+        sweep.send_signal(signal.SIGCONT)
+        wait(driver, "the done count to grow", lambda d: int(count(d).split("/")[0]) > first, 120)
         grown = int(count(driver).split("/")[0])
         assert driver.execute_script("return window.__noReload === true;"), "the index reloaded"
         print(f"serve-check: index: done {first} -> {grown} of 24, no reload")
         shot(driver, "2-index-grown.png")
-
-        # 2. The sweep's page: its diagram changes after a new checkpoint.
-        driver.get(base + "/sweep/live")
-        driver.execute_script("window.__noReload = true;")
-        wait(driver, "a diagram", lambda d: d.find_elements(By.CSS_SELECTOR, "img.diagram"))
-        version = driver.find_element(By.ID, "diagrams").get_attribute("data-version")
-        src = driver.find_element(By.CSS_SELECTOR, "img.diagram").get_attribute("src")
-        shot(driver, "3-sweep-before.png")
-        # The next checkpoint after this moment, and when the page shows it.
-        t0 = newest_part_mtime(out)
-        wait(driver, "a new checkpoint", lambda d: newest_part_mtime(out) > t0, 60)
-        t_part = newest_part_mtime(out)
-        wait(driver, "the diagram to change",
-             lambda d: d.find_element(By.ID, "diagrams").get_attribute("data-version") != version)
+        wait(page, "the diagram to change",
+             lambda d: d.find_element(By.ID, "diagrams").get_attribute("data-version") != version, 120)
         shown = time.time()
-        new_src = driver.find_element(By.CSS_SELECTOR, "img.diagram").get_attribute("src")
+        t_file = newest_output_mtime(out)
+        new_src = page.find_element(By.CSS_SELECTOR, "img.diagram").get_attribute("src")
         assert new_src != src, "the figure's source did not change"
-        assert driver.execute_script("return window.__noReload === true;"), "the page reloaded"
-        print(f"serve-check: checkpoint -> page showing it: {shown - t_part:.2f} s "
+        assert page.execute_script("return window.__noReload === true;"), "the page reloaded"
+        print(f"serve-check: newest checkpoint -> page showing it: {shown - t_file:.2f} s "
               f"(the page polls every 1.5 s)")
-        shot(driver, "4-sweep-after-checkpoint.png")
-        wait(driver, "the sweep to finish", lambda d: sweep.poll() is not None, 120)
+        shot(page, "4-sweep-after-checkpoint.png")
+        wait(driver, "the sweep to finish", lambda d: sweep.poll() is not None, 300)
         assert sweep.returncode == 0, f"the sweep exited {sweep.returncode}"
-        wait(driver, "the page to show the finished sweep",
+        wait(page, "the page to show the finished sweep",
              lambda d: "24/24" in d.find_element(By.ID, "status").text)
     finally:
+        page.quit()
         if sweep.poll() is None:
+            sweep.send_signal(signal.SIGCONT)
             sweep.kill()
     return out
 

@@ -101,11 +101,13 @@ def test_sweep_takes_a_kernel_by_name(tmp_path, small_spec):
     auto = tmp_path / "auto"
     flocksweep.sweep(small_spec, out=auto, progress=False)
     meta = pq.read_metadata(auto / "runs.parquet").metadata
-    assert json.loads(meta[b"flocksweep.provenance"])["kernel"] in ("portable", "avx2", "avx512")
+    assert json.loads(meta[b"flocksweep.provenance"])["kernel"] in flocksweep.kernels()
 
 
 def test_an_unknown_kernel_is_a_value_error_naming_the_keyword(tmp_path, small_spec):
     out = tmp_path / "never"
-    with pytest.raises(ValueError, match=r'^kernel="neon": '):
-        flocksweep.sweep(small_spec, out=out, kernel="neon", progress=False)
+    unknown = "no-such-kernel"
+    assert unknown not in flocksweep.kernels()
+    with pytest.raises(ValueError, match=rf'^kernel="{unknown}": not a kernel \(auto, '):
+        flocksweep.sweep(small_spec, out=out, kernel=unknown, progress=False)
     assert not out.exists(), "nothing is written"

@@ -364,7 +364,7 @@ fn the_memory_estimate_bounds_a_dense_jobs_real_peak_and_is_not_far_above_it() {
         t_end: 0.02,
         ..flocksweep_model::Params::paper_defaults()
     };
-    let est = flocksweep_sweep::estimate::JobEstimate::of(&p);
+    let est = flocksweep_sweep::exec::estimate::JobEstimate::of(&p);
     eprintln!(
         "dense job: real peak {:.1} MB, estimate {:.1} MB",
         peak as f64 / 1e6,

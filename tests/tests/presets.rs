@@ -155,7 +155,7 @@ fn presets_follow_the_papers_design() {
     for i in (0..fig5.job_count()).step_by(997) {
         assert_eq!(adaptive.job(i), fig5.job(i));
     }
-    let level0 = flocksweep_sweep::mesh::level0_jobs(&adaptive, refine);
+    let level0 = flocksweep_sweep::refine::mesh::level0_jobs(&adaptive, refine);
     assert_eq!(
         level0,
         8 * 8 * 10,

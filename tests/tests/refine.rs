@@ -464,12 +464,14 @@ fn overlap_of_two_folders() {
     let var = |n: &str| PathBuf::from(std::env::var(n).unwrap_or_else(|_| panic!("set {n}")));
     let (full, adaptive) = (var("FULL"), var("ADAPTIVE"));
     let sweep = flocksweep_sweep::Sweep::from_file(&full.join("spec.toml")).unwrap();
-    let found = flocksweep_sweep::finalize::collect_records(&sweep, &full, &|_| {}).unwrap();
+    let found =
+        flocksweep_sweep::folder::finalize::collect_records(&sweep, &full, &|_| {}).unwrap();
     let (batches, _) =
-        flocksweep_sweep::store::read_parquet(&adaptive.join("runs.parquet")).unwrap();
+        flocksweep_sweep::folder::store::read_parquet(&adaptive.join("runs.parquet")).unwrap();
     let mut ours = BTreeMap::new();
     for b in &batches {
-        for r in flocksweep_sweep::store::records_from_batch(b, Path::new("runs.parquet")).unwrap()
+        for r in flocksweep_sweep::folder::store::records_from_batch(b, Path::new("runs.parquet"))
+            .unwrap()
         {
             ours.insert(r.key, r);
         }

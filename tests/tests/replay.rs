@@ -91,7 +91,7 @@ type Row = Map<String, Value>;
 
 /// Every row of a Parquet file of `runs.parquet`'s schema, with its column types.
 fn rows_of(path: &Path) -> (Vec<Row>, BTreeMap<String, DataType>) {
-    let (batches, _) = flocksweep_sweep::store::read_parquet(path).unwrap();
+    let (batches, _) = flocksweep_sweep::folder::store::read_parquet(path).unwrap();
     let mut rows = Vec::new();
     let mut types = BTreeMap::new();
     for batch in &batches {
@@ -138,7 +138,7 @@ fn records(dir: &Path) -> (Vec<Row>, BTreeMap<String, DataType>) {
         return rows_of(&runs);
     }
     let mut all = (Vec::new(), BTreeMap::new());
-    for part in flocksweep_sweep::checkpoint::part_files(dir).unwrap() {
+    for part in flocksweep_sweep::folder::checkpoint::part_files(dir).unwrap() {
         let (rows, types) = rows_of(&part);
         all.0.extend(rows);
         all.1.extend(types);
@@ -245,7 +245,7 @@ fn kernel_of(dir: &Path) -> Option<String> {
     if !runs.is_file() {
         return None;
     }
-    let (_, meta) = flocksweep_sweep::store::read_parquet(&runs).unwrap();
+    let (_, meta) = flocksweep_sweep::folder::store::read_parquet(&runs).unwrap();
     let provenance = &meta
         .iter()
         .find(|(k, _)| k == "flocksweep.provenance")

@@ -84,7 +84,7 @@ fn signal(child: &Child, sig: i32) {
 }
 
 fn rows_in_parts(out: &Path) -> usize {
-    flocksweep_sweep::checkpoint::load_completed(out, &|_| {})
+    flocksweep_sweep::folder::checkpoint::load_completed(out, &|_| {})
         .unwrap()
         .len()
 }
@@ -168,7 +168,7 @@ fn a_corrupt_checkpoint_is_detected_and_its_jobs_rerun() {
     let spec = write_spec(dir.path(), "resume", SPEC);
     let (reference, damaged) = (reference(), dir.path().join("damaged"));
     run_to_end(&spec, &damaged);
-    let parts = flocksweep_sweep::checkpoint::part_files(&damaged).unwrap();
+    let parts = flocksweep_sweep::folder::checkpoint::part_files(&damaged).unwrap();
     assert!(parts.len() >= 3);
     // A crash mid-write: half a file. And garbage bytes in another.
     let half = std::fs::read(&parts[0]).unwrap();

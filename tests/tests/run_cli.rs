@@ -298,21 +298,29 @@ fn the_forced_fallback_kernel_and_the_dispatched_one() {
     let portable = run_with(&[("FLOCKSWEEP_KERNEL", "portable")], &[]);
     // The flag does what the variable does.
     assert_eq!(portable, run_with(&[], &["--kernel", "portable"]));
-    // AVX2 computes the portable build's bits; the AVX-512 build (the default where the CPU
-    // has it) starts 1/|d| from `vrsqrt14pd` and agrees to rounding.
-    let avx2 = flocksweep()
-        .args(["run", "--kernel", "avx2", "--t-end", "0.01", "--out"])
-        .arg(tempfile::tempdir().unwrap().path().join("probe"))
-        .output()
-        .unwrap();
-    if avx2.status.success() {
-        assert_eq!(portable, run_with(&[("FLOCKSWEEP_KERNEL", "avx2")], &[]));
-    } else {
-        // The probe fails where the CPU lacks AVX2; say so rather than pass in silence.
-        eprintln!(
-            "skipped: the AVX2 kernel against the portable one (`--kernel avx2` refused: {})",
-            String::from_utf8_lossy(&avx2.stderr).trim()
-        );
+    // Each family computes the bits its `bits_of` names, or agrees with the portable build to
+    // rounding (the AVX-512 family starts 1/|d| from `vrsqrt14pd`); a family this CPU lacks is
+    // refused, and the test says so rather than pass in silence.
+    for &k in flocksweep_model::Kernel::ALL {
+        let probe = flocksweep()
+            .args(["run", "--kernel", k.name(), "--t-end", "0.01", "--out"])
+            .arg(tempfile::tempdir().unwrap().path().join("probe"))
+            .output()
+            .unwrap();
+        if !probe.status.success() {
+            eprintln!(
+                "skipped: the {} kernel against the portable one (refused: {})",
+                k.name(),
+                String::from_utf8_lossy(&probe.stderr).trim()
+            );
+            continue;
+        }
+        let got = run_with(&[("FLOCKSWEEP_KERNEL", k.name())], &[]);
+        if k.bits_of() == flocksweep_model::Kernel::Portable {
+            assert_eq!(portable, got, "{}", k.name());
+        } else {
+            assert_close(&got.1, &portable.1, 1e-12);
+        }
     }
     for (key, a) in default.0.as_object().unwrap() {
         let b = &portable.0[key];

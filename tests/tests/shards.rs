@@ -93,10 +93,14 @@ fn four_shards_merged_equal_a_single_run() {
         );
     }
     // Each job ran exactly once: 480 rows in the parts of the four shards together.
-    let rows: usize = flocksweep_sweep::checkpoint::part_files(&sharded)
+    let rows: usize = flocksweep_sweep::folder::checkpoint::part_files(&sharded)
         .unwrap()
         .iter()
-        .map(|p| flocksweep_sweep::checkpoint::read_part(p).unwrap().len())
+        .map(|p| {
+            flocksweep_sweep::folder::checkpoint::read_part(p)
+                .unwrap()
+                .len()
+        })
         .sum();
     assert_eq!(rows, 480, "no job may be run by two shards");
 }

@@ -16,24 +16,11 @@
 //! - [`rng`]: the seeding rules and random streams.
 //! - [`run()`]: a whole run.
 //!
-//! Inside, the step is built in one-way layers; each module imports only those listed before
-//! it (no module imports one that imports it back):
-//! 1. `rsqrt14`: the AVX-512 estimate `vrsqrt14pd`, emulated bit for bit, and the check that
-//!    this CPU's instruction matches it.
-//! 2. `lanes`: the lane primitives (`fma`, `newton`, `rsqrt_seed`, lane sums and minima) and
-//!    the aligned buffers. `neighbours`: [`Neighbours`]. `blocks`: the canonical agent order
-//!    of the flocking step (a Hilbert curve, re-sorted every 64 steps) and which tiles of it
-//!    can interact (the default skips the others, with the bits of all-pairs).
-//! 3. `tiles`: the flocking tiles over the partner blocks `blocks` lists, lane code generic
-//!    over `TileIsa` (what an instruction set may write in intrinsics).
-//! 4. `kernel`: [`Kernel`], the one table of kernel families, its detection, and `dispatch!`,
-//!    the one `match` that compiles a loop per instruction set; one module per instruction
-//!    set (`kernel/avx2.rs`, `kernel/avx512.rs`), each with its token and its intrinsics.
-//! 5. `rows` (the row loop: flocking pairs over ranges of later agents, aggregation pairs),
-//!    `trig` (sin and cos of the headings) and `cells` (the cell list, which runs the row
-//!    loop on its sorted copies).
-//! 6. `step`: [`Scratch`] and [`step()`], on top of all of them.
-//! 7. `run`: a whole run, above `step` and the observables.
+//! Its folders: [`graph`] (graph and spectral code) and `pairs` (the pair loop of a step, in
+//! one-way layers up to the kernels, each instruction set's module under `pairs/kernel/`).
+//! Above them `step` ([`Scratch`] and [`step()`]) and `run` (a whole run, above `step` and
+//! the observables). The tables are [`params`] ([`PARAMS`]), [`models`] ([`MODELS`]) and
+//! [`obs_table`] ([`OBSERVABLES`], with a typed constant per observable in [`obs`]).
 //!
 //! ```
 //! use flocksweep_model::{Params, Seeds, Kernel, RunOptions, run};
@@ -45,24 +32,16 @@
 //! ```
 #![warn(missing_docs)]
 
-mod blocks;
-mod cells;
 pub mod graph;
-mod kernel;
-mod lanes;
-mod neighbours;
+pub mod models;
 pub mod obs_table;
 pub mod observables;
+mod pairs;
 pub mod params;
 pub mod rng;
-mod rows;
-mod rsqrt14;
 mod run;
-mod spectral;
 mod state;
 mod step;
-mod tiles;
-mod trig;
 
 /// The version of the engine's arithmetic: bumped whenever a change alters the bits of the
 /// results of the same spec. Sweep folders record it, and refuse to mix parts written by
@@ -73,10 +52,11 @@ mod trig;
 ///   all-pairs. The aggregation model and the observables are unchanged.
 pub const ENGINE_VERSION: u32 = 2;
 
-pub use kernel::Kernel;
-pub use neighbours::Neighbours;
-pub use obs_table::{OBSERVABLES, Observables, SYNC_THRESHOLD};
-pub use params::{MODELS, ModelKind, ModelSet, NoiseScheme, Params, ParamsError};
+pub use models::{MODELS, ModelKind, ModelSet};
+pub use obs_table::{OBSERVABLES, Obs, Observables, SYNC_THRESHOLD, obs};
+pub use pairs::kernel::{Kernel, KernelError};
+pub use pairs::neighbours::Neighbours;
+pub use params::{NoiseScheme, PARAMS, Params, ParamsError};
 pub use rng::Seeds;
 pub use run::{Event, InitialGraph, RunError, RunOptions, is_sample_step, run};
 pub use state::{State, StateError};

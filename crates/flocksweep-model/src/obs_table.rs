@@ -3,73 +3,143 @@
 //! Every other place that needs an observable's name, type, label or scale (`runs.parquet`
 //! and `summary.parquet` columns, `observables.json`, the refinement's criteria and fill, plot
 //! labels and scales) reads it from [`OBSERVABLES`], as the parameters are read from
-//! [`crate::params::PARAMS`]. Adding an observable is a field of [`Observables`] (and of
-//! [`Observables::blank`]), the line in `run.rs` that computes it, and one row here.
+//! [`crate::params::PARAMS`]. Adding an observable is one entry of the list here (which makes its field of
+//! [`Observables`], its row and its constant in [`obs`]) and the line in `run.rs` that
+//! computes it.
 
 use std::fmt;
 
-use crate::params::{ModelKind, ModelSet};
+use crate::models::{ModelKind, ModelSet};
 
-/// The observables of docs/MODEL.md §3 for one run.
-///
-/// Heading observables are `None` for the aggregation model, which has no headings; `radius`
-/// and `mean_nn_distance` are `Some` only for it ([`ObsDef::models`] says which model has
-/// which).
-#[derive(Debug, Clone, PartialEq)]
-pub struct Observables {
-    /// Steps S = t_end / dt.
-    pub steps: u64,
-    /// Samples in the averaging window.
-    pub samples: u64,
-    /// λ2(G0).
-    pub lambda2_g0: f64,
-    /// Components of G0.
-    pub clusters_g0: u32,
-    /// C: components of G(t_end).
-    pub clusters: u32,
-    /// θ_err with the circular distance, averaged over the window.
-    pub theta_err: Option<f64>,
-    /// θ_err with the literal (unwrapped) difference.
-    pub theta_err_raw: Option<f64>,
-    /// θ_err < θ_T.
-    pub synchronized: Option<bool>,
-    /// The cluster partition was the same at every sample of the window.
-    pub clusters_stable: bool,
-    /// Spread 𝒟 at t_end.
-    pub spread: f64,
-    /// Polarization averaged over the window.
-    pub polarization: Option<f64>,
-    /// Size of the largest cluster at t_end.
-    pub largest_cluster: u32,
-    /// Smallest distance of a pair closer than r over every state of the run.
-    pub min_distance: Option<f64>,
-    /// Aggregation: largest distance from the centroid at t_end.
-    pub radius: Option<f64>,
-    /// Aggregation: mean nearest-neighbour distance at t_end.
-    pub mean_nn_distance: Option<f64>,
+pub use obs::Obs;
+
+/// The one list of observables: it generates [`Observables`] (a field per entry, after the
+/// `extra` fields that are no column), [`Observables::blank`], [`OBSERVABLES`] (a row per
+/// entry, in order) and the typed constants of [`obs`]. An entry is
+/// `CONSTANT field: Kind { the rest of its ObsDef }`; its kind sets the field's type and how
+/// its row reads and writes it.
+macro_rules! observable_list {
+    (
+        $(#[$smeta:meta])*
+        extra { $( $(#[$xmeta:meta])* $xname:ident: $xty:ty = $xblank:expr, )* }
+        $( $(#[$meta:meta])* $konst:ident $name:ident: $kind:ident { $($row:tt)* }, )*
+    ) => {
+        $(#[$smeta])*
+        #[derive(Debug, Clone, PartialEq)]
+        pub struct Observables {
+            $( $(#[$xmeta])* pub $xname: $xty, )*
+            $( $(#[$meta])* pub $name: kind_type!($kind), )*
+        }
+
+        impl Observables {
+            /// Observables with every field zero or absent, to be filled from columns.
+            pub fn blank() -> Observables {
+                Observables {
+                    $( $xname: $xblank, )*
+                    $( $name: kind_blank!($kind), )*
+                }
+            }
+        }
+
+        /// Every observable column of `runs.parquet`, in order, named as in
+        /// `observables.json`; the statistics of `summary.parquet` follow the same order, then
+        /// the fractions. Reordering rows reorders existing files' columns; append new
+        /// observables at the end.
+        pub const OBSERVABLES: &[ObsDef] = &[
+            $( ObsDef { name: stringify!($name), field: kind_field!($kind, $name), $($row)* }, )*
+        ];
+
+        /// The observables by name, as typed constants: code that needs one names it so,
+        /// never by a string (`model.has(obs::THETA_ERR)`, `obs::THETA_ERR.name()`).
+        pub mod obs {
+            /// An observable, named by its constant here: its row of
+            /// [`OBSERVABLES`](super::OBSERVABLES).
+            #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+            pub struct Obs(usize);
+
+            impl Obs {
+                /// Its row.
+                pub fn def(self) -> &'static super::ObsDef {
+                    &super::OBSERVABLES[self.0]
+                }
+
+                /// Its column name.
+                pub fn name(self) -> &'static str {
+                    self.def().name
+                }
+            }
+
+            impl std::fmt::Display for Obs {
+                /// Its column name.
+                fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                    f.write_str(self.name())
+                }
+            }
+
+            #[allow(non_camel_case_types, clippy::upper_case_acronyms)]
+            enum Index { $( $name, )* }
+
+            $(
+                #[doc = concat!("The row of `", stringify!($name), "`.")]
+                pub const $konst: Obs = Obs(Index::$name as usize);
+            )*
+        }
+    };
 }
 
-impl Observables {
-    /// Observables with every field zero or absent, to be filled from columns.
-    pub fn blank() -> Observables {
-        Observables {
-            steps: 0,
-            samples: 0,
-            lambda2_g0: 0.0,
-            clusters_g0: 0,
-            clusters: 0,
-            theta_err: None,
-            theta_err_raw: None,
-            synchronized: None,
-            clusters_stable: false,
-            spread: 0.0,
-            polarization: None,
-            largest_cluster: 0,
-            min_distance: None,
-            radius: None,
-            mean_nn_distance: None,
-        }
-    }
+/// The field type of an entry's kind.
+macro_rules! kind_type {
+    (Real) => { f64 };
+    (MaybeReal) => { Option<f64> };
+    (Count) => { u32 };
+    (Steps) => { u64 };
+    (Flag) => { bool };
+    (MaybeFlag) => { Option<bool> };
+}
+
+/// The blank value of an entry's kind.
+macro_rules! kind_blank {
+    (Real) => {
+        0.0
+    };
+    (MaybeReal) => {
+        None
+    };
+    (Count) => {
+        0
+    };
+    (Steps) => {
+        0
+    };
+    (Flag) => {
+        false
+    };
+    (MaybeFlag) => {
+        None
+    };
+}
+
+/// How an entry's row reads and writes its field: a value that cannot be absent is read as
+/// `Some` and written from `None` as NaN or false.
+macro_rules! kind_field {
+    (Real, $f:ident) => {
+        ObsField::F64(|o| Some(o.$f), |o, v| o.$f = v.unwrap_or(f64::NAN))
+    };
+    (MaybeReal, $f:ident) => {
+        ObsField::F64(|o| o.$f, |o, v| o.$f = v)
+    };
+    (Count, $f:ident) => {
+        ObsField::U32(|o| o.$f, |o, v| o.$f = v)
+    };
+    (Steps, $f:ident) => {
+        ObsField::U64(|o| o.$f, |o, v| o.$f = v)
+    };
+    (Flag, $f:ident) => {
+        ObsField::Bool(|o| Some(o.$f), |o, v| o.$f = v.unwrap_or(false))
+    };
+    (MaybeFlag, $f:ident) => {
+        ObsField::Bool(|o| o.$f, |o, v| o.$f = v)
+    };
 }
 
 /// How an observable is read from and written to [`Observables`], and so its type. A value
@@ -211,15 +281,18 @@ impl ModelKind {
         OBSERVABLES.iter().filter(move |o| o.models.contains(self))
     }
 
-    /// Whether this model has the observable called `name`.
-    ///
-    /// # Panics
-    /// If no row is called `name`: callers name rows of the table, so that is a bug.
-    pub fn has(self, name: &str) -> bool {
-        observable(name)
-            .unwrap_or_else(|| panic!("no observable {name}"))
-            .models
-            .contains(self)
+    /// The observables `flocksweep plot` draws for this model when none is asked for, in
+    /// order.
+    pub fn default_plots(self) -> &'static [Obs] {
+        match self {
+            ModelKind::Flocking => &[obs::THETA_ERR, obs::CLUSTERS],
+            ModelKind::Aggregation => &[obs::RADIUS, obs::MEAN_NN_DISTANCE],
+        }
+    }
+
+    /// Whether this model has the observable `obs`.
+    pub fn has(self, obs: Obs) -> bool {
+        obs.def().models.contains(self)
     }
 }
 
@@ -251,38 +324,37 @@ const REAL: ObsDef = ObsDef {
 /// such a row's field must be an `Option`.
 pub const FIRST_RELEASE: usize = 14;
 
-/// Every observable column of `runs.parquet`, in order, named as in `observables.json`; the
-/// statistics of `summary.parquet` follow the same order, then the fractions. Reordering rows
-/// reorders existing files' columns; append new observables at the end.
-pub const OBSERVABLES: [ObsDef; 14] = [
-    ObsDef {
-        name: "steps",
-        field: ObsField::U64(|o| o.steps, |o, v| o.steps = v),
+observable_list! {
+    /// The observables of docs/MODEL.md §3 for one run.
+    ///
+    /// Heading observables are `None` for the aggregation model, which has no headings; `radius`
+    /// and `mean_nn_distance` are `Some` only for it ([`ObsDef::models`] says which model has
+    /// which).
+    extra {
+        /// Samples in the averaging window (a count of the window, not a result: no column).
+        samples: u64 = 0,
+    }
+    /// Steps S = t_end / dt.
+    STEPS steps: Steps {
         label: "steps",
         symbol: "S",
         ..REAL
     },
-    ObsDef {
-        name: "lambda2_g0",
-        field: ObsField::F64(
-            |o| Some(o.lambda2_g0),
-            |o, v| o.lambda2_g0 = v.unwrap_or(f64::NAN),
-        ),
+    /// λ2(G0).
+    LAMBDA2_G0 lambda2_g0: Real {
         label: "algebraic connectivity λ₂(G₀)",
         symbol: "λ₂(G₀)",
         aliases: &["lambda2", "λ2", "lambda_2", "λ₂"],
         ..REAL
     },
-    ObsDef {
-        name: "clusters_g0",
-        field: ObsField::U32(|o| o.clusters_g0, |o, v| o.clusters_g0 = v),
+    /// Components of G0.
+    CLUSTERS_G0 clusters_g0: Count {
         label: "clusters of G₀, C(G₀)",
         symbol: "C(G₀)",
         ..REAL
     },
-    ObsDef {
-        name: "clusters",
-        field: ObsField::U32(|o| o.clusters, |o, v| o.clusters = v),
+    /// C: components of G(t_end).
+    CLUSTERS clusters: Count {
         label: "mean number of clusters Cₐ",
         symbol: "Cₐ",
         // A heatmap's colour scale must resolve 1 to 10 next to the 100 of isolated agents
@@ -291,9 +363,8 @@ pub const OBSERVABLES: [ObsDef; 14] = [
         aliases: &["c_a", "ca", "c"],
         ..REAL
     },
-    ObsDef {
-        name: "theta_err",
-        field: ObsField::F64(|o| o.theta_err, |o, v| o.theta_err = v),
+    /// θ_err with the circular distance, averaged over the window.
+    THETA_ERR theta_err: MaybeReal {
         label: "synchronization error θ_err",
         symbol: "θ_err",
         models: HEADINGS,
@@ -304,9 +375,8 @@ pub const OBSERVABLES: [ObsDef; 14] = [
         aliases: &["theta", "θ_err"],
         ..REAL
     },
-    ObsDef {
-        name: "theta_err_raw",
-        field: ObsField::F64(|o| o.theta_err_raw, |o, v| o.theta_err_raw = v),
+    /// θ_err with the literal (unwrapped) difference.
+    THETA_ERR_RAW theta_err_raw: MaybeReal {
         label: "θ_err, unwrapped angles",
         symbol: "θ_err (unwrapped)",
         models: HEADINGS,
@@ -315,9 +385,8 @@ pub const OBSERVABLES: [ObsDef; 14] = [
         threshold: Some(SYNC_THRESHOLD),
         ..REAL
     },
-    ObsDef {
-        name: "synchronized",
-        field: ObsField::Bool(|o| o.synchronized, |o, v| o.synchronized = v),
+    /// θ_err < θ_T.
+    SYNCHRONIZED synchronized: MaybeFlag {
         label: "synchronized (θ_err < θ_T)",
         symbol: "θ_err < θ_T",
         models: HEADINGS,
@@ -328,12 +397,8 @@ pub const OBSERVABLES: [ObsDef; 14] = [
         }),
         ..REAL
     },
-    ObsDef {
-        name: "clusters_stable",
-        field: ObsField::Bool(
-            |o| Some(o.clusters_stable),
-            |o, v| o.clusters_stable = v.unwrap_or(false),
-        ),
+    /// The cluster partition was the same at every sample of the window.
+    CLUSTERS_STABLE clusters_stable: Flag {
         label: "stable clusters",
         symbol: "stable clusters",
         fraction: Some(Fraction {
@@ -343,55 +408,50 @@ pub const OBSERVABLES: [ObsDef; 14] = [
         }),
         ..REAL
     },
-    ObsDef {
-        name: "spread",
-        field: ObsField::F64(|o| Some(o.spread), |o, v| o.spread = v.unwrap_or(f64::NAN)),
+    /// Spread 𝒟 at t_end.
+    SPREAD spread: Real {
         label: "spread D (largest centroid distance)",
         // The paper's script 𝒟, which DejaVu Sans lacks, so a plain D.
         symbol: "spread D",
         ..REAL
     },
-    ObsDef {
-        name: "polarization",
-        field: ObsField::F64(|o| o.polarization, |o, v| o.polarization = v),
+    /// Polarization averaged over the window.
+    POLARIZATION polarization: MaybeReal {
         label: "polarization |⟨e^{iθ}⟩|",
         symbol: "polarization",
         models: HEADINGS,
         ..REAL
     },
-    ObsDef {
-        name: "largest_cluster",
-        field: ObsField::U32(|o| o.largest_cluster, |o, v| o.largest_cluster = v),
+    /// Size of the largest cluster at t_end.
+    LARGEST_CLUSTER largest_cluster: Count {
         label: "size of the largest cluster",
         symbol: "largest cluster",
         ..REAL
     },
-    ObsDef {
-        name: "min_distance",
-        field: ObsField::F64(|o| o.min_distance, |o, v| o.min_distance = v),
+    /// Smallest distance of a pair closer than r over every state of the run.
+    MIN_DISTANCE min_distance: MaybeReal {
         label: "smallest distance |d_ij| < r",
         symbol: "min. distance",
         ..REAL
     },
-    ObsDef {
-        name: "radius",
-        field: ObsField::F64(|o| o.radius, |o, v| o.radius = v),
+    /// Aggregation: largest distance from the centroid at t_end.
+    RADIUS radius: MaybeReal {
         label: "disc radius R",
         symbol: "disc radius R",
         models: ModelSet::of(&[ModelKind::Aggregation]),
         absent: Absent::Omitted,
         ..REAL
     },
-    ObsDef {
-        name: "mean_nn_distance",
-        field: ObsField::F64(|o| o.mean_nn_distance, |o, v| o.mean_nn_distance = v),
+    /// Aggregation: mean nearest-neighbour distance at t_end.
+    MEAN_NN_DISTANCE mean_nn_distance: MaybeReal {
         label: "mean nearest-neighbour distance",
         symbol: "mean NN distance",
         models: ModelSet::of(&[ModelKind::Aggregation]),
         absent: Absent::Omitted,
         ..REAL
     },
-];
+
+}
 
 /// The row of the observable called `name`, if there is one.
 pub fn observable(name: &str) -> Option<&'static ObsDef> {
@@ -549,7 +609,9 @@ mod tests {
             ["theta_err", "theta_err_raw", "synchronized", "polarization"]
         );
         assert_eq!(only(aggregation, flocking), ["radius", "mean_nn_distance"]);
-        assert!(ModelKind::Flocking.has("theta_err") && !ModelKind::Aggregation.has("theta_err"));
+        assert!(
+            ModelKind::Flocking.has(obs::THETA_ERR) && !ModelKind::Aggregation.has(obs::THETA_ERR)
+        );
         // frontend.rs: only the disc observables are left out of observables.json.
         assert_eq!(
             names(

@@ -1,15 +1,18 @@
 //! One whole run: initial condition, integration, sampling and the final observables.
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use thiserror::Error;
 
 use crate::graph::{Clusters, connected_proximity_lambda2, proximity_clusters};
-use crate::kernel::Kernel;
-use crate::neighbours::Neighbours;
-use crate::obs_table::{Observables, SYNC_THRESHOLD};
+use crate::obs_table::{Obs, Observables, SYNC_THRESHOLD, obs};
 use crate::observables::{
     disc_radius, mean_nearest_neighbour_distance, min_neighbour_distance_sq, polarization, spread,
     theta_err_sample,
 };
+use crate::pairs::kernel::Kernel;
+use crate::pairs::neighbours::Neighbours;
 use crate::params::{DEFAULT_WINDOW, Params, ParamsError};
 use crate::rng::{STREAM_NOISE, Seeds};
 use crate::state::State;
@@ -57,6 +60,9 @@ pub struct RunOptions {
     /// How the flocking step finds neighbours (the default skipping tiles, all-pairs, or the
     /// cell list).
     pub neighbours: Neighbours,
+    /// A flag another thread sets to stop the run part-way ([`RunError::Stopped`]); it is
+    /// read every 1024 steps, at the progress events.
+    pub stop: Option<Arc<AtomicBool>>,
 }
 
 impl RunOptions {
@@ -68,6 +74,7 @@ impl RunOptions {
             initial_state: None,
             initial_graph: None,
             neighbours: Neighbours::Auto,
+            stop: None,
         }
     }
 }
@@ -113,6 +120,12 @@ pub enum RunError {
         /// First non-finite agent.
         agent: usize,
     },
+    /// The stop flag of [`RunOptions::stop`] was set.
+    #[error("stopped at step {step}")]
+    Stopped {
+        /// The step at which the flag was read.
+        step: u64,
+    },
 }
 
 /// Whether step s (of S, stride e) is a sample of the averaging window of the last fraction w
@@ -152,7 +165,7 @@ pub fn run(
         .unwrap_or_else(|| InitialGraph::of(&state, params.radius));
     let steps = params.steps();
     // Each observable is computed for the models its row of the table names.
-    let has = |name: &str| params.model.has(name);
+    let has = |o: Obs| params.model.has(o);
     let headings = params.model.def().headings;
     let mut noise = seeds.stream(STREAM_NOISE);
     let mut scratch = Scratch::with_neighbours(params.n_agents, options.neighbours);
@@ -180,6 +193,13 @@ pub fn run(
         }
         if s % 1024 == 0 {
             on_event(Event::Progress { step: s, steps });
+            if options
+                .stop
+                .as_ref()
+                .is_some_and(|f| f.load(Ordering::Relaxed))
+            {
+                return Err(RunError::Stopped { step: s });
+            }
         }
     }
     on_event(Event::Progress { step: steps, steps });
@@ -191,7 +211,7 @@ pub fn run(
         .take()
         .expect("the final step is always a sample");
     let n_samples = window.samples as f64;
-    let theta_err = has("theta_err").then(|| window.theta_err / n_samples);
+    let theta_err = has(obs::THETA_ERR).then(|| window.theta_err / n_samples);
     Ok(Observables {
         steps,
         samples: window.samples,
@@ -199,17 +219,17 @@ pub fn run(
         clusters_g0: g0.clusters,
         clusters: last.count() as u32,
         theta_err,
-        theta_err_raw: has("theta_err_raw").then(|| window.theta_err_raw / n_samples),
+        theta_err_raw: has(obs::THETA_ERR_RAW).then(|| window.theta_err_raw / n_samples),
         synchronized: theta_err
-            .filter(|_| has("synchronized"))
+            .filter(|_| has(obs::SYNCHRONIZED))
             .map(|e| e < SYNC_THRESHOLD),
         clusters_stable: window.stable,
         spread: spread(x, y, &last),
-        polarization: has("polarization").then(|| window.polarization / n_samples),
+        polarization: has(obs::POLARIZATION).then(|| window.polarization / n_samples),
         largest_cluster: last.largest(),
         min_distance: min_d2.is_finite().then(|| min_d2.sqrt()),
-        radius: has("radius").then(|| disc_radius(x, y)),
-        mean_nn_distance: has("mean_nn_distance").then(|| mean_nearest_neighbour_distance(x, y)),
+        radius: has(obs::RADIUS).then(|| disc_radius(x, y)),
+        mean_nn_distance: has(obs::MEAN_NN_DISTANCE).then(|| mean_nearest_neighbour_distance(x, y)),
     })
 }
 
@@ -256,6 +276,37 @@ impl Window {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_set_stop_flag_ends_the_run_at_the_next_progress_event() {
+        let p = Params {
+            n_agents: 10,
+            t_end: 30.0,
+            ..Params::paper_defaults()
+        };
+        let flag = Arc::new(AtomicBool::new(true));
+        let options = RunOptions {
+            stop: Some(flag.clone()),
+            ..RunOptions::new(Kernel::Portable)
+        };
+        let got = run(&p, &Seeds::common(1, 0), options, &mut |_| {});
+        assert!(
+            matches!(got, Err(RunError::Stopped { step: 1024 })),
+            "{got:?}"
+        );
+        // Unset, the same run goes to the end.
+        flag.store(false, Ordering::Relaxed);
+        let options = RunOptions {
+            stop: Some(flag),
+            ..RunOptions::new(Kernel::Portable)
+        };
+        assert_eq!(
+            run(&p, &Seeds::common(1, 0), options, &mut |_| {})
+                .unwrap()
+                .steps,
+            3000
+        );
+    }
 
     #[test]
     fn the_window_of_50000_steps_has_250_samples_from_47510() {

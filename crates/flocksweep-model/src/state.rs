@@ -5,7 +5,8 @@ use std::f64::consts::TAU;
 use rand::RngExt;
 use thiserror::Error;
 
-use crate::params::{ModelKind, Params};
+use crate::models::ModelKind;
+use crate::params::Params;
 use crate::rng::{STREAM_INITIAL, Seeds};
 
 /// Positions and headings of N agents, one array per coordinate.
@@ -209,5 +210,25 @@ mod tests {
         assert_eq!(s.len(), 100);
         assert!(s.x().iter().chain(s.y()).all(|&v| (0.0..10.0).contains(&v)));
         assert!(s.theta().iter().all(|&v| (0.0..TAU).contains(&v)));
+    }
+
+    #[test]
+    fn every_model_starts_in_a_square_of_its_start_side() {
+        for model in crate::ModelKind::ALL {
+            let p = Params {
+                model,
+                ..Params::paper_defaults()
+            };
+            let s = State::random(&p, &Seeds::common(3, 4));
+            let side = p.start_side();
+            let span = |v: &[f64]| {
+                v.iter().fold(f64::NEG_INFINITY, |a, &b| a.max(b))
+                    - v.iter().fold(f64::INFINITY, |a, &b| a.min(b))
+            };
+            // 100 uniform draws span most of the side and never more.
+            for v in [s.x(), s.y()] {
+                assert!(span(v) <= side && span(v) > 0.8 * side, "{model:?}");
+            }
+        }
     }
 }

@@ -2,23 +2,24 @@
 //!
 //! Everything the step needs is computed from the old state into [`Scratch`], then applied to
 //! every agent at once (docs/MODEL.md §1, "every agent updated from the same old state"). The pair
-//! sums come from the layers below: sin and cos of the headings from [`crate::trig`], the
-//! flocking sums, in the canonical agent order of [`crate::blocks`], from the tiles
-//! ([`crate::tiles`], every tile or only those that can interact) or the cell list
-//! ([`crate::cells`], over the row loop of [`crate::rows`]), the aggregation sums from the row
-//! loop; all of them in the compiled version a [`Kernel`] names ([`crate::kernel`]).
+//! sums come from the layers below: sin and cos of the headings from [`crate::pairs::trig`], the
+//! flocking sums, in the canonical agent order of [`crate::pairs::blocks`], from the tiles
+//! ([`crate::pairs::tiles`], every tile or only those that can interact) or the cell list
+//! ([`crate::pairs::cells`], over the row loop of [`crate::pairs::rows`]), the aggregation sums from the row
+//! loop; all of them in the compiled version a [`Kernel`] names ([`crate::pairs::kernel`]).
 
 use rand_distr::{Distribution, StandardNormal};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
-use crate::blocks::{Partners, RESORT_EVERY, Skipping, hilbert_sort};
-use crate::cells::CellList;
-use crate::kernel::{Build, Isa, Kernel, dispatch};
-use crate::lanes::{Buffers, LANES, PairBuffers, padded};
-use crate::neighbours::Neighbours;
-use crate::params::{ModelKind, Params};
+use crate::models::ModelKind;
+use crate::pairs::blocks::{Partners, RESORT_EVERY, Skipping, hilbert_sort};
+use crate::pairs::cells::CellList;
+use crate::pairs::kernel::{Build, Isa, Kernel, dispatch};
+use crate::pairs::lanes::{Buffers, LANES, PairBuffers, padded};
+use crate::pairs::neighbours::Neighbours;
+use crate::pairs::tiles::{Sparse, TileSums};
+use crate::params::Params;
 use crate::state::State;
-use crate::tiles::{Sparse, TileSums};
 
 /// The generator of the noise stream.
 pub type NoiseStream = Xoshiro256PlusPlus;
@@ -35,7 +36,7 @@ pub struct Scratch {
     pub(crate) chunk: PairBuffers,
     n: usize,
     pub(crate) cells: CellList,
-    /// The canonical order ([`crate::blocks`]): `order[p]` is the agent at position p of the
+    /// The canonical order ([`crate::pairs::blocks`]): `order[p]` is the agent at position p of the
     /// pair buffers.
     order: Vec<u32>,
     /// Headings in the canonical order.
@@ -59,7 +60,7 @@ impl Scratch {
         assert!(u32::try_from(n).is_ok(), "at most 2^32 − 1 agents");
         Scratch {
             neighbours,
-            // NaN ghosts: the all-pairs tiles need no masks (see [`crate::tiles`]).
+            // NaN ghosts: the all-pairs tiles need no masks (see [`crate::pairs::tiles`]).
             bufs: Buffers::new(m, f64::NAN),
             chunk: PairBuffers::default(),
             n,
@@ -137,7 +138,7 @@ fn flocking_step(
     let r2 = params.radius * params.radius;
     let n = state.len();
     let (x, y, theta) = state.columns_mut();
-    // The canonical order (see [`crate::blocks`]): sorted on a fixed schedule of the step
+    // The canonical order (see [`crate::pairs::blocks`]): sorted on a fixed schedule of the step
     // count, then the positions and headings gathered in it.
     let resorted = s.steps.is_multiple_of(RESORT_EVERY);
     if resorted {
@@ -153,7 +154,7 @@ fn flocking_step(
             py[p] = y[i];
             s.theta[p] = theta[i];
         }
-        crate::trig::sin_cos_with(kernel, &s.theta, &mut sin[..n], &mut cos[..n]);
+        crate::pairs::trig::sin_cos_with(kernel, &s.theta, &mut sin[..n], &mut cos[..n]);
     }
     let [px, py, cos, sin, fx, fy, ft, count] = s.bufs.parts();
     let use_cells = match s.neighbours {
@@ -211,7 +212,7 @@ fn aggregation_step(params: &Params, kernel: Kernel, state: &mut State, s: &mut 
     let n = state.len();
     let (x, y, _) = state.columns_mut();
     let [_, _, _, _, fx, fy, ..] = s.bufs.parts();
-    let min_d2 = crate::rows::aggregation_pairs(
+    let min_d2 = crate::pairs::rows::aggregation_pairs(
         kernel,
         x,
         y,
@@ -259,8 +260,8 @@ pub(crate) fn tiles_in(build: Build, a: TileSums<'_>) -> f64 {
     )
 }
 
-/// The all-pairs tiles ([`crate::tiles`]) in the build `S`: its
-/// [`crate::tiles::TileIsa::flocking_tiles`].
+/// The all-pairs tiles ([`crate::pairs::tiles`]) in the build `S`: its
+/// [`crate::pairs::tiles::TileIsa::flocking_tiles`].
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn all_pairs<S: Isa>(

@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use flocksweep_sweep::store::StoreError;
+use flocksweep_sweep::folder::store::StoreError;
 
 /// An error of `plot`, `snapshot` or `animate`.
 ///
@@ -182,7 +182,7 @@ pub enum PlotError {
 
 /// What a folder without `summary.parquet` is, and what to do about it.
 fn no_summary(path: &std::path::Path, dir: &std::path::Path) -> String {
-    let spec = dir.join("spec.toml");
+    let spec = dir.join(flocksweep_sweep::folder::SPEC_FILE);
     if spec.is_file() {
         format!(
             "{}: not found: the sweep in {} is not finished; resume it with `flocksweep sweep {} \

@@ -1,4 +1,9 @@
 //! `flocksweep plot`: a sweep's figures from its `summary.parquet` alone, chosen by its axes.
+//!
+//! One file over 700 lines on purpose: the options (`PlotOptions`), the plan they make against a
+//! summary's axes (`plan_heatmaps`, `plan_lines`) and the refusals that name a bad option are
+//! one decision, read top to bottom; split, each refusal would sit apart from the choice it
+//! guards.
 
 use std::path::{Path, PathBuf};
 
@@ -318,8 +323,7 @@ pub(crate) fn choose_layout(
 fn default_obs(summary: &Summary) -> Vec<String> {
     summary
         .model
-        .def()
-        .default_plots
+        .default_plots()
         .iter()
         .filter(|o| {
             summary
@@ -495,7 +499,7 @@ fn held_suffix(held: &[Held]) -> String {
 /// interpolation; None if it never crosses.
 fn critical_radius(summary: &Summary, rows: &[usize]) -> Option<f64> {
     let r = summary.column("r")?;
-    let l2 = summary.column("lambda2_g0_mean")?;
+    let l2 = summary.column(&format!("{}_mean", flocksweep_model::obs::LAMBDA2_G0))?;
     let rs = summary.axis("r")?;
     let mut mean = vec![(0.0, 0usize); rs.values.len()];
     for &i in rows {
@@ -630,8 +634,12 @@ fn plan_lines(
     let right = match args.right.as_deref() {
         Some("none") => None,
         Some(name) => Some(summary.obs(name, args.errors)?),
-        None if x == "r" && summary.column("lambda2_g0_mean").is_some() => {
-            Some(summary.obs("lambda2_g0", args.errors)?)
+        None if x == "r"
+            && summary
+                .column(&format!("{}_mean", flocksweep_model::obs::LAMBDA2_G0))
+                .is_some() =>
+        {
+            Some(summary.obs(flocksweep_model::obs::LAMBDA2_G0.name(), args.errors)?)
         }
         None => None,
     };

@@ -134,10 +134,10 @@ pub(crate) fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
             io,
         })?;
     }
-    flocksweep_sweep::store::atomic_write(path, |f| {
+    flocksweep_sweep::folder::store::atomic_write(path, |f| {
         use std::io::Write;
         f.write_all(bytes)
-            .map_err(|source| flocksweep_sweep::store::StoreError::Io {
+            .map_err(|source| flocksweep_sweep::folder::store::StoreError::Io {
                 path: path.to_path_buf(),
                 source,
             })

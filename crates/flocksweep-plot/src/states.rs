@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use arrow::array::{Array, UInt64Array};
 use flocksweep_model::ModelKind;
 use flocksweep_model::params::param;
-use flocksweep_sweep::store::{f64_column, read_parquet};
+use flocksweep_sweep::folder::store::{f64_column, read_parquet};
 use serde_json::{Map, Value};
 
 use crate::error::{PlotError, Result};
@@ -59,7 +59,7 @@ impl Run {
             Err(e) => return Err(info_error(e.to_string())),
         };
         let model = match info.get("model").and_then(Value::as_str) {
-            None => ModelKind::Flocking,
+            None => flocksweep_model::Params::paper_defaults().model,
             Some(name) => ModelKind::from_name(name).ok_or_else(|| {
                 info_error(format!(
                     "key model: {name:?} is a model this build does not know"

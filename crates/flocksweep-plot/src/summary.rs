@@ -6,8 +6,8 @@ use arrow::array::{Array, RecordBatch, StringArray};
 use flocksweep_model::params::PARAMS;
 use flocksweep_model::{ModelKind, OBSERVABLES};
 use flocksweep_sweep::Sweep;
+use flocksweep_sweep::folder::store::{f64_column, read_parquet};
 use flocksweep_sweep::spec::PARAM_NAMES;
-use flocksweep_sweep::store::{f64_column, read_parquet};
 
 use crate::error::{PlotError, Result};
 use crate::style::{fmt_num, obs_label, obs_symbol, param_symbol};
@@ -128,9 +128,10 @@ impl Summary {
             .column_by_name("model")
             .and_then(|c| c.as_any().downcast_ref::<StringArray>().cloned())
             .filter(|a| !a.is_empty() && a.is_valid(0))
-            .map_or(Some(ModelKind::Flocking), |a| {
-                ModelKind::from_name(a.value(0))
-            })
+            .map_or(
+                Some(flocksweep_model::Params::paper_defaults().model),
+                |a| ModelKind::from_name(a.value(0)),
+            )
             .ok_or_else(|| PlotError::Column {
                 path: path.clone(),
                 column: "model".into(),
@@ -140,7 +141,10 @@ impl Summary {
             .iter()
             .find(|(k, _)| k == "flocksweep.spec")
             .map(|(_, v)| v.clone())
-            .or_else(|| std::fs::read_to_string(path.with_file_name("spec.toml")).ok());
+            .or_else(|| {
+                std::fs::read_to_string(path.with_file_name(flocksweep_sweep::folder::SPEC_FILE))
+                    .ok()
+            });
         let sweep = spec_text.and_then(|t| Sweep::from_str(&t, &path.display().to_string()).ok());
         let folder = path
             .parent()
@@ -159,7 +163,7 @@ impl Summary {
             (Some("false"), Some(l), Some(n)) => Some((l, n)),
             _ => None,
         };
-        let running = meta_value(flocksweep_sweep::live::JOBS_SO_FAR)
+        let running = meta_value(flocksweep_sweep::inspect::live::JOBS_SO_FAR)
             .and_then(|v| v.split_once('/'))
             .and_then(|(a, b)| Some((a.parse().ok()?, b.parse().ok()?)));
         let mut summary = Summary {

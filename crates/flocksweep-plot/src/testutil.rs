@@ -7,7 +7,9 @@ use arrow::array::{ArrayRef, Float64Array, StringArray, UInt32Array, UInt64Array
 use arrow::datatypes::DataType;
 use arrow::record_batch::RecordBatch;
 use flocksweep_model::{ModelKind, Params, Seeds, State};
-use flocksweep_sweep::store::{StatesWriter, summary_schema, write_parquet};
+use flocksweep_sweep::folder::states::StatesWriter;
+use flocksweep_sweep::folder::store::write_parquet;
+use flocksweep_sweep::folder::summary::summary_schema;
 
 /// Writes `dir/summary.parquet` for the product of `axes` (name, values; the last varies
 /// fastest), with smooth made-up observables, and the spec as metadata.

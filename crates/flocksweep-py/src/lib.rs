@@ -6,26 +6,27 @@
 //!
 //! The engine runs on a thread of its own with the GIL released; the calling thread waits on
 //! a channel, draws progress through a Python callable, and polls `check_signals` every
-//! [`POLL`] so that Ctrl-C stops the engine as SIGINT stops the binary. Rayon workers never
+//! `wait::POLL` so that Ctrl-C stops the engine as SIGINT stops the binary. Rayon workers never
 //! touch Python: they report over the runner's event callback, which only sends on a channel.
 
+mod wait;
+
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
-use std::time::{Duration, Instant, SystemTime};
+use std::time::{Instant, SystemTime};
 
 use arrow::record_batch::RecordBatch;
 use flocksweep_model::params::{PARAMS, ParamField, ParamValue, param};
-use flocksweep_model::{Event, Kernel, ModelKind, Params, RunOptions, Seeds, State};
-use flocksweep_sweep::frontend::{default_out, run_record};
-use flocksweep_sweep::overview::Overview;
-use flocksweep_sweep::resume::{OutputError, Prepared};
-use flocksweep_sweep::session::{
-    Session, SessionError, SessionEvent, SessionObserver, SessionOptions, SessionOutcome,
+use flocksweep_model::{Event, Kernel, ModelKind, Params, RunError, RunOptions, Seeds, State};
+use flocksweep_sweep::exec::frontend::{default_out, run_record};
+use flocksweep_sweep::exec::resume::{OutputError, Prepared};
+use flocksweep_sweep::exec::session::{
+    Session, SessionError, SessionEvent, SessionObserver, SessionOptions, SessionOutcome, Stopper,
 };
-use flocksweep_sweep::status::status as read_status;
-use flocksweep_sweep::store::{StatesWriter, read_parquet, states_batch};
+use flocksweep_sweep::folder::states::{StatesWriter, states_batch};
+use flocksweep_sweep::folder::store::read_parquet;
+use flocksweep_sweep::inspect::overview::Overview;
+use flocksweep_sweep::inspect::status::{refine_status, status as read_status, time_left};
 use flocksweep_sweep::{RunnerEvent, Sweep};
 use numpy::PyReadonlyArray1;
 use pyo3::create_exception;
@@ -34,6 +35,8 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use pyo3_arrow::PyTable;
 
+use crate::wait::wait_for;
+
 create_exception!(
     _flocksweep,
     SpecError,
@@ -41,14 +44,6 @@ create_exception!(
     "Bad input: a spec, parameter or output folder that cannot be used. The message names \
      the file, key and value, as the command line's does; nothing was written."
 );
-
-/// How often the waiting thread looks at signals and progress.
-const POLL: Duration = Duration::from_millis(50);
-
-/// After the first Ctrl-C, how long running jobs may take to finish and be saved before
-/// they are abandoned (the binary's second signal), so that `KeyboardInterrupt` comes within
-/// two seconds.
-const GRACE: Duration = Duration::from_millis(1200);
 
 /// The version and git commit of this build, as the binary names its own.
 fn tool_info() -> (String, Option<String>) {
@@ -63,26 +58,12 @@ fn spec_error(e: impl std::fmt::Display) -> PyErr {
     SpecError::new_err(e.to_string())
 }
 
-/// The kernel a `kernel=` keyword names: `None` or `"auto"` detects one, anything else is
-/// the model's name of a kernel family (its `FromStr`), refused where this CPU lacks it.
+/// The kernel a `kernel=` keyword names ([`Kernel::resolve`], the one place that picks one:
+/// `None` or `"auto"` detects one, any other name is a family, refused where this CPU lacks
+/// it).
 fn kernel(name: Option<&str>) -> PyResult<Kernel> {
-    let name = name.unwrap_or("auto");
-    if name == "auto" {
-        return Ok(Kernel::detect());
-    }
-    let k = Kernel::from_name(name).ok_or_else(|| {
-        spec_error(format!(
-            "kernel={name:?}: not a kernel (auto, {})",
-            Kernel::names()
-        ))
-    })?;
-    if !k.is_supported() {
-        return Err(spec_error(format!(
-            "kernel={name:?}: this CPU does not support it ({})",
-            k.needs()
-        )));
-    }
-    Ok(k)
+    Kernel::resolve(name)
+        .map_err(|e| spec_error(format!("kernel={:?}: {e}", name.unwrap_or("auto"))))
 }
 
 /// One row of the parameter table as Python sees it: (name, kind, default, help).
@@ -203,82 +184,6 @@ fn params_from(given: &Bound<'_, PyDict>) -> PyResult<(Params, bool)> {
     Ok((p, n_given))
 }
 
-/// Waits for `work`, run on a thread of its own without the GIL, while polling signals.
-/// `on_tick` runs on the calling thread with the GIL at every poll; on the first Ctrl-C
-/// `on_interrupt(false)` runs, and `on_interrupt(true)` once [`GRACE`] has passed. After an
-/// interrupt the work is still awaited (it must stop by itself once told), and
-/// `KeyboardInterrupt` is raised.
-///
-/// `on_tick` calls Python code (the progress bar), and Python runs a pending signal's handler
-/// there: a `KeyboardInterrupt` it raises is Ctrl-C, exactly as if `check_signals` had raised
-/// it. Any other error from it (a broken bar) must not lose the results: the first one is
-/// raised once the work is done.
-fn wait_for<T: Send>(
-    py: Python<'_>,
-    work: impl FnOnce() -> T + Send,
-    mut on_tick: impl FnMut(Python<'_>) -> PyResult<()>,
-    on_interrupt: impl Fn(bool),
-) -> PyResult<T> {
-    std::thread::scope(|scope| {
-        let (done_tx, done_rx) = mpsc::channel::<()>();
-        let handle = scope.spawn(move || {
-            let out = work();
-            let _ = done_tx.send(());
-            out
-        });
-        let mut interrupted: Option<(PyErr, Instant)> = None;
-        let mut tick_error: Option<PyErr> = None;
-        let mut abandoned = false;
-        let mut rx = done_rx;
-        loop {
-            let (back, finished) = py.detach(move || {
-                let r = rx.recv_timeout(POLL);
-                (rx, !matches!(r, Err(mpsc::RecvTimeoutError::Timeout)))
-            });
-            rx = back;
-            let mut signalled = None;
-            if let Err(e) = on_tick(py) {
-                if e.is_instance_of::<PyKeyboardInterrupt>(py) {
-                    signalled = Some(e);
-                } else if tick_error.is_none() {
-                    tick_error = Some(e);
-                }
-            }
-            let signalled = signalled.or_else(|| py.check_signals().err());
-            if finished {
-                let out = handle.join().map_err(|_| {
-                    PyRuntimeError::new_err("the flocksweep engine thread panicked")
-                })?;
-                if let Some(e) = interrupted.map(|(e, _)| e).or(signalled) {
-                    return Err(e);
-                }
-                return match tick_error {
-                    Some(e) => Err(e),
-                    None => Ok(out),
-                };
-            }
-            match (&interrupted, signalled) {
-                (None, Some(e)) => {
-                    on_interrupt(false);
-                    interrupted = Some((e, Instant::now()));
-                }
-                (None, None) => {}
-                (Some((_, at)), again) => {
-                    // A second Ctrl-C or the grace period: stop waiting for running jobs.
-                    if !abandoned && (again.is_some() || at.elapsed() >= GRACE) {
-                        on_interrupt(true);
-                        abandoned = true;
-                    }
-                }
-            }
-        }
-    })
-}
-
-/// A panic payload that stops a single run when Ctrl-C comes (`resume_unwind` skips the
-/// panic hook, so nothing is printed); the model has no other way to stop part-way.
-struct Stopped;
-
 /// The initial condition of `run_one`; it sets N, which must agree with `n` where given.
 fn initial_state((x, y, theta): InitColumns<'_>, p: &mut Params, n_given: bool) -> PyResult<State> {
     let col = |a: &PyReadonlyArray1<'_, f64>| a.as_array().to_vec();
@@ -323,47 +228,36 @@ fn run_one<'py>(
     }
     p.validate().map_err(spec_error)?;
 
-    let stop = Arc::new(AtomicBool::new(false));
+    let stopper = Stopper::default();
     let work = {
-        let stop = stop.clone();
         let p = p.clone();
+        let stop = stopper.run_flag();
         move || {
             let mut batches: Vec<RecordBatch> = Vec::new();
             let started = Instant::now();
             let options = RunOptions {
                 record_every,
                 initial_state: initial,
+                stop: Some(stop),
                 ..RunOptions::new(kernel)
             };
-            let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                flocksweep_model::run(
-                    &p,
-                    &Seeds::common(seed, realization),
-                    options,
-                    &mut |event| match event {
-                        Event::State { step, state } => {
-                            batches.push(states_batch(step, p.dt, state))
-                        }
-                        Event::Progress { .. } => {
-                            if stop.load(Ordering::SeqCst) {
-                                std::panic::resume_unwind(Box::new(Stopped));
-                            }
-                        }
-                    },
-                )
-            }));
+            let run = flocksweep_model::run(
+                &p,
+                &Seeds::common(seed, realization),
+                options,
+                &mut |event| {
+                    if let Event::State { step, state } = event {
+                        batches.push(states_batch(step, p.dt, state))
+                    }
+                },
+            );
             (run, batches, started.elapsed().as_secs_f64())
         }
     };
-    let (run, batches, wall_s) =
-        wait_for(py, work, |_| Ok(()), |_| stop.store(true, Ordering::SeqCst))?;
-    let result = match run {
-        Ok(result) => result,
-        Err(payload) if payload.is::<Stopped>() => {
-            return Err(PyKeyboardInterrupt::new_err(()));
-        }
-        Err(payload) => std::panic::resume_unwind(payload),
-    };
+    let (result, batches, wall_s) = wait_for(py, work, |_| Ok(()), |_| stopper.stop())?;
+    if let Err(RunError::Stopped { .. }) = result {
+        return Err(PyKeyboardInterrupt::new_err(()));
+    }
     let record = run_record(&p, seed, realization, wall_s, kernel, &result);
     let text = serde_json::to_string_pretty(&serde_json::Value::Object(record))
         .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
@@ -385,7 +279,7 @@ fn replay_job<'py>(
     record_every: Option<u64>,
     kernel_name: Option<&str>,
 ) -> PyResult<(String, Bound<'py, PyAny>, Option<String>)> {
-    use flocksweep_sweep::replay::{ReplayError, Target, locate, parse_key, replay_with};
+    use flocksweep_sweep::inspect::replay::{ReplayError, Target, locate, parse_key, replay_with};
     let kernel = kernel(kernel_name)?;
     if record_every == Some(0) {
         return Err(spec_error(
@@ -412,33 +306,26 @@ fn replay_job<'py>(
         e if e.is_bad_input() => spec_error(e),
         e => PyOSError::new_err(e.to_string()),
     })?;
-    let stop = Arc::new(AtomicBool::new(false));
+    let stopper = Stopper::default();
     let work = {
-        let stop = stop.clone();
         let replay = &replay;
+        let stopper = &stopper;
         move || {
             let mut batches: Vec<RecordBatch> = Vec::new();
             let dt = replay.params.dt;
-            let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                replay_with(replay, record_every, kernel, &mut |event| match event {
-                    Event::State { step, state } => batches.push(states_batch(step, dt, state)),
-                    Event::Progress { .. } => {
-                        if stop.load(Ordering::SeqCst) {
-                            std::panic::resume_unwind(Box::new(Stopped));
-                        }
-                    }
-                })
-            }));
+            let run = replay_with(replay, record_every, kernel, Some(stopper), &mut |event| {
+                if let Event::State { step, state } = event {
+                    batches.push(states_batch(step, dt, state))
+                }
+            });
             (run, batches)
         }
     };
-    let (run, batches) = wait_for(py, work, |_| Ok(()), |_| stop.store(true, Ordering::SeqCst))?;
+    let (run, batches) = wait_for(py, work, |_| Ok(()), |_| stopper.stop())?;
     let record = match run {
-        Ok(record) => record.map_err(spec_error)?,
-        Err(payload) if payload.is::<Stopped>() => {
-            return Err(PyKeyboardInterrupt::new_err(()));
-        }
-        Err(payload) => std::panic::resume_unwind(payload),
+        Ok(record) => record,
+        Err(ReplayError::Stopped) => return Err(PyKeyboardInterrupt::new_err(())),
+        Err(e) => return Err(spec_error(e)),
     };
     let text = serde_json::to_string_pretty(&serde_json::Value::Object(record))
         .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
@@ -655,7 +542,7 @@ fn read_table<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyAny>
 }
 
 fn spec_of(dir: &Path) -> PyResult<Sweep> {
-    let spec = dir.join("spec.toml");
+    let spec = dir.join(flocksweep_sweep::folder::SPEC_FILE);
     if !spec.exists() {
         return Err(spec_error(format!(
             "{}: not a sweep folder (no spec.toml)",
@@ -669,9 +556,11 @@ fn spec_of(dir: &Path) -> PyResult<Sweep> {
 #[pyfunction]
 fn folder_status<'py>(py: Python<'py>, dir: PathBuf) -> PyResult<Bound<'py, PyDict>> {
     let sweep = spec_of(&dir)?;
-    let r = py
-        .detach(|| read_status(&dir, &sweep))
-        .map_err(|e| PyOSError::new_err(e.to_string()))?;
+    let (r, level) = py
+        .detach(|| Ok((read_status(&dir, &sweep)?, refine_status(&dir, &sweep)?)))
+        .map_err(|e: flocksweep_sweep::folder::store::StoreError| {
+            PyOSError::new_err(e.to_string())
+        })?;
     let d = PyDict::new(py);
     d.set_item("name", &sweep.name)?;
     d.set_item("total", r.total)?;
@@ -684,7 +573,7 @@ fn folder_status<'py>(py: Python<'py>, dir: PathBuf) -> PyResult<Bound<'py, PyDi
     )?;
     d.set_item("last_checkpoint", r.last_checkpoint.map(humantime_rfc3339))?;
     d.set_item("throughput", r.throughput)?;
-    d.set_item("eta_s", r.eta_secs())?;
+    d.set_item("eta_s", time_left(&r, level.as_ref()))?;
     d.set_item("finalized", r.finalized)?;
     Ok(d)
 }

@@ -12,7 +12,7 @@ use axum::http::header;
 use axum::response::{Html, IntoResponse, Response};
 use axum::routing::get;
 use flocksweep_plot::Diagrams;
-use flocksweep_sweep::status::format_secs;
+use flocksweep_sweep::inspect::status::{format_secs, time_left};
 use serde::Deserialize;
 use serde_json::{Value, json};
 
@@ -106,7 +106,7 @@ async fn style_css() -> Response {
 
 /// The index row of one sweep, as JSON.
 fn status_json(entry: &Entry, view: &StatusView) -> Value {
-    let running = flocksweep_sweep::lock::live_holder(&entry.dir).map(|(_, h)| {
+    let running = flocksweep_sweep::folder::lock::live_holder(&entry.dir).map(|(_, h)| {
         format!(
             "{} (pid {} on {}, since {})",
             h.what, h.pid, h.host, h.since
@@ -126,16 +126,7 @@ fn status_json(entry: &Entry, view: &StatusView) -> Value {
             row["failed"] = json!(r.failed);
             row["final"] = json!(r.finalized);
             row["throughput"] = json!(r.throughput);
-            // A refining sweep's total is its full mesh, most of which it never computes:
-            // its time left is that of the level it is on.
-            let eta = match level {
-                Some(l) if l.complete => Some(0.0),
-                Some(l) => r
-                    .throughput
-                    .filter(|t| *t > 0.0)
-                    .map(|t| l.outstanding as f64 / t),
-                None => r.eta_secs(),
-            };
+            let eta = time_left(r, level.as_ref());
             row["eta_s"] = json!(eta);
             row["eta"] = json!(eta.map(format_secs));
             row["last_checkpoint_ago"] = json!(r.last_checkpoint.map(|t| format_secs(ago(t))));

@@ -169,7 +169,7 @@ fn scan(roots: &[(String, PathBuf)]) -> Found {
 }
 
 fn is_sweep(dir: &Path) -> bool {
-    dir.join("spec.toml").is_file()
+    dir.join(flocksweep_sweep::folder::SPEC_FILE).is_file()
 }
 
 fn walk(
@@ -238,7 +238,11 @@ mod tests {
 
     fn sweep_at(dir: &Path) {
         std::fs::create_dir_all(dir).unwrap();
-        std::fs::write(dir.join("spec.toml"), "name = \"x\"\n").unwrap();
+        std::fs::write(
+            dir.join(flocksweep_sweep::folder::SPEC_FILE),
+            "name = \"x\"\n",
+        )
+        .unwrap();
     }
 
     #[test]

@@ -8,7 +8,7 @@
 //!   by itself: its script polls a small state record and swaps the figures when the folder's
 //!   fingerprint changes (a new checkpoint, a level's mesh, the final files).
 //! - A click on a diagram picks a grid point and shows its realizations' rows; a button
-//!   replays one (`flocksweep_sweep::replay`) and shows its snapshot or animation, cached in
+//!   replays one (`flocksweep_sweep::inspect::replay`) and shows its snapshot or animation, cached in
 //!   a folder of the server's own, never in the sweep folder.
 //!
 //! Safety: the server binds 127.0.0.1 unless told otherwise; it never writes into a sweep

@@ -206,7 +206,7 @@ pub(crate) fn sweep(
                         div #point-rows {}
                     }
                     details #spec open {
-                        summary { "Spec (" (entry.dir.join("spec.toml").display()) ")" }
+                        summary { "Spec (" (entry.dir.join(flocksweep_sweep::folder::SPEC_FILE).display()) ")" }
                         pre { (status.spec_text) }
                     }
                     details #provenance {

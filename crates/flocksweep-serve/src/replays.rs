@@ -11,7 +11,7 @@ use std::sync::Arc;
 use axum::http::StatusCode;
 use flocksweep_model::Kernel;
 use flocksweep_plot::{AnimateArgs, SnapshotArgs, ViewMode};
-use flocksweep_sweep::replay::{Target, locate, replay_into};
+use flocksweep_sweep::inspect::replay::{Target, locate, replay_into};
 use tokio::sync::Semaphore;
 
 use crate::error::{ApiError, ServeError};

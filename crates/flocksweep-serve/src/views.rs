@@ -11,9 +11,9 @@ use std::sync::Arc;
 use std::time::SystemTime;
 
 use flocksweep_plot::Diagrams;
-use flocksweep_sweep::live::{Live, is_final};
+use flocksweep_sweep::inspect::live::{Live, is_final};
+use flocksweep_sweep::inspect::status::{LevelReport, StatusReport, refine_status, status};
 use flocksweep_sweep::spec::Sweep;
-use flocksweep_sweep::status::{LevelReport, StatusReport, refine_status, status};
 use tokio::sync::Mutex;
 
 use crate::error::ApiError;
@@ -29,7 +29,7 @@ pub(crate) fn fingerprint(dir: &Path) -> u64 {
         }
     };
     for f in [
-        "spec.toml",
+        flocksweep_sweep::folder::SPEC_FILE,
         "runs.parquet",
         "summary.parquet",
         "mesh.parquet",
@@ -163,11 +163,12 @@ pub(crate) async fn blocking<T: Send + 'static>(
 }
 
 fn load_sweep(dir: &Path) -> Result<Sweep, String> {
-    Sweep::from_file(&dir.join("spec.toml")).map_err(|e| e.to_string())
+    Sweep::from_file(&dir.join(flocksweep_sweep::folder::SPEC_FILE)).map_err(|e| e.to_string())
 }
 
 fn read_status(dir: &Path, version: u64) -> StatusView {
-    let spec_text = std::fs::read_to_string(dir.join("spec.toml")).unwrap_or_default();
+    let spec_text =
+        std::fs::read_to_string(dir.join(flocksweep_sweep::folder::SPEC_FILE)).unwrap_or_default();
     let folder = dir
         .file_name()
         .map_or(String::new(), |n| n.to_string_lossy().into_owned());
@@ -196,7 +197,8 @@ fn provenance(dir: &Path) -> Option<String> {
     if !is_final(dir) {
         return None;
     }
-    let (_, meta) = flocksweep_sweep::store::read_parquet(&dir.join("summary.parquet")).ok()?;
+    let (_, meta) =
+        flocksweep_sweep::folder::store::read_parquet(&dir.join("summary.parquet")).ok()?;
     let text = meta
         .iter()
         .find(|(k, _)| k == "flocksweep.provenance")

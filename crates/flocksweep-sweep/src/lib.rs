@@ -6,10 +6,11 @@
 //! [`session::Session`] is that flow as every front end runs it (memory guard, folder, lock,
 //! execution, final files, figures through its observer), with typed events and errors.
 //!
-//! The modules of the output folder import one way: [`RunnerEvent`] (what is reported) at the
-//! bottom; [`checkpoint`] (the part format: names, hashes, reading, writing, corrupt parts)
-//! on it; [`finalize`] (merging the parts into the final files) and [`status`] on that;
-//! the runner on all of them. [`resume`] decides only whether a folder may be used for a spec.
+//! Its folders, bottom up: [`spec`] (what a sweep is: the spec, its axes, points, jobs, keys
+//! and shards), [`folder`] (the output folder's layout and files: checkpoints, Parquet
+//! tables, the lock, records, the final files), [`refine`] (adaptive meshes), [`exec`]
+//! (running a sweep: the session, the runner and its events, resume, estimates) and
+//! [`inspect`] (reading a folder without changing it: status, live tables, replays).
 //!
 //! ```
 //! let sweep = flocksweep_sweep::Sweep::from_str(r#"
@@ -24,38 +25,18 @@
 //! ```
 #![warn(missing_docs)]
 
-pub mod checkpoint;
-pub mod estimate;
-mod events;
-pub mod finalize;
-pub mod frontend;
-pub mod grid;
-pub mod init;
-pub mod job;
-mod key;
-pub mod live;
-pub mod lock;
-pub mod mesh;
-pub mod overview;
-pub mod points;
-pub mod record;
+pub mod exec;
+pub mod folder;
+pub mod inspect;
 pub mod refine;
-pub mod replay;
-pub mod resume;
-pub mod run_folder;
-mod runner;
-pub mod session;
-mod shard;
 pub mod spec;
-pub mod status;
-pub mod store;
 
-pub use checkpoint::FaultInjection;
-pub use events::RunnerEvent;
-pub use job::{Job, JobKey};
-pub use record::JobRecord;
-pub use runner::{Outcome, RunnerConfig, SweepError, execute, execute_with_faults};
-pub use shard::Shard;
+pub use exec::events::RunnerEvent;
+pub use exec::runner::{Outcome, RunnerConfig, SweepError, execute, execute_with_faults};
+pub use folder::checkpoint::FaultInjection;
+pub use folder::record::JobRecord;
+pub use spec::job::{Job, JobKey};
+pub use spec::shard::Shard;
 pub use spec::{Seeding, SpecError, Sweep, SweepSpec};
 
 #[cfg(test)]

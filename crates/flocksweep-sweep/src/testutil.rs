@@ -5,10 +5,10 @@ use std::path::Path;
 use flocksweep_model::obs_table::{FIRST_RELEASE, ObsField};
 use flocksweep_model::{OBSERVABLES, Observables};
 
-use crate::checkpoint::{FaultInjection, PartWriter};
-use crate::record::{JobRecord, STATUS_OK};
-use crate::shard::Shard;
+use crate::folder::checkpoint::{FaultInjection, PartWriter};
+use crate::folder::record::{JobRecord, STATUS_OK};
 use crate::spec::Sweep;
+use crate::spec::shard::Shard;
 
 /// Two points of three realizations of N = 6 agents: six jobs.
 pub(crate) const TINY: &str = r#"

@@ -7,10 +7,10 @@
 use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use flocksweep_sweep::checkpoint::{part_name, read_part};
-use flocksweep_sweep::init::read_initial_state;
+use flocksweep_sweep::folder::checkpoint::{part_name, read_part};
+use flocksweep_sweep::folder::store::{parquet_bytes, runs_batch, runs_schema};
+use flocksweep_sweep::spec::init::read_initial_state;
 use flocksweep_sweep::spec::{MAX_JOBS, MAX_POINTS, PARAM_NAMES};
-use flocksweep_sweep::store::{parquet_bytes, runs_batch, runs_schema};
 use flocksweep_sweep::{JobRecord, Sweep};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};

@@ -146,7 +146,7 @@ fn bare(path: &std::path::Path) -> anyhow::Result<u8> {
         let point = (i / sweep.realizations as u64) as usize;
         let realization = i % sweep.realizations as u64;
         let params = &sweep.points.params(point);
-        let seed = flocksweep_sweep::job::point_seed(sweep.seed, sweep.seeding, params);
+        let seed = flocksweep_sweep::spec::job::point_seed(sweep.seed, sweep.seeding, params);
         let obs = flocksweep_model::run(
             params,
             &Seeds::common(seed, realization),

@@ -1,4 +1,4 @@
-//! Exit codes, documented in README.md.
+//! Exit codes, documented in docs/guide/commands.md (Exit codes).
 
 /// Everything asked for was done.
 pub(crate) const OK: u8 = 0;

@@ -2,11 +2,11 @@
 //! adds the flag that gets past it (Python adds its keyword instead).
 
 use anyhow::anyhow;
-use flocksweep_sweep::estimate::OverBudget;
-use flocksweep_sweep::replay::ReplayError;
-use flocksweep_sweep::resume::OutputError;
-use flocksweep_sweep::run_folder::RunFolderError;
-use flocksweep_sweep::session::SessionError;
+use flocksweep_sweep::exec::estimate::OverBudget;
+use flocksweep_sweep::exec::resume::OutputError;
+use flocksweep_sweep::exec::session::SessionError;
+use flocksweep_sweep::inspect::replay::ReplayError;
+use flocksweep_sweep::inspect::run_folder::RunFolderError;
 
 use crate::exit::bad;
 

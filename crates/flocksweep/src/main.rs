@@ -3,11 +3,14 @@
 mod bench;
 mod exit;
 mod hints;
+mod merge_cmd;
+mod plan_cmd;
 mod progress;
 mod replay_cmd;
 mod run_cmd;
 mod serve_cmd;
 mod slurm;
+mod status_cmd;
 mod sweep_cmd;
 
 use std::process::ExitCode;
@@ -42,11 +45,11 @@ enum Command {
     /// Run (or resume) a sweep spec on every core and write runs.parquet and summary.parquet.
     Sweep(sweep_cmd::SweepArgs),
     /// Print a spec's axes, job count and estimated cost, without running anything.
-    Plan(sweep_cmd::PlanArgs),
+    Plan(plan_cmd::PlanArgs),
     /// Show how far a sweep folder is: done/total, failed, last checkpoint, throughput, ETA.
-    Status(sweep_cmd::StatusArgs),
+    Status(status_cmd::StatusArgs),
     /// Check that every job of a (sharded) sweep folder is present and write the final files.
-    Merge(sweep_cmd::MergeArgs),
+    Merge(merge_cmd::MergeArgs),
     /// Draw a sweep's figures (heatmaps or line plots) from its summary.parquet.
     Plot(flocksweep_plot::PlotArgs),
     /// Draw the agents of a run at one step, coloured by cluster.
@@ -93,20 +96,15 @@ impl ValueEnum for KernelChoice {
 }
 
 impl KernelChoice {
-    /// The kernel, or an error if this CPU cannot run it.
+    /// The kernel, or an error if this CPU cannot run it ([`Kernel::resolve`], the one place
+    /// that picks one).
     pub fn resolve(self) -> anyhow::Result<Kernel> {
-        let kernel = match self {
-            KernelChoice::Auto => return Ok(Kernel::detect()),
-            KernelChoice::Family(k) => k,
+        let name = match self {
+            KernelChoice::Auto => None,
+            KernelChoice::Family(k) => Some(k.name()),
         };
-        if !kernel.is_supported() {
-            return Err(bad(anyhow::anyhow!(
-                "--kernel {}: this CPU does not support it ({})",
-                kernel.name(),
-                kernel.needs()
-            )));
-        }
-        Ok(kernel)
+        Kernel::resolve(name)
+            .map_err(|e| bad(anyhow::anyhow!("--kernel {}: {e}", name.unwrap_or("auto"))))
     }
 }
 
@@ -159,9 +157,9 @@ fn main() -> ExitCode {
         Command::Run(args) => run_cmd::run(args),
         Command::Replay(args) => replay_cmd::replay(args),
         Command::Sweep(args) => sweep_cmd::sweep(args),
-        Command::Plan(args) => sweep_cmd::plan(args),
-        Command::Status(args) => sweep_cmd::status(args),
-        Command::Merge(args) => sweep_cmd::merge(args),
+        Command::Plan(args) => plan_cmd::plan(args),
+        Command::Status(args) => status_cmd::status(args),
+        Command::Merge(args) => merge_cmd::merge(args),
         Command::Plot(args) => flocksweep_plot::plot(&args)
             .map(print_paths)
             .map_err(plot_error),

@@ -6,8 +6,8 @@ use std::time::{Duration, Instant};
 
 use clap::ValueEnum;
 use flocksweep_sweep::RunnerEvent;
-use flocksweep_sweep::session::SessionEvent;
-use flocksweep_sweep::status::format_secs;
+use flocksweep_sweep::exec::session::SessionEvent;
+use flocksweep_sweep::inspect::status::format_secs;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 /// How progress is shown.

@@ -1,11 +1,11 @@
 //! `flocksweep replay`: one job of a sweep folder rerun exactly as the sweep ran it, into a
-//! run folder (an adapter over `flocksweep_sweep::replay`).
+//! run folder (an adapter over `flocksweep_sweep::inspect::replay`).
 
 use std::path::PathBuf;
 
 use clap::Args;
 use flocksweep_sweep::JobKey;
-use flocksweep_sweep::replay::{Target, locate, parse_key, replay_into};
+use flocksweep_sweep::inspect::replay::{Target, locate, parse_key, replay_into};
 
 use crate::KernelChoice;
 use crate::exit::{self, bad};
@@ -96,7 +96,7 @@ pub(crate) fn replay(args: ReplayArgs) -> anyhow::Result<u8> {
         record.clone(),
     ))?)?;
     let status = record.get("status").and_then(|s| s.as_str()).unwrap_or("");
-    if status != flocksweep_sweep::record::STATUS_OK {
+    if status != flocksweep_sweep::folder::record::STATUS_OK {
         eprintln!("error: the run failed: {status}");
         return Ok(exit::JOBS_FAILED);
     }

@@ -9,9 +9,9 @@ use clap::builder::{PossibleValue, PossibleValuesParser};
 use clap::{Arg, ArgMatches, Args, Command, FromArgMatches};
 use flocksweep_model::params::{PARAMS, ParamDef, ParamField, ParamValue, param};
 use flocksweep_model::{ModelKind, Neighbours, Params, RunOptions, Seeds};
-use flocksweep_sweep::frontend::run_record;
-use flocksweep_sweep::init::read_initial_state;
-use flocksweep_sweep::run_folder::RunFolder;
+use flocksweep_sweep::exec::frontend::run_record;
+use flocksweep_sweep::inspect::run_folder::RunFolder;
+use flocksweep_sweep::spec::init::read_initial_state;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use crate::exit::{self, bad};
@@ -222,8 +222,8 @@ pub(crate) fn run(args: RunArgs) -> anyhow::Result<u8> {
     let params = args
         .params(initial.as_ref().map(|s| s.len()))
         .map_err(bad)?;
-    flocksweep_sweep::estimate::check(
-        flocksweep_sweep::estimate::JobEstimate::of(&params),
+    flocksweep_sweep::exec::estimate::check(
+        flocksweep_sweep::exec::estimate::JobEstimate::of(&params),
         "flocksweep run",
         crate::sweep_cmd::budget(args.max_memory),
     )

@@ -88,7 +88,7 @@ pub(crate) fn repo_root() -> PathBuf {
 /// A whole Parquet file as column name → values rendered exactly (floats round-trip).
 pub(crate) fn table(path: &Path) -> BTreeMap<String, Vec<String>> {
     let (batches, _) =
-        flocksweep_sweep::store::read_parquet(path).unwrap_or_else(|e| panic!("{e}"));
+        flocksweep_sweep::folder::store::read_parquet(path).unwrap_or_else(|e| panic!("{e}"));
     let mut out: BTreeMap<String, Vec<String>> = BTreeMap::new();
     for batch in &batches {
         let schema = batch.schema();

@@ -15,6 +15,7 @@
 //! - [`schedule`]: [`PlaneSchedule`], the levels of one plane, and the fill of the rest.
 
 mod interval;
+pub mod mesh;
 mod schedule;
 mod table;
 

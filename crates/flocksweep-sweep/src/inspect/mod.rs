@@ -1,0 +1,9 @@
+//! Reading a sweep folder without changing it: how far it is (`status`), what it holds so far
+//! (`live`), what a spec will compute (`overview`), and one job replayed (`replay`) into a run
+//! folder (`run_folder`).
+
+pub mod live;
+pub mod overview;
+pub mod replay;
+pub mod run_folder;
+pub mod status;

@@ -1,0 +1,410 @@
+//! `flocksweep status`: how far a sweep folder is, read from its checkpoints' key columns only.
+
+use std::collections::HashMap;
+use std::fs::File;
+use std::path::Path;
+use std::time::SystemTime;
+
+use arrow::array::{Array, StringArray};
+use parquet::arrow::ProjectionMask;
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use rayon::prelude::*;
+
+use crate::folder::checkpoint::Damaged;
+use crate::folder::checkpoint::part_files;
+use crate::folder::finalize::collect_records_as;
+use crate::folder::record::STATUS_OK;
+use crate::folder::store::StoreError;
+use crate::refine::mesh;
+use crate::spec::Sweep;
+use crate::spec::job::JobKey;
+
+/// The state of a sweep folder.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StatusReport {
+    /// Jobs of the spec.
+    pub total: u64,
+    /// Of them, finished (ok or failed).
+    pub done: u64,
+    /// Of them, failed.
+    pub failed: u64,
+    /// Checkpoint files.
+    pub parts: usize,
+    /// Rows per shard tag (`all` when not sharded).
+    pub rows_by_shard: Vec<(String, u64)>,
+    /// Time of the newest checkpoint.
+    pub last_checkpoint: Option<SystemTime>,
+    /// Jobs per second while jobs were running: the rows of every run divided by the time
+    /// from that run's start to its last checkpoint (overlapping runs, such as shards on
+    /// several nodes, counted once), so that the gap between an interrupted run and its
+    /// resume does not count.
+    pub throughput: Option<f64>,
+    /// How many runs wrote the checkpoints (parts of releases before the session key count
+    /// as one).
+    pub sessions: usize,
+    /// Whether `runs.parquet` and `summary.parquet` exist.
+    pub finalized: bool,
+}
+
+/// The one estimate of a folder's time left, which every front end prints (`flocksweep
+/// status`, Python's `status()`, `serve`): 0 once every job is done (for a refining sweep,
+/// every level); for a refining sweep, the jobs left of the level it is on at the measured
+/// throughput (its total is the full mesh, most of which it never computes); otherwise the
+/// spec's jobs left at the measured throughput. `None` until a throughput is measured.
+pub fn time_left(report: &StatusReport, level: Option<&LevelReport>) -> Option<f64> {
+    let left = match level {
+        Some(l) if l.complete => return Some(0.0),
+        Some(l) => l.outstanding,
+        None => report.total.saturating_sub(report.done),
+    };
+    if left == 0 || report.finalized {
+        return Some(0.0);
+    }
+    report
+        .throughput
+        .filter(|t| *t > 0.0)
+        .map(|t| left as f64 / t)
+}
+
+/// Seconds as `flocksweep status` writes them (its time left, its last checkpoint's age) and
+/// `serve` shows them: `1h02m03s`, `4m05s` or `6.7s`.
+pub fn format_secs(s: f64) -> String {
+    if s < 60.0 {
+        format!("{s:.1}s")
+    } else if s < 3600.0 {
+        format!("{}m{:02}s", (s / 60.0) as u64, (s % 60.0) as u64)
+    } else {
+        format!(
+            "{}h{:02}m{:02}s",
+            (s / 3600.0) as u64,
+            ((s % 3600.0) / 60.0) as u64,
+            (s % 60.0) as u64
+        )
+    }
+}
+
+/// Reads the status of `dir` for `sweep` (its `spec.toml`).
+pub fn status(dir: &Path, sweep: &Sweep) -> Result<StatusReport, StoreError> {
+    let mut statuses: HashMap<JobKey, bool> = HashMap::new();
+    let mut times: Vec<(SystemTime, u64)> = Vec::new();
+    // Per run (its start in Unix seconds, or None for parts without the key): the time and
+    // rows of each of its parts.
+    let mut sessions: HashMap<Option<String>, Vec<(f64, u64)>> = HashMap::new();
+    let mut by_shard: HashMap<String, u64> = HashMap::new();
+    let files = part_files(dir)?;
+    for path in &files {
+        let fmt = |e: &dyn std::fmt::Display| StoreError::Format {
+            path: path.clone(),
+            message: e.to_string(),
+        };
+        let file = File::open(path).map_err(|source| StoreError::Io {
+            path: path.clone(),
+            source,
+        })?;
+        let Ok(builder) = ParquetRecordBatchReaderBuilder::try_new(file) else {
+            continue; // An unreadable part counts as not done; the next run sets it aside.
+        };
+        let mask = ProjectionMask::columns(builder.parquet_schema(), ["job_key", "status"]);
+        let rows = builder.metadata().file_metadata().num_rows() as u64;
+        let session = crate::folder::store::key_values(builder.metadata())
+            .into_iter()
+            .find(|(k, _)| k == crate::folder::checkpoint::SESSION_KEY)
+            .map(|(_, v)| v);
+        let reader = builder.with_projection(mask).build().map_err(|e| fmt(&e))?;
+        for batch in reader {
+            let batch = batch.map_err(|e| fmt(&e))?;
+            let (Some(keys), Some(st)) = (
+                batch
+                    .column_by_name("job_key")
+                    .and_then(|c| c.as_any().downcast_ref::<StringArray>()),
+                batch
+                    .column_by_name("status")
+                    .and_then(|c| c.as_any().downcast_ref::<StringArray>()),
+            ) else {
+                return Err(fmt(&"job_key or status column missing"));
+            };
+            for i in 0..keys.len() {
+                if let Ok(key) = keys.value(i).parse::<JobKey>() {
+                    statuses.entry(key).or_insert(st.value(i) == STATUS_OK);
+                }
+            }
+        }
+        if let Ok(modified) = std::fs::metadata(path).and_then(|m| m.modified()) {
+            times.push((modified, rows));
+            let at = modified
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0.0, |d| d.as_secs_f64());
+            sessions.entry(session).or_default().push((at, rows));
+        }
+        let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        let tag = name
+            .strip_prefix("part-")
+            .and_then(|n| n.split('-').next())
+            .unwrap_or("?");
+        *by_shard.entry(tag.to_string()).or_default() += rows;
+    }
+    // Hashing every job's key dominates for large sweeps: spread it over the cores.
+    let (done, failed) = (0..sweep.job_count())
+        .into_par_iter()
+        .map(|i| match statuses.get(&sweep.job(i).key) {
+            Some(true) => (1u64, 0u64),
+            Some(false) => (1, 1),
+            None => (0, 0),
+        })
+        .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+    times.sort();
+    let n_sessions = sessions.len();
+    let throughput = running_throughput(sessions);
+    let mut rows_by_shard: Vec<(String, u64)> = by_shard.into_iter().collect();
+    rows_by_shard.sort();
+    Ok(StatusReport {
+        total: sweep.job_count(),
+        done,
+        failed,
+        parts: files.len(),
+        rows_by_shard,
+        last_checkpoint: times.last().map(|t| t.0),
+        throughput,
+        sessions: n_sessions,
+        finalized: dir.join("runs.parquet").exists() && dir.join("summary.parquet").exists(),
+    })
+}
+
+/// Jobs per second while jobs ran. Each run with a known start contributes the interval from
+/// its start to its last part and all its rows; parts without a start (older releases) the
+/// interval from their first part to their last and the rows after the first. Rows are
+/// divided by the length of the union of the intervals, so sequential runs add their running
+/// times and concurrent ones (shards) share theirs.
+fn running_throughput(sessions: HashMap<Option<String>, Vec<(f64, u64)>>) -> Option<f64> {
+    let mut intervals: Vec<(f64, f64)> = Vec::new();
+    let mut rows = 0u64;
+    for (start, mut parts) in sessions {
+        parts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let last = parts.last()?.0;
+        match start.and_then(|s| s.parse::<f64>().ok()) {
+            Some(begin) => {
+                intervals.push((begin.min(last), last));
+                rows += parts.iter().map(|p| p.1).sum::<u64>();
+            }
+            None if parts.len() >= 2 => {
+                intervals.push((parts[0].0, last));
+                rows += parts[1..].iter().map(|p| p.1).sum::<u64>();
+            }
+            None => {}
+        }
+    }
+    intervals.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut span = 0.0;
+    let mut current: Option<(f64, f64)> = None;
+    for (a, b) in intervals {
+        current = match current {
+            Some((c0, c1)) if a <= c1 => Some((c0, c1.max(b))),
+            Some((c0, c1)) => {
+                span += c1 - c0;
+                Some((a, b))
+            }
+            None => Some((a, b)),
+        };
+    }
+    if let Some((c0, c1)) = current {
+        span += c1 - c0;
+    }
+    (span > 0.0 && rows > 0).then(|| rows as f64 / span)
+}
+
+/// Where a refining sweep stands: its level and that level's jobs, from every record found.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LevelReport {
+    /// The level being computed (the first with jobs not finished, or the finest).
+    pub level: u8,
+    /// The finest level.
+    pub levels: u8,
+    /// Jobs of the level.
+    pub level_jobs: u64,
+    /// Of them, not finished.
+    pub outstanding: u64,
+    /// Jobs of levels 0 to `level`.
+    pub jobs_so_far: u64,
+    /// Jobs of the full mesh.
+    pub mesh_jobs: u64,
+    /// Every level is done.
+    pub complete: bool,
+}
+
+/// The level report of `dir` when `sweep` refines (reads every checkpoint in full, since the
+/// levels depend on the results; a damaged part is skipped, never moved), `None` otherwise.
+pub fn refine_status(dir: &Path, sweep: &Sweep) -> Result<Option<LevelReport>, StoreError> {
+    let Some(refine) = &sweep.refine else {
+        return Ok(None);
+    };
+    let collected = collect_records_as(sweep, dir, Damaged::Skip, &|_| {})?;
+    let plan = mesh::plan(sweep, refine, &collected.records);
+    Ok(Some(LevelReport {
+        level: plan.level,
+        levels: plan.levels,
+        level_jobs: plan.level_jobs,
+        outstanding: plan.outstanding.len() as u64,
+        jobs_so_far: plan.jobs_so_far,
+        mesh_jobs: sweep.job_count(),
+        complete: plan.complete,
+    }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_throughput_counts_the_time_jobs_ran_and_not_the_gap_between_runs() {
+        let run = |start: f64, parts: &[(f64, u64)]| (Some(format!("{start:.3}")), parts.to_vec());
+        // 100 rows in 10 s, an idle hour, then 100 more in 10 s: 10 jobs/s, not 200/3620.
+        let two = HashMap::from([
+            run(0.0, &[(5.0, 50), (10.0, 50)]),
+            run(3610.0, &[(3615.0, 50), (3620.0, 50)]),
+        ]);
+        assert_eq!(running_throughput(two), Some(10.0));
+        // Two shards running at once share their time: 200 rows in the same 10 s.
+        let shards = HashMap::from([run(0.0, &[(10.0, 100)]), run(0.5, &[(10.0, 100)])]);
+        assert_eq!(running_throughput(shards), Some(20.0));
+        // Parts of an older release, without a start: first to last part, as before.
+        let old = HashMap::from([(None, vec![(0.0, 30), (4.0, 20), (10.0, 20)])]);
+        assert_eq!(running_throughput(old), Some(4.0));
+        assert_eq!(
+            running_throughput(HashMap::from([(None, vec![(1.0, 9)])])),
+            None
+        );
+    }
+    use crate::Shard;
+    use crate::folder::checkpoint::parts_dir;
+    use crate::testutil::{record, tiny_sweep, write_part};
+
+    #[test]
+    fn counts_done_and_failed_jobs_from_the_parts() {
+        let sweep = tiny_sweep();
+        let dir = tempfile::tempdir().unwrap();
+        let empty = status(dir.path(), &sweep).unwrap();
+        assert_eq!(
+            (empty.total, empty.done, empty.failed, empty.parts),
+            (6, 0, 0, 0)
+        );
+        assert_eq!(empty.throughput, None);
+        assert_eq!(empty.last_checkpoint, None);
+
+        write_part(
+            &sweep,
+            dir.path(),
+            Shard::WHOLE,
+            vec![record(&sweep, 0, true), record(&sweep, 1, false)],
+        );
+        let half = Shard { index: 2, count: 2 };
+        write_part(
+            &sweep,
+            dir.path(),
+            half,
+            vec![
+                record(&sweep, 3, true),
+                record(&sweep, 4, false),
+                record(&sweep, 5, true),
+            ],
+        );
+        // A job saved twice counts once.
+        write_part(&sweep, dir.path(), half, vec![record(&sweep, 3, true)]);
+        let report = status(dir.path(), &sweep).unwrap();
+        assert_eq!(report.total, 6);
+        assert_eq!(report.done, 5);
+        assert_eq!(report.failed, 2);
+        assert_eq!(report.parts, 3);
+        assert_eq!(
+            report.rows_by_shard,
+            [("all".to_string(), 2), ("s0002of0002".to_string(), 4)]
+        );
+        assert!(report.last_checkpoint.is_some());
+        assert!(!report.finalized);
+        if let Some(eta) = time_left(&report, None) {
+            assert!(eta >= 0.0 && eta.is_finite(), "{eta}");
+        }
+    }
+
+    #[test]
+    fn an_unreadable_part_counts_as_not_done_and_is_left_in_place() {
+        let sweep = tiny_sweep();
+        let dir = tempfile::tempdir().unwrap();
+        write_part(
+            &sweep,
+            dir.path(),
+            Shard::WHOLE,
+            vec![record(&sweep, 0, true)],
+        );
+        let junk = parts_dir(dir.path()).join("part-all-000001-0123456789abcdef.parquet");
+        std::fs::write(&junk, b"not parquet").unwrap();
+        let report = status(dir.path(), &sweep).unwrap();
+        assert_eq!((report.done, report.failed, report.parts), (1, 0, 2));
+        assert_eq!(report.rows_by_shard, [("all".to_string(), 1)]);
+        assert!(
+            junk.exists(),
+            "status only reads; the next run sets it aside"
+        );
+    }
+
+    #[test]
+    fn a_folder_with_both_final_files_is_finalized() {
+        let sweep = tiny_sweep();
+        let dir = tempfile::tempdir().unwrap();
+        write_part(
+            &sweep,
+            dir.path(),
+            Shard::WHOLE,
+            (0..6).map(|i| record(&sweep, i, true)).collect(),
+        );
+        std::fs::write(dir.path().join("runs.parquet"), b"").unwrap();
+        assert!(!status(dir.path(), &sweep).unwrap().finalized);
+        std::fs::write(dir.path().join("summary.parquet"), b"").unwrap();
+        let report = status(dir.path(), &sweep).unwrap();
+        assert!(report.finalized);
+        assert_eq!((report.done, report.failed), (6, 0));
+        assert_eq!(time_left(&report, None), Some(0.0));
+    }
+
+    #[test]
+    fn the_eta_is_the_jobs_left_at_the_measured_throughput() {
+        let report = StatusReport {
+            total: 100,
+            done: 40,
+            failed: 0,
+            parts: 2,
+            rows_by_shard: Vec::new(),
+            last_checkpoint: None,
+            throughput: Some(4.0),
+            sessions: 1,
+            finalized: false,
+        };
+        assert_eq!(time_left(&report, None), Some(15.0));
+        let stalled = StatusReport {
+            throughput: Some(0.0),
+            ..report.clone()
+        };
+        assert_eq!(time_left(&stalled, None), None);
+        // A refining sweep: its level's jobs left, not the full mesh's; 0 once complete.
+        let level = LevelReport {
+            level: 1,
+            levels: 3,
+            level_jobs: 20,
+            outstanding: 8,
+            jobs_so_far: 50,
+            mesh_jobs: 100,
+            complete: false,
+        };
+        assert_eq!(time_left(&report, Some(&level)), Some(2.0));
+        let done = LevelReport {
+            outstanding: 0,
+            complete: true,
+            ..level
+        };
+        assert_eq!(time_left(&report, Some(&done)), Some(0.0));
+        let all_done = StatusReport {
+            done: 100,
+            ..report
+        };
+        assert_eq!(time_left(&all_done, None), Some(0.0));
+    }
+}

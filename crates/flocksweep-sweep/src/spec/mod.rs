@@ -1,0 +1,14 @@
+//! What a sweep is, before anything runs: the spec (TOML text → [`SweepSpec`] → validated,
+//! expanded [`Sweep`]), its axes (`grid`), its points decoded on demand (`points`), its jobs
+//! with their stable keys and seeds (`job`, `key`), a shard's share of them (`shard`), and a
+//! user's initial condition (`init`).
+
+pub mod grid;
+pub mod init;
+pub mod job;
+pub(crate) mod key;
+pub mod points;
+pub(crate) mod shard;
+mod sweep;
+
+pub use sweep::*;

@@ -1,0 +1,112 @@
+//! `flocksweep status`: how far a sweep folder is.
+
+use std::path::PathBuf;
+use std::time::SystemTime;
+
+use anyhow::anyhow;
+use clap::Args;
+use flocksweep_sweep::inspect::status::{refine_status, status as read_status, time_left};
+
+use crate::exit::{self, bad};
+use flocksweep_sweep::inspect::status::format_secs;
+
+use crate::sweep_cmd::load_spec;
+
+/// Flags of `flocksweep status`.
+#[derive(Debug, Args)]
+pub(crate) struct StatusArgs {
+    /// A sweep output folder.
+    pub dir: PathBuf,
+}
+
+/// Runs `flocksweep status`.
+pub(crate) fn status(args: StatusArgs) -> anyhow::Result<u8> {
+    let spec = args.dir.join(flocksweep_sweep::folder::SPEC_FILE);
+    if !spec.exists() {
+        return Err(bad(anyhow!(
+            "{}: not a sweep folder (no spec.toml; a sweep writes one when it starts): give \
+             the folder that `flocksweep sweep SPEC --out DIR` wrote",
+            args.dir.display()
+        )));
+    }
+    let sweep = load_spec(&spec)?;
+    let report = read_status(&args.dir, &sweep)?;
+    let pct = 100.0 * report.done as f64 / report.total.max(1) as f64;
+    println!(
+        "{}: {}/{} jobs done ({pct:.1} %), {} failed",
+        args.dir.display(),
+        report.done,
+        report.total,
+        report.failed
+    );
+    let levels = refine_status(&args.dir, &sweep)?;
+    if let Some(levels) = &levels {
+        println!(
+            "refine: level {} of {}: {}/{} jobs done, {} queued; total so far {} of the full mesh's {} jobs ({:.1} %){}",
+            levels.level,
+            levels.levels,
+            levels.level_jobs - levels.outstanding,
+            levels.level_jobs,
+            levels.outstanding,
+            levels.jobs_so_far,
+            levels.mesh_jobs,
+            100.0 * levels.jobs_so_far as f64 / levels.mesh_jobs.max(1) as f64,
+            if levels.complete {
+                "; every level done"
+            } else {
+                ""
+            }
+        );
+    }
+    println!(
+        "checkpoints: {} file{}",
+        report.parts,
+        if report.parts == 1 { "" } else { "s" }
+    );
+    for (tag, rows) in &report.rows_by_shard {
+        println!("  {tag}: {rows} rows");
+    }
+    if let Some(t) = report.last_checkpoint {
+        let ago = SystemTime::now()
+            .duration_since(t)
+            .map_or(0.0, |d| d.as_secs_f64());
+        println!(
+            "last checkpoint: {} ({} ago)",
+            humantime_rfc3339(t),
+            format_secs(ago)
+        );
+    }
+    match report.throughput {
+        Some(t) => println!(
+            "throughput: {t:.2} jobs/s while jobs ran ({} run{}; gaps between runs left out); \
+             estimated time left: {}",
+            report.sessions,
+            if report.sessions == 1 { "" } else { "s" },
+            time_left(&report, levels.as_ref()).map_or("-".into(), format_secs)
+        ),
+        None => println!("throughput: not enough checkpoints to measure"),
+    }
+    let running = flocksweep_sweep::folder::lock::live_holder(&args.dir);
+    if let Some((_, holder)) = &running {
+        println!(
+            "running: {} (pid {} on {}, since {})",
+            holder.what, holder.pid, holder.host, holder.since
+        );
+    }
+    if report.finalized {
+        println!("final files: written");
+    } else if running.is_some() {
+        println!("final files: not yet (written when the run finishes)");
+    } else {
+        println!(
+            "final files: not yet; to resume: flocksweep sweep {} --out {}",
+            flocksweep_sweep::exec::slurm::shell_quote(&spec.display().to_string()),
+            flocksweep_sweep::exec::slurm::shell_quote(&args.dir.display().to_string())
+        );
+    }
+    Ok(exit::OK)
+}
+
+fn humantime_rfc3339(t: SystemTime) -> String {
+    humantime::format_rfc3339_seconds(t).to_string()
+}
