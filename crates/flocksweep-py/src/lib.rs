@@ -16,7 +16,7 @@ use std::sync::mpsc;
 use std::time::{Instant, SystemTime};
 
 use arrow::record_batch::RecordBatch;
-use flocksweep_model::params::{PARAMS, ParamField, ParamValue, param};
+use flocksweep_model::params::{PARAMS, ParamKind, ParamValue, param};
 use flocksweep_model::{Event, Kernel, ModelKind, Params, RunError, RunOptions, Seeds, State};
 use flocksweep_sweep::exec::frontend::{default_out, run_record};
 use flocksweep_sweep::exec::resume::{OutputError, Prepared};
@@ -83,11 +83,11 @@ fn param_table(py: Python<'_>) -> PyResult<Vec<ParamRow>> {
     PARAMS
         .iter()
         .map(|def| {
-            let kind = match def.field {
-                ParamField::Model(..) => "model",
-                ParamField::Choice(..) => "choice",
-                ParamField::U32(..) | ParamField::U64(..) => "int",
-                ParamField::F64(..) => "float",
+            let kind = match def.kind() {
+                ParamKind::Model => "model",
+                ParamKind::Choice(_) => "choice",
+                ParamKind::Count => "int",
+                ParamKind::Real => "float",
             };
             Ok((
                 def.name.to_string(),
@@ -152,32 +152,40 @@ fn params_from(given: &Bound<'_, PyDict>) -> PyResult<(Params, bool)> {
             .name()
             .map_or_else(|_| "value".to_string(), |n| n.to_string());
         let bad = |what: &str| spec_error(format!("{name} = {shown} (a {given}): {what}"));
-        let v =
-            match def.field {
-                ParamField::Model(..) => {
-                    let s: String = value.extract().map_err(|_| bad("give a model name"))?;
-                    ParamValue::Model(ModelKind::from_name(&s).ok_or_else(|| {
-                        bad(&format!("not a model ({})", model_names().join(", ")))
-                    })?)
-                }
-                ParamField::U32(..) | ParamField::U64(..) => ParamValue::Count(
-                    value
-                        .extract::<u64>()
-                        .map_err(|_| bad(def.domain.count_requirement()))?,
-                ),
-                ParamField::F64(..) => {
-                    ParamValue::Real(value.extract::<f64>().map_err(|_| bad("give a number"))?)
-                }
-                ParamField::Choice(names, ..) => {
-                    let s: String = value
-                        .extract()
-                        .map_err(|_| bad(&format!("give one of {}", names.join(", "))))?;
-                    let listed = names.iter().find(|&&n| n == s);
-                    ParamValue::Choice(
-                        listed.ok_or_else(|| bad(&format!("not one of {}", names.join(", "))))?,
-                    )
-                }
-            };
+        // Names and counts are read by the model's table (`value_of_name`); Python's own
+        // types decide what a number is.
+        let v = match def.kind() {
+            kind @ (ParamKind::Model | ParamKind::Choice(_)) => {
+                let names = def.names().join(", ");
+                let what = if kind == ParamKind::Model {
+                    "a model name"
+                } else {
+                    "one of"
+                };
+                let s: String = value.extract().map_err(|_| {
+                    bad(&if kind == ParamKind::Model {
+                        format!("give {what}")
+                    } else {
+                        format!("give {what} {names}")
+                    })
+                })?;
+                def.value_of_name(&s).ok_or_else(|| {
+                    bad(&if kind == ParamKind::Model {
+                        format!("not a model ({names})")
+                    } else {
+                        format!("not one of {names}")
+                    })
+                })?
+            }
+            ParamKind::Count => ParamValue::Count(
+                value
+                    .extract::<u64>()
+                    .map_err(|_| bad(def.domain.count_requirement()))?,
+            ),
+            ParamKind::Real => {
+                ParamValue::Real(value.extract::<f64>().map_err(|_| bad("give a number"))?)
+            }
+        };
         def.set(&mut p, v);
         n_given |= name == "n";
     }

@@ -5,9 +5,9 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use anyhow::anyhow;
-use clap::builder::{PossibleValue, PossibleValuesParser};
+use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
 use clap::{Arg, ArgMatches, Args, Command, FromArgMatches};
-use flocksweep_model::params::{PARAMS, ParamDef, ParamField, ParamValue, param};
+use flocksweep_model::params::{PARAMS, ParamDef, ParamKind, ParamValue, param};
 use flocksweep_model::{ModelKind, Neighbours, Params, RunOptions, Seeds};
 use flocksweep_sweep::exec::frontend::run_record;
 use flocksweep_sweep::inspect::run_folder::RunFolder;
@@ -64,21 +64,22 @@ impl ParamFlags {
             .value_name(def.name.to_uppercase())
             .help(format!("{} [default: {default}]", def.help))
             .help_heading("Model");
-        match def.field {
-            ParamField::Model(..) => arg.value_parser(PossibleValuesParser::new(
-                ModelKind::ALL.map(|m| PossibleValue::new(m.name()).help(m.summary())),
-            )),
-            ParamField::U32(..) | ParamField::U64(..) => {
-                // The words of every other front end for a count that is no whole number.
-                let requirement = def.domain.count_requirement();
-                let name = def.name;
-                arg.value_parser(move |text: &str| {
-                    text.parse::<u64>()
-                        .map_err(|_| format!("{name} = {text} is invalid: {requirement}"))
-                })
+        // Every kind is parsed by the model's table (`value_of_name`, `parse_text`); the names
+        // go through clap's list too, so that --help shows them.
+        match def.kind() {
+            ParamKind::Model => arg.value_parser(
+                PossibleValuesParser::new(
+                    ModelKind::ALL.map(|m| PossibleValue::new(m.name()).help(m.summary())),
+                )
+                .map(|name: String| def.value_of_name(&name).expect("clap checked the name")),
+            ),
+            ParamKind::Choice(names) => arg.value_parser(
+                PossibleValuesParser::new(names)
+                    .map(|name: String| def.value_of_name(&name).expect("clap checked the name")),
+            ),
+            ParamKind::Count | ParamKind::Real => {
+                arg.value_parser(move |text: &str| def.parse_text(text))
             }
-            ParamField::F64(..) => arg.value_parser(clap::value_parser!(f64)),
-            ParamField::Choice(names, ..) => arg.value_parser(PossibleValuesParser::new(names)),
         }
     }
 }
@@ -104,23 +105,7 @@ impl FromArgMatches for ParamFlags {
 
     fn update_from_arg_matches(&mut self, matches: &ArgMatches) -> Result<(), clap::Error> {
         for def in &PARAMS {
-            let value = match def.field {
-                ParamField::Model(..) => matches.get_one::<String>(def.name).map(|name| {
-                    ParamValue::Model(ModelKind::from_name(name).expect("clap checked the name"))
-                }),
-                ParamField::U32(..) | ParamField::U64(..) => matches
-                    .get_one::<u64>(def.name)
-                    .copied()
-                    .map(ParamValue::Count),
-                ParamField::F64(..) => matches
-                    .get_one::<f64>(def.name)
-                    .copied()
-                    .map(ParamValue::Real),
-                ParamField::Choice(names, ..) => matches.get_one::<String>(def.name).map(|name| {
-                    let listed = names.iter().find(|&&n| n == name);
-                    ParamValue::Choice(listed.expect("clap checked the name"))
-                }),
-            };
+            let value = matches.get_one::<ParamValue>(def.name).copied();
             if let Some(value) = value {
                 self.given.retain(|(d, _)| d.name != def.name);
                 self.given.push((def, value));

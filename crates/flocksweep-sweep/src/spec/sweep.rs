@@ -3,8 +3,8 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use flocksweep_model::params::{PARAMS, ParamDef, ParamField, ParamValue, param};
-use flocksweep_model::{ModelKind, Params};
+use flocksweep_model::Params;
+use flocksweep_model::params::{PARAMS, ParamDef, ParamKind, ParamValue, param};
 use serde::Deserialize;
 use sha2::{Digest, Sha256};
 use thiserror::Error;
@@ -636,45 +636,27 @@ fn check_names(table: &toml::Table, file: &str, prefix: &str) -> Result<(), Spec
 /// parameter's type; the message says why not.
 pub fn typed_value(def: &ParamDef, value: &Value) -> Result<ParamValue, String> {
     let name = def.name;
-    match (def.field, value) {
-        (ParamField::Model(..), value) => match value {
-            Value::Text(s) => ModelKind::from_name(s),
-            Value::Number(_) => None,
-        }
-        .map(ParamValue::Model)
-        .ok_or_else(|| {
-            let names: Vec<String> = ModelKind::ALL
-                .iter()
-                .map(|m| format!("{:?}", m.name()))
-                .collect();
-            format!("{name} is {}", names.join(" or "))
-        }),
-        (ParamField::Choice(names, ..), value) => match value {
-            Value::Text(s) => names
-                .iter()
-                .find(|&&n| n == s)
-                .map(|&n| ParamValue::Choice(n)),
+    match (def.kind(), value) {
+        (kind @ (ParamKind::Model | ParamKind::Choice(_)), value) => match value {
+            Value::Text(s) => def.value_of_name(s),
             Value::Number(_) => None,
         }
         .ok_or_else(|| {
-            let quoted: Vec<String> = names.iter().map(|n| format!("{n:?}")).collect();
-            format!("{name} is {}", quoted.join(", "))
+            let quoted: Vec<String> = def.names().iter().map(|n| format!("{n:?}")).collect();
+            let or = if kind == ParamKind::Model {
+                " or "
+            } else {
+                ", "
+            };
+            format!("{name} is {}", quoted.join(or))
         }),
         (_, Value::Text(_)) => Err(format!("{name} takes a number")),
-        (ParamField::U32(..) | ParamField::U64(..), &Value::Number(x)) => {
-            // Up to 2^53, where every whole f64 is exactly the count it says.
-            if x >= 0.0 && x.fract() == 0.0 && x <= 9.007_199_254_740_992e15 {
-                Ok(ParamValue::Count(x as u64))
-            } else {
-                // The same words as a whole number out of the domain (n = 0), so each kind of
-                // bad count reads one way.
-                Err(format!(
-                    "{name} = {x} is invalid: {}",
-                    def.domain.count_requirement()
-                ))
-            }
-        }
-        (ParamField::F64(..), &Value::Number(x)) => Ok(ParamValue::Real(x)),
+        // The same words as a whole number out of the domain (n = 0), so each kind of bad
+        // count reads one way.
+        (ParamKind::Count, &Value::Number(x)) => def
+            .count_of(x)
+            .map_err(|requirement| format!("{name} = {x} is invalid: {requirement}")),
+        (ParamKind::Real, &Value::Number(x)) => Ok(ParamValue::Real(x)),
     }
 }
 
