@@ -2,6 +2,7 @@
 
 mod bench;
 mod exit;
+mod figure_cmd;
 mod hints;
 mod merge_cmd;
 mod plan_cmd;
@@ -117,40 +118,6 @@ pub fn tool_info() -> (String, Option<String>) {
     )
 }
 
-/// A figure error as the command line reports it: bad input (exit code 2) or a failure.
-fn plot_error(e: flocksweep_plot::PlotError) -> anyhow::Error {
-    if e.is_bad_input() { bad(e) } else { e.into() }
-}
-
-/// Prints the files a figure command wrote, one a line.
-fn print_paths(paths: Vec<std::path::PathBuf>) -> u8 {
-    paths.iter().for_each(|p| println!("{}", p.display()));
-    exit::OK
-}
-
-/// `flocksweep animate`, with a progress bar on a terminal.
-fn animate(
-    args: &flocksweep_plot::AnimateArgs,
-) -> Result<std::path::PathBuf, flocksweep_plot::PlotError> {
-    use std::io::IsTerminal;
-    let bar = indicatif::ProgressBar::hidden();
-    if std::io::stderr().is_terminal() {
-        bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
-        bar.set_style(
-            indicatif::ProgressStyle::with_template(
-                "rendering {bar:30} {pos}/{len} frames, ETA {eta}",
-            )
-            .expect("valid template"),
-        );
-    }
-    let path = flocksweep_plot::animate(args, |total| {
-        bar.set_length(total as u64);
-        bar.inc(1);
-    });
-    bar.finish_and_clear();
-    path
-}
-
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -160,15 +127,9 @@ fn main() -> ExitCode {
         Command::Plan(args) => plan_cmd::plan(args),
         Command::Status(args) => status_cmd::status(args),
         Command::Merge(args) => merge_cmd::merge(args),
-        Command::Plot(args) => flocksweep_plot::plot(&args)
-            .map(print_paths)
-            .map_err(plot_error),
-        Command::Snapshot(args) => flocksweep_plot::snapshot(&args)
-            .map(|p| print_paths(vec![p]))
-            .map_err(plot_error),
-        Command::Animate(args) => animate(&args)
-            .map(|p| print_paths(vec![p]))
-            .map_err(plot_error),
+        Command::Plot(args) => figure_cmd::plot(&args),
+        Command::Snapshot(args) => figure_cmd::snapshot(&args),
+        Command::Animate(args) => figure_cmd::animate(&args),
         Command::Slurm(args) => slurm::slurm(args),
         Command::Serve(args) => serve_cmd::serve(args),
         Command::Bench(args) => bench::bench(args),
