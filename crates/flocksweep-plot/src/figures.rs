@@ -892,6 +892,7 @@ fn lines(
 mod tests {
     use super::*;
     use crate::testutil::{bad_message, read_png, write_summary};
+    use flocksweep_model::obs;
 
     fn linspace(a: f64, b: f64, n: usize) -> Vec<f64> {
         (0..n)
@@ -992,7 +993,7 @@ mod tests {
         );
         let out = dir.path().join("elsewhere");
         let args = PlotArgs {
-            z: vec!["spread".into(), "polarization".into()],
+            z: vec![obs::SPREAD.name().into(), obs::POLARIZATION.name().into()],
             x: Some("K".into()),
             series: Some("D".into()),
             fix: vec!["r=2".into()],
@@ -1015,7 +1016,7 @@ mod tests {
 
         // Without --fix the third axis is held at its first value, and the figure says so.
         let args = PlotArgs {
-            z: vec!["theta_err_max".into()],
+            z: vec![format!("{}_max", obs::THETA_ERR)],
             ..PlotArgs::defaults(dir.path())
         };
         let paths = draw(&args).unwrap();
@@ -1060,7 +1061,7 @@ mod tests {
             "{msg}"
         );
         assert!(
-            msg.contains("theta_err") && msg.contains("clusters"),
+            msg.contains(obs::THETA_ERR.name()) && msg.contains(obs::CLUSTERS.name()),
             "{msg}"
         );
         let msg = try_args(PlotArgs {

@@ -6,7 +6,7 @@ use std::sync::Arc;
 use arrow::array::{ArrayRef, Float64Array, StringArray, UInt32Array, UInt64Array};
 use arrow::datatypes::DataType;
 use arrow::record_batch::RecordBatch;
-use flocksweep_model::{ModelKind, Params, Seeds, State};
+use flocksweep_model::{ModelKind, Params, Seeds, State, obs};
 use flocksweep_sweep::folder::states::StatesWriter;
 use flocksweep_sweep::folder::store::write_parquet;
 use flocksweep_sweep::folder::summary::summary_schema;
@@ -120,8 +120,9 @@ fn grid_points(axes: &[(&str, Vec<f64>)]) -> Vec<Vec<(String, f64)>> {
 fn made_up(name: &str, r: f64, k: f64, d: f64) -> Option<f64> {
     let base = name.rsplit_once('_').map_or(name, |b| b.0);
     let stat = name.rsplit_once('_').map_or("", |b| b.1);
-    let mean = match base {
-        "theta_err" | "theta_err_raw" => {
+    let is = |o: flocksweep_model::Obs| base == o.name();
+    let mean = match () {
+        _ if is(obs::THETA_ERR) || is(obs::THETA_ERR_RAW) => {
             if r < 0.6 {
                 0.0
             } else if k * r > 2.0 && d == 0.0 {
@@ -130,10 +131,10 @@ fn made_up(name: &str, r: f64, k: f64, d: f64) -> Option<f64> {
                 (0.5 + d * 5.0) / (1.0 + k * r)
             }
         }
-        "clusters" => 1.0 + 30.0 * (-(r - 0.5) * 2.0).exp(),
-        "lambda2_g0" => (r - 1.5).max(0.0).powi(2),
-        "spread" => (6.0 - r).max(0.0),
-        "polarization" => 1.0 - 1.0 / (1.0 + k * r),
+        _ if is(obs::CLUSTERS) => 1.0 + 30.0 * (-(r - 0.5) * 2.0).exp(),
+        _ if is(obs::LAMBDA2_G0) => (r - 1.5).max(0.0).powi(2),
+        _ if is(obs::SPREAD) => (6.0 - r).max(0.0),
+        _ if is(obs::POLARIZATION) => 1.0 - 1.0 / (1.0 + k * r),
         _ => 1.0,
     };
     match stat {

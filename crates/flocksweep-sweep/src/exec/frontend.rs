@@ -120,11 +120,14 @@ mod tests {
         }
         for name in OBSERVABLES.iter().map(|d| d.name) {
             // The disc observables are absent for the flocking model.
-            let expected = !matches!(name, "radius" | "mean_nn_distance");
+            let expected = ![obs::RADIUS.name(), obs::MEAN_NN_DISTANCE.name()].contains(&name);
             assert_eq!(m.contains_key(name), expected, "{name}");
         }
         assert_eq!(m["status"], json!("ok"));
         assert_eq!(m["n"], json!(10));
-        assert_eq!(m["polarization"], json!(result.unwrap().polarization));
+        assert_eq!(
+            m[obs::POLARIZATION.name()],
+            json!(result.unwrap().polarization)
+        );
     }
 }

@@ -39,7 +39,7 @@ mod tests {
     use std::path::Path;
 
     use arrow::array::Array;
-    use flocksweep_model::{Kernel, Neighbours};
+    use flocksweep_model::{Kernel, Neighbours, obs};
 
     use super::*;
     use crate::exec::runner::run_job;
@@ -67,12 +67,14 @@ mod tests {
             assert!(column(def.name).is_null(3), "{}", def.name);
         }
         // Absent values of the jobs that succeeded are null too; present ones are not.
-        assert!(column("theta_err").is_null(1) && column("theta_err").is_valid(0));
-        assert!(column("radius").is_null(0) && column("radius").is_valid(1));
-        assert!(column("synchronized").is_null(5) && column("synchronized").is_valid(4));
-        assert_eq!(column("steps").null_count(), 1);
+        let (theta_err, radius) = (obs::THETA_ERR.name(), obs::RADIUS.name());
+        assert!(column(theta_err).is_null(1) && column(theta_err).is_valid(0));
+        assert!(column(radius).is_null(0) && column(radius).is_valid(1));
+        let synchronized = obs::SYNCHRONIZED.name();
+        assert!(column(synchronized).is_null(5) && column(synchronized).is_valid(4));
+        assert_eq!(column(obs::STEPS.name()).null_count(), 1);
         assert_eq!(
-            column("theta_err").null_count(),
+            column(theta_err).null_count(),
             3,
             "jobs 1 and 5 (absent), 3 (failed)"
         );

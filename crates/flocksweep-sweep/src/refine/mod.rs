@@ -305,6 +305,7 @@ pub fn coords(n: usize, stride: usize) -> Vec<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use flocksweep_model::obs;
 
     /// Whether any two of `values` disagree (the rule of a cell split along both axes).
     fn disagree(c: &Criterion, values: &[Option<f64>]) -> bool {
@@ -318,8 +319,8 @@ mod tests {
 
     fn criterion(rule: Rule, confidence: Option<f64>) -> Criterion {
         Criterion {
-            obs: "clusters".into(),
-            column: "clusters_mean".into(),
+            obs: obs::CLUSTERS.name().into(),
+            column: format!("{}_mean", obs::CLUSTERS),
             rule,
             confidence,
         }
@@ -328,8 +329,8 @@ mod tests {
     #[test]
     fn criteria_compare_corners() {
         let t = Criterion {
-            obs: "theta_err".into(),
-            column: "theta_err_mean".into(),
+            obs: obs::THETA_ERR.name().into(),
+            column: format!("{}_mean", obs::THETA_ERR),
             rule: Rule::Threshold(1e-5),
             confidence: None,
         };

@@ -1,10 +1,16 @@
 use super::super::{Rule, wilson_interval};
 use super::*;
+use flocksweep_model::obs;
+
+/// The fraction column of `synchronized`.
+fn sync_fraction() -> &'static str {
+    obs::SYNCHRONIZED.def().fraction.expect("a fraction").column
+}
 
 fn threshold(t: f64, confidence: Option<f64>) -> Criterion {
     Criterion {
-        obs: "sync_fraction".into(),
-        column: "sync_fraction".into(),
+        obs: sync_fraction().into(),
+        column: sync_fraction().into(),
         rule: Rule::Threshold(t),
         confidence,
     }
@@ -230,19 +236,19 @@ fn a_smooth_steep_function_is_filled_within_tolerance_with_few_nodes() {
     let delta = run(
         shape,
         (4, 1, Split::Both),
-        &[on_values(Rule::Delta(tol), "clusters")],
+        &[on_values(Rule::Delta(tol), obs::CLUSTERS.name())],
         value,
     );
     let both = run(
         shape,
         (4, 1, Split::Both),
-        &[on_values(Rule::Tolerance(tol), "clusters")],
+        &[on_values(Rule::Tolerance(tol), obs::CLUSTERS.name())],
         value,
     );
     let needed = run(
         shape,
         (4, 1, Split::AsNeeded),
-        &[on_values(Rule::Tolerance(tol), "clusters")],
+        &[on_values(Rule::Tolerance(tol), obs::CLUSTERS.name())],
         value,
     );
     let truth: Vec<Option<f64>> = (0..65 * 65).map(|n| Some(f(n / 65, n % 65))).collect();

@@ -286,7 +286,10 @@ mod tests {
             (t.levels, t.halo, t.axes.clone(), t.split),
             (2, 1, None, Split::Both)
         );
-        assert_eq!(t.criteria[0].column, "clusters_mean");
+        assert_eq!(
+            t.criteria[0].column,
+            format!("{}_mean", flocksweep_model::obs::CLUSTERS)
+        );
         let new = "levels = 2\naxes = [\"r\"]\nsplit = \"as-needed\"\n[[on]]\n\
                    obs = \"sync_fraction\"\nthreshold = 0.5\nconfidence = 0.95\n\
                    [[on]]\nobs = \"clusters\"\ntolerance = 0.5\n";
@@ -294,7 +297,13 @@ mod tests {
         assert_eq!(t.axes, Some(vec!["r".to_string()]));
         assert_eq!(t.split, Split::AsNeeded);
         assert_eq!(t.criteria[0].confidence, Some(0.95));
-        assert_eq!(t.criteria[0].column, "sync_fraction");
+        assert_eq!(
+            Some(t.criteria[0].column.as_str()),
+            flocksweep_model::obs::SYNCHRONIZED
+                .def()
+                .fraction
+                .map(|f| f.column)
+        );
         assert_eq!(t.criteria[1].rule, Rule::Tolerance(0.5));
         let on = |body: &str| format!("levels = 2\n[[on]]\nobs = \"clusters\"\n{body}\n");
         for (text, key) in [
