@@ -358,7 +358,8 @@ mod tests {
     }
 
     /// The guide's kernel table (docs/guide/reproducibility.md, between its `generated:
-    /// kernels` markers) lists every family of [`Kernel::ALL`], in order, with what it needs.
+    /// kernels` markers) lists every family of [`Kernel::ALL`], in order, with what it needs
+    /// and whose bits it gives.
     #[test]
     fn the_guide_lists_every_kernel() {
         let page = include_str!("../../../../docs/guide/reproducibility.md");
@@ -374,7 +375,14 @@ mod tests {
             .collect();
         let want: Vec<String> = Kernel::ALL
             .iter()
-            .map(|k| format!("| `{}` | {} |", k.name(), k.needs()))
+            .map(|k| {
+                format!(
+                    "| `{}` | {} | `{}` |",
+                    k.name(),
+                    k.needs(),
+                    k.bits_of().name()
+                )
+            })
             .collect();
         assert_eq!(rows, want, "docs/guide/reproducibility.md's kernel table");
     }
