@@ -11,8 +11,8 @@ use std::time::Duration;
 use assert_cmd::assert::OutputAssertExt;
 
 use crate::common::{
-    binary, exits, files_under, flocksweep, ok, stderr_of, stdout_of, table, without_timing,
-    write_spec,
+    binary, exits, files_under, flocksweep, ok, rows_in_parts, stderr_of, stdout_of, table,
+    wait_for_saved_jobs, without_timing, write_spec,
 };
 
 /// A reduced Fig. 5: 33 × 33 over the paper's ranges, N = 20, t = 10, 2 realizations
@@ -277,10 +277,15 @@ pub(crate) fn interrupt_and_resume(spec: &Path, adaptive: &Path) {
     let out = tempfile::tempdir().unwrap();
     let killed = out.path().join("killed");
     let mut interruptions = 0;
-    // Short delays: the whole adaptive run takes well under a second of compute, and each
-    // interruption must land before it ends.
-    for (i, delay) in [120u64, 200, 150, 250, 100, 150].into_iter().enumerate() {
+    // Each interruption comes after the run's own first checkpoint, a few milliseconds on,
+    // never at a fixed time: the whole adaptive run takes well under a second of compute, and
+    // however fast the machine, each run has saved jobs and has jobs left.
+    for (i, delay) in [0u64, 20, 5, 40, 10, 30].into_iter().enumerate() {
+        let before = rows_in_parts(&killed);
         let mut child = spawn(spec, &killed);
+        if !wait_for_saved_jobs(&mut child, &killed, before) {
+            break;
+        }
         std::thread::sleep(Duration::from_millis(delay));
         if child.try_wait().unwrap().is_some() {
             break;

@@ -9,7 +9,8 @@ use std::time::{Duration, Instant};
 use assert_cmd::assert::OutputAssertExt;
 
 use crate::common::{
-    binary, exits, files_under, flocksweep, ok, stderr_of, table, without_timing, write_spec,
+    binary, exits, files_under, flocksweep, ok, rows_in_parts, stderr_of, table,
+    wait_for_saved_jobs, without_timing, write_spec,
 };
 
 /// 400 short jobs (about 15 ms each) with checkpoints every 0.1 s or 8 jobs, so that an
@@ -83,12 +84,6 @@ fn signal(child: &Child, sig: i32) {
     assert_eq!(unsafe { libc::kill(child.id() as i32, sig) }, 0);
 }
 
-fn rows_in_parts(out: &Path) -> usize {
-    flocksweep_sweep::folder::checkpoint::load_completed(out, &|_| {})
-        .unwrap()
-        .len()
-}
-
 #[test]
 fn kill_9_at_random_moments_loses_nothing_finished() {
     let dir = tempfile::tempdir().unwrap();
@@ -103,18 +98,24 @@ fn kill_9_at_random_moments_loses_nothing_finished() {
         state = state
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
-        let delay = Duration::from_millis(150 + (state >> 33) % 350);
+        // After this run's first checkpoint, 0 to 60 ms on: any moment of the next batch,
+        // its write included.
+        let delay = Duration::from_millis((state >> 33) % 60);
+        let before = rows_in_parts(&killed);
         let mut child = spawn_sweep(&spec, &killed);
+        if !wait_for_saved_jobs(&mut child, &killed, before) {
+            break; // Finished before the kill: nothing left to interrupt.
+        }
         std::thread::sleep(delay);
         if child.try_wait().unwrap().is_some() {
-            break; // Finished before the kill: nothing left to interrupt.
+            break;
         }
         child.kill().unwrap(); // SIGKILL
         child.wait().unwrap();
         kills += 1;
         saved.push((delay.as_millis(), rows_in_parts(&killed)));
     }
-    eprintln!("kill -9 after (ms, jobs saved so far): {saved:?}");
+    eprintln!("kill -9 after (ms past the run's first checkpoint, jobs saved so far): {saved:?}");
     assert!(
         kills >= 5,
         "the sweep finished too fast to be killed 5 times: {saved:?}"
@@ -135,8 +136,12 @@ fn sigint_and_sigterm_stop_cleanly_and_resume() {
     let reference = reference();
     for (sig, name) in [(libc::SIGINT, "int"), (libc::SIGTERM, "term")] {
         let out = dir.path().join(name);
-        let child = spawn_sweep(&spec, &out);
-        std::thread::sleep(Duration::from_millis(300));
+        let mut child = spawn_sweep(&spec, &out);
+        // At the sweep's first checkpoint, not at a fixed time: some jobs saved, most left.
+        assert!(
+            wait_for_saved_jobs(&mut child, &out, 0),
+            "{name}: exited early"
+        );
         signal(&child, sig);
         let stopped = child.wait_with_output().unwrap().assert().code(130);
         let stderr = stderr_of(&stopped);
@@ -707,8 +712,11 @@ fn status_after_an_interrupt_and_a_pause_reports_the_running_throughput_and_how_
     let dir = tempfile::tempdir().unwrap();
     let spec = write_spec(dir.path(), "resume", SPEC);
     let out = dir.path().join("paused");
-    let child = spawn_sweep(&spec, &out);
-    std::thread::sleep(Duration::from_millis(300));
+    let mut child = spawn_sweep(&spec, &out);
+    assert!(
+        wait_for_saved_jobs(&mut child, &out, 0),
+        "the sweep exited early"
+    );
     signal(&child, libc::SIGINT);
     child.wait_with_output().unwrap().assert().code(130);
     let status = || {

@@ -9,7 +9,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant, SystemTime};
 
-use crate::common::{binary, files_under, flocksweep, ok, write_spec};
+use crate::common::{
+    binary, files_under, flocksweep, ok, rows_in_parts, wait_for_saved_jobs, write_spec,
+};
 
 const SPEC: &str = r#"
 version = 1
@@ -302,25 +304,55 @@ fn a_running_sweep_shows_its_progress_and_new_checkpoints_change_its_diagrams() 
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let deadline = Instant::now() + Duration::from_secs(120);
-    let mut seen: Vec<(u64, String, bool)> = Vec::new();
-    while Instant::now() < deadline {
+    // The sweep is paused (SIGSTOP) at each new checkpoint until the page shows it, then goes
+    // on (SIGCONT): every checkpoint is seen, however fast the machine runs the jobs.
+    let pid = sweep.id() as i32;
+    // SAFETY: kill(2) on the PID of a child this test spawned and has not yet reaped.
+    let send = |sig: i32| assert_eq!(unsafe { libc::kill(pid, sig) }, 0);
+    let state = || {
         let (status, body) = server.get("/api/state?id=slow");
-        if status == 200 {
-            let s: serde_json::Value = serde_json::from_str(&body).unwrap();
-            let done = s["done"].as_u64().unwrap_or(0);
-            let version = s["figures_version"].as_str().unwrap_or("").to_string();
-            let running = s["running"].is_string();
-            if seen.last().is_none_or(|l| l.0 != done || l.1 != version) {
-                seen.push((done, version, running));
-            }
-            if s["final"] == true {
-                break;
-            }
+        (status == 200).then(|| serde_json::from_str::<serde_json::Value>(&body).unwrap())
+    };
+    let deadline = Instant::now() + Duration::from_secs(300);
+    let mut seen: Vec<(u64, String, bool)> = Vec::new();
+    let mut saved = 0;
+    loop {
+        assert!(Instant::now() < deadline, "no end in 300 s: {seen:?}");
+        if !wait_for_saved_jobs(&mut sweep, &dir, saved) {
+            break;
         }
-        std::thread::sleep(Duration::from_millis(200));
+        send(libc::SIGSTOP);
+        saved = rows_in_parts(&dir);
+        // The page's count is the folder's, once it has read the new part.
+        let s = loop {
+            if let Some(s) = state().filter(|s| s["done"].as_u64() == Some(saved as u64)) {
+                break s;
+            }
+            assert!(
+                Instant::now() < deadline,
+                "the page never showed {saved} done"
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        };
+        let version = s["figures_version"].as_str().unwrap_or("").to_string();
+        seen.push((saved as u64, version, s["running"].is_string()));
+        send(libc::SIGCONT);
     }
     let _ = sweep.wait();
+    // The finished sweep, as the page shows it.
+    loop {
+        if let Some(s) = state().filter(|s| s["final"] == true) {
+            let done = s["done"].as_u64().unwrap_or(0);
+            let version = s["figures_version"].as_str().unwrap_or("").to_string();
+            seen.push((done, version, s["running"].is_string()));
+            break;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "the page never showed the final files"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
     let dones: Vec<u64> = seen.iter().map(|s| s.0).collect();
     assert!(dones.windows(2).all(|w| w[0] <= w[1]), "{dones:?}");
     assert!(

@@ -3,6 +3,8 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::process::Child;
+use std::time::Duration;
 
 use arrow::util::display::{ArrayFormatter, FormatOptions};
 use assert_cmd::Command;
@@ -139,4 +141,30 @@ pub(crate) fn files_under(dir: &Path) -> Vec<PathBuf> {
     }
     out.sort();
     out
+}
+
+/// Jobs saved in the checkpoint parts of `out` (0 before it has any).
+pub(crate) fn rows_in_parts(out: &Path) -> usize {
+    if !out.join("parts").is_dir() {
+        return 0;
+    }
+    flocksweep_sweep::folder::checkpoint::load_completed(out, &|_| {})
+        .unwrap()
+        .len()
+}
+
+/// Waits until the running `child` has saved more than `above` jobs into `out`'s parts (a
+/// checkpoint of its own), polling every 2 ms; false if it exited first. Tests interrupt a
+/// sweep at this event, plus a random delay, never at a fixed time: however fast or slow the
+/// machine, the sweep has saved some jobs and has jobs left.
+pub(crate) fn wait_for_saved_jobs(child: &mut Child, out: &Path, above: usize) -> bool {
+    loop {
+        if rows_in_parts(out) > above {
+            return true;
+        }
+        if child.try_wait().unwrap().is_some() {
+            return false;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
 }
