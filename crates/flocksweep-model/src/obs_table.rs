@@ -3,9 +3,9 @@
 //! Every other place that needs an observable's name, type, label or scale (`runs.parquet`
 //! and `summary.parquet` columns, `observables.json`, the refinement's criteria and fill, plot
 //! labels and scales) reads it from [`OBSERVABLES`], as the parameters are read from
-//! [`crate::params::PARAMS`]. Adding an observable is one entry of the list here (which makes its field of
-//! [`Observables`], its row and its constant in [`obs`]) and the line in `run.rs` that
-//! computes it.
+//! [`crate::params::PARAMS`]. Adding an observable is one entry of the list here (which makes
+//! its field of [`Observables`], its row and its constant in [`obs`]) and the line in `run.rs`
+//! that computes it.
 
 use std::fmt;
 

@@ -6,6 +6,7 @@ use arrow::array::{Array, RecordBatch, StringArray};
 use flocksweep_model::params::PARAMS;
 use flocksweep_model::{ModelKind, OBSERVABLES};
 use flocksweep_sweep::Sweep;
+use flocksweep_sweep::folder::SweepDir;
 use flocksweep_sweep::folder::store::{f64_column, read_parquet};
 use flocksweep_sweep::spec::PARAM_NAMES;
 
@@ -81,10 +82,10 @@ impl Summary {
     pub(crate) fn read(dir: &Path) -> Result<Summary> {
         let path = if dir.extension().is_some_and(|e| e == "parquet") {
             dir.to_path_buf()
-        } else if dir.join("mesh.parquet").is_file() {
-            dir.join("mesh.parquet")
+        } else if SweepDir::of(dir).mesh().is_file() {
+            SweepDir::of(dir).mesh()
         } else {
-            dir.join("summary.parquet")
+            SweepDir::of(dir).summary()
         };
         if !path.is_file() {
             return Err(PlotError::NoSummary {

@@ -13,10 +13,11 @@ mod wait;
 
 use std::path::{Path, PathBuf};
 use std::sync::mpsc;
-use std::time::{Instant, SystemTime};
+use std::time::Instant;
 
 use arrow::record_batch::RecordBatch;
-use flocksweep_model::params::{PARAMS, ParamKind, ParamValue, param};
+use flocksweep_model::ParamKind;
+use flocksweep_model::params::{PARAMS, ParamValue, param};
 use flocksweep_model::{Event, Kernel, ModelKind, Params, RunError, RunOptions, Seeds, State};
 use flocksweep_sweep::exec::frontend::{default_out, run_record};
 use flocksweep_sweep::exec::resume::{OutputError, Prepared};
@@ -26,7 +27,9 @@ use flocksweep_sweep::exec::session::{
 use flocksweep_sweep::folder::states::{StatesWriter, states_batch};
 use flocksweep_sweep::folder::store::read_parquet;
 use flocksweep_sweep::inspect::overview::Overview;
-use flocksweep_sweep::inspect::status::{refine_status, status as read_status, time_left};
+use flocksweep_sweep::inspect::status::{
+    format_time, refine_status, status as read_status, time_left,
+};
 use flocksweep_sweep::{RunnerEvent, Sweep};
 use numpy::PyReadonlyArray1;
 use pyo3::create_exception;
@@ -157,25 +160,19 @@ fn params_from(given: &Bound<'_, PyDict>) -> PyResult<(Params, bool)> {
         let v = match def.kind() {
             kind @ (ParamKind::Model | ParamKind::Choice(_)) => {
                 let names = def.names().join(", ");
-                let what = if kind == ParamKind::Model {
-                    "a model name"
+                let (give, unknown) = if kind == ParamKind::Model {
+                    (
+                        "give a model name".to_string(),
+                        format!("not a model ({names})"),
+                    )
                 } else {
-                    "one of"
+                    (
+                        format!("give one of {names}"),
+                        format!("not one of {names}"),
+                    )
                 };
-                let s: String = value.extract().map_err(|_| {
-                    bad(&if kind == ParamKind::Model {
-                        format!("give {what}")
-                    } else {
-                        format!("give {what} {names}")
-                    })
-                })?;
-                def.value_of_name(&s).ok_or_else(|| {
-                    bad(&if kind == ParamKind::Model {
-                        format!("not a model ({names})")
-                    } else {
-                        format!("not one of {names}")
-                    })
-                })?
+                let s: String = value.extract().map_err(|_| bad(&give))?;
+                def.value_of_name(&s).ok_or_else(|| bad(&unknown))?
             }
             ParamKind::Count => ParamValue::Count(
                 value
@@ -579,15 +576,11 @@ fn folder_status<'py>(py: Python<'py>, dir: PathBuf) -> PyResult<Bound<'py, PyDi
         "rows_by_shard",
         r.rows_by_shard.clone().into_iter().collect::<Vec<_>>(),
     )?;
-    d.set_item("last_checkpoint", r.last_checkpoint.map(humantime_rfc3339))?;
+    d.set_item("last_checkpoint", r.last_checkpoint.map(format_time))?;
     d.set_item("throughput", r.throughput)?;
     d.set_item("eta_s", time_left(&r, level.as_ref()))?;
     d.set_item("finalized", r.finalized)?;
     Ok(d)
-}
-
-fn humantime_rfc3339(t: SystemTime) -> String {
-    humantime::format_rfc3339_seconds(t).to_string()
 }
 
 /// `flocksweep plan SPEC --no-calibrate` as a dict: name, description, axes (name → distinct

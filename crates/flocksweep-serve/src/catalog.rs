@@ -25,7 +25,7 @@ const RESCAN_AFTER: Duration = Duration::from_secs(2);
 const RESCAN_ON_MISS: Duration = Duration::from_millis(250);
 
 /// Folder names never descended into (a sweep's own subfolders and hidden ones).
-const SKIPPED: [&str; 3] = ["parts", "figures", "logs"];
+const SKIPPED: [&str; 3] = [flocksweep_sweep::folder::PARTS_DIR, "figures", "logs"];
 
 /// One sweep folder.
 #[derive(Debug, Clone, PartialEq, Eq)]

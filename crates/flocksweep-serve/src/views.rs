@@ -11,6 +11,7 @@ use std::sync::Arc;
 use std::time::SystemTime;
 
 use flocksweep_plot::Diagrams;
+use flocksweep_sweep::folder::{MESH_FILE, RUNS_FILE, SUMMARY_FILE, SweepDir};
 use flocksweep_sweep::inspect::live::{Live, is_final};
 use flocksweep_sweep::inspect::status::{LevelReport, StatusReport, refine_status, status};
 use flocksweep_sweep::spec::Sweep;
@@ -30,14 +31,14 @@ pub(crate) fn fingerprint(dir: &Path) -> u64 {
     };
     for f in [
         flocksweep_sweep::folder::SPEC_FILE,
-        "runs.parquet",
-        "summary.parquet",
-        "mesh.parquet",
+        RUNS_FILE,
+        SUMMARY_FILE,
+        MESH_FILE,
     ] {
         f.hash(&mut h);
         stamp(&dir.join(f), &mut h);
     }
-    if let Ok(read) = std::fs::read_dir(dir.join("parts")) {
+    if let Ok(read) = std::fs::read_dir(SweepDir::of(dir).parts()) {
         let mut names: Vec<PathBuf> = read.filter_map(|e| Some(e.ok()?.path())).collect();
         names.sort();
         for p in names {
@@ -198,7 +199,7 @@ fn provenance(dir: &Path) -> Option<String> {
         return None;
     }
     let (_, meta) =
-        flocksweep_sweep::folder::store::read_parquet(&dir.join("summary.parquet")).ok()?;
+        flocksweep_sweep::folder::store::read_parquet(&SweepDir::of(dir).summary()).ok()?;
     let text = meta
         .iter()
         .find(|(k, _)| k == "flocksweep.provenance")

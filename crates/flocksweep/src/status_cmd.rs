@@ -8,7 +8,7 @@ use clap::Args;
 use flocksweep_sweep::inspect::status::{refine_status, status as read_status, time_left};
 
 use crate::exit::{self, bad};
-use flocksweep_sweep::inspect::status::format_secs;
+use flocksweep_sweep::inspect::status::{format_secs, format_time};
 
 use crate::sweep_cmd::load_spec;
 
@@ -72,7 +72,7 @@ pub(crate) fn status(args: StatusArgs) -> anyhow::Result<u8> {
             .map_or(0.0, |d| d.as_secs_f64());
         println!(
             "last checkpoint: {} ({} ago)",
-            humantime_rfc3339(t),
+            format_time(t),
             format_secs(ago)
         );
     }
@@ -105,8 +105,4 @@ pub(crate) fn status(args: StatusArgs) -> anyhow::Result<u8> {
         );
     }
     Ok(exit::OK)
-}
-
-fn humantime_rfc3339(t: SystemTime) -> String {
-    humantime::format_rfc3339_seconds(t).to_string()
 }

@@ -14,6 +14,7 @@ use flocksweep_sweep::exec::frontend::{
 use flocksweep_sweep::exec::session::{
     Session, SessionEvent, SessionObserver, SessionOptions, Stopper,
 };
+use flocksweep_sweep::folder::SweepDir;
 use flocksweep_sweep::{FaultInjection, Outcome, Shard, Sweep};
 
 use crate::exit::{self, bad};
@@ -220,7 +221,7 @@ fn report_end(args: &SweepArgs, session: &Session, outcome: &Outcome) -> u8 {
         eprintln!(
             "level done (--one-level): run the same command again for the next level; the \
              diagram so far is in {}",
-            session.dir().join("mesh.parquet").display()
+            SweepDir::of(session.dir()).mesh().display()
         );
     } else if refining {
         eprintln!(

@@ -407,11 +407,34 @@ mod tests {
             assert_eq!(run(k), want, "{k:?}");
         }
         assert_eq!(run(Kernel::Portable), "Portable");
+    }
+
+    #[test]
+    fn a_family_that_gives_the_portable_bits_gives_them_in_a_run() {
+        // Big and long enough that the AVX-512 family's rounding shows (its spread differs in
+        // the last digit here), so a family mapped to the wrong bits fails.
+        let p = crate::Params {
+            n_agents: 100,
+            t_end: 20.0,
+            radius: 3.0,
+            noise: 0.01,
+            ..crate::Params::paper_defaults()
+        };
+        let run = |k: Kernel| {
+            crate::run(
+                &p,
+                &crate::Seeds::common(5, 1),
+                crate::RunOptions::new(k),
+                &mut |_| {},
+            )
+            .unwrap()
+        };
+        let portable = run(Kernel::Portable);
         for &k in Kernel::ALL {
-            // A family's bits are those of its fallback's family.
-            let portable_fallback = variant(k.fallback()) == "Portable";
-            assert_eq!(k.bits_of() == Kernel::Portable, portable_fallback, "{k:?}");
-            assert_eq!(k.bits_of().bits_of(), k.bits_of());
+            assert_eq!(k.bits_of().bits_of(), k.bits_of(), "{k:?}");
+            if k.bits_of() == Kernel::Portable {
+                assert_eq!(run(k), portable, "{k:?}");
+            }
         }
     }
 }

@@ -23,6 +23,7 @@ use crate::exec::events::RunnerEvent;
 use crate::exec::frontend::{BATCH_SIZE, CHECKPOINT_EVERY_S, default_threads};
 use crate::exec::resume::{OutputError, Prepared, prepare_output};
 use crate::exec::runner::{Outcome, RunnerConfig, SweepError, execute_with_faults};
+use crate::folder::SweepDir;
 use crate::folder::checkpoint::FaultInjection;
 use crate::folder::lock::LockError;
 use crate::folder::store::StoreError;
@@ -475,12 +476,12 @@ impl Session {
         figures: &mut Vec<PathBuf>,
     ) {
         observer.event(SessionEvent::WroteFinal {
-            runs: self.dir.join("runs.parquet"),
-            summary: self.dir.join("summary.parquet"),
+            runs: SweepDir::of(&self.dir).runs(),
+            summary: SweepDir::of(&self.dir).summary(),
         });
         if self.sweep.refine.is_some() {
             observer.event(SessionEvent::WroteMesh {
-                path: self.dir.join("mesh.parquet"),
+                path: SweepDir::of(&self.dir).mesh(),
                 computed: outcome.total,
                 mesh_jobs: self.sweep.job_count(),
             });

@@ -14,6 +14,7 @@ use std::path::{Path, PathBuf};
 use sha2::{Digest, Sha256};
 
 use crate::exec::events::RunnerEvent;
+use crate::folder::PARTS_DIR;
 use crate::folder::record::JobRecord;
 use crate::folder::store::{
     StoreError, atomic_write, parquet_bytes, read_parquet_bytes, records_from_batch, runs_batch,
@@ -28,7 +29,7 @@ pub type Completed = HashMap<JobKey, bool>;
 
 /// The checkpoint folder of an output folder.
 pub fn parts_dir(dir: &Path) -> PathBuf {
-    dir.join("parts")
+    dir.join(PARTS_DIR)
 }
 
 /// The checkpoint parts of `dir`, sorted by name. Temporary files (hidden) are not parts.

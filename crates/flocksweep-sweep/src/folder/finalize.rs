@@ -17,6 +17,7 @@ use std::time::SystemTime;
 use flocksweep_model::Kernel;
 
 use crate::exec::events::RunnerEvent;
+use crate::folder::SweepDir;
 use crate::folder::checkpoint::{Damaged, for_each_part_as, read_part};
 use crate::folder::lock::{FolderLock, LockError};
 use crate::folder::record::JobRecord;
@@ -510,8 +511,8 @@ impl<'a> FinalWriter<'a> {
         provenance: &str,
     ) -> Result<FinalWriter<'a>, StoreError> {
         let meta = final_metadata(sweep, provenance);
-        let runs = ParquetSink::create(&dir.join("runs.parquet"), runs_schema(), &meta)?;
-        let summary = ParquetSink::create(&dir.join("summary.parquet"), summary_schema(), &meta)?;
+        let runs = ParquetSink::create(&SweepDir::of(dir).runs(), runs_schema(), &meta)?;
+        let summary = ParquetSink::create(&SweepDir::of(dir).summary(), summary_schema(), &meta)?;
         Ok(FinalWriter {
             sweep,
             runs,
@@ -586,16 +587,16 @@ fn write_refined(
     let meta = &meta;
     let records = mesh::computed_records(&plan, records);
     let batches = records.chunks(65_536).map(|c| runs_batch(sweep, c));
-    write_parquet(&dir.join("runs.parquet"), runs_schema(), batches, meta)?;
+    write_parquet(&SweepDir::of(dir).runs(), runs_schema(), batches, meta)?;
     let summary = summary_batch(sweep, &records);
     write_parquet(
-        &dir.join("summary.parquet"),
+        &SweepDir::of(dir).summary(),
         mesh::refined_summary_schema(),
         [mesh::refined_summary(&plan, &summary)],
         meta,
     )?;
     write_parquet(
-        &dir.join("mesh.parquet"),
+        &SweepDir::of(dir).mesh(),
         mesh::mesh_schema(),
         [mesh::mesh_batch(
             sweep,
@@ -626,7 +627,7 @@ pub fn write_level_mesh(
     meta.push(("flocksweep.mesh_levels".into(), plan.levels.to_string()));
     meta.push(("flocksweep.mesh_complete".into(), "false".into()));
     let summary = summary_batch(sweep, records);
-    let path = dir.join("mesh.parquet");
+    let path = SweepDir::of(dir).mesh();
     write_parquet(
         &path,
         mesh::mesh_schema(),

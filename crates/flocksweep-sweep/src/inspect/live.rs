@@ -16,6 +16,7 @@ use crate::folder::finalize::collect_records_as;
 use crate::folder::record::JobRecord;
 use crate::folder::store::{Metadata, StoreError, read_parquet, runs_batch};
 use crate::folder::summary::summary_batch;
+use crate::folder::{MESH_FILE, SUMMARY_FILE, SweepDir};
 use crate::spec::Sweep;
 
 /// The metadata key of a summary of a sweep that is not finished: `done/total` jobs.
@@ -44,14 +45,14 @@ pub struct Live {
 
 /// Whether the final files are there: `runs.parquet` and `summary.parquet`.
 pub fn is_final(dir: &Path) -> bool {
-    dir.join("runs.parquet").is_file() && dir.join("summary.parquet").is_file()
+    SweepDir::of(dir).is_finalized()
 }
 
 impl Live {
     /// Reads `dir`, a folder of `sweep` (its spec.toml).
     pub fn read(dir: &Path, sweep: &Sweep) -> Result<Live, StoreError> {
         if is_final(dir) {
-            let path = ["mesh.parquet", "summary.parquet"]
+            let path = [MESH_FILE, SUMMARY_FILE]
                 .iter()
                 .map(|f| dir.join(f))
                 .find(|p| p.is_file())
@@ -67,7 +68,7 @@ impl Live {
             });
         }
         let records = collect_records_as(sweep, dir, Damaged::Skip, &|_| {})?.records;
-        let mesh = dir.join("mesh.parquet");
+        let mesh = SweepDir::of(dir).mesh();
         let table = if sweep.refine.is_some() && mesh.is_file() {
             // The session's mesh of the last finished level.
             let (batches, meta) = read_parquet(&mesh)?;
@@ -80,7 +81,7 @@ impl Live {
             None
         } else {
             Some(Table {
-                path: dir.join("summary.parquet"),
+                path: SweepDir::of(dir).summary(),
                 batches: vec![summary_batch(sweep, &records)],
                 meta: vec![(
                     JOBS_SO_FAR.to_string(),
@@ -116,7 +117,7 @@ impl Live {
             of_point.sort_by_key(|r| r.realization);
             return Ok(runs_batch(sweep, &of_point));
         }
-        let path = dir.join("runs.parquet");
+        let path = SweepDir::of(dir).runs();
         let (batches, _) = read_parquet(&path)?;
         let mut out = Vec::new();
         for batch in &batches {

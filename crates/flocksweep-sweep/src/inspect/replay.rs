@@ -30,10 +30,7 @@ use crate::spec::{SpecError, Sweep};
 
 /// The file of a sweep folder that holds its spec.
 use crate::exec::session::Stopper;
-use crate::folder::SPEC_FILE;
-
-/// The final file of per-job rows.
-const RUNS_FILE: &str = "runs.parquet";
+use crate::folder::{RUNS_FILE, SPEC_FILE};
 
 /// Which job of a sweep folder to replay.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

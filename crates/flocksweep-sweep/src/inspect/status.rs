@@ -10,6 +10,7 @@ use parquet::arrow::ProjectionMask;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use rayon::prelude::*;
 
+use crate::folder::SweepDir;
 use crate::folder::checkpoint::Damaged;
 use crate::folder::checkpoint::part_files;
 use crate::folder::finalize::collect_records_as;
@@ -81,6 +82,12 @@ pub fn format_secs(s: f64) -> String {
             (s % 60.0) as u64
         )
     }
+}
+
+/// A moment as `flocksweep status` and Python's `status()` write it: RFC 3339 to the second,
+/// UTC (`2026-12-24T21:24:08Z`).
+pub fn format_time(t: SystemTime) -> String {
+    humantime::format_rfc3339_seconds(t).to_string()
 }
 
 /// Reads the status of `dir` for `sweep` (its `spec.toml`).
@@ -166,7 +173,7 @@ pub fn status(dir: &Path, sweep: &Sweep) -> Result<StatusReport, StoreError> {
         last_checkpoint: times.last().map(|t| t.0),
         throughput,
         sessions: n_sessions,
-        finalized: dir.join("runs.parquet").exists() && dir.join("summary.parquet").exists(),
+        finalized: SweepDir::of(dir).is_finalized(),
     })
 }
 

@@ -3,8 +3,9 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
+use flocksweep_model::ParamKind;
 use flocksweep_model::Params;
-use flocksweep_model::params::{PARAMS, ParamDef, ParamKind, ParamValue, param};
+use flocksweep_model::params::{PARAMS, ParamDef, ParamValue, param};
 use serde::Deserialize;
 use sha2::{Digest, Sha256};
 use thiserror::Error;
