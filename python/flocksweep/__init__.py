@@ -44,6 +44,9 @@ class Run:
     def __init__(self, observables: Dict[str, Any], states: pa.Table) -> None:
         self.observables = observables
         self.states = states
+        #: For a replay (:meth:`Sweep.replay`): whether the record equals the sweep's row bit
+        #: for bit; None for a run, or where the sweep has no row to compare.
+        self.matches_sweep: Optional[bool] = None
 
     @property
     def steps(self) -> list:
@@ -118,7 +121,8 @@ def run(
     """
     unknown = [k for k in params if k not in _PARAM_NAMES]
     if unknown:
-        raise TypeError(f"run() got an unexpected keyword argument {unknown[0]!r}")
+        hint = _ext.did_you_mean(unknown[0], list(_PARAM_NAMES))
+        raise TypeError(f"run() got an unexpected keyword argument {unknown[0]!r}{hint}")
     columns = None
     if init is not None:
         columns = _init_columns(init, str(params.get("model", _DEFAULTS["model"])))
@@ -363,18 +367,23 @@ class Sweep:
         (``job_key``, ``point``, ``sweep_dir``). The job is ``point`` (the ``point`` column:
         the full grid's index, in a refined sweep too) and ``realization``, or ``key`` (the
         ``job_key`` column). ``record_every`` also records the state every that many steps.
-        A RuntimeWarning says when the folder has no row of the job yet, or its row failed.
+        The record is compared with the folder's row, column for column: the returned run's
+        ``matches_sweep`` is True when they are equal bit for bit, False when they differ (a
+        RuntimeWarning names each differing column), None when the folder has no row of the
+        job yet or its row failed (a RuntimeWarning says which).
         """
         if key is not None and point is not None:
             raise TypeError("replay(): give point (and realization) or key, not both")
         if key is None and point is None:
             raise TypeError("replay(): give point (and realization) or key")
-        text, states, note = _ext.replay_job(
+        text, states, matches, note = _ext.replay_job(
             os.fspath(self.dir), point, realization, key, record_every, kernel
         )
         if note is not None:
             warnings.warn(f"flocksweep: {note}", RuntimeWarning, stacklevel=2)
-        return Run(json.loads(text), states)
+        run = Run(json.loads(text), states)
+        run.matches_sweep = matches
+        return run
 
     def __repr__(self) -> str:
         return f"Sweep({str(self.dir)!r})"
@@ -441,5 +450,10 @@ def load(dir: Union[str, "os.PathLike[str]"]) -> Sweep:
 
 def status(dir: Union[str, "os.PathLike[str]"]) -> dict:
     """What ``flocksweep status DIR`` prints, as a dict: total, done, failed, parts,
-    rows_by_shard, last_checkpoint, throughput (jobs/s), eta_s, finalized."""
-    return _ext.folder_status(os.fspath(dir))
+    rows_by_shard, last_checkpoint, throughput (jobs/s), eta_s, finalized, warnings (what
+    the next run would say of a damaged part, or of another sweep's, which it refuses; each
+    is also a RuntimeWarning)."""
+    report = _ext.folder_status(os.fspath(dir))
+    for line in report["warnings"]:
+        warnings.warn(f"flocksweep: {line}", RuntimeWarning, stacklevel=2)
+    return report

@@ -4,6 +4,7 @@
 mod common;
 mod faults;
 mod layers;
+mod newcomer;
 mod presets;
 mod refine;
 mod refine_criteria;

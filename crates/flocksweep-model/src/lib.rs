@@ -43,6 +43,7 @@ pub mod rng;
 mod run;
 mod state;
 mod step;
+pub mod suggest;
 
 /// The version of the engine's arithmetic: bumped whenever a change alters the bits of the
 /// results of the same spec. Sweep folders record it, and refuse to mix parts written by

@@ -417,7 +417,7 @@ observable_list! {
     },
     /// Polarization averaged over the window.
     POLARIZATION polarization: MaybeReal {
-        label: "polarization |⟨e^{iθ}⟩|",
+        label: "polarization |⟨exp(iθ)⟩|",
         symbol: "polarization",
         models: HEADINGS,
         ..REAL

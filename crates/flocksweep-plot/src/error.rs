@@ -45,7 +45,12 @@ pub enum PlotError {
         problem: &'static str,
     },
     /// `--z` names no column of the summary.
-    #[error("{}: --z {name}: no such observable; known: {}", path.display(), known.join(", "))]
+    #[error(
+        "{}: --z {name}: no such observable{} (known: {})",
+        path.display(),
+        flocksweep_model::suggest::did_you_mean(name, known.iter().map(String::as_str)),
+        known.join(", ")
+    )]
     UnknownObservable {
         /// The summary file.
         path: PathBuf,
@@ -67,7 +72,7 @@ pub enum PlotError {
         known: Vec<String>,
     },
     /// `--x`, `--y`, `--series` or `--fix` names no grid axis.
-    #[error("{}: {flag} {name}: {why}; the grid axes are: {axes}", path.display())]
+    #[error("{}: {flag} {name}: {why} (the grid axes are: {axes})", path.display())]
     NotAnAxis {
         /// The summary file.
         path: PathBuf,

@@ -371,11 +371,20 @@ struct Held {
     count: usize,
     /// Chosen with --fix (else its first value).
     chosen: bool,
+    /// The value --fix asked for, where the grid has none there and `value` is the nearest.
+    asked: Option<f64>,
 }
 
-/// Values of the grid axes that are not drawn: from --fix, else each axis's first value.
+/// The parameter a `--fix PARAM=VALUE` names, resolved as the other flags resolve theirs.
+fn fix_name(summary: &Summary, fix: &str) -> Option<String> {
+    let (name, _) = fix.split_once('=')?;
+    summary.param(name.trim(), "--fix").ok()
+}
+
+/// Values of the grid axes that are not drawn: from --fix (the grid value nearest the one
+/// asked for), else each axis's first value.
 fn held_axes(summary: &Summary, drawn: &[&str], fix: &[String]) -> Result<Vec<Held>> {
-    let mut fixed: Vec<(String, f64)> = Vec::new();
+    let mut fixed: Vec<(String, f64, Option<f64>)> = Vec::new();
     for f in fix {
         let fix_error = |problem: String| PlotError::Fix {
             path: summary.path.clone(),
@@ -386,36 +395,44 @@ fn held_axes(summary: &Summary, drawn: &[&str], fix: &[String]) -> Result<Vec<He
             .split_once('=')
             .ok_or_else(|| fix_error("write PARAM=VALUE, e.g. noise=0.04".into()))?;
         let name = summary.param(name.trim(), "--fix")?;
-        if drawn.contains(&name.as_str()) {
-            return Err(fix_error(format!("{name} is drawn on an axis")));
+        if let Some(at) = drawn.iter().position(|d| *d == name) {
+            let axis = if at == 0 {
+                "the x axis"
+            } else {
+                "an axis of the figure"
+            };
+            return Err(fix_error(format!(
+                "{name} is drawn on {axis}; for the line at {f}, leave {name} out of --x, --y \
+                 and --series"
+            )));
         }
         let v: f64 = value
             .trim()
             .parse()
             .map_err(|_| fix_error(format!("{value:?} is not a number")))?;
         let axis = summary.axis(&name).expect("resolved above");
-        // The value given on the command line is matched to the nearest grid value.
+        let nearest = axis
+            .values
+            .iter()
+            .copied()
+            .min_by(|a, b| (a - v).abs().total_cmp(&(b - v).abs()))
+            .expect("an axis has values");
         let tol = 1e-9 * v.abs().max(1e-12);
-        let Some(&exact) = axis.values.iter().find(|g| (*g - v).abs() <= tol) else {
-            let vals: Vec<String> = axis.values.iter().map(|g| fmt_num(*g, 6)).collect();
-            return Err(fix_error(format!(
-                "{name} takes the values {}",
-                vals.join(", ")
-            )));
-        };
-        fixed.push((name, exact));
+        let asked = ((nearest - v).abs() > tol).then_some(v);
+        fixed.push((name, nearest, asked));
     }
     Ok(summary
         .axes
         .iter()
         .filter(|a| !drawn.contains(&a.name.as_str()))
         .map(|a| {
-            let chosen = fixed.iter().find(|(n, _)| *n == a.name).map(|f| f.1);
+            let chosen = fixed.iter().find(|(n, _, _)| *n == a.name);
             Held {
                 name: a.name.clone(),
-                value: chosen.unwrap_or(a.values[0]),
+                value: chosen.map_or(a.values[0], |f| f.1),
                 count: a.values.len(),
                 chosen: chosen.is_some(),
+                asked: chosen.and_then(|f| f.2),
             }
         })
         .collect())
@@ -444,7 +461,14 @@ fn subtitle(summary: &Summary, held: &[Held], what: &str) -> String {
             fixed.push(Summary::describe(p, v));
         }
     }
-    fixed.extend(held.iter().map(|h| Summary::describe(&h.name, h.value)));
+    fixed.extend(held.iter().map(|h| match h.asked {
+        Some(asked) => format!(
+            "{} (the grid value nearest {})",
+            Summary::describe(&h.name, h.value),
+            fmt_num(asked, 6)
+        ),
+        None => Summary::describe(&h.name, h.value),
+    }));
     if !fixed.is_empty() {
         parts.push(fixed.join(", "));
     }
@@ -574,6 +598,20 @@ pub(crate) fn plan_figures(summary: &Summary, args: &PlotArgs) -> Result<Vec<Pla
         path: summary.path.clone(),
         message,
     })?;
+    // A --fix on the axis the line plot would have drawn as its series draws the one line
+    // at that value instead (the series was not asked for).
+    let layout = match layout {
+        Layout::Lines { x, series: Some(s) }
+            if args.series.is_none()
+                && args
+                    .fix
+                    .iter()
+                    .any(|f| fix_name(summary, f).as_deref() == Some(&s)) =>
+        {
+            Layout::Lines { x, series: None }
+        }
+        layout => layout,
+    };
     let obs_names = if args.z.is_empty() {
         default_obs(summary)
     } else {
@@ -1087,16 +1125,38 @@ mod tests {
                 ("noise", vec![0.0, 0.04]),
             ],
         );
-        let msg = bad_message(
+        // --fix on the axis a line plot would draw as its series draws the one line there.
+        let summary = Summary::read(three.path()).unwrap();
+        let planned = plan_figures(
+            &summary,
+            &PlotArgs {
+                kind: Kind::Lines,
+                x: Some("r".into()),
+                fix: vec!["k=0.9".into(), "noise=0.04".into()],
+                ..PlotArgs::defaults(three.path())
+            },
+        )
+        .unwrap();
+        let Drawing::Lines(one) = &planned[0].drawing else {
+            panic!("a line plot");
+        };
+        assert_eq!(one.series.len(), 1);
+        assert!(
+            one.subtitle.contains("K = 1 (the grid value nearest 0.9)"),
+            "{}",
+            one.subtitle
+        );
+        // A value between grid values draws the nearest, and the subtitle says so.
+        let held = held_axes(&summary, &["r", "k"], &["noise=0.05".into()]).unwrap();
+        assert_eq!((held[0].value, held[0].asked), (0.04, Some(0.05)));
+        let sub = subtitle(&summary, &held, "test");
+        assert!(sub.contains("(the grid value nearest 0.05)"), "{sub}");
+        assert!(
             draw(&PlotArgs {
                 fix: vec!["noise=0.05".into()],
                 ..PlotArgs::defaults(three.path())
             })
-            .unwrap_err(),
-        );
-        assert!(
-            msg.contains("--fix noise=0.05: noise takes the values 0, 0.04"),
-            "{msg}"
+            .is_ok()
         );
     }
 

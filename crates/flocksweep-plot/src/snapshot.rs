@@ -33,7 +33,8 @@ pub struct SnapshotArgs {
     /// Leave out the heading arrows (dots only).
     #[cfg_attr(feature = "clap", arg(long))]
     pub no_arrows: bool,
-    /// Output image, PNG or SVG by its extension [default: RUN_DIR/snapshot-<step>.png].
+    /// Output image, PNG or SVG by its extension [default: RUN_DIR/snapshot-<step>.png, or
+    /// RUN_DIR/graph-<step>.png with --graph].
     #[cfg_attr(feature = "clap", arg(long, value_name = "FILE"))]
     pub out: Option<PathBuf>,
     /// Width of the image in pixels.
@@ -414,10 +415,12 @@ pub fn snapshot(args: &SnapshotArgs) -> Result<PathBuf> {
         View::around([state]),
         args.width,
     );
+    // The graph view has a name of its own, so that drawing both keeps both.
+    let stem = if args.graph { "graph" } else { "snapshot" };
     let out = args
         .out
         .clone()
-        .unwrap_or_else(|| args.run_dir.join(format!("snapshot-{}.png", state.step)));
+        .unwrap_or_else(|| args.run_dir.join(format!("{stem}-{}.png", state.step)));
     save(&fig, &out)?;
     Ok(out)
 }
@@ -458,6 +461,13 @@ mod tests {
         };
         assert_eq!(snapshot(&a).unwrap(), out);
         read_png(&out).assert_drawn("graph snapshot");
+        // Without --out the graph view keeps a name of its own beside the plain snapshot.
+        let graph = SnapshotArgs {
+            graph: true,
+            ..args(dir.path())
+        };
+        assert_eq!(snapshot(&graph).unwrap(), dir.path().join("graph-1000.png"));
+        assert!(path.exists(), "the plain snapshot is still there");
 
         let svg = dir.path().join("s.svg");
         let a = SnapshotArgs {

@@ -284,6 +284,12 @@ mod tests {
         texts.push(superscript(-1234567890));
         texts.push("−×√θ_T ±·…–".into());
         for text in texts {
+            // The font draws TeX literally: symbols are written with Unicode, as θ_err's and
+            // λ₂'s are.
+            assert!(
+                !["^{", "_{", "\\"].iter().any(|tex| text.contains(tex)),
+                "{text:?} holds TeX markup, drawn literally"
+            );
             for c in text.chars() {
                 assert_ne!(
                     font.glyph_id(c).0,

@@ -320,7 +320,10 @@ impl Summary {
         let axes: Vec<&str> = self.axes.iter().map(|a| a.name.as_str()).collect();
         let why = match self.fixed_value(p) {
             Some(v) => format!("{p} is fixed at {v} in this sweep"),
-            None => "no such parameter".to_string(),
+            None => format!(
+                "no such parameter{}",
+                flocksweep_model::suggest::did_you_mean(name, PARAMS.iter().map(|d| d.name))
+            ),
         };
         Err(PlotError::NotAnAxis {
             path: self.path.clone(),

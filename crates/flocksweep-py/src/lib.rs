@@ -17,7 +17,7 @@ use std::time::Instant;
 
 use arrow::record_batch::RecordBatch;
 use flocksweep_model::ParamKind;
-use flocksweep_model::params::{PARAMS, ParamValue, param};
+use flocksweep_model::params::{PARAM_NAMES, PARAMS, ParamValue, param};
 use flocksweep_model::{Event, Kernel, ModelKind, Params, RunError, RunOptions, Seeds, State};
 use flocksweep_sweep::exec::frontend::{default_out, run_record};
 use flocksweep_sweep::exec::resume::{OutputError, Prepared};
@@ -102,6 +102,13 @@ fn param_table(py: Python<'_>) -> PyResult<Vec<ParamRow>> {
         .collect()
 }
 
+/// `"; did you mean `t_end`?"` for the name among `known` nearest to `word`, or `""` (the
+/// model's one suggestion rule, as specs and the command line use it).
+#[pyfunction]
+fn did_you_mean(word: &str, known: Vec<String>) -> String {
+    flocksweep_model::suggest::did_you_mean(word, known.iter().map(String::as_str))
+}
+
 /// The model names, in the table's order.
 #[pyfunction]
 fn model_names() -> Vec<&'static str> {
@@ -143,8 +150,12 @@ fn params_from(given: &Bound<'_, PyDict>) -> PyResult<(Params, bool)> {
     let mut n_given = false;
     for (key, value) in given.iter() {
         let name: String = key.extract()?;
-        let def = param(&name)
-            .ok_or_else(|| spec_error(format!("{name}: not a parameter of the model")))?;
+        let def = param(&name).ok_or_else(|| {
+            spec_error(format!(
+                "{name}: not a parameter of the model{}",
+                flocksweep_model::suggest::did_you_mean(&name, PARAM_NAMES.iter().copied())
+            ))
+        })?;
         // The value as Python shows it, with its type: `n = '50' (a str)` reads as the string
         // that was given, not as if 50 had been refused.
         let shown = value
@@ -270,9 +281,14 @@ fn run_one<'py>(
     Ok((text, table))
 }
 
+/// What `replay_job` gives Python: the record's text, the states, whether it matches the
+/// folder's row, and what the user is told of the row.
+type Replayed<'py> = (String, Bound<'py, PyAny>, Option<bool>, Option<String>);
+
 /// Replays one job of the sweep folder `dir` (by `point` and `realization`, or by `key`) in
-/// memory; returns (the record as `observables.json` text, states table, the note on the
-/// folder's row if any). See `flocksweep.Sweep.replay`.
+/// memory; returns (the record as `observables.json` text, states table, whether it matches
+/// the folder's row where there is one, what the user is told of the row: how it differs,
+/// or why there is none to compare). See `flocksweep.Sweep.replay`.
 #[pyfunction]
 #[pyo3(signature = (dir, point, realization, key, record_every, kernel_name))]
 fn replay_job<'py>(
@@ -283,7 +299,8 @@ fn replay_job<'py>(
     key: Option<&str>,
     record_every: Option<u64>,
     kernel_name: Option<&str>,
-) -> PyResult<(String, Bound<'py, PyAny>, Option<String>)> {
+) -> PyResult<Replayed<'py>> {
+    use flocksweep_sweep::inspect::compare::compare;
     use flocksweep_sweep::inspect::replay::{ReplayError, Target, locate, parse_key, replay_with};
     let kernel = kernel(kernel_name)?;
     if record_every == Some(0) {
@@ -332,10 +349,17 @@ fn replay_job<'py>(
         Err(ReplayError::Stopped) => return Err(PyKeyboardInterrupt::new_err(())),
         Err(e) => return Err(spec_error(e)),
     };
+    // The folder's row against the replay: equal, what differs, or why there is none.
+    let against = compare(&replay, &record).map_err(|e| PyOSError::new_err(e.to_string()))?;
     let text = serde_json::to_string_pretty(&serde_json::Value::Object(record))
         .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
     let table = PyTable::try_new(batches, StatesWriter::schema())?.into_pyarrow(py)?;
-    Ok((text, table, replay.note()))
+    let note = match &against {
+        Some(c) if c.matches() => None,
+        Some(c) => Some(c.describe()),
+        None => replay.note(),
+    };
+    Ok((text, table, against.map(|c| c.matches()), note))
 }
 
 /// A spec given as a path or as TOML text (`file` names it in messages).
@@ -580,6 +604,10 @@ fn folder_status<'py>(py: Python<'py>, dir: PathBuf) -> PyResult<Bound<'py, PyDi
     d.set_item("throughput", r.throughput)?;
     d.set_item("eta_s", time_left(&r, level.as_ref()))?;
     d.set_item("finalized", r.finalized)?;
+    // What the next run would say of damaged or foreign parts (`flocksweep status` prints
+    // the same lines as warnings).
+    let warnings: Vec<String> = r.problems.iter().map(|p| p.describe()).collect();
+    d.set_item("warnings", warnings)?;
     Ok(d)
 }
 
@@ -624,6 +652,7 @@ fn _flocksweep(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_function(wrap_pyfunction!(param_table, m)?)?;
     m.add_function(wrap_pyfunction!(model_names, m)?)?;
+    m.add_function(wrap_pyfunction!(did_you_mean, m)?)?;
     m.add_function(wrap_pyfunction!(heading_models, m)?)?;
     m.add_function(wrap_pyfunction!(kernel_table, m)?)?;
     m.add_function(wrap_pyfunction!(run_one, m)?)?;

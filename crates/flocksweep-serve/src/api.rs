@@ -10,11 +10,12 @@ use axum::Router;
 use axum::extract::{Path as UrlPath, Query, State};
 use axum::http::header;
 use axum::response::{Html, IntoResponse, Response};
-use axum::routing::get;
+use axum::routing::{MethodRouter, get};
 use flocksweep_plot::Diagrams;
 use flocksweep_sweep::inspect::status::{format_secs, time_left};
 use serde::Deserialize;
 use serde_json::{Value, json};
+use strum::IntoEnumIterator;
 
 use crate::catalog::{Catalog, Entry, plausible_id};
 use crate::error::ApiError;
@@ -70,20 +71,89 @@ fn diagrams_of<'a>(view: &'a FigureView, id: &str) -> Result<&'a Diagrams, ApiEr
 
 type Shared = State<Arc<AppState>>;
 
-/// The router of every page and API route.
+/// Every route of the server, in the order the guide lists them: the router is built from
+/// this table, and a test holds the guide (docs/guide/serve.md) and the README to it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, strum::EnumIter)]
+pub(crate) enum Route {
+    /// The index of the sweeps served.
+    Index,
+    /// A sweep's page.
+    Sweep,
+    /// The index rows, as JSON.
+    Sweeps,
+    /// The index table's rows, as HTML.
+    IndexRows,
+    /// What a sweep page polls.
+    State,
+    /// One figure of a sweep (SVG).
+    Figure,
+    /// The grid point under a click.
+    Pick,
+    /// A grid point's realizations.
+    Point,
+    /// A job's replay, as an image.
+    Replay,
+    /// The page script.
+    AppJs,
+    /// The style sheet.
+    StyleCss,
+}
+
+impl Route {
+    /// The route as axum matches it.
+    pub(crate) fn path(self) -> &'static str {
+        match self {
+            Route::Index => "/",
+            Route::Sweep => "/sweep/{*id}",
+            Route::Sweeps => "/api/sweeps",
+            Route::IndexRows => "/api/index-rows",
+            Route::State => "/api/state",
+            Route::Figure => "/api/figure",
+            Route::Pick => "/api/pick",
+            Route::Point => "/api/point",
+            Route::Replay => "/api/replay",
+            Route::AppJs => "/assets/app.js",
+            Route::StyleCss => "/assets/style.css",
+        }
+    }
+
+    /// The route as the docs write it: its path with an example of its query.
+    #[cfg(test)]
+    pub(crate) fn usage(self) -> &'static str {
+        match self {
+            Route::Sweep => "/sweep/ID",
+            Route::State => "/api/state?id=ID",
+            Route::Figure => "/api/figure?id=ID&n=N",
+            Route::Pick => "/api/pick?id=ID&n=N&px=X&py=Y",
+            Route::Point => "/api/point?id=ID&point=P",
+            Route::Replay => "/api/replay?id=ID&point=P&realization=R&what=snapshot|animation",
+            other => other.path(),
+        }
+    }
+
+    fn handler(self) -> MethodRouter<Arc<AppState>> {
+        match self {
+            Route::Index => get(index),
+            Route::Sweep => get(sweep_page),
+            Route::Sweeps => get(api_sweeps),
+            Route::IndexRows => get(api_index_rows),
+            Route::State => get(api_state),
+            Route::Figure => get(api_figure),
+            Route::Pick => get(api_pick),
+            Route::Point => get(api_point),
+            Route::Replay => get(api_replay),
+            Route::AppJs => get(app_js),
+            Route::StyleCss => get(style_css),
+        }
+    }
+}
+
+/// The router of every route of [`Route`].
 pub(crate) fn router(state: Arc<AppState>) -> Router {
-    Router::new()
-        .route("/", get(index))
-        .route("/sweep/{*id}", get(sweep_page))
-        .route("/api/sweeps", get(api_sweeps))
-        .route("/api/index-rows", get(api_index_rows))
-        .route("/api/state", get(api_state))
-        .route("/api/figure", get(api_figure))
-        .route("/api/pick", get(api_pick))
-        .route("/api/point", get(api_point))
-        .route("/api/replay", get(api_replay))
-        .route("/assets/app.js", get(app_js))
-        .route("/assets/style.css", get(style_css))
+    Route::iter()
+        .fold(Router::new(), |router, route| {
+            router.route(route.path(), route.handler())
+        })
         .fallback(|| async { ApiError::not_found("no such page") })
         .with_state(state)
 }
@@ -366,4 +436,27 @@ async fn api_replay(
         bytes,
     )
         .into_response())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The docs name every route of the router, with its query: the guide's serve page in
+    /// full, the README by path.
+    #[test]
+    fn the_guide_and_the_readme_name_every_route() {
+        // A table cell writes the `|` of a query as `\|`.
+        let guide = include_str!("../../../docs/guide/serve.md").replace("\\|", "|");
+        let readme = include_str!("../../../README.md");
+        for route in Route::iter() {
+            assert!(
+                guide.contains(&format!("`{}`", route.usage())),
+                "docs/guide/serve.md does not list `{}`",
+                route.usage()
+            );
+            let path = route.usage().split('?').next().unwrap();
+            assert!(readme.contains(path), "README.md does not name {path}");
+        }
+    }
 }

@@ -3,6 +3,7 @@
 
 use std::path::PathBuf;
 
+use flocksweep_sweep::inspect::status::format_rate;
 use maud::{DOCTYPE, Markup, html};
 use serde_json::{Value, json};
 
@@ -58,7 +59,7 @@ fn level_text(row: &Value) -> String {
 fn throughput_text(row: &Value) -> String {
     row["throughput"]
         .as_f64()
-        .map_or("–".into(), |t| format!("{t:.2} jobs/s"))
+        .map_or("–".into(), |t| format!("{} jobs/s", format_rate(t)))
 }
 
 fn eta_text(row: &Value) -> String {

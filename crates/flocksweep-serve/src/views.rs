@@ -202,7 +202,7 @@ fn provenance(dir: &Path) -> Option<String> {
         flocksweep_sweep::folder::store::read_parquet(&SweepDir::of(dir).summary()).ok()?;
     let text = meta
         .iter()
-        .find(|(k, _)| k == "flocksweep.provenance")
+        .find(|(k, _)| k == flocksweep_sweep::folder::finalize::PROVENANCE_KEY)
         .map(|(_, v)| v.clone())?;
     let value: serde_json::Value = serde_json::from_str(&text).ok()?;
     serde_json::to_string_pretty(&value).ok()

@@ -35,13 +35,17 @@ fn print_paths(paths: Vec<std::path::PathBuf>) -> u8 {
     exit::OK
 }
 
-/// Draws the animation, with a progress bar on a terminal.
+/// Draws the animation, with a progress bar on a terminal, else a line every few seconds as
+/// the sweep's counter prints; either way a closing line with the frames and the time.
 fn animate_with_bar(
     args: &flocksweep_plot::AnimateArgs,
 ) -> Result<std::path::PathBuf, flocksweep_plot::PlotError> {
     use std::io::IsTerminal;
+    use std::sync::Mutex;
+    use std::time::{Duration, Instant};
+    let terminal = std::io::stderr().is_terminal();
     let bar = indicatif::ProgressBar::hidden();
-    if std::io::stderr().is_terminal() {
+    if terminal {
         bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
         bar.set_style(
             indicatif::ProgressStyle::with_template(
@@ -50,10 +54,24 @@ fn animate_with_bar(
             .expect("valid template"),
         );
     }
+    let started = Instant::now();
+    let last_line = Mutex::new(started);
     let path = flocksweep_plot::animate(args, |total| {
         bar.set_length(total as u64);
         bar.inc(1);
+        let mut last = last_line.lock().expect("progress lock");
+        if !terminal && last.elapsed() >= Duration::from_secs(5) {
+            *last = Instant::now();
+            eprintln!("rendering: {}/{total} frames", bar.position());
+        }
     });
     bar.finish_and_clear();
+    if path.is_ok() {
+        eprintln!(
+            "rendered {} frames in {}",
+            bar.position(),
+            flocksweep_sweep::inspect::status::format_secs(started.elapsed().as_secs_f64())
+        );
+    }
     path
 }

@@ -109,6 +109,19 @@ impl KernelChoice {
     }
 }
 
+/// A closed pipe (`flocksweep status DIR | head -1`) ends the command quietly with the status
+/// a shell reports for it (141, killed by SIGPIPE), as coreutils do, instead of a panic in
+/// `println!`. `serve` keeps Rust's default (ignored), so that a client that hangs up cannot
+/// stop the server; a sweep stopped this way resumes as after `kill -9`.
+fn end_quietly_on_a_closed_pipe() {
+    #[cfg(unix)]
+    // SAFETY: called first thing on the main thread, before any other thread exists;
+    // SIG_DFL is a valid disposition of SIGPIPE.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 /// The version and git commit of this build.
 pub fn tool_info() -> (String, Option<String>) {
     let commit = env!("FLOCKSWEEP_GIT_COMMIT");
@@ -120,6 +133,9 @@ pub fn tool_info() -> (String, Option<String>) {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if !matches!(cli.command, Command::Serve(_)) {
+        end_quietly_on_a_closed_pipe();
+    }
     let result = match cli.command {
         Command::Run(args) => run_cmd::run(args),
         Command::Replay(args) => replay_cmd::replay(args),
@@ -147,7 +163,7 @@ fn main() -> ExitCode {
                 eprintln!("error: {b}");
                 return ExitCode::from(exit::BAD_INPUT);
             }
-            eprintln!("error: {err:#}");
+            eprintln!("error: {}", exit::said_once(&err));
             ExitCode::from(exit::FAILURE)
         }
     }

@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 use clap::ValueEnum;
 use flocksweep_sweep::RunnerEvent;
 use flocksweep_sweep::exec::session::SessionEvent;
-use flocksweep_sweep::inspect::status::format_secs;
+use flocksweep_sweep::inspect::status::{format_rate, format_secs};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 /// How progress is shown.
@@ -54,6 +54,9 @@ struct Counts {
     level: Option<(u8, u8)>,
     started: Instant,
     last_line: Instant,
+    /// The jobs are known ([`SweepProgress::start`]): a session refused before it started
+    /// prints no summary.
+    started_jobs: bool,
     /// The summary line is printed.
     finished: bool,
 }
@@ -67,7 +70,7 @@ impl SweepProgress {
             bar.set_draw_target(ProgressDrawTarget::stderr());
             bar.set_style(
                 ProgressStyle::with_template(
-                    "{spinner} {prefix} [{elapsed_precise}] {wide_bar} {pos}/{len} jobs, {msg} {per_sec} ETA {eta}",
+                    "{spinner} {prefix} [{elapsed_precise}] {wide_bar} {pos}/{len} jobs, {msg} ETA {eta}",
                 )
                 .expect("valid template"),
             );
@@ -85,6 +88,7 @@ impl SweepProgress {
                 level: None,
                 started: now,
                 last_line: now,
+                started_jobs: false,
                 finished: false,
             }),
         }
@@ -96,6 +100,7 @@ impl SweepProgress {
         s.total = total;
         s.done = done;
         s.failed = failed;
+        s.started_jobs = true;
         self.bar.set_length(total);
         self.bar.set_position(done);
         self.bar.reset_eta();
@@ -144,7 +149,11 @@ impl SweepProgress {
         s.ran += 1;
         s.failed += u64::from(!ok);
         self.bar.set_position(s.done);
-        self.bar.set_message(format!("{} failed", s.failed));
+        self.bar.set_message(format!(
+            "{} failed, {} jobs/s",
+            s.failed,
+            format_rate(s.rate())
+        ));
         if self.mode == ProgressMode::Counter
             && (s.last_line.elapsed() >= Duration::from_secs(5) || s.done == s.total)
         {
@@ -162,7 +171,7 @@ impl SweepProgress {
     pub(crate) fn finish(&self) {
         self.bar.finish_and_clear();
         let mut s = self.state.lock().expect("progress lock");
-        if !s.finished {
+        if s.started_jobs && !s.finished {
             s.finished = true;
             eprintln!("{}", s.line());
         }
@@ -170,9 +179,14 @@ impl SweepProgress {
 }
 
 impl Counts {
+    /// Jobs per second of this run.
+    fn rate(&self) -> f64 {
+        self.ran as f64 / self.started.elapsed().as_secs_f64().max(1e-9)
+    }
+
     fn line(&self) -> String {
         let elapsed = self.started.elapsed().as_secs_f64();
-        let rate = self.ran as f64 / elapsed.max(1e-9);
+        let rate = self.rate();
         let left = self.total - self.done;
         let eta = if rate > 0.0 {
             format_secs(left as f64 / rate)
@@ -183,11 +197,11 @@ impl Counts {
             .level
             .map_or(String::new(), |(l, n)| format!("level {l}/{n}: "));
         format!(
-            "{level}{}/{} jobs done, {} failed, {:.1} jobs/s, elapsed {}, ETA {}",
+            "{level}{}/{} jobs done, {} failed, {} jobs/s, elapsed {}, ETA {}",
             self.done,
             self.total,
             self.failed,
-            rate,
+            format_rate(rate),
             format_secs(elapsed),
             eta
         )

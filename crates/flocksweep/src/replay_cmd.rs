@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 use flocksweep_sweep::JobKey;
+use flocksweep_sweep::inspect::compare::compare;
 use flocksweep_sweep::inspect::replay::{Target, locate, parse_key, replay_into};
 
 use crate::KernelChoice;
@@ -41,6 +42,10 @@ pub(crate) struct ReplayArgs {
     /// Compiled pair loop.
     #[arg(long, value_enum, default_value = "auto", env = "FLOCKSWEEP_KERNEL")]
     pub kernel: KernelChoice,
+    /// Exit 1 unless the replay matches the folder's row bit for bit (without it, a
+    /// difference is said and the exit is 0).
+    #[arg(long)]
+    pub check: bool,
 }
 
 /// Parses `--key`.
@@ -51,8 +56,9 @@ fn key_flag(text: &str) -> Result<JobKey, String> {
 }
 
 /// Runs `flocksweep replay`: the job is located and every input checked before anything is
-/// written; then the run folder is written as `flocksweep run` writes it and the record
-/// printed as one line. A note on stderr says when the folder's row cannot be compared.
+/// written; then the run folder is written as `flocksweep run` writes it, the record printed
+/// as one line, and stderr says whether it matches the folder's row (or why there is none to
+/// compare). `--check` makes anything but a match exit 1.
 pub(crate) fn replay(args: ReplayArgs) -> anyhow::Result<u8> {
     let kernel = args.kernel.resolve()?;
     if args.record_every == Some(0) {
@@ -69,9 +75,6 @@ pub(crate) fn replay(args: ReplayArgs) -> anyhow::Result<u8> {
         (None, None) => unreachable!("clap requires --point or --key"),
     };
     let replay = locate(&args.dir, &target).map_err(crate::hints::replay)?;
-    if let Some(note) = replay.note() {
-        eprintln!("note: {note}");
-    }
     let out = args.out.clone().unwrap_or_else(|| replay.default_out());
     let mut bar = StepBar::new(replay.params.steps());
     let record = replay_into(
@@ -95,10 +98,26 @@ pub(crate) fn replay(args: ReplayArgs) -> anyhow::Result<u8> {
     print_line(&serde_json::to_string(&serde_json::Value::Object(
         record.clone(),
     ))?)?;
+    let against = compare(&replay, &record).map_err(crate::hints::replay)?;
+    let matches = match &against {
+        Some(c) => {
+            eprintln!("{}", c.describe());
+            c.matches()
+        }
+        None => {
+            if let Some(note) = replay.note() {
+                eprintln!("note: {note}");
+            }
+            false
+        }
+    };
     let status = record.get("status").and_then(|s| s.as_str()).unwrap_or("");
     if status != flocksweep_sweep::folder::record::STATUS_OK {
         eprintln!("error: the run failed: {status}");
         return Ok(exit::JOBS_FAILED);
+    }
+    if args.check && !matches {
+        return Ok(exit::FAILURE);
     }
     Ok(exit::OK)
 }

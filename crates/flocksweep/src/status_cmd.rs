@@ -8,7 +8,7 @@ use clap::Args;
 use flocksweep_sweep::inspect::status::{refine_status, status as read_status, time_left};
 
 use crate::exit::{self, bad};
-use flocksweep_sweep::inspect::status::{format_secs, format_time};
+use flocksweep_sweep::inspect::status::{format_rate, format_secs, format_time};
 
 use crate::sweep_cmd::load_spec;
 
@@ -78,8 +78,9 @@ pub(crate) fn status(args: StatusArgs) -> anyhow::Result<u8> {
     }
     match report.throughput {
         Some(t) => println!(
-            "throughput: {t:.2} jobs/s while jobs ran ({} run{}; gaps between runs left out); \
+            "throughput: {} jobs/s while jobs ran ({} run{}; gaps between runs left out); \
              estimated time left: {}",
+            format_rate(t),
             report.sessions,
             if report.sessions == 1 { "" } else { "s" },
             time_left(&report, levels.as_ref()).map_or("-".into(), format_secs)
@@ -103,6 +104,18 @@ pub(crate) fn status(args: StatusArgs) -> anyhow::Result<u8> {
             flocksweep_sweep::exec::slurm::shell_quote(&spec.display().to_string()),
             flocksweep_sweep::exec::slurm::shell_quote(&args.dir.display().to_string())
         );
+    }
+    // What the next run would say of the parts, said as it says it; a folder it refuses is
+    // refused here too (exit 2), a damaged part is a warning.
+    for problem in &report.problems {
+        eprintln!("warning: {}", problem.describe());
+    }
+    if report.refused() {
+        return Err(bad(anyhow!(
+            "{}: parts/ holds a part of another sweep or engine (above): move it out, then \
+             resume",
+            args.dir.display()
+        )));
     }
     Ok(exit::OK)
 }

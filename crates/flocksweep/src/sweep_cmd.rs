@@ -181,8 +181,43 @@ fn stop_on_signals(stopper: Stopper) -> anyhow::Result<()> {
     .context("cannot install the signal handler")
 }
 
+/// `flocksweep sweep DIR` on a sweep folder resumes that folder from its own `spec.toml`; any
+/// other folder is refused with what to give instead.
+fn resolve_folder(mut args: SweepArgs) -> anyhow::Result<SweepArgs> {
+    if !args.spec.is_dir() {
+        return Ok(args);
+    }
+    let dir = args.spec.clone();
+    let folder = SweepDir::of(&dir);
+    if !folder.is_sweep() {
+        return Err(bad(anyhow!(
+            "{}: a folder, not a spec: give a spec file (e.g. sweeps/quick.toml), or a sweep \
+             folder, one that holds spec.toml",
+            dir.display()
+        )));
+    }
+    if let Some(out) = args.out.as_ref().filter(|out| **out != dir) {
+        return Err(bad(anyhow!(
+            "--out {}: {} is a sweep folder, which resumes into itself; to run its spec \
+             elsewhere, give {} and --out",
+            out.display(),
+            dir.display(),
+            folder.spec().display()
+        )));
+    }
+    eprintln!(
+        "{} is a sweep folder: resuming it from its {}",
+        dir.display(),
+        flocksweep_sweep::folder::SPEC_FILE
+    );
+    args.spec = folder.spec();
+    args.out = Some(dir);
+    Ok(args)
+}
+
 /// Runs `flocksweep sweep`: a sweep session, drawn by the progress display.
 pub(crate) fn sweep(args: SweepArgs) -> anyhow::Result<u8> {
+    let args = resolve_folder(args)?;
     let sweep = load_spec(&args.spec)?;
     let options = session_options(&args, &sweep)?;
     let progress = SweepProgress::new(args.progress);

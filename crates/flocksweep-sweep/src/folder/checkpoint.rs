@@ -63,6 +63,18 @@ pub fn part_name(tag: &str, seq: u64, bytes: &[u8]) -> String {
 
 /// Reads a checkpoint whole and checks it against the hash in its name.
 pub fn read_part(path: &Path) -> Result<Vec<JobRecord>, StoreError> {
+    let bytes = read_checked(path)?;
+    let (batches, meta) = read_parquet_bytes(bytes, path)?;
+    check_engine(path, &meta)?;
+    let mut all = Vec::new();
+    for b in &batches {
+        all.extend(records_from_batch(b, path)?);
+    }
+    Ok(all)
+}
+
+/// A checkpoint's bytes, checked against the hash in its name ([`part_name`]).
+pub fn read_checked(path: &Path) -> Result<Vec<u8>, StoreError> {
     let bytes = std::fs::read(path).map_err(|source| StoreError::Io {
         path: path.to_path_buf(),
         source,
@@ -81,13 +93,18 @@ pub fn read_part(path: &Path) -> Result<Vec<JobRecord>, StoreError> {
             ),
         });
     }
-    let (batches, meta) = read_parquet_bytes(bytes, path)?;
-    check_engine(path, &meta)?;
-    let mut all = Vec::new();
-    for b in &batches {
-        all.extend(records_from_batch(b, path)?);
+    Ok(bytes)
+}
+
+/// The refusal of a part none of whose `rows` jobs is a job of the sweep with `spec_hash`.
+pub fn not_of_this_sweep(path: &Path, rows: usize, spec_hash: &str) -> StoreError {
+    StoreError::ForeignPart {
+        path: path.to_path_buf(),
+        message: format!(
+            "none of its {rows} jobs is a job of this folder's spec (spec hash {spec_hash}): a \
+             part of another sweep? move it out of parts/"
+        ),
     }
-    Ok(all)
 }
 
 /// The metadata key of the engine version ([`flocksweep_model::ENGINE_VERSION`]) in parts and
@@ -97,7 +114,7 @@ pub const ENGINE_KEY: &str = "flocksweep.engine";
 /// Refuses a part written by another engine (one without the key is engine 1): its results
 /// would not be the bits this engine computes, so mixing them would make a folder whose rows
 /// depend on when each job ran.
-fn check_engine(path: &Path, meta: &[(String, String)]) -> Result<(), StoreError> {
+pub(crate) fn check_engine(path: &Path, meta: &[(String, String)]) -> Result<(), StoreError> {
     let found = meta
         .iter()
         .find(|(k, _)| k == ENGINE_KEY)

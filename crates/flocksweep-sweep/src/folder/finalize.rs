@@ -18,7 +18,7 @@ use flocksweep_model::Kernel;
 
 use crate::exec::events::RunnerEvent;
 use crate::folder::SweepDir;
-use crate::folder::checkpoint::{Damaged, for_each_part_as, read_part};
+use crate::folder::checkpoint::{Damaged, for_each_part_as, not_of_this_sweep, read_part};
 use crate::folder::lock::{FolderLock, LockError};
 use crate::folder::record::JobRecord;
 use crate::folder::store::{
@@ -160,14 +160,7 @@ impl PartIndex {
                 }
             }
             if first == u64::MAX && !records.is_empty() {
-                return Err(StoreError::ForeignPart {
-                    path: path.to_path_buf(),
-                    message: format!(
-                        "none of its {} jobs is a job of this folder's spec (spec hash {}): a part of another sweep? move it out of parts/",
-                        records.len(),
-                        sweep.spec_hash
-                    ),
-                });
+                return Err(not_of_this_sweep(path, records.len(), &sweep.spec_hash));
             }
             if first != u64::MAX {
                 out.parts.push(PartRange {
@@ -310,6 +303,9 @@ pub struct RunInfo {
     /// When the run began.
     pub started: SystemTime,
 }
+
+/// The metadata key of the provenance record ([`provenance`]) in the final files.
+pub const PROVENANCE_KEY: &str = "flocksweep.provenance";
 
 /// The provenance record written into every final Parquet file; `finished` is now.
 pub fn provenance(sweep: &Sweep, run: &RunInfo) -> String {
@@ -489,7 +485,7 @@ fn final_metadata(sweep: &Sweep, provenance: &str) -> Vec<(String, String)> {
             crate::folder::checkpoint::ENGINE_KEY.to_string(),
             flocksweep_model::ENGINE_VERSION.to_string(),
         ),
-        ("flocksweep.provenance".to_string(), provenance.to_string()),
+        (PROVENANCE_KEY.to_string(), provenance.to_string()),
     ]
 }
 

@@ -1,8 +1,8 @@
 //! `flocksweep status`: how far a sweep folder is, read from its checkpoints' key columns only.
 
 use std::collections::HashMap;
-use std::fs::File;
 use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::SystemTime;
 
 use arrow::array::{Array, StringArray};
@@ -11,11 +11,12 @@ use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use rayon::prelude::*;
 
 use crate::folder::SweepDir;
-use crate::folder::checkpoint::Damaged;
-use crate::folder::checkpoint::part_files;
+use crate::folder::checkpoint::{
+    Damaged, SESSION_KEY, check_engine, not_of_this_sweep, part_files, read_checked,
+};
 use crate::folder::finalize::collect_records_as;
 use crate::folder::record::STATUS_OK;
-use crate::folder::store::StoreError;
+use crate::folder::store::{StoreError, key_values};
 use crate::refine::mesh;
 use crate::spec::Sweep;
 use crate::spec::job::JobKey;
@@ -45,6 +46,50 @@ pub struct StatusReport {
     pub sessions: usize,
     /// Whether `runs.parquet` and `summary.parquet` exist.
     pub finalized: bool,
+    /// Parts the next run would not use, as it would find them.
+    pub problems: Vec<PartProblem>,
+}
+
+/// A checkpoint part that `flocksweep sweep` and `merge` would not use.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PartProblem {
+    /// What the next run does with it.
+    pub kind: ProblemKind,
+    /// Why, with the part's path: the sweep's own words.
+    pub message: String,
+}
+
+/// What the next run does with a part.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ProblemKind {
+    /// Damaged (unreadable, or its bytes do not match the hash in its name): set aside as
+    /// `*.corrupt`, its jobs run again.
+    Damaged,
+    /// Another sweep's or another engine's: the folder is refused until it is moved out.
+    Foreign,
+}
+
+impl StatusReport {
+    /// Whether `flocksweep sweep` and `merge` would refuse the folder (a foreign part).
+    pub fn refused(&self) -> bool {
+        self.problems.iter().any(|p| p.kind == ProblemKind::Foreign)
+    }
+}
+
+impl PartProblem {
+    /// The line a front end prints: what is wrong, and what the next run does about it.
+    pub fn describe(&self) -> String {
+        match self.kind {
+            ProblemKind::Damaged => format!(
+                "{}; the next run sets it aside as *.corrupt and runs its jobs again",
+                self.message
+            ),
+            ProblemKind::Foreign => format!(
+                "{}; `flocksweep sweep` and `merge` refuse the folder until then",
+                self.message
+            ),
+        }
+    }
 }
 
 /// The one estimate of a folder's time left, which every front end prints (`flocksweep
@@ -84,81 +129,113 @@ pub fn format_secs(s: f64) -> String {
     }
 }
 
+/// A rate to 3 significant figures, as every front end prints jobs per second: `16.99` →
+/// `17.0`, `0.12345` → `0.123`, `12345` → `12300`.
+pub fn format_rate(x: f64) -> String {
+    if !x.is_finite() || x == 0.0 {
+        return format!("{x}");
+    }
+    let decimals = 2 - x.abs().log10().floor() as i32;
+    if decimals >= 0 {
+        format!("{x:.*}", decimals as usize)
+    } else {
+        let unit = 10f64.powi(-decimals);
+        format!("{:.0}", (x / unit).round() * unit)
+    }
+}
+
 /// A moment as `flocksweep status` and Python's `status()` write it: RFC 3339 to the second,
 /// UTC (`2026-12-24T21:24:08Z`).
 pub fn format_time(t: SystemTime) -> String {
     humantime::format_rfc3339_seconds(t).to_string()
 }
 
-/// Reads the status of `dir` for `sweep` (its `spec.toml`).
+/// Reads the status of `dir` for `sweep` (its `spec.toml`): each part's key and status
+/// columns, after the checks a run makes (its hash, its engine, whether any of its jobs is
+/// one of the sweep's), so that it reports what the next run would find.
 pub fn status(dir: &Path, sweep: &Sweep) -> Result<StatusReport, StoreError> {
-    let mut statuses: HashMap<JobKey, bool> = HashMap::new();
+    // Per key: succeeded, its first part, whether it is a job of the sweep (set below).
+    let mut statuses: HashMap<JobKey, (bool, u32, AtomicBool)> = HashMap::new();
+    // Keys met again in a later part, with that part.
+    let mut again: Vec<(JobKey, u32)> = Vec::new();
     let mut times: Vec<(SystemTime, u64)> = Vec::new();
     // Per run (its start in Unix seconds, or None for parts without the key): the time and
     // rows of each of its parts.
     let mut sessions: HashMap<Option<String>, Vec<(f64, u64)>> = HashMap::new();
     let mut by_shard: HashMap<String, u64> = HashMap::new();
+    let mut problems = Vec::new();
     let files = part_files(dir)?;
-    for path in &files {
-        let fmt = |e: &dyn std::fmt::Display| StoreError::Format {
-            path: path.clone(),
+    let mut rows_of = vec![0u64; files.len()];
+    for (index, path) in files.iter().enumerate() {
+        let problem = |kind, e: StoreError| PartProblem {
+            kind,
             message: e.to_string(),
         };
-        let file = File::open(path).map_err(|source| StoreError::Io {
-            path: path.clone(),
-            source,
-        })?;
-        let Ok(builder) = ParquetRecordBatchReaderBuilder::try_new(file) else {
-            continue; // An unreadable part counts as not done; the next run sets it aside.
+        let part = match read_keys(path) {
+            Ok(part) => part,
+            Err(e @ StoreError::ForeignPart { .. }) => {
+                problems.push(problem(ProblemKind::Foreign, e));
+                continue;
+            }
+            Err(e) => {
+                problems.push(problem(ProblemKind::Damaged, e));
+                continue;
+            }
         };
-        let mask = ProjectionMask::columns(builder.parquet_schema(), ["job_key", "status"]);
-        let rows = builder.metadata().file_metadata().num_rows() as u64;
-        let session = crate::folder::store::key_values(builder.metadata())
-            .into_iter()
-            .find(|(k, _)| k == crate::folder::checkpoint::SESSION_KEY)
-            .map(|(_, v)| v);
-        let reader = builder.with_projection(mask).build().map_err(|e| fmt(&e))?;
-        for batch in reader {
-            let batch = batch.map_err(|e| fmt(&e))?;
-            let (Some(keys), Some(st)) = (
-                batch
-                    .column_by_name("job_key")
-                    .and_then(|c| c.as_any().downcast_ref::<StringArray>()),
-                batch
-                    .column_by_name("status")
-                    .and_then(|c| c.as_any().downcast_ref::<StringArray>()),
-            ) else {
-                return Err(fmt(&"job_key or status column missing"));
-            };
-            for i in 0..keys.len() {
-                if let Ok(key) = keys.value(i).parse::<JobKey>() {
-                    statuses.entry(key).or_insert(st.value(i) == STATUS_OK);
+        rows_of[index] = part.rows;
+        for (key, ok) in part.keys {
+            match statuses.entry(key) {
+                std::collections::hash_map::Entry::Vacant(v) => {
+                    v.insert((ok, index as u32, AtomicBool::new(false)));
                 }
+                std::collections::hash_map::Entry::Occupied(_) => again.push((key, index as u32)),
             }
         }
         if let Ok(modified) = std::fs::metadata(path).and_then(|m| m.modified()) {
-            times.push((modified, rows));
+            times.push((modified, part.rows));
             let at = modified
                 .duration_since(std::time::UNIX_EPOCH)
                 .map_or(0.0, |d| d.as_secs_f64());
-            sessions.entry(session).or_default().push((at, rows));
+            sessions
+                .entry(part.session)
+                .or_default()
+                .push((at, part.rows));
         }
         let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
         let tag = name
             .strip_prefix("part-")
             .and_then(|n| n.split('-').next())
             .unwrap_or("?");
-        *by_shard.entry(tag.to_string()).or_default() += rows;
+        *by_shard.entry(tag.to_string()).or_default() += part.rows;
     }
     // Hashing every job's key dominates for large sweeps: spread it over the cores.
     let (done, failed) = (0..sweep.job_count())
         .into_par_iter()
         .map(|i| match statuses.get(&sweep.job(i).key) {
-            Some(true) => (1u64, 0u64),
-            Some(false) => (1, 1),
+            Some((ok, _, member)) => {
+                member.store(true, Ordering::Relaxed);
+                (1u64, u64::from(!ok))
+            }
             None => (0, 0),
         })
         .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+    // A part none of whose jobs is the sweep's is another sweep's, as the run finds it.
+    let mut used = vec![false; files.len()];
+    for (_, part, member) in statuses.values() {
+        used[*part as usize] |= member.load(Ordering::Relaxed);
+    }
+    for (key, part) in &again {
+        used[*part as usize] |= statuses[key].2.load(Ordering::Relaxed);
+    }
+    for (index, path) in files.iter().enumerate() {
+        if rows_of[index] > 0 && !used[index] {
+            let e = not_of_this_sweep(path, rows_of[index] as usize, &sweep.spec_hash);
+            problems.push(PartProblem {
+                kind: ProblemKind::Foreign,
+                message: e.to_string(),
+            });
+        }
+    }
     times.sort();
     let n_sessions = sessions.len();
     let throughput = running_throughput(sessions);
@@ -174,6 +251,64 @@ pub fn status(dir: &Path, sweep: &Sweep) -> Result<StatusReport, StoreError> {
         throughput,
         sessions: n_sessions,
         finalized: SweepDir::of(dir).is_finalized(),
+        problems,
+    })
+}
+
+/// What `status` reads of one part.
+struct PartKeys {
+    rows: u64,
+    /// The run that wrote it (its start), where the part names one.
+    session: Option<String>,
+    /// Each row's key and whether it succeeded.
+    keys: Vec<(JobKey, bool)>,
+}
+
+/// The key and status columns of a part, after the checks of [`read_part`]: its hash and
+/// its engine.
+///
+/// [`read_part`]: crate::folder::checkpoint::read_part
+fn read_keys(path: &Path) -> Result<PartKeys, StoreError> {
+    let fmt = |e: &dyn std::fmt::Display| StoreError::Format {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    };
+    let bytes = bytes::Bytes::from(read_checked(path)?);
+    let builder = ParquetRecordBatchReaderBuilder::try_new(bytes).map_err(|e| fmt(&e))?;
+    let meta = key_values(builder.metadata());
+    check_engine(path, &meta)?;
+    let session = meta
+        .into_iter()
+        .find(|(k, _)| k == SESSION_KEY)
+        .map(|(_, v)| v);
+    let rows = builder.metadata().file_metadata().num_rows() as u64;
+    let mask = ProjectionMask::columns(builder.parquet_schema(), ["job_key", "status"]);
+    let reader = builder.with_projection(mask).build().map_err(|e| fmt(&e))?;
+    let mut keys = Vec::with_capacity(rows as usize);
+    for batch in reader {
+        let batch = batch.map_err(|e| fmt(&e))?;
+        let (Some(k), Some(st)) = (
+            batch
+                .column_by_name("job_key")
+                .and_then(|c| c.as_any().downcast_ref::<StringArray>()),
+            batch
+                .column_by_name("status")
+                .and_then(|c| c.as_any().downcast_ref::<StringArray>()),
+        ) else {
+            return Err(fmt(&"job_key or status column missing"));
+        };
+        for i in 0..k.len() {
+            let key = k
+                .value(i)
+                .parse::<JobKey>()
+                .map_err(|_| fmt(&format!("bad job_key {:?}", k.value(i))))?;
+            keys.push((key, st.value(i) == STATUS_OK));
+        }
+    }
+    Ok(PartKeys {
+        rows,
+        session,
+        keys,
     })
 }
 
@@ -262,6 +397,20 @@ mod tests {
     use super::*;
 
     #[test]
+    fn rates_have_three_significant_figures() {
+        for (x, want) in [
+            (16.9933, "17.0"),
+            (0.12345, "0.123"),
+            (123.456, "123"),
+            (12345.0, "12300"),
+            (0.0, "0"),
+            (2.0, "2.00"),
+        ] {
+            assert_eq!(format_rate(x), want, "{x}");
+        }
+    }
+
+    #[test]
     fn the_throughput_counts_the_time_jobs_ran_and_not_the_gap_between_runs() {
         let run = |start: f64, parts: &[(f64, u64)]| (Some(format!("{start:.3}")), parts.to_vec());
         // 100 rows in 10 s, an idle hour, then 100 more in 10 s: 10 jobs/s, not 200/3620.
@@ -283,7 +432,7 @@ mod tests {
     }
     use crate::Shard;
     use crate::folder::checkpoint::parts_dir;
-    use crate::testutil::{record, tiny_sweep, write_part};
+    use crate::testutil::{TINY, record, tiny_sweep, write_part};
 
     #[test]
     fn counts_done_and_failed_jobs_from_the_parts() {
@@ -327,6 +476,8 @@ mod tests {
         );
         assert!(report.last_checkpoint.is_some());
         assert!(!report.finalized);
+        // The part that only repeats another's job is this sweep's all the same.
+        assert_eq!(report.problems, []);
         if let Some(eta) = time_left(&report, None) {
             assert!(eta >= 0.0 && eta.is_finite(), "{eta}");
         }
@@ -350,6 +501,54 @@ mod tests {
         assert!(
             junk.exists(),
             "status only reads; the next run sets it aside"
+        );
+        assert_eq!(report.problems.len(), 1);
+        assert_eq!(report.problems[0].kind, ProblemKind::Damaged);
+        assert!(!report.refused());
+        let line = report.problems[0].describe();
+        assert!(
+            line.contains("part-all-000001-0123456789abcdef.parquet")
+                && line.contains("sets it aside as *.corrupt"),
+            "{line}"
+        );
+    }
+
+    #[test]
+    fn a_part_of_another_sweep_is_reported_as_the_run_refuses_it() {
+        let sweep = tiny_sweep();
+        let other = Sweep::from_str(&TINY.replace("seed = 7", "seed = 8"), "other.toml").unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        write_part(
+            &sweep,
+            dir.path(),
+            Shard::WHOLE,
+            vec![record(&sweep, 0, true)],
+        );
+        write_part(
+            &other,
+            dir.path(),
+            Shard::WHOLE,
+            vec![record(&other, 1, true)],
+        );
+        let report = status(dir.path(), &sweep).unwrap();
+        assert_eq!((report.done, report.parts), (1, 2));
+        assert!(report.refused());
+        let line = report.problems[0].describe();
+        assert!(
+            line.contains("none of its 1 jobs is a job of this folder's spec")
+                && line.contains("refuse the folder"),
+            "{line}"
+        );
+        // The run's reading of the parts refuses it in the same words.
+        let found = crate::folder::finalize::PartIndex::build_as(
+            &sweep,
+            dir.path(),
+            Damaged::Skip,
+            &|_| {},
+        );
+        assert_eq!(
+            found.err().map(|e| e.to_string()),
+            Some(report.problems[0].message.clone())
         );
     }
 
@@ -384,6 +583,7 @@ mod tests {
             throughput: Some(4.0),
             sessions: 1,
             finalized: false,
+            problems: Vec::new(),
         };
         assert_eq!(time_left(&report, None), Some(15.0));
         let stalled = StatusReport {

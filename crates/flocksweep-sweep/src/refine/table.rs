@@ -261,7 +261,11 @@ fn check_observable(
             known.join(", ")
         )
     } else {
-        format!("unknown observable (known: {})", known.join(", "))
+        format!(
+            "unknown observable{} (known: {})",
+            flocksweep_model::suggest::did_you_mean(obs, known.iter().copied()),
+            known.join(", ")
+        )
     };
     let key = match rule_key {
         Some(k) if flag => at(k),

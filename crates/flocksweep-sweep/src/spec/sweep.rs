@@ -6,6 +6,7 @@ use std::path::Path;
 use flocksweep_model::ParamKind;
 use flocksweep_model::Params;
 use flocksweep_model::params::{PARAMS, ParamDef, ParamValue, param};
+use flocksweep_model::suggest;
 use serde::Deserialize;
 use sha2::{Digest, Sha256};
 use thiserror::Error;
@@ -165,9 +166,12 @@ impl Sweep {
 
     /// Parses and expands spec text; `file` names it in errors.
     pub fn from_str(text: &str, file: &str) -> Result<Sweep, SpecError> {
-        let spec: SweepSpec = toml::from_str(text).map_err(|e| SpecError::Toml {
-            file: file.to_string(),
-            message: e.to_string().trim_end().to_string(),
+        let spec: SweepSpec = toml::from_str(text).map_err(|e| {
+            let message = e.to_string().trim_end().to_string();
+            SpecError::Toml {
+                file: file.to_string(),
+                message: format!("{message}{}", suggest::in_serde_message(&message)),
+            }
         })?;
         Sweep::expand(spec, text, file)
     }
@@ -218,6 +222,9 @@ impl Sweep {
             points.push_block(case_idx as u32, case.params, param_rows(case.axes));
         }
         all_axes.sort_by_key(|n| PARAM_NAMES.iter().position(|p| p == n));
+        if cases.len() > 1 {
+            check_repeats(&points, &cases, &all_axes, file)?;
+        }
         if points.len() > u32::MAX as usize {
             return Err(SpecError::at(
                 file,
@@ -372,6 +379,7 @@ impl Case {
                 .iter()
                 .map(|v| typed_value(def, v).map_err(|m| SpecError::at(file, &loc, v, &m)))
                 .collect::<Result<Vec<_>, _>>()?;
+            check_distinct(&values, &loc, value, file)?;
             if values.len() == 1 && !is_axis(value) {
                 def.set(&mut case.params, values[0]);
             } else {
@@ -450,6 +458,90 @@ impl Case {
         }
         Err(SpecError::at(file, &loc, value, &message))
     }
+}
+
+/// Refuses an axis that holds a value twice: its points would repeat, and each repeated job
+/// would run twice under the same key.
+fn check_distinct(
+    values: &[ParamValue],
+    loc: &str,
+    axis: &toml::Value,
+    file: &str,
+) -> Result<(), SpecError> {
+    // The values of one axis are of one kind, so one number tells them apart (0 and -0 as
+    // one value).
+    let identity = |v: &ParamValue| match *v {
+        ParamValue::Real(x) => (x + 0.0).to_bits(),
+        ParamValue::Count(n) => n,
+        ParamValue::Model(m) => m as u64,
+        ParamValue::Choice(name) => {
+            use std::hash::{Hash, Hasher};
+            let mut h = std::collections::hash_map::DefaultHasher::new();
+            name.hash(&mut h);
+            h.finish()
+        }
+    };
+    let mut first: std::collections::HashMap<u64, usize> = std::collections::HashMap::new();
+    for (i, v) in values.iter().enumerate() {
+        let Some(&j) = first.get(&identity(v)) else {
+            first.insert(identity(v), i);
+            continue;
+        };
+        let name = loc.rsplit('.').next().unwrap_or(loc);
+        return Err(SpecError::at(
+            file,
+            loc,
+            axis,
+            &format!(
+                "the axis {name} holds {} twice (at positions {} and {}): every value of an axis \
+                 must differ, or the same jobs would run twice",
+                as_written(v),
+                j + 1,
+                i + 1
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Refuses a point that two `[[cases]]` both hold: its jobs would run twice under the same
+/// keys. Points of one case differ already (its axes' values do).
+fn check_repeats(
+    points: &Points,
+    cases: &[toml::Table],
+    axes: &[&'static str],
+    file: &str,
+) -> Result<(), SpecError> {
+    use std::hash::{Hash, Hasher};
+    let text = |i: usize| crate::spec::job::canonical_params(&points.params(i));
+    // A hash of each point's canonical parameters (its job keys' text), confirmed on a hit
+    // (two points whose hashes alone collide, one in 2^64, keep the first's slot).
+    let mut seen: std::collections::HashMap<u64, usize> = std::collections::HashMap::new();
+    for i in 0..points.len() {
+        let canonical = text(i);
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        canonical.hash(&mut h);
+        let j = *seen.entry(h.finish()).or_insert(i);
+        if j != i && text(j) == canonical {
+            let (a, b) = (points.get(j), points.get(i));
+            let shown: Vec<String> = PARAMS
+                .iter()
+                .filter(|d| axes.contains(&d.name) || cases[b.case as usize].contains_key(d.name))
+                .map(|d| format!("{} = {}", d.name, as_written(&d.get(&b.params))))
+                .collect();
+            return Err(SpecError::at(
+                file,
+                &format!("cases[{}]", b.case),
+                format!("the point {}", shown.join(", ")),
+                &format!(
+                    "cases[{}] holds this point too: its jobs would run twice under the same \
+                     keys; leave it out of one case",
+                    a.case
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// The rows of `PARAMS` of a case's axes, with their values, as `Points` keeps them.
@@ -626,7 +718,11 @@ fn check_names(table: &toml::Table, file: &str, prefix: &str) -> Result<(), Spec
                 file,
                 &format!("{prefix}.{key}"),
                 value,
-                &format!("unknown parameter (known: {})", PARAM_NAMES.join(", ")),
+                &format!(
+                    "unknown parameter{} (known: {})",
+                    suggest::did_you_mean(key, PARAM_NAMES.iter().copied()),
+                    PARAM_NAMES.join(", ")
+                ),
             ));
         }
     }
