@@ -342,7 +342,8 @@ class Sweep:
           metadata without the prefix (``spec``, ``spec_hash``, ``provenance`` as JSON
           text, ``engine``, ``schema_version``; the mesh's ``mesh_level``…).
 
-        Two rows with the same coordinates (a spec that repeats a point) raise ValueError.
+        Two rows with the same coordinates raise ValueError (a sweep makes none: a spec that
+        repeats a point is refused).
         """
         from . import _xarray
 

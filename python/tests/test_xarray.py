@@ -237,14 +237,14 @@ def test_cases_become_dimensions_missing_where_no_case_covers(xr, cases):
     assert set(runs.status.values[runs.status.notnull().values]) == {"ok"}
 
 
-def test_a_repeated_point_is_an_error_not_a_dropped_row(xr, tmp_path):
+def test_a_repeated_point_is_refused_by_the_spec_before_any_row(xr, tmp_path):
+    # A point in two cases would give two rows of one coordinate; the spec refuses it, so no
+    # folder holds one (to_xarray still checks, for tables written by hand).
     spec = CASES_SPEC.replace('name = "cases"', 'name = "repeated"') + "[[cases]]\nk = 0.5\n"
-    s = flocksweep.sweep(spec, out=tmp_path / "out", progress=False)
-    with pytest.raises(ValueError, match=r"rows \d+ and \d+ \(points \d+ and \d+\) have the "
-                       "same coordinates"):
-        s.to_xarray()
-    with pytest.raises(ValueError, match="same coordinates"):
-        s.to_xarray("runs")
+    with pytest.raises(flocksweep.SpecError, match=r"cases\[3\] = the point .*: cases\[0\] holds "
+                       "this point too"):
+        flocksweep.sweep(spec, out=tmp_path / "out", progress=False)
+    assert not (tmp_path / "out").exists()
 
 
 def test_unknown_table_is_a_value_error(xr, quick):
