@@ -128,9 +128,14 @@ fn print_calibration(sweep: &Sweep, threads: usize, refine: Option<(u64, u64)>) 
     ns.dedup();
     for n in ns {
         let of_n: Vec<&Pilot> = pilots.iter().filter(|p| p.n_agents == n).collect();
-        let (lo, hi) = of_n.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), p| {
-            (lo.min(p.seconds_per_step), hi.max(p.seconds_per_step))
-        });
+        let range = |f: &dyn Fn(&Pilot) -> f64| {
+            of_n.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), p| {
+                (lo.min(f(p)), hi.max(f(p)))
+            })
+        };
+        let (lo, hi) = range(&|p| p.seconds_per_step);
+        let (tail_lo, tail_hi) = range(&|p| p.tail_seconds_per_step);
+        let steps = of_n.iter().map(|p| p.steps).max().unwrap_or(0);
         // r to four decimals (a linspace value like 4.954545454545455 reads as 4.9545).
         let short = |r: f64| {
             format!("{:.4}", r)
@@ -145,17 +150,21 @@ fn print_calibration(sweep: &Sweep, threads: usize, refine: Option<(u64, u64)>) 
             format!("r = {r0} … {r1}")
         };
         println!(
-            "calibration ({} kernel, N = {n}): {} pilot run{} ({rs}, from the jobs' start): {:.2} to {:.2} µs per step",
+            "calibration ({} kernel, N = {n}): {} pilot run{} ({rs}, each the longest job of its r, \
+             timed from its start for up to {steps} steps): {:.2} to {:.2} µs per step on average, \
+             {:.2} to {:.2} in the second half (the rate of the steps beyond)",
             kernel.name(),
             of_n.len(),
             if of_n.len() == 1 { "" } else { "s" },
             lo * 1e6,
-            hi * 1e6
+            hi * 1e6,
+            tail_lo * 1e6,
+            tail_hi * 1e6,
         );
     }
     println!(
-        "calibration noise: each pilot is the median of {PILOT_REPEATS} timings, which spread by up \
-         to {:.0} % of it{}",
+        "calibration noise: each stretch of a pilot is the least of {PILOT_REPEATS} timings, \
+         whose totals spread by up to {:.0} %{}",
         100.0 * spread,
         if spread > 0.25 {
             " (a busy machine: run plan again when it is idle)"

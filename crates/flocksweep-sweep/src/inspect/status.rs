@@ -154,8 +154,8 @@ pub fn format_time(t: SystemTime) -> String {
 /// columns, after the checks a run makes (its hash, its engine, whether any of its jobs is
 /// one of the sweep's), so that it reports what the next run would find.
 pub fn status(dir: &Path, sweep: &Sweep) -> Result<StatusReport, StoreError> {
-    // Per key: succeeded, its first part, whether it is a job of the sweep (set below).
-    let mut statuses: HashMap<JobKey, (bool, u32, AtomicBool)> = HashMap::new();
+    // Whether each key is a job of the sweep is set below.
+    let mut statuses: KeyStatus = HashMap::new();
     // Keys met again in a later part, with that part.
     let mut again: Vec<(JobKey, u32)> = Vec::new();
     let mut times: Vec<(SystemTime, u64)> = Vec::new();
@@ -219,23 +219,7 @@ pub fn status(dir: &Path, sweep: &Sweep) -> Result<StatusReport, StoreError> {
             None => (0, 0),
         })
         .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
-    // A part none of whose jobs is the sweep's is another sweep's, as the run finds it.
-    let mut used = vec![false; files.len()];
-    for (_, part, member) in statuses.values() {
-        used[*part as usize] |= member.load(Ordering::Relaxed);
-    }
-    for (key, part) in &again {
-        used[*part as usize] |= statuses[key].2.load(Ordering::Relaxed);
-    }
-    for (index, path) in files.iter().enumerate() {
-        if rows_of[index] > 0 && !used[index] {
-            let e = not_of_this_sweep(path, rows_of[index] as usize, &sweep.spec_hash);
-            problems.push(PartProblem {
-                kind: ProblemKind::Foreign,
-                message: e.to_string(),
-            });
-        }
-    }
+    problems.extend(foreign_parts(&files, &rows_of, &statuses, &again, sweep));
     times.sort();
     let n_sessions = sessions.len();
     let throughput = running_throughput(sessions);
@@ -253,6 +237,36 @@ pub fn status(dir: &Path, sweep: &Sweep) -> Result<StatusReport, StoreError> {
         finalized: SweepDir::of(dir).is_finalized(),
         problems,
     })
+}
+
+/// Per key: succeeded, its first part, whether it is a job of the sweep.
+type KeyStatus = HashMap<JobKey, (bool, u32, AtomicBool)>;
+
+/// The parts none of whose jobs is the sweep's (`statuses` marked), as the run refuses them:
+/// another sweep's. `again`: keys met again in a later part, with that part.
+fn foreign_parts(
+    files: &[std::path::PathBuf],
+    rows_of: &[u64],
+    statuses: &KeyStatus,
+    again: &[(JobKey, u32)],
+    sweep: &Sweep,
+) -> Vec<PartProblem> {
+    let mut used = vec![false; files.len()];
+    for (_, part, member) in statuses.values() {
+        used[*part as usize] |= member.load(Ordering::Relaxed);
+    }
+    for (key, part) in again {
+        used[*part as usize] |= statuses[key].2.load(Ordering::Relaxed);
+    }
+    files
+        .iter()
+        .enumerate()
+        .filter(|&(index, _)| rows_of[index] > 0 && !used[index])
+        .map(|(index, path)| PartProblem {
+            kind: ProblemKind::Foreign,
+            message: not_of_this_sweep(path, rows_of[index] as usize, &sweep.spec_hash).to_string(),
+        })
+        .collect()
 }
 
 /// What `status` reads of one part.
