@@ -139,7 +139,7 @@ pub(crate) fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
         f.write_all(bytes)
             .map_err(|source| flocksweep_sweep::folder::store::StoreError::Io {
                 path: path.to_path_buf(),
-                source,
+                error: source,
             })
     })
     .map_err(PlotError::Write)

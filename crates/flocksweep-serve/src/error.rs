@@ -19,20 +19,20 @@ pub enum ServeError {
         problem: String,
     },
     /// The replay cache folder cannot be made.
-    #[error("{path}: cannot make the replay cache folder: {source}")]
+    #[error("{path}: cannot make the replay cache folder: {error}")]
     Cache {
         /// The folder.
         path: PathBuf,
         /// The error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// The address cannot be bound.
-    #[error("cannot listen on {addr}: {source}")]
+    #[error("cannot listen on {addr}: {error}")]
     Bind {
         /// The address.
         addr: SocketAddr,
         /// The error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// The async runtime did not start.
     #[error("cannot start the server's runtime: {0}")]

@@ -81,10 +81,14 @@ async fn run(
     let addr = SocketAddr::new(options.bind, options.port);
     let listener = tokio::net::TcpListener::bind(addr)
         .await
-        .map_err(|source| ServeError::Bind { addr, source })?;
-    let local = listener
-        .local_addr()
-        .map_err(|source| ServeError::Bind { addr, source })?;
+        .map_err(|source| ServeError::Bind {
+            addr,
+            error: source,
+        })?;
+    let local = listener.local_addr().map_err(|source| ServeError::Bind {
+        addr,
+        error: source,
+    })?;
     let signal = shutdown_signal();
     on_ready(local, sweeps);
     let stop = Arc::new(tokio::sync::Notify::new());

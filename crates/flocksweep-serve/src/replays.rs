@@ -59,7 +59,7 @@ impl Replays {
     pub(crate) fn new(cache: PathBuf, max: usize) -> Result<Replays, ServeError> {
         std::fs::create_dir_all(&cache).map_err(|source| ServeError::Cache {
             path: cache.clone(),
-            source,
+            error: source,
         })?;
         if let Ok(read) = std::fs::read_dir(&cache) {
             for e in read.flatten() {

@@ -17,26 +17,8 @@ pub(crate) struct BadInput(pub anyhow::Error);
 
 impl std::fmt::Display for BadInput {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&said_once(&self.0))
+        write!(f, "{:#}", self.0)
     }
-}
-
-/// An error and its causes, joined by ": " as anyhow's `{:#}` joins them, but each said once:
-/// a cause whose text the message already holds (an error that prints its OS error and also
-/// returns it as its source) is left out.
-pub(crate) fn said_once(err: &anyhow::Error) -> String {
-    let mut text = String::new();
-    for cause in err.chain() {
-        let part = cause.to_string();
-        if text.contains(&part) {
-            continue;
-        }
-        if !text.is_empty() {
-            text.push_str(": ");
-        }
-        text.push_str(&part);
-    }
-    text
 }
 
 impl std::error::Error for BadInput {}

@@ -163,7 +163,7 @@ fn main() -> ExitCode {
                 eprintln!("error: {b}");
                 return ExitCode::from(exit::BAD_INPUT);
             }
-            eprintln!("error: {}", exit::said_once(&err));
+            eprintln!("error: {err:#}");
             ExitCode::from(exit::FAILURE)
         }
     }

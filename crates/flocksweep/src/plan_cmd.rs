@@ -135,7 +135,7 @@ fn print_calibration(sweep: &Sweep, threads: usize, refine: Option<(u64, u64)>) 
         };
         let (lo, hi) = range(&|p| p.seconds_per_step);
         let (tail_lo, tail_hi) = range(&|p| p.tail_seconds_per_step);
-        let steps = of_n.iter().map(|p| p.steps).max().unwrap_or(0);
+        let steps = of_n.iter().map(|p| p.steps()).max().unwrap_or(0);
         // r to four decimals (a linspace value like 4.954545454545455 reads as 4.9545).
         let short = |r: f64| {
             format!("{:.4}", r)

@@ -28,13 +28,16 @@ pub struct Pilot {
     pub seconds_per_step: f64,
     /// Seconds per step of its second half (the median stretch): what later steps cost.
     pub tail_seconds_per_step: f64,
-    /// Steps timed.
-    pub steps: u64,
     /// Cumulative seconds at each 1024 steps of the run, from its start (setup included).
     curve: Vec<(u64, f64)>,
 }
 
 impl Pilot {
+    /// Steps timed (0 for a job too large to reach the first mark).
+    pub fn steps(&self) -> u64 {
+        self.curve.last().map_or(0, |m| m.0)
+    }
+
     /// Estimated seconds of a job of `steps` steps: the curve at `steps`, or its end plus the
     /// tail rate for the steps beyond.
     pub fn seconds_for(&self, steps: u64) -> f64 {
@@ -146,7 +149,6 @@ pub fn pilot(kernel: Kernel, params: &Params) -> (Pilot, f64) {
         radius: params.radius,
         seconds_per_step: per_step,
         tail_seconds_per_step: tail,
-        steps: curve.last().map_or(0, |m| m.0),
         curve,
     };
     if probe * 1024.0 > PILOT_SECONDS {
@@ -308,7 +310,6 @@ mod tests {
             radius: 1.0,
             seconds_per_step: 3.048 / 2048.0,
             tail_seconds_per_step: 1e-3,
-            steps: 2048,
             curve: vec![(1024, 2.024), (2048, 3.048)],
         };
         let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
@@ -329,9 +330,13 @@ mod tests {
             ..Params::paper_defaults()
         };
         let (p, spread) = pilot(Kernel::Portable, &params);
-        assert!(p.steps > 0 && p.steps <= params.steps(), "{}", p.steps);
+        assert!(
+            p.steps() > 0 && p.steps() <= params.steps(),
+            "{}",
+            p.steps()
+        );
         assert!(spread >= 0.0 && p.tail_seconds_per_step > 0.0);
-        let (a, b) = (p.seconds_for(p.steps), p.seconds_for(2 * p.steps));
+        let (a, b) = (p.seconds_for(p.steps()), p.seconds_for(2 * p.steps()));
         assert!(b > a && a > 0.0, "{a} {b}");
     }
 }

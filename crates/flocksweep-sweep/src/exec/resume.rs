@@ -21,12 +21,12 @@ pub enum OutputError {
         reason: String,
     },
     /// The folder cannot be created or written.
-    #[error("{path}: cannot write the output folder: {source}")]
+    #[error("{path}: cannot write the output folder: {error}")]
     Unwritable {
         /// The path.
         path: PathBuf,
         /// The error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// A live process runs a sweep or merge on the folder.
     #[error(
@@ -85,7 +85,10 @@ pub enum Prepared {
 pub fn prepare_output(dir: &Path, sweep: &Sweep, force: bool) -> Result<Prepared, OutputError> {
     let unwritable = |path: &Path| {
         let path = path.to_path_buf();
-        move |source| OutputError::Unwritable { path, source }
+        move |source| OutputError::Unwritable {
+            path,
+            error: source,
+        }
     };
     let mut prepared = Prepared::Fresh;
     let occupied = dir.exists() && !only_an_unfinished_start(dir).map_err(unwritable(dir))?;
@@ -128,14 +131,20 @@ pub fn prepare_output(dir: &Path, sweep: &Sweep, force: bool) -> Result<Prepared
             f.write_all(sweep.spec_text.as_bytes())
                 .map_err(|source| StoreError::Io {
                     path: spec_path.clone(),
-                    source,
+                    error: source,
                 })
         })
         .map_err(|e| match e {
-            StoreError::Io { path, source } => OutputError::Unwritable { path, source },
+            StoreError::Io {
+                path,
+                error: source,
+            } => OutputError::Unwritable {
+                path,
+                error: source,
+            },
             other => OutputError::Unwritable {
                 path: spec_path.clone(),
-                source: std::io::Error::other(other.to_string()),
+                error: std::io::Error::other(other.to_string()),
             },
         })?;
     }

@@ -41,7 +41,7 @@ pub fn part_files(dir: &Path) -> Result<Vec<PathBuf>, StoreError> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(&parts)
         .map_err(|source| StoreError::Io {
             path: parts.clone(),
-            source,
+            error: source,
         })?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| {
@@ -77,7 +77,7 @@ pub fn read_part(path: &Path) -> Result<Vec<JobRecord>, StoreError> {
 pub fn read_checked(path: &Path) -> Result<Vec<u8>, StoreError> {
     let bytes = std::fs::read(path).map_err(|source| StoreError::Io {
         path: path.to_path_buf(),
-        source,
+        error: source,
     })?;
     let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
     let want = name
@@ -195,7 +195,7 @@ pub fn for_each_part_as(
                 let aside = path.with_extension("parquet.corrupt");
                 std::fs::rename(&path, &aside).map_err(|source| StoreError::Io {
                     path: path.clone(),
-                    source,
+                    error: source,
                 })?;
                 on_event(RunnerEvent::CorruptCheckpoint {
                     path: aside,
@@ -283,14 +283,14 @@ impl<'a> PartWriter<'a> {
         let parts = parts_dir(dir);
         std::fs::create_dir_all(&parts).map_err(|source| StoreError::Io {
             path: parts.clone(),
-            source,
+            error: source,
         })?;
         let tag = shard.tag();
         let prefix = format!("part-{tag}-");
         let seq = std::fs::read_dir(&parts)
             .map_err(|source| StoreError::Io {
                 path: parts.clone(),
-                source,
+                error: source,
             })?
             .filter_map(|e| e.ok()?.file_name().into_string().ok())
             .filter_map(|n| {
@@ -360,7 +360,7 @@ impl<'a> PartWriter<'a> {
         {
             return Err(StoreError::Io {
                 path,
-                source: std::io::Error::new(
+                error: std::io::Error::new(
                     std::io::ErrorKind::StorageFull,
                     format!(
                         "no space left on device (injected by {})",
@@ -373,7 +373,7 @@ impl<'a> PartWriter<'a> {
             use std::io::Write;
             f.write_all(&bytes).map_err(|source| StoreError::Io {
                 path: path.clone(),
-                source,
+                error: source,
             })
         })?;
         self.seq += 1;
@@ -648,7 +648,10 @@ mod tests {
         writer.push(record(&sweep, 2, true));
         let e = writer.flush().unwrap_err();
         match &e {
-            StoreError::Io { path, source } => {
+            StoreError::Io {
+                path,
+                error: source,
+            } => {
                 assert_eq!(source.kind(), std::io::ErrorKind::StorageFull);
                 assert!(name(path).starts_with("part-all-000001-"), "{path:?}");
             }

@@ -91,12 +91,12 @@ pub enum LockError {
     #[error("{0}")]
     Held(Box<Held>),
     /// The lock file cannot be written or read.
-    #[error("{path}: cannot take the folder lock: {source}")]
+    #[error("{path}: cannot take the folder lock: {error}")]
     Io {
         /// The file.
         path: PathBuf,
         /// The error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
 }
 
@@ -174,7 +174,7 @@ fn is_live(holder: &Holder, touched: SystemTime, timeout: Duration) -> bool {
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> LockError + '_ {
     move |source| LockError::Io {
         path: path.to_path_buf(),
-        source,
+        error: source,
     }
 }
 

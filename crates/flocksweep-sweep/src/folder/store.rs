@@ -33,12 +33,12 @@ pub const SCHEMA_VERSION: &str = "1";
 #[derive(Debug, Error)]
 pub enum StoreError {
     /// An I/O error on a path.
-    #[error("{path}: {source}")]
+    #[error("{path}: {error}")]
     Io {
         /// The path.
         path: PathBuf,
         /// The error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// A checkpoint part that belongs to another sweep: refused, not skipped.
     #[error("{path}: {message}")]
@@ -61,7 +61,7 @@ pub enum StoreError {
 pub(crate) fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> StoreError + '_ {
     move |source| StoreError::Io {
         path: path.to_path_buf(),
-        source,
+        error: source,
     }
 }
 
@@ -203,7 +203,7 @@ impl ParquetSink {
                 match inner.downcast::<std::io::Error>() {
                     Ok(io) => StoreError::Io {
                         path: self.tmp.clone(),
-                        source: *io,
+                        error: *io,
                     },
                     Err(other) => fmt_err(&self.path, other),
                 }

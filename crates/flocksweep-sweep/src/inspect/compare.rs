@@ -5,11 +5,8 @@
 //! Both sides go through the same writer ([`observables_json`]), so a value that reads back
 //! equal is the same bits: the comparison is exact, `wall_s` and the kernel's name aside.
 
-use std::fs::File;
 use std::path::{Path, PathBuf};
 
-use arrow::array::{Array, StringArray};
-use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use serde_json::{Map, Value, json};
 
 use crate::exec::frontend::observables_json;
@@ -17,8 +14,8 @@ use crate::folder::RUNS_FILE;
 use crate::folder::checkpoint::read_part;
 use crate::folder::finalize::PROVENANCE_KEY;
 use crate::folder::record::JobRecord;
-use crate::folder::store::{StoreError, fmt_err, io_err, key_values, records_from_batch};
-use crate::inspect::replay::{Recorded, Replay, ReplayError};
+use crate::folder::store::{StoreError, records_from_batch};
+use crate::inspect::replay::{Recorded, Replay, ReplayError, row_in_runs};
 
 /// One column whose value differs.
 #[derive(Debug, Clone, PartialEq)]
@@ -117,8 +114,8 @@ pub fn compare(
     }))
 }
 
-/// The job's row in `file` (`runs.parquet`, read a batch at a time, or a checkpoint part)
-/// and the kernel its provenance names.
+/// The job's row in `file` (`runs.parquet` or a checkpoint part) and the kernel its
+/// provenance names.
 fn read_row(
     file: &Path,
     replay: &Replay,
@@ -128,26 +125,14 @@ fn read_row(
         let row = read_part(file)?.into_iter().find(|r| r.key == key);
         return Ok(row.map(|r| (r, None)));
     }
-    let builder = ParquetRecordBatchReaderBuilder::try_new(File::open(file).map_err(io_err(file))?)
-        .map_err(|e| fmt_err(file, e))?;
-    let kernel = key_values(builder.metadata())
+    let Some((batch, meta)) = row_in_runs(file, &key, None)? else {
+        return Ok(None);
+    };
+    let kernel = meta
         .into_iter()
         .find(|(k, _)| k == PROVENANCE_KEY)
         .and_then(|(_, v)| serde_json::from_str::<Value>(&v).ok())
         .and_then(|p| p.get("kernel").and_then(Value::as_str).map(str::to_string));
-    let wanted = key.to_string();
-    for batch in builder.build().map_err(|e| fmt_err(file, e))? {
-        let batch = batch.map_err(|e| fmt_err(file, e))?;
-        let Some(keys) = batch
-            .column_by_name("job_key")
-            .and_then(|c| c.as_any().downcast_ref::<StringArray>())
-        else {
-            return Err(fmt_err(file, "column job_key is missing"));
-        };
-        if let Some(i) = (0..keys.len()).find(|&i| keys.value(i) == wanted) {
-            let row = records_from_batch(&batch.slice(i, 1), file)?;
-            return Ok(row.into_iter().next().map(|r| (r, kernel)));
-        }
-    }
-    Ok(None)
+    let row = records_from_batch(&batch, file)?.into_iter().next();
+    Ok(row.map(|r| (r, kernel)))
 }

@@ -14,7 +14,7 @@ use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use arrow::array::{Array, StringArray, UInt32Array};
+use arrow::array::{Array, RecordBatch, StringArray, UInt32Array};
 use flocksweep_model::{Event, Kernel, Observables, Params, RunError, RunOptions, run};
 use parquet::arrow::ProjectionMask;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
@@ -23,7 +23,7 @@ use thiserror::Error;
 
 use crate::exec::frontend::run_record;
 use crate::folder::checkpoint::{part_files, read_part};
-use crate::folder::store::StoreError;
+use crate::folder::store::{Metadata, StoreError, fmt_err, io_err, key_values};
 use crate::inspect::run_folder::{RunFolder, RunFolderError, tool_name};
 use crate::spec::job::{Job, JobKey};
 use crate::spec::{SpecError, Sweep};
@@ -282,53 +282,64 @@ fn recorded(dir: &Path, key: &JobKey) -> Result<Option<Row>, ReplayError> {
 
 /// The row of `key` in `runs.parquet`, reading four columns.
 fn find_in_runs(path: &Path, key: &JobKey) -> Result<Option<Row>, StoreError> {
-    let format = |e: &dyn std::fmt::Display| StoreError::Format {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    };
-    let file = File::open(path).map_err(|source| StoreError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| format(&e))?;
     let columns = ["job_key", "point", "realization", "status"];
-    let mask = ProjectionMask::columns(builder.parquet_schema(), columns);
+    let Some((batch, _)) = row_in_runs(path, key, Some(&columns))? else {
+        return Ok(None);
+    };
+    let strings = |name| {
+        batch
+            .column_by_name(name)
+            .and_then(|c| c.as_any().downcast_ref::<StringArray>())
+    };
+    let counts = |name| {
+        batch
+            .column_by_name(name)
+            .and_then(|c| c.as_any().downcast_ref::<UInt32Array>())
+    };
+    let (Some(status), Some(points), Some(reals)) =
+        (strings("status"), counts("point"), counts("realization"))
+    else {
+        return Err(fmt_err(
+            path,
+            "a column of point, realization, status is missing",
+        ));
+    };
+    Ok(Some(Row {
+        point: points.value(0),
+        realization: reals.value(0),
+        recorded: Recorded::Row {
+            status: status.value(0).to_string(),
+            file: path.to_path_buf(),
+        },
+    }))
+}
+
+/// The row of `key` in the `runs.parquet` at `path`, as a batch of one row of `columns`
+/// (every column with `None`), read a batch at a time; with the file's metadata.
+pub(crate) fn row_in_runs(
+    path: &Path,
+    key: &JobKey,
+    columns: Option<&[&str]>,
+) -> Result<Option<(RecordBatch, Metadata)>, StoreError> {
+    let file = File::open(path).map_err(io_err(path))?;
+    let mut builder =
+        ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| fmt_err(path, e))?;
+    let meta = key_values(builder.metadata());
+    if let Some(columns) = columns {
+        let mask = ProjectionMask::columns(builder.parquet_schema(), columns.iter().copied());
+        builder = builder.with_projection(mask);
+    }
     let wanted = key.to_string();
-    for batch in builder
-        .with_projection(mask)
-        .build()
-        .map_err(|e| format(&e))?
-    {
-        let batch = batch.map_err(|e| format(&e))?;
-        let strings = |name| {
-            batch
-                .column_by_name(name)
-                .and_then(|c| c.as_any().downcast_ref::<StringArray>())
-        };
-        let counts = |name| {
-            batch
-                .column_by_name(name)
-                .and_then(|c| c.as_any().downcast_ref::<UInt32Array>())
-        };
-        let (Some(keys), Some(status), Some(points), Some(reals)) = (
-            strings("job_key"),
-            strings("status"),
-            counts("point"),
-            counts("realization"),
-        ) else {
-            return Err(format(
-                &"a column of job_key, point, realization, status is missing",
-            ));
+    for batch in builder.build().map_err(|e| fmt_err(path, e))? {
+        let batch = batch.map_err(|e| fmt_err(path, e))?;
+        let Some(keys) = batch
+            .column_by_name("job_key")
+            .and_then(|c| c.as_any().downcast_ref::<StringArray>())
+        else {
+            return Err(fmt_err(path, "column job_key is missing"));
         };
         if let Some(i) = (0..keys.len()).find(|&i| keys.value(i) == wanted) {
-            return Ok(Some(Row {
-                point: points.value(i),
-                realization: reals.value(i),
-                recorded: Recorded::Row {
-                    status: status.value(i).to_string(),
-                    file: path.to_path_buf(),
-                },
-            }));
+            return Ok(Some((batch.slice(i, 1), meta)));
         }
     }
     Ok(None)

@@ -146,7 +146,7 @@ impl RunWritten {
             f.write_all(format!("{text}\n").as_bytes())
                 .map_err(|source| StoreError::Io {
                     path: path.clone(),
-                    source,
+                    error: source,
                 })
         })?;
         Ok(line)

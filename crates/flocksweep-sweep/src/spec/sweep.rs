@@ -31,12 +31,12 @@ pub const MAX_POINTS: u64 = 10_000_000;
 #[derive(Debug, Error)]
 pub enum SpecError {
     /// The file cannot be read.
-    #[error("{file}: cannot read the spec: {source}")]
+    #[error("{file}: cannot read the spec: {error}")]
     Read {
         /// The spec file.
         file: String,
         /// The I/O error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// The TOML is malformed, or a top-level key is unknown or of the wrong type.
     #[error("{file}: {message}")]
@@ -159,7 +159,7 @@ impl Sweep {
         let file = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|source| SpecError::Read {
             file: file.clone(),
-            source,
+            error: source,
         })?;
         Sweep::from_str(&text, &file)
     }
@@ -379,7 +379,7 @@ impl Case {
                 .iter()
                 .map(|v| typed_value(def, v).map_err(|m| SpecError::at(file, &loc, v, &m)))
                 .collect::<Result<Vec<_>, _>>()?;
-            check_distinct(&values, &loc, value, file)?;
+            check_distinct(name, &values, &loc, value, file)?;
             if values.len() == 1 && !is_axis(value) {
                 def.set(&mut case.params, values[0]);
             } else {
@@ -463,6 +463,7 @@ impl Case {
 /// Refuses an axis that holds a value twice: its points would repeat, and each repeated job
 /// would run twice under the same key.
 fn check_distinct(
+    name: &str,
     values: &[ParamValue],
     loc: &str,
     axis: &toml::Value,
@@ -487,7 +488,6 @@ fn check_distinct(
             first.insert(identity(v), i);
             continue;
         };
-        let name = loc.rsplit('.').next().unwrap_or(loc);
         return Err(SpecError::at(
             file,
             loc,
