@@ -19,7 +19,7 @@ import os
 import sys
 import warnings
 from pathlib import Path
-from typing import Any, Callable, Dict, Optional, Tuple, Union
+from typing import Any, Callable, Dict, NamedTuple, Optional, Tuple, Union
 
 import numpy as np
 import pyarrow as pa
@@ -28,7 +28,18 @@ import pyarrow.compute as pc
 from . import _flocksweep as _ext
 from ._flocksweep import SpecError, __version__
 
-__all__ = ["Run", "Sweep", "SpecError", "kernels", "load", "plan", "run", "status", "sweep"]
+__all__ = [
+    "Progress",
+    "Run",
+    "Sweep",
+    "SpecError",
+    "kernels",
+    "load",
+    "plan",
+    "run",
+    "status",
+    "sweep",
+]
 
 # The engine's parameter table: (name, kind, default, help) per row. `run`'s signature and
 # defaults come from it, never from a copy here.
@@ -214,22 +225,63 @@ def _tqdm_class() -> Any:
     return text_tqdm
 
 
+class Progress(NamedTuple):
+    """What a ``progress`` callable of :func:`sweep` is handed, as the command line's bar
+    shows it: jobs ``done`` of ``total`` (a refining sweep: of the levels so far), ``failed``,
+    ``rate`` (jobs/s of this call), ``eta_s`` (the time left, later levels of a refining sweep
+    included; 0 when done; None until a job has finished), a refining sweep's ``level`` and
+    ``levels``, and ``line``: the command line's line for an event (a level started or
+    finished, the files written), or None for a count. ``str(p)`` is the line, or the command
+    line's counter line."""
+
+    done: int
+    total: int
+    failed: int
+    rate: Optional[float]
+    eta_s: Optional[float]
+    level: Optional[int]
+    levels: Optional[int]
+    line: Optional[str] = None
+    warning: bool = False
+
+    def __str__(self) -> str:
+        if self.line is not None:
+            return self.line
+        level = f"level {self.level}/{self.levels}: " if self.level is not None else ""
+        rate = "-" if self.rate is None else _ext.format_rate(self.rate)
+        left = "-" if self.eta_s is None else _ext.format_secs(self.eta_s)
+        return (f"{level}{self.done}/{self.total} jobs done, {self.failed} failed, "
+                f"{rate} jobs/s, time left {left}")
+
+
 class _Progress:
     """Draws the session's progress with tqdm when asked and installed (see `_tqdm_class`),
-    prints its lines (the command line's words) on stderr, or hands them to ``on_text``
-    instead; passes its warnings on as warnings either way."""
+    prints its lines (the command line's words) on stderr, or hands every count and line to
+    ``on_progress`` as a :class:`Progress` instead; passes its warnings on as warnings either
+    way."""
 
     def __init__(
-        self, enabled: bool, name: str, on_text: Optional[Callable[[str], Any]] = None
+        self, enabled: bool, name: str, on_progress: Optional[Callable[[Progress], Any]] = None
     ) -> None:
-        self.enabled = enabled and on_text is None
+        self.enabled = enabled and on_progress is None
         self.name = name
         self.desc = name
-        self.on_text = on_text
+        self.on_progress = on_progress
+        self.counts = Progress(0, 0, 0, None, None, None, None)
         self.bar: Any = None
 
     def __call__(self, kind: str, a: Any, b: Any) -> None:
-        if kind == "level":
+        if kind == "counts":
+            self.counts = Progress(*a)
+            if self.on_progress is not None:
+                self.on_progress(self.counts)
+            elif self.bar is not None:
+                self.bar.set_postfix_str(
+                    f"{self.counts.failed} failed, time left "
+                    + ("-" if self.counts.eta_s is None else _ext.format_secs(self.counts.eta_s)),
+                    refresh=False,
+                )
+        elif kind == "level":
             # A refining sweep: each level starts a bar of its own.
             self.desc = f"{self.name} level {a}/{b}"
         elif kind == "start":
@@ -247,8 +299,8 @@ class _Progress:
         if warning:
             message = line[len("warning: "):] if line.startswith("warning: ") else line
             warnings.warn(f"flocksweep: {message}", RuntimeWarning, stacklevel=4)
-        if self.on_text is not None:
-            self.on_text(line)
+        if self.on_progress is not None:
+            self.on_progress(self.counts._replace(line=line, warning=warning))
         elif self.enabled and not warning:
             if self.bar is not None:
                 self.bar.write(line, file=sys.stderr)
@@ -397,7 +449,7 @@ def sweep(
     threads: Optional[int] = None,
     force: bool = False,
     kernel: Optional[str] = None,
-    progress: Union[bool, Callable[[str], Any]] = True,
+    progress: Union[bool, Callable[[Progress], Any]] = True,
 ) -> Sweep:
     """Runs or resumes a sweep exactly as ``flocksweep sweep SPEC [--out OUT]`` does: the
     same folder (default ``results/<name>/``), the same files, figures included (a refining
@@ -408,7 +460,9 @@ def sweep(
 
     ``progress=True`` draws a tqdm bar and prints the command line's lines (a folder moved
     aside, a level finished, the files written) on stderr; ``False`` prints nothing; a
-    callable gets each of those lines instead (no bar). Warnings are warnings either way.
+    callable is handed a :class:`Progress` instead (no bar): the job counts, rate and time
+    left as jobs finish (at most a few times a second), and each of those lines as its
+    ``line``. ``progress=print`` prints both. Warnings are warnings either way.
 
     Ctrl-C stops it as SIGINT stops the command line: running jobs get a moment to finish,
     everything finished is saved, the folder stays resumable, and ``KeyboardInterrupt`` is
@@ -416,8 +470,8 @@ def sweep(
     path, text, file = _spec_source(spec)
     out_s = None if out is None else os.fspath(out)
     dir = _ext.sweep_dir(path, text, file, out_s)
-    on_text = progress if callable(progress) else None
-    bar = _Progress(bool(progress), Path(dir).name, on_text)
+    on_progress = progress if callable(progress) else None
+    bar = _Progress(bool(progress), Path(dir).name, on_progress)
     try:
         dir, outcome = _ext.run_sweep(path, text, file, out_s, threads, force, kernel, bar)
     except KeyboardInterrupt:
@@ -451,9 +505,11 @@ def load(dir: Union[str, "os.PathLike[str]"]) -> Sweep:
 
 def status(dir: Union[str, "os.PathLike[str]"]) -> dict:
     """What ``flocksweep status DIR`` prints, as a dict: total, done, failed, parts,
-    rows_by_shard, last_checkpoint, throughput (jobs/s), eta_s, finalized, warnings (what
-    the next run would say of a damaged part, or of another sweep's, which it refuses; each
-    is also a RuntimeWarning)."""
+    unsaved (of done, finished by a running sweep since its last checkpoint), rows_by_shard,
+    last_checkpoint, throughput (jobs/s), eta_s (the time left, as ``flocksweep status`` says
+    it: a refining sweep's later levels included, 0 when every job is done), finalized,
+    warnings (what the next run would say of a damaged part, or of another sweep's, which it
+    refuses; each is also a RuntimeWarning)."""
     report = _ext.folder_status(os.fspath(dir))
     for line in report["warnings"]:
         warnings.warn(f"flocksweep: {line}", RuntimeWarning, stacklevel=2)

@@ -2,7 +2,7 @@
 # engine's parameter table at import time (see `inspect.signature(flocksweep.run)`).
 import os
 from pathlib import Path
-from typing import Any, Callable, Dict, Literal, Optional, Tuple, Union
+from typing import Any, Callable, Dict, Literal, NamedTuple, Optional, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -12,6 +12,17 @@ import xarray as xr  # optional: only Sweep.to_xarray needs it (pip install xarr
 __version__: str
 
 class SpecError(ValueError): ...
+
+class Progress(NamedTuple):
+    done: int
+    total: int
+    failed: int
+    rate: Optional[float]
+    eta_s: Optional[float]
+    level: Optional[int]
+    levels: Optional[int]
+    line: Optional[str] = ...
+    warning: bool = ...
 
 SpecLike = Union[str, os.PathLike[str], Dict[str, Any]]
 PathLike = Union[str, os.PathLike[str]]
@@ -81,7 +92,7 @@ def sweep(
     threads: Optional[int] = ...,
     force: bool = ...,
     kernel: Optional[str] = ...,
-    progress: Union[bool, Callable[[str], Any]] = ...,
+    progress: Union[bool, Callable[[Progress], Any]] = ...,
 ) -> Sweep: ...
 def plan(spec: SpecLike) -> Dict[str, Any]: ...
 def kernels() -> Dict[str, bool]: ...

@@ -14,7 +14,7 @@ from test_sweep import REFINE_SPEC
 # The command line's progress counter (a non-terminal stderr): jobs done with rates and
 # times. Python draws a tqdm bar instead, so these are the lines the two do not share.
 COUNTER = re.compile(
-    r"^(level \d+/\d+: )?\d+/\d+ jobs done, \d+ failed, [\d.]+ jobs/s, elapsed \S+, ETA \S+$"
+    r"^(level \d+/\d+: )?\d+/\d+ jobs done, \d+ failed, [\d.-]+ jobs/s(, elapsed \S+)?, time left \S+$"
 )
 
 
@@ -26,9 +26,26 @@ def cli_lines(cli, *args):
 
 def py_lines(spec, **kwargs):
     """The lines `flocksweep.sweep(spec, **kwargs)` hands to a progress callable."""
-    lines = []
-    flocksweep.sweep(spec, progress=lines.append, **kwargs)
-    return lines
+    seen = []
+    flocksweep.sweep(spec, progress=seen.append, **kwargs)
+    return [p.line for p in seen if p.line is not None]
+
+
+def test_a_progress_callable_gets_the_counts_the_bar_shows(small_spec, tmp_path):
+    seen = []
+    flocksweep.sweep(small_spec, out=tmp_path / "counts", threads=2, progress=seen.append)
+    counts = [p for p in seen if p.line is None]
+    assert counts, seen
+    done = [p.done for p in counts]
+    assert done == sorted(done), "done never goes back"
+    last = counts[-1]
+    assert (last.done, last.failed) == (last.total, 0), last
+    assert last.rate is not None and last.rate > 0, last
+    assert last.eta_s == 0, "nothing is left once every job is done"
+    # str() is the command line's counter line for a count, the event's line for a line.
+    assert COUNTER.match(str(last)), str(last)
+    lines = [p for p in seen if p.line is not None]
+    assert any(str(p).startswith("wrote ") for p in lines), lines
 
 
 def normalized(lines, dir):

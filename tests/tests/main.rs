@@ -4,6 +4,7 @@
 mod common;
 mod faults;
 mod layers;
+mod live;
 mod newcomer;
 mod presets;
 mod refine;

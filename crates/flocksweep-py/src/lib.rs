@@ -20,6 +20,7 @@ use flocksweep_model::ParamKind;
 use flocksweep_model::params::{PARAM_NAMES, PARAMS, ParamValue, param};
 use flocksweep_model::{Event, Kernel, ModelKind, Params, RunError, RunOptions, Seeds, State};
 use flocksweep_sweep::exec::frontend::{default_out, run_record};
+use flocksweep_sweep::exec::progress::Tracker;
 use flocksweep_sweep::exec::resume::{OutputError, Prepared};
 use flocksweep_sweep::exec::session::{
     Session, SessionError, SessionEvent, SessionObserver, SessionOptions, SessionOutcome, Stopper,
@@ -27,6 +28,7 @@ use flocksweep_sweep::exec::session::{
 use flocksweep_sweep::folder::states::{StatesWriter, states_batch};
 use flocksweep_sweep::folder::store::read_parquet;
 use flocksweep_sweep::inspect::overview::Overview;
+use flocksweep_sweep::inspect::status;
 use flocksweep_sweep::inspect::status::{
     format_time, refine_status, status as read_status, time_left,
 };
@@ -393,10 +395,13 @@ fn sweep_dir(
 }
 
 /// Hands the session's events since the last call to `progress` (see [`run_sweep`]):
-/// finished jobs as one `("jobs", n, failed)` call, the rest one call each, and every event's
-/// line (the command line's words) as `("text", line, is_warning)`.
+/// finished jobs as one `("jobs", n, failed)` call followed by the counts as the command
+/// line's bar shows them (`("counts", (done, total, failed, rate, eta_s, level, levels),
+/// None)`, from `tracker`), the rest one call each, and every event's line (the command
+/// line's words) as `("text", line, is_warning)`.
 fn report_events(
     events: impl Iterator<Item = SessionEvent>,
+    tracker: &mut Tracker,
     progress: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<()> {
     let Some(cb) = progress else {
@@ -404,11 +409,26 @@ fn report_events(
     };
     let (mut ok, mut failed) = (0u64, 0u64);
     for event in events {
+        match &event {
+            SessionEvent::Runner(e) => tracker.on(e),
+            SessionEvent::Started {
+                total,
+                done,
+                failed,
+                ..
+            } => tracker.on(&RunnerEvent::Started {
+                total: *total,
+                done: *done,
+                failed: *failed,
+            }),
+            _ => {}
+        }
         match event {
             SessionEvent::Runner(RunnerEvent::JobFinished { ok: true }) => ok += 1,
             SessionEvent::Runner(RunnerEvent::JobFinished { ok: false }) => failed += 1,
             SessionEvent::Started { total, done, .. } => {
                 cb.call1(("start", total, done))?;
+                cb.call1(("counts", counts(tracker), ()))?;
             }
             SessionEvent::Runner(RunnerEvent::Level { level, levels, .. }) => {
                 cb.call1(("level", level, levels))?;
@@ -424,8 +444,33 @@ fn report_events(
     }
     if ok + failed > 0 {
         cb.call1(("jobs", ok + failed, failed))?;
+        cb.call1(("counts", counts(tracker), ()))?;
     }
     Ok(())
+}
+
+/// What a progress callable is handed: done, total, failed, jobs/s, seconds left, level and
+/// finest level (the last four None until known).
+type Counts = (
+    u64,
+    u64,
+    u64,
+    Option<f64>,
+    Option<f64>,
+    Option<u8>,
+    Option<u8>,
+);
+
+fn counts(t: &Tracker) -> Counts {
+    (
+        t.done,
+        t.total,
+        t.failed,
+        t.rate(),
+        t.time_left(),
+        t.level.map(|l| l.0),
+        t.level.map(|l| l.1),
+    )
 }
 
 /// Python's view of a session: events go over a channel to the waiting thread, which hands
@@ -502,8 +547,9 @@ fn outcome_dict<'py>(py: Python<'py>, ended: SessionOutcome) -> PyResult<Bound<'
 
 /// Runs or resumes a sweep as `flocksweep sweep` does (one sweep session); returns (folder,
 /// outcome dict). `progress(kind, a, b)` is called on the calling thread: `("start", total,
-/// done)`, `("jobs", finished_since_last_call, failed_since_last_call)`, `("level", level,
-/// levels)`, `("level_written", level, levels)` and `("text", line, is_warning)`.
+/// done)`, `("jobs", finished_since_last_call, failed_since_last_call)`, `("counts", (done,
+/// total, failed, rate, eta_s, level, levels), ())` after either, `("level", level, levels)`,
+/// `("level_written", level, levels)` and `("text", line, is_warning)`.
 #[pyfunction]
 #[pyo3(signature = (path, text, file, out, threads, force, kernel_name, progress))]
 #[allow(clippy::too_many_arguments)]
@@ -532,7 +578,9 @@ fn run_sweep<'py>(
     let observer = PyObserver { events: tx };
     let session = Session::prepare(sweep, options, &observer).map_err(session_error)?;
     let stopper = session.stopper();
-    let on_tick = |_: Python<'_>| report_events(rx.try_iter(), progress.as_ref());
+    let tracker = std::cell::RefCell::new(Tracker::new(1));
+    let on_tick =
+        |_: Python<'_>| report_events(rx.try_iter(), &mut tracker.borrow_mut(), progress.as_ref());
     let ended = wait_for(
         py,
         || session.run(&observer),
@@ -546,7 +594,7 @@ fn run_sweep<'py>(
         },
     );
     // The events of the end (the final files and figures) are handed over before returning.
-    report_events(rx.try_iter(), progress.as_ref())?;
+    report_events(rx.try_iter(), &mut tracker.borrow_mut(), progress.as_ref())?;
     let ended = ended?.map_err(session_error)?;
     Ok((dir, outcome_dict(py, ended)?))
 }
@@ -581,6 +629,18 @@ fn spec_of(dir: &Path) -> PyResult<Sweep> {
     Sweep::from_file(&spec).map_err(spec_error)
 }
 
+/// Seconds as the command line writes them (`4m05s`).
+#[pyfunction]
+fn format_secs(seconds: f64) -> String {
+    status::format_secs(seconds)
+}
+
+/// Jobs per second as the command line writes them (3 significant figures).
+#[pyfunction]
+fn format_rate(rate: f64) -> String {
+    status::format_rate(rate)
+}
+
 /// `flocksweep status DIR` as a dict.
 #[pyfunction]
 fn folder_status<'py>(py: Python<'py>, dir: PathBuf) -> PyResult<Bound<'py, PyDict>> {
@@ -595,6 +655,7 @@ fn folder_status<'py>(py: Python<'py>, dir: PathBuf) -> PyResult<Bound<'py, PyDi
     d.set_item("total", r.total)?;
     d.set_item("done", r.done)?;
     d.set_item("failed", r.failed)?;
+    d.set_item("unsaved", r.unsaved)?;
     d.set_item("parts", r.parts)?;
     d.set_item(
         "rows_by_shard",
@@ -662,6 +723,8 @@ fn _flocksweep(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run_sweep, m)?)?;
     m.add_function(wrap_pyfunction!(read_table, m)?)?;
     m.add_function(wrap_pyfunction!(folder_status, m)?)?;
+    m.add_function(wrap_pyfunction!(format_secs, m)?)?;
+    m.add_function(wrap_pyfunction!(format_rate, m)?)?;
     m.add_function(wrap_pyfunction!(plan_spec, m)?)?;
     Ok(())
 }

@@ -11,7 +11,9 @@ use flocksweep_sweep::inspect::overview::{Axis, Overview};
 use flocksweep_sweep::refine::{Refine, Rule};
 
 use crate::exit::{self, bad};
+use crate::status_cmd::time_left_line;
 use flocksweep_sweep::inspect::status::format_secs;
+use flocksweep_sweep::inspect::status::{refine_status, status};
 
 use crate::sweep_cmd::{budget, load_spec, parse_size, threads};
 use flocksweep_sweep::exec::cost::{PILOT_REPEATS, Pilot, calibrate, refine_range};
@@ -77,8 +79,11 @@ pub(crate) fn plan(args: PlanArgs) -> anyhow::Result<u8> {
     let threads = threads(args.threads)?;
     print_overview(&Overview::of(&sweep), budget(args.max_memory));
     let refine = sweep.refine.as_ref().map(|r| print_refine(&sweep, r));
-    if let (Some(dir), Some(r)) = (&folder, &sweep.refine) {
-        print_folder_levels(dir, &sweep, r, threads)?;
+    if let Some(dir) = &folder {
+        if let Some(r) = &sweep.refine {
+            print_folder_levels(dir, &sweep, r)?;
+        }
+        print_folder_time_left(dir, &sweep)?;
     }
     if !args.no_calibrate {
         print_calibration(&sweep, threads, refine);
@@ -117,6 +122,22 @@ fn print_overview(o: &Overview, budget: u64) {
             }
         );
     }
+}
+
+/// `plan DIR`: the folder's jobs done and its time left, as `flocksweep status` says it (the
+/// one estimate, at the folder's measured throughput).
+fn print_folder_time_left(dir: &Path, sweep: &Sweep) -> anyhow::Result<()> {
+    let report = status(dir, sweep)?;
+    let levels = refine_status(dir, sweep)?;
+    println!(
+        "folder {}: {}/{} jobs done, {} failed; {}",
+        dir.display(),
+        report.done,
+        report.total,
+        report.failed,
+        time_left_line(&report, levels.as_ref())
+    );
+    Ok(())
 }
 
 /// Prints the calibration runs and the estimated cost (for a refining spec, with level 0's
@@ -278,15 +299,9 @@ fn print_refine(sweep: &Sweep, r: &Refine) -> (u64, u64) {
     range
 }
 
-/// `plan DIR` on a refining sweep's folder: the levels finished and decided, the rest
-/// extrapolated from them ([`flocksweep_sweep::refine::mesh::Plan::extrapolate`]), and the time left
-/// at the folder's own CPU time per finished job.
-fn print_folder_levels(
-    dir: &Path,
-    sweep: &Sweep,
-    r: &Refine,
-    threads: usize,
-) -> anyhow::Result<()> {
+/// `plan DIR` on a refining sweep's folder: the levels finished and decided, and the rest
+/// extrapolated from them ([`flocksweep_sweep::refine::mesh::Plan::extrapolate`]).
+fn print_folder_levels(dir: &Path, sweep: &Sweep, r: &Refine) -> anyhow::Result<()> {
     let collected = flocksweep_sweep::folder::finalize::collect_records(sweep, dir, &|_| {})
         .with_context(|| format!("{}: reading the checkpoints", dir.display()))?;
     let plan = flocksweep_sweep::refine::mesh::plan(sweep, r, &collected.records);
@@ -333,18 +348,12 @@ fn print_folder_levels(
                 .join(", ")
         );
     }
-    let left = e.total.saturating_sub(done);
-    let cpu: Vec<f64> = collected.records.iter().map(|rec| rec.wall_s).collect();
-    let per_job = cpu.iter().sum::<f64>() / cpu.len().max(1) as f64;
     println!(
         "  estimated total: about {} of the full mesh's {mesh_jobs} jobs ({:.1} %); remaining \
-         about {left} jobs, {} on {threads} thread{} at this folder's {:.3} CPU-s per finished \
-         job",
+         about {} jobs",
         e.total,
         100.0 * e.total as f64 / mesh_jobs.max(1) as f64,
-        format_secs(per_job * left as f64 / threads as f64),
-        if threads == 1 { "" } else { "s" },
-        per_job
+        e.total.saturating_sub(done),
     );
     Ok(())
 }

@@ -6,6 +6,7 @@ use std::time::{Duration, Instant};
 
 use clap::ValueEnum;
 use flocksweep_sweep::RunnerEvent;
+use flocksweep_sweep::exec::progress::Tracker;
 use flocksweep_sweep::exec::session::SessionEvent;
 use flocksweep_sweep::inspect::status::{format_rate, format_secs};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -46,13 +47,8 @@ pub(crate) struct SweepProgress {
 }
 
 struct Counts {
-    total: u64,
-    done: u64,
-    failed: u64,
-    ran: u64,
-    /// The level being computed, and the finest, of a refining sweep.
-    level: Option<(u8, u8)>,
-    started: Instant,
+    /// The counts and the time left, as the library keeps them from the events.
+    tracker: Tracker,
     last_line: Instant,
     /// The jobs are known ([`SweepProgress::start`]): a session refused before it started
     /// prints no summary.
@@ -70,7 +66,7 @@ impl SweepProgress {
             bar.set_draw_target(ProgressDrawTarget::stderr());
             bar.set_style(
                 ProgressStyle::with_template(
-                    "{spinner} {prefix} [{elapsed_precise}] {wide_bar} {pos}/{len} jobs, {msg} ETA {eta}",
+                    "{spinner} {prefix} [{elapsed_precise}] {wide_bar} {pos}/{len} jobs, {msg}",
                 )
                 .expect("valid template"),
             );
@@ -81,12 +77,7 @@ impl SweepProgress {
             mode,
             bar,
             state: Mutex::new(Counts {
-                total: 0,
-                done: 0,
-                failed: 0,
-                ran: 0,
-                level: None,
-                started: now,
+                tracker: Tracker::new(1),
                 last_line: now,
                 started_jobs: false,
                 finished: false,
@@ -95,45 +86,41 @@ impl SweepProgress {
     }
 
     /// The jobs of this run are known.
-    pub(crate) fn start(&self, total: u64, done: u64, failed: u64) {
-        let mut s = self.state.lock().expect("progress lock");
-        s.total = total;
-        s.done = done;
-        s.failed = failed;
+    fn start(&self, s: &mut Counts) {
         s.started_jobs = true;
-        self.bar.set_length(total);
-        self.bar.set_position(done);
-        self.bar.reset_eta();
-        self.bar.set_message(format!("{failed} failed"));
-    }
-
-    /// A refining sweep reached `level` (of 0 to `levels`).
-    pub(crate) fn level(&self, level: u8, levels: u8) {
-        {
-            let mut s = self.state.lock().expect("progress lock");
-            s.level = Some((level, levels));
-        }
-        self.bar.set_prefix(format!("level {level}/{levels}"));
+        self.bar.set_length(s.tracker.total);
+        self.bar.set_position(s.tracker.done);
+        self.bar.set_message(s.message());
     }
 
     /// A session's event: drawn on the bar, and its line ([`SessionEvent::describe`])
     /// printed above it (a level's line not with `--progress none`); the end prints the
     /// summary.
     pub(crate) fn event(&self, event: &SessionEvent) {
-        match *event {
+        match event {
             SessionEvent::Started {
                 total,
                 done,
                 failed,
                 ..
-            } => self.start(total, done, failed),
-            SessionEvent::Runner(RunnerEvent::JobFinished { ok }) => self.job(ok),
-            SessionEvent::Runner(RunnerEvent::Level { level, levels, .. }) => {
-                self.level(level, levels);
+            } => {
+                let mut s = self.state.lock().expect("progress lock");
+                s.tracker.on(&RunnerEvent::Started {
+                    total: *total,
+                    done: *done,
+                    failed: *failed,
+                });
+                self.start(&mut s);
+            }
+            SessionEvent::Runner(e @ RunnerEvent::JobFinished { .. }) => self.job(e),
+            SessionEvent::Runner(e @ RunnerEvent::Level { level, levels, .. }) => {
+                self.state.lock().expect("progress lock").tracker.on(e);
+                self.bar.set_prefix(format!("level {level}/{levels}"));
                 if self.mode == ProgressMode::None {
                     return;
                 }
             }
+            SessionEvent::Runner(e) => self.state.lock().expect("progress lock").tracker.on(e),
             SessionEvent::Ended(_) => self.finish(),
             _ => {}
         }
@@ -143,19 +130,14 @@ impl SweepProgress {
     }
 
     /// One job finished.
-    pub(crate) fn job(&self, ok: bool) {
+    fn job(&self, event: &RunnerEvent) {
         let mut s = self.state.lock().expect("progress lock");
-        s.done += 1;
-        s.ran += 1;
-        s.failed += u64::from(!ok);
-        self.bar.set_position(s.done);
-        self.bar.set_message(format!(
-            "{} failed, {} jobs/s",
-            s.failed,
-            format_rate(s.rate())
-        ));
+        s.tracker.on(event);
+        self.bar.set_position(s.tracker.done);
+        self.bar.set_message(s.message());
         if self.mode == ProgressMode::Counter
-            && (s.last_line.elapsed() >= Duration::from_secs(5) || s.done == s.total)
+            && (s.last_line.elapsed() >= Duration::from_secs(5)
+                || s.tracker.done == s.tracker.total)
         {
             s.last_line = Instant::now();
             eprintln!("{}", s.line());
@@ -179,31 +161,35 @@ impl SweepProgress {
 }
 
 impl Counts {
-    /// Jobs per second of this run.
-    fn rate(&self) -> f64 {
-        self.ran as f64 / self.started.elapsed().as_secs_f64().max(1e-9)
+    /// The bar's message: failures, rate and the time left.
+    fn message(&self) -> String {
+        let t = &self.tracker;
+        format!(
+            "{} failed, {} jobs/s, {} left",
+            t.failed,
+            t.rate().map_or("-".into(), format_rate),
+            self.time_left()
+        )
+    }
+
+    /// The time left ([`Tracker::time_left`]: a refining sweep's later levels included).
+    fn time_left(&self) -> String {
+        self.tracker.time_left().map_or("-".into(), format_secs)
     }
 
     fn line(&self) -> String {
-        let elapsed = self.started.elapsed().as_secs_f64();
-        let rate = self.rate();
-        let left = self.total - self.done;
-        let eta = if rate > 0.0 {
-            format_secs(left as f64 / rate)
-        } else {
-            "-".into()
-        };
-        let level = self
+        let t = &self.tracker;
+        let level = t
             .level
             .map_or(String::new(), |(l, n)| format!("level {l}/{n}: "));
         format!(
-            "{level}{}/{} jobs done, {} failed, {} jobs/s, elapsed {}, ETA {}",
-            self.done,
-            self.total,
-            self.failed,
-            format_rate(rate),
-            format_secs(elapsed),
-            eta
+            "{level}{}/{} jobs done, {} failed, {} jobs/s, elapsed {}, time left {}",
+            t.done,
+            t.total,
+            t.failed,
+            t.rate().map_or("-".into(), format_rate),
+            format_secs(t.elapsed()),
+            self.time_left()
         )
     }
 }

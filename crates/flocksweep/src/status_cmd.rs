@@ -5,7 +5,9 @@ use std::time::SystemTime;
 
 use anyhow::anyhow;
 use clap::Args;
-use flocksweep_sweep::inspect::status::{refine_status, status as read_status, time_left};
+use flocksweep_sweep::inspect::status::{
+    LevelReport, StatusReport, refine_status, status as read_status, time_left,
+};
 
 use crate::exit::{self, bad};
 use flocksweep_sweep::inspect::status::{format_rate, format_secs, format_time};
@@ -39,6 +41,13 @@ pub(crate) fn status(args: StatusArgs) -> anyhow::Result<u8> {
         report.total,
         report.failed
     );
+    if report.unsaved > 0 {
+        println!(
+            "  of them {} finished since the running shard's last checkpoint (its progress \
+             file; saved at the next checkpoint)",
+            report.unsaved
+        );
+    }
     let levels = refine_status(&args.dir, &sweep)?;
     if let Some(levels) = &levels {
         println!(
@@ -77,16 +86,24 @@ pub(crate) fn status(args: StatusArgs) -> anyhow::Result<u8> {
         );
     }
     match report.throughput {
+        Some(t) if !report.live.is_empty() => println!(
+            "throughput: {} jobs/s (the running {} own rate)",
+            format_rate(t),
+            if report.live.len() == 1 {
+                "shard's"
+            } else {
+                "shards'"
+            },
+        ),
         Some(t) => println!(
-            "throughput: {} jobs/s while jobs ran ({} run{}; gaps between runs left out); \
-             estimated time left: {}",
+            "throughput: {} jobs/s while jobs ran ({} run{}; gaps between runs left out)",
             format_rate(t),
             report.sessions,
             if report.sessions == 1 { "" } else { "s" },
-            time_left(&report, levels.as_ref()).map_or("-".into(), format_secs)
         ),
         None => println!("throughput: not enough checkpoints to measure"),
     }
+    println!("{}", time_left_line(&report, levels.as_ref()));
     let running = flocksweep_sweep::folder::lock::live_holder(&args.dir);
     if let Some((_, holder)) = &running {
         println!(
@@ -118,4 +135,23 @@ pub(crate) fn status(args: StatusArgs) -> anyhow::Result<u8> {
         )));
     }
     Ok(exit::OK)
+}
+
+/// The time-left line `status` and `plan DIR` print, from the one estimate ([`time_left`]).
+pub(crate) fn time_left_line(report: &StatusReport, levels: Option<&LevelReport>) -> String {
+    let what = match levels {
+        Some(l) if !l.complete => format!(
+            " ({} jobs: this level's {} queued and about {} of the levels after it, \
+             extrapolated)",
+            l.jobs_left().saturating_sub(report.unsaved),
+            l.outstanding.saturating_sub(report.unsaved),
+            l.later_jobs
+        ),
+        _ => String::new(),
+    };
+    match time_left(report, levels) {
+        Some(0.0) => "estimated time left: 0 (every job is done)".to_string(),
+        Some(s) => format!("estimated time left: {}{what}", format_secs(s)),
+        None => format!("estimated time left: - (no throughput measured yet){what}"),
+    }
 }

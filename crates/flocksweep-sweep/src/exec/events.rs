@@ -56,6 +56,9 @@ pub enum RunnerEvent {
         jobs_so_far: u64,
         /// Jobs of the full mesh.
         mesh_jobs: u64,
+        /// Jobs of the levels after this one, extrapolated from those so far (every shard;
+        /// 0 at the finest level).
+        later_jobs: u64,
     },
     /// A refining sweep finished a level and wrote `mesh.parquet` as far as it (before the
     /// next level's jobs start).
@@ -90,6 +93,7 @@ impl RunnerEvent {
                 outstanding,
                 jobs_so_far,
                 mesh_jobs,
+                ..
             } => {
                 let pct = 100.0 * *jobs_so_far as f64 / (*mesh_jobs).max(1) as f64;
                 Some(format!(

@@ -14,6 +14,10 @@ use crate::spec::Sweep;
 /// Seconds between checkpoints while jobs finish (`flocksweep sweep --checkpoint-every`).
 pub const CHECKPOINT_EVERY_S: f64 = 30.0;
 
+/// Seconds to the first checkpoint of a run's jobs (of each level), when sooner than the
+/// regular interval: a live page or `status` shows a diagram within seconds of the start.
+pub const FIRST_CHECKPOINT_S: f64 = 3.0;
+
 /// Finished jobs that force a checkpoint (`flocksweep sweep --batch-size`).
 pub const BATCH_SIZE: usize = 4096;
 

@@ -14,6 +14,7 @@ use rayon::prelude::*;
 use thiserror::Error;
 
 use crate::exec::events::RunnerEvent;
+use crate::exec::frontend::FIRST_CHECKPOINT_S;
 use crate::folder::checkpoint::{FaultInjection, PartWriter};
 use crate::folder::finalize::{
     PartIndex, RunInfo, collect_records, finalize, provenance, write_final, write_level_mesh,
@@ -304,6 +305,10 @@ fn run_jobs(
         })
     };
     let mut last = Instant::now();
+    // The first checkpoint comes early, so that a diagram appears within seconds.
+    let mut interval = config
+        .checkpoint_interval
+        .min(Duration::from_secs_f64(FIRST_CHECKPOINT_S));
     let mut abandoned = false;
     loop {
         match rx.recv_timeout(Duration::from_millis(100)) {
@@ -321,12 +326,12 @@ fn run_jobs(
             abandoned = true;
             break;
         }
-        let due =
-            last.elapsed() >= config.checkpoint_interval || writer.pending() >= config.batch_size;
+        let due = last.elapsed() >= interval || writer.pending() >= config.batch_size;
         if due && writer.pending() > 0 {
             let rows = writer.flush()?;
             on_event(RunnerEvent::Checkpoint { rows });
             last = Instant::now();
+            interval = config.checkpoint_interval;
         }
     }
     if writer.pending() > 0 {
@@ -430,6 +435,7 @@ fn execute_levels(
             outstanding: plan.outstanding.len() as u64,
             jobs_so_far: plan.jobs_so_far,
             mesh_jobs: sweep.job_count(),
+            later_jobs: plan.later_jobs(sweep.job_count()),
         });
         if level_done && !plan.complete {
             return Ok(Outcome {

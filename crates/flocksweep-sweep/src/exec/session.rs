@@ -11,9 +11,9 @@
 //! observer for them ([`SessionObserver::figures`]) after each finished level and at the end.
 
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Duration;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 
 use flocksweep_model::{Kernel, Neighbours};
 use thiserror::Error;
@@ -21,11 +21,13 @@ use thiserror::Error;
 use crate::exec::estimate::{self, OverBudget};
 use crate::exec::events::RunnerEvent;
 use crate::exec::frontend::{BATCH_SIZE, CHECKPOINT_EVERY_S, default_threads};
+use crate::exec::progress::Tracker;
 use crate::exec::resume::{OutputError, Prepared, prepare_output};
 use crate::exec::runner::{Outcome, RunnerConfig, SweepError, execute_with_faults};
 use crate::folder::SweepDir;
 use crate::folder::checkpoint::FaultInjection;
 use crate::folder::lock::LockError;
+use crate::folder::progress;
 use crate::folder::store::StoreError;
 use crate::spec::Sweep;
 use crate::spec::shard::Shard;
@@ -326,6 +328,47 @@ impl Stopper {
     }
 }
 
+/// The shard's progress file ([`crate::folder::progress`]), written from a [`Tracker`] at
+/// most once a second while the run holds the shard's lock (it is told of events only then),
+/// and removed when the run ends.
+struct ProgressFile {
+    tracker: Tracker,
+    tag: String,
+    checkpoint_every: f64,
+    written: Option<Instant>,
+}
+
+impl ProgressFile {
+    fn new(shard: Shard, config: &RunnerConfig) -> ProgressFile {
+        ProgressFile {
+            tracker: Tracker::new(shard.count),
+            tag: shard.tag(),
+            checkpoint_every: config.checkpoint_interval.as_secs_f64(),
+            written: None,
+        }
+    }
+
+    fn on(&mut self, dir: &Path, event: &RunnerEvent) {
+        self.tracker.on(event);
+        if self
+            .written
+            .is_some_and(|t| t.elapsed() < Duration::from_secs(1))
+        {
+            return;
+        }
+        // Best effort: a progress file that cannot be written only makes `status` lag.
+        let _ = progress::write(dir, &self.tracker.record(&self.tag, self.checkpoint_every));
+        self.written = Some(Instant::now());
+    }
+
+    /// Removes the file, if this run wrote one (a run refused by another's lock did not).
+    fn remove(&self, dir: &Path) {
+        if self.written.is_some() {
+            progress::remove(dir, &self.tag);
+        }
+    }
+}
+
 /// A sweep with its folder prepared, ready to run.
 #[derive(Debug)]
 pub struct Session {
@@ -416,9 +459,14 @@ impl Session {
             });
         }
         let refining = self.sweep.refine.is_some();
-        let on_event = |event: RunnerEvent| self.relay(event, refining, observer);
+        let file = Mutex::new(ProgressFile::new(shard, &self.config));
+        let on_event = |event: RunnerEvent| {
+            file.lock().expect("progress lock").on(&self.dir, &event);
+            self.relay(event, refining, observer);
+        };
         let outcome =
             execute_with_faults(&self.sweep, &self.dir, &self.config, self.faults, &on_event);
+        file.lock().expect("progress lock").remove(&self.dir);
         let outcome = outcome.map_err(|e| self.error(e))?;
         observer.event(SessionEvent::Ended(outcome.clone()));
         let mut figures = Vec::new();

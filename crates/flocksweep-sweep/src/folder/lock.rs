@@ -186,6 +186,12 @@ fn read_lock(path: &Path) -> std::io::Result<(Option<Holder>, SystemTime)> {
     Ok((serde_json::from_str(&text).ok(), touched))
 }
 
+/// Whether the lock of `dir` for `tag` is held by a live process.
+pub fn is_held(dir: &Path, tag: &str) -> bool {
+    read_lock(&lock_path(dir, tag))
+        .is_ok_and(|(holder, touched)| holder.is_some_and(|h| is_live(&h, touched, timeout())))
+}
+
 /// The first live holder of any lock of `dir` (any shard, or a merge), if one is running.
 pub fn live_holder(dir: &Path) -> Option<(PathBuf, Holder)> {
     let entries = std::fs::read_dir(dir).ok()?;

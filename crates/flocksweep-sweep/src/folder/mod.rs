@@ -1,13 +1,14 @@
 //! The output folder and its files: the layout ([`SweepDir`], every file's name), the
 //! checkpoint parts (`checkpoint`), the Parquet tables and their schemas (`store`), the rows of
 //! `summary.parquet` (`summary`), recorded states (`states`), the lock
-//! (`lock`), a job's stored record (`record`), and the final files merged from the parts
+//! (`lock`), a running shard's progress file (`progress`), a job's stored record (`record`), and the final files merged from the parts
 //! (`finalize`).
 
 pub mod checkpoint;
 pub mod finalize;
 mod layout;
 pub mod lock;
+pub mod progress;
 pub mod record;
 pub mod states;
 pub mod store;

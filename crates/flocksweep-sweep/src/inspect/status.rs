@@ -10,11 +10,13 @@ use parquet::arrow::ProjectionMask;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use rayon::prelude::*;
 
+use crate::exec::progress::seconds_left;
 use crate::folder::SweepDir;
 use crate::folder::checkpoint::{
     Damaged, SESSION_KEY, check_engine, not_of_this_sweep, part_files, read_checked,
 };
 use crate::folder::finalize::collect_records_as;
+use crate::folder::progress::{self, ProgressRecord};
 use crate::folder::record::STATUS_OK;
 use crate::folder::store::{StoreError, key_values};
 use crate::refine::mesh;
@@ -48,6 +50,14 @@ pub struct StatusReport {
     pub finalized: bool,
     /// Parts the next run would not use, as it would find them.
     pub problems: Vec<PartProblem>,
+    /// Of `done`, the jobs that running shards have finished and not yet checkpointed (read
+    /// from their progress files; 0 when none runs).
+    pub unsaved: u64,
+    /// The progress records of the shards running now.
+    pub live: Vec<ProgressRecord>,
+    /// Per part: its shard tag, its run's start (Unix seconds), its rows and failed rows, to
+    /// tell which of a running shard's jobs its parts already hold.
+    part_runs: Vec<PartRun>,
 }
 
 /// A checkpoint part that `flocksweep sweep` and `merge` would not use.
@@ -92,24 +102,20 @@ impl PartProblem {
     }
 }
 
-/// The one estimate of a folder's time left, which every front end prints (`flocksweep
-/// status`, Python's `status()`, `serve`): 0 once every job is done (for a refining sweep,
-/// every level); for a refining sweep, the jobs left of the level it is on at the measured
-/// throughput (its total is the full mesh, most of which it never computes); otherwise the
-/// spec's jobs left at the measured throughput. `None` until a throughput is measured.
+/// A folder's time left, which every front end prints (`flocksweep status`, `plan DIR`,
+/// Python's `status()`, `serve`): [`seconds_left`] of its jobs left at its throughput (a
+/// running shard's own rate while one runs, else the checkpoints'). The jobs left are 0 once
+/// every job is done (for a refining sweep, every level); for a refining sweep, those of the
+/// level it is on and, extrapolated, of the levels after it (its total is the full mesh, most
+/// of which it never computes); otherwise the spec's jobs not yet done. `None` until a
+/// throughput is measured.
 pub fn time_left(report: &StatusReport, level: Option<&LevelReport>) -> Option<f64> {
     let left = match level {
-        Some(l) if l.complete => return Some(0.0),
-        Some(l) => l.outstanding,
+        _ if report.finalized => 0,
+        Some(l) => l.jobs_left().saturating_sub(report.unsaved),
         None => report.total.saturating_sub(report.done),
     };
-    if left == 0 || report.finalized {
-        return Some(0.0);
-    }
-    report
-        .throughput
-        .filter(|t| *t > 0.0)
-        .map(|t| left as f64 / t)
+    seconds_left(left, report.throughput)
 }
 
 /// Seconds as `flocksweep status` writes them (its time left, its last checkpoint's age) and
@@ -150,10 +156,51 @@ pub fn format_time(t: SystemTime) -> String {
     humantime::format_rfc3339_seconds(t).to_string()
 }
 
-/// Reads the status of `dir` for `sweep` (its `spec.toml`): each part's key and status
-/// columns, after the checks a run makes (its hash, its engine, whether any of its jobs is
-/// one of the sweep's), so that it reports what the next run would find.
+/// Reads the status of `dir` for `sweep` (its `spec.toml`): [`saved_status`], with the jobs
+/// that running shards have finished since their last checkpoint ([`StatusReport::with_live`]).
 pub fn status(dir: &Path, sweep: &Sweep) -> Result<StatusReport, StoreError> {
+    Ok(saved_status(dir, sweep)?.with_live(dir))
+}
+
+impl StatusReport {
+    /// The report with the progress files of the shards running now: their jobs finished
+    /// and not yet in a part count as done, and their rates as the throughput. A running
+    /// shard's jobs that its parts already hold (a part written after its progress file) are
+    /// not counted twice.
+    pub fn with_live(mut self, dir: &Path) -> StatusReport {
+        let live = progress::read_live(dir);
+        let (mut unsaved, mut failed, mut rate) = (0u64, 0u64, Some(0.0));
+        for r in &live {
+            let (rows, failed_rows) = self
+                .part_runs
+                .iter()
+                .filter(|(tag, started, ..)| *tag == r.shard && *started >= r.run_started - 0.01)
+                .fold((0, 0), |(a, b), p| (a + p.2, b + p.3));
+            let mine = r.unsaved.saturating_sub(rows.saturating_sub(r.saved));
+            unsaved += mine;
+            failed += r
+                .unsaved_failed
+                .saturating_sub(failed_rows.saturating_sub(r.saved_failed))
+                .min(mine);
+            rate = rate.zip(r.rate).map(|(a, b)| a + b);
+        }
+        let unsaved = unsaved.min(self.total.saturating_sub(self.done));
+        self.done += unsaved;
+        self.failed += failed.min(unsaved);
+        self.unsaved = unsaved;
+        if !live.is_empty() && rate.is_some_and(|r| r > 0.0) {
+            self.throughput = rate;
+        }
+        self.live = live;
+        self
+    }
+}
+
+/// Reads the status of `dir` for `sweep` (its `spec.toml`) from its checkpoints alone: each
+/// part's key and status columns, after the checks a run makes (its hash, its engine,
+/// whether any of its jobs is one of the sweep's), so that it reports what the next run
+/// would find.
+pub fn saved_status(dir: &Path, sweep: &Sweep) -> Result<StatusReport, StoreError> {
     // Whether each key is a job of the sweep is set below.
     let mut statuses: KeyStatus = HashMap::new();
     // Keys met again in a later part, with that part.
@@ -164,6 +211,7 @@ pub fn status(dir: &Path, sweep: &Sweep) -> Result<StatusReport, StoreError> {
     let mut sessions: HashMap<Option<String>, Vec<(f64, u64)>> = HashMap::new();
     let mut by_shard: HashMap<String, u64> = HashMap::new();
     let mut problems = Vec::new();
+    let mut part_runs = Vec::new();
     let files = part_files(dir)?;
     let mut rows_of = vec![0u64; files.len()];
     for (index, path) in files.iter().enumerate() {
@@ -183,6 +231,7 @@ pub fn status(dir: &Path, sweep: &Sweep) -> Result<StatusReport, StoreError> {
             }
         };
         rows_of[index] = part.rows;
+        let failed_rows = part.keys.iter().filter(|(_, ok)| !ok).count() as u64;
         for (key, ok) in part.keys {
             match statuses.entry(key) {
                 std::collections::hash_map::Entry::Vacant(v) => {
@@ -197,7 +246,7 @@ pub fn status(dir: &Path, sweep: &Sweep) -> Result<StatusReport, StoreError> {
                 .duration_since(std::time::UNIX_EPOCH)
                 .map_or(0.0, |d| d.as_secs_f64());
             sessions
-                .entry(part.session)
+                .entry(part.session.clone())
                 .or_default()
                 .push((at, part.rows));
         }
@@ -207,6 +256,13 @@ pub fn status(dir: &Path, sweep: &Sweep) -> Result<StatusReport, StoreError> {
             .and_then(|n| n.split('-').next())
             .unwrap_or("?");
         *by_shard.entry(tag.to_string()).or_default() += part.rows;
+        let started = part.session.as_deref().and_then(|s| s.parse::<f64>().ok());
+        part_runs.push((
+            tag.to_string(),
+            started.unwrap_or(0.0),
+            part.rows,
+            failed_rows,
+        ));
     }
     // Hashing every job's key dominates for large sweeps: spread it over the cores.
     let (done, failed) = (0..sweep.job_count())
@@ -236,8 +292,15 @@ pub fn status(dir: &Path, sweep: &Sweep) -> Result<StatusReport, StoreError> {
         sessions: n_sessions,
         finalized: SweepDir::of(dir).is_finalized(),
         problems,
+        unsaved: 0,
+        live: Vec::new(),
+        part_runs,
     })
 }
+
+/// What [`StatusReport::with_live`] needs of a part: its shard tag, its run's start (Unix
+/// seconds), its rows and of them failed.
+type PartRun = (String, f64, u64, u64);
 
 /// Per key: succeeded, its first part, whether it is a job of the sweep.
 type KeyStatus = HashMap<JobKey, (bool, u32, AtomicBool)>;
@@ -385,6 +448,20 @@ pub struct LevelReport {
     pub mesh_jobs: u64,
     /// Every level is done.
     pub complete: bool,
+    /// Jobs of the levels after `level`, extrapolated from those so far (0 once complete).
+    pub later_jobs: u64,
+}
+
+impl LevelReport {
+    /// Jobs not yet finished: of the level being computed and, extrapolated, of the levels
+    /// after it; 0 once complete.
+    pub fn jobs_left(&self) -> u64 {
+        if self.complete {
+            0
+        } else {
+            self.outstanding + self.later_jobs
+        }
+    }
 }
 
 /// The level report of `dir` when `sweep` refines (reads every checkpoint in full, since the
@@ -403,6 +480,7 @@ pub fn refine_status(dir: &Path, sweep: &Sweep) -> Result<Option<LevelReport>, S
         jobs_so_far: plan.jobs_so_far,
         mesh_jobs: sweep.job_count(),
         complete: plan.complete,
+        later_jobs: plan.later_jobs(sweep.job_count()),
     }))
 }
 
@@ -445,6 +523,7 @@ mod tests {
         );
     }
     use crate::Shard;
+    use crate::exec::events::RunnerEvent;
     use crate::folder::checkpoint::parts_dir;
     use crate::testutil::{TINY, record, tiny_sweep, write_part};
 
@@ -567,6 +646,51 @@ mod tests {
     }
 
     #[test]
+    fn a_running_shard_s_unsaved_jobs_count_as_done_once() {
+        let sweep = tiny_sweep();
+        let dir = tempfile::tempdir().unwrap();
+        // An earlier run saved job 0.
+        write_part(
+            &sweep,
+            dir.path(),
+            Shard::WHOLE,
+            vec![record(&sweep, 0, true)],
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        let _lock =
+            crate::folder::lock::FolderLock::acquire(dir.path(), "all", "sweep", "").unwrap();
+        let mut tracker = crate::exec::progress::Tracker::new(1);
+        tracker.on(&RunnerEvent::Started {
+            total: 6,
+            done: 1,
+            failed: 0,
+        });
+        for ok in [true, false, true] {
+            tracker.on(&RunnerEvent::JobFinished { ok });
+        }
+        progress::write(dir.path(), &tracker.record("all", 30.0)).unwrap();
+        let report = status(dir.path(), &sweep).unwrap();
+        assert_eq!((report.done, report.failed, report.unsaved), (4, 1, 3));
+        assert!(report.throughput.is_some(), "the running shard's rate");
+        assert_eq!(saved_status(dir.path(), &sweep).unwrap().done, 1);
+        // This run checkpoints two of them, and its progress file is not yet rewritten: the
+        // part holds them, so they are not counted again.
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        write_part(
+            &sweep,
+            dir.path(),
+            Shard::WHOLE,
+            vec![record(&sweep, 1, true), record(&sweep, 2, false)],
+        );
+        let report = status(dir.path(), &sweep).unwrap();
+        assert_eq!((report.done, report.failed, report.unsaved), (4, 1, 1));
+        // With the lock gone, the file is a dead run's and is ignored.
+        drop(_lock);
+        let report = status(dir.path(), &sweep).unwrap();
+        assert_eq!((report.done, report.unsaved), (3, 0));
+    }
+
+    #[test]
     fn a_folder_with_both_final_files_is_finalized() {
         let sweep = tiny_sweep();
         let dir = tempfile::tempdir().unwrap();
@@ -598,6 +722,9 @@ mod tests {
             sessions: 1,
             finalized: false,
             problems: Vec::new(),
+            unsaved: 0,
+            live: Vec::new(),
+            part_runs: Vec::new(),
         };
         assert_eq!(time_left(&report, None), Some(15.0));
         let stalled = StatusReport {
@@ -614,8 +741,10 @@ mod tests {
             jobs_so_far: 50,
             mesh_jobs: 100,
             complete: false,
+            later_jobs: 12,
         };
-        assert_eq!(time_left(&report, Some(&level)), Some(2.0));
+        // The level's 8 jobs left and the later levels' 12, at 4 jobs/s.
+        assert_eq!(time_left(&report, Some(&level)), Some(5.0));
         let done = LevelReport {
             outstanding: 0,
             complete: true,

@@ -211,6 +211,17 @@ impl Plan {
             total,
         }
     }
+
+    /// Jobs of the levels after [`Plan::level`], extrapolated ([`Plan::extrapolate`]); 0 once
+    /// complete.
+    pub fn later_jobs(&self, mesh_jobs: u64) -> u64 {
+        if self.complete {
+            return 0;
+        }
+        self.extrapolate(mesh_jobs)
+            .total
+            .saturating_sub(self.jobs_so_far)
+    }
 }
 
 /// The records of the computed points only.
