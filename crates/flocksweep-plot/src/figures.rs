@@ -148,6 +148,10 @@ pub(crate) enum Layout {
 pub(crate) struct Planned {
     /// File name without extension (`theta_err_k-r`).
     pub(crate) stem: String,
+    /// The observable drawn (`theta_err`, `sync_fraction`), as `--z` names it.
+    pub(crate) observable: String,
+    /// The column drawn (`theta_err_mean`).
+    pub(crate) column: String,
     /// The figure.
     pub(crate) drawing: Drawing,
     /// What a click on its plot box means.
@@ -155,6 +159,7 @@ pub(crate) struct Planned {
 }
 
 /// One of the two kinds of phase-diagram figure.
+#[derive(Debug)]
 pub(crate) enum Drawing {
     /// A heatmap over two axes.
     Heatmap(Heatmap),
@@ -647,6 +652,8 @@ fn plan_heatmaps(
         .iter()
         .map(|o| Planned {
             stem: format!("{}_{x}-{y}{}", stem_of(o), held_suffix(&held)),
+            observable: o.base.clone(),
+            column: o.column.clone(),
             drawing: Drawing::Heatmap(heatmap(summary, args, o, x, y, &held, &rows)),
             picking: Picking::Cells {
                 x: x.to_string(),
@@ -688,6 +695,8 @@ fn plan_lines(
             let right = right.as_ref().filter(|r| r.column != o.column);
             Planned {
                 stem: format!("{}_vs_{x}{by}{}", stem_of(o), held_suffix(&held)),
+                observable: o.base.clone(),
+                column: o.column.clone(),
                 drawing: Drawing::Lines(lines(summary, args, o, right, x, series, &held, &rows)),
                 picking: Picking::Points {
                     x: x.to_string(),
@@ -724,11 +733,13 @@ fn heatmap(
     );
     let zc = summary.column(&o.column).expect("resolved column");
     let mut z = vec![None; xs.len() * ys.len()];
+    let mut absent = vec![true; z.len()];
     for &i in rows {
         if let (Some(xv), Some(yv)) = (xc[i], yc[i])
             && let (Some(ix), Some(iy)) = (index_of(&xs, xv), index_of(&ys, yv))
         {
             z[iy * xs.len() + ix] = zc[i];
+            absent[iy * xs.len() + ix] = false;
         }
     }
     let log = use_log(o, args.scale, true);
@@ -791,6 +802,8 @@ fn heatmap(
         xs,
         ys,
         z,
+        absent,
+        running: summary.running.is_some(),
         log,
         cmap: args.cmap,
         threshold,

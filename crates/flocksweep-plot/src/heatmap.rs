@@ -12,7 +12,7 @@ use crate::error::Result;
 use crate::error::draw_err;
 use crate::header::{CAP, Header, draw_notes, notes_height, pad};
 use crate::render::{Figure, Frame};
-use crate::style::{Cmap, INK, NO_DATA, Sizes, superscript, text_width};
+use crate::style::{Cmap, INK, NO_DATA, NOT_COMPUTED, Sizes, superscript, text_width};
 
 /// A line drawn across the map at a fixed value of one axis, e.g. r = r_c.
 #[derive(Debug, Clone, PartialEq)]
@@ -42,8 +42,14 @@ pub(crate) struct Heatmap {
     pub(crate) xs: Vec<f64>,
     /// Grid values along y (ascending).
     pub(crate) ys: Vec<f64>,
-    /// Values, row-major: `z[iy * xs.len() + ix]`; None draws a grey cell.
+    /// Values, row-major: `z[iy * xs.len() + ix]`; None draws a grey cell (every
+    /// realization failed) or, where `absent`, a pale one.
     pub(crate) z: Vec<Option<f64>>,
+    /// Cells with no row in the table: not computed yet (a running sweep's), or no point of
+    /// the sweep.
+    pub(crate) absent: Vec<bool>,
+    /// The table is a running sweep's, so an absent cell is one not computed yet.
+    pub(crate) running: bool,
     /// Logarithmic colour scale.
     pub(crate) log: bool,
     /// Colour map.
@@ -180,10 +186,24 @@ impl Heatmap {
                 Scale::linear(lo, hi)
             }
         };
-        if self.z.iter().any(|v| v.is_none()) {
-            notes.push(
-                "grey cells: no data (every realization failed or the point is missing)".into(),
-            );
+        let absent = self.absent.iter().filter(|a| **a).count();
+        if absent > 0 {
+            notes.push(if self.running {
+                format!("pale cells: not computed yet ({absent})")
+            } else {
+                format!("pale cells: no point of the sweep ({absent})")
+            });
+        }
+        let failed = self
+            .z
+            .iter()
+            .zip(&self.absent)
+            .filter(|(v, a)| v.is_none() && !**a)
+            .count();
+        if failed > 0 {
+            notes.push(format!(
+                "grey cells: every realization failed, or the value is undefined ({failed})"
+            ));
         }
         let (xlog, ylog) = (is_geometric(&self.xs), is_geometric(&self.ys));
         let xe = edges(&self.xs, xlog);
@@ -299,7 +319,11 @@ impl Heatmap {
         // Neighbouring cells share their edge values, which map to the same pixel: no seams.
         let cells = self.z.chunks(nx).enumerate().flat_map(|(iy, row)| {
             row.iter().enumerate().map(move |(ix, v)| {
-                let colour = v.map_or(NO_DATA, |v| self.colour(&l.z, v));
+                let colour = match v {
+                    _ if self.absent[iy * nx + ix] => NOT_COMPUTED,
+                    Some(v) => self.colour(&l.z, *v),
+                    None => NO_DATA,
+                };
                 Rectangle::new(
                     [(xe[ix], ye[iy]), (xe[ix + 1], ye[iy + 1])],
                     colour.filled(),

@@ -73,6 +73,10 @@ pub(crate) const INK: RGBColor = RGBColor(0, 0, 0);
 pub(crate) const GREY: RGBColor = RGBColor(110, 110, 110);
 /// Light grey: cells without data.
 pub(crate) const NO_DATA: RGBColor = RGBColor(215, 215, 215);
+
+/// A heatmap cell with no row yet (a running sweep's point not computed yet): paler than
+/// [`NO_DATA`].
+pub(crate) const NOT_COMPUTED: RGBColor = RGBColor(243, 243, 243);
 /// The paper: λ2(G0) in pink.
 pub(crate) const PINK: RGBColor = RGBColor(231, 41, 138);
 

@@ -1,8 +1,12 @@
 //! A sweep's diagrams as a web page shows them (`flocksweep serve`): the figures `plot` would
-//! draw with its defaults, as SVG text, each with its plot box, and the grid point a click on
-//! it picks. Nothing is written.
+//! draw with its defaults, as SVG text, each with its plot box, the same figure of any other
+//! observable the table holds (drawn on first asking and kept), a PNG of any of them, and the
+//! grid point (with the drawn value, its standard error and its realizations) under a pixel.
+//! Nothing is written.
 
+use std::collections::HashMap;
 use std::path::Path;
+use std::sync::{Arc, Mutex};
 
 use arrow::array::RecordBatch;
 use rayon::prelude::*;
@@ -71,7 +75,9 @@ fn mesh_levels(s: &Summary) -> Option<&[Option<f64>]> {
 #[derive(Debug)]
 pub struct Diagrams {
     summary: Summary,
-    figures: Vec<Diagram>,
+    figures: Vec<Arc<Diagram>>,
+    /// Figure `n` drawn for another observable, by (n, observable), once asked for.
+    others: Mutex<HashMap<(usize, String), Arc<Diagram>>>,
 }
 
 /// One figure: its SVG, its size and where its plot box is.
@@ -79,12 +85,34 @@ pub struct Diagrams {
 pub struct Diagram {
     /// The file stem `plot` would give it (`theta_err_k-r`).
     pub name: String,
+    /// The observable drawn (`theta_err`), as the selector names it.
+    pub observable: String,
+    /// The column drawn (`theta_err_mean`, `sync_fraction`).
+    column: String,
     /// The SVG text.
     pub svg: String,
     /// Width and height in pixels.
     pub size: (u32, u32),
     frame: Frame,
     picking: Picking,
+    drawing: Drawing,
+}
+
+/// The value a figure draws at a point, as a page shows it on hover.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Value {
+    /// The observable (`theta_err`) or column (`sync_fraction`).
+    pub name: String,
+    /// Its label (`θ_err`), as on the figure.
+    pub label: String,
+    /// The value drawn (the mean over realizations, or the share).
+    pub value: Option<f64>,
+    /// Its standard error, where the table has one.
+    pub sem: Option<f64>,
+    /// Realizations that succeeded, and failed.
+    pub realizations: Option<u32>,
+    /// Of them, failed.
+    pub failed: Option<u32>,
 }
 
 /// The grid point a click picked.
@@ -100,6 +128,8 @@ pub struct Picked {
     /// Where the point is drawn, in pixels of the figure (a heatmap's cell centre, a line
     /// plot's marker), for the page to mark it.
     pub at: (f64, f64),
+    /// The figure's value there.
+    pub value: Value,
 }
 
 impl Diagrams {
@@ -124,39 +154,65 @@ impl Diagrams {
             return Ok(Diagrams {
                 summary,
                 figures: Vec::new(),
+                others: Mutex::default(),
             });
         }
-        let mut args = PlotArgs::defaults(&summary.path);
-        // A mesh marks the nodes its levels computed.
-        if mesh_levels(&summary).is_some() {
-            args.show = Some(Show::Computed);
-        }
-        let planned = plan_figures(&summary, &args)?;
+        let planned = plan_figures(&summary, &web_args(&summary, Vec::new()))?;
         let figures = planned
             .into_par_iter()
-            .map(|p| {
-                let (svg, frame) = match &p.drawing {
-                    Drawing::Heatmap(h) if h.xs.len() * h.ys.len() > RASTER_CELLS => {
-                        raster_cells(h)?
-                    }
-                    d => render_svg(d)?,
-                };
-                let svg = crisp_rects(svg);
-                Ok(Diagram {
-                    name: p.stem,
-                    size: p.drawing.size(),
-                    svg,
-                    frame,
-                    picking: p.picking,
-                })
-            })
+            .map(|p| Diagram::drawn(p).map(Arc::new))
             .collect::<Result<Vec<_>>>()?;
-        Ok(Diagrams { summary, figures })
+        Ok(Diagrams {
+            summary,
+            figures,
+            others: Mutex::default(),
+        })
     }
 
     /// The figures, in the order `plot` writes them.
-    pub fn figures(&self) -> &[Diagram] {
+    pub fn figures(&self) -> &[Arc<Diagram>] {
         &self.figures
+    }
+
+    /// The observables a figure can be drawn for (`plot --z`'s names: those with statistics
+    /// columns, then the shares), in the table's order.
+    pub fn observables(&self) -> Vec<String> {
+        self.summary.observables()
+    }
+
+    /// Figure `n` drawn for `observable` instead (the same axes and layout), or figure `n`
+    /// itself when it draws `observable` or none is asked for; None for no such figure. An
+    /// observable the table lacks is an error naming the known ones.
+    pub fn figure(&self, n: usize, observable: Option<&str>) -> Result<Option<Arc<Diagram>>> {
+        let Some(fig) = self.figures.get(n) else {
+            return Ok(None);
+        };
+        let Some(obs) = observable.filter(|o| *o != fig.observable) else {
+            return Ok(Some(fig.clone()));
+        };
+        let key = (n, obs.to_string());
+        if let Some(d) = self.others.lock().expect("figure cache").get(&key) {
+            return Ok(Some(d.clone()));
+        }
+        let mut args = web_args(&self.summary, vec![obs.to_string()]);
+        // The default figures' layout: the axes of figure n, whatever the observable.
+        match &fig.picking {
+            Picking::Cells { x, y, .. } => (args.x, args.y) = (Some(x.clone()), Some(y.clone())),
+            Picking::Points { x, .. } => args.x = Some(x.clone()),
+        }
+        let drawn = plan_figures(&self.summary, &args)?
+            .into_iter()
+            .next()
+            .map(Diagram::drawn)
+            .transpose()?
+            .map(Arc::new);
+        if let Some(d) = &drawn {
+            self.others
+                .lock()
+                .expect("figure cache")
+                .insert(key, d.clone());
+        }
+        Ok(drawn)
     }
 
     /// Rows of the table (grid points, or mesh nodes).
@@ -164,11 +220,16 @@ impl Diagrams {
         self.summary.rows
     }
 
-    /// The grid point under pixel `(px, py)` of figure `figure`: on a heatmap the cell's
-    /// point (on a mesh's filled node, the nearest computed one), on a line plot the nearest
-    /// drawn point. None outside the plot box or where no point has been computed.
+    /// The grid point under pixel `(px, py)` of figure `figure` (of [`Diagrams::figures`]):
+    /// on a heatmap the cell's point (on a mesh's filled node, the nearest computed one), on
+    /// a line plot the nearest drawn point. None outside the plot box or where no point has
+    /// been computed.
     pub fn pick(&self, figure: usize, px: f64, py: f64) -> Option<Picked> {
-        let fig = self.figures.get(figure)?;
+        self.pick_in(self.figures.get(figure)?, px, py)
+    }
+
+    /// [`Diagrams::pick`] on `fig`, a figure of these diagrams ([`Diagrams::figure`]).
+    pub fn pick_in(&self, fig: &Diagram, px: f64, py: f64) -> Option<Picked> {
         if !fig.frame.contains(px, py) {
             return None;
         }
@@ -235,7 +296,69 @@ impl Diagrams {
             values,
             snapped,
             at,
+            value: self.value(fig, row),
         })
+    }
+
+    /// What `fig` draws at row `row`: its column, the standard error beside it, the
+    /// realizations.
+    fn value(&self, fig: &Diagram, row: usize) -> Value {
+        let s = &self.summary;
+        let cell = |name: &str| s.column(name).and_then(|c| c[row]);
+        let column = &fig.column;
+        let label = match &fig.drawing {
+            Drawing::Heatmap(h) => h.z_label.clone(),
+            Drawing::Lines(l) => l.y_label.clone(),
+        };
+        let sem = column
+            .strip_suffix("_mean")
+            .and_then(|base| cell(&format!("{base}_sem")));
+        Value {
+            name: fig.observable.clone(),
+            label,
+            value: cell(column),
+            sem,
+            realizations: cell("realizations").map(|v| v as u32),
+            failed: cell("failed").map(|v| v as u32),
+        }
+    }
+}
+
+/// The `plot` arguments of the page's figures: the defaults, the observables `z` (empty: the
+/// default ones), and on a mesh the nodes its levels computed marked.
+fn web_args(summary: &Summary, z: Vec<String>) -> PlotArgs {
+    let mut args = PlotArgs::defaults(&summary.path);
+    args.z = z;
+    if mesh_levels(summary).is_some() {
+        args.show = Some(Show::Computed);
+    }
+    args
+}
+
+impl Diagram {
+    fn drawn(p: crate::figures::Planned) -> Result<Diagram> {
+        let (svg, frame) = match &p.drawing {
+            Drawing::Heatmap(h) if h.xs.len() * h.ys.len() > RASTER_CELLS => raster_cells(h)?,
+            d => render_svg(d)?,
+        };
+        Ok(Diagram {
+            name: p.stem,
+            observable: p.observable,
+            column: p.column,
+            size: p.drawing.size(),
+            svg: crisp_rects(svg),
+            frame,
+            picking: p.picking,
+            drawing: p.drawing,
+        })
+    }
+
+    /// The figure as a PNG, as `plot --format png` draws it.
+    pub fn png(&self) -> Result<Vec<u8>> {
+        let rgb = render_rgb(&self.drawing)?;
+        let (w, h) = self.size;
+        encode_png(&rgb, w, h)
+            .map_err(|e| crate::error::PlotError::render("cannot encode the figure", e))
     }
 }
 
@@ -309,6 +432,93 @@ mod tests {
             );
         }
         assert!(tried > s.rows / 2, "{tried} of {}", s.rows);
+    }
+
+    #[test]
+    fn a_pick_carries_the_drawn_value_with_its_error_and_realizations() {
+        let dir = tempfile::tempdir().unwrap();
+        write_summary(
+            dir.path(),
+            &[("r", vec![0.5, 1.0, 3.0]), ("k", vec![0.0, 1.0])],
+        );
+        let d = Diagrams::of_folder(dir.path()).unwrap();
+        let s = &d.summary;
+        for (n, fig) in d.figures().iter().enumerate() {
+            let (px, py) = pixel(fig, 1.0, 3.0);
+            let p = d.pick(n, px, py).unwrap();
+            let row = p.point as usize;
+            let column = format!("{}_mean", fig.observable);
+            assert_eq!(p.value.name, fig.observable);
+            assert_eq!(p.value.value, s.column(&column).unwrap()[row]);
+            assert_eq!(
+                p.value.sem,
+                s.column(&format!("{}_sem", fig.observable)).unwrap()[row]
+            );
+            assert_eq!((p.value.realizations, p.value.failed), (Some(4), Some(0)));
+        }
+    }
+
+    #[test]
+    fn a_figure_is_drawn_for_another_observable_on_the_same_axes_and_as_a_png() {
+        let dir = tempfile::tempdir().unwrap();
+        write_summary(
+            dir.path(),
+            &[("r", vec![0.5, 1.0, 3.0]), ("k", vec![0.0, 1.0])],
+        );
+        let d = Diagrams::of_folder(dir.path()).unwrap();
+        assert!(d.observables().contains(&"polarization".to_string()));
+        let own = d.figure(0, None).unwrap().unwrap();
+        assert!(Arc::ptr_eq(&own, &d.figures()[0]));
+        let pol = d.figure(0, Some("polarization")).unwrap().unwrap();
+        assert_eq!(pol.observable, "polarization");
+        assert!(pol.name.starts_with("polarization_k-r"), "{}", pol.name);
+        // Drawn once, then kept.
+        assert!(Arc::ptr_eq(
+            &pol,
+            &d.figure(0, Some("polarization")).unwrap().unwrap()
+        ));
+        // A pixel of it picks the point under it, with its polarization.
+        let (px, py) = pixel(&pol, 1.0, 0.5);
+        let p = d.pick_in(&pol, px, py).unwrap();
+        assert_eq!(p.values, [("r".to_string(), 0.5), ("k".to_string(), 1.0)]);
+        assert_eq!(
+            p.value.value,
+            d.summary.column("polarization_mean").unwrap()[p.point as usize]
+        );
+        assert!(d.figure(0, Some("nonsense")).is_err());
+        assert!(d.figure(9, Some("polarization")).unwrap().is_none());
+        let png = pol.png().unwrap();
+        assert_eq!(&png[1..4], b"PNG");
+    }
+
+    #[test]
+    fn cells_a_running_sweep_has_not_computed_are_told_from_failed_ones() {
+        use arrow::compute::filter_record_batch;
+        let dir = tempfile::tempdir().unwrap();
+        write_summary(
+            dir.path(),
+            &[("r", vec![0.5, 1.0, 3.0]), ("k", vec![0.0, 1.0])],
+        );
+        let path = dir.path().join("summary.parquet");
+        let (batches, meta) = flocksweep_sweep::folder::store::read_parquet(&path).unwrap();
+        // Point 4 has no row yet.
+        let keep: arrow::array::BooleanArray = (0..6).map(|i| Some(i != 4)).collect();
+        let rows = vec![filter_record_batch(&batches[0], &keep).unwrap()];
+        let mut running = meta.clone();
+        running.push((
+            flocksweep_sweep::inspect::live::JOBS_SO_FAR.to_string(),
+            "20/24".to_string(),
+        ));
+        let live = Diagrams::of_table(&path, &rows, &running).unwrap();
+        let svg = &live.figures()[0].svg;
+        assert!(svg.contains("pale cells: not computed yet (1)"), "{svg}");
+        assert!(!svg.contains("grey cells"), "no cell failed");
+        let done = Diagrams::of_table(&path, &rows, &meta).unwrap();
+        assert!(
+            done.figures()[0]
+                .svg
+                .contains("pale cells: no point of the sweep (1)")
+        );
     }
 
     #[test]
