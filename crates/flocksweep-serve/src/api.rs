@@ -6,20 +6,22 @@ use std::sync::Arc;
 
 use arrow::array::RecordBatch;
 use arrow::util::display::{ArrayFormatter, FormatOptions};
-use axum::Router;
 use axum::extract::{Path as UrlPath, Query, State};
 use axum::http::header;
 use axum::response::{Html, IntoResponse, Response};
 use axum::routing::{MethodRouter, get};
+use axum::{Router, middleware};
 use flocksweep_plot::Diagrams;
 use flocksweep_sweep::inspect::status::{format_secs, time_left};
 use serde::Deserialize;
 use serde_json::{Value, json};
 use strum::IntoEnumIterator;
 
+use crate::auth::{self, Guard};
 use crate::catalog::{Catalog, Entry, plausible_id};
 use crate::error::ApiError;
 use crate::pages;
+use crate::redact::{Redactor, redact};
 use crate::replays::{Image, Replays};
 use crate::views::{FigureView, StatusView, Views, ago, blocking};
 
@@ -62,11 +64,9 @@ impl AppState {
     }
 }
 
-/// The diagrams of a view, or a 404 saying why there are none yet.
+/// The diagrams of a view, or a 404 (none yet) or 500 (unreadable) saying why.
 fn diagrams_of<'a>(view: &'a FigureView, id: &str) -> Result<&'a Diagrams, ApiError> {
-    view.diagrams
-        .as_ref()
-        .map_err(|e| ApiError::not_found(format!("{id}: no diagrams yet: {e}")))
+    view.diagrams_of(id)
 }
 
 type Shared = State<Arc<AppState>>;
@@ -148,14 +148,17 @@ impl Route {
     }
 }
 
-/// The router of every route of [`Route`].
-pub(crate) fn router(state: Arc<AppState>) -> Router {
+/// The router of every route of [`Route`], behind the Host and token checks and with every
+/// text answer's paths redacted (the fallback's too).
+pub(crate) fn router(state: Arc<AppState>, guard: Arc<Guard>, redactor: Arc<Redactor>) -> Router {
     Route::iter()
         .fold(Router::new(), |router, route| {
             router.route(route.path(), route.handler())
         })
         .fallback(|| async { ApiError::not_found("no such page") })
         .with_state(state)
+        .layer(middleware::from_fn_with_state(redactor, redact))
+        .layer(middleware::from_fn_with_state(guard, auth::guard))
 }
 
 async fn app_js() -> Response {
@@ -229,7 +232,7 @@ async fn rows(state: &AppState) -> Vec<Value> {
 
 async fn index(State(state): Shared) -> Html<String> {
     let rows = rows(&state).await;
-    Html(pages::index(state.catalog.roots(), &rows).into_string())
+    Html(pages::index(state.catalog.shown_roots(), &rows).into_string())
 }
 
 async fn api_sweeps(State(state): Shared) -> Response {
@@ -312,10 +315,18 @@ struct PickQuery {
 async fn api_pick(State(state): Shared, Query(q): Query<PickQuery>) -> Result<Response, ApiError> {
     let view = state.figures(&q.id).await?;
     let diagrams = diagrams_of(&view, &q.id)?;
-    if q.n >= diagrams.figures().len() || !q.px.is_finite() || !q.py.is_finite() {
+    if q.n >= diagrams.figures().len() {
+        return Err(ApiError::not_found(format!(
+            "{} has {} figure(s); there is no figure {}",
+            q.id,
+            diagrams.figures().len(),
+            q.n
+        )));
+    }
+    if !q.px.is_finite() || !q.py.is_finite() {
         return Err(ApiError::bad_request(format!(
-            "figure {} at ({}, {}): no such figure or pixel",
-            q.n, q.px, q.py
+            "({}, {}) is no pixel: give finite numbers",
+            q.px, q.py
         )));
     }
     let picked = diagrams.pick(q.n, q.px, q.py).ok_or_else(|| {
@@ -372,8 +383,10 @@ fn point_rows(
     point: u32,
 ) -> Result<(RecordBatch, u32), ApiError> {
     let Some((sweep, live)) = &view.folder else {
-        return Err(ApiError::not_found(format!(
-            "{id}: its folder cannot be read"
+        let why = view.diagrams.as_ref().err().map(ToString::to_string);
+        return Err(ApiError::internal(format!(
+            "{id}: its folder cannot be read: {}",
+            why.unwrap_or_default()
         )));
     };
     let points = sweep.points.len();

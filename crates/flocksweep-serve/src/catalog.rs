@@ -54,6 +54,8 @@ impl Found {
 /// The catalog: the roots and the latest scan of them.
 pub(crate) struct Catalog {
     roots: Vec<(String, PathBuf)>,
+    /// The roots as a response names them ([`shown_root`]).
+    shown: Vec<String>,
     found: RwLock<(Instant, Arc<Found>)>,
 }
 
@@ -87,6 +89,7 @@ impl Catalog {
         let found = scan(&named);
         Ok(Catalog {
             roots: named,
+            shown: roots.iter().map(|r| shown_root(r)).collect(),
             found: RwLock::new((Instant::now(), Arc::new(found))),
         })
     }
@@ -127,6 +130,11 @@ impl Catalog {
     pub(crate) fn roots(&self) -> &[(String, PathBuf)] {
         &self.roots
     }
+
+    /// The roots as a response names them: as given if relative, else their last name.
+    pub(crate) fn shown_roots(&self) -> &[String] {
+        &self.shown
+    }
 }
 
 /// Whether an id is one a catalog could hold: relative, `/`-separated, without `.` or `..`
@@ -138,6 +146,17 @@ pub(crate) fn plausible_id(id: &str) -> bool {
         && id
             .split('/')
             .all(|seg| !seg.is_empty() && seg != "." && seg != "..")
+}
+
+/// The name a response gives a served folder: as given if relative, else its last
+/// component (`/` where it has none).
+pub(crate) fn shown_root(given: &Path) -> String {
+    if given.is_relative() {
+        return given.display().to_string();
+    }
+    given
+        .file_name()
+        .map_or("/".to_string(), |n| n.to_string_lossy().into_owned())
 }
 
 /// Every sweep folder under the roots, sorted by id.
@@ -308,5 +327,12 @@ mod tests {
         for good in ["a", "runs/b", "fig5_k_r_33", "a.b"] {
             assert!(plausible_id(good), "{good:?}");
         }
+    }
+
+    #[test]
+    fn a_root_is_shown_as_given_if_relative_else_by_its_last_name() {
+        assert_eq!(shown_root(Path::new("results/fig5")), "results/fig5");
+        assert_eq!(shown_root(Path::new("/scratch/me/sweeps")), "sweeps");
+        assert_eq!(shown_root(Path::new("/")), "/");
     }
 }

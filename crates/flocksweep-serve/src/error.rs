@@ -26,6 +26,26 @@ pub enum ServeError {
         /// The error.
         error: std::io::Error,
     },
+    /// The replay cache folder is not safe to use: a symlink, not a folder, another user's,
+    /// open to others, or inside a folder served (or one inside it); or there is no default.
+    #[error("{path}: {problem}")]
+    UnsafeCache {
+        /// The folder.
+        path: PathBuf,
+        /// What is wrong and what to do.
+        problem: String,
+    },
+    /// The token given is empty or not made of URL-safe characters, or none could be drawn.
+    #[error("{0}")]
+    Token(String),
+    /// A name given with `--allow-host` is not a host name.
+    #[error("--allow-host {name:?}: {problem}")]
+    AllowHost {
+        /// The name given.
+        name: String,
+        /// What is wrong.
+        problem: String,
+    },
     /// The address cannot be bound.
     #[error("cannot listen on {addr}: {error}")]
     Bind {

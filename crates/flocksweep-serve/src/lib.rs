@@ -11,28 +11,45 @@
 //!   replays one (`flocksweep_sweep::inspect::replay`) and shows its snapshot or animation, cached in
 //!   a folder of the server's own, never in the sweep folder.
 //!
-//! Safety: the server binds 127.0.0.1 unless told otherwise; it never writes into a sweep
-//! folder (checkpoints are read with damaged parts skipped, no lock is taken); a request
-//! names a sweep by its id in the catalog, never by a path, so nothing outside the folders
-//! given (or reached from them through a symlink) is ever read; unknown sweeps, points and
-//! malformed requests get a 4xx with a message; replays run a bounded number at a time.
+//! Safety, for a shared login node as Jupyter's: the server binds 127.0.0.1 unless told
+//! otherwise, and every request (pages, `/api/*`, assets) must carry its token (drawn at
+//! start and printed in the URL, then kept as an HttpOnly, SameSite=Strict cookie; or an
+//! `Authorization: token` header) and a Host header naming a loopback address, the address
+//! bound or a name allowed (`auth`), so neither another user of the node nor a page of
+//! another site (DNS rebinding) is answered. The replay cache is the user's own, mode 0700,
+//! refused if it is a symlink, another user's, open to others or inside a folder served
+//! (`cache`). No answer names the path of a folder served or of the cache: the folders are
+//! named as given or by their last name, and such paths in messages are replaced (`redact`). It never writes
+//! into a sweep folder (checkpoints are read with damaged parts skipped, no lock is taken); a
+//! request names a sweep by its id in the catalog, never by a path, so nothing outside the
+//! folders given (or reached from them through a symlink) is ever read; unknown sweeps,
+//! figures and points get a 404, malformed requests a 400, and files that cannot be read a
+//! 500, each with a message; replays run a bounded number at a time.
 //!
 //! Layers, bottom to top: `catalog` (which folders are sweeps, their ids), `views` (a
-//! folder read once per fingerprint: status, diagrams), `replays` (the replay cache),
-//! `pages` (the HTML), `api` (the routes).
+//! folder read once per fingerprint: status, diagrams), `cache` (the replay cache's folder,
+//! checked), `replays` (the replays in it), `pages` (the HTML), `auth` (the token and Host
+//! checks) and `redact` (no path in an answer), the two middleware layers of `api` (the
+//! routes).
 
 mod api;
+mod auth;
+mod cache;
 mod catalog;
 mod error;
 mod pages;
+mod redact;
 mod replays;
 mod views;
+
 
 use std::net::{IpAddr, SocketAddr};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Duration;
 
+pub use auth::new_token;
+pub use cache::default_cache;
 pub use error::ServeError;
 
 /// How to serve.
@@ -45,10 +62,38 @@ pub struct ServeOptions {
     pub bind: IpAddr,
     /// Port (0: any free one).
     pub port: u16,
-    /// Where replays and their images are kept.
+    /// Where replays and their images are kept ([`default_cache`] by default): made mode
+    /// 0700 if missing, and refused if it is a symlink, not the user's, open to other users,
+    /// or inside a folder served.
     pub cache: PathBuf,
     /// Replays that may run at once; more are refused with 503 until one ends.
     pub max_replays: usize,
+    /// The token every request must carry ([`new_token`] draws one); None lets in every
+    /// request whose Host header passes.
+    pub token: Option<String>,
+    /// Names a request's Host header may give besides loopback names and `bind`.
+    pub allow_hosts: Vec<String>,
+}
+
+/// A server that listens: what `on_ready` is told.
+#[derive(Debug, Clone)]
+pub struct Ready {
+    /// The address it listens on.
+    pub addr: SocketAddr,
+    /// Sweep folders found under the roots.
+    pub sweeps: usize,
+    /// The token, if it asks for one.
+    pub token: Option<String>,
+}
+
+impl Ready {
+    /// The URL to open: the index, with the token (a browser keeps it as a cookie).
+    pub fn url(&self) -> String {
+        match &self.token {
+            Some(t) => format!("http://{}/?token={t}", self.addr),
+            None => format!("http://{}/", self.addr),
+        }
+    }
 }
 
 /// How long a stopping server waits for requests in flight (a replay may take longer: it is
@@ -56,10 +101,7 @@ pub struct ServeOptions {
 const STOP_GRACE: Duration = Duration::from_secs(3);
 
 /// Serves until Ctrl-C (or SIGTERM). `on_ready` is told the address once it listens.
-pub fn serve(
-    options: ServeOptions,
-    on_ready: impl FnOnce(SocketAddr, usize),
-) -> Result<(), ServeError> {
+pub fn serve(options: ServeOptions, on_ready: impl FnOnce(&Ready)) -> Result<(), ServeError> {
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .thread_name("flocksweep-serve")
@@ -70,14 +112,8 @@ pub fn serve(
     result
 }
 
-async fn run(
-    options: ServeOptions,
-    on_ready: impl FnOnce(SocketAddr, usize),
-) -> Result<(), ServeError> {
-    let catalog = catalog::Catalog::new(&options.roots)?;
-    let replays = replays::Replays::new(options.cache.clone(), options.max_replays)?;
-    let state = Arc::new(api::AppState::new(catalog, replays));
-    let sweeps = state.catalog.snapshot().await.entries.len();
+async fn run(options: ServeOptions, on_ready: impl FnOnce(&Ready)) -> Result<(), ServeError> {
+    let (app, sweeps) = app(&options).await?;
     let addr = SocketAddr::new(options.bind, options.port);
     let listener = tokio::net::TcpListener::bind(addr)
         .await
@@ -90,10 +126,14 @@ async fn run(
         error: source,
     })?;
     let signal = shutdown_signal();
-    on_ready(local, sweeps);
+    on_ready(&Ready {
+        addr: local,
+        sweeps,
+        token: options.token.clone(),
+    });
     let stop = Arc::new(tokio::sync::Notify::new());
     let signalled = stop.clone();
-    let server = axum::serve(listener, api::router(state)).with_graceful_shutdown(async move {
+    let server = axum::serve(listener, app).with_graceful_shutdown(async move {
         signal.await;
         eprintln!(
             "stopping: waiting up to {} s for requests in flight",
@@ -109,6 +149,41 @@ async fn run(
         r = server => r.map_err(ServeError::Serve),
         () = deadline => Ok(()),
     }
+}
+
+/// The router of `options`, its checks done (token, allowed hosts, roots, cache), and the
+/// sweep folders it found.
+async fn app(options: &ServeOptions) -> Result<(axum::Router, usize), ServeError> {
+    if let Some(t) = &options.token {
+        auth::check_token(t)?;
+    }
+    let allowed = options
+        .allow_hosts
+        .iter()
+        .map(|n| auth::allowed_name(n))
+        .collect::<Result<Vec<_>, _>>()?;
+    let catalog = catalog::Catalog::new(&options.roots)?;
+    let canonical_roots: Vec<PathBuf> = catalog.roots().iter().map(|r| r.1.clone()).collect();
+    let cache = cache::prepare(&options.cache, &canonical_roots)?;
+    // Each root's path as given, absolute and canonical (the redactor adds the last two).
+    let mut hidden: Vec<(PathBuf, String)> = options
+        .roots
+        .iter()
+        .cloned()
+        .zip(catalog.shown_roots().iter().cloned())
+        .collect();
+    hidden.push((options.cache.clone(), redact::CACHE_NAME.to_string()));
+    hidden.push((cache.clone(), redact::CACHE_NAME.to_string()));
+    let redactor = Arc::new(redact::Redactor::new(&hidden));
+    let guard = Arc::new(auth::Guard::new(
+        options.token.clone(),
+        options.bind,
+        allowed,
+    ));
+    let replays = replays::Replays::new(cache, options.max_replays);
+    let state = Arc::new(api::AppState::new(catalog, replays));
+    let sweeps = state.catalog.snapshot().await.entries.len();
+    Ok((api::router(state, guard, redactor), sweeps))
 }
 
 /// Ctrl-C, or SIGTERM on Unix, listened for from the moment this is called (so that a

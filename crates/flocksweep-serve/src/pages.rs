@@ -1,8 +1,6 @@
 //! The HTML of the index and of a sweep's page (maud escapes every value). The pages work
 //! as they load; `assets/app.js` keeps them live and handles clicks.
 
-use std::path::PathBuf;
-
 use flocksweep_sweep::inspect::status::format_rate;
 use maud::{DOCTYPE, Markup, html};
 use serde_json::{Value, json};
@@ -104,9 +102,9 @@ fn index_row(row: &Value) -> Markup {
     }
 }
 
-/// The index: every sweep under the roots.
-pub(crate) fn index(roots: &[(String, PathBuf)], rows: &[Value]) -> Markup {
-    let roots: Vec<String> = roots.iter().map(|(_, p)| p.display().to_string()).collect();
+/// The index: every sweep under the roots (as the command line named them, without a path
+/// of this machine: `catalog::shown_root`).
+pub(crate) fn index(roots: &[String], rows: &[Value]) -> Markup {
     html! {
         (DOCTYPE)
         html lang="en" {
@@ -207,7 +205,7 @@ pub(crate) fn sweep(
                         div #point-rows {}
                     }
                     details #spec open {
-                        summary { "Spec (" (entry.dir.join(flocksweep_sweep::folder::SPEC_FILE).display()) ")" }
+                        summary { "Spec (" (entry.id) "/" (flocksweep_sweep::folder::SPEC_FILE) ")" }
                         pre { (status.spec_text) }
                     }
                     details #provenance {

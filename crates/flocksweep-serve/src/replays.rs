@@ -3,7 +3,8 @@
 //! replay` writes it), `snapshot.png` and `animation.gif` beside it. A job key names the
 //! job's parameters, seed and realization, so a cached replay is the job's whatever folder
 //! asked for it. At most `max` replays or renderings run at once; a request beyond that is
-//! refused with 503 and a message, never queued without bound.
+//! refused with 503 and a message, never queued without bound. A job the sweep does not have
+//! is a 404; a folder or cache that cannot be read or written, or a replay that fails, a 500.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -11,10 +12,10 @@ use std::sync::Arc;
 use axum::http::StatusCode;
 use flocksweep_model::Kernel;
 use flocksweep_plot::{AnimateArgs, SnapshotArgs, ViewMode};
-use flocksweep_sweep::inspect::replay::{Target, locate, replay_into};
+use flocksweep_sweep::inspect::replay::{ReplayError, Target, locate, replay_into};
 use tokio::sync::Semaphore;
 
-use crate::error::{ApiError, ServeError};
+use crate::error::ApiError;
 use crate::views::blocking;
 
 /// Frames an animation aims at: the replay records every `steps / FRAMES`-th step.
@@ -55,12 +56,9 @@ pub(crate) struct Replays {
 }
 
 impl Replays {
-    /// A cache in `cache` (made if missing; unfinished folders of an earlier server cleared).
-    pub(crate) fn new(cache: PathBuf, max: usize) -> Result<Replays, ServeError> {
-        std::fs::create_dir_all(&cache).map_err(|source| ServeError::Cache {
-            path: cache.clone(),
-            error: source,
-        })?;
+    /// A cache in `cache`, made and checked already (`cache::prepare`); unfinished folders
+    /// of an earlier server are cleared.
+    pub(crate) fn new(cache: PathBuf, max: usize) -> Replays {
         if let Ok(read) = std::fs::read_dir(&cache) {
             for e in read.flatten() {
                 if e.file_name().to_string_lossy().starts_with(".tmp-") {
@@ -68,11 +66,11 @@ impl Replays {
                 }
             }
         }
-        Ok(Replays {
+        Replays {
             cache,
             permits: Arc::new(Semaphore::new(max.max(1))),
             max: max.max(1),
-        })
+        }
     }
 
     /// The image of job (`point`, `realization`) of the sweep in `dir`: from the cache, or
@@ -88,11 +86,13 @@ impl Replays {
         let target = Target::Point { point, realization };
         let replay = blocking(move || locate(&d, &target))
             .await?
-            .map_err(|e| ApiError::not_found(e.to_string()))?;
+            .map_err(located)?;
         let folder = self.cache.join(replay.job.key.to_string());
         let file = folder.join(image.file());
-        if let Ok(bytes) = tokio::fs::read(&file).await {
-            return Ok(bytes);
+        match tokio::fs::read(&file).await {
+            Ok(bytes) => return Ok(bytes),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => return Err(io_error(e)),
         }
         let Ok(permit) = self.permits.clone().try_acquire_owned() else {
             return Err(ApiError::new(
@@ -173,6 +173,18 @@ fn draw(run: &Path, file: &Path, image: Image) -> Result<(), ApiError> {
     };
     drawn.map_err(|e| ApiError::internal(format!("cannot draw the replay: {e}")))?;
     std::fs::rename(&tmp, file).map_err(io_error)
+}
+
+/// A job that cannot be located: 404 where the sweep has no such point, realization or job,
+/// 500 where its folder cannot be read.
+fn located(e: ReplayError) -> ApiError {
+    match e {
+        ReplayError::NotASweep { .. }
+        | ReplayError::PointOutOfRange { .. }
+        | ReplayError::RealizationOutOfRange { .. }
+        | ReplayError::UnknownKey { .. } => ApiError::not_found(e.to_string()),
+        e => ApiError::internal(format!("cannot find the job to replay: {e}")),
+    }
 }
 
 fn io_error(e: std::io::Error) -> ApiError {

@@ -68,8 +68,38 @@ pub(crate) struct FigureView {
     /// The sweep and what its folder holds; None where either cannot be read (`diagrams`
     /// says why).
     pub(crate) folder: Option<(Sweep, Live)>,
-    /// The diagrams, or why there are none yet.
-    pub(crate) diagrams: Result<Diagrams, String>,
+    /// The diagrams, or why there are none.
+    pub(crate) diagrams: Result<Diagrams, NoDiagrams>,
+}
+
+/// Why a sweep has no diagrams: none yet (a 404 for a route that asks for one), or its
+/// folder or table cannot be read (a 500).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(crate) enum NoDiagrams {
+    /// No job has finished yet.
+    NotYet(String),
+    /// Its spec, checkpoints or final files cannot be read, or its table drawn.
+    Unreadable(String),
+}
+
+impl std::fmt::Display for NoDiagrams {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            NoDiagrams::NotYet(m) | NoDiagrams::Unreadable(m) => f.write_str(m),
+        }
+    }
+}
+
+impl FigureView {
+    /// The diagrams of sweep `id`, or a 404 (none yet) or 500 (unreadable) saying why.
+    pub(crate) fn diagrams_of(&self, id: &str) -> Result<&Diagrams, ApiError> {
+        self.diagrams.as_ref().map_err(|e| match e {
+            NoDiagrams::NotYet(m) => ApiError::not_found(format!("{id}: no diagrams yet: {m}")),
+            NoDiagrams::Unreadable(m) => {
+                ApiError::internal(format!("{id}: its diagrams cannot be drawn: {m}"))
+            }
+        })
+    }
 }
 
 /// A view read at a fingerprint.
@@ -214,10 +244,11 @@ fn read_figures(dir: &Path, version: u64) -> FigureView {
         Ok((sweep, live))
     });
     let diagrams = match &folder {
-        Err(e) => Err(e.clone()),
+        Err(e) => Err(NoDiagrams::Unreadable(e.clone())),
         Ok((_, live)) => match &live.table {
-            None => Err("no job has finished yet".to_string()),
-            Some(t) => Diagrams::of_table(&t.path, &t.batches, &t.meta).map_err(|e| e.to_string()),
+            None => Err(NoDiagrams::NotYet("no job has finished yet".to_string())),
+            Some(t) => Diagrams::of_table(&t.path, &t.batches, &t.meta)
+                .map_err(|e| NoDiagrams::Unreadable(e.to_string())),
         },
     };
     FigureView {
