@@ -42,6 +42,8 @@ mod redact;
 mod replays;
 mod views;
 
+#[cfg(test)]
+mod router_tests;
 
 use std::net::{IpAddr, SocketAddr};
 use std::path::PathBuf;
