@@ -33,16 +33,26 @@ r = [0.5, 1.5]
 struct Server {
     child: Child,
     addr: SocketAddr,
+    /// The token of the URL it printed, sent with every request of [`Server::raw`].
+    token: Option<String>,
 }
 
 impl Server {
     fn start(roots: &[&Path], cache: &Path, extra: &[&str]) -> Server {
-        let mut child = Command::new(binary())
+        let mut command = Command::new(binary());
+        command
             .arg("serve")
             .args(roots)
             .args(["--port", "0", "--cache"])
             .arg(cache)
-            .args(extra)
+            .args(extra);
+        Server::launch(command)
+    }
+
+    /// Starts `command` (a `flocksweep serve`) and reads the URL it prints.
+    fn launch(mut command: Command) -> Server {
+        let mut child = command
+            .env_remove("FLOCKSWEEP_SERVE_TOKEN")
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .spawn()
@@ -58,19 +68,30 @@ impl Server {
             .unwrap_or_else(|| panic!("no address in {line:?}"))
             .parse()
             .unwrap();
-        Server { child, addr }
+        let token = line
+            .split("?token=")
+            .nth(1)
+            .map(|s| s.split_whitespace().next().unwrap_or("").to_string());
+        Server { child, addr, token }
     }
 
-    /// Sends `request_line` (with a Host header) and returns the status and body.
+    /// Sends `request_line` with a Host header naming the server, the token's
+    /// `Authorization` header, and returns the status and body.
     fn raw(&self, request_line: &str) -> (u16, String) {
+        let auth = self
+            .token
+            .as_ref()
+            .map_or(String::new(), |t| format!("Authorization: token {t}\r\n"));
+        let (status, _, body) = self.send(request_line, &format!("Host: {}\r\n{auth}", self.addr));
+        (status, body)
+    }
+
+    /// Sends `request_line` with the header lines `headers` (each ending in CRLF), and returns
+    /// the status, the head and the body.
+    fn send(&self, request_line: &str, headers: &str) -> (u16, String, String) {
         let mut s = TcpStream::connect(self.addr).unwrap();
         s.set_read_timeout(Some(Duration::from_secs(60))).unwrap();
-        write!(
-            s,
-            "{request_line}\r\nHost: {}\r\nConnection: close\r\n\r\n",
-            self.addr
-        )
-        .unwrap();
+        write!(s, "{request_line}\r\n{headers}Connection: close\r\n\r\n").unwrap();
         let mut text = Vec::new();
         s.read_to_end(&mut text).unwrap();
         let text = String::from_utf8_lossy(&text).into_owned();
@@ -79,8 +100,8 @@ impl Server {
             .nth(1)
             .and_then(|c| c.parse().ok())
             .unwrap_or_else(|| panic!("no status in {text:?}"));
-        let body = text.split_once("\r\n\r\n").map_or("", |b| b.1).to_string();
-        (status, body)
+        let (head, body) = text.split_once("\r\n\r\n").unwrap_or((&text, ""));
+        (status, head.to_string(), body.to_string())
     }
 
     fn get(&self, path: &str) -> (u16, String) {
@@ -472,4 +493,117 @@ fn ctrl_c_stops_it_and_another_bind_address_is_warned_of() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("missing"));
+}
+
+#[test]
+fn a_token_is_asked_for_the_host_is_checked_and_the_cache_is_the_users_own() {
+    let tmp = tempfile::tempdir().unwrap();
+    finished_sweep(tmp.path());
+    let results = tmp.path().join("results");
+    // The default cache, under $XDG_CACHE_HOME, and a token drawn at start.
+    let xdg = tmp.path().join("xdg");
+    let mut command = Command::new(binary());
+    command
+        .arg("serve")
+        .arg(&results)
+        .args(["--port", "0"])
+        .env("XDG_CACHE_HOME", &xdg);
+    let server = Server::launch(command);
+    let token = server.token.clone().expect("a token in the printed URL");
+    assert!(
+        token.len() >= 32 && token.bytes().all(|b| b.is_ascii_hexdigit()),
+        "{token}"
+    );
+    let cache = xdg.join("flocksweep/serve");
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let mode = std::fs::metadata(&cache).unwrap().permissions().mode();
+        assert_eq!(mode & 0o777, 0o700, "{}", cache.display());
+    }
+
+    let host = format!("Host: {}\r\n", server.addr);
+    let (status, _, body) = server.send("GET / HTTP/1.1", &host);
+    assert_eq!(status, 403, "{body}");
+    assert!(body.contains("open the URL it printed"), "{body}");
+    // The printed URL sets the cookie and sends the browser on without the token.
+    let (status, head, _) = server.send(&format!("GET /?token={token} HTTP/1.1"), &host);
+    assert_eq!(status, 303, "{head}");
+    let head = head.to_ascii_lowercase();
+    assert!(
+        head.contains(&format!(
+            "set-cookie: flocksweep_token={token}; httponly; samesite=strict; path=/"
+        )) && head.contains("location: /\r\n"),
+        "{head}"
+    );
+    let cookie = format!("Cookie: flocksweep_token={token}\r\n");
+    let (status, _, body) = server.send("GET / HTTP/1.1", &format!("{host}{cookie}"));
+    assert_eq!(status, 200, "{body}");
+    assert!(body.contains("serve-test"), "{body}");
+    // A page reached under a foreign name (DNS rebinding) is refused, cookie or not, and so
+    // is a request without a Host header.
+    let (status, _, body) =
+        server.send("GET / HTTP/1.1", &format!("Host: evil.example\r\n{cookie}"));
+    assert_eq!(status, 403, "{body}");
+    assert!(
+        body.contains("evil.example") && body.contains("--allow-host"),
+        "{body}"
+    );
+    assert_eq!(server.send("GET / HTTP/1.1", &cookie).0, 400);
+    drop(server);
+
+    // --token sets the token; --no-token serves without one, and says what that allows.
+    let server = Server::start(&[&results], &cache, &["--token", "my-token_1"]);
+    assert_eq!(server.token.as_deref(), Some("my-token_1"));
+    assert_eq!(server.get("/").0, 200);
+    drop(server);
+    let mut open = Server::start(&[&results], &cache, &["--no-token"]);
+    assert_eq!(open.token, None);
+    assert_eq!(open.get("/").0, 200);
+    open.child.kill().unwrap();
+    open.child.wait().unwrap();
+    let mut stderr = String::new();
+    open.child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut stderr)
+        .unwrap();
+    assert!(
+        stderr.contains("warning: --no-token: anyone with an account on this machine"),
+        "{stderr}"
+    );
+
+    // Refused before serving, as bad input: an empty token, a cache inside the folder
+    // served, a cache that is a symlink.
+    let link = tmp.path().join("link");
+    #[cfg(unix)]
+    std::os::unix::fs::symlink(&cache, &link).unwrap();
+    let inside = results.join("cache");
+    for (args, says) in [
+        (vec!["--token".into(), String::new()], "--token is empty"),
+        (
+            vec!["--cache".into(), inside.display().to_string()],
+            "inside the folder served",
+        ),
+        (
+            vec!["--cache".into(), link.display().to_string()],
+            "symbolic link",
+        ),
+    ] {
+        let out = flocksweep()
+            .arg("serve")
+            .arg(&results)
+            .args(["--port", "0"])
+            .args(&args)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+        if args[0] == "--cache" {
+            assert!(stderr.contains("--cache DIR"), "{stderr}");
+        }
+        assert!(stderr.contains(says), "{args:?}: {stderr}");
+    }
+    assert!(!inside.exists(), "nothing was made in the folder served");
 }
