@@ -12,10 +12,16 @@ against a server on loopback:
 3. a click on a point of the diagram shows its realizations' rows; the replay button shows the
    replay's snapshot image, then its animation;
 4. a traversal attempt is refused with a 400 and a message;
-5. the sweep folder is left as it was.
+5. the sweep folder is left as it was;
+6. the server asks for its token and checks the Host header (issue 36): every browser logs in by
+   opening the URL the server printed (with `?token=`, which sets the cookie); a browser without
+   the cookie, and plain HTTP without the token, are refused (403); so is a page reached under
+   a foreign name (`Host: evil.example`, and a browser that resolves evil.example to 127.0.0.1,
+   as DNS rebinding would).
 
 Then the load check: a 100 x 100 grid's page, load times in the browser (cold: the server
-draws; warm: cached), and 50 concurrent page loads (page, state, every figure) with no error.
+draws; warm: cached), and 50 concurrent page loads (page, state, every figure) with no error,
+each request carrying the token (`Authorization: token`).
 Times are printed, not asserted (speed is measured, never a test's pass condition).
 
 Screenshots go to ARTIFACTS (default ci-artifacts/serve/).
@@ -80,19 +86,31 @@ def listing(d: Path):
                   for p in d.rglob("*") if p.is_file())
 
 
+# The token of the server started last (from the URL it printed), sent by raw_get.
+TOKEN = None
+
+
 def start_server(root: Path, cache: Path):
+    global TOKEN
     proc = subprocess.Popen([str(BIN), "serve", str(root), "--port", "0", "--cache", str(cache)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     line = proc.stdout.readline()
-    m = re.search(r"http://([0-9.]+):(\d+)/", line)
-    assert m, f"no address in {line!r}"
+    m = re.search(r"http://([0-9.]+):(\d+)/\?token=([0-9a-f]{32,})", line)
+    assert m, f"no address with a token in {line!r}"
+    TOKEN = m.group(3)
     return proc, m.group(1), int(m.group(2))
 
 
-def raw_get(host, port, path):
-    """GET with the path sent exactly as written (no normalisation)."""
+def raw_get(host, port, path, token=True, host_header=None):
+    """GET with the path sent exactly as written (no normalisation), with the token in an
+    `Authorization: token` header unless told not to, and the Host header `host_header` if
+    given."""
     c = http.client.HTTPConnection(host, port, timeout=60)
-    c.putrequest("GET", path, skip_accept_encoding=True)
+    c.putrequest("GET", path, skip_accept_encoding=True, skip_host=host_header is not None)
+    if host_header is not None:
+        c.putheader("Host", host_header)
+    if token:
+        c.putheader("Authorization", f"token {TOKEN}")
     c.endheaders()
     r = c.getresponse()
     body = r.read()
@@ -100,15 +118,23 @@ def raw_get(host, port, path):
     return r.status, body
 
 
+def login(driver, host, port):
+    """Opens the URL the server printed, as a user does: its `?token=` sets the cookie, and the
+    page comes back without the token in its address."""
+    driver.get(f"http://{host}:{port}/?token={TOKEN}")
+    wait(driver, "the index after logging in", lambda d: d.find_elements(By.ID, "sweeps"))
+    assert "token=" not in driver.current_url, driver.current_url
+
+
 def wait(driver, what, cond, timeout=60):
     return WebDriverWait(driver, timeout, poll_frequency=0.1).until(lambda d: cond(d), what)
 
 
-def browser():
+def browser(*extra):
     opts = webdriver.ChromeOptions()
     opts.binary_location = shutil.which("chromium") or "/usr/bin/chromium"
     for a in ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
-              "--window-size=1500,1300", "--hide-scrollbars"]:
+              "--window-size=1500,1300", "--hide-scrollbars", *extra]:
         opts.add_argument(a)
     service = Service(executable_path=shutil.which("chromedriver") or "/usr/bin/chromedriver")
     return webdriver.Chrome(service=service, options=opts)
@@ -160,6 +186,8 @@ def live_checks(driver, host, port, root: Path, work: Path):
                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     page = browser()
     try:
+        login(driver, host, port)
+        login(page, host, port)
         pause_after_first_part(sweep, out)
         # 1. The index, while the sweep is paused: listed as running, with its done count.
         driver.get(base + "/")
@@ -257,6 +285,33 @@ def traversal(driver, host, port):
     print("serve-check: traversal attempts refused (400 with a message)")
 
 
+def refusals(host, port):
+    """6. Without the token, or under a foreign name, nothing is answered: plain HTTP, then a
+    browser with no cookie that resolves evil.example to 127.0.0.1 (a DNS rebinding attack's
+    view of the server)."""
+    for path in ["/", "/api/sweeps", "/sweep/live", "/assets/app.js"]:
+        status, body = raw_get(host, port, path, token=False)
+        assert status == 403 and b"open the URL it printed" in body, f"{path}: {status} {body[:200]!r}"
+        status, body = raw_get(host, port, path, host_header=f"evil.example:{port}")
+        assert status == 403 and b"evil.example" in body, f"{path}: {status} {body[:200]!r}"
+    status, _ = raw_get(host, port, f"/?token={'0' * len(TOKEN)}", token=False)
+    assert status == 403, status
+    print("serve-check: no token, a wrong one, or Host: evil.example: refused (403) on every route")
+    other = browser("--host-resolver-rules=MAP evil.example 127.0.0.1")
+    try:
+        other.get(f"http://{host}:{port}/")
+        assert "needs its token" in other.page_source, other.page_source[:500]
+        shot(other, "9-no-token-refused.png")
+        other.get(f"http://evil.example:{port}/?token={TOKEN}")
+        assert "is refused" in other.page_source and "--allow-host" in other.page_source, \
+            other.page_source[:500]
+        shot(other, "10-foreign-host-refused.png")
+    finally:
+        other.quit()
+    print("serve-check: a browser without the cookie, and one reaching the server as evil.example, "
+          "are refused")
+
+
 def make_grid100(root: Path, work: Path):
     spec = work / "grid100.toml"
     spec.write_text(BIG)
@@ -312,6 +367,7 @@ def load_only(root: Path, sweep_id: str):
     proc, host, port = start_server(root, work / "cache")
     driver = browser()
     try:
+        login(driver, host, port)
         load_checks(driver, host, port, sweep_id)
     finally:
         driver.quit()
@@ -336,6 +392,7 @@ def main():
         before = listing(out)
         click_and_replay(driver, host, port)
         traversal(driver, host, port)
+        refusals(host, port)
         assert listing(out) == before, "the sweep folder changed while it was served"
         assert not any((out / n).exists() for n in ["snapshot.png", "animation.gif"])
         make_grid100(root, work)
