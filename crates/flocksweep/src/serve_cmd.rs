@@ -34,7 +34,8 @@ pub(crate) struct ServeArgs {
     )]
     pub token: Option<String>,
     /// Serve without a token: anyone with an account on this machine can then read every
-    /// sweep served and start replays (a warning says so).
+    /// sweep served and start replays (a warning says so). Not with --token or
+    /// FLOCKSWEEP_SERVE_TOKEN.
     #[arg(long, conflicts_with = "token")]
     pub no_token: bool,
     /// A host name the browser may reach the server by besides localhost, a loopback address
