@@ -212,8 +212,10 @@ fn header_token(headers: &HeaderMap) -> Option<&str> {
         .then_some(token.trim())
 }
 
-/// `uri`'s path and query without its `token` pairs.
+/// `uri`'s path and query without its `token` pairs, with one leading `/` (`//host/` would
+/// send the browser to another site).
 fn without_token(uri: &Uri) -> String {
+    let path = format!("/{}", uri.path().trim_start_matches('/'));
     let kept: Vec<&str> = uri
         .query()
         .unwrap_or("")
@@ -226,9 +228,9 @@ fn without_token(uri: &Uri) -> String {
         })
         .collect();
     if kept.is_empty() {
-        uri.path().to_string()
+        path
     } else {
-        format!("{}?{}", uri.path(), kept.join("&"))
+        format!("{path}?{}", kept.join("&"))
     }
 }
 
@@ -350,6 +352,10 @@ mod tests {
         let uri: Uri = "/sweep/a?token=x&v=2&t%6fken=y".parse().unwrap();
         assert_eq!(without_token(&uri), "/sweep/a?v=2");
         assert_eq!(without_token(&"/?token=x".parse().unwrap()), "/");
+        assert_eq!(
+            without_token(&"//evil.example/?token=x".parse().unwrap()),
+            "/evil.example/"
+        );
         assert_eq!(query_tokens(&uri), ["x", "y"]);
     }
 }
