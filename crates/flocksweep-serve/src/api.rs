@@ -1,6 +1,8 @@
 //! The routes. Pages are HTML (`pages`); the page scripts read the JSON routes under
 //! `/api/`. Every route takes the sweep's catalog id, never a path, and answers an unknown
-//! sweep, figure or point, or a malformed query, with a 4xx and a message.
+//! sweep, figure or point with a 404, a malformed query with a 400 and a file that cannot be
+//! read with a 500, each with a message. Every route, the fallback too, is behind the token
+//! and Host checks (`auth`), and its text answers' paths are redacted (`redact`).
 
 use std::sync::Arc;
 
