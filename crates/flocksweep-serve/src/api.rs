@@ -13,7 +13,7 @@ use axum::http::header;
 use axum::response::{Html, IntoResponse, Response};
 use axum::routing::{MethodRouter, get};
 use axum::{Router, middleware};
-use flocksweep_plot::Diagrams;
+use flocksweep_plot::{Diagram, Diagrams};
 use flocksweep_sweep::inspect::status::{format_secs, time_left};
 use serde::Deserialize;
 use serde_json::{Value, json};
@@ -95,6 +95,8 @@ pub(crate) enum Route {
     Point,
     /// A job's replay, as an image.
     Replay,
+    /// A file of the sweep folder, to save.
+    Download,
     /// The page script.
     AppJs,
     /// The style sheet.
@@ -114,6 +116,7 @@ impl Route {
             Route::Pick => "/api/pick",
             Route::Point => "/api/point",
             Route::Replay => "/api/replay",
+            Route::Download => "/api/download",
             Route::AppJs => "/assets/app.js",
             Route::StyleCss => "/assets/style.css",
         }
@@ -125,10 +128,13 @@ impl Route {
         match self {
             Route::Sweep => "/sweep/ID",
             Route::State => "/api/state?id=ID",
-            Route::Figure => "/api/figure?id=ID&n=N",
-            Route::Pick => "/api/pick?id=ID&n=N&px=X&py=Y",
+            Route::Figure => "/api/figure?id=ID&n=N&obs=OBS&format=svg|png&download=true",
+            Route::Pick => "/api/pick?id=ID&n=N&px=X&py=Y&obs=OBS",
             Route::Point => "/api/point?id=ID&point=P",
             Route::Replay => "/api/replay?id=ID&point=P&realization=R&what=snapshot|animation",
+            Route::Download => {
+                "/api/download?id=ID&file=spec.toml|runs.parquet|summary.parquet|mesh.parquet"
+            }
             other => other.path(),
         }
     }
@@ -144,6 +150,7 @@ impl Route {
             Route::Pick => get(api_pick),
             Route::Point => get(api_point),
             Route::Replay => get(api_replay),
+            Route::Download => get(api_download),
             Route::AppJs => get(app_js),
             Route::StyleCss => get(style_css),
         }
@@ -195,8 +202,21 @@ fn status_json(entry: &Entry, view: &StatusView) -> Value {
         "running": running,
     });
     match &view.report {
-        Ok((r, level)) => {
+        Ok((saved, level)) => {
+            // The jobs running shards finished since their last checkpoint, read now.
+            let r = &saved.clone().with_live(&entry.dir);
             row["done"] = json!(r.done);
+            row["unsaved"] = json!(r.unsaved);
+            let now = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0.0, |d| d.as_secs_f64());
+            let next = r
+                .live
+                .iter()
+                .filter_map(|p| p.next_checkpoint)
+                .min_by(f64::total_cmp);
+            row["next_checkpoint_in"] = json!(next.map(|t| (t - now).max(0.0)));
+            row["checkpoint_every"] = json!(r.live.first().map(|p| p.checkpoint_every_s));
             row["total"] = json!(r.total);
             row["failed"] = json!(r.failed);
             row["final"] = json!(r.finalized);
@@ -211,6 +231,7 @@ fn status_json(entry: &Entry, view: &StatusView) -> Value {
                 "level_jobs": l.level_jobs,
                 "outstanding": l.outstanding,
                 "jobs_so_far": l.jobs_so_far,
+                "later_jobs": l.later_jobs,
                 "complete": l.complete,
             })));
         }
@@ -275,10 +296,52 @@ async fn api_state(State(state): Shared, Query(q): Query<IdQuery>) -> Result<Res
     Ok(axum::Json(row).into_response())
 }
 
+/// The image format of a figure.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+enum Format {
+    /// SVG text (what the page shows).
+    #[default]
+    Svg,
+    /// A PNG, as `flocksweep plot` draws it.
+    Png,
+}
+
 #[derive(Debug, Deserialize)]
 struct FigureQuery {
     id: String,
     n: usize,
+    /// Draw figure `n` for this observable instead of its own.
+    obs: Option<String>,
+    #[serde(default)]
+    format: Format,
+    /// Answer as a file to save (`Content-Disposition: attachment`).
+    #[serde(default)]
+    download: bool,
+}
+
+/// Figure `n` of sweep `id` (drawn for `obs` where one is asked for): a 404 for no such
+/// figure, a 400 for an observable the table lacks (naming the ones it has).
+async fn figure_of(
+    view: Arc<FigureView>,
+    id: &str,
+    n: usize,
+    obs: Option<String>,
+) -> Result<Arc<Diagram>, ApiError> {
+    let id = id.to_string();
+    blocking(move || {
+        let diagrams = view.diagrams_of(&id)?;
+        let count = diagrams.figures().len();
+        diagrams
+            .figure(n, obs.as_deref())
+            .map_err(|e| ApiError::bad_request(e.to_string()))?
+            .ok_or_else(|| {
+                ApiError::not_found(format!(
+                    "{id} has {count} figure(s); there is no figure {n}"
+                ))
+            })
+    })
+    .await?
 }
 
 async fn api_figure(
@@ -286,23 +349,55 @@ async fn api_figure(
     Query(q): Query<FigureQuery>,
 ) -> Result<Response, ApiError> {
     let view = state.figures(&q.id).await?;
-    let diagrams = diagrams_of(&view, &q.id)?;
-    let fig = diagrams.figures().get(q.n).ok_or_else(|| {
-        ApiError::not_found(format!(
-            "{} has {} figure(s); there is no figure {}",
-            q.id,
-            diagrams.figures().len(),
-            q.n
-        ))
-    })?;
-    Ok((
+    let fig = figure_of(view, &q.id, q.n, q.obs).await?;
+    let (body, content_type, extension) = match q.format {
+        Format::Svg => (fig.svg.clone().into_bytes(), "image/svg+xml", "svg"),
+        Format::Png => {
+            let f = fig.clone();
+            let png = blocking(move || f.png())
+                .await?
+                .map_err(|e| ApiError::internal(e.to_string()))?;
+            (png, "image/png", "png")
+        }
+    };
+    let mut response = (
         [
-            (header::CONTENT_TYPE, "image/svg+xml"),
+            (header::CONTENT_TYPE, content_type),
             (header::CACHE_CONTROL, "no-cache"),
         ],
-        fig.svg.clone(),
+        body,
     )
-        .into_response())
+        .into_response();
+    if q.download {
+        let name = format!("{}-{}.{extension}", file_stem(&q.id), fig.name);
+        response.headers_mut().insert(
+            header::CONTENT_DISPOSITION,
+            attachment(&name),
+        );
+    }
+    Ok(response)
+}
+
+/// The last segment of a sweep id, as the start of a downloaded file's name.
+fn file_stem(id: &str) -> &str {
+    id.rsplit('/').next().unwrap_or(id)
+}
+
+/// `attachment; filename="…"` for a name of letters, digits and `-_.` (anything else becomes
+/// `_`).
+fn attachment(name: &str) -> header::HeaderValue {
+    let safe: String = name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "-_.".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    header::HeaderValue::from_str(&format!("attachment; filename=\"{safe}\""))
+        .expect("a header of safe characters")
 }
 
 #[derive(Debug, Deserialize)]
@@ -311,27 +406,23 @@ struct PickQuery {
     n: usize,
     px: f64,
     py: f64,
+    /// The observable figure `n` is drawn for, if not its own.
+    obs: Option<String>,
 }
 
-/// The grid point under a click on figure `n` (pixels of the figure).
+/// The grid point under a click or the pointer on figure `n` (pixels of the figure), with
+/// the value drawn there (± its standard error) and its realizations.
 async fn api_pick(State(state): Shared, Query(q): Query<PickQuery>) -> Result<Response, ApiError> {
-    let view = state.figures(&q.id).await?;
-    let diagrams = diagrams_of(&view, &q.id)?;
-    if q.n >= diagrams.figures().len() {
-        return Err(ApiError::not_found(format!(
-            "{} has {} figure(s); there is no figure {}",
-            q.id,
-            diagrams.figures().len(),
-            q.n
-        )));
-    }
     if !q.px.is_finite() || !q.py.is_finite() {
         return Err(ApiError::bad_request(format!(
             "({}, {}) is no pixel: give finite numbers",
             q.px, q.py
         )));
     }
-    let picked = diagrams.pick(q.n, q.px, q.py).ok_or_else(|| {
+    let view = state.figures(&q.id).await?;
+    let fig = figure_of(view.clone(), &q.id, q.n, q.obs).await?;
+    let diagrams = diagrams_of(&view, &q.id)?;
+    let picked = diagrams.pick_in(&fig, q.px, q.py).ok_or_else(|| {
         ApiError::not_found("no computed point there: click inside the plot box, on a coloured cell or a drawn point")
     })?;
     let values: Vec<Value> = picked
@@ -339,13 +430,81 @@ async fn api_pick(State(state): Shared, Query(q): Query<PickQuery>) -> Result<Re
         .iter()
         .map(|(n, v)| json!({"name": n, "value": v}))
         .collect();
+    let v = &picked.value;
     Ok(axum::Json(json!({
         "point": picked.point,
         "values": values,
         "snapped": picked.snapped,
         "at": [picked.at.0, picked.at.1],
+        "observable": {
+            "name": v.name,
+            "label": v.label,
+            "value": v.value,
+            "sem": v.sem,
+            "realizations": v.realizations,
+            "failed": v.failed,
+        },
     }))
     .into_response())
+}
+
+#[derive(Debug, Deserialize)]
+struct DownloadQuery {
+    id: String,
+    file: String,
+}
+
+/// A file of a sweep folder to save: `spec.toml`, `runs.parquet`, `summary.parquet` or
+/// `mesh.parquet`; while the sweep runs, the two tables of the jobs finished so far.
+async fn api_download(
+    State(state): Shared,
+    Query(q): Query<DownloadQuery>,
+) -> Result<Response, ApiError> {
+    use flocksweep_sweep::folder::{MESH_FILE, RUNS_FILE, SPEC_FILE, SUMMARY_FILE};
+    let files = [SPEC_FILE, RUNS_FILE, SUMMARY_FILE, MESH_FILE];
+    if !files.contains(&q.file.as_str()) {
+        return Err(ApiError::bad_request(format!(
+            "file={:?}: the files to download are {}",
+            q.file,
+            files.join(", ")
+        )));
+    }
+    let entry = state.entry(&q.id).await?;
+    let view = state.figures(&q.id).await?;
+    let (id, file) = (q.id.clone(), q.file.clone());
+    let bytes = blocking(move || {
+        let Some((sweep, live)) = &view.folder else {
+            return Err(ApiError::internal(format!(
+                "{id}: its folder cannot be read"
+            )));
+        };
+        live.download(&entry.dir, sweep, &file)
+            .map_err(|e| ApiError::internal(e.to_string()))?
+            .ok_or_else(|| {
+                ApiError::not_found(format!(
+                    "{id} has no {file} yet (no job has finished, or the sweep has no mesh)"
+                ))
+            })
+    })
+    .await??;
+    let content_type = if q.file.ends_with(".toml") {
+        "text/plain; charset=utf-8"
+    } else {
+        "application/vnd.apache.parquet"
+    };
+    let mut response = (
+        [
+            (header::CONTENT_TYPE, content_type),
+            (header::CACHE_CONTROL, "no-cache"),
+        ],
+        bytes,
+    )
+        .into_response();
+    response.headers_mut().insert(
+        header::CONTENT_DISPOSITION,
+        attachment(&format!("{}-{}", file_stem(&q.id), q.file)),
+    );
+    Ok(response)
 }
 
 #[derive(Debug, Deserialize)]

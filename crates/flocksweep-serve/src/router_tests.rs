@@ -134,6 +134,7 @@ async fn examples(app: &Router) -> Vec<(Route, String)> {
                 Route::Replay => {
                     "/api/replay?id=tiny&point=0&realization=1&what=snapshot".to_string()
                 }
+                Route::Download => "/api/download?id=tiny&file=summary.parquet".to_string(),
                 Route::AppJs => "/assets/app.js".to_string(),
                 Route::StyleCss => "/assets/style.css".to_string(),
             };
@@ -174,6 +175,10 @@ fn malformed(route: Route) -> Vec<(&'static str, StatusCode)> {
             ("/api/figure?id=../x&n=0", BAD),
             ("/api/figure?id=%2e%2e&n=0", BAD),
             ("/api/figure?id=fresh&n=0", MISSING),
+            ("/api/figure?id=tiny&n=0&obs=nonsense", BAD),
+            ("/api/figure?id=tiny&n=0&format=gif", BAD),
+            ("/api/figure?id=tiny&n=0&download=maybe", BAD),
+            ("/api/figure?id=tiny&n=99&obs=polarization", MISSING),
         ],
         Route::Pick => vec![
             ("/api/pick?id=tiny&n=0&px=1", BAD),
@@ -186,6 +191,16 @@ fn malformed(route: Route) -> Vec<(&'static str, StatusCode)> {
             ("/api/pick?id=nope&n=0&px=1&py=1", MISSING),
             ("/api/pick?id=../x&n=0&px=1&py=1", BAD),
             ("/api/pick?id=fresh&n=0&px=1&py=1", MISSING),
+            ("/api/pick?id=tiny&n=0&px=1&py=1&obs=nonsense", BAD),
+        ],
+        Route::Download => vec![
+            ("/api/download?id=tiny", BAD),
+            ("/api/download?id=tiny&file=../spec.toml", BAD),
+            ("/api/download?id=tiny&file=parts", BAD),
+            ("/api/download?id=tiny&file=mesh.parquet", MISSING),
+            ("/api/download?id=nope&file=spec.toml", MISSING),
+            ("/api/download?id=%2e%2e&file=spec.toml", BAD),
+            ("/api/download?id=fresh&file=runs.parquet", MISSING),
         ],
         Route::Point => vec![
             ("/api/point?id=tiny", BAD),
@@ -224,7 +239,8 @@ fn malformed(route: Route) -> Vec<(&'static str, StatusCode)> {
 }
 
 /// What cannot be read: 500, with a message.
-const UNREADABLE: [&str; 4] = [
+const UNREADABLE: [&str; 5] = [
+    "/api/download?id=broken&file=summary.parquet",
     "/api/point?id=broken&point=0",
     "/api/figure?id=broken&n=0",
     "/api/pick?id=broken&n=0&px=1&py=1",
@@ -488,4 +504,61 @@ async fn a_cache_in_a_root_a_bad_token_or_host_name_stop_the_server_from_startin
         app(&bad_host).await.unwrap_err(),
         ServeError::AllowHost { .. }
     ));
+}
+
+#[tokio::test]
+async fn figures_come_for_any_observable_as_svg_or_png_and_files_as_downloads() {
+    let (tmp, results) = folders();
+    let (app, _) = app(&options(tmp.path(), Some(TOKEN))).await.unwrap();
+    let auth = format!("token {TOKEN}");
+    let headers = [("host", HOST), ("authorization", auth.as_str())];
+    let (status, own, svg) = ask(&app, "/api/figure?id=tiny&n=0", &headers).await;
+    assert_eq!(status, StatusCode::OK);
+    assert_eq!(own["content-type"], "image/svg+xml");
+    let (status, _, other) = ask(&app, "/api/figure?id=tiny&n=0&obs=polarization", &headers).await;
+    assert_eq!(status, StatusCode::OK, "{other}");
+    assert_ne!(svg, other, "another observable, another figure");
+    assert!(other.contains("polarization"), "its colour bar names it");
+    let (status, png, body) = ask(
+        &app,
+        "/api/figure?id=tiny&n=0&obs=polarization&format=png&download=true",
+        &headers,
+    )
+    .await;
+    assert_eq!(status, StatusCode::OK, "{body}");
+    assert_eq!(png["content-type"], "image/png");
+    let disposition = png["content-disposition"].to_str().unwrap();
+    assert!(
+        disposition.starts_with("attachment; filename=\"tiny-polarization_"),
+        "{disposition}"
+    );
+    // A hover's pick names the value drawn, its error and its realizations.
+    let (_, _, state) = ask(&app, "/api/state?id=tiny", &headers).await;
+    let state: serde_json::Value = serde_json::from_str(&state).unwrap();
+    let (w, h) = (
+        state["figures"][0]["width"].as_f64().unwrap(),
+        state["figures"][0]["height"].as_f64().unwrap(),
+    );
+    let uri = format!("/api/pick?id=tiny&n=0&px={}&py={}&obs=polarization", w / 2.0, h / 2.0);
+    let (status, _, pick) = ask(&app, &uri, &headers).await;
+    assert_eq!(status, StatusCode::OK, "{pick}");
+    let pick: serde_json::Value = serde_json::from_str(&pick).unwrap();
+    assert_eq!(pick["observable"]["name"], "polarization");
+    assert_eq!(pick["observable"]["realizations"], 2);
+    assert!(pick["observable"]["value"].is_number(), "{pick}");
+    // The folder's files, as written.
+    for file in ["spec.toml", "summary.parquet", "runs.parquet"] {
+        let request = Request::builder()
+            .uri(format!("/api/download?id=tiny&file={file}"))
+            .header("host", HOST)
+            .header("authorization", &auth)
+            .body(Body::empty())
+            .unwrap();
+        let response = app.clone().oneshot(request).await.unwrap();
+        assert_eq!(response.status(), StatusCode::OK, "{file}");
+        let disposition = response.headers()["content-disposition"].to_str().unwrap().to_string();
+        assert_eq!(disposition, format!("attachment; filename=\"tiny-{file}\""));
+        let bytes = axum::body::to_bytes(response.into_body(), usize::MAX).await.unwrap();
+        assert_eq!(bytes.as_ref(), std::fs::read(results.join("tiny").join(file)).unwrap(), "{file}");
+    }
 }

@@ -13,7 +13,7 @@ use std::time::SystemTime;
 use flocksweep_plot::Diagrams;
 use flocksweep_sweep::folder::{MESH_FILE, RUNS_FILE, SUMMARY_FILE, SweepDir};
 use flocksweep_sweep::inspect::live::{Live, is_final};
-use flocksweep_sweep::inspect::status::{LevelReport, StatusReport, refine_status, status};
+use flocksweep_sweep::inspect::status::{LevelReport, StatusReport, refine_status, saved_status};
 use flocksweep_sweep::spec::Sweep;
 use tokio::sync::Mutex;
 
@@ -209,7 +209,9 @@ fn read_status(dir: &Path, version: u64) -> StatusView {
         Err(_) => (folder, String::new()),
     };
     let report = sweep.and_then(|s| {
-        let report = status(dir, &s).map_err(|e| e.to_string())?;
+        // The checkpoints' counts: kept with the fingerprint; each request adds the running
+        // shards' progress files (`StatusReport::with_live`).
+        let report = saved_status(dir, &s).map_err(|e| e.to_string())?;
         let level = refine_status(dir, &s).map_err(|e| e.to_string())?;
         Ok((report, level))
     });

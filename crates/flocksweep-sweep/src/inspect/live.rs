@@ -14,9 +14,11 @@ use arrow::compute::filter_record_batch;
 use crate::folder::checkpoint::Damaged;
 use crate::folder::finalize::collect_records_as;
 use crate::folder::record::JobRecord;
-use crate::folder::store::{Metadata, StoreError, read_parquet, runs_batch};
-use crate::folder::summary::summary_batch;
-use crate::folder::{MESH_FILE, SUMMARY_FILE, SweepDir};
+use crate::folder::store::{
+    Metadata, StoreError, parquet_bytes, read_parquet, runs_batch, runs_schema,
+};
+use crate::folder::summary::{summary_batch, summary_schema};
+use crate::folder::{MESH_FILE, RUNS_FILE, SPEC_FILE, SUMMARY_FILE, SweepDir};
 use crate::spec::Sweep;
 
 /// The metadata key of a summary of a sweep that is not finished: `done/total` jobs.
@@ -93,6 +95,49 @@ impl Live {
             table,
             records: Some(records),
         })
+    }
+
+    /// The bytes of the folder's file `file` (`spec.toml`, `runs.parquet`, `summary.parquet`
+    /// or `mesh.parquet`), as a page offers it for download: the file itself once written;
+    /// while the sweep runs, `runs.parquet` and `summary.parquet` of the jobs finished so far
+    /// (the summary with [`JOBS_SO_FAR`] in its metadata), encoded now. None where there is
+    /// nothing yet (no job finished, no mesh) or `file` is none of these.
+    pub fn download(
+        &self,
+        dir: &Path,
+        sweep: &Sweep,
+        file: &str,
+    ) -> Result<Option<Vec<u8>>, StoreError> {
+        let path = dir.join(file);
+        let on_disk = || match std::fs::read(&path) {
+            Ok(bytes) => Ok(Some(bytes)),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+            Err(e) => Err(StoreError::Io {
+                path: path.clone(),
+                error: e,
+            }),
+        };
+        let records = match (&self.records, file) {
+            (_, SPEC_FILE | MESH_FILE) | (None, RUNS_FILE | SUMMARY_FILE) => return on_disk(),
+            (Some(records), RUNS_FILE | SUMMARY_FILE) => records,
+            _ => return Ok(None),
+        };
+        if records.is_empty() {
+            return Ok(None);
+        }
+        let so_far = vec![(
+            JOBS_SO_FAR.to_string(),
+            format!("{}/{}", records.len(), sweep.job_count()),
+        )];
+        let bytes = if file == RUNS_FILE {
+            let mut sorted = records.clone();
+            sorted.sort_by_key(|r| (r.point, r.realization));
+            parquet_bytes(&path, runs_schema(), &[runs_batch(sweep, &sorted)], &so_far)?
+        } else {
+            let batch = summary_batch(sweep, records);
+            parquet_bytes(&path, summary_schema(), &[batch], &so_far)?
+        };
+        Ok(Some(bytes))
     }
 
     /// The finished jobs read from the checkpoints (None once the final files are written).
@@ -205,6 +250,22 @@ mod tests {
         let rows = live.point_rows(dir.path(), &sweep, point).unwrap();
         let want: Vec<JobRecord> = done.iter().filter(|r| r.point == point).cloned().collect();
         assert_eq!(rows, runs_batch(&sweep, &want));
+        // Its downloads: the tables of the jobs so far, encoded now.
+        let decoded = |bytes: Vec<u8>| -> Vec<RecordBatch> {
+            let reader = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(
+                bytes::Bytes::from(bytes),
+            )
+            .unwrap()
+            .build()
+            .unwrap();
+            reader.map(Result::unwrap).collect()
+        };
+        let summary = live.download(dir.path(), &sweep, SUMMARY_FILE).unwrap();
+        assert_eq!(decoded(summary.unwrap()), table.batches);
+        let runs = live.download(dir.path(), &sweep, RUNS_FILE).unwrap();
+        assert_eq!(decoded(runs.unwrap()), vec![runs_batch(&sweep, &done)]);
+        assert_eq!(live.download(dir.path(), &sweep, MESH_FILE).unwrap(), None);
+        assert_eq!(live.download(dir.path(), &sweep, "../x").unwrap(), None);
 
         // Finished: the final files are what is read, and a point's rows come from runs.parquet.
         std::fs::remove_file(
@@ -218,6 +279,13 @@ mod tests {
         write_final(&sweep, dir.path(), &all, "{}").unwrap();
         let live = Live::read(dir.path(), &sweep).unwrap();
         assert!(live.records().is_none());
+        for file in [RUNS_FILE, SUMMARY_FILE] {
+            assert_eq!(
+                live.download(dir.path(), &sweep, file).unwrap(),
+                Some(std::fs::read(dir.path().join(file)).unwrap()),
+                "{file} as written"
+            );
+        }
         let table = live.table.as_ref().unwrap();
         assert_eq!(table.path, dir.path().join("summary.parquet"));
         assert_eq!(table.batches, read_parquet(&table.path).unwrap().0);
