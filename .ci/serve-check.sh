@@ -13,7 +13,7 @@ fi
 venv="$(mktemp -d)/venv"
 trap 'rm -rf "$(dirname "$venv")"' EXIT
 python3 -m venv "$venv"
-"$venv/bin/pip" --disable-pip-version-check install --quiet selenium
+"$venv/bin/pip" --disable-pip-version-check install --quiet selenium pyarrow
 cargo build --release -q -p flocksweep
 artifacts="${SERVE_ARTIFACTS:-ci-artifacts/serve}"
 rm -rf "$artifacts"

@@ -19,6 +19,14 @@ against a server on loopback:
    a foreign name (`Host: evil.example`, and a browser that resolves evil.example to 127.0.0.1,
    as DNS rebinding would).
 
+7. live between checkpoints (issue 36): a sweep with the regular 30 s checkpoints is started,
+   its page opened with the token within 3 s; the page shows a done count > 0 before the
+   first regular checkpoint, and, with the sweep paused while its progress file holds jobs
+   not yet checkpointed, exactly the progress file's count (more than the parts hold); the
+   diagram appears after the early first checkpoint, without a reload; a hover over a cell
+   shows its value with its realizations; the observable selector redraws the figure for
+   polarization; the page's summary.parquet link downloads a table pyarrow reads.
+
 Then the load check: a 100 x 100 grid's page, load times in the browser (cold: the server
 draws; warm: cached), and 50 concurrent page loads (page, state, every figure) with no error,
 each request carrying the token (`Authorization: token`).
@@ -58,6 +66,22 @@ name = "live"
 description = "a K-r grid that runs while the browser watches"
 seed = 3
 realizations = 4
+[model]
+n = 200
+t_end = 300.0
+[grid]
+k = [0.0, 1.0, 2.0]
+r = [0.5, 1.5]
+"""
+
+# 6 points x 40 realizations of N = 200 to t = 300: about a minute on 2 cores, paused and
+# stopped by the checks long before.
+STEADY = """
+version = 1
+name = "steady"
+description = "a K-r grid with the regular checkpoints"
+seed = 4
+realizations = 40
 [model]
 n = 200
 t_end = 300.0
@@ -242,6 +266,125 @@ def live_checks(driver, host, port, root: Path, work: Path):
     return out
 
 
+def page_count(d):
+    """The done count of a sweep page's status line (0 until shown)."""
+    text = d.execute_script(
+        "const e = document.querySelector('#status .count'); return e ? e.textContent : '';")
+    return int(text.split("/")[0]) if text else 0
+
+
+def between_checkpoints(driver, host, port, root: Path, work: Path):
+    """7. What a page shows of a sweep between its checkpoints (issue 36)."""
+    import io
+    import json
+
+    import pyarrow.parquet as pq
+
+    base = f"http://{host}:{port}"
+    spec = work / "steady.toml"
+    spec.write_text(STEADY)
+    out = root / "steady"
+    started = time.time()
+    sweep = subprocess.Popen([str(BIN), "sweep", str(spec), "--out", str(out), "--threads", "2",
+                              "--progress", "none"],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    page = browser()
+    try:
+        # The page, with the token in its URL, as soon as the folder is listed.
+        while True:
+            status, _ = raw_get(host, port, "/api/state?id=steady")
+            if status == 200:
+                break
+            assert time.time() - started < 3, f"the sweep's folder not served within 3 s ({status})"
+            time.sleep(0.05)
+        page.get(f"{base}/sweep/steady?token={TOKEN}")
+        opened = time.time() - started
+        assert opened < 3, f"the page opened {opened:.1f} s after the sweep started"
+        page.execute_script("window.__noReload = true;")
+        wait(page, "a done count above 0", lambda d: page_count(d) > 0, 30)
+        seen = time.time() - started
+        assert seen < 30, f"the first done count came {seen:.1f} s in, after a regular checkpoint"
+        print(f"serve-check: between checkpoints: page opened {opened:.1f} s after the start, "
+              f"a done count ({page_count(page)}) at {seen:.1f} s, parts then: {part_count(out)}")
+        # Paused while its progress file holds jobs not checkpointed (the next regular
+        # checkpoint is 30 s off), the page shows the file's count, more than the parts hold.
+        while True:
+            assert sweep.poll() is None, "the sweep ended before the check"
+            assert time.time() - started < 30, "no jobs waiting for a checkpoint in 30 s"
+            try:
+                record = json.loads((out / "progress-all.json").read_text())
+            except (OSError, ValueError):
+                record = {}
+            if record.get("saved", 0) > 0 and record.get("unsaved", 0) > 0:
+                sweep.send_signal(signal.SIGSTOP)
+                record = json.loads((out / "progress-all.json").read_text())
+                break
+            time.sleep(0.05)
+        wait(page, "the progress file's count", lambda d: page_count(d) == record["done"], 10)
+        assert record["done"] > record["saved"], record
+        note = page.find_element(By.CSS_SELECTOR, "#status .next-checkpoint").text
+        assert "diagram updates at the next checkpoint" in note, note
+        print(f"serve-check: paused: the page shows {record['done']} done, the parts hold "
+              f"{record['saved']}; it says {note!r}")
+        # The diagram of the early checkpoint, without a reload.
+        img = wait(page, "the diagram of the early checkpoint",
+                   lambda d: d.find_element(By.CSS_SELECTOR, "img.diagram"), 30)
+        wait(page, "the diagram loaded",
+             lambda d: d.execute_script("return arguments[0].naturalWidth > 0;", img))
+        assert page.execute_script("return window.__noReload === true;"), "the page reloaded"
+        shot(page, "11-between-checkpoints.png")
+        # Hover across the plot box, left to right, until a cell computed so far shows its
+        # value with its error and realizations (the others say "not computed yet").
+        w, h = img.size["width"], img.size["height"]
+        texts = []
+        for fx in [-0.38, -0.3, -0.2, -0.12, -0.04, 0.04, 0.12]:
+            for fy in [-0.25, 0.0, 0.2]:
+                ActionChains(page).move_to_element_with_offset(img, int(w * fx), int(h * fy)).perform()
+                try:
+                    hover = wait(page, "the hover's value", lambda d: d.find_element(
+                        By.CSS_SELECTOR, "figure .hover:not([hidden]) .hover-value"), 5)
+                    texts.append(page.execute_script(
+                        "return document.querySelector('figure .hover:not([hidden])').innerText;"))
+                except Exception:
+                    continue
+                if "±" in texts[-1]:
+                    break
+            if texts and "±" in texts[-1]:
+                break
+        assert texts and "±" in texts[-1] and "realization" in texts[-1], texts
+        print(f"serve-check: hover: {texts[-1]!r} (and {len(texts) - 1} cells before it)")
+        shot(page, "12-hover.png")
+        # The observable selector: the first figure redrawn for polarization.
+        select = page.find_element(By.CSS_SELECTOR, "select.obs[data-n='0']")
+        page.execute_script(
+            "arguments[0].value = 'polarization'; arguments[0].dispatchEvent(new Event('change'));",
+            select)
+        wait(page, "the figure drawn for polarization", lambda d: d.execute_script(
+            "const i = document.querySelector(\"img.diagram[data-n='0']\");"
+            "return i.src.includes('obs=polarization') && i.complete && i.naturalWidth > 0;"), 30)
+        png = page.find_element(By.CSS_SELECTOR, "figure .download-png").get_attribute("href")
+        assert "obs=polarization" in png and "format=png" in png, png
+        shot(page, "13-polarization.png")
+        # The page's summary.parquet link: a table of the jobs checkpointed so far.
+        href = page.find_element(By.CSS_SELECTOR, "a.download[data-file='summary.parquet']") \
+            .get_attribute("href")
+        status, body = raw_get(host, port, href[len(base):])
+        assert status == 200, (status, body[:200])
+        table = pq.read_table(io.BytesIO(body))
+        assert table.num_rows > 0 and "theta_err_mean" in table.column_names, table.schema
+        print(f"serve-check: downloaded summary.parquet: {table.num_rows} points, "
+              f"{len(table.column_names)} columns")
+    finally:
+        page.quit()
+        if sweep.poll() is None:
+            sweep.send_signal(signal.SIGCONT)
+            sweep.send_signal(signal.SIGINT)
+            try:
+                sweep.wait(timeout=60)
+            except subprocess.TimeoutExpired:
+                sweep.kill()
+
+
 def click_and_replay(driver, host, port):
     base = f"http://{host}:{port}"
     # 3. A click on the middle of the first diagram's plot box (left of the colour bar).
@@ -388,6 +531,7 @@ def main():
     assert host == "127.0.0.1", host
     driver = browser()
     try:
+        between_checkpoints(driver, host, port, root, work)
         out = live_checks(driver, host, port, root, work)
         before = listing(out)
         click_and_replay(driver, host, port)

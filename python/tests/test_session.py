@@ -128,3 +128,35 @@ def test_an_unknown_kernel_is_a_value_error_naming_the_keyword(tmp_path, small_s
     with pytest.raises(ValueError, match=rf'^kernel="{unknown}": not a kernel \(auto, '):
         flocksweep.sweep(small_spec, out=out, kernel=unknown, progress=False)
     assert not out.exists(), "nothing is written"
+
+
+def test_status_gives_the_command_line_s_time_left_on_three_kinds_of_folder(cli, tmp_path):
+    """A plain folder half done (one shard of two), a refining one stopped after level 0, and
+    the same finished: `status()["eta_s"]` is the time `flocksweep status` prints."""
+
+    def cli_time_left(d):
+        out = cli("status", d).stdout
+        line = next(l for l in out.splitlines() if l.startswith("estimated time left: "))
+        return line[len("estimated time left: "):]
+
+    def py_time_left(d):
+        eta = flocksweep.status(d)["eta_s"]
+        return "0 (every job is done)" if eta == 0 else flocksweep._ext.format_secs(eta)
+
+    plain = tmp_path / "plain.toml"
+    plain.write_text(REFINE_SPEC.split("[refine]")[0])
+    half = tmp_path / "half"
+    cli("sweep", plain, "--out", half, "--shard", "1/2", "--no-plot", "--progress", "none")
+    said = cli_time_left(half)
+    assert said.split(" ")[0] == py_time_left(half) and not said.startswith("0 "), said
+
+    refining = tmp_path / "refine.toml"
+    refining.write_text(REFINE_SPEC)
+    levels = tmp_path / "levels"
+    cli("sweep", refining, "--out", levels, "--one-level", "--no-plot", "--progress", "none")
+    said = cli_time_left(levels)
+    assert said.split(" ")[0] == py_time_left(levels), said
+    assert "of the levels after it" in said, said
+
+    cli("sweep", refining, "--out", levels, "--no-plot", "--progress", "none")
+    assert cli_time_left(levels) == py_time_left(levels) == "0 (every job is done)"

@@ -6,6 +6,7 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use crate::common::{binary, flocksweep, ok, rows_in_parts, stdout_of, write_spec};
+use crate::serve::Server;
 
 /// 2 × 3 points × 20 realizations of N = 200 to t = 100: about 10 s on 2 cores.
 const SLOW: &str = r#"
@@ -143,8 +144,9 @@ obs = "clusters"
 delta = 1.0
 "#;
 
-/// `status`'s and `plan DIR`'s time-left line of `out`.
-fn time_left_lines(out: &Path) -> (String, String) {
+/// `status`'s and `plan DIR`'s time-left line of `out`, and the time left `serve` shows for
+/// sweep `id` of its folder (`eta`, `0 (every job is done)` where its `eta_s` is 0).
+fn time_left_lines(out: &Path, server: &Server, id: &str) -> (String, String, String) {
     let line = |text: String| {
         text.lines()
             .find_map(|l| {
@@ -154,11 +156,42 @@ fn time_left_lines(out: &Path) -> (String, String) {
             .unwrap_or_else(|| panic!("no time left in {text}"))
     };
     let plan = stdout_of(&ok(flocksweep().args(["plan", "--no-calibrate"]).arg(out)));
-    (line(status(out)), line(plan))
+    // Its id is the folder's path under the root served; a new folder is listed at the
+    // index's next scan (every 2 s).
+    let start = Instant::now();
+    let row = loop {
+        let rows = server.json("/api/sweeps");
+        let found = rows["sweeps"].as_array().unwrap().iter().find(|r| {
+            r["id"]
+                .as_str()
+                .is_some_and(|i| i.rsplit('/').next() == Some(id))
+        });
+        match found {
+            Some(row) => break row.clone(),
+            None if start.elapsed() < Duration::from_secs(10) => {
+                std::thread::sleep(Duration::from_millis(200))
+            }
+            None => panic!("no sweep {id} in {rows}"),
+        }
+    };
+    let served = match row["eta_s"].as_f64() {
+        Some(0.0) => "0 (every job is done)".to_string(),
+        _ => row["eta"].as_str().unwrap_or("-").to_string(),
+    };
+    (line(status(out)), line(plan), served)
+}
+
+/// The time itself, without what `status` says of it in parentheses.
+fn time_of(line: &str) -> &str {
+    if line.starts_with("0 (") {
+        line
+    } else {
+        line.split(' ').next().unwrap()
+    }
 }
 
 #[test]
-fn status_and_plan_dir_say_one_time_left_on_a_part_done_a_level_done_and_a_finished_folder() {
+fn status_plan_dir_and_serve_say_one_time_left_on_a_part_done_a_level_done_and_a_finished_folder() {
     let dir = tempfile::tempdir().unwrap();
     let sweep = |spec: &Path, out: &Path, extra: &[&str]| {
         ok(flocksweep()
@@ -169,12 +202,21 @@ fn status_and_plan_dir_say_one_time_left_on_a_part_done_a_level_done_and_a_finis
             .args(["--progress", "none", "--no-plot", "--threads", "2"])
             .args(extra));
     };
+    // `serve` over the folders made below, with a token of its own.
+    // (Its cache may not lie inside the folder it serves.)
+    let cache = tempfile::tempdir().unwrap();
+    let server = Server::start(
+        &[dir.path()],
+        &cache.path().join("cache"),
+        &["--token", "t0ken"],
+    );
     // A plain folder, half done: one shard of two.
     let plain = write_spec(dir.path(), "plain", PLANE);
     let half = dir.path().join("half");
     sweep(&plain, &half, &["--shard", "1/2"]);
-    let (status_says, plan_says) = time_left_lines(&half);
+    let (status_says, plan_says, serve_says) = time_left_lines(&half, &server, "half");
     assert_eq!(status_says, plan_says);
+    assert_eq!(time_of(&status_says), serve_says);
     assert!(
         !status_says.starts_with("0 ") && !status_says.starts_with('-'),
         "{status_says}"
@@ -184,8 +226,9 @@ fn status_and_plan_dir_say_one_time_left_on_a_part_done_a_level_done_and_a_finis
     let refining = write_spec(dir.path(), "levels", &format!("{PLANE}{REFINE}"));
     let levels = dir.path().join("levels");
     sweep(&refining, &levels, &["--one-level"]);
-    let (status_says, plan_says) = time_left_lines(&levels);
+    let (status_says, plan_says, serve_says) = time_left_lines(&levels, &server, "levels");
     assert_eq!(status_says, plan_says);
+    assert_eq!(time_of(&status_says), serve_says);
     assert!(
         status_says.contains("of the levels after it, extrapolated"),
         "{status_says}"
@@ -193,7 +236,8 @@ fn status_and_plan_dir_say_one_time_left_on_a_part_done_a_level_done_and_a_finis
 
     // Finished: 0 in both.
     sweep(&refining, &levels, &[]);
-    let (status_says, plan_says) = time_left_lines(&levels);
+    let (status_says, plan_says, serve_says) = time_left_lines(&levels, &server, "levels");
     assert_eq!(status_says, "0 (every job is done)");
     assert_eq!(plan_says, status_says);
+    assert_eq!(serve_says, status_says);
 }

@@ -30,7 +30,7 @@ r = [0.5, 1.5]
 "#;
 
 /// A running `flocksweep serve`, killed when dropped.
-struct Server {
+pub(crate) struct Server {
     child: Child,
     addr: SocketAddr,
     /// The token of the URL it printed, sent with every request of [`Server::raw`].
@@ -38,7 +38,7 @@ struct Server {
 }
 
 impl Server {
-    fn start(roots: &[&Path], cache: &Path, extra: &[&str]) -> Server {
+    pub(crate) fn start(roots: &[&Path], cache: &Path, extra: &[&str]) -> Server {
         let mut command = Command::new(binary());
         command
             .arg("serve")
@@ -108,7 +108,7 @@ impl Server {
         self.raw(&format!("GET {path} HTTP/1.1"))
     }
 
-    fn json(&self, path: &str) -> serde_json::Value {
+    pub(crate) fn json(&self, path: &str) -> serde_json::Value {
         let (status, body) = self.get(path);
         assert_eq!(status, 200, "{path}: {body}");
         serde_json::from_str(&body).unwrap_or_else(|e| panic!("{path}: {e}: {body}"))

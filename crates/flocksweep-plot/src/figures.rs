@@ -734,12 +734,15 @@ fn heatmap(
     let zc = summary.column(&o.column).expect("resolved column");
     let mut z = vec![None; xs.len() * ys.len()];
     let mut absent = vec![true; z.len()];
+    // A row none of whose realizations has finished (a running sweep's summary holds every
+    // point) is as absent as a missing one.
+    let count = |name: &str, i: usize| summary.column(name).and_then(|c| c[i]).unwrap_or(0.0);
     for &i in rows {
         if let (Some(xv), Some(yv)) = (xc[i], yc[i])
             && let (Some(ix), Some(iy)) = (index_of(&xs, xv), index_of(&ys, yv))
         {
             z[iy * xs.len() + ix] = zc[i];
-            absent[iy * xs.len() + ix] = false;
+            absent[iy * xs.len() + ix] = count("realizations", i) + count("failed", i) == 0.0;
         }
     }
     let log = use_log(o, args.scale, true);

@@ -45,8 +45,52 @@ function sweepPage() {
   const section = document.getElementById("diagrams");
   let version = document.body.dataset.version;
   section.dataset.version = version;
+  // The observable each figure is drawn for, where the user chose another than its own.
+  const chosen = {};
+  let observables = JSON.parse(section.dataset.observables || "[]");
 
-  const figureUrl = (n, v) => `/api/figure?id=${q}&n=${n}&v=${v}`;
+  const obsQuery = (n) => (chosen[n] ? `&obs=${encodeURIComponent(chosen[n])}` : "");
+  const figureUrl = (n, v) => `/api/figure?id=${q}&n=${n}&v=${v}${obsQuery(n)}`;
+  const downloadUrl = (n, format) =>
+    `/api/figure?id=${q}&n=${n}${obsQuery(n)}&format=${format}&download=true`;
+
+  // A figure's bar: the observable it draws, and its downloads (kept as the choice changes).
+  function figureBar(n, own) {
+    const select = el("select", { class: "obs", "data-n": n, title: "the observable drawn" });
+    for (const o of observables.length ? observables : [own]) {
+      const option = el("option", { value: o }, o);
+      if (o === (chosen[n] || own)) option.selected = true;
+      select.append(option);
+    }
+    select.addEventListener("change", () => {
+      chosen[n] = select.value === own ? undefined : select.value;
+      const img = section.querySelector(`img.diagram[data-n="${n}"]`);
+      img.src = figureUrl(n, section.dataset.version);
+      const fig = img.closest("figure");
+      fig.querySelector(".hover").hidden = true;
+      // The caption is the figure's file stem, which starts with the observable drawn.
+      const caption = fig.querySelector("figcaption");
+      caption.dataset.stem = caption.dataset.stem || caption.textContent;
+      caption.textContent = select.value + caption.dataset.stem.slice(own.length);
+      updateDownloads(n);
+    });
+    const png = el("a", { class: "download-png", href: downloadUrl(n, "png") }, "PNG");
+    const svg = el("a", { class: "download-svg", href: downloadUrl(n, "svg") }, "SVG");
+    return el("div", { class: "figbar" }, select, " ", png, " ", svg);
+  }
+
+  function updateDownloads(n) {
+    const bar = section.querySelector(`select.obs[data-n="${n}"]`).parentElement;
+    bar.querySelector(".download-png").href = downloadUrl(n, "png");
+    bar.querySelector(".download-svg").href = downloadUrl(n, "svg");
+  }
+
+  // The server's figures get their bars; so does each figure drawn below.
+  for (const fig of section.querySelectorAll("figure")) {
+    const img = fig.querySelector("img.diagram");
+    fig.prepend(figureBar(+img.dataset.n, img.dataset.obs));
+    fig.append(el("div", { class: "hover", hidden: "" }));
+  }
 
   function renderFigures(figs, v) {
     const imgs = section.querySelectorAll("img.diagram");
@@ -69,8 +113,10 @@ function sweepPage() {
     }
     for (const f of figs) {
       section.append(el("figure", {},
-        el("img", { class: "diagram", "data-n": f.n, alt: f.name, width: f.width, height: f.height, src: figureUrl(f.n, v) }),
-        el("figcaption", {}, f.name)));
+        figureBar(f.n, f.observable),
+        el("img", { class: "diagram", "data-n": f.n, "data-obs": f.observable, alt: f.name, width: f.width, height: f.height, src: figureUrl(f.n, v) }),
+        el("figcaption", {}, f.name),
+        el("div", { class: "hover", hidden: "" })));
     }
     section.dataset.version = v;
   }
@@ -81,6 +127,7 @@ function sweepPage() {
       document.getElementById("status").innerHTML = s.status_html;
       if (s.figures_version !== version) {
         version = s.figures_version;
+        if (s.observables) observables = s.observables;
         renderFigures(s.figures, version);
       }
     } catch (e) {
@@ -90,21 +137,79 @@ function sweepPage() {
   }
   setTimeout(tick, SWEEP_POLL_MS);
 
+  // Pixels of the figure's own size under a mouse event.
+  function pixel(img, ev) {
+    const rect = img.getBoundingClientRect();
+    return [
+      (ev.clientX - rect.left) * img.naturalWidth / rect.width,
+      (ev.clientY - rect.top) * img.naturalHeight / rect.height,
+    ];
+  }
+  const pickUrl = (img, [px, py]) =>
+    `/api/pick?id=${q}&n=${img.dataset.n}&px=${px.toFixed(1)}&py=${py.toFixed(1)}${obsQuery(img.dataset.n)}`;
+
   const hint = document.getElementById("point-hint");
   section.addEventListener("click", async (ev) => {
     const img = ev.target.closest("img.diagram");
     if (!img) return;
-    const rect = img.getBoundingClientRect();
-    const px = (ev.clientX - rect.left) * img.naturalWidth / rect.width;
-    const py = (ev.clientY - rect.top) * img.naturalHeight / rect.height;
     try {
-      const p = await getJSON(`/api/pick?id=${q}&n=${img.dataset.n}&px=${px.toFixed(1)}&py=${py.toFixed(1)}`);
+      const p = await getJSON(pickUrl(img, pixel(img, ev)));
       mark(img, p.at);
       await showPoint(p);
     } catch (e) {
       hint.textContent = e.message;
     }
   });
+
+  // Hover: the value under the pointer, ± its standard error, and its realizations. One
+  // request at a time; the latest position waits for it.
+  let hovering = null;
+  let waiting = null;
+  async function hover(img, at, box) {
+    if (hovering) { waiting = [img, at, box]; return; }
+    hovering = true;
+    try {
+      const r = await fetch(pickUrl(img, at), { cache: "no-store" });
+      if (r.ok) {
+        const p = await r.json();
+        box.replaceChildren(...hoverText(p));
+        box.hidden = false;
+        box.style.left = `${img.offsetLeft + p.at[0] * img.clientWidth / img.naturalWidth + 12}px`;
+        box.style.top = `${img.offsetTop + p.at[1] * img.clientHeight / img.naturalHeight + 12}px`;
+      } else {
+        box.hidden = true;
+      }
+    } catch (e) {
+      box.hidden = true;
+    }
+    hovering = null;
+    if (waiting) { const w = waiting; waiting = null; hover(...w); }
+  }
+  section.addEventListener("mousemove", (ev) => {
+    const img = ev.target.closest("img.diagram");
+    if (!img) return;
+    hover(img, pixel(img, ev), img.closest("figure").querySelector(".hover"));
+  });
+  section.addEventListener("mouseout", (ev) => {
+    const img = ev.target.closest("img.diagram");
+    if (img && !img.contains(ev.relatedTarget)) {
+      waiting = null;
+      img.closest("figure").querySelector(".hover").hidden = true;
+    }
+  });
+
+  const num = (x) => (x === null || x === undefined ? "–" : String(+x.toPrecision(4)));
+  function hoverText(p) {
+    const o = p.observable;
+    const where = p.values.map((v) => `${v.name} = ${num(v.value)}`).join(", ");
+    if (o.realizations === 0) {
+      return [el("b", { class: "hover-value" }, "not computed yet"), el("br"), where];
+    }
+    const value = o.value === null ? "no value" : num(o.value) + (o.sem === null || o.sem === undefined ? "" : ` ± ${num(o.sem)}`);
+    const runs = o.realizations === null ? "" :
+      ` (${o.realizations} realization${o.realizations === 1 ? "" : "s"}${o.failed ? `, ${o.failed} failed` : ""})`;
+    return [el("b", { class: "hover-value" }, `${o.label} = ${value}`), runs, el("br"), where];
+  }
 
   // A ring on the picked point, over the figure (kept where it is as the figure updates).
   function mark(img, at) {
@@ -115,6 +220,9 @@ function sweepPage() {
     ring.style.top = `${img.offsetTop + at[1] * img.clientHeight / img.naturalHeight}px`;
     fig.append(ring);
   }
+
+  // The rows a point's panel shows first; the rest are folded.
+  const KEY_ROWS = ["status", "theta_err", "clusters", "polarization", "spread", "lambda2_g0", "clusters_stable"];
 
   async function showPoint(p) {
     const where = p.values.map((v) => `${v.name} = ${+v.value.toPrecision(6)}`).join(", ");
@@ -127,25 +235,37 @@ function sweepPage() {
       return;
     }
     const ri = t.columns.indexOf("realization");
-    const table = el("table", { class: "rows", "data-point": p.point });
-    const head = el("tr", {}, el("th", {}, "realization"));
-    const buttons = el("tr", { class: "buttons" }, el("th", {}, "replay"));
-    for (const row of t.rows) {
-      const r = row[ri];
-      head.append(el("th", {}, r));
-      buttons.append(el("td", {},
-        el("button", { class: "replay-snapshot", onclick: () => replay(p.point, r, "snapshot") }, "snapshot"),
-        " ",
-        el("button", { class: "replay-animation", onclick: () => replay(p.point, r, "animation") }, "animation")));
-    }
-    table.append(head, buttons);
-    t.columns.forEach((c, i) => {
-      if (i === ri) return;
-      const tr = el("tr", {}, el("th", {}, c));
-      for (const row of t.rows) tr.append(cell(row[i]));
-      table.append(tr);
-    });
-    box.replaceChildren(table);
+    const drawn = Object.values(chosen).filter(Boolean);
+    const key = [...new Set([...KEY_ROWS, ...drawn])].filter((c) => t.columns.includes(c));
+    const rest = t.columns.filter((c, i) => i !== ri && !key.includes(c));
+    const table = (columns, withButtons) => {
+      const tbl = el("table", { class: "rows", "data-point": p.point });
+      const head = el("tr", {}, el("th", {}, "realization"));
+      for (const row of t.rows) head.append(el("th", {}, row[ri]));
+      tbl.append(head);
+      if (withButtons) {
+        const buttons = el("tr", { class: "buttons" }, el("th", {}, "replay"));
+        for (const row of t.rows) {
+          const r = row[ri];
+          buttons.append(el("td", {},
+            el("button", { class: "replay-snapshot", onclick: () => replay(p.point, r, "snapshot") }, "snapshot"),
+            el("button", { class: "replay-animation", onclick: () => replay(p.point, r, "animation") }, "animation")));
+        }
+        tbl.append(buttons);
+      }
+      for (const c of columns) {
+        const i = t.columns.indexOf(c);
+        const tr = el("tr", {}, el("th", {}, c));
+        for (const row of t.rows) tr.append(cell(row[i]));
+        tbl.append(tr);
+      }
+      return tbl;
+    };
+    box.replaceChildren(
+      el("div", { class: "scroll" }, table(key, true)),
+      el("details", { class: "all-columns" },
+        el("summary", {}, `all ${rest.length} other columns`),
+        el("div", { class: "scroll" }, table(rest, false))));
   }
 
   // A long number shown to 6 significant digits, a long text (a job key) cut short; either

@@ -292,6 +292,7 @@ async fn api_state(State(state): Shared, Query(q): Query<IdQuery>) -> Result<Res
     let mut row = status_json(&entry, &status);
     row["status_html"] = json!(pages::status_line(&row).into_string());
     row["figures"] = pages::figure_list(&figures);
+    row["observables"] = pages::observable_list(&figures);
     row["figures_version"] = json!(figures.version.to_string());
     Ok(axum::Json(row).into_response())
 }
@@ -370,10 +371,9 @@ async fn api_figure(
         .into_response();
     if q.download {
         let name = format!("{}-{}.{extension}", file_stem(&q.id), fig.name);
-        response.headers_mut().insert(
-            header::CONTENT_DISPOSITION,
-            attachment(&name),
-        );
+        response
+            .headers_mut()
+            .insert(header::CONTENT_DISPOSITION, attachment(&name));
     }
     Ok(response)
 }

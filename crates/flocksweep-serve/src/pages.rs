@@ -133,13 +133,37 @@ pub(crate) fn figure_list(view: &FigureView) -> Value {
             d.figures()
                 .iter()
                 .enumerate()
-                .map(
-                    |(n, f)| json!({"n": n, "name": f.name, "width": f.size.0, "height": f.size.1}),
-                )
+                .map(|(n, f)| {
+                    json!({
+                        "n": n,
+                        "name": f.name,
+                        "observable": f.observable,
+                        "width": f.size.0,
+                        "height": f.size.1,
+                    })
+                })
                 .collect(),
         ),
         Err(_) => Value::Array(Vec::new()),
     }
+}
+
+/// The observables a figure can be drawn for, for the page's selectors.
+pub(crate) fn observable_list(view: &FigureView) -> Value {
+    match &view.diagrams {
+        Ok(d) => json!(d.observables()),
+        Err(_) => json!([]),
+    }
+}
+
+/// "diagram updates at the next checkpoint (≤ 12 s)" while a running shard holds jobs not
+/// yet checkpointed: the count beside it is live, the diagram is not.
+fn checkpoint_note(row: &Value) -> Option<String> {
+    let next = row["next_checkpoint_in"].as_f64()?;
+    Some(format!(
+        "diagram updates at the next checkpoint (≤ {} s)",
+        next.ceil().max(1.0)
+    ))
 }
 
 /// The status line of a sweep's page.
@@ -147,6 +171,7 @@ pub(crate) fn status_line(row: &Value) -> Markup {
     let finished = row["final"] == json!(true);
     html! {
         span.done { (progress(row)) }
+        @if let Some(note) = checkpoint_note(row) { " done, " span.next-checkpoint { (note) } }
         " · failed " span.failed { (row["failed"].as_u64().map_or("–".into(), |f| f.to_string())) }
         @if row["level"].is_object() { " · refine level " span.level { (level_text(row)) } }
         " · " span.throughput { (throughput_text(row)) }
@@ -182,14 +207,15 @@ pub(crate) fn sweep(
                     p #status { (status_line(row)) }
                     @if let Err(e) = &status.report { p.error { (e) } }
                 }
+                    (downloads(entry, figures))
                 main.sweep {
-                    section #diagrams {
+                    section #diagrams data-observables=(observable_list(figures).to_string()) {
                         @match &figures.diagrams {
                             Ok(d) => {
                                 @if d.figures().is_empty() { p.empty { "A sweep of one point has no diagram." } }
                                 @for (n, f) in d.figures().iter().enumerate() {
                                     figure {
-                                        img.diagram data-n=(n) alt=(f.name) width=(f.size.0) height=(f.size.1)
+                                        img.diagram data-n=(n) data-obs=(f.observable) alt=(f.name) width=(f.size.0) height=(f.size.1)
                                             src=(format!("/api/figure?id={}&n={n}&v={}", urlencode(&entry.id), figures.version));
                                         figcaption { (f.name) }
                                     }
@@ -200,9 +226,11 @@ pub(crate) fn sweep(
                     }
                     section #point {
                         h2 { "Point" }
-                        p #point-hint { "Click a point of a diagram to see its realizations and replay one." }
-                        div #replay {}
-                        div #point-rows {}
+                        p #point-hint { "Hover a diagram for its values; click a point to see its realizations and replay one." }
+                        div.point-body {
+                            div #point-rows {}
+                            div #replay {}
+                        }
                     }
                     details #spec open {
                         summary { "Spec (" (entry.id) "/" (flocksweep_sweep::folder::SPEC_FILE) ")" }
@@ -216,6 +244,31 @@ pub(crate) fn sweep(
                         }
                     }
                 }
+            }
+        }
+    }
+}
+
+/// The links to a sweep's files: its tables (so far, while it runs) and its spec.
+fn downloads(entry: &Entry, figures: &FigureView) -> Markup {
+    use flocksweep_sweep::folder::{MESH_FILE, RUNS_FILE, SPEC_FILE, SUMMARY_FILE};
+    let refining = figures
+        .folder
+        .as_ref()
+        .is_some_and(|(sweep, _)| sweep.refine.is_some());
+    let files: Vec<&str> = [SUMMARY_FILE, RUNS_FILE, SPEC_FILE]
+        .into_iter()
+        .chain(refining.then_some(MESH_FILE))
+        .collect();
+    html! {
+        p #downloads {
+            "Download: "
+            @for (i, f) in files.iter().enumerate() {
+                @if i > 0 { " · " }
+                a.download href=(format!("/api/download?id={}&file={f}", urlencode(&entry.id))) data-file=(f) { (f) }
+            }
+            @if !flocksweep_sweep::inspect::live::is_final(&entry.dir) {
+                span.note { " (the tables of the jobs checkpointed so far)" }
             }
         }
     }

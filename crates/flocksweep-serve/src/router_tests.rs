@@ -539,7 +539,11 @@ async fn figures_come_for_any_observable_as_svg_or_png_and_files_as_downloads() 
         state["figures"][0]["width"].as_f64().unwrap(),
         state["figures"][0]["height"].as_f64().unwrap(),
     );
-    let uri = format!("/api/pick?id=tiny&n=0&px={}&py={}&obs=polarization", w / 2.0, h / 2.0);
+    let uri = format!(
+        "/api/pick?id=tiny&n=0&px={}&py={}&obs=polarization",
+        w / 2.0,
+        h / 2.0
+    );
     let (status, _, pick) = ask(&app, &uri, &headers).await;
     assert_eq!(status, StatusCode::OK, "{pick}");
     let pick: serde_json::Value = serde_json::from_str(&pick).unwrap();
@@ -556,9 +560,18 @@ async fn figures_come_for_any_observable_as_svg_or_png_and_files_as_downloads() 
             .unwrap();
         let response = app.clone().oneshot(request).await.unwrap();
         assert_eq!(response.status(), StatusCode::OK, "{file}");
-        let disposition = response.headers()["content-disposition"].to_str().unwrap().to_string();
+        let disposition = response.headers()["content-disposition"]
+            .to_str()
+            .unwrap()
+            .to_string();
         assert_eq!(disposition, format!("attachment; filename=\"tiny-{file}\""));
-        let bytes = axum::body::to_bytes(response.into_body(), usize::MAX).await.unwrap();
-        assert_eq!(bytes.as_ref(), std::fs::read(results.join("tiny").join(file)).unwrap(), "{file}");
+        let bytes = axum::body::to_bytes(response.into_body(), usize::MAX)
+            .await
+            .unwrap();
+        assert_eq!(
+            bytes.as_ref(),
+            std::fs::read(results.join("tiny").join(file)).unwrap(),
+            "{file}"
+        );
     }
 }

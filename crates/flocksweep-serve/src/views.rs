@@ -248,7 +248,7 @@ fn read_figures(dir: &Path, version: u64) -> FigureView {
     let diagrams = match &folder {
         Err(e) => Err(NoDiagrams::Unreadable(e.clone())),
         Ok((_, live)) => match &live.table {
-            None => Err(NoDiagrams::NotYet("no job has finished yet".to_string())),
+            None => Err(NoDiagrams::NotYet("no job is checkpointed yet (a run writes its first checkpoint 3 s after its jobs start)".to_string())),
             Some(t) => Diagrams::of_table(&t.path, &t.batches, &t.meta)
                 .map_err(|e| NoDiagrams::Unreadable(e.to_string())),
         },
