@@ -85,25 +85,7 @@ pub(crate) fn status(args: StatusArgs) -> anyhow::Result<u8> {
             format_secs(ago)
         );
     }
-    match report.throughput {
-        Some(t) if !report.live.is_empty() => println!(
-            "throughput: {} jobs/s (the running {} own rate)",
-            format_rate(t),
-            if report.live.len() == 1 {
-                "shard's"
-            } else {
-                "shards'"
-            },
-        ),
-        Some(t) => println!(
-            "throughput: {} jobs/s while jobs ran ({} run{}; gaps between runs left out)",
-            format_rate(t),
-            report.sessions,
-            if report.sessions == 1 { "" } else { "s" },
-        ),
-        None => println!("throughput: not enough checkpoints to measure"),
-    }
-    println!("{}", time_left_line(&report, levels.as_ref()));
+    print_throughput(&report, levels.as_ref());
     let running = flocksweep_sweep::folder::lock::live_holder(&args.dir);
     if let Some((_, holder)) = &running {
         println!(
@@ -135,6 +117,30 @@ pub(crate) fn status(args: StatusArgs) -> anyhow::Result<u8> {
         )));
     }
     Ok(exit::OK)
+}
+
+/// The throughput line (the running shards' rate while they run, else the checkpoints') and
+/// the time left.
+fn print_throughput(report: &StatusReport, levels: Option<&LevelReport>) {
+    match report.throughput {
+        Some(t) if !report.live.is_empty() => println!(
+            "throughput: {} jobs/s (the running {} own rate)",
+            format_rate(t),
+            if report.live.len() == 1 {
+                "shard's"
+            } else {
+                "shards'"
+            },
+        ),
+        Some(t) => println!(
+            "throughput: {} jobs/s while jobs ran ({} run{}; gaps between runs left out)",
+            format_rate(t),
+            report.sessions,
+            if report.sessions == 1 { "" } else { "s" },
+        ),
+        None => println!("throughput: not enough checkpoints to measure"),
+    }
+    println!("{}", time_left_line(report, levels));
 }
 
 /// The time-left line `status` and `plan DIR` print, from the one estimate ([`time_left`]).

@@ -390,6 +390,19 @@ fn mesh_so_far(
     Ok(())
 }
 
+/// The event of a refining sweep's level `plan.level`, started or found finished.
+fn level_event(sweep: &Sweep, plan: &mesh::Plan) -> RunnerEvent {
+    RunnerEvent::Level {
+        level: plan.level,
+        levels: plan.levels,
+        jobs: plan.level_jobs,
+        outstanding: plan.outstanding.len() as u64,
+        jobs_so_far: plan.jobs_so_far,
+        mesh_jobs: sweep.job_count(),
+        later_jobs: plan.later_jobs(sweep.job_count()),
+    }
+}
+
 /// [`execute_with_faults`] for a refining sweep: level by level, each level's jobs (this
 /// shard's share) decided from the finished jobs of the levels before it. A shard whose share
 /// of a level is done while other shards' jobs of it are not stops there (not interrupted);
@@ -428,15 +441,7 @@ fn execute_levels(
                 on_event,
             )?;
         }
-        on_event(RunnerEvent::Level {
-            level: plan.level,
-            levels: plan.levels,
-            jobs: plan.level_jobs,
-            outstanding: plan.outstanding.len() as u64,
-            jobs_so_far: plan.jobs_so_far,
-            mesh_jobs: sweep.job_count(),
-            later_jobs: plan.later_jobs(sweep.job_count()),
-        });
+        on_event(level_event(sweep, &plan));
         if level_done && !plan.complete {
             return Ok(Outcome {
                 total,
