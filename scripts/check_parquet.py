@@ -24,13 +24,15 @@ PARAMS = {"model": "string", "n": "uint32", "l": "double", "v": "double", "r": "
           "sample_every": "uint64", "a": "double", "b": "double",
           "noise_scheme": "string", "window": "double"}
 NUMERIC = ["lambda2_g0", "clusters_g0", "clusters", "theta_err", "theta_err_raw", "spread",
-           "polarization", "largest_cluster", "min_distance", "radius", "mean_nn_distance"]
+           "polarization", "largest_cluster", "min_distance", "radius", "mean_nn_distance",
+           "cluster_heading_spread", "theta_err_trend"]
 RUNS = {"job_key": "string", "point": "uint32", "realization": "uint32", "seed": "uint64",
         **PARAMS, "steps": "uint64", "lambda2_g0": "double", "clusters_g0": "uint32",
         "clusters": "uint32", "theta_err": "double", "theta_err_raw": "double",
         "synchronized": "bool", "clusters_stable": "bool", "spread": "double",
         "polarization": "double", "largest_cluster": "uint32", "min_distance": "double",
-        "radius": "double", "mean_nn_distance": "double", "status": "string", "wall_s": "double"}
+        "radius": "double", "mean_nn_distance": "double", "cluster_heading_spread": "double",
+        "theta_err_trend": "double", "status": "string", "wall_s": "double"}
 
 
 def fail(message: str) -> None:

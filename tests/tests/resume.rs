@@ -698,8 +698,20 @@ fn a_folder_made_by_the_release_before_noise_scheme_resumes_to_the_same_results(
     );
     let fresh = tmp.path().join("fresh");
     run_to_end(&spec, &fresh);
-    assert_same_results(&old, &fresh);
-    let runs = table(&old.join("runs.parquet"));
+    // The observables added since are null for the 7 old jobs (their parts lack them) and the
+    // fresh folder's for the one job run now; every other column is the fresh folder's.
+    let added = ["cluster_heading_spread", "theta_err_trend"];
+    let (mut runs, mut want) = (
+        without_timing(table(&old.join("runs.parquet"))),
+        without_timing(table(&fresh.join("runs.parquet"))),
+    );
+    for name in added {
+        let (got, all) = (runs.remove(name).unwrap(), want.remove(name).unwrap());
+        let new: Vec<usize> = (0..got.len()).filter(|&i| got[i] != "null").collect();
+        assert_eq!(new.len(), 1, "{name}: {got:?}");
+        assert_eq!(got[new[0]], all[new[0]], "{name}");
+    }
+    assert_eq!(runs, want, "runs.parquet differs");
     assert_eq!(runs["noise_scheme"], vec!["euler-maruyama"; 8]);
     assert_eq!(runs["window"], vec!["0.05"; 8]);
 }

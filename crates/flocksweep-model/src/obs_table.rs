@@ -450,6 +450,25 @@ observable_list! {
         absent: Absent::Omitted,
         ..REAL
     },
+    /// The circular variance of the clusters' mean headings at t_end: 1 − |⟨e^{iφ_c}⟩_c|
+    /// over the clusters c, each φ_c the direction of Σ_{i∈c} e^{iθ_i}; 0 when one cluster
+    /// holds every agent or all clusters head the same way, 1 when their headings cancel.
+    CLUSTER_HEADING_SPREAD cluster_heading_spread: MaybeReal {
+        label: "spread of the clusters' headings 1 − |⟨exp(iφ_c)⟩|",
+        symbol: "cluster heading spread",
+        models: HEADINGS,
+        ..REAL
+    },
+    /// θ_err's trend over the averaging window: its last sample over its first (1: flat;
+    /// below 1: still falling at t_end; 1 when both are 0, absent when only the first is).
+    THETA_ERR_TREND theta_err_trend: MaybeReal {
+        label: "θ_err trend over the window (last / first sample)",
+        symbol: "θ_err trend",
+        models: HEADINGS,
+        display: Display::Log,
+        fill: Space::Log,
+        ..REAL
+    },
 
 }
 

@@ -45,6 +45,29 @@ pub fn polarization(theta: &[f64]) -> f64 {
     c.hypot(s) / theta.len() as f64
 }
 
+/// The circular variance of the clusters' mean headings: 1 − |(1/C) Σ_c e^{iφ_c}|, where
+/// φ_c is the direction of Σ_{i∈c} e^{iθ_i} (a cluster whose headings cancel exactly counts
+/// as heading along φ = 0). 0 for one cluster, or for clusters that all head the same way;
+/// 1 for clusters whose headings cancel (two heading opposite ways).
+pub fn cluster_heading_spread(theta: &[f64], clusters: &Clusters) -> f64 {
+    let mut sums = vec![(0.0f64, 0.0f64); clusters.count()];
+    for (&t, &label) in theta.iter().zip(&clusters.labels) {
+        let (s, c) = t.sin_cos();
+        sums[label as usize].0 += c;
+        sums[label as usize].1 += s;
+    }
+    if sums.len() <= 1 {
+        return 0.0;
+    }
+    let (mut c, mut s) = (0.0f64, 0.0f64);
+    for (cx, sy) in &sums {
+        let phi = sy.atan2(*cx);
+        c += phi.cos();
+        s += phi.sin();
+    }
+    (1.0 - c.hypot(s) / sums.len() as f64).max(0.0)
+}
+
 /// Centroid of each cluster.
 pub fn cluster_centroids(x: &[f64], y: &[f64], clusters: &Clusters) -> Vec<(f64, f64)> {
     let mut sums = vec![(0.0f64, 0.0f64); clusters.count()];
@@ -181,6 +204,32 @@ mod tests {
         let lit = theta_err_sample(&theta, &clusters, false);
         let want = ((TAU - 0.1 + 0.02) / 3.0 + TAU / 2.0) / 2.0;
         assert!((lit - want).abs() < 1e-12, "{lit} vs {want}");
+    }
+
+    #[test]
+    fn the_heading_spread_of_hand_made_clusters() {
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
+        // One cluster, however its agents head: 0.
+        let one = components(3, &[(0, 1), (1, 2)]);
+        assert_eq!(cluster_heading_spread(&[0.3, 2.0, -1.0], &one), 0.0);
+        // Two clusters: {0, 1} heading about 0.1 (their mean direction), {2, 3} about 0.1 + π.
+        let two = components(4, &[(0, 1), (2, 3)]);
+        let s = cluster_heading_spread(&[0.0, 0.2, 0.1 + PI - 0.3, 0.1 + PI + 0.3], &two);
+        assert!(close(s, 1.0), "opposite clusters: {s}");
+        // The same way, a lap apart: 0.
+        let s = cluster_heading_spread(&[0.0, 0.2, 0.1 + TAU, 0.1 - TAU], &two);
+        assert!(close(s, 0.0), "parallel clusters: {s}");
+        // At right angles: 1 − |1 + i|/2.
+        let s = cluster_heading_spread(&[0.5, 0.5, 0.5 + PI / 2.0, 0.5 + PI / 2.0], &two);
+        assert!(close(s, 1.0 - 2f64.sqrt() / 2.0), "right angles: {s}");
+        // Three singletons at thirds of a turn: they cancel. Each cluster counts once, not by
+        // its size: a big cluster and a single agent opposite it also give 1.
+        let three = components(3, &[]);
+        let s = cluster_heading_spread(&[0.0, TAU / 3.0, 2.0 * TAU / 3.0], &three);
+        assert!(close(s, 1.0), "thirds: {s}");
+        let uneven = components(4, &[(0, 1), (1, 2)]);
+        let s = cluster_heading_spread(&[1.0, 1.0, 1.0, 1.0 + PI], &uneven);
+        assert!(close(s, 1.0), "by cluster, not by agent: {s}");
     }
 
     #[test]

@@ -8,8 +8,8 @@ use thiserror::Error;
 use crate::graph::{Clusters, connected_proximity_lambda2, proximity_clusters};
 use crate::obs_table::{Obs, Observables, SYNC_THRESHOLD, obs};
 use crate::observables::{
-    disc_radius, mean_nearest_neighbour_distance, min_neighbour_distance_sq, polarization, spread,
-    theta_err_sample,
+    cluster_heading_spread, disc_radius, mean_nearest_neighbour_distance,
+    min_neighbour_distance_sq, polarization, spread, theta_err_sample,
 };
 use crate::pairs::kernel::Kernel;
 use crate::pairs::neighbours::Neighbours;
@@ -228,6 +228,9 @@ pub fn run(
         polarization: has(obs::POLARIZATION).then(|| window.polarization / n_samples),
         largest_cluster: last.largest(),
         min_distance: min_d2.is_finite().then(|| min_d2.sqrt()),
+        cluster_heading_spread: has(obs::CLUSTER_HEADING_SPREAD)
+            .then(|| cluster_heading_spread(state.theta(), &last)),
+        theta_err_trend: window.trend().filter(|_| has(obs::THETA_ERR_TREND)),
         radius: has(obs::RADIUS).then(|| disc_radius(x, y)),
         mean_nn_distance: has(obs::MEAN_NN_DISTANCE).then(|| mean_nearest_neighbour_distance(x, y)),
     })
@@ -237,6 +240,9 @@ pub fn run(
 struct Window {
     samples: u64,
     theta_err: f64,
+    /// θ_err at the first sample and at the latest.
+    first_err: Option<f64>,
+    last_err: f64,
     theta_err_raw: f64,
     polarization: f64,
     stable: bool,
@@ -248,6 +254,8 @@ impl Default for Window {
         Window {
             samples: 0,
             theta_err: 0.0,
+            first_err: None,
+            last_err: 0.0,
             theta_err_raw: 0.0,
             polarization: 0.0,
             stable: true,
@@ -257,11 +265,24 @@ impl Default for Window {
 }
 
 impl Window {
+    /// θ_err's last sample over its first: 1 when both are 0, None when only the first is
+    /// (or the model has no headings).
+    fn trend(&self) -> Option<f64> {
+        match self.first_err? {
+            0.0 if self.last_err == 0.0 => Some(1.0),
+            0.0 => None,
+            first => Some(self.last_err / first),
+        }
+    }
+
     /// Adds the sample of `state`; `headings`: the model has the heading observables.
     fn sample(&mut self, state: &State, radius: f64, headings: bool) {
         let clusters = proximity_clusters(state.x(), state.y(), radius);
         if headings {
-            self.theta_err += theta_err_sample(state.theta(), &clusters, true);
+            let err = theta_err_sample(state.theta(), &clusters, true);
+            self.theta_err += err;
+            self.first_err.get_or_insert(err);
+            self.last_err = err;
             self.theta_err_raw += theta_err_sample(state.theta(), &clusters, false);
             self.polarization += polarization(state.theta());
         }
@@ -306,6 +327,53 @@ mod tests {
                 .steps,
             3000
         );
+    }
+
+    #[test]
+    fn the_trend_is_the_last_windowed_theta_err_over_the_first() {
+        use crate::graph::proximity_clusters;
+        // K = 0.3 on a dense flock, stopped while θ_err still falls; and with noise, where
+        // it has settled to a floor.
+        for (noise, falling) in [(0.0, true), (0.1, false)] {
+            let p = Params {
+                n_agents: 40,
+                box_side: 3.0,
+                coupling: 0.3,
+                noise,
+                t_end: 20.0,
+                window: 0.5,
+                ..Params::paper_defaults()
+            };
+            let steps = p.steps();
+            let mut first = None;
+            let mut last = None;
+            let options = RunOptions {
+                record_every: Some(p.sample_every),
+                ..RunOptions::new(Kernel::Portable)
+            };
+            let got = run(&p, &Seeds::common(3, 0), options, &mut |e| {
+                if let Event::State { step, state } = e
+                    && is_sample_step(step, steps, p.sample_every, p.window)
+                {
+                    let c = proximity_clusters(state.x(), state.y(), p.radius);
+                    let err = theta_err_sample(state.theta(), &c, true);
+                    first.get_or_insert(err);
+                    last = Some(err);
+                }
+            })
+            .unwrap();
+            let want = last.unwrap() / first.unwrap();
+            assert_eq!(got.theta_err_trend, Some(want), "noise {noise}");
+            if falling {
+                assert!(want < 0.5, "still falling at t_end: {want}");
+            } else {
+                assert!(want > 0.3 && want < 3.0, "at its noise floor: {want}");
+            }
+            assert!(
+                got.cluster_heading_spread
+                    .is_some_and(|s| (0.0..=1.0).contains(&s))
+            );
+        }
     }
 
     #[test]
