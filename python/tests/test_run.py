@@ -207,3 +207,20 @@ def test_ctrl_c_stops_a_run():
     assert out.split()[0] == "interrupted"
     assert float(out.split()[1]) - sent < 2.0
     assert err == ""
+
+
+def test_the_heading_spread_between_clusters_and_the_trend_are_in_runs_and_summaries(
+    small_spec, tmp_path
+):
+    """`cluster_heading_spread` and `theta_err_trend` (MODEL.md §3.4, §3.6) reach Python: in
+    a run's observables, in `runs` and, with their statistics, in `summary`."""
+    r = flocksweep.run(n=30, l=5.0, k=1.0, t_end=5.0)
+    spread = r.observables["cluster_heading_spread"]
+    assert 0.0 <= spread <= 1.0
+    if r.observables["clusters"] == 1:
+        assert spread == 0.0
+    assert r.observables["theta_err_trend"] is None or r.observables["theta_err_trend"] >= 0
+    s = flocksweep.sweep(small_spec, out=tmp_path / "s", progress=False)
+    for name in ("cluster_heading_spread", "theta_err_trend"):
+        assert name in s.runs.column_names
+        assert f"{name}_mean" in s.summary.column_names and f"{name}_sem" in s.summary.column_names
