@@ -222,11 +222,12 @@ impl Snapshot {
                     fmt_num(err, 3)
                 );
                 snap.subtitle = format!(
-                    "N = {n}, r = {}, K = {}, v = {}, noise D_θ = {} · step {}",
+                    "N = {n}, r = {}, K = {}, v = {}, noise D_θ = {}{} · step {}",
                     fmt_num(r, 4),
                     p("k"),
                     p("v"),
                     p("noise"),
+                    scheme_note(run),
                     state.step
                 );
                 notes.push(
@@ -275,6 +276,16 @@ impl Snapshot {
     pub(crate) fn needs(&self) -> (usize, f64) {
         let l = self.layout();
         (l.header.title_lines(), l.left)
+    }
+}
+
+/// ", noise scheme drift-d" where the run's noise scheme is not the default one, else
+/// nothing: a snapshot of another scheme's run says so.
+fn scheme_note(run: &Run) -> String {
+    let default = flocksweep_model::NoiseScheme::ALL[0].name();
+    match run.info.get("noise_scheme").and_then(|v| v.as_str()) {
+        Some(scheme) if scheme != default => format!(", noise scheme {scheme}"),
+        _ => String::new(),
     }
 }
 
@@ -482,6 +493,33 @@ mod tests {
             "title in the SVG"
         );
         assert!(text.matches("<circle").count() >= 60, "one dot per agent");
+    }
+
+    #[test]
+    fn a_snapshot_names_a_noise_scheme_other_than_the_default() {
+        let dir = tempfile::tempdir().unwrap();
+        write_run(dir.path(), ModelKind::Flocking, 30, &[0, 100]);
+        let info_path = dir.path().join("observables.json");
+        let info: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&info_path).unwrap()).unwrap();
+        let svg = dir.path().join("s.svg");
+        let drawn = |scheme: &str| {
+            let mut with = info.clone();
+            with["noise_scheme"] = serde_json::json!(scheme);
+            std::fs::write(&info_path, with.to_string()).unwrap();
+            snapshot(&SnapshotArgs {
+                out: Some(svg.clone()),
+                ..args(dir.path())
+            })
+            .unwrap();
+            std::fs::read_to_string(&svg).unwrap()
+        };
+        assert!(drawn("drift-d").contains("noise scheme drift-d"));
+        assert!(drawn("drift-sqrt2d").contains("noise scheme drift-sqrt2d"));
+        assert!(
+            !drawn("euler-maruyama").contains("noise scheme"),
+            "the default is not named"
+        );
     }
 
     #[test]
