@@ -524,6 +524,9 @@ fn held_suffix(held: &[Held]) -> String {
         .collect()
 }
 
+/// The λ2(G0) that defines r_c (paper Fig. 4): λ2 figures draw a line there.
+const R_C_LAMBDA2: f64 = 0.1;
+
 /// r_c, where the mean λ2(G0) first reaches 0.1 along r (paper Fig. 4), by linear
 /// interpolation; None if it never crosses.
 fn critical_radius(summary: &Summary, rows: &[usize]) -> Option<f64> {
@@ -546,7 +549,7 @@ fn critical_radius(summary: &Summary, rows: &[usize]) -> Option<f64> {
         .filter(|(_, m)| m.1 > 0)
         .map(|(r, m)| (*r, m.0 / m.1 as f64))
         .collect();
-    const LEVEL: f64 = 0.1;
+    const LEVEL: f64 = R_C_LAMBDA2;
     pts.windows(2).find_map(|w| {
         let ((r0, a), (r1, b)) = (w[0], w[1]);
         (a < LEVEL && b >= LEVEL).then(|| r0 + (LEVEL - a) / (b - a) * (r1 - r0))
@@ -875,6 +878,15 @@ fn lines(
     }
     // The right-hand observable is averaged over the series: λ2(G0) depends on the initial
     // condition and r only, so with common seeding every series has the same values.
+    // λ2(G0) on a log axis, where its r_c criterion 0.1 shows as a line (it spans 0 and
+    // 10⁻³ to N; on a linear axis 0.1 is the bottom edge).
+    let lambda2 = right.is_some_and(|r| r.base == flocksweep_model::obs::LAMBDA2_G0.name());
+    let right_reference = lambda2.then(|| {
+        (
+            R_C_LAMBDA2,
+            format!("λ₂ = {} (r_c)", fmt_num(R_C_LAMBDA2, 2)),
+        )
+    });
     let right = right.map(|r| {
         let pts = points(summary, r, x, rows);
         let mut merged: Vec<(f64, f64, Option<f64>)> = Vec::new();
@@ -937,6 +949,8 @@ fn lines(
         log,
         series: all,
         right,
+        right_log: lambda2,
+        right_reference,
         reference,
         notes,
     }

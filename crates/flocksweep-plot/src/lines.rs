@@ -48,6 +48,10 @@ pub(crate) struct Lines {
     pub(crate) series: Vec<Series>,
     /// A line on a right-hand axis, with its axis label.
     pub(crate) right: Option<(String, Series)>,
+    /// The right-hand axis is logarithmic (its values ≤ 0 drawn on its bottom edge).
+    pub(crate) right_log: bool,
+    /// A dashed line at this value of the right-hand axis, with its label (λ₂ = 0.1).
+    pub(crate) right_reference: Option<(f64, String)>,
     /// A dashed horizontal reference line on the left axis, with its label (θ_T).
     pub(crate) reference: Option<(f64, String)>,
     /// Lines of notes under the figure.
@@ -180,10 +184,17 @@ impl Lines {
                 if clamped == 1 { "" } else { "s" }
             ));
         }
-        let right = self
-            .right
-            .as_ref()
-            .map(|(_, r)| y_scale(&[r], false, None).0);
+        let right = self.right.as_ref().map(|(_, r)| {
+            let extra = self.right_reference.as_ref().map(|r| r.0);
+            let (scale, clamped) = y_scale(&[r], self.right_log, extra);
+            if clamped > 0 {
+                notes.push(format!(
+                    "{clamped} right-axis value{} of 0 drawn on its bottom edge (log scale)",
+                    if clamped == 1 { "" } else { "s" }
+                ));
+            }
+            scale
+        });
         let mut legend = Vec::new();
         if self.series.len() > 1 || self.right.is_some() {
             for (i, s) in self.series.iter().enumerate() {
@@ -412,7 +423,10 @@ impl Figure for Lines {
         )?;
         let frame = Frame::of(&chart, l.x, l.y);
         if let Some((v, label)) = &self.reference {
-            draw_reference(&mut chart, &l, *v, label)?;
+            draw_reference(&mut chart, &l, *v, label, GREY)?;
+        }
+        if let (Some((v, label)), Some(scale)) = (&self.right_reference, &l.right) {
+            draw_reference(&mut chart, &l, to_left(&l, scale, *v), label, PINK)?;
         }
         let pixels = self.legend_avoids(&l);
         self.draw_lines(&mut chart, &l)?;
@@ -489,7 +503,7 @@ impl Lines {
         if let (Some((_, r)), Some(scale)) = (&self.right, &l.right) {
             // The right-hand series is drawn in the left axis's coordinates, at the same
             // height as on its own axis, so that every series goes through one drawing path.
-            let to_left = |v: f64| l.y.at(scale.frac(v));
+            let to_left = |v: f64| to_left(l, scale, v);
             let points: Vec<_> = bar_ends(&r.points)
                 .into_iter()
                 .map(|(x, y, e)| (x, to_left(y), e.map(|(lo, hi)| (to_left(lo), to_left(hi)))))
@@ -511,15 +525,23 @@ impl Lines {
     }
 }
 
-/// The dashed reference line at `v` across the plot, its label at the right end.
+/// The height in the left axis's coordinates of value `v` of the right axis `scale` (on a
+/// log axis, values ≤ 0 at its bottom edge).
+fn to_left(l: &Layout, scale: &Scale, v: f64) -> f64 {
+    let v = if scale.log { v.max(scale.lo) } else { v };
+    l.y.at(scale.frac(v))
+}
+
+/// The dashed reference line at `v` across the plot in `colour`, its label at the right end.
 fn draw_reference<DB: DrawingBackend>(
     chart: &mut Chart<'_, DB>,
     l: &Layout,
     v: f64,
     label: &str,
+    colour: RGBColor,
 ) -> Result<()> {
     let s = &l.sizes;
-    let style = ShapeStyle::from(GREY).stroke_width(s.line.div_ceil(2));
+    let style = ShapeStyle::from(colour).stroke_width(s.line.div_ceil(2));
     let dash = (s.tick * 0.5).round() as i32;
     chart
         .draw_series(DashedLineSeries::new(
@@ -537,7 +559,7 @@ fn draw_reference<DB: DrawingBackend>(
         + Text::new(
             label.to_string(),
             offset,
-            font(s.note, &GREY).pos(Pos::new(HPos::Right, VPos::Bottom)),
+            font(s.note, &colour).pos(Pos::new(HPos::Right, VPos::Bottom)),
         );
     chart.plotting_area().draw(&text).map_err(draw_err)?;
     Ok(())

@@ -435,6 +435,22 @@ mod tests {
     }
 
     #[test]
+    fn lambda2_on_the_right_axis_is_logarithmic_with_its_r_c_line() {
+        let dir = tempfile::tempdir().unwrap();
+        let rs: Vec<f64> = (0..12).map(|i| 0.5 + 0.5 * i as f64).collect();
+        write_summary(dir.path(), &[("k", vec![0.05, 0.2]), ("r", rs)]);
+        let d = Diagrams::of_folder(dir.path()).unwrap();
+        let svg = &d.figures()[0].svg;
+        assert!(svg.contains("λ₂ = 0.1 (r_c)"), "the r_c line's label");
+        assert!(svg.contains("(right axis)"), "λ2 on the right axis");
+        let Drawing::Lines(lines) = &d.figures()[0].drawing else {
+            panic!("a line plot")
+        };
+        assert!(lines.right_log);
+        assert_eq!(lines.right_reference.as_ref().map(|r| r.0), Some(0.1));
+    }
+
+    #[test]
     fn a_pick_carries_the_drawn_value_with_its_error_and_realizations() {
         let dir = tempfile::tempdir().unwrap();
         write_summary(
