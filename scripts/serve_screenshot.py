@@ -25,11 +25,13 @@ fx, fy = (float(v) for v in sys.argv[5:7]) if len(sys.argv) > 6 else (0.3, 0.6)
 cache = tempfile.mkdtemp(prefix="serve-shot-")
 proc = subprocess.Popen([binary, "serve", results, "--port", "0", "--cache", cache],
                         stdout=subprocess.PIPE, text=True)
-addr = re.search(r"http://([0-9.:]+)/", proc.stdout.readline()).group(1)
+# The URL the server prints carries its token: opening it sets the cookie.
+m = re.search(r"http://([0-9.:]+)/\?token=(\S+)", proc.stdout.readline())
+addr, token = m.group(1), m.group(2)
 driver = browser()
 try:
     driver.set_window_size(1500, 1000)
-    driver.get(f"http://{addr}/sweep/{sweep_id}")
+    driver.get(f"http://{addr}/sweep/{sweep_id}?token={token}")
     img = wait(driver, "a diagram", lambda d: d.find_element(By.CSS_SELECTOR, "img.diagram"))
     wait(driver, "the image", lambda d: d.execute_script("return arguments[0].naturalWidth > 0;", img))
     w, h = img.size["width"], img.size["height"]

@@ -737,15 +737,17 @@ fn heatmap(
     let zc = summary.column(&o.column).expect("resolved column");
     let mut z = vec![None; xs.len() * ys.len()];
     let mut absent = vec![true; z.len()];
-    // A row none of whose realizations has finished (a running sweep's summary holds every
-    // point) is as absent as a missing one.
-    let count = |name: &str, i: usize| summary.column(name).and_then(|c| c[i]).unwrap_or(0.0);
+    // A row that says none of its realizations has finished (a running sweep's summary
+    // holds every point) is as absent as a missing one; a table without the counts (a mesh)
+    // says nothing of the kind.
+    let count = |name: &str, i: usize| summary.column(name).map(|c| c[i].unwrap_or(0.0));
     for &i in rows {
         if let (Some(xv), Some(yv)) = (xc[i], yc[i])
             && let (Some(ix), Some(iy)) = (index_of(&xs, xv), index_of(&ys, yv))
         {
             z[iy * xs.len() + ix] = zc[i];
-            absent[iy * xs.len() + ix] = count("realizations", i) + count("failed", i) == 0.0;
+            absent[iy * xs.len() + ix] = count("realizations", i) == Some(0.0)
+                && count("failed", i).is_none_or(|f| f == 0.0);
         }
     }
     let log = use_log(o, args.scale, true);

@@ -535,6 +535,42 @@ mod tests {
                 .svg
                 .contains("pale cells: no point of the sweep (1)")
         );
+        // A running sweep's summary holds every point: one with 0 realizations so far is
+        // not computed yet either.
+        let schema = rows[0].schema();
+        let zero_at_2 = |name: &str| -> arrow::array::ArrayRef {
+            let i = schema.index_of(name).unwrap();
+            let old = rows[0]
+                .column(i)
+                .as_any()
+                .downcast_ref::<arrow::array::UInt32Array>()
+                .unwrap();
+            Arc::new(arrow::array::UInt32Array::from_iter_values(
+                (0..old.len()).map(|r| if r == 2 { 0 } else { old.value(r) }),
+            ))
+        };
+        let mut columns = rows[0].columns().to_vec();
+        for name in ["realizations", "failed"] {
+            columns[schema.index_of(name).unwrap()] = zero_at_2(name);
+        }
+        let zeroed = vec![RecordBatch::try_new(schema.clone(), columns).unwrap()];
+        let live = Diagrams::of_table(&path, &zeroed, &running).unwrap();
+        assert!(
+            live.figures()[0]
+                .svg
+                .contains("pale cells: not computed yet (2)")
+        );
+        // A table without the counts (a mesh) marks only the rows it lacks.
+        let keep: Vec<usize> = (0..schema.fields().len())
+            .filter(|&i| !["realizations", "failed"].contains(&schema.field(i).name().as_str()))
+            .collect();
+        let no_counts = vec![rows[0].project(&keep).unwrap()];
+        let mesh = Diagrams::of_table(&path, &no_counts, &meta).unwrap();
+        assert!(
+            mesh.figures()[0]
+                .svg
+                .contains("pale cells: no point of the sweep (1)")
+        );
     }
 
     #[test]
