@@ -40,6 +40,14 @@ def fmt(x, style: str = "g3") -> str:
         return f"{100 * x:.0f} %"
     if style == "pct1":
         return f"{100 * x:.1f} %"
+    if style == "atleast":
+        # A least share: "all" rather than "100 % or more".
+        return "all" if x >= 1 else f"{100 * x:.0f} % or more"
+    if style == "rhomax":
+        # The largest of several rank correlations: "−1.00 for every D" rather than "−1.00 or
+        # below" (nothing is below −1).
+        return (f"{x:.2f} for every D (a perfect rank order)" if x <= -0.995
+                else f"{x:.2f} or below for each D")
     if style == "min":
         m, s = divmod(round(x), 60)
         return f"{m} min {s:02d} s" if m else f"{s} s"

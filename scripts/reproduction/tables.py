@@ -173,7 +173,7 @@ def fig4_refined(n: dict) -> str:
 
 
 def fig5_100_onsets(n: dict) -> str:
-    return table(["K", "mean θ_err < θ_T at every r from"],
+    return table(["K", "sync fraction ≥ 0.5 at every r from"],
                  [[f(p["k"]), f(p["onset"]) if p["onset"] is not None else "never"]
                   for p in n["fig5_100"]["onsets"]])
 

@@ -65,6 +65,23 @@ class Render(unittest.TestCase):
                              "{{a.b.1|pct}}", numbers)
         self.assertEqual(text, "1.5e-7 0.123 1.23e6 Agrees 2,100 12 %")
 
+    def test_bounds_read_as_words_at_their_limits(self):
+        self.assertEqual(render.fmt(1.0, "atleast"), "all")
+        self.assertEqual(render.fmt(0.95, "atleast"), "95 % or more")
+        self.assertEqual(render.fmt(-1.0, "rhomax"), "-1.00 for every D (a perfect rank order)")
+        self.assertEqual(render.fmt(-0.9, "rhomax"), "-0.90 or below for each D")
+
+    def test_the_report_quotes_no_words_the_paper_does_not_say(self):
+        # Wordings a referee found in the report: a bound past its limit, a quotation that is
+        # not in the paper, a header that names another statistic than its column's.
+        with open(Path(__file__).with_name("REPRODUCTION.md.in"), encoding="utf-8") as t:
+            template = t.read()
+        for wrong in ("a few degrees", "|pct}} or more", "|f2}} or below",
+                      "realizations-all-agree", "mean θ_err < θ_T at every r from"):
+            self.assertNotIn(wrong, template)
+        with open(Path(__file__).with_name("tables.py"), encoding="utf-8") as t:
+            self.assertNotIn("mean θ_err < θ_T at every r from", t.read())
+
     def test_a_number_the_file_lacks_stops_the_rendering(self):
         with self.assertRaises(render.RenderError):
             render.render("{{a.missing}}", {"a": {}})
