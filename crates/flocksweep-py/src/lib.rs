@@ -9,6 +9,7 @@
 //! `wait::POLL` so that Ctrl-C stops the engine as SIGINT stops the binary. Rayon workers never
 //! touch Python: they report over the runner's event callback, which only sends on a channel.
 
+mod tables;
 mod wait;
 
 use std::path::{Path, PathBuf};
@@ -17,8 +18,8 @@ use std::time::Instant;
 
 use arrow::record_batch::RecordBatch;
 use flocksweep_model::ParamKind;
-use flocksweep_model::params::{PARAM_NAMES, PARAMS, ParamValue, param};
-use flocksweep_model::{Event, Kernel, ModelKind, Params, RunError, RunOptions, Seeds, State};
+use flocksweep_model::params::{PARAM_NAMES, ParamValue, param};
+use flocksweep_model::{Event, Kernel, Params, RunError, RunOptions, Seeds, State};
 use flocksweep_sweep::exec::frontend::{default_out, run_record};
 use flocksweep_sweep::exec::progress::Tracker;
 use flocksweep_sweep::exec::resume::{OutputError, Prepared};
@@ -40,6 +41,9 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use pyo3_arrow::PyTable;
 
+use crate::tables::{
+    did_you_mean, heading_models, kernel_table, model_names, param_table, param_to_py,
+};
 use crate::wait::wait_for;
 
 create_exception!(
@@ -71,80 +75,12 @@ fn kernel(name: Option<&str>) -> PyResult<Kernel> {
         .map_err(|e| spec_error(format!("kernel={:?}: {e}", name.unwrap_or("auto"))))
 }
 
-/// One row of the parameter table as Python sees it: (name, kind, default, help).
-type ParamRow = (String, String, Py<PyAny>, String);
-
 /// An initial condition: x, y and theta (absent for a two-column aggregation state).
 type InitColumns<'py> = (
     PyReadonlyArray1<'py, f64>,
     PyReadonlyArray1<'py, f64>,
     Option<PyReadonlyArray1<'py, f64>>,
 );
-
-/// The parameter table: (name, kind, default, help) per row, kind `"model"`, `"choice"`,
-/// `"int"` or `"float"`. The package builds `run`'s signature from it.
-#[pyfunction]
-fn param_table(py: Python<'_>) -> PyResult<Vec<ParamRow>> {
-    PARAMS
-        .iter()
-        .map(|def| {
-            let kind = match def.kind() {
-                ParamKind::Model => "model",
-                ParamKind::Choice(_) => "choice",
-                ParamKind::Count => "int",
-                ParamKind::Real => "float",
-            };
-            Ok((
-                def.name.to_string(),
-                kind.to_string(),
-                param_to_py(py, def.default_value())?,
-                def.help.to_string(),
-            ))
-        })
-        .collect()
-}
-
-/// `"; did you mean `t_end`?"` for the name among `known` nearest to `word`, or `""` (the
-/// model's one suggestion rule, as specs and the command line use it).
-#[pyfunction]
-fn did_you_mean(word: &str, known: Vec<String>) -> String {
-    flocksweep_model::suggest::did_you_mean(word, known.iter().map(String::as_str))
-}
-
-/// The model names, in the table's order.
-#[pyfunction]
-fn model_names() -> Vec<&'static str> {
-    ModelKind::ALL.iter().map(|m| m.name()).collect()
-}
-
-/// The kernel families, in the model's table order: (name, what it needs of the CPU, whether
-/// this CPU runs it).
-#[pyfunction]
-fn kernel_table() -> Vec<(&'static str, &'static str, bool)> {
-    Kernel::ALL
-        .iter()
-        .map(|k| (k.name(), k.needs(), k.is_supported()))
-        .collect()
-}
-
-/// The names of the models whose agents carry headings (an initial state needs theta).
-#[pyfunction]
-fn heading_models() -> Vec<&'static str> {
-    ModelKind::ALL
-        .iter()
-        .filter(|m| m.def().headings)
-        .map(|m| m.name())
-        .collect()
-}
-
-fn param_to_py(py: Python<'_>, v: ParamValue) -> PyResult<Py<PyAny>> {
-    Ok(match v {
-        ParamValue::Model(m) => m.name().into_pyobject(py)?.into_any().unbind(),
-        ParamValue::Choice(name) => name.into_pyobject(py)?.into_any().unbind(),
-        ParamValue::Count(n) => n.into_pyobject(py)?.into_any().unbind(),
-        ParamValue::Real(x) => x.into_pyobject(py)?.into_any().unbind(),
-    })
-}
 
 /// The parameters given by keyword, over the paper's defaults; not validated.
 fn params_from(given: &Bound<'_, PyDict>) -> PyResult<(Params, bool)> {

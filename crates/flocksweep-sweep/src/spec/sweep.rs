@@ -12,6 +12,7 @@ use sha2::{Digest, Sha256};
 use thiserror::Error;
 
 use crate::refine::{Refine, check_levels, parse_table};
+use crate::spec::checks::{as_written, check_distinct, check_names, check_repeats};
 use crate::spec::grid::{GridError, Value, axis_values, is_axis, scalar};
 pub use crate::spec::points::Point;
 use crate::spec::points::Points;
@@ -460,90 +461,6 @@ impl Case {
     }
 }
 
-/// Refuses an axis that holds a value twice: its points would repeat, and each repeated job
-/// would run twice under the same key.
-fn check_distinct(
-    name: &str,
-    values: &[ParamValue],
-    loc: &str,
-    axis: &toml::Value,
-    file: &str,
-) -> Result<(), SpecError> {
-    // The values of one axis are of one kind, so one number tells them apart (0 and -0 as
-    // one value).
-    let identity = |v: &ParamValue| match *v {
-        ParamValue::Real(x) => (x + 0.0).to_bits(),
-        ParamValue::Count(n) => n,
-        ParamValue::Model(m) => m as u64,
-        ParamValue::Choice(name) => {
-            use std::hash::{Hash, Hasher};
-            let mut h = std::collections::hash_map::DefaultHasher::new();
-            name.hash(&mut h);
-            h.finish()
-        }
-    };
-    let mut first: std::collections::HashMap<u64, usize> = std::collections::HashMap::new();
-    for (i, v) in values.iter().enumerate() {
-        let Some(&j) = first.get(&identity(v)) else {
-            first.insert(identity(v), i);
-            continue;
-        };
-        return Err(SpecError::at(
-            file,
-            loc,
-            axis,
-            &format!(
-                "the axis {name} holds {} twice (at positions {} and {}): every value of an axis \
-                 must differ, or the same jobs would run twice",
-                as_written(v),
-                j + 1,
-                i + 1
-            ),
-        ));
-    }
-    Ok(())
-}
-
-/// Refuses a point that two `[[cases]]` both hold: its jobs would run twice under the same
-/// keys. Points of one case differ already (its axes' values do).
-fn check_repeats(
-    points: &Points,
-    cases: &[toml::Table],
-    axes: &[&'static str],
-    file: &str,
-) -> Result<(), SpecError> {
-    use std::hash::{Hash, Hasher};
-    let text = |i: usize| crate::spec::job::canonical_params(&points.params(i));
-    // A hash of each point's canonical parameters (its job keys' text), confirmed on a hit
-    // (two points whose hashes alone collide, one in 2^64, keep the first's slot).
-    let mut seen: std::collections::HashMap<u64, usize> = std::collections::HashMap::new();
-    for i in 0..points.len() {
-        let canonical = text(i);
-        let mut h = std::collections::hash_map::DefaultHasher::new();
-        canonical.hash(&mut h);
-        let j = *seen.entry(h.finish()).or_insert(i);
-        if j != i && text(j) == canonical {
-            let (a, b) = (points.get(j), points.get(i));
-            let shown: Vec<String> = PARAMS
-                .iter()
-                .filter(|d| axes.contains(&d.name) || cases[b.case as usize].contains_key(d.name))
-                .map(|d| format!("{} = {}", d.name, as_written(&d.get(&b.params))))
-                .collect();
-            return Err(SpecError::at(
-                file,
-                &format!("cases[{}]", b.case),
-                format!("the point {}", shown.join(", ")),
-                &format!(
-                    "cases[{}] holds this point too: its jobs would run twice under the same \
-                     keys; leave it out of one case",
-                    a.case
-                ),
-            ));
-        }
-    }
-    Ok(())
-}
-
 /// The rows of `PARAMS` of a case's axes, with their values, as `Points` keeps them.
 fn param_rows(axes: Vec<Axis>) -> Vec<(usize, Vec<ParamValue>)> {
     axes.into_iter()
@@ -711,24 +628,6 @@ pub fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
-fn check_names(table: &toml::Table, file: &str, prefix: &str) -> Result<(), SpecError> {
-    for (key, value) in table {
-        if !PARAM_NAMES.contains(&key.as_str()) {
-            return Err(SpecError::at(
-                file,
-                &format!("{prefix}.{key}"),
-                value,
-                &format!(
-                    "unknown parameter{} (known: {})",
-                    suggest::did_you_mean(key, PARAM_NAMES.iter().copied()),
-                    PARAM_NAMES.join(", ")
-                ),
-            ));
-        }
-    }
-    Ok(())
-}
-
 /// The value of parameter `def` that a spec writes as `value`, checked against the
 /// parameter's type; the message says why not.
 pub fn typed_value(def: &ParamDef, value: &Value) -> Result<ParamValue, String> {
@@ -754,15 +653,6 @@ pub fn typed_value(def: &ParamDef, value: &Value) -> Result<ParamValue, String> 
             .count_of(x)
             .map_err(|requirement| format!("{name} = {x} is invalid: {requirement}")),
         (ParamKind::Real, &Value::Number(x)) => Ok(ParamValue::Real(x)),
-    }
-}
-
-/// A typed value as the spec writes it: model names quoted, numbers as they read back.
-fn as_written(value: &ParamValue) -> String {
-    match value {
-        ParamValue::Model(m) => format!("{:?}", m.name()),
-        ParamValue::Choice(name) => format!("{name:?}"),
-        other => other.to_string(),
     }
 }
 
