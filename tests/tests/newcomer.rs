@@ -12,7 +12,7 @@ use parquet::arrow::ArrowWriter;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use parquet::file::properties::WriterProperties;
 
-use crate::common::{binary, exits, flocksweep, ok, stderr_of, write_spec};
+use crate::common::{binary, exits, flocksweep, ok, stderr_of, stdout_of, write_spec};
 
 const HEADER: &str = "version = 1\nname = \"n\"\nrealizations = 2\n";
 
@@ -316,4 +316,36 @@ fn replay_says_whether_it_matches_the_row_and_what_differs() {
     );
     assert!(text.contains("theta_err = "), "{text}");
     replay(&["--check"], 1);
+}
+
+#[test]
+fn plan_times_one_pilot_per_point_but_t_end_and_window_and_prices_every_job() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write_spec(
+        dir.path(),
+        "p",
+        &format!(
+            "{HEADER}[model]\nn = 12\n[grid]\nk = [0.0, 1.0]\nr = [1.0, 2.0]\nt_end = [0.5, 1.0]\n"
+        ),
+    );
+    let text = stdout_of(&ok(flocksweep().current_dir(dir.path()).args([
+        "plan",
+        spec.to_str().unwrap(),
+        "--threads",
+        "2",
+    ])));
+    // 2 K × 2 r groups (t_end aside), each timed on its longest job.
+    assert!(
+        text.contains("4 pilot runs (r = 1 … 2, each the longest job"),
+        "{text}"
+    );
+    let cpu_s: f64 = text
+        .split("CPU-hours (")
+        .nth(1)
+        .and_then(|rest| rest.split(" CPU-s)").next())
+        .and_then(|x| x.parse().ok())
+        .unwrap_or_else(|| panic!("no estimated CPU-s in {text}"));
+    assert!(cpu_s > 0.0 && cpu_s < 60.0, "{cpu_s}");
+    assert!(text.contains("on 2 threads"), "{text}");
+    assert!(!dir.path().join("out").exists(), "plan writes nothing");
 }

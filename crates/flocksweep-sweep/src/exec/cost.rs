@@ -1,21 +1,25 @@
 //! What a sweep will cost on this machine, before it runs (`flocksweep plan`, and every front
-//! end that prints an estimate): a pilot run of each (model, N, r), with the kernel the sweep
-//! would use, times the job's own run from its start for a fraction of a second; each job's
-//! cost is read off that curve at its step count, and past the curve's end extrapolated at the
-//! rate of its last stretch (far-pair skipping makes later steps cheaper than the first ones
-//! once the flock has formed, so the first steps alone overestimate long runs). A refining spec
-//! is costed for the jobs of a refinement that follows one straight boundary per plane
-//! ([`refine_range`]).
+//! end that prints an estimate): a pilot run of each group of points alike but for t_end and
+//! window (at most [`MAX_PILOTS`]), with the kernel the sweep would use, on as many threads as
+//! the sweep, times the job's own run from its start for a fraction of a second; each job's
+//! cost is read off the nearest pilot's curve at its step count, and past the curve's end
+//! extrapolated at the rate of its last stretch (far-pair skipping makes later steps cheaper
+//! than the first ones once the flock has formed, so the first steps alone overestimate long
+//! runs). A refining spec is costed for the jobs of a refinement that follows one straight
+//! boundary per plane ([`refine_range`]).
 
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Instant;
 
+use flocksweep_model::params::{PARAMS, ParamValue};
 use flocksweep_model::{Event, Kernel, Params, RunOptions, Seeds, run as run_model};
 
 use crate::refine::Refine;
 use crate::refine::mesh::level0_jobs;
 use crate::spec::Sweep;
+use crate::spec::job::canonical_params;
 
 /// One pilot's result.
 #[derive(Debug, Clone, PartialEq)]
@@ -30,6 +34,8 @@ pub struct Pilot {
     pub tail_seconds_per_step: f64,
     /// Cumulative seconds at each 1024 steps of the run, from its start (setup included).
     curve: Vec<(u64, f64)>,
+    /// The point it ran, to find the pilot nearest a job.
+    params: Params,
 }
 
 impl Pilot {
@@ -67,8 +73,8 @@ pub struct Calibration {
     pub cpu_seconds: f64,
     /// The pilots, by (model, N) then r.
     pub pilots: Vec<Pilot>,
-    /// The largest spread (max − min over the min) of a pilot's repeats, over the stretch
-    /// both timed.
+    /// How far the machine moved while the pilots ran: the spread (max − min over the min) of
+    /// the estimates that each pass over the pilots alone would have given.
     pub spread: f64,
 }
 
@@ -80,17 +86,65 @@ impl Calibration {
     }
 }
 
-/// Most pilot runs of one `plan`: past this many distinct (model, N, r), pilots are spread
-/// evenly over them and the others take the nearest pilot's cost.
+/// Most pilot runs of one `plan`: past this many groups of points (alike but for t_end and
+/// window), pilots run on a sample of them and the others take the nearest pilot's cost.
 pub const MAX_PILOTS: usize = 64;
 
 /// Seconds one repeat of a pilot runs at most (it stops at the first 1024-step mark past
 /// this, or at the job's end).
-pub const PILOT_SECONDS: f64 = 0.15;
+pub const PILOT_SECONDS: f64 = 0.1;
 
-/// Timed repeats of each pilot, one after the other; `plan` takes the least time of each
-/// 1024-step stretch, so that a slow moment of a busy machine does not set the estimate.
-pub const PILOT_REPEATS: usize = 3;
+/// Seconds of untimed runs before the pilots: the core's first tenths of a second after
+/// idle run slower (a preset of one-step jobs was estimated 60 % higher on its first call
+/// than on the next without it).
+pub const WARM_UP_SECONDS: f64 = 0.3;
+
+/// Timed repeats of each pilot, in passes over all of them; `plan` takes the least time of
+/// each 1024-step stretch, so that a slow moment of a busy machine does not set the estimate.
+pub const PILOT_REPEATS: usize = 5;
+
+/// Seconds of CPU time of the calling thread since [`ThreadClock::start`] (where the platform
+/// has a per-thread CPU clock; elsewhere wall time): a pilot runs on one thread, and the time
+/// the system gives to other programs, or a virtual machine's host to other guests, is not its
+/// cost (a busy login node would otherwise inflate the estimate). What it cannot remove is the
+/// machine's own speed, which here moves by ±5 % within a minute and by more over an hour.
+struct ThreadClock(f64);
+
+impl ThreadClock {
+    fn start() -> ThreadClock {
+        ThreadClock(Self::now())
+    }
+
+    fn seconds(&self) -> f64 {
+        Self::now() - self.0
+    }
+
+    #[cfg(unix)]
+    fn now() -> f64 {
+        let mut ts = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
+        // SAFETY: `ts` is a valid timespec to write; the clock id is a constant of libc.
+        let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+        if rc == 0 {
+            ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+        } else {
+            Self::wall()
+        }
+    }
+
+    #[cfg(not(unix))]
+    fn now() -> f64 {
+        Self::wall()
+    }
+
+    /// Wall seconds since the first call in this process.
+    fn wall() -> f64 {
+        static ORIGIN: std::sync::OnceLock<Instant> = std::sync::OnceLock::new();
+        ORIGIN.get_or_init(Instant::now).elapsed().as_secs_f64()
+    }
+}
 
 /// One timed run of `params` from the job's own start (its packed initial condition, as the
 /// jobs run), stopped at the first 1024-step mark past [`PILOT_SECONDS`]: the cumulative
@@ -102,10 +156,10 @@ fn timed_run(kernel: Kernel, params: &Params) -> Vec<(u64, f64)> {
         ..RunOptions::new(kernel)
     };
     let mut curve = Vec::new();
-    let start = Instant::now();
+    let start = ThreadClock::start();
     let ended = run_model(params, &Seeds::common(0, 0), options, &mut |event| {
         if let Event::Progress { step, .. } = event {
-            let t = start.elapsed().as_secs_f64();
+            let t = start.seconds();
             curve.push((step, t));
             if t >= PILOT_SECONDS {
                 stop.store(true, Ordering::Relaxed);
@@ -113,7 +167,7 @@ fn timed_run(kernel: Kernel, params: &Params) -> Vec<(u64, f64)> {
         }
     });
     if ended.is_ok() {
-        curve.push((params.steps(), start.elapsed().as_secs_f64()));
+        curve.push((params.steps(), start.seconds()));
     }
     curve
 }
@@ -125,51 +179,100 @@ fn short_run(kernel: Kernel, params: &Params, steps: u64) -> f64 {
         t_end: steps as f64 * params.dt,
         ..params.clone()
     };
-    let start = Instant::now();
+    let start = ThreadClock::start();
     let _ = run_model(
         &p,
         &Seeds::common(0, 0),
         RunOptions::new(kernel),
         &mut |_| {},
     );
-    start.elapsed().as_secs_f64() / steps as f64
+    start.seconds() / steps as f64
 }
 
-/// The pilot of `params` (N, r and the run it times): [`PILOT_REPEATS`] timed runs, the least
-/// time of each stretch they share, and their spread over it.
-pub fn pilot(kernel: Kernel, params: &Params) -> (Pilot, f64) {
-    // Seconds per step without the run's setup (λ2 of G0 and all): 40 steps less 20.
+/// One timed run: the cumulative seconds at each 1024-step mark (and at the end).
+type Curve = Vec<(u64, f64)>;
+
+/// One pass of a pilot: its timed runs (more than one for a job of a few milliseconds).
+type Pass = Vec<Curve>;
+
+/// How one pilot is timed, from a probe of its cost per step.
+enum Plan {
+    /// A job so large that 1024 steps take longer than a pilot may: this many steps, timed
+    /// whole.
+    Short(u64),
+    /// The job's own run from its start, to the first 1024-step mark past [`PILOT_SECONDS`]
+    /// (or its end).
+    Curve,
+}
+
+/// The probe of `params`: seconds per step without the run's setup (λ2 of G0 and all), as
+/// 40 steps less 20, and how the pilot is then timed.
+fn probe(kernel: Kernel, params: &Params) -> (f64, Plan) {
     let (t20, t40) = (
         20.0 * short_run(kernel, params, 20),
         40.0 * short_run(kernel, params, 40),
     );
     let probe = ((t40 - t20) / 20.0).max(t40 / 40.0 * 1e-3);
+    if probe * 1024.0 > PILOT_SECONDS {
+        let steps = ((PILOT_SECONDS / probe) as u64).clamp(1, 1023);
+        (probe, Plan::Short(steps))
+    } else {
+        (probe, Plan::Curve)
+    }
+}
+
+/// One pass of a pilot: its timed runs. A job that ends well within [`PILOT_SECONDS`] (a
+/// run of a few milliseconds, whose timings jitter by tens of per cent) is run again, up to
+/// 16 times or a quarter of a pilot's time, so that its least time is a steady one.
+fn pass(kernel: Kernel, params: &Params, plan: &Plan) -> Pass {
+    if let Plan::Short(steps) = *plan {
+        let per_step = short_run(kernel, params, steps);
+        return vec![vec![(steps, per_step * steps as f64)]];
+    }
+    let first = timed_run(kernel, params);
+    let ended = first.last().is_some_and(|m| m.0 == params.steps());
+    let total = first.last().map_or(0.0, |m| m.1);
+    let mut runs = vec![first];
+    if ended && total > 0.0 {
+        let again = ((PILOT_SECONDS / 4.0 / total) as usize).min(15);
+        runs.extend((0..again).map(|_| timed_run(kernel, params)));
+    }
+    runs
+}
+
+/// A pilot from its passes' runs: the least time of each stretch they share, and the spread
+/// of the passes (each pass's least total over the stretch, max − min over the min).
+fn combine(params: &Params, probe: f64, plan: &Plan, passes: &[Pass]) -> (Pilot, f64) {
     let make = |curve: Vec<(u64, f64)>, per_step: f64, tail: f64| Pilot {
         n_agents: params.n_agents,
         radius: params.radius,
         seconds_per_step: per_step,
         tail_seconds_per_step: tail,
         curve,
+        params: params.clone(),
     };
-    if probe * 1024.0 > PILOT_SECONDS {
-        // Too large to reach a mark: time a few steps, as many as fit.
-        let steps = ((PILOT_SECONDS / probe) as u64).clamp(1, 1023);
-        let mut t: Vec<f64> = (0..PILOT_REPEATS)
-            .map(|_| short_run(kernel, params, steps))
-            .collect();
-        t.sort_by(f64::total_cmp);
-        let spread = (t[t.len() - 1] - t[0]) / t[0];
-        return (make(Vec::new(), t[0], t[0]), spread);
-    }
-    let runs: Vec<Vec<(u64, f64)>> = (0..PILOT_REPEATS)
-        .map(|_| timed_run(kernel, params))
-        .collect();
-    let shared = runs.iter().map(Vec::len).min().unwrap_or(0);
+    let runs: Vec<&Vec<(u64, f64)>> = passes.iter().flatten().collect();
+    let shared = runs.iter().map(|r| r.len()).min().unwrap_or(0);
     if shared == 0 {
         return (make(Vec::new(), probe, probe), 0.0);
     }
+    let spread_at = |i: usize| {
+        let least: Vec<f64> = passes
+            .iter()
+            .map(|p| p.iter().map(|r| r[i].1).fold(f64::INFINITY, f64::min))
+            .collect();
+        let (lo, hi) = least.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &t| {
+            (lo.min(t), hi.max(t))
+        });
+        (hi - lo) / lo
+    };
+    if let Plan::Short(steps) = *plan {
+        let least = runs.iter().map(|r| r[0].1).fold(f64::INFINITY, f64::min);
+        let per_step = least / steps as f64;
+        return (make(Vec::new(), per_step, per_step), spread_at(0));
+    }
     // Each stretch between marks (the first with the run's setup) at its least time over the
-    // repeats, and the curve that adds them up.
+    // runs, and the curve that adds them up.
     let duration = |r: &[(u64, f64)], i: usize| r[i].1 - if i == 0 { 0.0 } else { r[i - 1].1 };
     let least: Vec<f64> = (0..shared)
         .map(|i| {
@@ -196,11 +299,95 @@ pub fn pilot(kernel: Kernel, params: &Params) -> (Pilot, f64) {
         .get(rates.len() / 2)
         .copied()
         .unwrap_or(last_s / last_step as f64);
-    let ends: Vec<f64> = runs.iter().map(|r| r[shared - 1].1).collect();
-    let (lo, hi) = ends.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &t| {
-        (lo.min(t), hi.max(t))
+    (
+        make(curve, last_s / last_step as f64, tail),
+        spread_at(shared - 1),
+    )
+}
+
+/// The pilot of `params` (N, r and the run it times) alone: [`PILOT_REPEATS`] passes back to
+/// back, the least time of each stretch they share, and their spread over it.
+pub fn pilot(kernel: Kernel, params: &Params) -> (Pilot, f64) {
+    let (probe, plan) = probe(kernel, params);
+    let passes: Vec<_> = (0..PILOT_REPEATS)
+        .map(|_| pass(kernel, params, &plan))
+        .collect();
+    combine(params, probe, &plan, &passes)
+}
+
+/// Runs `params` untimed, again and again, until `stop` is set (a run in progress stops at
+/// its next step).
+fn untimed_until(kernel: Kernel, params: &Params, stop: &Arc<AtomicBool>) {
+    while !stop.load(Ordering::Relaxed) {
+        let options = RunOptions {
+            stop: Some(Arc::clone(stop)),
+            ..RunOptions::new(kernel)
+        };
+        let _ = run_model(params, &Seeds::common(0, 0), options, &mut |_| {});
+    }
+}
+
+/// The [`PILOT_REPEATS`] passes over the pilots, timed on `threads` threads at once (at most
+/// one per core): each thread takes the next timing of the queue, pass by pass, so a pilot's
+/// repeats lie a pass apart and a slow spell of the machine spoils one timing of many pilots,
+/// not every timing of one. The sweep runs a job on every thread, and where cores share caches,
+/// memory bandwidth or (on a virtual machine) physical cores, a job runs more slowly while the
+/// others are busy; so every thread first runs [`WARM_UP_SECONDS`] untimed (which also wakes
+/// the cores from idle), and a thread whose queue is empty keeps running untimed until the last
+/// timing is done: every timing sees the machine as loaded as the sweep will. (On the 2-core
+/// development machine the quick preset took 77.8 CPU-s on one thread and 79.6 on two: little
+/// there.) It also makes `plan` as many times faster as it has threads. Result: per pilot, its
+/// passes' runs, in pass order.
+fn loaded_passes(
+    kernel: Kernel,
+    chosen: &[((u8, usize), Params)],
+    probes: &[(f64, Plan)],
+    threads: usize,
+) -> Vec<Vec<Pass>> {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let threads = threads.clamp(1, cores);
+    let tasks: Vec<(usize, usize)> = (0..PILOT_REPEATS)
+        .flat_map(|k| (0..chosen.len()).map(move |i| (k, i)))
+        .collect();
+    let next = AtomicUsize::new(0);
+    let left = AtomicUsize::new(tasks.len());
+    let (warm, fill) = (
+        Arc::new(AtomicBool::new(false)),
+        Arc::new(AtomicBool::new(false)),
+    );
+    let done: Mutex<Vec<(usize, usize, Pass)>> = Mutex::new(Vec::new());
+    std::thread::scope(|scope| {
+        scope.spawn(|| {
+            let start = Instant::now();
+            while start.elapsed().as_secs_f64() < WARM_UP_SECONDS {
+                std::thread::sleep(std::time::Duration::from_millis(5));
+            }
+            warm.store(true, Ordering::Relaxed);
+            while left.load(Ordering::Acquire) > 0 {
+                std::thread::sleep(std::time::Duration::from_millis(5));
+            }
+            fill.store(true, Ordering::Relaxed);
+        });
+        for t in 0..threads {
+            let (next, left, done, warm, fill, tasks) = (&next, &left, &done, &warm, &fill, &tasks);
+            scope.spawn(move || {
+                untimed_until(kernel, &chosen[t % chosen.len()].1, warm);
+                while let Some(&(k, i)) = tasks.get(next.fetch_add(1, Ordering::Relaxed)) {
+                    let runs = pass(kernel, &chosen[i].1, &probes[i].1);
+                    done.lock().expect("no timing panics").push((k, i, runs));
+                    left.fetch_sub(1, Ordering::Release);
+                }
+                untimed_until(kernel, &chosen[t % chosen.len()].1, fill);
+            });
+        }
     });
-    (make(curve, last_s / last_step as f64, tail), (hi - lo) / lo)
+    let mut done = done.into_inner().expect("no timing panics");
+    done.sort_unstable_by_key(|d| (d.1, d.0));
+    let mut passes: Vec<Vec<Pass>> = vec![Vec::new(); chosen.len()];
+    for (_, i, runs) in done {
+        passes[i].push(runs);
+    }
+    passes
 }
 
 /// What a pilot stands for, with its r: jobs of one model, N and r cost about the same per
@@ -211,15 +398,16 @@ fn pilot_kind(p: &Params) -> (u8, usize) {
 
 /// Calibrates the cost of `sweep` on this machine with `kernel`: each point's cost read off
 /// the pilot of its (model, N, r), run on the point of that group with the most steps (so
-/// that its curve covers as much of the group's runs as it can). An untimed run first wakes
-/// the core from idle, whose first tenths of a second run slower.
-pub fn calibrate(sweep: &Sweep, kernel: Kernel) -> Calibration {
-    // (model, N), r and the point with the most steps of each distinct (model, N, r).
+/// that its curve covers as much of the group's runs as it can), on `threads` threads at once
+/// as the sweep would load the machine (at most one per core: see [`loaded_passes`]).
+pub fn calibrate(sweep: &Sweep, kernel: Kernel, threads: usize) -> Calibration {
+    // Per distinct point but for t_end and window (what sets the cost of a step): (model, N),
+    // r, and the point of the group with the most steps.
     let mut groups: Vec<((u8, usize), f64, usize)> = Vec::new();
     let mut index = std::collections::HashMap::new();
     for (i, p) in sweep.points.iter().enumerate() {
         let kind = pilot_kind(&p.params);
-        match index.entry((kind, p.params.radius.to_bits())) {
+        match index.entry(canonical_params(&per_step(&p.params))) {
             std::collections::hash_map::Entry::Vacant(v) => {
                 v.insert(groups.len());
                 groups.push((kind, p.params.radius, i));
@@ -232,30 +420,115 @@ pub fn calibrate(sweep: &Sweep, kernel: Kernel) -> Calibration {
             }
         }
     }
-    groups.sort_unstable_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
-    if let Some(g) = groups.first() {
-        let _ = timed_run(kernel, &sweep.points.params(g.2));
+    // Past MAX_PILOTS groups, a sample of them that a grid's regular order cannot alias (a
+    // stride through a K × r grid would pick one K only): the groups of least hash of their
+    // point. Then by (model, N) and r, to print.
+    if groups.len() > MAX_PILOTS {
+        let hash = |i: usize| {
+            use std::hash::{Hash, Hasher};
+            let mut h = std::collections::hash_map::DefaultHasher::new();
+            canonical_params(&sweep.points.params(i)).hash(&mut h);
+            h.finish()
+        };
+        groups.sort_by_cached_key(|g| hash(g.2));
+        groups.truncate(MAX_PILOTS);
     }
-    let every = groups.len().div_ceil(MAX_PILOTS).max(1);
-    let timed: Vec<((u8, usize), Pilot, f64)> = groups
+    groups.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)).then(a.2.cmp(&b.2)));
+    let chosen: Vec<((u8, usize), Params)> = groups
         .iter()
-        .step_by(every)
-        .map(|&(kind, _, i)| {
-            let (pilot, spread) = pilot(kernel, &sweep.points.params(i));
-            (kind, pilot, spread)
-        })
+        .map(|&(kind, _, i)| (kind, sweep.points.params(i)))
         .collect();
-    let spread = timed.iter().map(|t| t.2).fold(0.0, f64::max);
-    // The pilot of the same (model, N) nearest in r.
+    if chosen.is_empty() {
+        return Calibration {
+            kernel,
+            cpu_seconds: 0.0,
+            pilots: Vec::new(),
+            spread: 0.0,
+        };
+    }
+    let probes: Vec<(f64, Plan)> = chosen.iter().map(|c| probe(kernel, &c.1)).collect();
+    let passes = loaded_passes(kernel, &chosen, &probes, threads);
+    let pilots_of = |passes_of: &dyn Fn(&[Pass]) -> Vec<Pass>| {
+        chosen
+            .iter()
+            .zip(&probes)
+            .zip(&passes)
+            .map(|((c, (probe, plan)), runs)| {
+                (c.0, combine(&c.1, *probe, plan, &passes_of(runs)).0)
+            })
+            .collect::<Vec<_>>()
+    };
+    let timed = pilots_of(&|runs| runs.to_vec());
+    // What each pass alone would have said: how far the machine moved while `plan` ran.
+    let alone: Vec<f64> = (0..PILOT_REPEATS)
+        .map(|k| cpu_seconds(sweep, &pilots_of(&|runs| runs[k..=k].to_vec())))
+        .collect();
+    let (lo, hi) = alone.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &t| {
+        (lo.min(t), hi.max(t))
+    });
+    Calibration {
+        kernel,
+        cpu_seconds: cpu_seconds(sweep, &timed),
+        pilots: timed.into_iter().map(|t| t.1).collect(),
+        spread: if lo > 0.0 { (hi - lo) / lo } else { 0.0 },
+    }
+}
+
+/// `p` with what sets only how many steps a run takes and which it samples (t_end, window)
+/// at a fixed value: two points with the same `per_step` cost the same per step.
+fn per_step(p: &Params) -> Params {
+    Params {
+        t_end: 1.0,
+        window: 0.0,
+        ..p.clone()
+    }
+}
+
+/// How far apart two points are for their cost per step: the squared differences of their
+/// real parameters (t_end and window aside), each over its range in the sweep, plus one per
+/// other parameter that differs.
+fn distance(a: &Params, b: &Params, ranges: &[(usize, f64)]) -> f64 {
+    let (a, b) = (per_step(a), per_step(b));
+    PARAMS
+        .iter()
+        .enumerate()
+        .map(|(row, def)| match (def.get(&a), def.get(&b)) {
+            (ParamValue::Real(x), ParamValue::Real(y)) => {
+                let range = ranges.iter().find(|r| r.0 == row).map_or(0.0, |r| r.1);
+                if range > 0.0 {
+                    ((x - y) / range).powi(2)
+                } else {
+                    0.0
+                }
+            }
+            (x, y) => f64::from(u8::from(x != y)),
+        })
+        .sum()
+}
+
+/// Estimated CPU seconds of every job of `sweep`, each read off the pilot of the same
+/// (model, N) nearest to it ([`distance`]).
+fn cpu_seconds(sweep: &Sweep, timed: &[((u8, usize), Pilot)]) -> f64 {
+    // Each real parameter's range over the sweep.
+    let mut bounds: Vec<(usize, f64, f64)> = Vec::new();
+    for p in sweep.points.iter() {
+        for (row, def) in PARAMS.iter().enumerate() {
+            if let ParamValue::Real(x) = def.get(&p.params) {
+                match bounds.iter_mut().find(|b| b.0 == row) {
+                    Some(b) => (b.1, b.2) = (b.1.min(x), b.2.max(x)),
+                    None => bounds.push((row, x, x)),
+                }
+            }
+        }
+    }
+    let ranges: Vec<(usize, f64)> = bounds.iter().map(|b| (b.0, b.2 - b.1)).collect();
     let cost = |p: &Params| {
         let kind = pilot_kind(p);
         timed
             .iter()
             .filter(|q| q.0 == kind)
             .min_by(|a, b| {
-                (a.1.radius - p.radius)
-                    .abs()
-                    .total_cmp(&(b.1.radius - p.radius).abs())
+                distance(&a.1.params, p, &ranges).total_cmp(&distance(&b.1.params, p, &ranges))
             })
             .map_or_else(
                 || {
@@ -268,12 +541,7 @@ pub fn calibrate(sweep: &Sweep, kernel: Kernel) -> Calibration {
             )
     };
     let per_realization: f64 = sweep.points.iter().map(|p| cost(&p.params)).sum();
-    Calibration {
-        kernel,
-        cpu_seconds: per_realization * sweep.realizations as f64,
-        pilots: timed.into_iter().map(|t| t.1).collect(),
-        spread,
-    }
+    per_realization * sweep.realizations as f64
 }
 
 /// Level 0's jobs, and the jobs of a refinement that follows one straight boundary across
@@ -311,6 +579,7 @@ mod tests {
             seconds_per_step: 3.048 / 2048.0,
             tail_seconds_per_step: 1e-3,
             curve: vec![(1024, 2.024), (2048, 3.048)],
+            params: Params::paper_defaults(),
         };
         let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
         assert!(close(pilot.seconds_for(1024), 2.024));
@@ -320,6 +589,42 @@ mod tests {
             "from (0, 0) to the first mark"
         );
         assert!(close(pilot.seconds_for(10_048), 3.048 + 8.0));
+    }
+
+    #[test]
+    fn one_pilot_per_point_but_t_end_and_window_on_its_longest_job_nearest_each_job() {
+        let spec = "version = 1\nname = \"p\"\nrealizations = 2\n[model]\nn = 12\n\
+                    [grid]\nk = [0.0, 1.0]\nt_end = [0.5, 1.0]\nwindow = [0.2, 0.4]\n";
+        let sweep = Sweep::from_str(spec, "p.toml").unwrap();
+        let cal = calibrate(&sweep, Kernel::Portable, 2);
+        assert_eq!(cal.pilots.len(), 2, "one per K");
+        for p in &cal.pilots {
+            assert_eq!(p.params.t_end, 1.0, "the group's longest job");
+            assert_eq!(
+                p.steps(),
+                p.params.steps(),
+                "a short job is timed to its end"
+            );
+        }
+        assert!(cal.pilots[0].params.coupling != cal.pilots[1].params.coupling);
+        // Each job read off its own K's pilot: the sum over jobs, by hand.
+        let by_hand: f64 = sweep
+            .points
+            .iter()
+            .map(|pt| {
+                let q = cal
+                    .pilots
+                    .iter()
+                    .find(|q| q.params.coupling == pt.params.coupling);
+                q.unwrap().seconds_for(pt.params.steps())
+            })
+            .sum::<f64>()
+            * 2.0;
+        assert!(
+            (cal.cpu_seconds - by_hand).abs() <= 1e-12 * by_hand,
+            "{cal:?}"
+        );
+        assert!(cal.spread >= 0.0);
     }
 
     #[test]
