@@ -419,16 +419,25 @@ def fig4_refined(e: Engine) -> dict:
     folder = e.sweep("fig4_r_refined")
     mesh = rows(folder / "mesh.parquet")
     ks = values(mesh, "k")
+    # λ2(G0) depends on r and the initial condition only (common seeding), not on K: one r_c
+    # from the computed points of every line together, which must agree where two lines both
+    # computed an r.
+    pooled: dict[float, list[float]] = {}
+    for m in mesh:
+        if m["computed"]:
+            pooled.setdefault(round(m["r"], 9), []).append(m["lambda2_g0_mean"])
+    lambda2_agree = all(max(v) == min(v) for v in pooled.values())
+    rs_all = sorted(pooled)
+    lam_all = [pooled[r][0] for r in rs_all]
+    rc = first_crossing(rs_all, lam_all, 0.1)
+    # The resolution: the spacing of the computed points that bracket the crossing.
+    bracket = next((b - a for a, b, la, lb in zip(rs_all, rs_all[1:], lam_all, lam_all[1:])
+                    if la < 0.1 <= lb), None)
     per_k = []
     for k in ks:
         line = sorted((m for m in mesh if round(m["k"], 9) == k), key=lambda m: m["r"])
         done = [m for m in line if m["computed"]]
         rs = [m["r"] for m in done]
-        lam = [m["lambda2_g0_mean"] for m in done]
-        rc = first_crossing(rs, lam, 0.1)
-        # The resolution: the spacing of the computed points that bracket the crossing.
-        bracket = next((b[0] - a[0] for a, b in zip(zip(rs, lam), zip(rs[1:], lam[1:]))
-                        if a[1] < 0.1 <= b[1]), None)
         spacings = sorted({round(b - a, 9) for a, b in zip(rs, rs[1:])})
         per_k.append({
             "k": k, "computed": len(done), "points": len(line),
@@ -453,6 +462,7 @@ def fig4_refined(e: Engine) -> dict:
                                                                       for p in per_k)))
     return {
         "ks": ks, "per_k": per_k, "jobs": jobs, "full_jobs": full_jobs,
+        "rc": rc, "rc_resolution": bracket, "lambda2_points": len(rs_all),
         "jobs_share": jobs / full_jobs, "shared": shared, "check": check,
         "figures": {
             "theta_err": e.plot(folder, "fig4-refined-theta_err-r.png",
@@ -461,6 +471,7 @@ def fig4_refined(e: Engine) -> dict:
                                ["--z", "clusters", *LINES_R]),
         },
         "claims": {"the points both presets ran are equal": shared["equal"],
+                   "λ2(G0) is the same on every line where two computed one r": lambda2_agree,
                    "every computed job equals the same job run without [refine]":
                        check["equal"]},
     }

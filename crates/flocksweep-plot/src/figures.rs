@@ -823,16 +823,34 @@ fn heatmap(
 }
 
 /// Points (x, mean, error) of `o` over `rows`, ascending in x, nulls left out.
-fn points(summary: &Summary, o: &Obs, x: &str, rows: &[usize]) -> Vec<(f64, f64, Option<f64>)> {
+fn points(summary: &Summary, o: &Obs, x: &str, rows: &[usize]) -> Vec<Point> {
+    points_of(summary, o, x, rows).0
+}
+
+/// A line's point: x, y and its error bar's half-length.
+type Point = (f64, f64, Option<f64>);
+
+/// [`points`], and which of them a refined line filled rather than computed (its mesh's
+/// `level` is null there; empty for a table without levels).
+fn points_of(summary: &Summary, o: &Obs, x: &str, rows: &[usize]) -> (Vec<Point>, Vec<bool>) {
     let xc = summary.column(x).expect("axis column");
     let yc = summary.column(&o.column).expect("resolved column");
     let ec = o.err.as_deref().and_then(|e| summary.column(e));
-    let mut pts: Vec<(f64, f64, Option<f64>)> = rows
+    let levels = summary.column("level");
+    let mut pts: Vec<(Point, bool)> = rows
         .iter()
-        .filter_map(|&i| Some((xc[i]?, yc[i]?, ec.and_then(|e| e[i]))))
+        .filter_map(|&i| {
+            let filled = levels.is_some_and(|l| l[i].is_none());
+            Some(((xc[i]?, yc[i]?, ec.and_then(|e| e[i])), filled))
+        })
         .collect();
-    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-    pts
+    pts.sort_by(|a, b| a.0.0.total_cmp(&b.0.0));
+    let filled = if levels.is_some() {
+        pts.iter().map(|p| p.1).collect()
+    } else {
+        Vec::new()
+    };
+    (pts.into_iter().map(|p| p.0).collect(), filled)
 }
 
 /// A refined line's mesh: how much of it was computed (`level` is null where filled).
@@ -841,7 +859,8 @@ fn computed_note(summary: &Summary, rows: &[usize]) -> Option<String> {
     let computed = rows.iter().filter(|&&i| levels[i].is_some()).count();
     (computed < rows.len()).then(|| {
         format!(
-            "{computed} of {} points computed; the rest filled from their neighbours",
+            "markers: the {computed} of {} points computed; the line alone through the rest, \
+             filled from their neighbours",
             rows.len()
         )
     })
@@ -867,16 +886,22 @@ fn lines(
                     .copied()
                     .filter(|&i| col[i] == Some(v))
                     .collect();
+                let (points, filled) = points_of(summary, o, x, &sub);
                 all.push(Series {
                     label: Summary::describe(name, v),
-                    points: points(summary, o, x, &sub),
+                    points,
+                    filled,
                 });
             }
         }
-        None => all.push(Series {
-            label: o.symbol.clone(),
-            points: points(summary, o, x, rows),
-        }),
+        None => {
+            let (points, filled) = points_of(summary, o, x, rows);
+            all.push(Series {
+                label: o.symbol.clone(),
+                points,
+                filled,
+            })
+        }
     }
     // The right-hand observable is averaged over the series: λ2(G0) depends on the initial
     // condition and r only, so with common seeding every series has the same values.
@@ -918,6 +943,7 @@ fn lines(
             Series {
                 label: r.symbol.clone(),
                 points: merged,
+                filled: Vec::new(),
             },
         )
     });

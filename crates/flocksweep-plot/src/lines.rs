@@ -29,6 +29,9 @@ pub(crate) struct Series {
     pub(crate) label: String,
     /// Points, ascending in x.
     pub(crate) points: Vec<(f64, f64, Option<f64>)>,
+    /// Which points a refined line filled from its neighbours rather than computed (empty:
+    /// every point computed): the line runs through them, with no marker or error bar.
+    pub(crate) filled: Vec<bool>,
 }
 
 /// A line-plot figure.
@@ -289,11 +292,13 @@ fn legend_width(sizes: &Sizes) -> i32 {
 
 /// Draws a series (its line, dashed on the right-hand axis, error bars and markers) on a chart
 /// whose y axis is `scale`, with a legend entry if `legend` is given. Points are (x, y, the
-/// error bar's ends).
+/// error bar's ends); a point `filled` (a refined line's, not computed) gets neither bar nor
+/// marker, only the line.
 #[allow(clippy::too_many_arguments)]
 fn draw_series<'a, DB: DrawingBackend + 'a>(
     chart: &mut Chart<'a, DB>,
     points: &[BarPoint],
+    filled: &[bool],
     scale: &Scale,
     sizes: &Sizes,
     shape: usize,
@@ -317,25 +322,37 @@ fn draw_series<'a, DB: DrawingBackend + 'a>(
     // the marker drawn on top covers it.
     let cap = (sizes.marker * 1.3).round() as u32;
     let bar = ShapeStyle::from(color).stroke_width(width);
+    let computed = |i: &usize| !filled.get(*i).copied().unwrap_or(false);
     chart
-        .draw_series(points.iter().filter_map(|&(x, y, bar_ends)| {
-            let (lo, hi) = bar_ends?;
-            Some(ErrorBar::new_vertical(
-                x,
-                floor(lo),
-                floor(y),
-                floor(hi),
-                bar,
-                cap,
-            ))
-        }))
+        .draw_series(
+            points
+                .iter()
+                .enumerate()
+                .filter_map(|(i, &(x, y, bar_ends))| {
+                    let (lo, hi) = bar_ends.filter(|_| computed(&i))?;
+                    Some(ErrorBar::new_vertical(
+                        x,
+                        floor(lo),
+                        floor(y),
+                        floor(hi),
+                        bar,
+                        cap,
+                    ))
+                }),
+        )
         .map_err(draw_err)?;
     let outline = marker_outline(shape, sizes.marker);
     let make = |c: (f64, f64), _: i32, st: ShapeStyle| {
         EmptyElement::at(c) + Polygon::new(outline.clone(), st)
     };
+    let marked: Vec<(f64, f64)> = pts
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| computed(i))
+        .map(|(_, &p)| p)
+        .collect();
     let anno = chart
-        .draw_series(PointSeries::of_element(pts, 0, color.filled(), &make))
+        .draw_series(PointSeries::of_element(marked, 0, color.filled(), &make))
         .map_err(draw_err)?;
     if let Some(text) = legend {
         label(anno, text, sizes, shape, color);
@@ -508,12 +525,22 @@ impl Lines {
                 .into_iter()
                 .map(|(x, y, e)| (x, to_left(y), e.map(|(lo, hi)| (to_left(lo), to_left(hi)))))
                 .collect();
-            draw_series(chart, &points, &l.y, s, 0, PINK, true, None)?;
+            draw_series(chart, &points, &[], &l.y, s, 0, PINK, true, None)?;
         }
         for (i, series) in self.series.iter().enumerate() {
             let color = SERIES[i % SERIES.len()];
             let points = bar_ends(&series.points);
-            draw_series(chart, &points, &l.y, s, i, color, false, legend(i))?;
+            draw_series(
+                chart,
+                &points,
+                &series.filled,
+                &l.y,
+                s,
+                i,
+                color,
+                false,
+                legend(i),
+            )?;
         }
         if let (Some(_), Some((shape, color, text))) = (&self.right, l.legend.last()) {
             let anno = chart
