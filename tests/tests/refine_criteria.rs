@@ -272,6 +272,26 @@ r = { linspace = [0.5, 5.0, 65] }
             .join("refined/figures/clusters_vs_r_by_k.png")
             .is_file()
     );
+    // Markers (polygons) at the computed points only, for each K's line and for λ2(G0) on
+    // the right (one per r that either line computed); the full line marks every point.
+    let polygons = |folder: &str| {
+        let figs = dir.path().join(format!("{folder}-figs"));
+        ok(flocksweep()
+            .arg("plot")
+            .arg(dir.path().join(folder))
+            .arg("--out")
+            .arg(&figs));
+        std::fs::read_to_string(figs.join("clusters_vs_r_by_k.svg"))
+            .unwrap()
+            .matches("<polygon")
+            .count()
+    };
+    let computed_r: std::collections::BTreeSet<&String> = r["r"].iter().collect();
+    assert_eq!(
+        polygons("full") - polygons("refined"),
+        (130 - points) + (65 - computed_r.len()),
+        "one marker per computed point"
+    );
     let plan = stdout_of(&ok(flocksweep()
         .arg("plan")
         .arg(&refined)

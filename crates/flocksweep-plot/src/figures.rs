@@ -822,16 +822,12 @@ fn heatmap(
     }
 }
 
-/// Points (x, mean, error) of `o` over `rows`, ascending in x, nulls left out.
-fn points(summary: &Summary, o: &Obs, x: &str, rows: &[usize]) -> Vec<Point> {
-    points_of(summary, o, x, rows).0
-}
-
 /// A line's point: x, y and its error bar's half-length.
 type Point = (f64, f64, Option<f64>);
 
-/// [`points`], and which of them a refined line filled rather than computed (its mesh's
-/// `level` is null there; empty for a table without levels).
+/// The points of `o` against `x` over `rows`, ascending in x, and which of them a refined
+/// line filled rather than computed (its mesh's `level` is null there; empty for a table
+/// without levels).
 fn points_of(summary: &Summary, o: &Obs, x: &str, rows: &[usize]) -> (Vec<Point>, Vec<bool>) {
     let xc = summary.column(x).expect("axis column");
     let yc = summary.column(&o.column).expect("resolved column");
@@ -859,8 +855,7 @@ fn computed_note(summary: &Summary, rows: &[usize]) -> Option<String> {
     let computed = rows.iter().filter(|&&i| levels[i].is_some()).count();
     (computed < rows.len()).then(|| {
         format!(
-            "markers: the {computed} of {} points computed; the line alone through the rest, \
-             filled from their neighbours",
+            "markers: the {computed} of {} points computed (the line alone: filled)",
             rows.len()
         )
     })
@@ -915,35 +910,40 @@ fn lines(
         )
     });
     let right = right.map(|r| {
-        let pts = points(summary, r, x, rows);
-        let mut merged: Vec<(f64, f64, Option<f64>)> = Vec::new();
-        let mut counts: Vec<usize> = Vec::new();
-        for (px, py, pe) in pts {
+        // Per r, the mean over the series of the rows computed there, if any, else of the
+        // filled ones (then drawn as filled: the line alone).
+        let (pts, filled) = points_of(summary, r, x, rows);
+        let mut merged: Vec<(Point, bool, usize)> = Vec::new();
+        for (i, (px, py, pe)) in pts.into_iter().enumerate() {
+            let fill = filled.get(i).copied().unwrap_or(false);
             match merged.last_mut() {
-                Some(last) if last.0 == px => {
-                    last.1 += py;
-                    last.2 = match (last.2, pe) {
-                        (Some(a), Some(b)) => Some(a + b),
-                        _ => None,
-                    };
-                    *counts.last_mut().expect("same length") += 1;
+                Some(last) if last.0.0 == px => {
+                    if last.1 && !fill {
+                        *last = ((px, py, pe), false, 1);
+                    } else if last.1 == fill {
+                        last.0.1 += py;
+                        last.0.2 = last.0.2.zip(pe).map(|(a, b)| a + b);
+                        last.2 += 1;
+                    }
                 }
-                _ => {
-                    merged.push((px, py, pe));
-                    counts.push(1);
-                }
+                _ => merged.push(((px, py, pe), fill, 1)),
             }
         }
-        for (m, n) in merged.iter_mut().zip(&counts) {
-            m.1 /= *n as f64;
-            m.2 = m.2.map(|e| e / *n as f64);
-        }
+        let points = merged
+            .iter()
+            .map(|&((px, py, pe), _, n)| (px, py / n as f64, pe.map(|e| e / n as f64)))
+            .collect();
+        let filled = if filled.is_empty() {
+            Vec::new()
+        } else {
+            merged.iter().map(|m| m.1).collect()
+        };
         (
             r.label.clone(),
             Series {
                 label: r.symbol.clone(),
-                points: merged,
-                filled: Vec::new(),
+                points,
+                filled,
             },
         )
     });

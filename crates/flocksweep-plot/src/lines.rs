@@ -525,7 +525,7 @@ impl Lines {
                 .into_iter()
                 .map(|(x, y, e)| (x, to_left(y), e.map(|(lo, hi)| (to_left(lo), to_left(hi)))))
                 .collect();
-            draw_series(chart, &points, &[], &l.y, s, 0, PINK, true, None)?;
+            draw_series(chart, &points, &r.filled, &l.y, s, 0, PINK, true, None)?;
         }
         for (i, series) in self.series.iter().enumerate() {
             let color = SERIES[i % SERIES.len()];
