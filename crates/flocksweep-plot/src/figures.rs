@@ -783,24 +783,11 @@ fn heatmap(
         (None, _, None) => {}
     }
     notes.extend(held_notes(held));
-    let mut dots = Vec::new();
-    if args.show == Some(Show::Computed) {
-        // mesh.parquet's level: null where the point was filled in, not computed.
-        if let Some(levels) = summary.column("level") {
-            for &i in rows {
-                if levels[i].is_some()
-                    && let (Some(xv), Some(yv)) = (xc[i], yc[i])
-                {
-                    dots.push((xv, yv));
-                }
-            }
-            let computed = dots.len();
-            notes.push(format!(
-                "dots: the {computed} of {} points computed; the rest filled from their cell's corners",
-                rows.len()
-            ));
-        }
-    }
+    let dots = if args.show == Some(Show::Computed) {
+        computed_dots(summary, x, y, rows, &mut notes)
+    } else {
+        Vec::new()
+    };
     Heatmap {
         title: title(summary),
         subtitle: subtitle(summary, held, &o.symbol),
@@ -820,6 +807,35 @@ fn heatmap(
         dots,
         layers: Layers::All,
     }
+}
+
+/// A refining sweep's computed points of the plane (`--show computed`), from mesh.parquet's
+/// `level` (null where a point was filled in), with their note.
+fn computed_dots(
+    summary: &Summary,
+    x: &str,
+    y: &str,
+    rows: &[usize],
+    notes: &mut Vec<String>,
+) -> Vec<(f64, f64)> {
+    let Some(levels) = summary.column("level") else {
+        return Vec::new();
+    };
+    let (xc, yc) = (
+        summary.column(x).expect("axis column"),
+        summary.column(y).expect("axis column"),
+    );
+    let dots: Vec<(f64, f64)> = rows
+        .iter()
+        .filter(|&&i| levels[i].is_some())
+        .filter_map(|&i| Some((xc[i]?, yc[i]?)))
+        .collect();
+    notes.push(format!(
+        "dots: the {} of {} points computed; the rest filled from their cell's corners",
+        dots.len(),
+        rows.len()
+    ));
+    dots
 }
 
 /// A line's point: x, y and its error bar's half-length.
@@ -847,6 +863,42 @@ fn points_of(summary: &Summary, o: &Obs, x: &str, rows: &[usize]) -> (Vec<Point>
         Vec::new()
     };
     (pts.into_iter().map(|p| p.0).collect(), filled)
+}
+
+/// The right-hand series (λ2(G0)), averaged over the series: per x, the mean of the rows
+/// computed there, if any, else of the filled ones (then drawn as filled: the line alone).
+fn right_series(summary: &Summary, r: &Obs, x: &str, rows: &[usize]) -> Series {
+    let (pts, filled) = points_of(summary, r, x, rows);
+    let mut merged: Vec<(Point, bool, usize)> = Vec::new();
+    for (i, (px, py, pe)) in pts.into_iter().enumerate() {
+        let fill = filled.get(i).copied().unwrap_or(false);
+        match merged.last_mut() {
+            Some(last) if last.0.0 == px => {
+                if last.1 && !fill {
+                    *last = ((px, py, pe), false, 1);
+                } else if last.1 == fill {
+                    last.0.1 += py;
+                    last.0.2 = last.0.2.zip(pe).map(|(a, b)| a + b);
+                    last.2 += 1;
+                }
+            }
+            _ => merged.push(((px, py, pe), fill, 1)),
+        }
+    }
+    let points = merged
+        .iter()
+        .map(|&((px, py, pe), _, n)| (px, py / n as f64, pe.map(|e| e / n as f64)))
+        .collect();
+    let filled = if filled.is_empty() {
+        Vec::new()
+    } else {
+        merged.iter().map(|m| m.1).collect()
+    };
+    Series {
+        label: r.symbol.clone(),
+        points,
+        filled,
+    }
 }
 
 /// A refined line's mesh: how much of it was computed (`level` is null where filled).
@@ -909,44 +961,7 @@ fn lines(
             format!("λ₂ = {} (r_c)", fmt_num(R_C_LAMBDA2, 2)),
         )
     });
-    let right = right.map(|r| {
-        // Per r, the mean over the series of the rows computed there, if any, else of the
-        // filled ones (then drawn as filled: the line alone).
-        let (pts, filled) = points_of(summary, r, x, rows);
-        let mut merged: Vec<(Point, bool, usize)> = Vec::new();
-        for (i, (px, py, pe)) in pts.into_iter().enumerate() {
-            let fill = filled.get(i).copied().unwrap_or(false);
-            match merged.last_mut() {
-                Some(last) if last.0.0 == px => {
-                    if last.1 && !fill {
-                        *last = ((px, py, pe), false, 1);
-                    } else if last.1 == fill {
-                        last.0.1 += py;
-                        last.0.2 = last.0.2.zip(pe).map(|(a, b)| a + b);
-                        last.2 += 1;
-                    }
-                }
-                _ => merged.push(((px, py, pe), fill, 1)),
-            }
-        }
-        let points = merged
-            .iter()
-            .map(|&((px, py, pe), _, n)| (px, py / n as f64, pe.map(|e| e / n as f64)))
-            .collect();
-        let filled = if filled.is_empty() {
-            Vec::new()
-        } else {
-            merged.iter().map(|m| m.1).collect()
-        };
-        (
-            r.label.clone(),
-            Series {
-                label: r.symbol.clone(),
-                points,
-                filled,
-            },
-        )
-    });
+    let right = right.map(|r| (r.label.clone(), right_series(summary, r, x, rows)));
     let log = use_log(o, args.scale, false);
     let reference = threshold(summary, o)
         .filter(|_| log)
