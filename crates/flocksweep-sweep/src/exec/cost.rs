@@ -459,16 +459,17 @@ pub fn calibrate(sweep: &Sweep, kernel: Kernel, threads: usize) -> Calibration {
             .collect::<Vec<_>>()
     };
     let timed = pilots_of(&|runs| runs.to_vec());
+    let nearest = nearest_pilots(sweep, &timed);
     // What each pass alone would have said: how far the machine moved while `plan` ran.
     let alone: Vec<f64> = (0..PILOT_REPEATS)
-        .map(|k| cpu_seconds(sweep, &pilots_of(&|runs| runs[k..=k].to_vec())))
+        .map(|k| cpu_seconds(sweep, &nearest, &pilots_of(&|runs| runs[k..=k].to_vec())))
         .collect();
     let (lo, hi) = alone.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &t| {
         (lo.min(t), hi.max(t))
     });
     Calibration {
         kernel,
-        cpu_seconds: cpu_seconds(sweep, &timed),
+        cpu_seconds: cpu_seconds(sweep, &nearest, &timed),
         pilots: timed.into_iter().map(|t| t.1).collect(),
         spread: if lo > 0.0 { (hi - lo) / lo } else { 0.0 },
     }
@@ -506,9 +507,10 @@ fn distance(a: &Params, b: &Params, ranges: &[(usize, f64)]) -> f64 {
         .sum()
 }
 
-/// Estimated CPU seconds of every job of `sweep`, each read off the pilot of the same
-/// (model, N) nearest to it ([`distance`]).
-fn cpu_seconds(sweep: &Sweep, timed: &[((u8, usize), Pilot)]) -> f64 {
+/// For each point of `sweep`, the pilot of the same (model, N) nearest to it ([`distance`]),
+/// or None where no pilot has its (model, N). Every pass prices the same pilots' points, so
+/// this is found once.
+fn nearest_pilots(sweep: &Sweep, timed: &[((u8, usize), Pilot)]) -> Vec<Option<usize>> {
     // Each real parameter's range over the sweep.
     let mut bounds: Vec<(usize, f64, f64)> = Vec::new();
     for p in sweep.points.iter() {
@@ -522,25 +524,43 @@ fn cpu_seconds(sweep: &Sweep, timed: &[((u8, usize), Pilot)]) -> f64 {
         }
     }
     let ranges: Vec<(usize, f64)> = bounds.iter().map(|b| (b.0, b.2 - b.1)).collect();
-    let cost = |p: &Params| {
-        let kind = pilot_kind(p);
-        timed
-            .iter()
-            .filter(|q| q.0 == kind)
-            .min_by(|a, b| {
-                distance(&a.1.params, p, &ranges).total_cmp(&distance(&b.1.params, p, &ranges))
-            })
-            .map_or_else(
-                || {
+    sweep
+        .points
+        .iter()
+        .map(|p| {
+            let kind = pilot_kind(&p.params);
+            (0..timed.len())
+                .filter(|&q| timed[q].0 == kind)
+                .min_by(|&a, &b| {
+                    distance(&timed[a].1.params, &p.params, &ranges).total_cmp(&distance(
+                        &timed[b].1.params,
+                        &p.params,
+                        &ranges,
+                    ))
+                })
+        })
+        .collect()
+}
+
+/// Estimated CPU seconds of every job of `sweep`, each read off its pilot in `nearest`.
+fn cpu_seconds(sweep: &Sweep, nearest: &[Option<usize>], timed: &[((u8, usize), Pilot)]) -> f64 {
+    let per_realization: f64 = sweep
+        .points
+        .iter()
+        .zip(nearest)
+        .map(|(p, q)| {
+            let p = &p.params;
+            match *q {
+                Some(q) => timed[q].1.seconds_for(p.steps()),
+                None => {
                     // No pilot of this N (more than MAX_PILOTS groups): scale by pairs.
                     let q = &timed[0].1;
                     let (n0, n) = (q.n_agents as f64, p.n_agents as f64);
                     q.seconds_for(p.steps()) * (n * (n - 1.0)) / (n0 * (n0 - 1.0)).max(1.0)
-                },
-                |q| q.1.seconds_for(p.steps()),
-            )
-    };
-    let per_realization: f64 = sweep.points.iter().map(|p| cost(&p.params)).sum();
+                }
+            }
+        })
+        .sum();
     per_realization * sweep.realizations as f64
 }
 
