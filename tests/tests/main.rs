@@ -6,6 +6,7 @@ mod faults;
 mod layers;
 mod live;
 mod newcomer;
+mod plot_cli;
 mod presets;
 mod refine;
 mod refine_criteria;

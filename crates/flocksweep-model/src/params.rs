@@ -71,6 +71,23 @@ impl NoiseScheme {
             NoiseScheme::DriftSqrt2D => noise * dt,
         }
     }
+
+    /// The Ornstein–Uhlenbeck estimate of θ_err for a synchronized flock on a complete graph
+    /// (docs/MODEL.md §1.3 and §6): each heading deviates from the mean by an OU process of
+    /// variance D_eff/K, θ_err is the mean |θ_j − θ_ref| of two such, over N agents of which
+    /// the reference contributes 0:
+    ///
+    /// θ_err ≈ (2/√π)·√(D_eff/K)·(N − 1)/N, with D_eff = [`NoiseScheme::effective_diffusion`].
+    ///
+    /// `None` where the estimate has no value: K ≤ 0 (no restoring force) or no agents.
+    pub fn ou_theta_err(self, noise: f64, dt: f64, coupling: f64, n_agents: usize) -> Option<f64> {
+        if coupling <= 0.0 || n_agents == 0 {
+            return None;
+        }
+        let n = n_agents as f64;
+        let d_eff = self.effective_diffusion(noise, dt);
+        Some(std::f64::consts::FRAC_2_SQRT_PI * (d_eff / coupling).sqrt() * (n - 1.0) / n)
+    }
 }
 
 /// Parameters of one run. Fields are public; call [`Params::validate`] once after building one.
@@ -658,6 +675,36 @@ mod tests {
     use super::*;
     use crate::ParamKind;
     use crate::models::MODELS;
+
+    /// Hand values of (2/√π)·√(D_eff/K)·(N − 1)/N, one per scheme.
+    #[test]
+    fn the_ou_estimate_of_theta_err_is_its_formula() {
+        let close = |a: Option<f64>, b: f64| {
+            let a = a.expect("a value at K > 0");
+            assert!((a / b - 1.0).abs() < 1e-12, "{a} vs {b}");
+        };
+        // D = 0.04, dt = 0.01, N = 100: D_eff = 0.04, 8·10⁻⁶ and 4·10⁻⁴.
+        close(
+            NoiseScheme::EulerMaruyama.ou_theta_err(0.04, 0.01, 1.0, 100),
+            0.223_419_075_084_911_5,
+        );
+        close(
+            NoiseScheme::DriftD.ou_theta_err(0.04, 0.01, 1.0, 100),
+            0.003_159_622_860_779_347,
+        );
+        close(
+            NoiseScheme::DriftSqrt2D.ou_theta_err(0.04, 0.01, 2.0, 100),
+            0.015_798_114_303_896_733,
+        );
+        assert_eq!(
+            NoiseScheme::EulerMaruyama.ou_theta_err(0.04, 0.01, 0.0, 100),
+            None
+        );
+        assert_eq!(
+            NoiseScheme::EulerMaruyama.ou_theta_err(0.04, 0.01, 1.0, 0),
+            None
+        );
+    }
 
     #[test]
     fn each_kind_parses_one_way_and_formats_back() {

@@ -112,6 +112,16 @@ pub enum PlotError {
         /// What is wrong with it, and what would do.
         problem: String,
     },
+    /// A `--hline`, `--vline` or `--theory` that cannot be drawn on the figure asked for.
+    #[error("{}: {flag}: {problem}", path.display())]
+    Overlay {
+        /// The summary file.
+        path: PathBuf,
+        /// The flag with its value, as given (`--theory ou`, `--hline 1e-3`).
+        flag: String,
+        /// Why it cannot be drawn, and what would do.
+        problem: String,
+    },
     /// A run folder's `observables.json` that cannot be used.
     #[error("{}: {problem}", path.display())]
     RunInfo {

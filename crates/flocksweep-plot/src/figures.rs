@@ -13,6 +13,7 @@ use flocksweep_model::params::param;
 use crate::error::{PlotError, Result};
 use crate::heatmap::{Guide, Heatmap, Layers};
 use crate::lines::{Lines, Series, reference_label};
+use crate::overlays::{OU_NOTE, Theory, check_log, ou_prediction, parse_lines, refuse_on_heatmap};
 use plotters::coord::Shift;
 use plotters::prelude::{DrawingArea, DrawingBackend};
 
@@ -94,6 +95,26 @@ pub struct PlotArgs {
     /// (read from mesh.parquet's level column).
     #[cfg_attr(feature = "clap", arg(long, value_enum, value_name = "WHAT"))]
     pub show: Option<Show>,
+    /// A dashed grey horizontal line at Y on the left axis of line plots, labelled LABEL (or
+    /// Y) above its right end, e.g. --hline "1e-3=paper's floor 10⁻³" (repeatable).
+    #[cfg_attr(
+        feature = "clap",
+        arg(long, value_name = "Y[=LABEL]", allow_hyphen_values = true)
+    )]
+    pub hline: Vec<String>,
+    /// A dashed grey vertical line at X on line plots, labelled LABEL (or X) near the top,
+    /// e.g. --vline "0.08=K_c = 2D" (repeatable).
+    #[cfg_attr(
+        feature = "clap",
+        arg(long, value_name = "X[=LABEL]", allow_hyphen_values = true)
+    )]
+    pub vline: Vec<String>,
+    /// A prediction dashed over each line, in its colour: `ou`, the Ornstein–Uhlenbeck
+    /// estimate of θ_err from each line's n, dt, noise and noise_scheme, at K > 0. Only on
+    /// θ_err against k; without other flags it draws that line plot (--z theta_err --x k
+    /// --kind lines).
+    #[cfg_attr(feature = "clap", arg(long, value_enum, value_name = "THEORY"))]
+    pub theory: Option<Theory>,
 }
 
 /// What `--show` overlays.
@@ -121,6 +142,9 @@ impl PlotArgs {
             cmap: Cmap::Viridis,
             out: None,
             show: None,
+            hline: Vec::new(),
+            vline: Vec::new(),
+            theory: None,
         }
     }
 }
@@ -455,8 +479,8 @@ fn selected_rows(summary: &Summary, held: &[Held]) -> Vec<usize> {
 }
 
 /// The subtitle: the sweep's name, the fixed parameters and the realization count.
-fn subtitle(summary: &Summary, held: &[Held], what: &str) -> String {
-    let mut parts = vec![format!("{}: {what}", summary.name)];
+fn subtitle(summary: &Summary, held: &[Held]) -> String {
+    let mut parts = vec![summary.name.clone()];
     let mut fixed = Vec::new();
     for p in ["n", "v", "r", "k", "noise", "t_end"] {
         if !acts_on_model(summary, p) {
@@ -495,12 +519,29 @@ fn subtitle(summary: &Summary, held: &[Held], what: &str) -> String {
     parts.join(" · ")
 }
 
-fn title(summary: &Summary) -> String {
-    if summary.description.is_empty() {
-        summary.name.clone()
-    } else {
-        summary.description.clone()
+/// The title of a figure that draws `what`: the part of the spec's description before its
+/// first colon, where the presets name their experiment ("Fig. 8a: θ_err vs K …"), then
+/// `what`. The rest of a description names the quantities of every figure of the sweep, so
+/// it is left out, as is a description without a colon: either may name a quantity this
+/// figure does not draw.
+fn title(summary: &Summary, what: &str) -> String {
+    match summary.description.split_once(": ") {
+        Some((head, _)) if !head.trim().is_empty() => format!("{}: {what}", head.trim()),
+        _ => what.to_string(),
     }
+}
+
+/// What a line plot draws: "θ_err against K, one line per noise D_θ, λ₂(G₀) on the right
+/// axis".
+fn lines_title(o: &Obs, right: Option<&Obs>, x: &str, series: Option<&str>) -> String {
+    let mut what = format!("{} against {}", o.symbol, param_symbol(x));
+    if let Some(s) = series {
+        what.push_str(&format!(", one line per {}", param_symbol(s)));
+    }
+    if let Some(r) = right {
+        what.push_str(&format!(", {} on the right axis", r.symbol));
+    }
+    what
 }
 
 fn held_notes(held: &[Held]) -> Vec<String> {
@@ -595,9 +636,19 @@ pub(crate) fn plan_figures(summary: &Summary, args: &PlotArgs) -> Result<Vec<Pla
         .as_deref()
         .map(|v| summary.param(v, "--series"))
         .transpose()?;
+    // --theory ou is of θ_err against K: without other flags, that is the figure it draws.
+    let theory = args.theory.is_some();
+    let kind = match args.kind {
+        Kind::Auto if theory && y.is_none() => Kind::Lines,
+        kind => kind,
+    };
+    let x = x.or_else(|| {
+        (theory && summary.axis("k").is_some() && series.as_deref() != Some("k"))
+            .then(|| "k".to_string())
+    });
     let layout = choose_layout(
         &summary.axes,
-        args.kind,
+        kind,
         x.as_deref(),
         y.as_deref(),
         series.as_deref(),
@@ -620,7 +671,9 @@ pub(crate) fn plan_figures(summary: &Summary, args: &PlotArgs) -> Result<Vec<Pla
         }
         layout => layout,
     };
-    let obs_names = if args.z.is_empty() {
+    let obs_names = if args.z.is_empty() && theory {
+        vec![flocksweep_model::obs::THETA_ERR.name().to_string()]
+    } else if args.z.is_empty() {
         default_obs(summary)
     } else {
         args.z.clone()
@@ -649,6 +702,7 @@ fn plan_heatmaps(
     x: &str,
     y: &str,
 ) -> Result<Vec<Planned>> {
+    refuse_on_heatmap(summary, (&args.hline, &args.vline, args.theory), (x, y))?;
     let held = held_axes(summary, &[x, y], &args.fix)?;
     let rows = selected_rows(summary, &held);
     Ok(obs
@@ -692,23 +746,93 @@ fn plan_lines(
         None => None,
     };
     let by = series.map_or(String::new(), |s| format!("_by_{s}"));
-    Ok(obs
-        .iter()
+    obs.iter()
         .map(|o| {
             let right = right.as_ref().filter(|r| r.column != o.column);
-            Planned {
+            let mut drawing = lines(summary, args, o, right, x, series, &held, &rows);
+            add_overlays(
+                summary,
+                args,
+                o,
+                x,
+                &mut drawing,
+                &groups(summary, series, &rows),
+            )?;
+            Ok(Planned {
                 stem: format!("{}_vs_{x}{by}{}", stem_of(o), held_suffix(&held)),
                 observable: o.base.clone(),
                 column: o.column.clone(),
-                drawing: Drawing::Lines(lines(summary, args, o, right, x, series, &held, &rows)),
+                drawing: Drawing::Lines(drawing),
                 picking: Picking::Points {
                     x: x.to_string(),
                     column: o.column.clone(),
                     rows: rows.clone(),
                 },
-            }
+            })
         })
-        .collect())
+        .collect()
+}
+
+/// The rows of each line of a line plot: one group per value of `series` (labelled with it),
+/// else one of every row (labelled with nothing).
+fn groups(summary: &Summary, series: Option<&str>, rows: &[usize]) -> Vec<(String, Vec<usize>)> {
+    match series.and_then(|s| Some((s, summary.axis(s)?, summary.column(s)?))) {
+        Some((name, axis, col)) => axis
+            .values
+            .iter()
+            .map(|&v| {
+                let sub = rows
+                    .iter()
+                    .copied()
+                    .filter(|&i| col[i] == Some(v))
+                    .collect();
+                (Summary::describe(name, v), sub)
+            })
+            .collect(),
+        None => vec![(String::new(), rows.to_vec())],
+    }
+}
+
+/// Adds the `--hline`s, `--vline`s and `--theory` prediction to the line plot `lines` of `o`
+/// against `x`, whose lines draw `groups`, or refuses what it cannot draw.
+fn add_overlays(
+    summary: &Summary,
+    args: &PlotArgs,
+    o: &Obs,
+    x: &str,
+    lines: &mut Lines,
+    groups: &[(String, Vec<usize>)],
+) -> Result<()> {
+    let (x_log, y_log) = lines.log_axes();
+    lines.hlines = parse_lines(summary, "--hline", &args.hline)?;
+    check_log(
+        summary,
+        "--hline",
+        &lines.hlines,
+        &args.hline,
+        (y_log, "left axis"),
+    )?;
+    lines.vlines = parse_lines(summary, "--vline", &args.vline)?;
+    let x_axis = format!("{} axis", param_symbol(x));
+    check_log(
+        summary,
+        "--vline",
+        &lines.vlines,
+        &args.vline,
+        (x_log, &x_axis),
+    )?;
+    if let Some(Theory::Ou) = args.theory {
+        let named: Vec<(String, Vec<usize>)> = groups
+            .iter()
+            .map(|(label, rows)| {
+                let label = if label.is_empty() { &o.symbol } else { label };
+                (label.clone(), rows.clone())
+            })
+            .collect();
+        lines.prediction = Some(ou_prediction(summary, o, x, &named, x_log)?);
+        lines.notes.insert(0, OU_NOTE.to_string());
+    }
+    Ok(())
 }
 
 fn stem_of(o: &Obs) -> String {
@@ -788,9 +912,15 @@ fn heatmap(
     } else {
         Vec::new()
     };
+    let what = format!(
+        "{} over {} and {}",
+        o.symbol,
+        param_symbol(x),
+        param_symbol(y)
+    );
     Heatmap {
-        title: title(summary),
-        subtitle: subtitle(summary, held, &o.symbol),
+        title: title(summary, &what),
+        subtitle: subtitle(summary, held),
         x_label: param_label(x),
         y_label: param_label(y),
         z_label: o.label.clone(),
@@ -924,32 +1054,21 @@ fn lines(
     held: &[Held],
     rows: &[usize],
 ) -> Lines {
-    let mut all = Vec::new();
-    match series.and_then(|s| Some((s, summary.axis(s)?, summary.column(s)?))) {
-        Some((name, axis, col)) => {
-            for &v in &axis.values {
-                let sub: Vec<usize> = rows
-                    .iter()
-                    .copied()
-                    .filter(|&i| col[i] == Some(v))
-                    .collect();
-                let (points, filled) = points_of(summary, o, x, &sub);
-                all.push(Series {
-                    label: Summary::describe(name, v),
-                    points,
-                    filled,
-                });
-            }
-        }
-        None => {
-            let (points, filled) = points_of(summary, o, x, rows);
-            all.push(Series {
-                label: o.symbol.clone(),
+    let all: Vec<Series> = groups(summary, series, rows)
+        .into_iter()
+        .map(|(label, sub)| {
+            let (points, filled) = points_of(summary, o, x, &sub);
+            Series {
+                label: if label.is_empty() {
+                    o.symbol.clone()
+                } else {
+                    label
+                },
                 points,
                 filled,
-            })
-        }
-    }
+            }
+        })
+        .collect();
     // The right-hand observable is averaged over the series: λ2(G0) depends on the initial
     // condition and r only, so with common seeding every series has the same values.
     // λ2(G0) on a log axis, where its r_c criterion 0.1 shows as a line (it spans 0 and
@@ -961,6 +1080,7 @@ fn lines(
             format!("λ₂ = {} (r_c)", fmt_num(R_C_LAMBDA2, 2)),
         )
     });
+    let right_obs = right;
     let right = right.map(|r| (r.label.clone(), right_series(summary, r, x, rows)));
     let log = use_log(o, args.scale, false);
     let reference = threshold(summary, o)
@@ -985,8 +1105,8 @@ fn lines(
     notes.extend(computed_note(summary, rows));
     notes.extend(held_notes(held));
     Lines {
-        title: title(summary),
-        subtitle: subtitle(summary, held, &o.symbol),
+        title: title(summary, &lines_title(o, right_obs, x, series)),
+        subtitle: subtitle(summary, held),
         x_label: param_label(x),
         y_label: o.label.clone(),
         log,
@@ -995,6 +1115,9 @@ fn lines(
         right_log: lambda2,
         right_reference,
         reference,
+        hlines: Vec::new(),
+        vlines: Vec::new(),
+        prediction: None,
         notes,
     }
 }
@@ -1002,8 +1125,10 @@ fn lines(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testutil::{bad_message, read_png, write_summary};
-    use flocksweep_model::obs;
+    use crate::render::{render_rgb, render_svg};
+    use crate::style::GREY;
+    use crate::testutil::{Pixels, bad_message, read_png, write_summary, write_summary_described};
+    use flocksweep_model::{NoiseScheme, obs};
 
     fn linspace(a: f64, b: f64, n: usize) -> Vec<f64> {
         (0..n)
@@ -1049,9 +1174,12 @@ mod tests {
             } else {
                 let svg = std::fs::read_to_string(p).unwrap();
                 assert!(svg.len() > 10_000, "{}: {} bytes", p.display(), svg.len());
+                // The title says what the figure draws; the description has no colon, so
+                // none of it is in the title (it may name what this figure does not draw).
+                assert!(svg.contains(" over K and r"), "title in {}", p.display());
                 assert!(
-                    svg.contains("A made-up sweep for tests"),
-                    "title in {}",
+                    !svg.contains("A made-up sweep for tests"),
+                    "{}",
                     p.display()
                 );
                 assert!(svg.contains("interaction radius r") && svg.contains("coupling K"));
@@ -1222,7 +1350,7 @@ mod tests {
         // A value between grid values draws the nearest, and the subtitle says so.
         let held = held_axes(&summary, &["r", "k"], &["noise=0.05".into()]).unwrap();
         assert_eq!((held[0].value, held[0].asked), (0.04, Some(0.05)));
-        let sub = subtitle(&summary, &held, "test");
+        let sub = subtitle(&summary, &held);
         assert!(sub.contains("(the grid value nearest 0.05)"), "{sub}");
         assert!(
             draw(&PlotArgs {
@@ -1321,5 +1449,295 @@ mod tests {
             Ok(lines("k", Some("r")))
         );
         assert!(choose_layout(&axes(&[("r", 12)]), Kind::Heatmap, None, None, None).is_err());
+    }
+
+    /// The line plot planned for `args` (the first figure), with its pixels and frame.
+    fn rendered(args: &PlotArgs) -> (Lines, Pixels, Frame) {
+        let summary = Summary::read(&args.dir).unwrap();
+        let planned = plan_figures(&summary, args).unwrap();
+        let Drawing::Lines(lines) = &planned[0].drawing else {
+            panic!("a line plot");
+        };
+        let (w, h) = lines.size();
+        let rgb = render_rgb(lines).unwrap();
+        let frame = render_svg(lines).unwrap().1;
+        let pixels = Pixels {
+            width: w,
+            height: h,
+            rgb,
+        };
+        (lines.clone(), pixels, frame)
+    }
+
+    /// The share of grey (reference-line) pixels in the plot box's pixel row at value `v` of
+    /// the left axis.
+    fn grey_row(pixels: &Pixels, frame: &Frame, v: f64) -> f64 {
+        let y = frame.pixel(0.0, frame.y.frac(v)).1.round() as u32;
+        let (x0, x1) = (frame.x_px.0 as u32 + 2, frame.x_px.1 as u32 - 2);
+        // The line is a pixel or two wide: the row at its centre, or the one beside it.
+        (y - 1..=y + 1)
+            .map(|row| pixels.share_of([GREY.0, GREY.1, GREY.2], (x0, row), (x1, row)))
+            .fold(0.0, f64::max)
+    }
+
+    fn grey_column(pixels: &Pixels, frame: &Frame, v: f64) -> f64 {
+        let x = frame.pixel(frame.x.frac(v), 0.0).0.round() as u32;
+        let (y0, y1) = (frame.y_px.0 as u32 + 2, frame.y_px.1 as u32 - 2);
+        (x - 1..=x + 1)
+            .map(|col| pixels.share_of([GREY.0, GREY.1, GREY.2], (col, y0), (col, y1)))
+            .fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn an_hline_is_a_dashed_grey_row_at_its_value_on_log_and_linear_axes() {
+        let dir = tempfile::tempdir().unwrap();
+        write_summary(
+            dir.path(),
+            &[("noise", vec![0.01, 0.04]), ("k", linspace(0.0, 2.0, 9))],
+        );
+        // θ_err on its log axis: a dashed line at 10⁻³ (about half its pixels grey: dashes),
+        // none a decade away.
+        let args = PlotArgs {
+            z: vec![obs::THETA_ERR.name().into()],
+            hline: vec!["1e-3=paper's floor 10⁻³".into()],
+            ..PlotArgs::defaults(dir.path())
+        };
+        let (lines, pixels, frame) = rendered(&args);
+        assert!(frame.y.log);
+        assert_eq!(lines.hlines, [(1e-3, "paper's floor 10⁻³".to_string())]);
+        let on = grey_row(&pixels, &frame, 1e-3);
+        assert!((0.3..0.8).contains(&on), "share of grey on the line: {on}");
+        assert!(grey_row(&pixels, &frame, 1e-2) < 0.05);
+        let svg = render_svg(&lines).unwrap().0;
+        assert!(svg.contains("floor 10⁻³"), "its label");
+        // Polarization on its linear axis, labelled with its value where no label is given.
+        let args = PlotArgs {
+            z: vec![obs::POLARIZATION.name().into()],
+            hline: vec!["0.5".into()],
+            ..PlotArgs::defaults(dir.path())
+        };
+        let (lines, pixels, frame) = rendered(&args);
+        assert!(!frame.y.log);
+        assert_eq!(lines.hlines, [(0.5, "0.5".to_string())]);
+        assert!(grey_row(&pixels, &frame, 0.5) > 0.3);
+        // A value below the axis's range widens it.
+        let args = PlotArgs {
+            z: vec![obs::POLARIZATION.name().into()],
+            hline: vec!["-0.25=below".into()],
+            ..PlotArgs::defaults(dir.path())
+        };
+        let (_, pixels, frame) = rendered(&args);
+        assert!(frame.y.lo < -0.25);
+        assert!(grey_row(&pixels, &frame, -0.25) > 0.3);
+    }
+
+    #[test]
+    fn a_vline_is_a_dashed_grey_column_at_its_value() {
+        let dir = tempfile::tempdir().unwrap();
+        write_summary(
+            dir.path(),
+            &[("noise", vec![0.01, 0.04]), ("k", linspace(0.0, 2.0, 9))],
+        );
+        let args = PlotArgs {
+            z: vec![obs::THETA_ERR.name().into()],
+            vline: vec!["0.08=K_c = 2D".into(), "1.3".into()],
+            ..PlotArgs::defaults(dir.path())
+        };
+        let (lines, pixels, frame) = rendered(&args);
+        assert_eq!(
+            lines.vlines,
+            [(0.08, "K_c = 2D".to_string()), (1.3, "1.3".to_string())]
+        );
+        for v in [0.08, 1.3] {
+            let on = grey_column(&pixels, &frame, v);
+            assert!((0.3..0.8).contains(&on), "share of grey at K = {v}: {on}");
+        }
+        assert!(grey_column(&pixels, &frame, 0.7) < 0.05);
+        let svg = render_svg(&lines).unwrap().0;
+        assert!(svg.contains("K_c = 2D"), "its label");
+    }
+
+    #[test]
+    fn reference_lines_that_cannot_be_drawn_are_refused_naming_the_flag() {
+        let dir = tempfile::tempdir().unwrap();
+        write_summary(
+            dir.path(),
+            &[("noise", vec![0.01, 0.04]), ("k", linspace(0.0, 2.0, 9))],
+        );
+        let refused = |args: PlotArgs| bad_message(draw(&args).unwrap_err());
+        let msg = refused(PlotArgs {
+            z: vec![obs::THETA_ERR.name().into()],
+            hline: vec!["0=zero".into()],
+            ..PlotArgs::defaults(dir.path())
+        });
+        assert!(
+            msg.contains("--hline 0=zero: the left axis is logarithmic"),
+            "{msg}"
+        );
+        let msg = refused(PlotArgs {
+            vline: vec!["abc".into()],
+            ..PlotArgs::defaults(dir.path())
+        });
+        assert!(
+            msg.contains("--vline abc: \"abc\" is not a number"),
+            "{msg}"
+        );
+        let heat = tempfile::tempdir().unwrap();
+        write_summary(
+            heat.path(),
+            &[("r", linspace(0.5, 3.0, 6)), ("k", linspace(0.0, 2.0, 6))],
+        );
+        let msg = refused(PlotArgs {
+            hline: vec!["1".into()],
+            ..PlotArgs::defaults(heat.path())
+        });
+        assert!(msg.contains("--hline 1: draws on line plots"), "{msg}");
+    }
+
+    #[test]
+    fn theory_ou_draws_each_lines_estimate_from_its_own_parameters() {
+        let dir = tempfile::tempdir().unwrap();
+        let ks = vec![0.0, 0.5, 1.0, 2.0];
+        write_summary(dir.path(), &[("noise", vec![0.01, 0.04]), ("k", ks)]);
+        // --theory alone: θ_err against K, a line per D (the 4 × 2 grid would be a heatmap).
+        let args = PlotArgs {
+            theory: Some(Theory::Ou),
+            ..PlotArgs::defaults(dir.path())
+        };
+        let summary = Summary::read(dir.path()).unwrap();
+        let planned = plan_figures(&summary, &args).unwrap();
+        assert_eq!(planned.len(), 1, "θ_err only");
+        assert_eq!(planned[0].stem, "theta_err_vs_k_by_noise");
+        let Drawing::Lines(lines) = &planned[0].drawing else {
+            panic!("a line plot");
+        };
+        let p = lines.prediction.as_ref().expect("the OU lines");
+        assert_eq!(p.label, "OU estimate (dashed)");
+        assert_eq!(p.lines.len(), 2);
+        // write_summary's rows hold n = 100, dt = 0.01 and the default scheme.
+        for ((i, points), d) in p.lines.iter().zip([0.01, 0.04]) {
+            let (first, last) = (points[0], points[points.len() - 1]);
+            assert_eq!((first.0, last.0), (0.5, 2.0), "K > 0 only, line {i}");
+            for (k, v) in [first, last] {
+                let want = NoiseScheme::EulerMaruyama.ou_theta_err(d, 0.01, k, 100);
+                assert_eq!(Some(v), want, "D = {d}, K = {k}");
+            }
+        }
+        assert_eq!(
+            p.lines.iter().map(|l| l.0).collect::<Vec<_>>(),
+            [0, 1],
+            "each in its series' colour"
+        );
+        assert!(lines.notes[0].starts_with("dashed: OU estimate"));
+        let svg = render_svg(lines).unwrap().0;
+        assert!(svg.contains("OU estimate (dashed)"), "one legend entry");
+        assert_eq!(svg.matches("OU estimate (dashed)").count(), 1);
+        // With D held, the one line gets its estimate too.
+        let args = PlotArgs {
+            theory: Some(Theory::Ou),
+            fix: vec!["noise=0.04".into()],
+            ..PlotArgs::defaults(dir.path())
+        };
+        let (lines, ..) = rendered(&args);
+        assert_eq!(lines.series.len(), 1);
+        let p = lines.prediction.unwrap();
+        let want = NoiseScheme::EulerMaruyama.ou_theta_err(0.04, 0.01, 0.5, 100);
+        assert_eq!(Some(p.lines[0].1[0].1), want);
+    }
+
+    #[test]
+    fn theory_ou_refuses_a_figure_it_is_not_of_naming_the_flag() {
+        let dir = tempfile::tempdir().unwrap();
+        write_summary(
+            dir.path(),
+            &[("r", vec![1.0, 2.0]), ("k", linspace(0.0, 2.0, 9))],
+        );
+        let refused = |args: PlotArgs| bad_message(draw(&args).unwrap_err());
+        let ou = |args: PlotArgs| PlotArgs {
+            theory: Some(Theory::Ou),
+            ..args
+        };
+        let msg = refused(ou(PlotArgs {
+            z: vec![obs::CLUSTERS.name().into()],
+            ..PlotArgs::defaults(dir.path())
+        }));
+        assert!(
+            msg.contains("--theory ou: the OU estimate is of θ_err's mean"),
+            "{msg}"
+        );
+        assert!(msg.contains("clusters_mean") && msg.contains("--z theta_err"));
+        let msg = refused(ou(PlotArgs {
+            x: Some("r".into()),
+            ..PlotArgs::defaults(dir.path())
+        }));
+        assert!(
+            msg.contains("--theory ou") && msg.contains("x axis is r"),
+            "{msg}"
+        );
+        let msg = refused(ou(PlotArgs {
+            kind: Kind::Heatmap,
+            ..PlotArgs::defaults(dir.path())
+        }));
+        assert!(msg.contains("--theory ou: draws on line plots"), "{msg}");
+        // A summary without the dt column has no estimate.
+        let summary = Summary::read(dir.path()).unwrap();
+        let (mut batches, meta) = flocksweep_sweep::folder::store::read_parquet(&summary.path)
+            .map_err(PlotError::Read)
+            .unwrap();
+        let at = batches[0].schema().index_of("dt").unwrap();
+        batches[0].remove_column(at);
+        let no_dt = Summary::from_batches(summary.path.clone(), &batches, &meta).unwrap();
+        let err = plan_figures(&no_dt, &ou(PlotArgs::defaults(dir.path())))
+            .err()
+            .unwrap();
+        let msg = bad_message(err);
+        assert!(
+            msg.contains("--theory ou: summary.parquet has no dt column"),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn titles_name_only_what_the_figure_draws() {
+        let dir = tempfile::tempdir().unwrap();
+        write_summary_described(
+            dir.path(),
+            &[("k", vec![0.05, 0.2]), ("r", linspace(0.5, 5.0, 12))],
+            "Fig. 4: θ_err, C_a and λ2(G0) vs r for K = 0.05 and 0.2",
+        );
+        let summary = Summary::read(dir.path()).unwrap();
+        let titles = |args: &PlotArgs| -> Vec<String> {
+            plan_figures(&summary, args)
+                .unwrap()
+                .iter()
+                .map(|p| match &p.drawing {
+                    Drawing::Lines(l) => l.title.clone(),
+                    Drawing::Heatmap(h) => h.title.clone(),
+                })
+                .collect()
+        };
+        // The description's experiment, then what each figure draws: C_a's figure names
+        // neither θ_err nor anything else it does not draw.
+        let t = titles(&PlotArgs::defaults(dir.path()));
+        assert_eq!(
+            t,
+            [
+                "Fig. 4: θ_err against r, one line per K, λ₂(G₀) on the right axis",
+                "Fig. 4: Cₐ against r, one line per K, λ₂(G₀) on the right axis"
+            ]
+        );
+        // No right axis, no λ₂ in the title.
+        let t = titles(&PlotArgs {
+            right: Some("none".into()),
+            z: vec![obs::THETA_ERR.name().into()],
+            ..PlotArgs::defaults(dir.path())
+        });
+        assert_eq!(t, ["Fig. 4: θ_err against r, one line per K"]);
+        let t = titles(&PlotArgs {
+            kind: Kind::Heatmap,
+            z: vec![obs::CLUSTERS.name().into()],
+            ..PlotArgs::defaults(dir.path())
+        });
+        assert_eq!(t, ["Fig. 4: Cₐ over K and r"]);
     }
 }

@@ -3,6 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use arrow::array::{Array, RecordBatch, StringArray};
+use arrow::datatypes::DataType;
 use flocksweep_model::params::PARAMS;
 use flocksweep_model::{ModelKind, OBSERVABLES};
 use flocksweep_sweep::Sweep;
@@ -42,6 +43,8 @@ pub(crate) struct Summary {
     pub(crate) rows: usize,
     /// Every numeric column, cast to f64.
     columns: Vec<(String, Vec<Option<f64>>)>,
+    /// Every text column (a choice parameter such as `noise_scheme`, the model).
+    texts: Vec<(String, Vec<Option<String>>)>,
     /// Varying parameters, in canonical order.
     pub(crate) axes: Vec<Axis>,
 }
@@ -110,8 +113,10 @@ impl Summary {
         }
         let schema = batches[0].schema();
         let mut columns = Vec::new();
+        let mut texts = Vec::new();
         for field in schema.fields() {
             if !field.data_type().is_numeric() {
+                texts.extend(text_column(batches, field.name()).map(|t| (field.name().clone(), t)));
                 continue;
             }
             let mut all = Vec::with_capacity(rows);
@@ -176,6 +181,7 @@ impl Summary {
             model,
             rows,
             columns,
+            texts,
             axes: Vec::new(),
         };
         summary.axes = PARAM_NAMES
@@ -194,6 +200,14 @@ impl Summary {
     /// A column by name.
     pub(crate) fn column(&self, name: &str) -> Option<&[Option<f64>]> {
         self.columns
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| v.as_slice())
+    }
+
+    /// A text column by name (`noise_scheme`).
+    pub(crate) fn text(&self, name: &str) -> Option<&[Option<String>]> {
+        self.texts
             .iter()
             .find(|(n, _)| n == name)
             .map(|(_, v)| v.as_slice())
@@ -342,6 +356,17 @@ impl Summary {
     pub(crate) fn describe(name: &str, v: f64) -> String {
         format!("{} = {}", param_symbol(name), fmt_num(v, 4))
     }
+}
+
+/// The column `name` of every batch as text, where it reads as text.
+fn text_column(batches: &[RecordBatch], name: &str) -> Option<Vec<Option<String>>> {
+    let mut all = Vec::new();
+    for b in batches {
+        let cast = arrow::compute::cast(b.column_by_name(name)?, &DataType::Utf8).ok()?;
+        let a = cast.as_any().downcast_ref::<StringArray>()?;
+        all.extend((0..a.len()).map(|i| a.is_valid(i).then(|| a.value(i).to_string())));
+    }
+    Some(all)
 }
 
 /// Distinct non-null values, ascending.

@@ -14,6 +14,11 @@ use flocksweep_sweep::folder::summary::summary_schema;
 /// Writes `dir/summary.parquet` for the product of `axes` (name, values; the last varies
 /// fastest), with smooth made-up observables, and the spec as metadata.
 pub(crate) fn write_summary(dir: &Path, axes: &[(&str, Vec<f64>)]) {
+    write_summary_described(dir, axes, "A made-up sweep for tests");
+}
+
+/// [`write_summary`] with the spec's `description`.
+pub(crate) fn write_summary_described(dir: &Path, axes: &[(&str, Vec<f64>)], description: &str) {
     std::fs::create_dir_all(dir).unwrap();
     let points = grid_points(axes);
     let defaults = [
@@ -84,7 +89,7 @@ pub(crate) fn write_summary(dir: &Path, axes: &[(&str, Vec<f64>)]) {
         })
         .collect();
     let spec = format!(
-        "version = 1\nname = \"test-sweep\"\ndescription = \"A made-up sweep for tests\"\n\
+        "version = 1\nname = \"test-sweep\"\ndescription = \"{description}\"\n\
          realizations = 4\n\n[grid]\n{}\n",
         grid.join("\n")
     );
@@ -221,6 +226,21 @@ impl Pixels {
             .chunks(3)
             .filter(|p| p.iter().all(|&c| c < 100))
             .count()
+    }
+
+    /// The share of the pixels from `(x0, y0)` to `(x1, y1)` (a row or a column, ends included)
+    /// that are `rgb`.
+    pub(crate) fn share_of(&self, rgb: [u8; 3], (x0, y0): (u32, u32), (x1, y1): (u32, u32)) -> f64 {
+        let mut of = 0;
+        let mut all = 0;
+        for y in y0..=y1.min(self.height - 1) {
+            for x in x0..=x1.min(self.width - 1) {
+                let i = (y * self.width + x) as usize * 3;
+                all += 1;
+                of += usize::from(self.rgb[i..i + 3] == rgb);
+            }
+        }
+        of as f64 / all.max(1) as f64
     }
 
     /// Asserts the image is a real figure: big enough, not blank, not one colour.
