@@ -4,6 +4,7 @@
     python3 scripts/reproduce.py                   # the paper-scale report (hours on 2 cores)
     python3 scripts/reproduce.py --quick           # the same pipeline at reduced sizes (minutes)
     python3 scripts/reproduce.py --render-only     # rewrite the report from its numbers file
+    python3 scripts/reproduce.py --only fig2,fig3  # regenerate two sections, carry the rest
 
 It runs every preset and single run the report uses with the `flocksweep` binary (resuming what
 is already done: a finished sweep costs nothing), draws every figure with `flocksweep plot` and
@@ -53,15 +54,22 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     ap.add_argument("--threads", type=int, help="worker threads of each sweep [default: all]")
     ap.add_argument("--skip", default="", help="sections to leave out, comma-separated "
                                                f"({', '.join(sections.NAMES)})")
+    ap.add_argument("--only", default="",
+                    help="regenerate only these sections, comma-separated, and carry the "
+                         "others' numbers over from the existing numbers file (the report "
+                         "names each carried section and the commit that made it)")
     ap.add_argument("--render-only", action="store_true",
                     help="render the report from the existing numbers file; run nothing")
     args = ap.parse_args(argv)
-    skip = [s for s in args.skip.split(",") if s]
-    unknown = [s for s in skip if s not in sections.NAMES]
-    if unknown:
-        ap.error(f"--skip {','.join(unknown)}: no such section (known: "
-                 f"{', '.join(sections.NAMES)})")
-    args.skip = skip
+    for flag in ("skip", "only"):
+        names = [s for s in getattr(args, flag).split(",") if s]
+        unknown = [s for s in names if s not in sections.NAMES]
+        if unknown:
+            ap.error(f"--{flag} {','.join(unknown)}: no such section (known: "
+                     f"{', '.join(sections.NAMES)})")
+        setattr(args, flag, names)
+    if args.only and (args.skip or args.render_only):
+        ap.error("--only: give it alone (not with --skip or --render-only)")
     if args.threads is not None and args.threads < 1:
         ap.error(f"--threads {args.threads}: give a whole number >= 1")
     if args.quick:
@@ -90,7 +98,14 @@ def main(argv: list[str]) -> int:
         engine = Engine(binary, args.out / "results", docs / "figures", args.quick,
                         args.threads)
         print(f"flocksweep: {binary} ({how}); {engine.version}", flush=True)
-        numbers = run_sections(engine, args)
+        earlier = None
+        if args.only:
+            if not numbers_path.exists():
+                print(f"error: --only: {numbers_path}: no numbers file to carry the other "
+                      "sections from; run without --only first", file=sys.stderr)
+                return 2
+            earlier = json.loads(numbers_path.read_text())
+        numbers = run_sections(engine, args, earlier)
         docs.mkdir(parents=True, exist_ok=True)
         write_atomically(numbers_path, json.dumps(numbers, indent=1, sort_keys=True) + "\n")
         print(f"numbers: {numbers_path}")
@@ -109,8 +124,10 @@ def main(argv: list[str]) -> int:
     return 0
 
 
-def run_sections(engine: Engine, args: argparse.Namespace) -> dict:
-    """Runs every section not skipped, in the report's order, and gathers their numbers."""
+def run_sections(engine: Engine, args: argparse.Namespace, earlier: dict | None) -> dict:
+    """Runs every section not skipped, in the report's order, and gathers their numbers; with
+    `--only`, the other sections' numbers (and their sweeps' provenance) come from `earlier`,
+    the numbers file as it was, each with the commit of the run that made it."""
     started = time.time()
     numbers: dict = {
         "meta": {
@@ -119,18 +136,37 @@ def run_sections(engine: Engine, args: argparse.Namespace) -> dict:
             "skipped": args.skip,
         }
     }
+    made_by: dict = {}
+    old_made_by = (earlier or {}).get("meta", {}).get("made_by", {})
+    old_commit = (earlier or {}).get("meta", {}).get("commit", "")
     for name in sections.NAMES:
         if name in args.skip:
             print(f"== {name}: skipped (--skip)", flush=True)
             continue
+        if args.only and name not in args.only:
+            if name in earlier:
+                numbers[name] = earlier[name]
+                made_by[name] = old_made_by.get(name, old_commit)
+                print(f"== {name}: carried over from commit {made_by[name]}", flush=True)
+            else:
+                args.skip.append(name)
+                print(f"== {name}: not in the numbers file, and not in --only: skipped",
+                      flush=True)
+            continue
         t0 = time.time()
         print(f"== {name}", flush=True)
         numbers[name] = sections.SECTIONS[name](engine)
+        made_by[name] = engine.commit
         print(f"   {name}: {time.time() - t0:.0f} s", flush=True)
     numbers["meta"]["wall_s"] = round(time.time() - started, 1)
     numbers["meta"]["commit"] = engine.commit
     numbers["meta"]["cpu"] = engine.cpu
-    numbers["meta"]["sweeps"] = engine.sweep_log
+    numbers["meta"]["made_by"] = made_by
+    numbers["meta"]["carried"] = sorted(n for n, c in made_by.items()
+                                        if args.only and n not in args.only)
+    sweeps = dict((earlier or {}).get("meta", {}).get("sweeps", {})) if args.only else {}
+    sweeps.update(engine.sweep_log)
+    numbers["meta"]["sweeps"] = sweeps
     return numbers
 
 

@@ -12,9 +12,14 @@ import sys
 import tomllib
 from pathlib import Path
 
-import pyarrow.parquet as pq
-
 from . import quick as quick_specs
+
+
+def parquet():
+    """pyarrow.parquet, imported when a table is first read, so that the report's machinery
+    (and its tests) import without it."""
+    import pyarrow.parquet as pq
+    return pq
 
 
 def find_binary(given: Path | None, root: Path) -> tuple[Path, str]:
@@ -87,14 +92,14 @@ class Engine:
         runs = folder / "runs.parquet"
         if not (runs.exists() and (folder / "summary.parquet").exists()):
             return False
-        meta = pq.ParquetFile(runs).metadata.metadata or {}
+        meta = parquet().ParquetFile(runs).metadata.metadata or {}
         return meta.get(b"flocksweep.spec", b"").decode() == spec.read_text()
 
     def provenance(self, folder: Path) -> dict:
         """Who made the folder's runs.parquet, when, and the jobs' own compute time."""
-        meta = pq.ParquetFile(folder / "runs.parquet").metadata.metadata or {}
+        meta = parquet().ParquetFile(folder / "runs.parquet").metadata.metadata or {}
         prov = json.loads(meta.get(b"flocksweep.provenance", b"{}"))
-        runs = pq.read_table(folder / "runs.parquet", columns=["wall_s", "status"])
+        runs = parquet().read_table(folder / "runs.parquet", columns=["wall_s", "status"])
         walls = runs.column("wall_s").to_pylist()
         failed = sum(s != "ok" for s in runs.column("status").to_pylist())
         started, finished = prov.get("started"), prov.get("finished")
@@ -163,7 +168,7 @@ class Engine:
 
 def rows(path: Path, columns: list[str] | None = None) -> list[dict]:
     """The rows of a Parquet file as dicts."""
-    table = pq.read_table(path, columns=columns)
+    table = parquet().read_table(path, columns=columns)
     cols = table.to_pydict()
     n = table.num_rows
     return [{k: v[i] for k, v in cols.items()} for i in range(n)]
@@ -176,14 +181,14 @@ def observables(run_dir: Path) -> dict:
 
 def final_headings(run_dir: Path) -> list[float]:
     """The headings of a run's last recorded state."""
-    t = pq.read_table(run_dir / "states.parquet", columns=["step", "theta"]).to_pydict()
+    t = parquet().read_table(run_dir / "states.parquet", columns=["step", "theta"]).to_pydict()
     last = max(t["step"])
     return [th for s, th in zip(t["step"], t["theta"]) if s == last]
 
 
 def final_positions(run_dir: Path) -> list[tuple[float, float]]:
     """The positions of a run's last recorded state."""
-    t = pq.read_table(run_dir / "states.parquet", columns=["step", "x", "y"]).to_pydict()
+    t = parquet().read_table(run_dir / "states.parquet", columns=["step", "x", "y"]).to_pydict()
     last = max(t["step"])
     return [(x, y) for s, x, y in zip(t["step"], t["x"], t["y"]) if s == last]
 

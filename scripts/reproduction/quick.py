@@ -24,6 +24,9 @@ def axis_values(value) -> list:
     if "linspace" in value:
         lo, hi, n = value["linspace"]
         return [lo + (hi - lo) * i / (n - 1) for i in range(n)] if n > 1 else [lo]
+    if "logspace" in value:
+        lo, hi, n = value["logspace"]
+        return [10 ** (lo + (hi - lo) * i / (n - 1)) for i in range(n)] if n > 1 else [10 ** lo]
     if "range" in value:
         lo, hi, step = value["range"]
         n = int(math.floor((hi - lo) / step + 1e-9)) + 1

@@ -6,7 +6,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import pyarrow.parquet as pq
+from .engine import parquet
+
 
 SYNC = "sync_fraction"
 CA = "clusters_mean"
@@ -14,15 +15,15 @@ CA = "clusters_mean"
 
 def _by_point(path: Path, columns: list[str]) -> dict:
     """Rows of a per-point file keyed by (k, r), rounded so that equal grid values match."""
-    t = pq.read_table(path, columns=["k", "r", *columns]).to_pylist()
+    t = parquet().read_table(path, columns=["k", "r", *columns]).to_pylist()
     return {(round(x["k"], 9), round(x["r"], 9)): x for x in t}
 
 
 def same_runs(adaptive: Path, full: Path) -> dict:
     """Whether every job the refined sweep computed equals the full sweep's job of the same
     key, in every column but wall_s."""
-    a = pq.read_table(adaptive / "runs.parquet")
-    f = pq.read_table(full / "runs.parquet")
+    a = parquet().read_table(adaptive / "runs.parquet")
+    f = parquet().read_table(full / "runs.parquet")
     cols = [c for c in a.column_names if c != "wall_s"]
     fk = {k: i for i, k in enumerate(f.column("job_key").to_pylist())}
     arows, frows = a.select(cols).to_pylist(), f.select(cols).to_pylist()
@@ -81,7 +82,7 @@ def line_check_spec(spec_text: str, mesh: Path, name: str) -> str:
     """A spec of exactly the points a refined sweep of lines (`spec_text`, its mesh.parquet)
     computed, without [refine]: one case per line, its r values as the mesh holds them (a
     float's repr reads back to the same bits, so every job has the refined sweep's key)."""
-    rows_ = pq.read_table(mesh, columns=["k", "r", "computed"]).to_pylist()
+    rows_ = parquet().read_table(mesh, columns=["k", "r", "computed"]).to_pylist()
     head = spec_text[:spec_text.index("[grid]")]
     head = "\n".join(f'name = "{name}"' if line.startswith("name = ") else line
                      for line in head.split("\n"))
@@ -96,7 +97,7 @@ def line_check_spec(spec_text: str, mesh: Path, name: str) -> str:
 def same_jobs(a: Path, b: Path) -> dict:
     """Whether two folders ran the same jobs (by key) with the same values (wall_s and the
     point index aside)."""
-    ta, tb = pq.read_table(a / "runs.parquet"), pq.read_table(b / "runs.parquet")
+    ta, tb = parquet().read_table(a / "runs.parquet"), parquet().read_table(b / "runs.parquet")
     cols = [c for c in ta.column_names if c not in ("wall_s", "point")]
     ka = {r["job_key"]: r for r in ta.select(cols).to_pylist()}
     kb = {r["job_key"]: r for r in tb.select(cols).to_pylist()}
@@ -108,8 +109,8 @@ def same_jobs(a: Path, b: Path) -> dict:
 def shared_points(a: Path, b: Path, columns: list[str]) -> dict:
     """The points of two summaries at the same (k, r), bit for bit, and whether their
     `columns` are equal there."""
-    ta = {(x["k"], x["r"]): x for x in pq.read_table(a, columns=["k", "r", *columns]).to_pylist()}
-    tb = {(x["k"], x["r"]): x for x in pq.read_table(b, columns=["k", "r", *columns]).to_pylist()}
+    ta = {(x["k"], x["r"]): x for x in parquet().read_table(a, columns=["k", "r", *columns]).to_pylist()}
+    tb = {(x["k"], x["r"]): x for x in parquet().read_table(b, columns=["k", "r", *columns]).to_pylist()}
     both = sorted(ta.keys() & tb.keys())
     differing = [p for p in both if ta[p] != tb[p]]
     return {"points": len(both), "differing": len(differing),

@@ -127,7 +127,13 @@ def render(template: str, numbers: dict) -> str:
         if path == "claims":
             return failed_claims(numbers)
         if path.startswith("table:"):
-            return tables.TABLES[path[6:]](numbers)
+            try:
+                return tables.TABLES[path[6:]](numbers)
+            except KeyError as e:
+                # A table of a section this run skipped.
+                if e.args and e.args[0] in numbers.get("meta", {}).get("skipped", []):
+                    return "(not run)"
+                raise
         if path.split(".")[0] in numbers.get("meta", {}).get("skipped", []):
             return "(not run)"
         return fmt(lookup(numbers, path), style)

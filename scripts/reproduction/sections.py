@@ -7,10 +7,10 @@ from __future__ import annotations
 import math
 from collections import defaultdict
 
-from . import refinement
+from . import beyond, checks, refinement
 from .engine import Engine, final_headings, final_positions, observables, rows
-from .stats import (angle_gap_deg, circular_mean_deg, compass, first_crossing, mean,
-                    nearest, onset, ou_theta_err, sd, spearman)
+from .stats import (D_EFF, angle_gap_deg, circular_mean_deg, compass, first_crossing, mean,
+                    mean_field_polarization, nearest, onset, ou_theta_err, sd, spearman, wilson)
 
 THETA_T = 1e-5
 N_AGENTS = 100
@@ -94,14 +94,26 @@ def fig2(e: Engine) -> dict:
         row["run_real0"] = observables(d)["lambda2_g0"]
         row["figure"] = e.snapshot(d, f"fig2-g0-r{r:g}.png", ["--step", "0", "--graph"])
         table.append(row)
+    for p in per_r:
+        p["connected_lo"], p["connected_hi"] = wilson(p["n"] - p["disconnected"], p["n"])
     shares = [p["connected_share"] for p in per_r]
     r95 = onset(rs, [s >= 0.95 for s in shares])
     above = [p for p in per_r if p["r"] > 1.1 + 1e-9]
     just_above = above[0] if above else per_r[-1]
+    # Two readings of "r > 1.1": necessary (no G0 connected at r ≤ 1.1, the lattice bound)
+    # and sufficient ("seems to work almost every time": connected in ≥ 90 % just above).
+    at_or_below = [p for p in per_r if p["r"] <= 1.1 + 1e-9]
+    necessary = {"r_max": at_or_below[-1]["r"] if at_or_below else None,
+                 "connected": sum(p["n"] - p["disconnected"] for p in at_or_below),
+                 "ics": sum(p["n"] for p in at_or_below)}
+    necessary["holds"] = necessary["connected"] == 0
     claim = just_above["connected_share"] >= 0.9
     runs_match = all(t["run_real0"] == t["real0"] for t in table)
     return {"per_r": per_r, "table": table, "r95": r95, "just_above": just_above,
-            "claims": {"G0 is often disconnected just above r = 1.1": not claim},
+            "necessary": necessary,
+            "necessary_verdict": "agrees" if necessary["holds"] else "disagrees",
+            "claims": {"G0 is often disconnected just above r = 1.1": not claim,
+                       "no G0 is connected at r ≤ 1.1": necessary["holds"]},
             "realizations": per_r[0]["n"], "runs_match_sweep": runs_match,
             "claim_verdict": "agrees" if claim else "disagrees",
             "verdict": "agrees" if all(
@@ -139,19 +151,73 @@ def fig3(e: Engine) -> dict:
         o = observables(d)
         row = {"r": r, "paper": PAPER_FIG3.get(round(r, 1)), "real0": real0["clusters"],
                "mean": mean([g["clusters"] for g in group]),
+               "sem": sd([g["clusters"] for g in group]) / math.sqrt(len(group)),
                "theta_err_max": max(g["theta_err"] for g in group),
                "realizations": len(group), "run_clusters": o["clusters"],
                "figure": e.snapshot(d, f"fig3-r{r:g}.png")}
         if o["clusters"] == 1:
             row["nn"], row["diameter"] = nn_and_diameter(final_positions(d))
+        row["heading_spread"] = o["cluster_heading_spread"]
         table.append(row)
     means = [t["mean"] for t in table]
     trend = all(b <= a for a, b in zip(means, means[1:]))
     single = [t for t in table if "nn" in t]
-    return {"table": table, "trend": trend,
+    headings = cluster_headings(e)
+    at_k5 = [c for c in headings["cells"] if c["k"] == max(headings["ks"])]
+    apart_k5 = sum(c["apart"]["k"] for c in at_k5)
+    multi_k5 = sum(c["multi"] for c in at_k5)
+    return {"table": table, "trend": trend, "headings": headings,
+            "apart_k5": apart_k5, "multi_k5": multi_k5,
             "runs_match_sweep": all(t["run_clusters"] == t["real0"] for t in table),
             "single": single[-1] if single else None,
-            "verdict": "agrees in trend" if trend else "disagrees"}
+            "verdict": "agrees in trend" if trend else "disagrees",
+            # "can be desynchronized" is a possibility: one run with clusters heading apart
+            # at the figure's K shows it.
+            "heading_verdict": ("disagrees at K = 5" if multi_k5 and apart_k5 == 0
+                                else "agrees" if apart_k5 else "not tested (one cluster)"),
+            "claims": {"the share of multi-cluster runs heading apart falls as K grows": all(
+                a["share"] >= b["share"] for a, b in zip(headings["per_k"],
+                                                         headings["per_k"][1:]))}}
+
+
+HEADINGS_APART = 0.1
+
+
+def cluster_headings(e: Engine) -> dict:
+    """Over r and K: the runs that end in several clusters, and the share of them whose
+    clusters head apart (cluster_heading_spread ≥ HEADINGS_APART: two clusters about 50°
+    apart, MODEL.md §3.6)."""
+    folder = e.sweep("fig3_headings")
+    runs_ = rows(folder / "runs.parquet", ["k", "r", "clusters", "cluster_heading_spread",
+                                          "status"])
+    cells = []
+    for (k, r), group in sorted(by([x for x in runs_ if x["status"] == "ok"], "k",
+                                   "r").items()):
+        multi = [g for g in group if g["clusters"] > 1]
+        apart = [g["cluster_heading_spread"] >= HEADINGS_APART for g in multi]
+        lo, hi = wilson(sum(apart), len(apart))
+        cells.append({"k": k, "r": r, "runs": len(group), "multi": len(multi),
+                      "spread_mean": (mean([g["cluster_heading_spread"] for g in multi])
+                                      if multi else None),
+                      "spread_max": max((g["cluster_heading_spread"] for g in multi),
+                                        default=None),
+                      "apart": {"k": sum(apart), "n": len(apart), "lo": lo, "hi": hi}})
+    ks = sorted({c["k"] for c in cells})
+    per_k = []
+    for k in ks:
+        kk = sum(c["apart"]["k"] for c in cells if c["k"] == k)
+        nn = sum(c["apart"]["n"] for c in cells if c["k"] == k)
+        lo, hi = wilson(kk, nn)
+        per_k.append({"k": k, "apart": kk, "multi": nn, "share": kk / nn if nn else 0.0,
+                      "lo": lo, "hi": hi})
+    where = [c for c in cells if c["apart"]["k"] * 2 > c["apart"]["n"] > 0]
+    return {"cells": cells, "ks": ks, "rs": sorted({c["r"] for c in cells}), "per_k": per_k,
+            "threshold": HEADINGS_APART,
+            "apart_ks": ", ".join(f"{k:g}" for k in sorted({c["k"] for c in where})),
+            "apart_cells": len(where),
+            "figure": e.plot(folder, "fig3-heading-spread.png",
+                             ["--z", "cluster_heading_spread", "--x", "r", "--series", "k",
+                              "--right", "clusters", "--scale", "linear"])}
 
 
 # -- Spread ---------------------------------------------------------------------------------
@@ -370,11 +436,21 @@ def fig5_100(e: Engine) -> dict:
         "per_level": [{"level": lv, "points": n, "jobs": n * realizations}
                       for lv, n in sorted(levels.items())],
         "summary_points": len(s),
+        # Where the onset (sync fraction ≥ 0.5) and mean θ_err < θ_T disagree: points with a
+        # majority synchronized whose mean θ_err the unsynchronized runs lift above θ_T.
+        "majority_but_mean_above": sum(1 for m in mesh if m["sync_fraction"] >= 0.5
+                                       and m["theta_err_mean"] >= THETA_T),
         "figures": {
+            # The fill is marked: a dot at every computed point (issue 35, provenance).
             "theta_err": e.plot(folder, "fig5-theta_err-k-r-100.png",
-                                ["--z", "theta_err", *HEATMAP_KR]),
+                                ["--z", "theta_err", "--show", "computed", *HEATMAP_KR]),
             "clusters": e.plot(folder, "fig5-clusters-k-r-100.png",
-                               ["--z", "clusters", *HEATMAP_KR]),
+                               ["--z", "clusters", "--show", "computed", *HEATMAP_KR]),
+            # Where θ_err was still falling at t_end (the last over the first sample of the
+            # window, MODEL.md §3.3): a longer run would change the diagram there.
+            "unsettled": e.plot(folder, "fig5-theta_err_trend-k-r-100.png",
+                                ["--z", "theta_err_trend", "--scale", "log", "--show",
+                                 "computed", *HEATMAP_KR]),
             "computed": e.plot(folder, "fig5-computed-k-r-100.png",
                                ["--z", "theta_err", "--show", "computed", *HEATMAP_KR]),
             "sync": e.plot(folder, "fig5-sync-k-r-100.png",
@@ -408,7 +484,7 @@ def refine_check(e: Engine) -> dict:
         "sync_full": e.plot(full, "refine-sync-33-full.png", ["--z", "sync_fraction",
                                                               *HEATMAP_KR]),
         "sync_adaptive": e.plot(adaptive, "refine-sync-33-adaptive.png",
-                                ["--z", "sync_fraction", *HEATMAP_KR]),
+                                ["--z", "sync_fraction", "--show", "computed", *HEATMAP_KR]),
     }
     return out
 
@@ -507,11 +583,11 @@ def fig6(e: Engine) -> dict:
 
 # -- Fig. 8a under each noise scheme: experiment (a) ------------------------------------------
 
-SCHEMES = (
-    ("euler-maruyama", "fig8_noise_k", "√(2 D dt)·ξ", lambda d: d),
-    ("drift-d", "fig8_noise_k_drift_d", "D·dt·ξ", lambda d: d * d * DT / 2),
-    ("drift-sqrt2d", "fig8_noise_k_drift_sqrt2d", "√(2D)·dt·ξ", lambda d: d * DT),
-)
+SCHEMES = tuple((name, preset, increment, lambda d, name=name: D_EFF[name](d, DT))
+                for name, preset, increment in (
+                    ("euler-maruyama", "fig8_noise_k", "√(2 D dt)·ξ"),
+                    ("drift-d", "fig8_noise_k_drift_d", "D·dt·ξ"),
+                    ("drift-sqrt2d", "fig8_noise_k_drift_sqrt2d", "√(2D)·dt·ξ")))
 
 
 def fig8a(e: Engine) -> dict:
@@ -555,8 +631,11 @@ def fig8a(e: Engine) -> dict:
             "theta_err_k01_d004": one(s, k=0.1, noise=0.04)["theta_err_mean"],
             "paper_level": level,
             "geo_mean": 10 ** log_level,
+            # The verdict's two references drawn: each D's OU estimate (dashed, K > 0) and
+            # the paper's floor.
             "figure": e.plot(folder, f"fig8-theta_err-k-{name}.png",
-                             ["--z", "theta_err", "--x", "k", "--series", "noise"]),
+                             ["--z", "theta_err", "--x", "k", "--series", "noise",
+                              "--theory", "ou", "--hline", "1e-3=the paper's 10⁻³"]),
         }
     matching = [n for n, v in out["schemes"].items() if v["paper_level"]]
     out["matching"] = ", ".join(f"`{m}`" for m in matching) if matching else "none"
@@ -604,18 +683,34 @@ def fig8bc(e: Engine) -> dict:
             })
         out["schemes"][name] = cells
     default = out["schemes"]["euler-maruyama"]
-    out["disordered_at_01"] = {n: c[0]["polarization"] < 0.9
+    # Noisy Kuramoto on a complete graph has a critical coupling K_c = 2·D_eff: below it the
+    # N → ∞ flock is disordered (polarization 0; about √(π/4N) = 0.09 for N = 100), above it
+    # partly ordered with the mean-field polarization R(K/D_eff) (experiment (d) measures
+    # K_c). "Disordered" here: polarization below DISORDERED.
+    out["kc"] = {n: 2 * D_EFF_OF[n](0.04) for n in out["schemes"]}
+    out["mean_field_01"] = {n: mean_field_polarization(0.1, D_EFF_OF[n](0.04))
+                            for n in out["schemes"]}
+    out["disordered"] = DISORDERED
+    out["disordered_at_01"] = {n: c[0]["polarization"] < DISORDERED
                                for n, c in out["schemes"].items()}
     out["aligned_at_15"] = {n: c[1]["polarization"] > 0.9 for n, c in out["schemes"].items()}
-    out["verdict"] = ("agrees" if out["disordered_at_01"]["euler-maruyama"]
-                      and out["aligned_at_15"]["euler-maruyama"] else "disagrees")
+    disordered, aligned = out["disordered_at_01"]["euler-maruyama"], out["aligned_at_15"][
+        "euler-maruyama"]
+    out["verdict"] = ("agrees" if disordered and aligned
+                      else "disagrees at K = 0.1 (partly ordered), agrees at K = 1.5"
+                      if aligned else "disagrees")
     out["default"] = default
     out["claims"] = {
         "the engine's K = 0.1 flock is partly ordered (0.3 < polarization < 0.9)":
             0.3 < default[0]["polarization"] < 0.9,
+        "K = 0.1 is above the engine's K_c = 2D = 0.08": 0.1 > out["kc"]["euler-maruyama"],
         "drift-d's K = 0.1 flock is aligned": out["schemes"]["drift-d"][0]["polarization"] > 0.9,
     }
     return out
+
+
+DISORDERED = 0.3
+D_EFF_OF = {name: d_eff for name, _, _, d_eff in SCHEMES}
 
 
 # -- Experiment (c): run length and averaging window ------------------------------------------
@@ -625,8 +720,10 @@ def threshold_scan(e: Engine, preset: str, axis: str) -> dict:
     every larger K synchronizes in at least half the runs, and the strongest K with none."""
     folder = e.sweep(preset)
     s = rows(folder / "summary.parquet", ["k", "r", axis, "sync_fraction", "theta_err_mean"])
-    raw = sync_raw(rows(folder / "runs.parquet", ["k", "r", axis, "theta_err_raw", "status"]),
-                   ("k", "r", axis))
+    runs_ = rows(folder / "runs.parquet", ["k", "r", axis, "theta_err_raw", "status"])
+    raw = sync_raw(runs_, ("k", "r", axis))
+    counts = {key: sum(g["status"] == "ok" for g in group)
+              for key, group in by(runs_, "k", "r", axis).items()}
     ks, rs, avals = values(s, "k"), values(s, "r"), values(s, axis)
     out = {"ks": ks, "rs": rs, "values": avals, "per_r": []}
     for r in rs:
@@ -641,9 +738,22 @@ def threshold_scan(e: Engine, preset: str, axis: str) -> dict:
             none = [k for k, v in zip(kk, sync) if v == 0]
             # The weakest K of the grid synchronizing bounds the threshold from above only.
             bound = k_sync is not None and k_sync == kk[0]
+            i = kk.index(k_sync) if k_sync is not None and not bound else None
+            # The threshold lies in (K below, k_sync]; the 50 % crossing interpolated in ln K
+            # between them.
+            k_below = kk[i - 1] if i else None
+            k_half = None
+            if i:
+                frac = (0.5 - sync[i - 1]) / (sync[i] - sync[i - 1])
+                k_half = math.exp(math.log(k_below)
+                                  + frac * (math.log(k_sync) - math.log(k_below)))
+            n_ok = [counts[(round(k, 9), r, a)] for k in kk]
             lines.append({
-                axis: a, "sync": sync, "sync_raw": sraw, "k_sync": k_sync,
-                "k_sync_is_bound": bound,
+                axis: a, "sync": sync, "sync_raw": sraw, "k_sync": k_sync, "runs": n_ok,
+                "sync_ci": [wilson(round(v * m), m) for v, m in zip(sync, n_ok)],
+                "k_sync_is_bound": bound, "k_below": k_below, "k_half": k_half,
+                "bracket": ([k_below * a, k_sync * a] if i and axis == "t_end" else None),
+                "product_half": k_half * a if k_half is not None and axis == "t_end" else None,
                 "k_sync_raw": onset(kk, [v >= 0.5 for v in sraw]),
                 "k_none_max": max(none) if none else None,
                 "product": k_sync * a if k_sync is not None and axis == "t_end" else None,
@@ -689,8 +799,7 @@ def decay_rates(folder, rs: list[float], ks: list[float]) -> list[dict]:
 def exp_c(e: Engine) -> dict:
     t = threshold_scan(e, "weak_coupling_t_end", "t_end")
     t["rates"] = decay_rates(e.results / "weak_coupling_t_end", t["rs"], t["ks"])
-    good = [x["gamma_over_k"] for x in t["rates"] if x["gamma_over_k"] is not None
-            and x["points"] >= 3]
+    good = [x["gamma_over_k"] for x in t["rates"] if x["gamma_over_k"] is not None]
     t["gamma_over_k_min"] = min(good) if good else None
     t["gamma_over_k_max"] = max(good) if good else None
     w = threshold_scan(e, "weak_coupling_window", "window")
@@ -705,8 +814,29 @@ def exp_c(e: Engine) -> dict:
         else f"{min(products):g} to {max(products):g}")
     out["product_min"] = min(products) if products else None
     out["product_max"] = max(products) if products else None
+    # The grid's K values are 20/t_end at every t_end, so k_sync·t_end is the top of a
+    # bracket: say the brackets, and the interpolated 50 % crossings.
+    resolved = [ln for pr in t["per_r"] for ln in pr["lines"] if ln["bracket"]]
+    brackets = sorted({(round(ln["bracket"][0], 6), round(ln["bracket"][1], 6))
+                       for ln in resolved})
+    out["brackets"] = [list(b) for b in brackets]
+    out["brackets_text"] = ", ".join(f"({a:g}, {b:g}]" for a, b in brackets) or "—"
+    halves = [ln["product_half"] for ln in resolved if ln["product_half"] is not None]
+    out["half_min"] = min(halves) if halves else None
+    out["half_max"] = max(halves) if halves else None
     # The run length at which K·t_end = const would put the threshold at K = 0.1.
-    out["t_end_for_01"] = mean(products) / 0.1 if products else None
+    out["t_end_for_01"] = mean(halves) / 0.1 if halves else None
+    # The fit drawn: K = (mean K_½·t_end)/t_end at each t_end, on the sync figures.
+    if halves:
+        c = mean(halves)
+        out["fit_product"] = c
+        for pr in t["per_r"]:
+            marks = [f"--vline={c / a:.6g}=K·t = {c:.3g}, t = {a:g}" for a in t["values"]
+                     if t["ks"][0] <= c / a <= t["ks"][-1]]
+            pr["figure"] = e.plot(e.results / "weak_coupling_t_end",
+                                  f"weak_coupling_t_end-sync-r{pr['r']:g}.png",
+                                  ["--z", "sync_fraction", "--x", "k", "--series", "t_end",
+                                   "--fix", f"r={pr['r']:g}", "--scale", "linear", *marks])
     # Which reading puts the weakest synchronizing K at 0.1 or above, at t_end = 500?
     all_raw = [v for pr in t["per_r"] for ln in pr["lines"] for v in ln["sync_raw"]]
     all_raw += [v for pr in w["per_r"] for ln in pr["lines"] for v in ln["sync_raw"]]
@@ -718,6 +848,8 @@ def exp_c(e: Engine) -> dict:
         "θ_err_raw synchronizes nowhere": out["raw_sync_max"] < 0.5,
         "K·t_end is constant to within a factor 1.5": bool(products)
             and max(products) < 1.5 * min(products),
+        "the interpolated K_½·t_end is constant to within a factor 1.5": bool(halves)
+            and max(halves) < 1.5 * min(halves),
         "a window of the whole run synchronizes nothing": all(
             ln["k_sync"] is None for pr in w["per_r"] for ln in pr["lines"]
             if ln["window"] == 1.0),
@@ -741,5 +873,7 @@ SECTIONS = {
     "refine_check": refine_check,
     "exp_c": exp_c,
     "fig6": fig6,
+    **beyond.SECTIONS,
+    **checks.SECTIONS,
 }
 NAMES = list(SECTIONS)

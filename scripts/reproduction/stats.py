@@ -98,3 +98,74 @@ def angle_gap_deg(a: float, b: float) -> float:
     """The circular distance between two angles in degrees."""
     d = abs(a - b) % 360
     return min(d, 360 - d)
+
+
+def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """The 95 % Wilson score interval of a share k/n (z = 1.96); (0, 1) when n = 0."""
+    if n == 0:
+        return 0.0, 1.0
+    p = k / n
+    den = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / den
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def bessel_ratio(x: float) -> float:
+    """I1(x)/I0(x), x ≥ 0: from the two power series up to x = 50 (their terms peak near
+    m = x/2, so 400 terms reach double precision), beyond it from the asymptotic expansion
+    1 − 1/(2x) − 1/(8x²) − 1/(8x³) − 25/(128x⁴) (Abramowitz & Stegun 9.7.1; the next term is
+    below 10⁻⁹ there)."""
+    if x == 0:
+        return 0.0
+    if x > 50:
+        return 1 - 1 / (2 * x) - 1 / (8 * x ** 2) - 1 / (8 * x ** 3) - 25 / (128 * x ** 4)
+    i0 = i1 = 0.0
+    t0, t1 = 1.0, x / 2
+    for m in range(400):
+        i0 += t0
+        i1 += t1
+        t0 *= (x / 2) ** 2 / ((m + 1) * (m + 1))
+        t1 *= (x / 2) ** 2 / ((m + 1) * (m + 2))
+        if t0 < 1e-17 * i0 and t1 < 1e-17 * i1:
+            break
+    return i1 / i0
+
+
+def mean_field_polarization(k: float, d: float) -> float:
+    """The polarization R of the N → ∞ noisy Kuramoto flock: the largest root of
+    R = I1(K R / D) / I0(K R / D), which is 0 for K ≤ 2D (by bisection)."""
+    if d <= 0:
+        return 1.0
+    if k <= 2 * d:
+        return 0.0
+    lo, hi = 1e-12, 1.0
+    for _ in range(100):
+        mid = (lo + hi) / 2
+        if bessel_ratio(k * mid / d) > mid:
+            lo = mid
+        else:
+            hi = mid
+    return (lo + hi) / 2
+
+
+def half_polarization_x() -> float:
+    """x½ with I1(x½)/I0(x½) = 1/2: the mean-field flock has R = 1/2 at K = 2·x½·D, that is
+    at K_½ = x½·K_c with K_c = 2D."""
+    lo, hi = 0.0, 10.0
+    for _ in range(100):
+        mid = (lo + hi) / 2
+        if bessel_ratio(mid) < 0.5:
+            lo = mid
+        else:
+            hi = mid
+    return (lo + hi) / 2
+
+
+# The effective white-noise strength of each noise scheme (MODEL.md §1.3): D_eff = s²/(2 dt)
+# for a per-step increment of standard deviation s.
+D_EFF = {
+    "euler-maruyama": lambda d, dt: d,
+    "drift-d": lambda d, dt: d * d * dt / 2,
+    "drift-sqrt2d": lambda d, dt: d * dt,
+}

@@ -53,16 +53,17 @@ def fig2_connected(n: dict) -> str:
     rs = [p["r"] for p in x["per_r"]]
     picked = sorted({nearest(rs, r) for r in
                      (1.0, 1.1, 1.2, 1.3, 1.4, 1.5, 1.6, 1.7, 1.8, 2.0, 2.5, 3.0)})
-    body = [[f(p["r"]), f(p["connected_share"], "pct"), f(p["mean"])]
+    body = [[f(p["r"]), f"{f(p['connected_share'], 'pct')} ({100 * p['connected_lo']:.0f}–"
+                        f"{100 * p['connected_hi']:.0f} %)", f(p["mean"])]
             for p in x["per_r"] if p["r"] in picked]
-    return table(["r", f"G0 connected (of {x['realizations']} initial conditions)",
-                  "mean λ2(G0)"], body)
+    return table(["r", f"G0 connected (of {x['realizations']} initial conditions; 95 % Wilson "
+                  "interval)", "mean λ2(G0)"], body)
 
 
 def fig3(n: dict) -> str:
     return table(["r", "paper (its IC)", "engine (seed 0, realization 0)",
-                  f"engine, {n['fig3']['table'][0]['realizations']} realizations: mean C"],
-                 [[f(t["r"]), f(t["paper"]), f(t["real0"]), f(t["mean"])]
+                  f"engine, {n['fig3']['table'][0]['realizations']} realizations: mean C ± s.e."],
+                 [[f(t["r"]), f(t["paper"]), f(t["real0"]), f"{f(t['mean'])} ± {f(t['sem'], 'g2')}"]
                   for t in n["fig3"]["table"]])
 
 
@@ -92,13 +93,17 @@ def fig8a_schemes(n: dict) -> str:
             f(x["ou_max_deviation"], "pct"),
             f(x["polarization_k01_d004"]),
             f"{'yes' if x['paper_level'] else 'no'} ({f(x['geo_mean'])})",
+            # The paper's other words: θ_err "never drops below" 10⁻³.
+            f"{'yes' if x['floor_all_min'] >= 1e-3 else 'no'} (lowest {f(x['floor_all_min'])})",
         ])
     k = f(next(iter(n["fig8a"]["schemes"].values()))["kmax"])
     return table(["scheme", "increment per step", f"θ_err at K = {k}, D = 0.01 / 0.04 / 0.08",
                   "OU estimate", "θ_err(D = 0.08) / θ_err(D = 0.01), measured (OU)",
                   "largest |measured/OU − 1| at K ≥ 1",
                   "polarization at K = 0.1, D = 0.04",
-                  f"≈ 10⁻³ as the paper? (geometric mean at K = {k})"], body)
+                  f"≈ 10⁻³ as an order of magnitude? (geometric mean at K = {k}, within "
+                  "half a decade)", "never below 10⁻³, as the paper says? (lowest mean "
+                  "θ_err at K ≥ 0.5)"], body)
 
 
 def fig8bc(n: dict) -> str:
@@ -193,9 +198,12 @@ def scan_sync(key: str, axis: str, label: str):
         out = []
         for pr in x["per_r"]:
             head = ["K", *[f"{label} = {f(ln[axis])}" for ln in pr["lines"]]]
-            body = [[f(k), *[f"{f(ln['sync'][i], 'pct')}" for ln in pr["lines"]]]
+            body = [[f(k), *[f"{f(ln['sync'][i], 'pct')} ({100 * ln['sync_ci'][i][0]:.0f}–"
+                                 f"{100 * ln['sync_ci'][i][1]:.0f})" for ln in pr["lines"]]]
                     for i, k in enumerate(x["ks"])]
-            out.append(f"*r = {f(pr['r'])}: share of runs synchronized (θ_err < θ_T)*\n\n"
+            runs = x["per_r"][0]["lines"][0]["runs"][0]
+            out.append(f"*r = {f(pr['r'])}: share of runs synchronized (θ_err < θ_T) of "
+                       f"{runs} per point, with its 95 % Wilson interval in %*\n\n"
                        + table(head, body))
         return "\n\n".join(out)
     return make
@@ -217,7 +225,7 @@ def scan_thresholds(key: str, axis: str, label: str):
             head += [f"weakest K synchronizing, r = {f(pr['r'])}",
                      f"the same with θ_err_raw, r = {f(pr['r'])}"]
         if axis == "t_end":
-            head += [f"K × t_end, r = {f(pr['r'])}" for pr in x["per_r"]]
+            head += [f"K_½ × t_end (bracket), r = {f(pr['r'])}" for pr in x["per_r"]]
         body = []
         for i, a in enumerate(x["values"]):
             row = [f(a)]
@@ -226,11 +234,21 @@ def scan_thresholds(key: str, axis: str, label: str):
                 row += [k_text(ln["k_sync"], ln["k_sync_is_bound"], x["ks"]),
                         k_text(ln["k_sync_raw"], ln["k_sync_raw"] == x["ks"][0], x["ks"])]
             if axis == "t_end":
-                row += [("≤ " if pr["lines"][i]["k_sync_is_bound"] else "")
-                        + f(pr["lines"][i]["product"]) for pr in x["per_r"]]
+                row += [product_text(pr["lines"][i]) for pr in x["per_r"]]
             body.append(row)
         return table(head, body)
     return make
+
+
+def product_text(ln: dict) -> str:
+    """K·t_end at a threshold: the interpolated 50 % crossing with the grid's bracket, or a
+    bound where the grid's weakest K already synchronizes."""
+    if ln["bracket"]:
+        lo, hi = ln["bracket"]
+        return f"{f(ln['product_half'])} ({f(lo)}, {f(hi)}]"
+    if ln["product"] is not None:
+        return f"≤ {f(ln['product'])}"
+    return "—"
 
 
 def rates(n: dict) -> str:
@@ -243,8 +261,208 @@ def rates(n: dict) -> str:
                   "γ / K"], body)
 
 
+def share_text(x: dict) -> str:
+    """A share of runs with its 95 % Wilson interval: "60 % (31–83 %) of 10"."""
+    if not x["n"]:
+        return "— (no runs)"
+    return (f"{f(x['share'], 'pct')} ({100 * x['lo']:.0f}–{100 * x['hi']:.0f} %) "
+            f"of {x['n']}")
+
+
+def fig3_headings(n: dict) -> str:
+    x = n["fig3"]["headings"]
+    cells = {(c["k"], c["r"]): c for c in x["cells"]}
+    head = ["r", *[f"K = {f(k)}: runs of > 1 cluster whose clusters head apart"
+                   for k in x["ks"]]]
+    body = []
+    for r in x["rs"]:
+        row = [f(r)]
+        for k in x["ks"]:
+            c = cells.get((k, r))
+            if c is None or not c["multi"]:
+                row.append(f"— (one cluster in all {c['runs'] if c else 0})")
+            else:
+                row.append(f"{c['apart']['k']} of {c['multi']} "
+                           f"({100 * c['apart']['lo']:.0f}–{100 * c['apart']['hi']:.0f} %); "
+                           f"mean spread {f(c['spread_mean'])}")
+        body.append(row)
+    return table(head, body)
+
+
+def noise_kc(n: dict) -> str:
+    x = n["noise_criticality"]
+    body = []
+    for ln in x["em"]:
+        body.append([f(ln["d"]), f(ln["dt"]), f(ln["k_half"]), f(ln["kc"]), f(ln["kc_pred"]),
+                     f(ln["kc_ratio"], "f2") if ln["kc_ratio"] is not None else "—",
+                     f(ln["plateau_theta_err"], "f3") if ln["plateau_points"] else "—",
+                     f(ln["plateau_polarization"], "f3") if ln["plateau_points"] else "—",
+                     f"{f(ln['theta_err_top'])} ± {f(ln['theta_err_top_sem'], 'g2')} "
+                     f"({f(ln['ou_top'])})"])
+    return table(["D", "dt", "K where polarization = ½ (interpolated)",
+                  f"K_c = that / x½ (x½ = {f(x['x_half'], 'f3')})", "predicted K_c = 2D",
+                  "measured / predicted", "θ_err below K_c/2 (mean)",
+                  "polarization below K_c/2 (mean)",
+                  f"θ_err ± s.e. at K = {f(x['em'][0]['k_top'])} (OU estimate)"], body)
+
+
+def noise_dt(n: dict) -> str:
+    x = n["noise_criticality"]
+    body = []
+    for name, rows_ in [("euler-maruyama", x["em_dt_ratios"]),
+                        *x["drift_dt_ratios"].items()]:
+        for r in rows_:
+            if r["k"] in (0.05, 0.1, 0.2, 0.3):
+                body.append([f"`{name}`", f(r["d"]), f(r["k"]), f(r["ratio"], "f2"),
+                             "1" if name == "euler-maruyama" else f(r["sqrt_dt_ratio"], "f2")])
+    dt_lo, dt_hi = x["em_dt_ratios"][0]["dt_lo"], x["em_dt_ratios"][0]["dt_hi"]
+    return table(["scheme", "D", "K", f"θ_err(dt = {f(dt_hi)}) / θ_err(dt = {f(dt_lo)})",
+                  "predicted (1 for white noise; √(dt ratio) for a drift scheme)"], body)
+
+
+def noise_drift(n: dict) -> str:
+    x = n["noise_criticality"]
+    body = []
+    for name, lines in x["drift"].items():
+        for ln in lines:
+            body.append([f"`{name}`", f(ln["d"]), f(ln["dt"]), f(ln["kc_pred"]),
+                         f(ln["pol_first_positive_k"], "f3"),
+                         f"{f(ln['theta_err_top'])} ({f(ln['ou_top'])})"])
+    k = x["drift"]["drift-d"][0]["ks"]
+    return table(["scheme", "D", "dt", "K_c = 2·D_eff", f"polarization at K = {f(k[1])}",
+                  f"θ_err at K = {f(k[-1])} (OU estimate)"], body)
+
+
+def threshold_products(n: dict) -> str:
+    x = n["threshold"]
+    body = []
+    for nn in x["ns"]:
+        for tt in x["theta_ts"]:
+            cells = []
+            for t in x["t_ends"]:
+                ln = next(ln for ln in x["lines"]
+                          if ln["n"] == nn and ln["theta_t"] == tt and ln["t_end"] == t)
+                if ln["product"] is not None:
+                    a, b = ln["bracket"]
+                    cells.append(f"{f(ln['product'])} ({f(a)}, {f(b)}]")
+                elif ln["k_min_is_bound"]:
+                    cells.append(f"≤ {f(ln['k_min'] * t)}")
+                else:
+                    cells.append(f"> {f(x['ks'][-1] * t)}")
+            body.append([f(nn), f(tt), *cells])
+    return table(["N", "θ_T", *[f"K_½·t_end (bracket), t_end = {f(t)}" for t in x["t_ends"]]],
+                 body)
+
+
+def threshold_per_n(n: dict) -> str:
+    x = n["threshold"]
+    body = [[f(p["n"]), f(p["product_mean"]),
+             f"{f(p['product_min'])} – {f(p['product_max'])}",
+             " / ".join(f(v) for v in p["product_by_theta"]),
+             f(p["shift_per_decade"], "f2") if p["shift_per_decade"] is not None else "—"]
+            for p in x["per_n"]]
+    return table(["N", "K_½·t_end at θ_T = 10⁻⁵ (mean over t_end)", "range over t_end",
+                  "mean at θ_T = 10⁻³ / 10⁻⁵ / 10⁻⁷", "shift per decade of θ_T"], body)
+
+
+def finite_size(n: dict) -> str:
+    x = n["finite_size"]
+    body = []
+    for p in x["per_n"]:
+        ca = [p["ca"].get(k) for k in ("r2", "r3", "r4")]
+        body.append([f(p["n"]), f(p["l"], "f2"), f(p["rc"], "f3"),
+                     f(p["onset"]) if p["onset"] is not None else "never",
+                     *[f"{f(c['mean'])} ± {f(c['sem'], 'g2')}" if c else "—" for c in ca],
+                     f(p["ca"]["r3"]["per_agent"], "f3") if "r3" in p["ca"] else "—"])
+    return table(["N", "L = √N", "r_c: mean λ2(G0) = 0.1", "sync (≥ half the runs) at every "
+                  "r from", "C_a ± s.e., r = 2", "r = 3", "r = 4", "C_a / N at r = 3"], body)
+
+
+def carried(n: dict) -> str:
+    """The sentence naming the sections this run carried over from an earlier one, if any."""
+    meta = n["meta"]
+    names = meta.get("carried", [])
+    if not names:
+        return ""
+    made = meta.get("made_by", {})
+    items = ", ".join(f"{name} (`{made.get(name, '?')}`)" for name in names)
+    return (f"**Carried over:** this run (`--only`) regenerated "
+            f"{len(meta.get('made_by', {})) - len(names)} sections; the numbers and figures of "
+            f"{len(names)} come unchanged from the earlier run that made them, by the commit "
+            f"named: {items}. Their sweeps' rows below are that run's.\n\n")
+
+
+def fig3_headings_k(n: dict) -> str:
+    x = n["fig3"]["headings"]
+    return table(["K", "runs of > 1 cluster, all r", "of them, clusters heading apart (95 %)"],
+                 [[f(p["k"]), f(p["multi"]),
+                   f"{p['apart']} ({f(p['share'], 'pct')}; {100 * p['lo']:.0f}–"
+                   f"{100 * p['hi']:.0f} %)"] for p in x["per_k"]])
+
+
+def collisions(n: dict) -> str:
+    x = n["collisions"]
+    return table(["preset", "runs", "smallest distance between two agents, any state",
+                  "runs where two agents met"],
+                 [[f"`{p['preset']}`", f(p["runs"]), f(p["min"]), f(p["touching"])]
+                  for p in x["per_preset"]]
+                 + [["by N: " + ", ".join(f"{f(b['n'])}: {f(b['min'])}" for b in x["by_n"]),
+                     "", "", ""],
+                    ["by dt: " + ", ".join(f"{f(b['dt'])}: {f(b['min'])}" for b in x["by_dt"]),
+                     "", "", ""]])
+
+
+def ca_k_rows(n: dict) -> tuple[list, str]:
+    """C_a for the two K of Fig. 4 at each tabulated r, with their ratio, and the verdict on
+    "C_a is independent of K" that the ratios give (within a factor 1.25 everywhere)."""
+    x = n["fig4"]
+    body, worst = [], (1.0, None)
+    for t in x["table"]:
+        a, b = (c["clusters"] for c in t["by_k"][:2])
+        ratio = max(a, b) / min(a, b) if min(a, b) > 0 else None
+        if ratio is not None and ratio > worst[0]:
+            worst = (ratio, t["r"])
+        body.append([f(t["r"]), f(a), f(b), f(ratio, "f2") if ratio else "—"])
+    ks = x["ks"]
+    close = []
+    for t, row in zip(x["table"], body):
+        close.append((t["r"], row[-1] != "—" and float(row[-1]) <= 1.25))
+    from_r = None
+    for r, ok in reversed(close):
+        if not ok:
+            break
+        from_r = r
+    verdict = ("agrees" if worst[0] <= 1.25 else
+               f"**disagrees**: the two K differ by up to a factor {f(worst[0], 'f2')} (at "
+               f"r = {f(worst[1])}), and agree to within 1.25 only from r = {f(from_r)}")
+    return body, verdict
+
+
+def ca_k(n: dict) -> str:
+    body, verdict = ca_k_rows(n)
+    ks = n["fig4"]["ks"]
+    return (table(["r", f"C_a, K = {f(ks[0])}", f"C_a, K = {f(ks[1])}", "larger / smaller"],
+                  body) + f"\n\nThe paper: C_a is independent of K. Verdict: {verdict}.")
+
+
+def ca_k_verdict(n: dict) -> str:
+    return ca_k_rows(n)[1]
+
+
 TABLES = {
     "rates": rates,
+    "carried": carried,
+    "collisions": collisions,
+    "ca_k": ca_k,
+    "ca_k_verdict": ca_k_verdict,
+    "fig3_headings": fig3_headings,
+    "fig3_headings_k": fig3_headings_k,
+    "noise_kc": noise_kc,
+    "noise_dt": noise_dt,
+    "noise_drift": noise_drift,
+    "threshold_products": threshold_products,
+    "threshold_per_n": threshold_per_n,
+    "finite_size": finite_size,
     "runs": runs,
     "fig1": fig1,
     "fig2": fig2,

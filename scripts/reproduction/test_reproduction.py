@@ -11,7 +11,7 @@ import tomllib
 import unittest
 from pathlib import Path
 
-from . import quick, render, stats
+from . import beyond, quick, render, sections, stats, tables
 from .anchors import slug
 
 SWEEPS = Path(__file__).resolve().parent.parent.parent / "sweeps"
@@ -47,6 +47,31 @@ class Stats(unittest.TestCase):
         m = 200_000
         mc = sum(abs(rng.gauss(0, s) - rng.gauss(0, s)) for _ in range(m)) / m
         self.assertAlmostEqual(stats.ou_theta_err(d, k, n) / (mc * (n - 1) / n), 1.0, delta=0.01)
+
+    def test_wilson_interval_against_hand_values(self):
+        # 5 of 10: the Wilson interval 0.2366–0.7634 (Agresti & Coull 1998, z = 1.96).
+        lo, hi = stats.wilson(5, 10)
+        self.assertAlmostEqual(lo, 0.2366, places=4)
+        self.assertAlmostEqual(hi, 0.7634, places=4)
+        # 0 of 20 keeps a nonzero upper end; 20 of 20 a lower end below 1.
+        self.assertEqual(stats.wilson(0, 20)[0], 0.0)
+        self.assertAlmostEqual(stats.wilson(0, 20)[1], 0.1611, places=4)
+        self.assertAlmostEqual(stats.wilson(20, 20)[0], 1 - 0.1611, places=4)
+
+    def test_mean_field_polarization_of_the_noisy_kuramoto_model(self):
+        # I1(1)/I0(1) = 0.565159/1.266066 (Abramowitz & Stegun, table 9.8).
+        self.assertAlmostEqual(stats.bessel_ratio(1.0), 0.565159 / 1.266066, places=6)
+        # Zero up to K_c = 2D; just above it R² ≈ 2(K − K_c)/K_c·... grows from 0; R → 1 as
+        # K/D → ∞ with 1 − R ≈ D/(2K).
+        self.assertEqual(stats.mean_field_polarization(0.08, 0.04), 0.0)
+        self.assertLess(stats.mean_field_polarization(0.081, 0.04), 0.2)
+        r = stats.mean_field_polarization(100.0, 0.04)
+        self.assertAlmostEqual((1 - r) / (0.04 / (2 * 100.0)), 1.0, delta=0.01)
+        # The root solves the self-consistency it stands for.
+        r = stats.mean_field_polarization(0.1, 0.04)
+        self.assertAlmostEqual(stats.bessel_ratio(0.1 * r / 0.04), r, places=9)
+        x = stats.half_polarization_x()
+        self.assertAlmostEqual(stats.bessel_ratio(x), 0.5, places=12)
 
     def test_circular_mean_and_compass(self):
         deg, r = stats.circular_mean_deg([math.radians(a) for a in (350.0, 10.0)])
@@ -103,6 +128,91 @@ class Render(unittest.TestCase):
         self.assertNotIn("holds", warning)
 
 
+class Verdicts(unittest.TestCase):
+    """Each verdict follows from the numbers beside it: a table or claim that says "yes" (or
+    "agrees") where its own numbers say otherwise is a defect a referee found once."""
+
+    def test_never_below_is_no_where_the_lowest_value_is_below(self):
+        scheme = {"increment": "D·dt·ξ", "ratio": 8.0, "ratio_pred": 8.0,
+                  "ou_max_deviation": 0.02, "polarization_k01_d004": 0.999,
+                  "paper_level": True, "geo_mean": 1.77e-3, "floor_all_min": 5.58e-4,
+                  "kmax": 2.0, "ou": [{"by_d": [{"measured": 1e-3, "predicted": 1e-3}]}]}
+        text = tables.fig8a_schemes({"fig8a": {"schemes": {"drift-d": scheme}}})
+        row = text.splitlines()[-1].split(" | ")
+        self.assertTrue(row[-2].startswith("yes"), row)       # ≈ 10⁻³ as a magnitude
+        self.assertTrue(row[-1].startswith("no (lowest 5.58e-4"), row)
+        scheme["floor_all_min"] = 1.2e-3
+        row = tables.fig8a_schemes({"fig8a": {"schemes": {"drift-d": scheme}}}) \
+            .splitlines()[-1].split(" | ")
+        self.assertTrue(row[-1].startswith("yes"), row)
+
+    def test_a_threshold_on_the_grid_is_a_bracket_and_an_interpolation(self):
+        line = {"bracket": [15.0, 20.0], "product_half": 17.4, "product": 20.0}
+        self.assertEqual(tables.product_text(line), "17.4 (15, 20]")
+        self.assertEqual(tables.product_text({"bracket": None, "product": 20.0}), "≤ 20")
+
+    def test_a_prediction_is_confirmed_only_when_every_claim_holds(self):
+        self.assertEqual(beyond.verdict({"a": True, "b": True}), "prediction confirmed")
+        self.assertEqual(beyond.verdict({"a": False, "b": False}), "prediction refuted")
+        self.assertIn("1 of 2", beyond.verdict({"a": True, "b": False}))
+
+    def test_the_threshold_line_interpolates_the_half_crossing_in_ln_k(self):
+        ks = [0.05, 0.1, 0.2]
+        runs = {(1, 100.0, 0.05): [{"theta_err": 1.0, "status": "ok"}] * 4,
+                (1, 100.0, 0.1): [{"theta_err": 1.0, "status": "ok"}] * 3
+                + [{"theta_err": 0.0, "status": "ok"}],
+                (1, 100.0, 0.2): [{"theta_err": 0.0, "status": "ok"}] * 3
+                + [{"theta_err": 1.0, "status": "ok"}]}
+        ln = beyond.threshold_line(ks, runs, (1, 100.0), 1e-5, 100.0)
+        self.assertEqual([s["share"] for s in ln["sync"]], [0.0, 0.25, 0.75])
+        self.assertEqual(ln["k_min"], 0.2)
+        self.assertEqual(ln["bracket"], [10.0, 20.0])
+        # Halfway in ln K between 0.1 and 0.2: √0.02.
+        self.assertAlmostEqual(ln["k_half"], math.sqrt(0.1 * 0.2))
+
+    def test_fig8bc_calls_a_partly_ordered_flock_not_disordered(self):
+        self.assertLess(sections.DISORDERED, 0.59)
+        # Mean field at the paper's D = 0.04, K = 0.1: R ≈ 0.59, above the disordered bound.
+        self.assertGreater(stats.mean_field_polarization(0.1, 0.04), sections.DISORDERED)
+
+
+class Carry(unittest.TestCase):
+    def test_only_runs_the_named_sections_and_carries_the_rest_with_their_commit(self):
+        import argparse
+        import importlib.util
+        import sys
+        spec = importlib.util.spec_from_file_location(
+            "reproduce", Path(__file__).resolve().parent.parent / "reproduce.py")
+        reproduce = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(reproduce)
+
+        class FakeEngine:
+            version, commit, cpu = "flocksweep test", "new", "cpu"
+            sweep_log = {"b_preset": {"jobs": 2}}
+        saved = dict(sections.SECTIONS), list(sections.NAMES)
+        try:
+            sections.SECTIONS.clear()
+            sections.SECTIONS.update({"a": lambda e: {"v": "ran"}, "b": lambda e: {"v": "ran"}})
+            sections.NAMES[:] = ["a", "b"]
+            earlier = {"meta": {"commit": "old", "sweeps": {"a_preset": {"jobs": 1}}},
+                       "a": {"v": "earlier"}, "b": {"v": "earlier"}}
+            args = argparse.Namespace(quick=False, skip=[], only=["b"])
+            out = reproduce.run_sections(FakeEngine(), args, earlier)
+        finally:
+            sections.SECTIONS.clear()
+            sections.SECTIONS.update(saved[0])
+            sections.NAMES[:] = saved[1]
+            sys.modules.pop("reproduce", None)
+        self.assertEqual(out["a"], {"v": "earlier"})
+        self.assertEqual(out["b"], {"v": "ran"})
+        self.assertEqual(out["meta"]["carried"], ["a"])
+        self.assertEqual(out["meta"]["made_by"], {"a": "old", "b": "new"})
+        self.assertEqual(set(out["meta"]["sweeps"]), {"a_preset", "b_preset"})
+        sentence = tables.carried(out)
+        self.assertIn("a (`old`)", sentence)
+        self.assertEqual(tables.carried({"meta": {"carried": []}}), "")
+
+
 class Quick(unittest.TestCase):
     def test_every_preset_writes_back_as_the_same_toml(self):
         for path in sorted(SWEEPS.glob("*.toml")):
@@ -127,6 +237,8 @@ class Quick(unittest.TestCase):
         self.assertEqual(quick.axis_values({"linspace": [0.0, 1.0, 3]}), [0.0, 0.5, 1.0])
         self.assertEqual(quick.axis_values({"range": [1.0, 1.3, 0.1]}), [1.0, 1.1, 1.2, 1.3])
         self.assertEqual(quick.thin(list(range(10))), [0, 3, 6, 9])
+        lg = quick.axis_values({"logspace": [-2.0, 0.0, 3]})
+        self.assertEqual([round(v, 12) for v in lg], [0.01, 0.1, 1.0])
 
 
 class Anchors(unittest.TestCase):
