@@ -85,14 +85,24 @@ pub enum PlotError {
         /// The grid axes, comma separated, or "none".
         axes: String,
     },
-    /// A sweep of a single point.
-    #[error(
-        "{}: no parameter varies over this sweep, so there is nothing to plot against",
-        path.display()
-    )]
+    /// A sweep of a single point, or one whose only varying parameters are text.
+    #[error("{}: {}", path.display(), nothing_varies(texts))]
     NothingVaries {
         /// The summary file.
         path: PathBuf,
+        /// The text parameters that vary (`noise_scheme`), if any.
+        texts: Vec<String>,
+    },
+    /// No row has the values the figure holds (the `--fix` values, the axes held at their
+    /// first value), over the whole figure or on one of its lines: no figure is written.
+    #[error("{}: nothing to draw{what}: {problem}", path.display())]
+    NothingToDraw {
+        /// The summary file.
+        path: PathBuf,
+        /// " for the line N = 20", or empty for the whole figure.
+        what: String,
+        /// The values asked for, the fixes in force and the values the axes have there.
+        problem: String,
     },
     /// Flags that ask for a figure the axes cannot make.
     #[error("{}: {message}", path.display())]
@@ -193,6 +203,22 @@ pub enum PlotError {
         /// The encoder's or backend's message.
         message: String,
     },
+}
+
+/// Why a sweep has nothing to plot against: no parameter varies, or only text ones.
+fn nothing_varies(texts: &[String]) -> String {
+    match texts {
+        [] => "no parameter varies over this sweep, so there is nothing to plot against".into(),
+        [one] => format!(
+            "only {one} varies over this sweep, and its values are text: there is no numeric \
+             parameter to plot against"
+        ),
+        _ => format!(
+            "only {} vary over this sweep, and their values are text: there is no numeric \
+             parameter to plot against",
+            texts.join(", ")
+        ),
+    }
 }
 
 /// What a folder without `summary.parquet` is, and what to do about it.

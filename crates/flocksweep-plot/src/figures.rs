@@ -3,7 +3,8 @@
 //! One file over 700 lines on purpose: the options (`PlotOptions`), the plan they make against a
 //! summary's axes (`plan_heatmaps`, `plan_lines`) and the refusals that name a bad option are
 //! one decision, read top to bottom; split, each refusal would sit apart from the choice it
-//! guards.
+//! guards. Which rows a laid-out figure draws (`--fix`, the axes held or settled by the others)
+//! is `selection.rs`'s.
 
 use std::path::{Path, PathBuf};
 
@@ -18,6 +19,7 @@ use plotters::coord::Shift;
 use plotters::prelude::{DrawingArea, DrawingBackend};
 
 use crate::render::{Figure, Frame, save};
+use crate::selection::{Drawn, Fix, Levels, Selection, Source, fixed_rows, parse_fixes, select};
 use crate::style::{Cmap, fmt_num, param_label, param_symbol};
 use crate::summary::{Axis, ErrorBars, Obs, Summary, index_of};
 
@@ -64,8 +66,8 @@ pub struct PlotArgs {
     /// Grid axis on the vertical axis of heatmaps (implies --kind heatmap) [default: r].
     #[cfg_attr(feature = "clap", arg(long, value_name = "PARAM"))]
     pub y: Option<String>,
-    /// Grid axis drawn as one line per value (implies --kind lines) [default: the axis with
-    /// fewer values].
+    /// Grid axis drawn as one line per value, a number or a text such as noise_scheme (implies
+    /// --kind lines) [default: the axis with fewer values].
     #[cfg_attr(feature = "clap", arg(long, value_name = "PARAM"))]
     pub series: Option<String>,
     /// Figure kind; auto draws lines when one axis has at most 4 values and the other many.
@@ -81,8 +83,9 @@ pub struct PlotArgs {
     /// is r, as in the paper's Fig. 4].
     #[cfg_attr(feature = "clap", arg(long, value_name = "OBS"))]
     pub right: Option<String>,
-    /// Hold a further grid axis at one of its values, e.g. --fix noise=0.04 (repeatable)
-    /// [default: its first value].
+    /// Hold a further grid axis at one of its values, e.g. --fix noise=0.04 or --fix
+    /// noise_scheme=drift-d (repeatable) [default: its first value, unless the other axes
+    /// settle it].
     #[cfg_attr(feature = "clap", arg(long, value_name = "PARAM=VALUE"))]
     pub fix: Vec<String>,
     /// Colour map of heatmaps.
@@ -240,7 +243,7 @@ pub fn plot(args: &PlotArgs) -> Result<Vec<PathBuf>> {
 /// point has no figure.
 pub fn default_figures(dir: &Path) -> Result<Vec<PathBuf>> {
     let summary = Summary::read(dir)?;
-    if summary.axes.is_empty() {
+    if !summary.has_numeric_axis() {
         return Ok(Vec::new());
     }
     draw_summary(&summary, &PlotArgs::defaults(dir))
@@ -251,28 +254,37 @@ fn draw(args: &PlotArgs) -> Result<Vec<PathBuf>> {
     draw_summary(&summary, args)
 }
 
-/// Chooses the layout from the axes and the flags (already resolved to axis names).
+/// Chooses the layout from the axes and the flags (already resolved to axis names): `axes`
+/// are the candidates (each with the values the rows drawn hold), `linked(a, b)` whether two
+/// axes go one to one (so that a second axis is never one that goes with the first). Text
+/// axes are only ever the series.
 pub(crate) fn choose_layout(
     axes: &[Axis],
     kind: Kind,
-    x: Option<&str>,
-    y: Option<&str>,
-    series: Option<&str>,
+    (x, y, series): (Option<&str>, Option<&str>, Option<&str>),
+    linked: &dyn Fn(&str, &str) -> bool,
 ) -> Result<Layout, String> {
-    let count = |n: &str| {
-        axes.iter()
-            .find(|a| a.name == n)
-            .map_or(0, |a| a.values.len())
-    };
+    let count = |n: &str| axes.iter().find(|a| a.name == n).map_or(0, Axis::count);
+    let is_text = |n: &str| axes.iter().any(|a| a.name == n && a.is_text());
     // Axes by number of values, most first; ties keep canonical order.
     let mut ranked: Vec<&str> = axes.iter().map(|a| a.name.as_str()).collect();
     ranked.sort_by_key(|n| std::cmp::Reverse(count(n)));
-    let others = |taken: &[Option<&str>]| -> Vec<&str> {
-        ranked
-            .iter()
+    let numeric: Vec<&str> = ranked.iter().copied().filter(|n| !is_text(n)).collect();
+    // The first of `from` that is not taken and goes with no taken axis.
+    let pick = |from: &[&str], taken: &[&str]| -> Option<String> {
+        from.iter()
             .copied()
-            .filter(|n| !taken.contains(&Some(*n)))
-            .collect()
+            .find(|n| !taken.contains(n) && !taken.iter().any(|t| linked(t, n)))
+            .map(str::to_string)
+    };
+    let no_x = || {
+        let texts: Vec<&str> = ranked.iter().copied().filter(|n| is_text(n)).collect();
+        let text = if texts.is_empty() {
+            String::new()
+        } else {
+            format!(" ({} has text values)", texts.join(", "))
+        };
+        format!("no numeric grid axis is left to draw along{text}; free one from --fix")
     };
     let kind = match (kind, y, series) {
         (Kind::Auto, Some(_), _) => Kind::Heatmap,
@@ -286,19 +298,18 @@ pub(crate) fn choose_layout(
         return Err("--y draws heatmaps; use --series for line plots".into());
     }
     let kind = if kind == Kind::Auto {
-        if axes.len() < 2 {
-            Kind::Lines
-        } else {
-            let (a, b) = match x {
-                Some(x) => (x, others(&[Some(x)])[0]),
-                None => (ranked[0], ranked[1]),
-            };
-            let (big, small) = (count(a).max(count(b)), count(a).min(count(b)));
-            if small <= 4 && big >= (2 * small).max(5) {
-                Kind::Lines
-            } else {
-                Kind::Heatmap
+        let a = x.map(str::to_string).or_else(|| pick(&numeric, &[]));
+        let a = a.ok_or_else(no_x)?;
+        match pick(&ranked, &[a.as_str()]) {
+            Some(b) if !is_text(&b) => {
+                let (big, small) = (count(&a).max(count(&b)), count(&a).min(count(&b)));
+                if small <= 4 && big >= (2 * small).max(5) {
+                    Kind::Lines
+                } else {
+                    Kind::Heatmap
+                }
             }
+            _ => Kind::Lines,
         }
     } else {
         kind
@@ -307,45 +318,44 @@ pub(crate) fn choose_layout(
     if same(x, y) || same(x, series) {
         return Err("--x and --y/--series name the same axis".into());
     }
-    match kind {
-        Kind::Heatmap => {
-            if axes.len() < 2 {
-                return Err(format!(
-                    "a heatmap needs two grid axes and this sweep has {}",
-                    axes.len()
-                ));
+    if kind == Kind::Heatmap {
+        let second = |taken: &str| {
+            pick(&numeric, &[taken]).ok_or_else(|| {
+                format!(
+                    "a heatmap needs two numeric grid axes that vary apart, and this sweep has \
+                     {} ({}); give --kind lines",
+                    numeric.len(),
+                    numeric.join(", ")
+                )
+            })
+        };
+        let (x, y) = match (x, y) {
+            (Some(x), Some(y)) => (x.to_string(), y.to_string()),
+            (Some(x), None) => (x.to_string(), second(x)?),
+            (None, Some(y)) => (second(y)?, y.to_string()),
+            (None, None) => {
+                let a = pick(&numeric, &[]).ok_or_else(no_x)?;
+                let b = second(&a)?;
+                // The paper puts r on the vertical axis (Figs. 5 and 6).
+                if a == "r" { (b, a) } else { (a, b) }
             }
-            let (x, y) = match (x, y) {
-                (Some(x), Some(y)) => (x, y),
-                (Some(x), None) => (x, others(&[Some(x)])[0]),
-                (None, Some(y)) => (others(&[Some(y)])[0], y),
-                (None, None) => {
-                    let (a, b) = (ranked[0], ranked[1]);
-                    // The paper puts r on the vertical axis (Figs. 5 and 6).
-                    if a == "r" { (b, a) } else { (a, b) }
-                }
-            };
-            Ok(Layout::Heatmap {
-                x: x.to_string(),
-                y: y.to_string(),
-            })
-        }
-        _ => {
-            let x = match x {
-                Some(x) => x,
-                None => others(&[series])[0],
-            };
-            let series = match series {
-                Some(s) => Some(s),
-                // The other axis with the fewest values makes the fewest lines.
-                None => others(&[Some(x)]).last().copied(),
-            };
-            Ok(Layout::Lines {
-                x: x.to_string(),
-                series: series.map(str::to_string),
-            })
-        }
+        };
+        return Ok(Layout::Heatmap { x, y });
     }
+    let x = match x {
+        Some(x) => x.to_string(),
+        None => pick(&numeric, &series.into_iter().collect::<Vec<_>>()).ok_or_else(no_x)?,
+    };
+    // The other axis with the fewest values makes the fewest lines.
+    let series = match series {
+        Some(s) => Some(s.to_string()),
+        None => ranked
+            .iter()
+            .rev()
+            .find(|n| **n != x && !linked(&x, n))
+            .map(|n| n.to_string()),
+    };
+    Ok(Layout::Lines { x, series })
 }
 
 /// The observables drawn without --z: the model's `default_plots` that hold a value.
@@ -391,95 +401,9 @@ fn acts_on_model(summary: &Summary, name: &str) -> bool {
     param(name).is_some_and(|def| def.acts_on.contains(summary.model))
 }
 
-/// A grid axis that is not drawn, held at one value.
-#[derive(Debug, Clone, PartialEq)]
-struct Held {
-    name: String,
-    value: f64,
-    /// How many values the axis has.
-    count: usize,
-    /// Chosen with --fix (else its first value).
-    chosen: bool,
-    /// The value --fix asked for, where the grid has none there and `value` is the nearest.
-    asked: Option<f64>,
-}
-
-/// The parameter a `--fix PARAM=VALUE` names, resolved as the other flags resolve theirs.
-fn fix_name(summary: &Summary, fix: &str) -> Option<String> {
-    let (name, _) = fix.split_once('=')?;
-    summary.param(name.trim(), "--fix").ok()
-}
-
-/// Values of the grid axes that are not drawn: from --fix (the grid value nearest the one
-/// asked for), else each axis's first value.
-fn held_axes(summary: &Summary, drawn: &[&str], fix: &[String]) -> Result<Vec<Held>> {
-    let mut fixed: Vec<(String, f64, Option<f64>)> = Vec::new();
-    for f in fix {
-        let fix_error = |problem: String| PlotError::Fix {
-            path: summary.path.clone(),
-            fix: f.clone(),
-            problem,
-        };
-        let (name, value) = f
-            .split_once('=')
-            .ok_or_else(|| fix_error("write PARAM=VALUE, e.g. noise=0.04".into()))?;
-        let name = summary.param(name.trim(), "--fix")?;
-        if let Some(at) = drawn.iter().position(|d| *d == name) {
-            let axis = if at == 0 {
-                "the x axis"
-            } else {
-                "an axis of the figure"
-            };
-            return Err(fix_error(format!(
-                "{name} is drawn on {axis}; for the line at {f}, leave {name} out of --x, --y \
-                 and --series"
-            )));
-        }
-        let v: f64 = value
-            .trim()
-            .parse()
-            .map_err(|_| fix_error(format!("{value:?} is not a number")))?;
-        let axis = summary.axis(&name).expect("resolved above");
-        let nearest = axis
-            .values
-            .iter()
-            .copied()
-            .min_by(|a, b| (a - v).abs().total_cmp(&(b - v).abs()))
-            .expect("an axis has values");
-        let tol = 1e-9 * v.abs().max(1e-12);
-        let asked = ((nearest - v).abs() > tol).then_some(v);
-        fixed.push((name, nearest, asked));
-    }
-    Ok(summary
-        .axes
-        .iter()
-        .filter(|a| !drawn.contains(&a.name.as_str()))
-        .map(|a| {
-            let chosen = fixed.iter().find(|(n, _, _)| *n == a.name);
-            Held {
-                name: a.name.clone(),
-                value: chosen.map_or(a.values[0], |f| f.1),
-                count: a.values.len(),
-                chosen: chosen.is_some(),
-                asked: chosen.and_then(|f| f.2),
-            }
-        })
-        .collect())
-}
-
-/// Rows where every held axis has its held value.
-fn selected_rows(summary: &Summary, held: &[Held]) -> Vec<usize> {
-    let cols: Vec<(&[Option<f64>], f64)> = held
-        .iter()
-        .filter_map(|h| Some((summary.column(&h.name)?, h.value)))
-        .collect();
-    (0..summary.rows)
-        .filter(|&i| cols.iter().all(|(c, v)| c[i] == Some(*v)))
-        .collect()
-}
-
-/// The subtitle: the sweep's name, the fixed parameters and the realization count.
-fn subtitle(summary: &Summary, held: &[Held]) -> String {
+/// The subtitle: the sweep's name, the fixed parameters (the sweep's, then the axes the figure
+/// holds at one value) and the realization count.
+fn subtitle(summary: &Summary, sel: &Selection) -> String {
     let mut parts = vec![summary.name.clone()];
     let mut fixed = Vec::new();
     for p in ["n", "v", "r", "k", "noise", "t_end"] {
@@ -490,13 +414,14 @@ fn subtitle(summary: &Summary, held: &[Held]) -> String {
             fixed.push(Summary::describe(p, v));
         }
     }
-    fixed.extend(held.iter().map(|h| match h.asked {
-        Some(asked) => format!(
-            "{} (the grid value nearest {})",
-            Summary::describe(&h.name, h.value),
-            fmt_num(asked, 6)
-        ),
-        None => Summary::describe(&h.name, h.value),
+    fixed.extend(sel.held.iter().map(|h| {
+        let value = summary.axis(&h.name).expect("an axis").describe(h.at);
+        match h.source {
+            Source::Fixed(Some(asked)) => {
+                format!("{value} (the grid value nearest {})", fmt_num(asked, 6))
+            }
+            _ => value,
+        }
     }));
     if !fixed.is_empty() {
         parts.push(fixed.join(", "));
@@ -544,24 +469,38 @@ fn lines_title(o: &Obs, right: Option<&Obs>, x: &str, series: Option<&str>) -> S
     what
 }
 
-fn held_notes(held: &[Held]) -> Vec<String> {
-    held.iter()
-        .filter(|h| !h.chosen)
-        .map(|h| {
-            format!(
-                "{} held at {} (the first of its {} values; choose with --fix {}=VALUE)",
-                param_symbol(&h.name),
-                fmt_num(h.value, 4),
-                h.count,
-                h.name
-            )
-        })
-        .collect()
+/// The notes of the axes held at their first value, and of those that change with an axis
+/// the figure is drawn along.
+fn held_notes(summary: &Summary, sel: &Selection) -> Vec<String> {
+    let held = sel.held.iter().filter_map(|h| match h.source {
+        Source::First(count) => Some(format!(
+            "{} held at {} (the first of its {count} values; choose with --fix {}=VALUE)",
+            param_symbol(&h.name),
+            summary.axis(&h.name).expect("an axis").show(h.at),
+            h.name
+        )),
+        _ => None,
+    });
+    let along = sel.along.iter().map(|(a, d)| {
+        let (a, d) = (param_symbol(a), param_symbol(d));
+        format!("{a} changes with {d} (one {a} for each {d})")
+    });
+    held.chain(along).collect()
 }
 
-fn held_suffix(held: &[Held]) -> String {
-    held.iter()
-        .map(|h| format!("_{}{}", h.name, h.value))
+/// The file name's part for the axes fixed or held: `_noise0.04`, `_noise_scheme-drift-d`.
+fn held_suffix(summary: &Summary, sel: &Selection) -> String {
+    sel.held
+        .iter()
+        .filter(|h| h.source != Source::Settled)
+        .map(|h| {
+            let axis = summary.axis(&h.name).expect("an axis");
+            if axis.is_text() {
+                format!("_{}-{}", h.name, axis.texts[h.at])
+            } else {
+                format!("_{}{}", h.name, axis.values[h.at])
+            }
+        })
         .collect()
 }
 
@@ -616,21 +555,71 @@ fn draw_summary(summary: &Summary, args: &PlotArgs) -> Result<Vec<PathBuf>> {
 /// The figures the flags ask for, laid out but not yet drawn, each with how a click on it
 /// picks a row of the summary.
 pub(crate) fn plan_figures(summary: &Summary, args: &PlotArgs) -> Result<Vec<Planned>> {
-    if summary.axes.is_empty() {
+    if !summary.has_numeric_axis() {
         return Err(PlotError::NothingVaries {
             path: summary.path.clone(),
+            texts: summary.axes.iter().map(|a| a.name.clone()).collect(),
         });
     }
-    let x = args
-        .x
-        .as_deref()
-        .map(|v| summary.param(v, "--x"))
-        .transpose()?;
-    let y = args
-        .y
-        .as_deref()
-        .map(|v| summary.param(v, "--y"))
-        .transpose()?;
+    let levels = Levels::new(summary);
+    let fixes = parse_fixes(summary, &args.fix)?;
+    let fixed = fixed_rows(&levels, &fixes)?;
+    let layout = plan_layout(summary, args, &levels, &fixes, &fixed)?;
+    let obs = observables(summary, args)?;
+    match &layout {
+        Layout::Heatmap { x, y } => {
+            let drawn = Drawn {
+                x,
+                y: Some(y),
+                series: None,
+            };
+            let sel = select(&levels, &drawn, &fixes, fixed)?;
+            plan_heatmaps(summary, args, &obs, (x, y), &sel)
+        }
+        Layout::Lines { x, series } => {
+            let series = series.as_deref();
+            let drawn = Drawn { x, y: None, series };
+            let sel = select(&levels, &drawn, &fixes, fixed)?;
+            plan_lines(summary, args, &obs, (x, series), &sel)
+        }
+    }
+}
+
+/// The grid axis `--x` or `--y` names, which must have numbers to be drawn along.
+fn along_axis(summary: &Summary, given: Option<&str>, flag: &str) -> Result<Option<String>> {
+    let Some(given) = given else {
+        return Ok(None);
+    };
+    let name = summary.param(given, flag)?;
+    let axis = summary.axis(&name).expect("resolved to an axis");
+    if !axis.is_text() {
+        return Ok(Some(name));
+    }
+    let all: Vec<usize> = (0..axis.count()).collect();
+    Err(PlotError::NotAnAxis {
+        path: summary.path.clone(),
+        flag: flag.to_string(),
+        name: given.to_string(),
+        why: format!(
+            "{name}'s values are text ({}), so no axis is drawn along it; give --series {name} \
+             for a line each, or --fix {name}={}",
+            axis.list(&all),
+            axis.texts[0]
+        ),
+        axes: summary.axis_names(),
+    })
+}
+
+/// The layout the flags ask for, chosen among the axes that vary on the rows of the fixes.
+fn plan_layout(
+    summary: &Summary,
+    args: &PlotArgs,
+    levels: &Levels,
+    fixes: &[Fix],
+    fixed: &[usize],
+) -> Result<Layout> {
+    let x = along_axis(summary, args.x.as_deref(), "--x")?;
+    let y = along_axis(summary, args.y.as_deref(), "--y")?;
     let series = args
         .series
         .as_deref()
@@ -642,36 +631,43 @@ pub(crate) fn plan_figures(summary: &Summary, args: &PlotArgs) -> Result<Vec<Pla
         Kind::Auto if theory && y.is_none() => Kind::Lines,
         kind => kind,
     };
-    let x = x.or_else(|| {
-        (theory && summary.axis("k").is_some() && series.as_deref() != Some("k"))
-            .then(|| "k".to_string())
-    });
-    let layout = choose_layout(
-        &summary.axes,
-        kind,
-        x.as_deref(),
-        y.as_deref(),
-        series.as_deref(),
-    )
+    let k_free = summary.axis("k").is_some() && !fixes.iter().any(|f| f.name == "k");
+    let x =
+        x.or_else(|| (theory && k_free && series.as_deref() != Some("k")).then(|| "k".to_string()));
+    let named = [x.as_deref(), y.as_deref(), series.as_deref()];
+    for (at, name) in named.iter().enumerate() {
+        if let Some(f) = name.and_then(|n| fixes.iter().find(|f| f.name == n)) {
+            let axis = if at == 0 {
+                "the x axis"
+            } else {
+                "an axis of the figure"
+            };
+            return Err(PlotError::Fix {
+                path: summary.path.clone(),
+                fix: f.given.clone(),
+                problem: format!(
+                    "{name} is drawn on {axis}; for the line at {given}, leave {name} out of \
+                     --x, --y and --series",
+                    name = f.name,
+                    given = f.given
+                ),
+            });
+        }
+    }
+    let live = levels.axes_over(fixed, fixes);
+    choose_layout(&live, kind, (named[0], named[1], named[2]), &|a, b| {
+        levels.linked(a, b, fixed)
+    })
     .map_err(|message| PlotError::Layout {
         path: summary.path.clone(),
         message,
-    })?;
-    // A --fix on the axis the line plot would have drawn as its series draws the one line
-    // at that value instead (the series was not asked for).
-    let layout = match layout {
-        Layout::Lines { x, series: Some(s) }
-            if args.series.is_none()
-                && args
-                    .fix
-                    .iter()
-                    .any(|f| fix_name(summary, f).as_deref() == Some(&s)) =>
-        {
-            Layout::Lines { x, series: None }
-        }
-        layout => layout,
-    };
-    let obs_names = if args.z.is_empty() && theory {
+    })
+}
+
+/// The observables the flags ask for (`--z`, else θ_err for `--theory`, else the model's
+/// defaults).
+fn observables(summary: &Summary, args: &PlotArgs) -> Result<Vec<Obs>> {
+    let obs_names = if args.z.is_empty() && args.theory.is_some() {
         vec![flocksweep_model::obs::THETA_ERR.name().to_string()]
     } else if args.z.is_empty() {
         default_obs(summary)
@@ -684,14 +680,10 @@ pub(crate) fn plan_figures(summary: &Summary, args: &PlotArgs) -> Result<Vec<Pla
             known: summary.observables(),
         });
     }
-    let obs: Vec<Obs> = obs_names
+    obs_names
         .iter()
         .map(|n| summary.obs(n.trim(), args.errors))
-        .collect::<Result<_>>()?;
-    match &layout {
-        Layout::Heatmap { x, y } => plan_heatmaps(summary, args, &obs, x, y),
-        Layout::Lines { x, series } => plan_lines(summary, args, &obs, x, series.as_deref()),
-    }
+        .collect()
 }
 
 /// One heatmap over `x` and `y` per observable.
@@ -699,23 +691,21 @@ fn plan_heatmaps(
     summary: &Summary,
     args: &PlotArgs,
     obs: &[Obs],
-    x: &str,
-    y: &str,
+    (x, y): (&str, &str),
+    sel: &Selection,
 ) -> Result<Vec<Planned>> {
     refuse_on_heatmap(summary, (&args.hline, &args.vline, args.theory), (x, y))?;
-    let held = held_axes(summary, &[x, y], &args.fix)?;
-    let rows = selected_rows(summary, &held);
     Ok(obs
         .iter()
         .map(|o| Planned {
-            stem: format!("{}_{x}-{y}{}", stem_of(o), held_suffix(&held)),
+            stem: format!("{}_{x}-{y}{}", stem_of(o), held_suffix(summary, sel)),
             observable: o.base.clone(),
             column: o.column.clone(),
-            drawing: Drawing::Heatmap(heatmap(summary, args, o, x, y, &held, &rows)),
+            drawing: Drawing::Heatmap(heatmap(summary, args, o, (x, y), sel)),
             picking: Picking::Cells {
                 x: x.to_string(),
                 y: y.to_string(),
-                rows: rows.clone(),
+                rows: sel.rows.clone(),
             },
         })
         .collect())
@@ -726,13 +716,9 @@ fn plan_lines(
     summary: &Summary,
     args: &PlotArgs,
     obs: &[Obs],
-    x: &str,
-    series: Option<&str>,
+    (x, series): (&str, Option<&str>),
+    sel: &Selection,
 ) -> Result<Vec<Planned>> {
-    let mut drawn = vec![x];
-    drawn.extend(series);
-    let held = held_axes(summary, &drawn, &args.fix)?;
-    let rows = selected_rows(summary, &held);
     let right = match args.right.as_deref() {
         Some("none") => None,
         Some(name) => Some(summary.obs(name, args.errors)?),
@@ -749,48 +735,21 @@ fn plan_lines(
     obs.iter()
         .map(|o| {
             let right = right.as_ref().filter(|r| r.column != o.column);
-            let mut drawing = lines(summary, args, o, right, x, series, &held, &rows);
-            add_overlays(
-                summary,
-                args,
-                o,
-                x,
-                &mut drawing,
-                &groups(summary, series, &rows),
-            )?;
+            let mut drawing = lines(summary, args, o, right, (x, series), sel);
+            add_overlays(summary, args, o, x, &mut drawing, &sel.groups)?;
             Ok(Planned {
-                stem: format!("{}_vs_{x}{by}{}", stem_of(o), held_suffix(&held)),
+                stem: format!("{}_vs_{x}{by}{}", stem_of(o), held_suffix(summary, sel)),
                 observable: o.base.clone(),
                 column: o.column.clone(),
                 drawing: Drawing::Lines(drawing),
                 picking: Picking::Points {
                     x: x.to_string(),
                     column: o.column.clone(),
-                    rows: rows.clone(),
+                    rows: sel.rows.clone(),
                 },
             })
         })
         .collect()
-}
-
-/// The rows of each line of a line plot: one group per value of `series` (labelled with it),
-/// else one of every row (labelled with nothing).
-fn groups(summary: &Summary, series: Option<&str>, rows: &[usize]) -> Vec<(String, Vec<usize>)> {
-    match series.and_then(|s| Some((s, summary.axis(s)?, summary.column(s)?))) {
-        Some((name, axis, col)) => axis
-            .values
-            .iter()
-            .map(|&v| {
-                let sub = rows
-                    .iter()
-                    .copied()
-                    .filter(|&i| col[i] == Some(v))
-                    .collect();
-                (Summary::describe(name, v), sub)
-            })
-            .collect(),
-        None => vec![(String::new(), rows.to_vec())],
-    }
 }
 
 /// Adds the `--hline`s, `--vline`s and `--theory` prediction to the line plot `lines` of `o`
@@ -847,11 +806,10 @@ fn heatmap(
     summary: &Summary,
     args: &PlotArgs,
     o: &Obs,
-    x: &str,
-    y: &str,
-    held: &[Held],
-    rows: &[usize],
+    (x, y): (&str, &str),
+    sel: &Selection,
 ) -> Heatmap {
+    let rows = &sel.rows;
     let xs = summary.axis(x).expect("an axis").values.clone();
     let ys = summary.axis(y).expect("an axis").values.clone();
     let (xc, yc) = (
@@ -906,7 +864,7 @@ fn heatmap(
         (None, _, Some(_)) => notes.push("dashed line: r_c, where λ₂(G₀) reaches 0.1".into()),
         (None, _, None) => {}
     }
-    notes.extend(held_notes(held));
+    notes.extend(held_notes(summary, sel));
     let dots = if args.show == Some(Show::Computed) {
         computed_dots(summary, x, y, rows, &mut notes)
     } else {
@@ -920,7 +878,7 @@ fn heatmap(
     );
     Heatmap {
         title: title(summary, &what),
-        subtitle: subtitle(summary, held),
+        subtitle: subtitle(summary, sel),
         x_label: param_label(x),
         y_label: param_label(y),
         z_label: o.label.clone(),
@@ -1043,26 +1001,25 @@ fn computed_note(summary: &Summary, rows: &[usize]) -> Option<String> {
     })
 }
 
-#[allow(clippy::too_many_arguments)]
 fn lines(
     summary: &Summary,
     args: &PlotArgs,
     o: &Obs,
     right: Option<&Obs>,
-    x: &str,
-    series: Option<&str>,
-    held: &[Held],
-    rows: &[usize],
+    (x, series): (&str, Option<&str>),
+    sel: &Selection,
 ) -> Lines {
-    let all: Vec<Series> = groups(summary, series, rows)
-        .into_iter()
+    let rows = &sel.rows;
+    let all: Vec<Series> = sel
+        .groups
+        .iter()
         .map(|(label, sub)| {
-            let (points, filled) = points_of(summary, o, x, &sub);
+            let (points, filled) = points_of(summary, o, x, sub);
             Series {
                 label: if label.is_empty() {
                     o.symbol.clone()
                 } else {
-                    label
+                    label.clone()
                 },
                 points,
                 filled,
@@ -1103,10 +1060,10 @@ fn lines(
         ));
     }
     notes.extend(computed_note(summary, rows));
-    notes.extend(held_notes(held));
+    notes.extend(held_notes(summary, sel));
     Lines {
         title: title(summary, &lines_title(o, right_obs, x, series)),
-        subtitle: subtitle(summary, held),
+        subtitle: subtitle(summary, sel),
         x_label: param_label(x),
         y_label: o.label.clone(),
         log,
@@ -1348,9 +1305,17 @@ mod tests {
             one.subtitle
         );
         // A value between grid values draws the nearest, and the subtitle says so.
-        let held = held_axes(&summary, &["r", "k"], &["noise=0.05".into()]).unwrap();
-        assert_eq!((held[0].value, held[0].asked), (0.04, Some(0.05)));
-        let sub = subtitle(&summary, &held);
+        let levels = Levels::new(&summary);
+        let fixes = parse_fixes(&summary, &["noise=0.05".into()]).unwrap();
+        assert_eq!((fixes[0].at, fixes[0].asked), (1, Some(0.05)));
+        let drawn = Drawn {
+            x: "r",
+            y: Some("k"),
+            series: None,
+        };
+        let rows = fixed_rows(&levels, &fixes).unwrap();
+        let sel = select(&levels, &drawn, &fixes, rows).unwrap();
+        let sub = subtitle(&summary, &sel);
         assert!(sub.contains("(the grid value nearest 0.05)"), "{sub}");
         assert!(
             draw(&PlotArgs {
@@ -1387,6 +1352,7 @@ mod tests {
             .map(|(n, k)| Axis {
                 name: n.to_string(),
                 values: (0..*k).map(|i| i as f64).collect(),
+                texts: Vec::new(),
             })
             .collect()
     }
@@ -1405,9 +1371,20 @@ mod tests {
         }
     }
 
+    /// The layout of `axes` for the flags, no two axes linked.
+    fn choose(
+        axes: &[Axis],
+        kind: Kind,
+        x: Option<&str>,
+        y: Option<&str>,
+        series: Option<&str>,
+    ) -> Result<Layout, String> {
+        choose_layout(axes, kind, (x, y, series), &|_, _| false)
+    }
+
     #[test]
     fn layouts_follow_the_axes() {
-        let auto = |a: &[(&str, usize)]| choose_layout(&axes(a), Kind::Auto, None, None, None);
+        let auto = |a: &[(&str, usize)]| choose(&axes(a), Kind::Auto, None, None, None);
         assert_eq!(auto(&[("r", 12)]), Ok(lines("r", None)));
         assert_eq!(auto(&[("r", 12), ("k", 10)]), Ok(heat("k", "r")));
         assert_eq!(auto(&[("v", 20), ("r", 20)]), Ok(heat("v", "r")));
@@ -1419,7 +1396,7 @@ mod tests {
         assert_eq!(auto(&[("r", 3), ("k", 3)]), Ok(heat("k", "r")));
         assert_eq!(auto(&[("k", 6), ("noise", 5)]), Ok(heat("k", "noise")));
         assert_eq!(
-            choose_layout(
+            choose(
                 &axes(&[("r", 12), ("k", 10)]),
                 Kind::Auto,
                 None,
@@ -1429,7 +1406,7 @@ mod tests {
             Ok(lines("r", Some("k")))
         );
         assert_eq!(
-            choose_layout(
+            choose(
                 &axes(&[("r", 12), ("k", 10)]),
                 Kind::Auto,
                 Some("r"),
@@ -1439,7 +1416,7 @@ mod tests {
             Ok(heat("r", "k"))
         );
         assert_eq!(
-            choose_layout(
+            choose(
                 &axes(&[("r", 12), ("k", 2)]),
                 Kind::Lines,
                 Some("k"),
@@ -1448,7 +1425,7 @@ mod tests {
             ),
             Ok(lines("k", Some("r")))
         );
-        assert!(choose_layout(&axes(&[("r", 12)]), Kind::Heatmap, None, None, None).is_err());
+        assert!(choose(&axes(&[("r", 12)]), Kind::Heatmap, None, None, None).is_err());
     }
 
     /// The line plot planned for `args` (the first figure), with its pixels and frame.

@@ -175,6 +175,15 @@ pub(crate) fn notes_height(n: usize, sizes: &Sizes) -> f64 {
     n as f64 * sizes.note * 1.35
 }
 
+/// The notes under a figure `width` pixels wide, each broken into at most two lines where it
+/// is too long for one (a held text axis's note names its flag in full).
+pub(crate) fn wrap_notes(notes: &[String], sizes: &Sizes, width: f64) -> Vec<String> {
+    notes
+        .iter()
+        .flat_map(|n| wrap(n, sizes.note, width - 2.0 * pad(sizes), 2))
+        .collect()
+}
+
 /// Draws note lines, centred, the first with its top at `top`.
 pub(crate) fn draw_notes<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,

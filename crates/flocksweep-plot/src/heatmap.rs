@@ -10,7 +10,7 @@ use crate::axes::{
 };
 use crate::error::Result;
 use crate::error::draw_err;
-use crate::header::{CAP, Header, draw_notes, notes_height, pad};
+use crate::header::{CAP, Header, draw_notes, notes_height, pad, wrap_notes};
 use crate::render::{Figure, Frame};
 use crate::style::{Cmap, INK, NO_DATA, NOT_COMPUTED, Sizes, superscript, text_width};
 
@@ -226,6 +226,7 @@ impl Heatmap {
         let bar_labels = y_label_area(&self.z_axis(z, &bottom_label, &sizes), &sizes);
         let width = bar_x0 + bar_w + bar_labels + pad;
         let header = Header::new(&self.title, &self.subtitle, &sizes, width);
+        let notes = wrap_notes(&notes, &sizes, width);
         let top = header.height(&sizes) + sizes.title * 0.9;
         let height = top + ph + x_label_area(&sizes) + notes_height(notes.len(), &sizes) + pad;
         Layout {

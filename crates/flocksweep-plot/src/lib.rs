@@ -34,6 +34,7 @@ mod lines;
 mod overlays;
 mod reflines;
 mod render;
+mod selection;
 mod snapshot;
 mod states;
 mod style;

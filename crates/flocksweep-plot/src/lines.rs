@@ -17,7 +17,7 @@ use crate::axes::{
 };
 use crate::error::Result;
 use crate::error::draw_err;
-use crate::header::{Header, draw_notes, notes_height, pad};
+use crate::header::{Header, draw_notes, notes_height, pad, wrap_notes};
 use crate::heatmap::is_geometric;
 use crate::legend::{Place, Rect, around};
 use crate::reflines::{RefLine, draw_hline, draw_label, draw_vline, hline_labels, vline_labels};
@@ -369,6 +369,7 @@ impl Lines {
         };
         let width = pad + left + pw + right_w.max(sizes.tick) + outside + pad;
         let header = Header::new(&self.title, &self.subtitle, &sizes, width);
+        let notes = wrap_notes(&notes, &sizes, width);
         let top = header.height(&sizes) + sizes.title * 0.7;
         let height = top + ph + x_label_area(&sizes) + notes_height(notes.len(), &sizes) + pad;
         Layout {

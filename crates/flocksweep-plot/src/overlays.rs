@@ -216,16 +216,12 @@ fn ou_line(
         return Ok(None);
     };
     if params.len() > 1 {
-        let differs = differing(&params);
-        // --fix holds numeric axes only; a text one (noise_scheme) cannot be held yet.
-        let hint = if differs.contains("noise_scheme") {
-            "plot holds no noise_scheme at one value: sweep each scheme into a folder of its own"
-        } else {
-            "hold that axis with --fix, or draw it as the series"
-        };
+        // Every axis, noise_scheme's text too, is held, fixed or the series unless it goes
+        // with K along the line (as `[[cases]]` blocks may set them together).
         return Err(format!(
-            "the line {label} holds rows of more than one {differs}, so it has no one OU \
-             estimate; {hint}"
+            "the line {label} holds rows of more than one {}, so it has no one OU estimate; \
+             hold that axis with --fix, or draw it as the series",
+            differing(&params)
         ));
     }
     let steps = if hi > lo { SAMPLES } else { 1 };

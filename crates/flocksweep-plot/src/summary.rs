@@ -1,4 +1,5 @@
-//! A sweep's `summary.parquet` as figures need it: numeric columns, grid axes, title.
+//! A sweep's `summary.parquet` as figures need it: numeric columns, grid axes (numbers, or
+//! choices written as text such as `noise_scheme`), title.
 
 use std::path::{Path, PathBuf};
 
@@ -14,13 +15,57 @@ use flocksweep_sweep::spec::PARAM_NAMES;
 use crate::error::{PlotError, Result};
 use crate::style::{fmt_num, obs_label, obs_symbol, param_symbol};
 
-/// A parameter that varies over the sweep.
+/// A parameter that varies over the sweep: a number, or a choice written as text.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct Axis {
-    /// Column name (`r`, `k`, `noise`, …).
+    /// Column name (`r`, `k`, `noise`, `noise_scheme`, …).
     pub(crate) name: String,
-    /// Its distinct values, ascending.
+    /// Its distinct values, ascending; empty on a text axis.
     pub(crate) values: Vec<f64>,
+    /// A text axis's distinct values (`drift-d`, …), in the order the rows first hold them
+    /// (the spec's); empty on a numeric axis.
+    pub(crate) texts: Vec<String>,
+}
+
+impl Axis {
+    /// How many values it has.
+    pub(crate) fn count(&self) -> usize {
+        if self.is_text() {
+            self.texts.len()
+        } else {
+            self.values.len()
+        }
+    }
+
+    /// Whether its values are text, so that it can be a series or held, but not drawn along.
+    pub(crate) fn is_text(&self) -> bool {
+        !self.texts.is_empty()
+    }
+
+    /// Value `i` as figures write it: `0.04`, `drift-d`.
+    pub(crate) fn show(&self, i: usize) -> String {
+        if self.is_text() {
+            self.texts[i].clone()
+        } else {
+            fmt_num(self.values[i], 4)
+        }
+    }
+
+    /// Value `i` with the parameter's symbol, for subtitles and legends: "K = 0.2", "noise
+    /// scheme = drift-d".
+    pub(crate) fn describe(&self, i: usize) -> String {
+        if self.is_text() {
+            format!("{} = {}", param_symbol(&self.name), self.texts[i])
+        } else {
+            Summary::describe(&self.name, self.values[i])
+        }
+    }
+
+    /// The values `levels` (indices), as a list: "0.04, 0.08", "drift-d, drift-sqrt2d".
+    pub(crate) fn list(&self, levels: &[usize]) -> String {
+        let shown: Vec<String> = levels.iter().map(|&i| self.show(i)).collect();
+        shown.join(", ")
+    }
 }
 
 /// The contents of `summary.parquet`.
@@ -187,14 +232,50 @@ impl Summary {
         summary.axes = PARAM_NAMES
             .iter()
             .filter_map(|&p| {
-                let values = distinct(summary.column(p)?);
-                (values.len() > 1).then(|| Axis {
+                let (values, texts) = match summary.column(p) {
+                    Some(col) => (distinct(col), Vec::new()),
+                    None if is_choice(p) => (Vec::new(), summary.distinct_texts(p)?),
+                    None => return None,
+                };
+                let axis = Axis {
                     name: p.to_string(),
                     values,
-                })
+                    texts,
+                };
+                (axis.count() > 1).then_some(axis)
             })
             .collect();
         Ok(summary)
+    }
+
+    /// The distinct values of the text column `name`, in the order the rows first hold them.
+    fn distinct_texts(&self, name: &str) -> Option<Vec<String>> {
+        let mut seen: Vec<String> = Vec::new();
+        for t in self.text(name)?.iter().flatten() {
+            if !seen.contains(t) {
+                seen.push(t.clone());
+            }
+        }
+        Some(seen)
+    }
+
+    /// Each row's value of `axis` as an index into its values (None where a row has none).
+    pub(crate) fn levels(&self, axis: &Axis) -> Vec<Option<usize>> {
+        if axis.is_text() {
+            let col = self.text(&axis.name).unwrap_or_default();
+            col.iter()
+                .map(|t| axis.texts.iter().position(|v| Some(v) == t.as_ref()))
+                .collect()
+        } else {
+            let col = self.column(&axis.name).unwrap_or_default();
+            col.iter().map(|v| index_of(&axis.values, (*v)?)).collect()
+        }
+    }
+
+    /// Whether a grid axis with numeric values varies, so that a figure has something to be
+    /// drawn along.
+    pub(crate) fn has_numeric_axis(&self) -> bool {
+        self.axes.iter().any(|a| !a.is_text())
     }
 
     /// A column by name.
@@ -270,6 +351,16 @@ impl Summary {
         (values.len() == 1).then(|| values[0])
     }
 
+    /// A value of the numeric or text parameter `name` that is the same on every row, as
+    /// written: `0.1`, `drift-d`.
+    fn fixed_shown(&self, name: &str) -> Option<String> {
+        if let Some(v) = self.fixed_value(name) {
+            return Some(v.to_string());
+        }
+        let texts = self.distinct_texts(name)?;
+        (texts.len() == 1).then(|| texts[0].clone())
+    }
+
     /// Resolves an observable given on the command line: a base name (`theta_err`, with the
     /// aliases `C_a` and `lambda2`), or a column such as `theta_err_max` or `sync_fraction`.
     pub(crate) fn obs(&self, name: &str, errors: ErrorBars) -> Result<Obs> {
@@ -331,9 +422,10 @@ impl Summary {
         if self.axis(p).is_some() {
             return Ok(p.to_string());
         }
-        let axes: Vec<&str> = self.axes.iter().map(|a| a.name.as_str()).collect();
-        let why = match self.fixed_value(p) {
+        let why = match self.fixed_shown(p) {
             Some(v) => format!("{p} is fixed at {v} in this sweep"),
+            // The model is text too, but plot draws no axis of it.
+            None if self.text(p).is_some() => format!("plot draws no axis of {p}"),
             None => format!(
                 "no such parameter{}",
                 flocksweep_model::suggest::did_you_mean(name, PARAMS.iter().map(|d| d.name))
@@ -344,18 +436,31 @@ impl Summary {
             flag: flag.to_string(),
             name: name.to_string(),
             why,
-            axes: if axes.is_empty() {
-                "none".to_string()
-            } else {
-                axes.join(", ")
-            },
+            axes: self.axis_names(),
         })
+    }
+
+    /// The grid axes, comma separated, or "none": what a flag may name.
+    pub(crate) fn axis_names(&self) -> String {
+        let axes: Vec<&str> = self.axes.iter().map(|a| a.name.as_str()).collect();
+        if axes.is_empty() {
+            "none".to_string()
+        } else {
+            axes.join(", ")
+        }
     }
 
     /// "K = 0.2" for a parameter value.
     pub(crate) fn describe(name: &str, v: f64) -> String {
         format!("{} = {}", param_symbol(name), fmt_num(v, 4))
     }
+}
+
+/// Whether the parameter `name` is a choice written as text (`noise_scheme`), which can be a
+/// grid axis; the model, also text, is not one.
+fn is_choice(name: &str) -> bool {
+    flocksweep_model::params::param(name)
+        .is_some_and(|def| matches!(def.field, flocksweep_model::params::ParamField::Choice(..)))
 }
 
 /// The column `name` of every batch as text, where it reads as text.

@@ -10,6 +10,7 @@ use flocksweep_model::{ModelKind, Params, Seeds, State, obs};
 use flocksweep_sweep::folder::states::StatesWriter;
 use flocksweep_sweep::folder::store::write_parquet;
 use flocksweep_sweep::folder::summary::summary_schema;
+use flocksweep_sweep::spec::PARAM_NAMES;
 
 /// Writes `dir/summary.parquet` for the product of `axes` (name, values; the last varies
 /// fastest), with smooth made-up observables, and the spec as metadata.
@@ -19,8 +20,89 @@ pub(crate) fn write_summary(dir: &Path, axes: &[(&str, Vec<f64>)]) {
 
 /// [`write_summary`] with the spec's `description`.
 pub(crate) fn write_summary_described(dir: &Path, axes: &[(&str, Vec<f64>)], description: &str) {
+    let axes: Vec<(&str, Vec<Val>)> = axes.iter().map(|(n, v)| (*n, nums(v))).collect();
+    let spec = format!(
+        "version = 1\nname = \"test-sweep\"\ndescription = \"{description}\"\n\
+         realizations = 4\n\n[grid]\n{}\n",
+        spec_lines(&axes, true)
+    );
+    write_points(dir, &grid_points(&axes), spec);
+}
+
+/// A value of a test grid's axis: a number, or a choice's name (`noise_scheme`'s `drift-d`).
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum Val {
+    /// A number.
+    Num(f64),
+    /// A name, written as text.
+    Text(&'static str),
+}
+
+/// Numbers as axis values.
+pub(crate) fn nums(values: &[f64]) -> Vec<Val> {
+    values.iter().map(|&v| Val::Num(v)).collect()
+}
+
+/// Names as axis values.
+pub(crate) fn texts(values: &[&'static str]) -> Vec<Val> {
+    values.iter().map(|&v| Val::Text(v)).collect()
+}
+
+/// Writes `dir/summary.parquet` for a spec of `[grid]` axes `grid` and the `[[cases]]` blocks
+/// `cases` (each a small grid crossed with `grid`, the blocks concatenated in order, as the
+/// sweep expands them; none: the grid alone), with the made-up observables of
+/// [`write_summary`], scaled by [`scheme_factor`] under a noise scheme.
+pub(crate) fn write_cases(dir: &Path, grid: &[(&str, Vec<Val>)], cases: &[Vec<(&str, Vec<Val>)>]) {
+    let mut points = Vec::new();
+    let mut blocks = String::new();
+    let grid_alone = [Vec::new()];
+    let cases = if cases.is_empty() {
+        &grid_alone[..]
+    } else {
+        cases
+    };
+    for case in cases {
+        let mut axes: Vec<(&str, Vec<Val>)> = case.iter().chain(grid).cloned().collect();
+        axes.sort_by_key(|(n, _)| PARAM_NAMES.iter().position(|p| p == n));
+        points.extend(grid_points(&axes));
+        if !case.is_empty() {
+            blocks.push_str(&format!("\n[[cases]]\n{}\n", spec_lines(case, false)));
+        }
+    }
+    let spec = format!(
+        "version = 1\nname = \"test-cases\"\ndescription = \"Cases for tests\"\n\
+         realizations = 4\n\n[grid]\n{}\n{blocks}",
+        spec_lines(grid, true)
+    );
+    write_points(dir, &points, spec);
+}
+
+/// The spec's lines of `axes`: `name = [values]` (a lone value as a scalar unless `lists`).
+fn spec_lines(axes: &[(&str, Vec<Val>)], lists: bool) -> String {
+    let lines: Vec<String> = axes
+        .iter()
+        .map(|(name, values)| {
+            let list: Vec<String> = values
+                .iter()
+                .map(|v| match v {
+                    Val::Num(x) => format!("{x:?}"),
+                    Val::Text(t) => format!("{t:?}"),
+                })
+                .collect();
+            if list.len() == 1 && !lists {
+                format!("{name} = {}", list[0])
+            } else {
+                format!("{name} = [{}]", list.join(", "))
+            }
+        })
+        .collect();
+    lines.join("\n")
+}
+
+/// Writes `dir/summary.parquet` with a row per point of `points` (the parameters each sets;
+/// the others at their defaults) and `spec` as its metadata.
+fn write_points(dir: &Path, points: &[Vec<(String, Val)>], spec: String) {
     std::fs::create_dir_all(dir).unwrap();
-    let points = grid_points(axes);
     let defaults = [
         ("n", 100.0),
         ("l", 10.0),
@@ -35,14 +117,22 @@ pub(crate) fn write_summary_described(dir: &Path, axes: &[(&str, Vec<f64>)], des
         ("b", 1.0),
         ("window", 0.05),
     ];
-    let param = |p: &[(String, f64)], name: &str| {
-        p.iter()
-            .find(|(n, _)| n == name)
-            .map(|(_, v)| *v)
-            .unwrap_or_else(|| defaults.iter().find(|(n, _)| *n == name).unwrap().1)
+    let param = |p: &[(String, Val)], name: &str| match p.iter().find(|(n, _)| n == name) {
+        Some((_, Val::Num(v))) => *v,
+        _ => defaults.iter().find(|(n, _)| *n == name).unwrap().1,
     };
-    let obs = |p: &[(String, f64)], name: &str| {
+    // A parameter written as text (a choice such as noise_scheme): the point's, else its
+    // default.
+    let text = |p: &[(String, Val)], name: &str| match p.iter().find(|(n, _)| n == name) {
+        Some((_, Val::Text(t))) => t.to_string(),
+        _ => flocksweep_model::params::param(name)
+            .map(|d| d.default_value().to_string())
+            .unwrap_or_default(),
+    };
+    let obs = |p: &[(String, Val)], name: &str| {
+        let scheme = text(p, "noise_scheme");
         made_up(name, param(p, "r"), param(p, "k"), param(p, "noise"))
+            .map(|v| v * scheme_factor(&scheme))
     };
     let schema = summary_schema();
     let n = points.len();
@@ -53,15 +143,9 @@ pub(crate) fn write_summary_described(dir: &Path, axes: &[(&str, Vec<f64>)], des
             let name = f.name().as_str();
             match (name, f.data_type()) {
                 ("model", _) => Arc::new(StringArray::from_iter_values((0..n).map(|_| "flocking"))),
-                // A parameter written as text (a choice such as noise_scheme): its default.
-                (_, DataType::Utf8) => {
-                    let default = flocksweep_model::params::param(name)
-                        .map(|d| d.default_value().to_string())
-                        .unwrap_or_default();
-                    Arc::new(StringArray::from_iter_values(
-                        (0..n).map(|_| default.clone()),
-                    ))
-                }
+                (_, DataType::Utf8) => Arc::new(StringArray::from_iter_values(
+                    points.iter().map(|p| text(p, name)),
+                )),
                 ("point", _) => Arc::new(UInt32Array::from_iter_values(0..n as u32)),
                 ("realizations", _) => Arc::new(UInt32Array::from_iter_values((0..n).map(|_| 4))),
                 ("failed", _) => Arc::new(UInt32Array::from_iter_values((0..n).map(|_| 0))),
@@ -81,18 +165,6 @@ pub(crate) fn write_summary_described(dir: &Path, axes: &[(&str, Vec<f64>)], des
         })
         .collect();
     let batch = RecordBatch::try_new(schema.clone(), columns).unwrap();
-    let grid: Vec<String> = axes
-        .iter()
-        .map(|(name, values)| {
-            let list: Vec<String> = values.iter().map(|v| format!("{v:?}")).collect();
-            format!("{name} = [{}]", list.join(", "))
-        })
-        .collect();
-    let spec = format!(
-        "version = 1\nname = \"test-sweep\"\ndescription = \"{description}\"\n\
-         realizations = 4\n\n[grid]\n{}\n",
-        grid.join("\n")
-    );
     write_parquet(
         &dir.join("summary.parquet"),
         schema,
@@ -102,16 +174,26 @@ pub(crate) fn write_summary_described(dir: &Path, axes: &[(&str, Vec<f64>)], des
     .unwrap();
 }
 
+/// The made-up observables' factor under a noise scheme: 1 under the default, so that the
+/// rows of each scheme differ where a test sweeps schemes.
+pub(crate) fn scheme_factor(scheme: &str) -> f64 {
+    match scheme {
+        "drift-d" => 0.5,
+        "drift-sqrt2d" => 0.25,
+        _ => 1.0,
+    }
+}
+
 /// Every point of the product of `axes` (the last varies fastest), as (name, value) pairs.
-fn grid_points(axes: &[(&str, Vec<f64>)]) -> Vec<Vec<(String, f64)>> {
-    let mut points: Vec<Vec<(String, f64)>> = vec![Vec::new()];
+fn grid_points(axes: &[(&str, Vec<Val>)]) -> Vec<Vec<(String, Val)>> {
+    let mut points: Vec<Vec<(String, Val)>> = vec![Vec::new()];
     for (name, values) in axes {
         points = points
             .into_iter()
             .flat_map(|p| {
                 values.iter().map(move |v| {
                     let mut q = p.clone();
-                    q.push((name.to_string(), *v));
+                    q.push((name.to_string(), v.clone()));
                     q
                 })
             })

@@ -150,7 +150,7 @@ impl Diagrams {
     }
 
     fn of(summary: Summary) -> Result<Diagrams> {
-        if summary.axes.is_empty() {
+        if !summary.has_numeric_axis() {
             return Ok(Diagrams {
                 summary,
                 figures: Vec::new(),
