@@ -135,6 +135,22 @@ def noise_criticality(e: Engine) -> dict:
         "em_dt_deviation": em_dev, "drift_sqrt_dt_deviation": drift_dev,
         "drift_ratio_weakest": max((r["ratio"] for rs in drift_ratios.values() for r in rs
                                     if 0 < r["k"] < 0.1), default=None),
+        "excess_gap_max": max((abs(r["ratio"] - q["ratio"] / q["sqrt_dt_ratio"])
+                               for r in em_ratios if r["k"] >= 0.1
+                               for rs in drift_ratios.values() for q in rs
+                               if (q["d"], q["k"]) == (r["d"], r["k"])), default=None),
+        # The stationary variance of x ← (1 − K dt)·x + noise is off by K·dt/2 at most.
+        "relaxation_bias": max(ln["k_top"] * ln["dt"] / 2 for ln in em),
+        # What is left of each scheme's dt ratio once its noise law is divided out, at K ≥ 0.1:
+        # a factor common to the schemes would come from the rest of the step, not the noise.
+        "em_excess_min": min((r["ratio"] for r in em_ratios if r["k"] >= 0.1), default=None),
+        "em_excess_max": max((r["ratio"] for r in em_ratios if r["k"] >= 0.1), default=None),
+        "drift_excess_min": min((r["ratio"] / r["sqrt_dt_ratio"] for rs in
+                                 drift_ratios.values() for r in rs if r["k"] >= 0.1),
+                                default=None),
+        "drift_excess_max": max((r["ratio"] / r["sqrt_dt_ratio"] for rs in
+                                 drift_ratios.values() for r in rs if r["k"] >= 0.1),
+                                default=None),
         "drift_polarization_min": drift_pol,
         "plateau_theta_err_min": min((ln["plateau_theta_err"] for ln in plateau), default=None),
         "plateau_theta_err_max": max((ln["plateau_theta_err"] for ln in plateau), default=None),
@@ -253,9 +269,11 @@ def threshold(e: Engine) -> dict:
         "slowdown": (p_hi["product_mean"] / p_lo["product_mean"]
                      if p_hi["product_mean"] and p_lo["product_mean"] else None),
         "n_lo": p_lo["n"], "n_hi": p_hi["n"],
-        "figures": {f"n{n}": e.plot(folder, f"threshold-sync-n{n}.png",
-                                    ["--z", "sync_fraction", *common, "--fix", f"n={n}"])
-                    for n in ns},
+        # Each N's figure with the fit drawn: K = (its mean K_½·t_end)/t_end at each t_end.
+        "figures": {f"n{p['n']}": e.plot(folder, f"threshold-sync-n{p['n']}.png",
+                                         ["--z", "sync_fraction", *common, "--fix",
+                                          f"n={p['n']}", *fit_lines(p["product_mean"], t_ends)])
+                    for p in per_n},
     }
     out["claims"] = {
         "θ_T re-read from θ_err gives the engine's `synchronized` for every run":
@@ -269,6 +287,14 @@ def threshold(e: Engine) -> dict:
     }
     out["verdict"] = verdict(out["claims"])
     return out
+
+
+def fit_lines(product: float | None, t_ends: list[float]) -> list[str]:
+    """`--vline` flags at K = product/t_end for each t_end (none without a product)."""
+    if product is None:
+        return []
+    return [f"--vline={product / t:.6g}=K·t = {product:.3g}" if i == 0 else
+            f"--vline={product / t:.6g}" for i, t in enumerate(t_ends)]
 
 
 # -- (f) Finite size --------------------------------------------------------------------------
