@@ -46,8 +46,6 @@ def critical_line(pts: list[dict], d_eff: float) -> dict:
     ou = ou_theta_err(d_eff, top["k"], N_AGENTS) if top["k"] > 0 else None
     return {
         "ks": ks, "polarization": pol, "theta_err": [x["theta_err_mean"] for x in pts],
-        "theta_err_sem": [x["theta_err_sem"] for x in pts],
-        "polarization_sem": [x["polarization_sem"] for x in pts],
         "mean_field": [mean_field_polarization(k, d_eff) for k in ks],
         "k_half": k_half,
         "kc": k_half / half_polarization_x() if k_half is not None else None,
@@ -219,7 +217,7 @@ def threshold_line(ks: list[float], groups: dict, key: tuple, theta_t: float,
         k_half = math.exp(math.log(below) + frac * (math.log(k_min) - math.log(below)))
     elif i == 0:
         k_half = None
-    return {"theta_t": theta_t, "t_end": t_end, "sync": shares, "k_min": k_min,
+    return {"theta_t": theta_t, "t_end": t_end, "sync": sync, "k_min": k_min,
             "k_below": below, "k_min_is_bound": i == 0, "k_half": k_half,
             "product": k_half * t_end if k_half is not None else None,
             "bracket": [below * t_end, k_min * t_end] if i else None}
@@ -326,6 +324,9 @@ def finite_size(e: Engine) -> dict:
                       "realizations_g0": line[0]["realizations"]})
     rcs = [p["rc"] for p in per_n if p["rc"] is not None]
     onsets = [p["onset"] for p in per_n if p["onset"] is not None]
+    big = [p["onset"] for p in per_n if p["n"] >= 100 and p["onset"] is not None]
+    rs_sync = per_n[0]["rs"]
+    step = rs_sync[1] - rs_sync[0] if len(rs_sync) > 1 else 0.0
     per_agent = [p["ca"]["r3"]["per_agent"] for p in per_n if "r3" in p["ca"]]
     out = {
         "ns": ns, "per_n": per_n, "rc_min": min(rcs), "rc_max": max(rcs),
@@ -346,15 +347,24 @@ def finite_size(e: Engine) -> dict:
     out["claims"] = {
         "r_c (λ2(G0) = 0.1) grows with N": len(rcs) == len(ns)
             and all(a < b for a, b in zip(rcs, rcs[1:])),
-        "the sync onset does not fall as N grows": all(
-            a <= b for a, b in zip(onsets, onsets[1:])),
+        # The onset of N = 50 is left out: at r ≈ 1 most of its agents are alone, and a
+        # singleton's θ_err is 0 (MODEL.md §3.4), so its small-r runs count as synchronized.
+        "the sync onset at K = 0.2 is the same for N ≥ 100 to within one grid step": len(big)
+            == len([p for p in per_n if p["n"] >= 100]) and max(big) - min(big) <= step + 1e-9,
         "C_a/N at r = 3 is constant to within a factor 2 across N": bool(per_agent)
             and max(per_agent) <= 2 * min(per_agent),
     }
     out["verdict"] = verdict(out["claims"])
     grows = out["claims"]["r_c (λ2(G0) = 0.1) grows with N"]
-    out["rc_answer"] = ("of N = 100: r_c grows with N at the paper's density" if grows
-                        else "not settled: r_c does not grow steadily with N")
+    fixed = out["claims"]["the sync onset at K = 0.2 is the same for N ≥ 100 to within one "
+                          "grid step"]
+    out["onset_big_min"] = min(big, default=None)
+    out["onset_big_max"] = max(big, default=None)
+    out["rc_answer"] = (
+        "Both, and they part: the synchronization onset is the model's (the same for N = 100 "
+        "… 1000), the criterion λ2(G0) = 0.1 is N = 100's (it moves with N)" if grows and fixed
+        else "The criterion λ2(G0) = 0.1 is N = 100's (it moves with N), and so is the onset"
+        if grows else "Neither settles it: λ2(G0) = 0.1 does not move steadily with N")
     return out
 
 

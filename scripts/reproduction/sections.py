@@ -217,7 +217,7 @@ def cluster_headings(e: Engine) -> dict:
             "apart_cells": len(where),
             "figure": e.plot(folder, "fig3-heading-spread.png",
                              ["--z", "cluster_heading_spread", "--x", "r", "--series", "k",
-                              "--right", "clusters", "--scale", "linear"])}
+                              "--right", "none", "--scale", "linear"])}
 
 
 # -- Spread ---------------------------------------------------------------------------------

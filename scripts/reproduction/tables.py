@@ -449,6 +449,21 @@ def ca_k_verdict(n: dict) -> str:
     return ca_k_rows(n)[1]
 
 
+def noise_mean_field(n: dict) -> str:
+    """Measured polarization against the N → ∞ mean field at a few K (dt = 0.01)."""
+    x = n["noise_criticality"]
+    lines = [ln for ln in x["em"] if abs(ln["dt"] - 0.01) < 1e-12]
+    ks = [k for k in (0.02, 0.05, 0.1, 0.15, 0.2, 0.3) if k in lines[0]["ks"]]
+    body = []
+    for ln in lines:
+        cells = []
+        for k in ks:
+            i = ln["ks"].index(k)
+            cells.append(f"{f(ln['polarization'][i], 'f3')} ({f(ln['mean_field'][i], 'f3')})")
+        body.append([f(ln["d"]), *cells])
+    return table(["D", *[f"polarization at K = {f(k)} (mean field)" for k in ks]], body)
+
+
 TABLES = {
     "rates": rates,
     "carried": carried,
@@ -458,6 +473,7 @@ TABLES = {
     "fig3_headings": fig3_headings,
     "fig3_headings_k": fig3_headings_k,
     "noise_kc": noise_kc,
+    "noise_mean_field": noise_mean_field,
     "noise_dt": noise_dt,
     "noise_drift": noise_drift,
     "threshold_products": threshold_products,

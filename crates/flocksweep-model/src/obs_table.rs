@@ -454,7 +454,7 @@ observable_list! {
     /// over the clusters c, each φ_c the direction of Σ_{i∈c} e^{iθ_i}; 0 when one cluster
     /// holds every agent or all clusters head the same way, 1 when their headings cancel.
     CLUSTER_HEADING_SPREAD cluster_heading_spread: MaybeReal {
-        label: "spread of the clusters' headings 1 − |⟨exp(iφ_c)⟩|",
+        label: "spread of the clusters' headings",
         symbol: "cluster heading spread",
         models: HEADINGS,
         ..REAL
