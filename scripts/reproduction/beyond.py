@@ -150,6 +150,7 @@ def noise_criticality(e: Engine) -> dict:
                                  drift_ratios.values() for r in rs if r["k"] >= 0.1),
                                 default=None),
         "drift_polarization_min": drift_pol,
+        "drift_kc_max": max(ln["kc_pred"] for lines in drift.values() for ln in lines),
         "plateau_theta_err_min": min((ln["plateau_theta_err"] for ln in plateau), default=None),
         "plateau_theta_err_max": max((ln["plateau_theta_err"] for ln in plateau), default=None),
         "plateau_polarization_max": max((ln["plateau_polarization"] for ln in plateau),

@@ -464,6 +464,13 @@ def noise_mean_field(n: dict) -> str:
     return table(["D", *[f"polarization at K = {f(k)} (mean field)" for k in ks]], body)
 
 
+def fig3_headings_shares(n: dict) -> str:
+    """The share of multi-cluster runs heading apart at each K, as one phrase."""
+    x = n["fig3"]["headings"]["per_k"]
+    return ("of such runs, " + ", ".join(f(p["share"], "pct") for p in x) + " for K = "
+            + ", ".join(f(p["k"]) for p in x))
+
+
 TABLES = {
     "rates": rates,
     "carried": carried,
@@ -472,6 +479,7 @@ TABLES = {
     "ca_k_verdict": ca_k_verdict,
     "fig3_headings": fig3_headings,
     "fig3_headings_k": fig3_headings_k,
+    "fig3_headings_shares": fig3_headings_shares,
     "noise_kc": noise_kc,
     "noise_mean_field": noise_mean_field,
     "noise_dt": noise_dt,

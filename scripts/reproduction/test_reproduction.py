@@ -164,7 +164,7 @@ class Verdicts(unittest.TestCase):
                 (1, 100.0, 0.2): [{"theta_err": 0.0, "status": "ok"}] * 3
                 + [{"theta_err": 1.0, "status": "ok"}]}
         ln = beyond.threshold_line(ks, runs, (1, 100.0), 1e-5, 100.0)
-        self.assertEqual([s["share"] for s in ln["sync"]], [0.0, 0.25, 0.75])
+        self.assertEqual(ln["sync"], [0.0, 0.25, 0.75])
         self.assertEqual(ln["k_min"], 0.2)
         self.assertEqual(ln["bracket"], [10.0, 20.0])
         # Halfway in ln K between 0.1 and 0.2: √0.02.
