@@ -361,6 +361,8 @@ def finite_size(e: Engine) -> dict:
                           "grid step"]
     out["onset_big_min"] = min(big, default=None)
     out["onset_big_max"] = max(big, default=None)
+    out["onset_big_text"] = ("—" if not big else f"{min(big):g}" if min(big) == max(big)
+                             else f"{min(big):g} … {max(big):g}")
     out["rc_answer"] = (
         "Both, and they part: the synchronization onset is the model's (the same for N = 100 "
         "… 1000), the criterion λ2(G0) = 0.1 is N = 100's (it moves with N)" if grows and fixed
