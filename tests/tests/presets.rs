@@ -27,6 +27,7 @@ fn every_preset_parses() {
         names,
         [
             "fig2_g0.toml",
+            "fig3_headings.toml",
             "fig3_r.toml",
             "fig4_r.toml",
             "fig4_r_refined.toml",
@@ -41,8 +42,13 @@ fn every_preset_parses() {
             "fig8_noise_k.toml",
             "fig8_noise_k_drift_d.toml",
             "fig8_noise_k_drift_sqrt2d.toml",
+            "finite_size.toml",
+            "finite_size_g0.toml",
+            "noise_criticality.toml",
+            "noise_criticality_drift.toml",
             "quick.toml",
             "spread_r.toml",
+            "threshold.toml",
             "weak_coupling_t_end.toml",
             "weak_coupling_window.toml"
         ]
@@ -50,12 +56,58 @@ fn every_preset_parses() {
     for name in names {
         let s = preset(&name);
         assert_eq!(format!("{}.toml", s.name), name, "the name is the file's");
-        assert!(
-            s.points
-                .iter()
-                .all(|p| p.params.n_agents == 100 && p.params.dt == 0.01)
-        );
+        // The paper's N and dt, except where an experiment beyond the paper varies them.
+        if !BEYOND.contains(&name.as_str()) {
+            assert!(
+                s.points
+                    .iter()
+                    .all(|p| p.params.n_agents == 100 && p.params.dt == 0.01),
+                "{name}"
+            );
+        }
     }
+}
+
+/// The presets of the experiments beyond the paper that vary N or dt.
+const BEYOND: [&str; 5] = [
+    "finite_size.toml",
+    "finite_size_g0.toml",
+    "noise_criticality.toml",
+    "noise_criticality_drift.toml",
+    "threshold.toml",
+];
+
+#[test]
+fn the_experiments_beyond_the_paper_keep_its_density_and_vary_what_they_say() {
+    // (e) and (f): N varies with L = √N, so that N/L² stays the paper's 100/10².
+    for name in ["threshold.toml", "finite_size.toml", "finite_size_g0.toml"] {
+        let s = preset(name);
+        for p in s.points.iter() {
+            let density = p.params.n_agents as f64 / (p.params.box_side * p.params.box_side);
+            assert!((density - 1.0).abs() < 1e-12, "{name}: N/L² = {density}");
+        }
+    }
+    let fs = preset("finite_size.toml");
+    let ns: Vec<f64> = distinct(&fs, |p| p.n_agents as f64);
+    assert_eq!(ns, [50.0, 100.0, 200.0, 500.0, 1000.0]);
+    let th = preset("threshold.toml");
+    assert_eq!(distinct(&th, |p| p.t_end), [150.0, 200.0, 300.0, 500.0]);
+    assert_eq!(th.job_count(), 26 * 4 * 3 * 10);
+    // (d): K = 0 … 0.3 in steps of 0.01, the paper's three D, three dt, 20 realizations, r = 5.
+    let nc = preset("noise_criticality.toml");
+    assert_eq!(distinct(&nc, |p| p.coupling).len(), 31);
+    assert_eq!(distinct(&nc, |p| p.noise), [0.01, 0.04, 0.08]);
+    assert_eq!(distinct(&nc, |p| p.dt), [0.005, 0.01, 0.02]);
+    assert_eq!((nc.realizations, nc.job_count()), (20, 31 * 3 * 3 * 20));
+    assert!(nc.points.iter().all(|p| p.params.radius == 5.0
+        && p.params.noise_scheme == flocksweep_model::NoiseScheme::EulerMaruyama));
+    let drift = preset("noise_criticality_drift.toml");
+    assert!(
+        drift
+            .points
+            .iter()
+            .all(|p| p.params.noise_scheme != flocksweep_model::NoiseScheme::EulerMaruyama)
+    );
 }
 
 #[test]
