@@ -7,20 +7,12 @@ from __future__ import annotations
 import math
 
 from .engine import Engine, rows
-from .stats import (D_EFF, first_crossing, half_polarization_x, mean, mean_field_polarization,
+from .stats import (D_EFF, by, first_crossing, half_polarization_x, mean, mean_field_polarization,
                     nearest, onset, ou_theta_err, wilson)
 
 THETA_T = 1e-5
 THETA_TS = (1e-3, 1e-5, 1e-7)
 N_AGENTS = 100
-
-
-def grouped(rows_: list[dict], *keys: str) -> dict:
-    out: dict = {}
-    for row in rows_:
-        key = tuple(round(row[k], 9) if isinstance(row[k], float) else row[k] for k in keys)
-        out.setdefault(key, []).append(row)
-    return out
 
 
 def share(ok: list[bool]) -> dict:
@@ -68,7 +60,7 @@ def criticality_lines(folder, scheme_col: bool) -> dict:
             "polarization_sem"] + (["noise_scheme"] if scheme_col else [])
     s = rows(folder / "summary.parquet", cols)
     out: dict = {}
-    for key, pts in sorted(grouped(s, *(["noise_scheme"] if scheme_col else []), "noise",
+    for key, pts in sorted(by(s, *(["noise_scheme"] if scheme_col else []), "noise",
                                    "dt").items()):
         scheme = key[0] if scheme_col else "euler-maruyama"
         d, dt = key[-2], key[-1]
@@ -216,8 +208,6 @@ def threshold_line(ks: list[float], groups: dict, key: tuple, theta_t: float,
         a, b = sync[i - 1], sync[i]
         frac = (0.5 - a) / (b - a) if b != a else 1.0
         k_half = math.exp(math.log(below) + frac * (math.log(k_min) - math.log(below)))
-    elif i == 0:
-        k_half = None
     return {"theta_t": theta_t, "t_end": t_end, "sync": sync, "k_min": k_min,
             "k_below": below, "k_min_is_bound": i == 0, "k_half": k_half,
             "product": k_half * t_end if k_half is not None else None,
@@ -233,7 +223,7 @@ def threshold(e: Engine) -> dict:
     # which this checks at the engine's θ_T for every run.
     reread_mismatch = sum((r["theta_err"] < THETA_T) != r["synchronized"] for r in ok)
     floor = min(r["theta_err"] for r in ok if r["theta_err"] > 0)
-    groups = grouped(runs_, "n", "t_end", "k")
+    groups = by(runs_, "n", "t_end", "k")
     ns = sorted({r["n"] for r in runs_})
     t_ends = sorted({round(r["t_end"], 9) for r in runs_})
     ks = sorted({round(r["k"], 9) for r in runs_})
@@ -312,7 +302,7 @@ def finite_size(e: Engine) -> dict:
         rs = [x["r"] for x in line]
         rc = first_crossing(rs, [x["lambda2_g0_mean"] for x in line], 0.1)
         pts = sorted((x for x in s if x["n"] == n), key=lambda x: x["r"])
-        groups = grouped([r for r in runs_ if r["n"] == n and r["status"] == "ok"], "r")
+        groups = by([r for r in runs_ if r["n"] == n and r["status"] == "ok"], "r")
         sync = [share([g["theta_err"] < THETA_T for g in groups[(round(p["r"], 9),)]])
                 for p in pts]
         prs = [p["r"] for p in pts]

@@ -9,21 +9,12 @@ from collections import defaultdict
 
 from . import beyond, checks, refinement
 from .engine import Engine, final_headings, final_positions, observables, rows
-from .stats import (D_EFF, angle_gap_deg, circular_mean_deg, compass, first_crossing, mean,
+from .stats import (D_EFF, angle_gap_deg, by, circular_mean_deg, compass, first_crossing, mean,
                     mean_field_polarization, nearest, onset, ou_theta_err, sd, spearman, wilson)
 
 THETA_T = 1e-5
 N_AGENTS = 100
 DT = 0.01
-
-
-def by(rows_: list[dict], *keys: str) -> dict:
-    """Rows grouped by the values of `keys` (rounded, so that float grid values match)."""
-    out = defaultdict(list)
-    for row in rows_:
-        out[tuple(round(row[k], 9) if isinstance(row[k], float) else row[k]
-                  for k in keys)].append(row)
-    return out
 
 
 def values(rows_: list[dict], key: str) -> list:
@@ -210,11 +201,8 @@ def cluster_headings(e: Engine) -> dict:
         lo, hi = wilson(kk, nn)
         per_k.append({"k": k, "apart": kk, "multi": nn, "share": kk / nn if nn else 0.0,
                       "lo": lo, "hi": hi})
-    where = [c for c in cells if c["apart"]["k"] * 2 > c["apart"]["n"] > 0]
     return {"cells": cells, "ks": ks, "rs": sorted({c["r"] for c in cells}), "per_k": per_k,
             "threshold": HEADINGS_APART,
-            "apart_ks": ", ".join(f"{k:g}" for k in sorted({c["k"] for c in where})),
-            "apart_cells": len(where),
             "figure": e.plot(folder, "fig3-heading-spread.png",
                              ["--z", "cluster_heading_spread", "--x", "r", "--series", "k",
                               "--right", "none", "--scale", "linear"])}

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections import defaultdict
 
 
 def mean(xs: list[float]) -> float:
@@ -169,3 +170,12 @@ D_EFF = {
     "drift-d": lambda d, dt: d * d * dt / 2,
     "drift-sqrt2d": lambda d, dt: d * dt,
 }
+
+
+def by(rows_: list[dict], *keys: str) -> dict:
+    """Rows grouped by the values of `keys` (rounded, so that float grid values match)."""
+    out = defaultdict(list)
+    for row in rows_:
+        out[tuple(round(row[k], 9) if isinstance(row[k], float) else row[k]
+                  for k in keys)].append(row)
+    return out
