@@ -165,7 +165,12 @@ def run_sections(engine: Engine, args: argparse.Namespace, earlier: dict | None)
     numbers["meta"]["carried"] = sorted(n for n, c in made_by.items()
                                         if args.only and n not in args.only)
     sweeps = dict((earlier or {}).get("meta", {}).get("sweeps", {})) if args.only else {}
-    sweeps.update(engine.sweep_log)
+    for name, log in engine.sweep_log.items():
+        old = sweeps.get(name)
+        # A resume that ran no job (the same jobs, the same compute) rewrote the final files
+        # only: the row keeps the provenance of the run that computed them.
+        if not (old and (old["jobs"], old["job_cpu_s"]) == (log["jobs"], log["job_cpu_s"])):
+            sweeps[name] = log
     numbers["meta"]["sweeps"] = sweeps
     return numbers
 

@@ -7,19 +7,12 @@ from __future__ import annotations
 import math
 
 from .engine import Engine, rows
-from .stats import (D_EFF, by, first_crossing, half_polarization_x, mean, mean_field_polarization,
-                    nearest, onset, ou_theta_err, wilson)
+from .stats import (D_EFF, by, first_crossing, half_polarization_x, log_half_crossing, mean,
+                    mean_field_polarization, nearest, onset, ou_theta_err, share)
 
 THETA_T = 1e-5
 THETA_TS = (1e-3, 1e-5, 1e-7)
 N_AGENTS = 100
-
-
-def share(ok: list[bool]) -> dict:
-    """A share of runs with its 95 % Wilson interval."""
-    k, n = sum(ok), len(ok)
-    lo, hi = wilson(k, n)
-    return {"share": k / n if n else None, "k": k, "n": n, "lo": lo, "hi": hi}
 
 
 # -- (d) Noise criticality ------------------------------------------------------------------
@@ -203,11 +196,7 @@ def threshold_line(ks: list[float], groups: dict, key: tuple, theta_t: float,
     i = ks.index(k_min) if k_min is not None else None
     below = ks[i - 1] if i else None
     # The 50 % crossing interpolated in ln K between the two grid values that bracket it.
-    k_half = None
-    if i:
-        a, b = sync[i - 1], sync[i]
-        frac = (0.5 - a) / (b - a) if b != a else 1.0
-        k_half = math.exp(math.log(below) + frac * (math.log(k_min) - math.log(below)))
+    k_half = log_half_crossing(ks, sync, i) if i else None
     return {"theta_t": theta_t, "t_end": t_end, "sync": sync, "k_min": k_min,
             "k_below": below, "k_min_is_bound": i == 0, "k_half": k_half,
             "product": k_half * t_end if k_half is not None else None,

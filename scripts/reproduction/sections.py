@@ -41,6 +41,16 @@ def sync_raw(runs_: list[dict], keys: tuple[str, ...]) -> dict:
     return out
 
 
+def sync_ci(row: dict, share: float | None = None) -> tuple[float, float] | None:
+    """The 95 % interval of a synchronized share at one grid point: a summary row's Wilson
+    interval over its successful realizations (of `share`, the row's sync fraction unless
+    given), a mesh node's own interval where it was computed, and None where it was filled."""
+    if "computed" in row:
+        return (row["sync_fraction_lo"], row["sync_fraction_hi"]) if row["computed"] else None
+    n = row["realizations"] - row["failed"]
+    return wilson(round((row["sync_fraction"] if share is None else share) * n), n)
+
+
 # -- Fig. 1 ---------------------------------------------------------------------------------
 
 def fig1(e: Engine) -> dict:
@@ -251,10 +261,12 @@ def fig4(e: Engine) -> dict:
         cells = []
         for k in ks:
             row = one(s, r=r, k=k)
+            sraw = raw[(k, round(row["r"], 9))]
             cells.append({"theta_err": row["theta_err_mean"],
                           "theta_err_raw": row["theta_err_raw_mean"],
-                          "sync": row["sync_fraction"],
-                          "sync_raw": raw[(k, round(row["r"], 9))],
+                          "sync": row["sync_fraction"], "sync_ci": sync_ci(row),
+                          "sync_raw": sraw, "sync_raw_ci": sync_ci(row, sraw),
+                          "runs": row["realizations"] - row["failed"],
                           "clusters": row["clusters_mean"]})
         table.append({"r": one(s, r=r)["r"], "by_k": cells,
                       "lambda2": one(s, r=r, k=ks[0])["lambda2_g0_mean"]})
@@ -305,6 +317,19 @@ def fig4(e: Engine) -> dict:
 CA_R = (0.5, 0.9, 1.25, 1.625, 2.0, 2.75, 3.875, 5.0)
 
 
+def onset_sharpness(line: list[dict], rs: list[float], at: float | None) -> dict:
+    """How sharp an onset is: the synchronized share, with its interval, at the onset's r and
+    at the r below it (None where there is no such r)."""
+    def point(i):
+        if i is None or i < 0:
+            return None
+        x = line[i]
+        ci = sync_ci(x)
+        return {"r": x["r"], "share": x["sync_fraction"], "ci": list(ci) if ci else None}
+    i = rs.index(at) if at is not None else None
+    return {"at_onset": point(i), "below_onset": point(i - 1 if i is not None else None)}
+
+
 def plane_numbers(s: list[dict], raw: dict | None) -> dict:
     """What the report says of a K–r plane: per K the r from which it synchronizes, r_c, the
     K threshold and C_a along r."""
@@ -314,10 +339,12 @@ def plane_numbers(s: list[dict], raw: dict | None) -> dict:
     for k in ks:
         ok = [grid.get((k, r)) for r in rs]
         big = [r for r in rs if r >= 1.0]
-        sync = [grid[(k, r)]["sync_fraction"] >= 0.5 for r in big if (k, r) in grid]
-        row = {"k": k, "onset": onset([r for r in big if (k, r) in grid], sync),
+        line = [grid[(k, r)] for r in big if (k, r) in grid]
+        lr = [x["r"] for x in line]
+        row = {"k": k, "onset": onset(lr, [x["sync_fraction"] >= 0.5 for x in line]),
                "sync_r5": ok[-1]["sync_fraction"] if ok[-1] else None,
                "theta_err_r5": ok[-1]["theta_err_mean"] if ok[-1] else None}
+        row.update(onset_sharpness(line, lr, row["onset"]))
         if raw is not None:
             sraw = [raw[(k, r)] >= 0.5 for r in big if (k, r) in raw]
             row["onset_raw"] = onset([r for r in big if (k, r) in raw], sraw)
@@ -503,12 +530,12 @@ def fig4_refined(e: Engine) -> dict:
         done = [m for m in line if m["computed"]]
         rs = [m["r"] for m in done]
         spacings = sorted({round(b - a, 9) for a, b in zip(rs, rs[1:])})
+        at = onset(rs, [m["sync_fraction"] >= 0.5 for m in done])
         per_k.append({
             "k": k, "computed": len(done), "points": len(line),
-            "rc": rc, "rc_resolution": bracket,
-            "onset": onset(rs, [m["sync_fraction"] >= 0.5 for m in done]),
+            "rc": rc, "rc_resolution": bracket, "onset": at,
             "finest": spacings[0] if spacings else None,
-        })
+        } | onset_sharpness(done, rs, at))
     # The computed points that the 0.1-spaced fig4_r preset also ran (the same r, bit for
     # bit): their summary rows must be equal.
     coarse = e.sweep("fig4_r")
@@ -730,11 +757,7 @@ def threshold_scan(e: Engine, preset: str, axis: str) -> dict:
             # The threshold lies in (K below, k_sync]; the 50 % crossing interpolated in ln K
             # between them.
             k_below = kk[i - 1] if i else None
-            k_half = None
-            if i:
-                frac = (0.5 - sync[i - 1]) / (sync[i] - sync[i - 1])
-                k_half = math.exp(math.log(k_below)
-                                  + frac * (math.log(k_sync) - math.log(k_below)))
+            k_half = log_half_crossing(kk, sync, i) if i else None
             n_ok = [counts[(round(k, 9), r, a)] for k in kk]
             lines.append({
                 axis: a, "sync": sync, "sync_raw": sraw, "k_sync": k_sync, "runs": n_ok,

@@ -112,6 +112,20 @@ def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
     return max(0.0, centre - half), min(1.0, centre + half)
 
 
+def share(ok: list[bool]) -> dict:
+    """A share of runs with its 95 % Wilson interval."""
+    k, n = sum(ok), len(ok)
+    lo, hi = wilson(k, n)
+    return {"share": k / n if n else None, "k": k, "n": n, "lo": lo, "hi": hi}
+
+
+def log_half_crossing(xs: list[float], ys: list[float], i: int, level: float = 0.5) -> float:
+    """Where `ys` crosses `level` between xs[i − 1] and xs[i], interpolated in ln x."""
+    a, b = ys[i - 1], ys[i]
+    frac = (level - a) / (b - a) if b != a else 1.0
+    return math.exp(math.log(xs[i - 1]) + frac * (math.log(xs[i]) - math.log(xs[i - 1])))
+
+
 def bessel_ratio(x: float) -> float:
     """I1(x)/I0(x), x ≥ 0: from the two power series up to x = 50 (their terms peak near
     m = x/2, so 400 terms reach double precision), beyond it from the asymptotic expansion

@@ -18,6 +18,16 @@ def table(head: list[str], body: list[list[str]]) -> str:
     return "\n".join(lines)
 
 
+def share_ci(share: float | None, ci) -> str:
+    """A share with its 95 % interval: "60 % (31–83 %)"; "(filled)" where the point was not
+    computed."""
+    if share is None:
+        return "—"
+    if ci is None:
+        return f"{f(share, 'pct')} (filled)"
+    return f"{f(share, 'pct')} ({100 * ci[0]:.0f}–{100 * ci[1]:.0f} %)"
+
+
 def runs(n: dict) -> str:
     body = []
     for preset, s in sorted(n["meta"]["sweeps"].items()):
@@ -53,8 +63,8 @@ def fig2_connected(n: dict) -> str:
     rs = [p["r"] for p in x["per_r"]]
     picked = sorted({nearest(rs, r) for r in
                      (1.0, 1.1, 1.2, 1.3, 1.4, 1.5, 1.6, 1.7, 1.8, 2.0, 2.5, 3.0)})
-    body = [[f(p["r"]), f"{f(p['connected_share'], 'pct')} ({100 * p['connected_lo']:.0f}–"
-                        f"{100 * p['connected_hi']:.0f} %)", f(p["mean"])]
+    body = [[f(p["r"]), share_ci(p["connected_share"], (p["connected_lo"], p["connected_hi"])),
+             f(p["mean"])]
             for p in x["per_r"] if p["r"] in picked]
     return table(["r", f"G0 connected (of {x['realizations']} initial conditions; 95 % Wilson "
                   "interval)", "mean λ2(G0)"], body)
@@ -131,23 +141,34 @@ def fig4(n: dict) -> str:
 def fig4_raw(n: dict) -> str:
     x = n["fig4"]
     ks = x["ks"]
-    head = ["r", *[f"share synchronized, K = {f(k)}: θ_err / θ_err_raw" for k in ks],
+    runs = x["table"][0]["by_k"][0]["runs"]
+    head = ["r", *[f"share synchronized, K = {f(k)}: θ_err / θ_err_raw (95 % Wilson, of {runs})"
+                   for k in ks],
             *[f"θ_err_raw, K = {f(k)}" for k in ks]]
     body = [[f(t["r"]),
-             *[f"{f(c['sync'], 'pct')} / {f(c['sync_raw'], 'pct')}" for c in t["by_k"]],
+             *[f"{share_ci(c['sync'], c['sync_ci'])} / {share_ci(c['sync_raw'], c['sync_raw_ci'])}"
+               for c in t["by_k"]],
              *[f(c["theta_err_raw"]) for c in t["by_k"]]] for t in x["table"]]
     return table(head, body)
+
+
+def sharpness(p: dict) -> list[str]:
+    """Two cells: the synchronized share at an onset's r and at the r below it."""
+    return [f"{share_ci(q['share'], q['ci'])} at r = {f(q['r'], 'g4')}" if q else "—"
+            for q in (p.get("at_onset"), p.get("below_onset"))]
 
 
 def onsets(key: str, raw: bool):
     def make(n: dict) -> str:
         x = n[key]
-        head = ["K", "synchronized (≥ half the runs) at every r from"]
+        head = ["K", "synchronized (≥ half the runs) at every r from",
+                "share synchronized there (95 % interval)", "at the r below"]
         if raw:
-            head.append("the same with θ_err_raw")
+            head.append("the onset with θ_err_raw")
         body = []
         for p in x["per_k"][:12]:
-            row = [f(p["k"], "g4"), f(p["onset"], "g4") if p["onset"] is not None else "never"]
+            row = [f(p["k"], "g4"), f(p["onset"], "g4") if p["onset"] is not None else "never",
+                   *sharpness(p)]
             if raw:
                 row.append(f(p["onset_raw"], "g4") if p["onset_raw"] is not None else "never")
             body.append(row)
@@ -171,15 +192,20 @@ def levels(n: dict) -> str:
 
 def fig4_refined(n: dict) -> str:
     return table(["K", "points computed", "finest spacing", "r_c (λ2(G0) = 0.1)",
-                  "bracketed within", "sync fraction ≥ 0.5 at every r from"],
+                  "bracketed within", "sync fraction ≥ 0.5 at every r from",
+                  "share synchronized there (95 % interval)", "at the computed r below"],
                  [[f(p["k"]), f"{p['computed']} of {p['points']}", f(p["finest"]), f(p["rc"]),
-                   f(p["rc_resolution"]), f(p["onset"]) if p["onset"] is not None else "never"]
+                   f(p["rc_resolution"]), f(p["onset"]) if p["onset"] is not None else "never",
+                   *sharpness(p)]
                   for p in n["fig4_refined"]["per_k"]])
 
 
 def fig5_100_onsets(n: dict) -> str:
-    return table(["K", "sync fraction ≥ 0.5 at every r from"],
-                 [[f(p["k"]), f(p["onset"]) if p["onset"] is not None else "never"]
+    return table(["K", "sync fraction ≥ 0.5 at every r from",
+                  "share synchronized there (95 % interval; a filled node has none)",
+                  "at the r below"],
+                 [[f(p["k"]), f(p["onset"]) if p["onset"] is not None else "never",
+                   *sharpness(p)]
                   for p in n["fig5_100"]["onsets"]])
 
 
@@ -198,12 +224,11 @@ def scan_sync(key: str, axis: str, label: str):
         out = []
         for pr in x["per_r"]:
             head = ["K", *[f"{label} = {f(ln[axis])}" for ln in pr["lines"]]]
-            body = [[f(k), *[f"{f(ln['sync'][i], 'pct')} ({100 * ln['sync_ci'][i][0]:.0f}–"
-                                 f"{100 * ln['sync_ci'][i][1]:.0f})" for ln in pr["lines"]]]
+            body = [[f(k), *[share_ci(ln["sync"][i], ln["sync_ci"][i]) for ln in pr["lines"]]]
                     for i, k in enumerate(x["ks"])]
             runs = x["per_r"][0]["lines"][0]["runs"][0]
             out.append(f"*r = {f(pr['r'])}: share of runs synchronized (θ_err < θ_T) of "
-                       f"{runs} per point, with its 95 % Wilson interval in %*\n\n"
+                       f"{runs} per point, with its 95 % Wilson interval*\n\n"
                        + table(head, body))
         return "\n\n".join(out)
     return make
@@ -265,8 +290,7 @@ def share_text(x: dict) -> str:
     """A share of runs with its 95 % Wilson interval: "60 % (31–83 %) of 10"."""
     if not x["n"]:
         return "— (no runs)"
-    return (f"{f(x['share'], 'pct')} ({100 * x['lo']:.0f}–{100 * x['hi']:.0f} %) "
-            f"of {x['n']}")
+    return f"{share_ci(x['share'], (x['lo'], x['hi']))} of {x['n']}"
 
 
 def fig3_headings(n: dict) -> str:
@@ -386,10 +410,11 @@ def carried(n: dict) -> str:
         return ""
     made = meta.get("made_by", {})
     items = ", ".join(f"{name} (`{made.get(name, '?')}`)" for name in names)
-    return (f"**Carried over:** this run (`--only`) regenerated "
-            f"{len(meta.get('made_by', {})) - len(names)} sections; the numbers and figures of "
-            f"{len(names)} come unchanged from the earlier run that made them, by the commit "
-            f"named: {items}. Their sweeps' rows below are that run's.\n\n")
+    fresh = len(made) - len(names)
+    return (f"**Carried over:** this run (`--only`) regenerated {fresh} "
+            f"section{'s' if fresh != 1 else ''}; the numbers and figures of {len(names)} come "
+            f"unchanged from the earlier run that made them, by the commit named: {items}. "
+            "Their sweeps' rows below are that run's.\n\n")
 
 
 def fig3_headings_k(n: dict) -> str:

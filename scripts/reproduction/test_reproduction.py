@@ -58,6 +58,31 @@ class Stats(unittest.TestCase):
         self.assertAlmostEqual(stats.wilson(0, 20)[1], 0.1611, places=4)
         self.assertAlmostEqual(stats.wilson(20, 20)[0], 1 - 0.1611, places=4)
 
+    def test_the_half_crossing_is_interpolated_in_log_k(self):
+        # 0.2 at K = 0.1 and 0.8 at K = 1: the middle in ln K is √(0.1 · 1).
+        ks, ys = [0.01, 0.1, 1.0], [0.0, 0.2, 0.8]
+        self.assertAlmostEqual(stats.log_half_crossing(ks, ys, 2), math.sqrt(0.1), places=12)
+        # A crossing at the upper grid value itself.
+        self.assertAlmostEqual(stats.log_half_crossing([1.0, 2.0], [0.0, 0.5], 1), 2.0)
+
+    def test_an_onsets_sharpness_names_the_share_there_and_below(self):
+        line = [{"r": r, "sync_fraction": v, "realizations": 10, "failed": f}
+                for r, v, f in ((1.0, 0.1, 0), (1.5, 0.3, 0), (2.0, 0.6, 0), (2.5, 1.0, 2))]
+        rs = [x["r"] for x in line]
+        at = stats.onset(rs, [x["sync_fraction"] >= 0.5 for x in line])
+        got = sections.onset_sharpness(line, rs, at)
+        self.assertEqual(got["at_onset"]["r"], 2.0)
+        self.assertEqual(got["at_onset"]["ci"], list(stats.wilson(6, 10)))
+        self.assertEqual(got["below_onset"]["share"], 0.3)
+        # The interval is over the successful realizations only: 8 of 8 at r = 2.5.
+        self.assertEqual(sections.sync_ci(line[3]), stats.wilson(8, 8))
+        # A filled mesh node carries no interval of its own; no onset, no row.
+        self.assertIsNone(sections.sync_ci({"computed": False, "sync_fraction": 0.5}))
+        self.assertEqual(sections.onset_sharpness(line, rs, None),
+                         {"at_onset": None, "below_onset": None})
+        self.assertEqual(tables.share_ci(0.6, (0.3127, 0.8318)), "60 % (31–83 %)")
+        self.assertEqual(tables.share_ci(0.6, None), "60 % (filled)")
+
     def test_mean_field_polarization_of_the_noisy_kuramoto_model(self):
         # I1(1)/I0(1) = 0.565159/1.266066 (Abramowitz & Stegun, table 9.8).
         self.assertAlmostEqual(stats.bessel_ratio(1.0), 0.565159 / 1.266066, places=6)
