@@ -430,6 +430,22 @@ def fig5_25(e: Engine) -> dict:
 
 # -- Fig. 5 on the paper's 100 × 100 mesh, adaptive -------------------------------------------
 
+UNSETTLED_TREND = 0.5
+
+
+def unsettled(computed: list[dict]) -> dict:
+    """The computed nodes still falling at t_end: θ_err's last windowed sample at most half its
+    first (the mean `theta_err_trend`), and of those the ones not yet below θ_T, where a longer
+    run could move the point across the threshold."""
+    falling = [m for m in computed if m["theta_err_trend_mean"] is not None
+               and m["theta_err_trend_mean"] <= UNSETTLED_TREND]
+    open_ = [m for m in falling if m["theta_err_mean"] >= THETA_T]
+    return {"trend_max": UNSETTLED_TREND, "computed": len(computed), "falling": len(falling),
+            "above_threshold": len(open_),
+            "k_range": [min(m["k"] for m in open_), max(m["k"] for m in open_)] if open_ else None,
+            "r_range": [min(m["r"] for m in open_), max(m["r"] for m in open_)] if open_ else None}
+
+
 def fig5_100(e: Engine) -> dict:
     folder = e.sweep("fig5_k_r_adaptive")
     mesh = rows(folder / "mesh.parquet")
@@ -455,6 +471,9 @@ def fig5_100(e: Engine) -> dict:
         # majority synchronized whose mean θ_err the unsynchronized runs lift above θ_T.
         "majority_but_mean_above": sum(1 for m in mesh if m["sync_fraction"] >= 0.5
                                        and m["theta_err_mean"] >= THETA_T),
+        "majority_but_mean_above_computed": sum(
+            1 for m in computed if m["sync_fraction"] >= 0.5 and m["theta_err_mean"] >= THETA_T),
+        "unsettled": unsettled(computed),
         "figures": {
             # The fill is marked: a dot at every computed point (issue 35, provenance).
             "theta_err": e.plot(folder, "fig5-theta_err-k-r-100.png",
@@ -463,9 +482,11 @@ def fig5_100(e: Engine) -> dict:
                                ["--z", "clusters", "--show", "computed", *HEATMAP_KR]),
             # Where θ_err was still falling at t_end (the last over the first sample of the
             # window, MODEL.md §3.3): a longer run would change the diagram there.
+            # Capped at 1: a run whose clusters changed inside the window has θ_err jump,
+            # with trends up to 10¹⁰, and would otherwise set the scale.
             "unsettled": e.plot(folder, "fig5-theta_err_trend-k-r-100.png",
-                                ["--z", "theta_err_trend", "--scale", "log", "--show",
-                                 "computed", *HEATMAP_KR]),
+                                ["--z", "theta_err_trend", "--scale", "log", "--zmax", "1",
+                                 "--show", "computed", *HEATMAP_KR]),
             "computed": e.plot(folder, "fig5-computed-k-r-100.png",
                                ["--z", "theta_err", "--show", "computed", *HEATMAP_KR]),
             "sync": e.plot(folder, "fig5-sync-k-r-100.png",

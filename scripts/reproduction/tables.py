@@ -496,7 +496,48 @@ def fig3_headings_shares(n: dict) -> str:
             + ", ".join(f(p["k"]) for p in x))
 
 
+def fig5_100_mean_vs_majority(n: dict) -> str:
+    """Why the onset table and Fig. 5a's θ_T contour part: the nodes where most runs
+    synchronize and the rest lift the mean above θ_T (empty for numbers made before these
+    keys)."""
+    x = n["fig5_100"]
+    if "majority_but_mean_above" not in x:
+        return ""
+    k2 = x["onsets"][-1]
+    return (
+        "The onset reads the sync fraction, the share of runs with θ_err < θ_T; Fig. 5a draws "
+        "the mean θ_err, and its white contour is where that mean crosses θ_T. The two part "
+        "where a majority of runs synchronizes and the others, far above θ_T, lift the mean "
+        f"over it: at {f(x['majority_but_mean_above'])} of the {f(x['points'])} nodes "
+        f"({f(x['majority_but_mean_above_computed'])} of the {f(x['computed'])} computed ones). "
+        f"So the row K = {f(k2['k'])} reads r = {f(k2['onset'], 'g4')} while Fig. 5a's "
+        "contours close around the band just above it: there the sync fraction map below "
+        "shows a majority, and the mean does not reach θ_T.")
+
+
+def fig5_100_unsettled(n: dict) -> str:
+    """Where Fig. 5 had not settled at t_end (empty for numbers made before these keys)."""
+    x = n["fig5_100"].get("unsettled")
+    if x is None:
+        return ""
+    figure = f"\n\n![θ_err trend, 100 × 100](figures/{n['fig5_100']['figures']['unsettled']})"
+    head = (f"**Is t = 500 long enough?** The map below draws `theta_err_trend`, θ_err's last "
+            "sample of the window over its first (MODEL.md §3.4), capped at 1 (a run whose "
+            "clusters change inside the window has θ_err jump, with trends up to 10¹⁰). At "
+            f"{f(x['falling'])} of the {f(x['computed'])} computed points θ_err at least halved "
+            f"within the window (trend ≤ {f(x['trend_max'])}): still falling at t_end.")
+    if not x["above_threshold"]:
+        return (head + " None of them is above θ_T, so a longer run would move no point across "
+                "it." + figure)
+    (k0, k1), (r0, r1) = x["k_range"], x["r_range"]
+    return (head + f" {f(x['above_threshold'])} of them are still above θ_T, at K = {f(k0)} … "
+            f"{f(k1)} and r = {f(r0)} … {f(r1)}: there a longer run could move the point across "
+            "the threshold and the diagram's boundary with it." + figure)
+
+
 TABLES = {
+    "fig5_100_mean_vs_majority": fig5_100_mean_vs_majority,
+    "fig5_100_unsettled": fig5_100_unsettled,
     "rates": rates,
     "carried": carried,
     "collisions": collisions,

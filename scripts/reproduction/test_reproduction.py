@@ -83,6 +83,23 @@ class Stats(unittest.TestCase):
         self.assertEqual(tables.share_ci(0.6, (0.3127, 0.8318)), "60 % (31–83 %)")
         self.assertEqual(tables.share_ci(0.6, None), "60 % (filled)")
 
+    def test_fig5s_unsettled_sentence_follows_its_counts(self):
+        x = {"figures": {"unsettled": "u.png"},
+             "unsettled": {"trend_max": 0.5, "computed": 40, "falling": 0,
+                           "above_threshold": 0, "k_range": None, "r_range": None}}
+        text = tables.fig5_100_unsettled({"fig5_100": x})
+        self.assertIn("At 0 of the 40 computed points", text)
+        self.assertIn("None of them is above θ_T", text)
+        self.assertIn("(figures/u.png)", text)
+        x["unsettled"] |= {"falling": 7, "above_threshold": 3, "k_range": [0.5, 2.0],
+                           "r_range": [1.0, 1.4]}
+        text = tables.fig5_100_unsettled({"fig5_100": x})
+        self.assertIn("3 of them are still above θ_T, at K = 0.5 … 2 and r = 1 … 1.4", text)
+        self.assertNotIn("None of them", text)
+        # Numbers made before the key render no sentence rather than a wrong one.
+        self.assertEqual(tables.fig5_100_unsettled({"fig5_100": {}}), "")
+        self.assertEqual(tables.fig5_100_mean_vs_majority({"fig5_100": {}}), "")
+
     def test_mean_field_polarization_of_the_noisy_kuramoto_model(self):
         # I1(1)/I0(1) = 0.565159/1.266066 (Abramowitz & Stegun, table 9.8).
         self.assertAlmostEqual(stats.bessel_ratio(1.0), 0.565159 / 1.266066, places=6)

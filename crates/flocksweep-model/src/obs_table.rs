@@ -462,7 +462,7 @@ observable_list! {
     /// θ_err's trend over the averaging window: its last sample over its first (1: flat;
     /// below 1: still falling at t_end; 1 when both are 0, absent when only the first is).
     THETA_ERR_TREND theta_err_trend: MaybeReal {
-        label: "θ_err trend over the window (last / first sample)",
+        label: "θ_err trend (last / first in the window)",
         symbol: "θ_err trend",
         models: HEADINGS,
         display: Display::Log,

@@ -14,7 +14,9 @@ use flocksweep_model::params::param;
 use crate::error::{PlotError, Result};
 use crate::heatmap::{Guide, Heatmap, Layers};
 use crate::lines::{Lines, Series, reference_label};
-use crate::overlays::{OU_NOTE, Theory, check_log, ou_prediction, parse_lines, refuse_on_heatmap};
+use crate::overlays::{
+    OU_NOTE, Theory, check_log, ou_prediction, parse_lines, refuse_on_heatmap, refuse_on_lines,
+};
 use plotters::coord::Shift;
 use plotters::prelude::{DrawingArea, DrawingBackend};
 
@@ -118,6 +120,14 @@ pub struct PlotArgs {
     /// --kind lines).
     #[cfg_attr(feature = "clap", arg(long, value_enum, value_name = "THEORY"))]
     pub theory: Option<Theory>,
+    /// The top of heatmaps' colour scale: larger values take the top colour and are counted
+    /// in a note, e.g. --z theta_err_trend --zmax 1 to see where θ_err still fell, whatever
+    /// the runs whose clusters changed in the window [default: the largest value drawn].
+    #[cfg_attr(
+        feature = "clap",
+        arg(long, value_name = "V", allow_hyphen_values = true)
+    )]
+    pub zmax: Option<f64>,
 }
 
 /// What `--show` overlays.
@@ -148,6 +158,7 @@ impl PlotArgs {
             hline: Vec::new(),
             vline: Vec::new(),
             theory: None,
+            zmax: None,
         }
     }
 }
@@ -719,6 +730,7 @@ fn plan_lines(
     (x, series): (&str, Option<&str>),
     sel: &Selection,
 ) -> Result<Vec<Planned>> {
+    refuse_on_lines(summary, args.zmax, x)?;
     let right = match args.right.as_deref() {
         Some("none") => None,
         Some(name) => Some(summary.obs(name, args.errors)?),
@@ -893,6 +905,7 @@ fn heatmap(
         guide,
         notes,
         dots,
+        zmax: args.zmax,
         layers: Layers::All,
     }
 }
@@ -1569,6 +1582,16 @@ mod tests {
             ..PlotArgs::defaults(heat.path())
         });
         assert!(msg.contains("--hline 1: draws on line plots"), "{msg}");
+        // And the other way: a colour scale's top on a line plot.
+        let msg = refused(PlotArgs {
+            zmax: Some(1.0),
+            ..PlotArgs::defaults(dir.path())
+        });
+        assert!(
+            msg.contains("--zmax 1: sets the colour scale of heatmaps")
+                && msg.contains("line plot against k"),
+            "{msg}"
+        );
     }
 
     #[test]

@@ -62,6 +62,8 @@ pub(crate) struct Heatmap {
     pub(crate) notes: Vec<String>,
     /// A dot at each of these (x, y): the points a refining sweep computed (`--show computed`).
     pub(crate) dots: Vec<(f64, f64)>,
+    /// The top of the colour scale (`--zmax`): larger values take the top colour.
+    pub(crate) zmax: Option<f64>,
     /// Which layers to draw (all, but for a web page's raster cell layer).
     pub(crate) layers: Layers,
 }
@@ -110,6 +112,8 @@ struct Layout {
     y: Scale,
     z: Scale,
     bottom_label: Option<String>,
+    /// The `--zmax` tick's label ("≥1") and value, when values above it are clamped.
+    top_label: Option<(f64, String)>,
     notes: Vec<String>,
 }
 
@@ -158,7 +162,23 @@ impl Heatmap {
     fn layout(&self) -> Layout {
         let sizes = Sizes::for_width(900);
         let mut notes = self.notes.clone();
-        let values: Vec<f64> = self.z.iter().flatten().copied().collect();
+        let mut top_label = None;
+        let mut values: Vec<f64> = self.z.iter().flatten().copied().collect();
+        if let Some(m) = self.zmax {
+            let above = values.iter().filter(|v| **v > m).count();
+            if above > 0 {
+                let label = format!("≥{}", crate::style::fmt_num(m, 3));
+                notes.push(format!(
+                    "{above} cell{} above {} drawn in the top colour ({label})",
+                    if above == 1 { "" } else { "s" },
+                    crate::style::fmt_num(m, 3),
+                ));
+                top_label = Some((m, label));
+            }
+            for v in &mut values {
+                *v = v.min(m);
+            }
+        }
         let positive: Vec<f64> = values.iter().copied().filter(|v| *v > 0.0).collect();
         let mut bottom_label = None;
         let z = if self.log && !positive.is_empty() {
@@ -223,7 +243,7 @@ impl Heatmap {
         let left = y_label_area(&Axis::of_grid(y, &self.ys, max_ticks(ph, &sizes)), &sizes);
         let bar_x0 = pad + left + pw + sizes.label * 0.8;
         let bar_w = sizes.tick * 1.3;
-        let bar_labels = y_label_area(&self.z_axis(z, &bottom_label, &sizes), &sizes);
+        let bar_labels = y_label_area(&self.z_axis(z, (&bottom_label, &top_label), &sizes), &sizes);
         let width = bar_x0 + bar_w + bar_labels + pad;
         let header = Header::new(&self.title, &self.subtitle, &sizes, width);
         let notes = wrap_notes(&notes, &sizes, width);
@@ -241,20 +261,31 @@ impl Heatmap {
             y,
             z,
             bottom_label,
+            top_label,
             notes,
         }
     }
 
-    /// The colour bar's axis, its lowest tick relabelled when zeros are clamped to it.
-    fn z_axis(&self, z: Scale, bottom_label: &Option<String>, sizes: &Sizes) -> Axis {
-        let axis = Axis::new(z, max_ticks(PLOT.1, sizes));
-        match bottom_label {
-            Some(label) => axis.relabel(z.lo, label),
-            None => axis,
+    /// The colour bar's axis, its lowest tick relabelled when zeros are clamped to it and the
+    /// `--zmax` tick when values above it are.
+    fn z_axis(
+        &self,
+        z: Scale,
+        (bottom, top): (&Option<String>, &Option<(f64, String)>),
+        sizes: &Sizes,
+    ) -> Axis {
+        let mut axis = Axis::new(z, max_ticks(PLOT.1, sizes));
+        if let Some(label) = bottom {
+            axis = axis.relabel(z.lo, label);
         }
+        if let Some((m, label)) = top {
+            axis = axis.relabel(*m, label);
+        }
+        axis
     }
 
     fn colour(&self, z: &Scale, v: f64) -> RGBColor {
+        let v = self.zmax.map_or(v, |m| v.min(m));
         let v = if z.log { v.max(z.lo) } else { v };
         self.cmap.at(z.frac(v))
     }
@@ -408,7 +439,7 @@ impl Heatmap {
             (bar_x0.round() as i32, 0),
             ((bar_w + l.bar_labels).round() as u32, chart_h),
         );
-        let z_axis = self.z_axis(l.z, &l.bottom_label, s);
+        let z_axis = self.z_axis(l.z, (&l.bottom_label, &l.top_label), s);
         let mut bar = build(
             &bar_area,
             (0.0, l.top, l.bar_labels, x_label_area(s)),
@@ -481,5 +512,55 @@ mod tests {
         assert!((e[1] - 10f64.sqrt()).abs() < 1e-9);
         assert!(is_geometric(&[1.0, 10.0, 100.0]));
         assert!(!is_geometric(&[1.0, 2.0, 3.0]));
+    }
+
+    fn map(z: Vec<Option<f64>>, zmax: Option<f64>) -> Heatmap {
+        Heatmap {
+            title: "t".into(),
+            subtitle: String::new(),
+            x_label: "x".into(),
+            y_label: "y".into(),
+            z_label: "z".into(),
+            xs: vec![0.0, 1.0],
+            ys: vec![0.0, 1.0],
+            absent: vec![false; z.len()],
+            z,
+            running: false,
+            log: true,
+            cmap: Cmap::Viridis,
+            threshold: None,
+            guide: None,
+            notes: Vec::new(),
+            dots: Vec::new(),
+            zmax,
+            layers: Layers::All,
+        }
+    }
+
+    #[test]
+    fn zmax_tops_the_colour_scale_and_counts_what_it_clamps() {
+        // Ratios about a floor: two far above 1, which would stretch the scale to 10⁸.
+        let z = vec![Some(0.02), Some(0.5), Some(3.0e7), Some(40.0)];
+        let free = map(z.clone(), None).layout();
+        assert_eq!(free.z.hi, 1e8);
+        let m = map(z, Some(1.0));
+        let l = m.layout();
+        assert_eq!((l.z.lo, l.z.hi), (0.01, 1.0));
+        assert!(
+            l.notes
+                .iter()
+                .any(|n| n.contains("2 cells above 1 drawn in the top colour (≥1)")),
+            "{:?}",
+            l.notes
+        );
+        // The colour bar's top tick says so.
+        let (svg, _) = crate::render::render_svg(&m).unwrap();
+        assert!(svg.lines().any(|l| l.trim() == "≥1"), "no ≥1 tick");
+        // A clamped value takes the colour of the top, a value below it its own.
+        assert_eq!(m.colour(&l.z, 3.0e7), m.colour(&l.z, 1.0));
+        assert_ne!(m.colour(&l.z, 0.5), m.colour(&l.z, 1.0));
+        // Nothing above it: no note, no relabelled tick.
+        let none = map(vec![Some(0.2); 4], Some(1.0)).layout();
+        assert!(none.top_label.is_none() && none.notes.is_empty());
     }
 }

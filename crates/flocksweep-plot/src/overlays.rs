@@ -132,6 +132,20 @@ pub(crate) fn refuse_on_heatmap(
     ))
 }
 
+/// Refuses `--zmax` (a heatmap's colour scale) on a line plot against `x`.
+pub(crate) fn refuse_on_lines(summary: &Summary, zmax: Option<f64>, x: &str) -> Result<()> {
+    match zmax {
+        Some(m) => Err(refusal(
+            summary,
+            format!("--zmax {m}"),
+            format!(
+                "sets the colour scale of heatmaps, and this figure is a line plot against {x};                  give --kind heatmap (with --y for its second axis)"
+            ),
+        )),
+        None => Ok(()),
+    }
+}
+
 /// The OU estimate over a line plot of `o` against `x` whose lines are `groups` (each its
 /// legend label and the summary rows it draws), the line of group i in series i's colour:
 /// refused unless the figure is θ_err's mean against k.
