@@ -49,12 +49,15 @@ fn nice_step(raw: f64) -> f64 {
 }
 
 impl Scale {
-    /// A linear scale over [lo, hi] exactly; an empty range is widened around its value.
+    /// A linear scale over [lo, hi] exactly; an empty range is widened around its value, or
+    /// to [0, 1] when it is 0 (a share or count that never left 0, not a signed value).
     pub(crate) fn linear(lo: f64, hi: f64) -> Scale {
         let (lo, hi) = if hi > lo {
             (lo, hi)
+        } else if lo == 0.0 {
+            (0.0, 1.0)
         } else {
-            let pad = if lo == 0.0 { 0.5 } else { lo.abs() * 0.1 };
+            let pad = lo.abs() * 0.1;
             (lo - pad, lo + pad)
         };
         Scale { lo, hi, log: false }
@@ -388,6 +391,16 @@ mod tests {
             .map(|t| t.label.as_str())
             .filter(|l| !l.is_empty())
             .collect()
+    }
+
+    #[test]
+    fn an_empty_range_widens_around_its_value_and_zero_upwards() {
+        let z = Scale::linear(0.0, 0.0);
+        assert_eq!((z.lo, z.hi), (0.0, 1.0));
+        let c = Scale::linear(2.0, 2.0);
+        assert!((c.lo - 1.8).abs() < 1e-12 && (c.hi - 2.2).abs() < 1e-12);
+        let n = Scale::linear(-3.0, -3.0);
+        assert!(n.lo < -3.0 && n.hi > -3.0);
     }
 
     #[test]

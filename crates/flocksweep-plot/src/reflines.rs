@@ -5,7 +5,7 @@
 //! Label boxes are worked out in plot-box pixels before anything is drawn, so that the legend
 //! can keep off them and the drawing puts each text exactly in its box.
 
-use plotters::prelude::{DrawingBackend, RGBColor, ShapeStyle};
+use plotters::prelude::{Color, DrawingBackend, RGBColor, Rectangle, ShapeStyle, WHITE};
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use crate::axes::{Chart, Scale, font};
@@ -193,8 +193,19 @@ pub(crate) fn draw_label<DB: DrawingBackend>(
     sizes: &Sizes,
 ) -> Result<()> {
     let area = chart.plotting_area().strip_coord_spec();
+    // A pale backing keeps the text legible where no place was clear of the data.
+    let pad = 0.15 * sizes.note;
+    let corner = |x: f64, y: f64| (x.round() as i32, y.round() as i32);
+    area.draw(&Rectangle::new(
+        [
+            corner(at.0 - pad, at.1 - pad),
+            corner(at.2 + pad, at.3 + pad),
+        ],
+        WHITE.mix(0.8).filled(),
+    ))
+    .map_err(draw_err)?;
     let style = font(sizes.note, &colour).pos(Pos::new(HPos::Left, VPos::Top));
-    area.draw_text(text, &style, (at.0.round() as i32, at.1.round() as i32))
+    area.draw_text(text, &style, corner(at.0, at.1))
         .map_err(draw_err)
 }
 
