@@ -16,3 +16,4 @@ mod run_cli;
 mod serve;
 mod shards;
 mod sweep_cli;
+mod trajectories;

@@ -61,6 +61,6 @@ pub use pairs::neighbours::Neighbours;
 pub use param_kind::ParamKind;
 pub use params::{NoiseScheme, PARAMS, Params, ParamsError};
 pub use rng::Seeds;
-pub use run::{Event, InitialGraph, RunError, RunOptions, is_sample_step, run};
+pub use run::{Event, InitialGraph, RunError, RunOptions, is_sample_step, run, run_readings};
 pub use state::{State, StateError};
 pub use step::{NoiseStream, Scratch, step};

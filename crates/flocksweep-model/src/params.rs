@@ -182,6 +182,16 @@ impl Params {
         }
     }
 
+    /// Whether `self` and `other` integrate the same trajectory from the same seeds: every
+    /// parameter equal but those that only read it ([`ParamDef::reading`]: t_end, window,
+    /// sample_every).
+    pub fn same_trajectory(&self, other: &Params) -> bool {
+        PARAMS
+            .iter()
+            .filter(|def| !def.reading)
+            .all(|def| def.get(self) == def.get(other))
+    }
+
     /// The number of Euler steps S = t_end / dt. Only meaningful after [`Params::validate`].
     pub fn steps(&self) -> u64 {
         (self.t_end / self.dt).round() as u64
@@ -334,6 +344,10 @@ pub struct ParamDef {
     pub aliases: &'static [&'static str],
     /// Whether the job key's text holds it always or only away from its default.
     pub in_key: InKey,
+    /// Whether it only says how a trajectory is read (how long, which window, which samples),
+    /// not the trajectory: runs that differ only in such parameters, with the same seeds,
+    /// integrate the same steps, so one integration serves them all ([`crate::run_readings`]).
+    pub reading: bool,
 }
 
 /// How a parameter enters the canonical text that job keys hash.
@@ -489,6 +503,7 @@ pub const PARAMS: [ParamDef; 14] = [
         help: "Model",
         aliases: &[],
         in_key: InKey::Always,
+        reading: false,
     },
     ParamDef {
         name: "n",
@@ -501,6 +516,7 @@ pub const PARAMS: [ParamDef; 14] = [
         help: "Number of agents N",
         aliases: &[],
         in_key: InKey::Always,
+        reading: false,
     },
     ParamDef {
         name: "l",
@@ -513,6 +529,7 @@ pub const PARAMS: [ParamDef; 14] = [
         help: "Side L of the initial square",
         aliases: &[],
         in_key: InKey::Always,
+        reading: false,
     },
     ParamDef {
         name: "v",
@@ -525,6 +542,7 @@ pub const PARAMS: [ParamDef; 14] = [
         help: "Speed v",
         aliases: &["speed"],
         in_key: InKey::Always,
+        reading: false,
     },
     ParamDef {
         name: "r",
@@ -538,6 +556,7 @@ pub const PARAMS: [ParamDef; 14] = [
         help: "Sensing radius r (neighbours: |d| < r)",
         aliases: &["radius"],
         in_key: InKey::Always,
+        reading: false,
     },
     ParamDef {
         name: "k",
@@ -550,6 +569,7 @@ pub const PARAMS: [ParamDef; 14] = [
         help: "Directional coupling K",
         aliases: &["coupling"],
         in_key: InKey::Always,
+        reading: false,
     },
     ParamDef {
         name: "noise",
@@ -562,6 +582,7 @@ pub const PARAMS: [ParamDef; 14] = [
         help: "Rotational noise strength D",
         aliases: &["d", "d_theta", "dθ", "d_θ"],
         in_key: InKey::Always,
+        reading: false,
     },
     ParamDef {
         name: "dt",
@@ -574,6 +595,7 @@ pub const PARAMS: [ParamDef; 14] = [
         help: "Euler step dt",
         aliases: &[],
         in_key: InKey::Always,
+        reading: false,
     },
     ParamDef {
         name: "t_end",
@@ -586,6 +608,7 @@ pub const PARAMS: [ParamDef; 14] = [
         help: "Final time; t_end/dt must be a whole number",
         aliases: &[],
         in_key: InKey::Always,
+        reading: true,
     },
     ParamDef {
         name: "sample_every",
@@ -598,6 +621,7 @@ pub const PARAMS: [ParamDef; 14] = [
         help: "Sampling stride (steps) of the averages over the last 5 % of the run",
         aliases: &[],
         in_key: InKey::Always,
+        reading: true,
     },
     ParamDef {
         name: "a",
@@ -610,6 +634,7 @@ pub const PARAMS: [ParamDef; 14] = [
         help: "Aggregation attraction A",
         aliases: &[],
         in_key: InKey::Always,
+        reading: false,
     },
     ParamDef {
         name: "b",
@@ -622,6 +647,7 @@ pub const PARAMS: [ParamDef; 14] = [
         help: "Aggregation repulsion B",
         aliases: &[],
         in_key: InKey::Always,
+        reading: false,
     },
     ParamDef {
         name: "noise_scheme",
@@ -639,6 +665,7 @@ pub const PARAMS: [ParamDef; 14] = [
                (D dt xi) or drift-sqrt2d (sqrt(2 D) dt xi)",
         aliases: &["scheme"],
         in_key: InKey::UnlessDefault,
+        reading: false,
     },
     ParamDef {
         name: "window",
@@ -651,6 +678,7 @@ pub const PARAMS: [ParamDef; 14] = [
         help: "Fraction of the run, at its end, over which the time averages are taken",
         aliases: &[],
         in_key: InKey::UnlessDefault,
+        reading: true,
     },
 ];
 

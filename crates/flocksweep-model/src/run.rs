@@ -149,13 +149,71 @@ pub fn run(
     options: RunOptions,
     on_event: &mut dyn FnMut(Event),
 ) -> Result<Observables, RunError> {
-    params.validate()?;
+    run_readings(std::slice::from_ref(params), seeds, options, on_event)
+        .pop()
+        .expect("one reading")
+}
+
+/// Runs one trajectory and reads it as each of `readings`: parameter sets that differ only in
+/// the parameters that say how a trajectory is read ([`crate::params::ParamDef::reading`]:
+/// t_end, window, sample_every). The steps are integrated once, to the longest t_end; each
+/// reading takes its own window's samples, its own final state and its own closest approach
+/// from them. Each result is, bit for bit, what [`run`] gives for that reading alone: the
+/// steps up to a reading's end do not depend on the steps after it. A reading whose
+/// parameters are invalid gets its error and the others go on; a non-finite state fails the
+/// readings not yet ended, as it would fail each alone; a stop fails those not yet ended.
+/// Events are the longest reading's: its recorded states and progress.
+///
+/// # Panics
+/// If two valid readings do not share a trajectory ([`Params::same_trajectory`]).
+pub fn run_readings(
+    readings: &[Params],
+    seeds: &Seeds,
+    options: RunOptions,
+    on_event: &mut dyn FnMut(Event),
+) -> Vec<Result<Observables, RunError>> {
+    let mut out: Vec<Option<Result<Observables, RunError>>> = readings
+        .iter()
+        .map(|p| p.validate().err().map(|e| Err(e.into())))
+        .collect();
+    let valid: Vec<usize> = (0..readings.len()).filter(|&i| out[i].is_none()).collect();
+    let Some(&first) = valid.first() else {
+        return out
+            .into_iter()
+            .map(|r| r.expect("every reading failed"))
+            .collect();
+    };
+    let params = &readings[first];
+    assert!(
+        valid.iter().all(|&i| readings[i].same_trajectory(params)),
+        "readings of one trajectory differ in more than t_end, window and sample_every"
+    );
+    let trajectory = integrate(readings, &valid, seeds, options, on_event);
+    for (i, got) in trajectory {
+        out[i] = Some(got);
+    }
+    out.into_iter()
+        .map(|r| r.expect("every reading has its result"))
+        .collect()
+}
+
+/// The steps of [`run_readings`]: each of `valid` (indices into `readings`, every one of
+/// them valid) with its result, in the order the readings end.
+fn integrate(
+    readings: &[Params],
+    valid: &[usize],
+    seeds: &Seeds,
+    options: RunOptions,
+    on_event: &mut dyn FnMut(Event),
+) -> Vec<(usize, Result<Observables, RunError>)> {
+    let params = &readings[valid[0]];
     let mut state = match options.initial_state {
         Some(s) if s.len() != params.n_agents => {
-            return Err(RunError::InitialSize {
+            let err = RunError::InitialSize {
                 want: params.n_agents,
                 got: s.len(),
-            });
+            };
+            return valid.iter().map(|&i| (i, Err(err.clone()))).collect();
         }
         Some(s) => s,
         None => State::random(params, seeds),
@@ -163,9 +221,8 @@ pub fn run(
     let g0 = options
         .initial_graph
         .unwrap_or_else(|| InitialGraph::of(&state, params.radius));
-    let steps = params.steps();
-    // Each observable is computed for the models its row of the table names.
-    let has = |o: Obs| params.model.has(o);
+    let ends: Vec<u64> = valid.iter().map(|&i| readings[i].steps()).collect();
+    let steps = *ends.iter().max().expect("a valid reading");
     let headings = params.model.def().headings;
     let mut noise = seeds.stream(STREAM_NOISE);
     let mut scratch = Scratch::with_neighbours(params.n_agents, options.neighbours);
@@ -174,13 +231,17 @@ pub fn run(
         state: &state,
     });
 
+    let mut done = Vec::with_capacity(valid.len());
+    // The readings not yet ended, with their windows, by position in `valid`.
+    let mut open: Vec<(usize, Window)> = (0..valid.len()).map(|j| (j, Window::default())).collect();
     let mut min_d2 = f64::INFINITY;
-    let mut window = Window::default();
     for s in 1..=steps {
         let d2 = step(params, options.kernel, &mut state, &mut scratch, &mut noise);
         min_d2 = min_d2.min(d2);
         if let Some(agent) = state.first_non_finite() {
-            return Err(RunError::NonFinite { step: s, agent });
+            let err = RunError::NonFinite { step: s, agent };
+            done.extend(open.iter().map(|(j, _)| (valid[*j], Err(err.clone()))));
+            return done;
         }
         if s == steps || options.record_every.is_some_and(|m| s % m == 0) {
             on_event(Event::State {
@@ -188,9 +249,17 @@ pub fn run(
                 state: &state,
             });
         }
-        if is_sample_step(s, steps, params.sample_every, params.window) {
-            window.sample(&state, params.radius, headings);
-        }
+        sample(&mut open, s, (readings, valid, &ends), &state, headings);
+        // A reading ends at its own last step, read from the state there.
+        open.retain_mut(|(j, window)| {
+            if ends[*j] != s {
+                return true;
+            }
+            let p = &readings[valid[*j]];
+            let read = finish(p, &state, std::mem::take(window), (min_d2, g0));
+            done.push((valid[*j], Ok(read)));
+            false
+        });
         if s % 1024 == 0 {
             on_event(Event::Progress { step: s, steps });
             if options
@@ -198,22 +267,60 @@ pub fn run(
                 .as_ref()
                 .is_some_and(|f| f.load(Ordering::Relaxed))
             {
-                return Err(RunError::Stopped { step: s });
+                let err = RunError::Stopped { step: s };
+                done.extend(open.iter().map(|(j, _)| (valid[*j], Err(err.clone()))));
+                return done;
             }
         }
     }
     on_event(Event::Progress { step: steps, steps });
+    done
+}
 
+/// Adds step `s`'s sample to each open reading whose window holds it; the step's clusters
+/// are found once, whatever the number of readings that sample it.
+fn sample(
+    open: &mut [(usize, Window)],
+    s: u64,
+    (readings, valid, ends): (&[Params], &[usize], &[u64]),
+    state: &State,
+    headings: bool,
+) {
+    let sampling: Vec<usize> = (0..open.len())
+        .filter(|&o| {
+            let (j, p) = (open[o].0, &readings[valid[open[o].0]]);
+            is_sample_step(s, ends[j], p.sample_every, p.window)
+        })
+        .collect();
+    let Some((&last, rest)) = sampling.split_last() else {
+        return;
+    };
+    let radius = readings[valid[0]].radius;
+    let clusters = proximity_clusters(state.x(), state.y(), radius);
+    for &o in rest {
+        open[o].1.sample(state, clusters.clone(), headings);
+    }
+    open[last].1.sample(state, clusters, headings);
+}
+
+/// A reading's observables from the state at its last step, its window, the closest approach
+/// of its steps and the initial graph.
+fn finish(
+    params: &Params,
+    state: &State,
+    window: Window,
+    (min_d2, g0): (f64, InitialGraph),
+) -> Observables {
+    // Each observable is computed for the models its row of the table names.
+    let has = |o: Obs| params.model.has(o);
     let (x, y) = (state.x(), state.y());
-    min_d2 = min_d2.min(min_neighbour_distance_sq(x, y, params.radius));
-    let last = window
-        .last
-        .take()
-        .expect("the final step is always a sample");
+    let min_d2 = min_d2.min(min_neighbour_distance_sq(x, y, params.radius));
+    let trend = window.trend();
+    let last = window.last.expect("the final step is always a sample");
     let n_samples = window.samples as f64;
     let theta_err = has(obs::THETA_ERR).then(|| window.theta_err / n_samples);
-    Ok(Observables {
-        steps,
+    Observables {
+        steps: params.steps(),
         samples: window.samples,
         lambda2_g0: g0.lambda2,
         clusters_g0: g0.clusters,
@@ -230,10 +337,10 @@ pub fn run(
         min_distance: min_d2.is_finite().then(|| min_d2.sqrt()),
         cluster_heading_spread: has(obs::CLUSTER_HEADING_SPREAD)
             .then(|| cluster_heading_spread(state.theta(), &last)),
-        theta_err_trend: window.trend().filter(|_| has(obs::THETA_ERR_TREND)),
+        theta_err_trend: trend.filter(|_| has(obs::THETA_ERR_TREND)),
         radius: has(obs::RADIUS).then(|| disc_radius(x, y)),
         mean_nn_distance: has(obs::MEAN_NN_DISTANCE).then(|| mean_nearest_neighbour_distance(x, y)),
-    })
+    }
 }
 
 /// Running sums over the samples of the averaging window.
@@ -275,9 +382,9 @@ impl Window {
         }
     }
 
-    /// Adds the sample of `state`; `headings`: the model has the heading observables.
-    fn sample(&mut self, state: &State, radius: f64, headings: bool) {
-        let clusters = proximity_clusters(state.x(), state.y(), radius);
+    /// Adds the sample of `state`, whose proximity clusters are `clusters`; `headings`: the
+    /// model has the heading observables.
+    fn sample(&mut self, state: &State, clusters: Clusters, headings: bool) {
         if headings {
             let err = theta_err_sample(state.theta(), &clusters, true);
             self.theta_err += err;
@@ -374,6 +481,102 @@ mod tests {
                     .is_some_and(|s| (0.0..=1.0).contains(&s))
             );
         }
+    }
+
+    /// Every t_end × window × sample_every reading of one base, shuffled so that they do not
+    /// come in the order they end.
+    fn readings(base: &Params) -> Vec<Params> {
+        let mut out = Vec::new();
+        for t_end in [6.0, 3.0, 12.0] {
+            for window in [DEFAULT_WINDOW, 0.5, 1.0] {
+                for sample_every in [10, 7] {
+                    out.push(Params {
+                        t_end,
+                        window,
+                        sample_every,
+                        ..base.clone()
+                    });
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn readings_of_one_trajectory_are_the_runs_alone_bit_for_bit() {
+        let kernels: Vec<Kernel> = Kernel::ALL
+            .iter()
+            .copied()
+            .filter(|k| k.is_supported())
+            .collect();
+        for noise in [0.0, 0.05] {
+            let base = Params {
+                n_agents: 60,
+                box_side: 5.0,
+                radius: 1.5,
+                coupling: 0.5,
+                noise,
+                ..Params::paper_defaults()
+            };
+            let all = readings(&base);
+            for &kernel in &kernels {
+                let seeds = Seeds::common(4, 2);
+                let shared = run_readings(&all, &seeds, RunOptions::new(kernel), &mut |_| {});
+                for (p, got) in all.iter().zip(&shared) {
+                    let alone = run(p, &seeds, RunOptions::new(kernel), &mut |_| {});
+                    // Debug text compares every field, f64s to the last bit ({:?} round-trips).
+                    assert_eq!(
+                        format!("{got:?}"),
+                        format!("{alone:?}"),
+                        "noise {noise}, {kernel:?}, t_end {}, window {}, every {}",
+                        p.t_end,
+                        p.window,
+                        p.sample_every
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn an_invalid_reading_fails_alone_and_a_foreign_one_is_refused() {
+        let base = Params {
+            n_agents: 20,
+            t_end: 2.0,
+            ..Params::paper_defaults()
+        };
+        let bad = Params {
+            t_end: 2.005,
+            ..base.clone()
+        };
+        let got = run_readings(
+            &[bad, base.clone()],
+            &Seeds::common(1, 0),
+            RunOptions::new(Kernel::Portable),
+            &mut |_| {},
+        );
+        assert!(matches!(got[0], Err(RunError::Params(_))), "{:?}", got[0]);
+        assert_eq!(got[1].as_ref().unwrap().steps, 200);
+        let other = Params {
+            coupling: 2.0,
+            ..base.clone()
+        };
+        let refused = std::panic::catch_unwind(|| {
+            run_readings(
+                &[base.clone(), other.clone()],
+                &Seeds::common(1, 0),
+                RunOptions::new(Kernel::Portable),
+                &mut |_| {},
+            )
+        });
+        assert!(refused.is_err());
+        assert!(base.same_trajectory(&Params {
+            t_end: 9.0,
+            window: 0.3,
+            sample_every: 3,
+            ..base.clone()
+        }));
+        assert!(!base.same_trajectory(&other));
     }
 
     #[test]

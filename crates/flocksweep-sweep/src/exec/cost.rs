@@ -20,6 +20,7 @@ use crate::refine::Refine;
 use crate::refine::mesh::level0_jobs;
 use crate::spec::Sweep;
 use crate::spec::job::canonical_params;
+use crate::spec::trajectories::Trajectories;
 
 /// One pilot's result.
 #[derive(Debug, Clone, PartialEq)]
@@ -69,8 +70,13 @@ impl Pilot {
 pub struct Calibration {
     /// The kernel the pilots ran.
     pub kernel: Kernel,
-    /// Estimated CPU seconds of every job of the spec.
+    /// Estimated CPU seconds of every job of the spec, as the runner runs them: the jobs of
+    /// one trajectory (t_end, window and sample_every aside) integrated once, to the longest
+    /// ([`Trajectories`]).
     pub cpu_seconds: f64,
+    /// The same jobs run apart, each integrating its own trajectory: `cpu_seconds` when no
+    /// two jobs share one.
+    pub apart_cpu_seconds: f64,
     /// The pilots, by (model, N) then r.
     pub pilots: Vec<Pilot>,
     /// How far the machine moved while the pilots ran: the spread (max − min over the min) of
@@ -442,6 +448,7 @@ pub fn calibrate(sweep: &Sweep, kernel: Kernel, threads: usize) -> Calibration {
         return Calibration {
             kernel,
             cpu_seconds: 0.0,
+            apart_cpu_seconds: 0.0,
             pilots: Vec::new(),
             spread: 0.0,
         };
@@ -460,16 +467,21 @@ pub fn calibrate(sweep: &Sweep, kernel: Kernel, threads: usize) -> Calibration {
     };
     let timed = pilots_of(&|runs| runs.to_vec());
     let nearest = nearest_pilots(sweep, &timed);
+    let trajectories = Trajectories::of(sweep);
     // What each pass alone would have said: how far the machine moved while `plan` ran.
     let alone: Vec<f64> = (0..PILOT_REPEATS)
-        .map(|k| cpu_seconds(sweep, &nearest, &pilots_of(&|runs| runs[k..=k].to_vec())))
+        .map(|k| {
+            let pilots = pilots_of(&|runs| runs[k..=k].to_vec());
+            cpu_seconds(sweep, &nearest, &pilots, Some(&trajectories))
+        })
         .collect();
     let (lo, hi) = alone.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &t| {
         (lo.min(t), hi.max(t))
     });
     Calibration {
         kernel,
-        cpu_seconds: cpu_seconds(sweep, &nearest, &timed),
+        cpu_seconds: cpu_seconds(sweep, &nearest, &timed, Some(&trajectories)),
+        apart_cpu_seconds: cpu_seconds(sweep, &nearest, &timed, None),
         pilots: timed.into_iter().map(|t| t.1).collect(),
         spread: if lo > 0.0 { (hi - lo) / lo } else { 0.0 },
     }
@@ -542,25 +554,42 @@ fn nearest_pilots(sweep: &Sweep, timed: &[((u8, usize), Pilot)]) -> Vec<Option<u
         .collect()
 }
 
-/// Estimated CPU seconds of every job of `sweep`, each read off its pilot in `nearest`.
-fn cpu_seconds(sweep: &Sweep, nearest: &[Option<usize>], timed: &[((u8, usize), Pilot)]) -> f64 {
-    let per_realization: f64 = sweep
-        .points
-        .iter()
-        .zip(nearest)
-        .map(|(p, q)| {
-            let p = &p.params;
-            match *q {
-                Some(q) => timed[q].1.seconds_for(p.steps()),
-                None => {
-                    // No pilot of this N (more than MAX_PILOTS groups): scale by pairs.
-                    let q = &timed[0].1;
-                    let (n0, n) = (q.n_agents as f64, p.n_agents as f64);
-                    q.seconds_for(p.steps()) * (n * (n - 1.0)) / (n0 * (n0 - 1.0)).max(1.0)
+/// Estimated CPU seconds of every job of `sweep`, each read off its pilot in `nearest`: with
+/// `shared`, the jobs of one trajectory cost one integration to the longest of them (read
+/// off that longest job's pilot); without, each job its own.
+fn cpu_seconds(
+    sweep: &Sweep,
+    nearest: &[Option<usize>],
+    timed: &[((u8, usize), Pilot)],
+    shared: Option<&Trajectories>,
+) -> f64 {
+    let cost = |p: &Params, q: Option<usize>| match q {
+        Some(q) => timed[q].1.seconds_for(p.steps()),
+        None => {
+            // No pilot of this N (more than MAX_PILOTS groups): scale by pairs.
+            let q = &timed[0].1;
+            let (n0, n) = (q.n_agents as f64, p.n_agents as f64);
+            q.seconds_for(p.steps()) * (n * (n - 1.0)) / (n0 * (n0 - 1.0)).max(1.0)
+        }
+    };
+    let points: Vec<Params> = sweep.points.iter().map(|p| p.params).collect();
+    let per_realization: f64 = match shared.filter(|t| t.any_shared()) {
+        None => points.iter().zip(nearest).map(|(p, q)| cost(p, *q)).sum(),
+        Some(t) => {
+            // Per trajectory, its longest point.
+            let mut longest: std::collections::BTreeMap<usize, usize> = Default::default();
+            for (i, p) in points.iter().enumerate() {
+                let e = longest.entry(t.first_point(i)).or_insert(i);
+                if p.steps() > points[*e].steps() {
+                    *e = i;
                 }
             }
-        })
-        .sum();
+            longest
+                .values()
+                .map(|&i| cost(&points[i], nearest[i]))
+                .sum()
+        }
+    };
     per_realization * sweep.realizations as f64
 }
 
@@ -641,9 +670,22 @@ mod tests {
             .sum::<f64>()
             * 2.0;
         assert!(
-            (cal.cpu_seconds - by_hand).abs() <= 1e-12 * by_hand,
+            (cal.apart_cpu_seconds - by_hand).abs() <= 1e-12 * by_hand,
             "{cal:?}"
         );
+        // As the runner runs them: per K and realization, one integration to t_end = 1, read
+        // at both t_end and both windows.
+        let shared: f64 = cal
+            .pilots
+            .iter()
+            .map(|q| q.seconds_for(q.params.steps()))
+            .sum::<f64>()
+            * 2.0;
+        assert!(
+            (cal.cpu_seconds - shared).abs() <= 1e-12 * shared,
+            "{cal:?}"
+        );
+        assert!(cal.cpu_seconds < cal.apart_cpu_seconds);
         assert!(cal.spread >= 0.0);
     }
 

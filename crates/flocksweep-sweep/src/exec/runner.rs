@@ -8,7 +8,8 @@ use std::sync::{Arc, Mutex, OnceLock, mpsc};
 use std::time::{Duration, Instant, SystemTime};
 
 use flocksweep_model::{
-    InitialGraph, Kernel, ModelKind, Neighbours, Params, RunOptions, State, run,
+    InitialGraph, Kernel, ModelKind, Neighbours, Observables, Params, RunOptions, State,
+    run_readings,
 };
 use rayon::prelude::*;
 use thiserror::Error;
@@ -27,6 +28,7 @@ use crate::refine::{NOT_COMPUTED, Refine};
 use crate::spec::Sweep;
 use crate::spec::job::Job;
 use crate::spec::shard::Shard;
+use crate::spec::trajectories::Trajectories;
 
 /// How to run a sweep.
 #[derive(Debug, Clone)]
@@ -121,14 +123,35 @@ impl G0Cache {
     }
 }
 
-/// Runs one job to a record; a panic or a non-finite state becomes its status.
+/// Runs one job alone to a record; a panic or a non-finite state becomes its status.
+#[cfg(test)]
 pub(crate) fn run_job(
     sweep: &Sweep,
     job: &Job,
-    (kernel, neighbours): (Kernel, Neighbours),
+    engine: (Kernel, Neighbours),
     g0: Option<InitialGraph>,
 ) -> JobRecord {
-    let params = &sweep.points.params(job.point as usize);
+    run_trajectory(sweep, std::slice::from_ref(job), engine, g0)
+        .pop()
+        .expect("one job")
+}
+
+/// Runs the jobs of one trajectory ([`Trajectories`]: one job, or several that differ only in
+/// t_end, window and sample_every) to their records, in the order given: one integration to
+/// the longest, read as each job ([`run_readings`]), each record the bits of the job run
+/// alone. A panic becomes every job's status. Each job's `wall_s` is its share of the
+/// integration's time, in proportion to the steps it adds beyond the shorter jobs' (the whole
+/// time for a job alone), so that the jobs' `wall_s` add up to the time spent.
+pub(crate) fn run_trajectory(
+    sweep: &Sweep,
+    jobs: &[Job],
+    (kernel, neighbours): (Kernel, Neighbours),
+    g0: Option<InitialGraph>,
+) -> Vec<JobRecord> {
+    let params: Vec<Params> = jobs
+        .iter()
+        .map(|job| sweep.points.params(job.point as usize))
+        .collect();
     let started = Instant::now();
     let options = RunOptions {
         initial_graph: g0,
@@ -136,29 +159,62 @@ pub(crate) fn run_job(
         ..RunOptions::new(kernel)
     };
     let result = catch_unwind(AssertUnwindSafe(|| {
-        run(params, &job.seeds(), options, &mut |_| {})
+        run_readings(&params, &jobs[0].seeds(), options, &mut |_| {})
     }));
-    let (status, observables) = match result {
-        Ok(Ok(obs)) => (STATUS_OK.to_string(), Some(obs)),
-        Ok(Err(e)) => (format!("failed: {e}"), None),
+    let wall = started.elapsed().as_secs_f64();
+    let shares = step_shares(&params);
+    let outcomes: Vec<(String, Option<Observables>)> = match result {
+        Ok(results) => results
+            .into_iter()
+            .map(|r| match r {
+                Ok(obs) => (STATUS_OK.to_string(), Some(obs)),
+                Err(e) => (format!("failed: {e}"), None),
+            })
+            .collect(),
         Err(panic) => {
             let msg = panic
                 .downcast_ref::<&str>()
                 .map(|s| s.to_string())
                 .or_else(|| panic.downcast_ref::<String>().cloned())
                 .unwrap_or_else(|| "unknown".into());
-            (format!("panicked: {msg}"), None)
+            vec![(format!("panicked: {msg}"), None); jobs.len()]
         }
     };
-    JobRecord {
-        key: job.key,
-        point: job.point,
-        realization: job.realization,
-        seed: job.seed,
-        status,
-        wall_s: started.elapsed().as_secs_f64(),
-        observables,
+    jobs.iter()
+        .zip(outcomes)
+        .zip(shares)
+        .map(|((job, (status, observables)), share)| JobRecord {
+            key: job.key,
+            point: job.point,
+            realization: job.realization,
+            seed: job.seed,
+            status,
+            wall_s: wall * share,
+            observables,
+        })
+        .collect()
+}
+
+/// Each reading's share of one integration: the steps it adds beyond the next shorter
+/// reading's, over the longest's (readings of equal length split their stretch evenly).
+fn step_shares(params: &[Params]) -> Vec<f64> {
+    let steps: Vec<u64> = params.iter().map(|p| p.steps()).collect();
+    let mut ends: Vec<u64> = steps.clone();
+    ends.sort_unstable();
+    ends.dedup();
+    let total = *ends.last().unwrap_or(&0);
+    if total == 0 {
+        return vec![1.0 / params.len().max(1) as f64; params.len()];
     }
+    steps
+        .iter()
+        .map(|&s| {
+            let at = ends.partition_point(|&e| e < s);
+            let before = if at == 0 { 0 } else { ends[at - 1] };
+            let alike = steps.iter().filter(|&&t| t == s).count();
+            (s - before) as f64 / total as f64 / alike as f64
+        })
+        .collect()
 }
 
 /// Runs every outstanding job of `sweep` in this shard, checkpointing into `dir/parts/`, and
@@ -209,11 +265,12 @@ pub fn execute_with_faults(
     }
     let started_at = SystemTime::now();
     let completed = PartIndex::build(sweep, dir, on_event)?;
+    let trajectories = Trajectories::of(sweep);
     let mut total = 0u64;
     let (mut done, mut failed) = (0u64, 0u64);
     let mut outstanding: Vec<u64> = Vec::new();
     for job in sweep.jobs() {
-        if !config.shard.owns(&job.key) {
+        if !config.shard.owns(&trajectories.owner_key(sweep, &job)) {
             continue;
         }
         total += 1;
@@ -236,7 +293,7 @@ pub fn execute_with_faults(
         dir,
         config,
         faults,
-        outstanding,
+        trajectories.group(sweep, &outstanding),
         &mut done,
         &mut failed,
         on_event,
@@ -259,15 +316,17 @@ pub fn execute_with_faults(
     Ok(outcome)
 }
 
-/// Runs the jobs `outstanding` (indices) on a rayon pool, checkpointing them as they finish;
-/// `done` and `failed` count them. Returns the jobs run and whether the run was abandoned.
+/// Runs the jobs `outstanding` (indices, in groups that share a trajectory: see
+/// [`Trajectories::group`]) on a rayon pool, a group at a time, checkpointing them as they
+/// finish; `done` and `failed` count them. Returns the jobs run and whether the run was
+/// abandoned.
 #[allow(clippy::too_many_arguments)]
 fn run_jobs(
     sweep: &Sweep,
     dir: &Path,
     config: &RunnerConfig,
     faults: FaultInjection,
-    outstanding: Vec<u64>,
+    outstanding: Vec<Vec<u64>>,
     done: &mut u64,
     failed: &mut u64,
     on_event: &(dyn Fn(RunnerEvent) + Sync),
@@ -293,13 +352,16 @@ fn run_jobs(
         std::thread::spawn(move || {
             let cache = G0Cache::default();
             pool.install(|| {
-                outstanding.par_iter().for_each_with(tx, |tx, &index| {
+                outstanding.par_iter().for_each_with(tx, |tx, group| {
                     if stop.load(Ordering::SeqCst) {
                         return;
                     }
-                    let job = shared.job(index);
-                    let g0 = cache.get(&shared.points.params(job.point as usize), &job);
-                    let _ = tx.send(run_job(&shared, &job, engine, Some(g0)));
+                    let jobs: Vec<Job> = group.iter().map(|&i| shared.job(i)).collect();
+                    // One initial condition and r for the whole group.
+                    let g0 = cache.get(&shared.points.params(jobs[0].point as usize), &jobs[0]);
+                    for rec in run_trajectory(&shared, &jobs, engine, Some(g0)) {
+                        let _ = tx.send(rec);
+                    }
                 });
             });
         })
@@ -352,20 +414,26 @@ fn shard_counts(
     sweep: &Sweep,
     plan: &mesh::Plan,
     records: &[JobRecord],
-    shard: &Shard,
+    (shard, trajectories): (&Shard, &Trajectories),
 ) -> (u64, u64) {
+    let owns = |job: &Job| shard.owns(&trajectories.owner_key(sweep, job));
     let mut total = 0u64;
     for (point, &level) in plan.point_level.iter().enumerate() {
         if level != NOT_COMPUTED {
             total += sweep
                 .jobs_of_point(point as u32)
-                .filter(|job| shard.owns(&job.key))
+                .filter(|job| owns(job))
                 .count() as u64;
         }
     }
+    let r = sweep.realizations as u64;
     let failed = records
         .iter()
-        .filter(|rec| plan.computed(rec.point) && !rec.is_ok() && shard.owns(&rec.key))
+        .filter(|rec| {
+            plan.computed(rec.point)
+                && !rec.is_ok()
+                && owns(&sweep.job(rec.point as u64 * r + rec.realization as u64))
+        })
         .count() as u64;
     (total, failed)
 }
@@ -416,6 +484,7 @@ fn execute_levels(
     on_event: &(dyn Fn(RunnerEvent) + Sync),
 ) -> Result<Outcome, SweepError> {
     let started_at = SystemTime::now();
+    let trajectories = Trajectories::of(sweep);
     let mut ran = 0u64;
     // With `one_level`, set once a level's jobs are done: the next pass writes that level's
     // mesh and stops.
@@ -423,12 +492,21 @@ fn execute_levels(
     loop {
         let collected = collect_records(sweep, dir, on_event)?;
         let plan = mesh::plan(sweep, refine, &collected.records);
-        let (total, mut failed) = shard_counts(sweep, &plan, &collected.records, &config.shard);
+        let (total, mut failed) = shard_counts(
+            sweep,
+            &plan,
+            &collected.records,
+            (&config.shard, &trajectories),
+        );
         let mine: Vec<u64> = plan
             .outstanding
             .iter()
             .copied()
-            .filter(|&i| config.shard.owns(&sweep.job(i).key))
+            .filter(|&i| {
+                config
+                    .shard
+                    .owns(&trajectories.owner_key(sweep, &sweep.job(i)))
+            })
             .collect();
         let mut done = total - mine.len() as u64;
         if !plan.complete && plan.level > 0 && config.shard.is_whole() {
@@ -481,7 +559,7 @@ fn execute_levels(
             dir,
             config,
             faults,
-            mine,
+            trajectories.group(sweep, &mine),
             &mut done,
             &mut failed,
             on_event,
@@ -498,5 +576,24 @@ fn execute_levels(
                 finalized: false,
             });
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_shared_integrations_time_goes_to_the_steps_each_job_adds() {
+        let at = |t_end: f64| Params {
+            t_end,
+            ..Params::paper_defaults()
+        };
+        // 100, 200, 200 and 500 steps: the first 100 to the shortest, the next 100 split by
+        // the two of 200, the last 300 to the longest.
+        let shares = step_shares(&[at(2.0), at(1.0), at(2.0), at(5.0)]);
+        assert_eq!(shares, [0.1, 0.2, 0.1, 0.6]);
+        assert_eq!(shares.iter().sum::<f64>(), 1.0);
+        assert_eq!(step_shares(&[at(3.0)]), [1.0]);
     }
 }

@@ -280,6 +280,16 @@ pub fn calibration_lines(
         }
     ));
     let on = format!("on {threads} thread{}", if threads == 1 { "" } else { "s" });
+    if cal.apart_cpu_seconds > cal.cpu_seconds {
+        out.push(format!(
+            "shared trajectories: jobs that differ only in t_end, window or sample_every (same \
+             seeds) run as one integration to the longest, {} CPU-s in all, {:.0} % of the {} \
+             CPU-s they would take run apart",
+            format_rate(cpu_s),
+            100.0 * cpu_s / cal.apart_cpu_seconds,
+            format_rate(cal.apart_cpu_seconds),
+        ));
+    }
     match refine {
         None => out.push(format!(
             "estimated cost: {} CPU-hours ({} CPU-s); {} {on}",

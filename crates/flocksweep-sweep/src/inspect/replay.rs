@@ -5,10 +5,11 @@
 //! memory (the Python package's `Sweep.replay`).
 //!
 //! A replay only reads the sweep folder: no lock, no checkpoint moved aside, nothing written
-//! there. The job runs as the runner runs it ([`crate::exec::runner`]'s `run_job`): the point's
-//! parameters, the job's seed and realization, the default neighbour search; the runner's
-//! λ2(G0) cache computes the same `InitialGraph::of` of the same initial state, so leaving it
-//! out gives the same bits.
+//! there. The job runs as the runner runs a job alone ([`crate::exec::runner`]'s `run_job`):
+//! the point's parameters, the job's seed and realization, the default neighbour search; the
+//! runner's λ2(G0) cache computes the same `InitialGraph::of` of the same initial state, so
+//! leaving it out gives the same bits. A job the runner read off a trajectory it shared with
+//! other jobs (t_end, window aside) has the same bits as alone (`run_readings`).
 
 use std::fs::File;
 use std::path::{Path, PathBuf};

@@ -36,6 +36,14 @@ pub fn canonical_params(p: &Params) -> String {
     canonical_text(&PARAMS, p)
 }
 
+/// The canonical text of what sets a trajectory: [`canonical_params`] without the rows that
+/// only read it ([`ParamDef::reading`]: t_end, window, sample_every). Two points with the same
+/// text integrate the same steps from the same seeds.
+pub(crate) fn trajectory_text(p: &Params) -> String {
+    let table: Vec<ParamDef> = PARAMS.iter().filter(|def| !def.reading).copied().collect();
+    canonical_text(&table, p)
+}
+
 /// [`canonical_params`] over the rows `table`.
 fn canonical_text(table: &[ParamDef], p: &Params) -> String {
     let mut rows: Vec<_> = table
