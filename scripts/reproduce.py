@@ -37,6 +37,7 @@ from reproduction.engine import Engine, find_binary  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 TEMPLATE = ROOT / "scripts" / "reproduction" / "REPRODUCTION.md.in"
+BASELINE = ROOT / "scripts" / "reproduction" / "baseline.json"
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
@@ -172,6 +173,8 @@ def run_sections(engine: Engine, args: argparse.Namespace, earlier: dict | None)
         if not (old and (old["jobs"], old["job_cpu_s"]) == (log["jobs"], log["job_cpu_s"])):
             sweeps[name] = log
     numbers["meta"]["sweeps"] = sweeps
+    # The report's cost before issue 38 (shared trajectories), for the first table.
+    numbers["meta"]["baseline"] = json.loads(BASELINE.read_text())
     return numbers
 
 

@@ -48,7 +48,10 @@ def fmt(x, style: str = "g3") -> str:
         # below" (nothing is below −1).
         return (f"{x:.2f} for every D (a perfect rank order)" if x <= -0.995
                 else f"{x:.2f} or below for each D")
-    if style == "min":
+    if style == "hm" and x >= 3600:
+        h, m = divmod(round(x / 60), 60)
+        return f"{h} h {m:02d} min"
+    if style in ("min", "hm"):
         m, s = divmod(round(x), 60)
         return f"{m} min {s:02d} s" if m else f"{s} s"
     if style.startswith("f"):

@@ -30,11 +30,22 @@ def share_ci(share: float | None, ci) -> str:
 
 def runs(n: dict) -> str:
     body = []
-    for preset, s in sorted(n["meta"]["sweeps"].items()):
+    sweeps = n["meta"]["sweeps"]
+    for preset, s in sorted(sweeps.items()):
         body.append([f"`{preset}`", f(s["jobs"]), f(s["failed"]), f(s["job_cpu_s"], "int"),
                      f(s["elapsed_s"], "min") if s["elapsed_s"] is not None else "—",
                      f(s["threads"]), f"`{s['commit']}`" if s["commit"] else "—",
                      f(s["kernel"])])
+    kernels = ", ".join(sorted({s["kernel"] for s in sweeps.values() if s["kernel"]}))
+    body.append([f"**all {len(sweeps)} sweeps**", f(sum(s["jobs"] for s in sweeps.values())),
+                 f(sum(s["failed"] for s in sweeps.values())),
+                 f"**{f(sum(s['job_cpu_s'] for s in sweeps.values()), 'int')}**",
+                 f(sum(s["elapsed_s"] or 0 for s in sweeps.values()), "hm"), "", "", kernels])
+    base = n["meta"].get("baseline")
+    if base:
+        body.append([f"before shared trajectories (`{base['commit']}`, {base['sweeps']} sweeps)",
+                     f(base["jobs"]), "", f(base["job_cpu_s"], "int"),
+                     f(base["elapsed_s"], "hm"), "", "", ", ".join(base["kernels"])])
     return table(["preset", "jobs", "failed", "CPU-s (Σ of the jobs' wall_s)",
                   "elapsed, last run (provenance)", "threads",
                   "commit that wrote the final files", "kernel"], body)
