@@ -138,6 +138,7 @@ def run_sections(engine: Engine, args: argparse.Namespace, earlier: dict | None)
         }
     }
     made_by: dict = {}
+    here = source_commit(engine)
     old_made_by = (earlier or {}).get("meta", {}).get("made_by", {})
     old_commit = (earlier or {}).get("meta", {}).get("commit", "")
     for name in sections.NAMES:
@@ -157,10 +158,11 @@ def run_sections(engine: Engine, args: argparse.Namespace, earlier: dict | None)
         t0 = time.time()
         print(f"== {name}", flush=True)
         numbers[name] = sections.SECTIONS[name](engine)
-        made_by[name] = engine.commit
+        made_by[name] = here
         print(f"   {name}: {time.time() - t0:.0f} s", flush=True)
     numbers["meta"]["wall_s"] = round(time.time() - started, 1)
     numbers["meta"]["commit"] = engine.commit
+    numbers["meta"]["source_commit"] = here
     numbers["meta"]["cpu"] = engine.cpu
     numbers["meta"]["made_by"] = made_by
     numbers["meta"]["carried"] = sorted(n for n, c in made_by.items()
@@ -176,6 +178,20 @@ def run_sections(engine: Engine, args: argparse.Namespace, earlier: dict | None)
     # The report's cost before issue 38 (shared trajectories), for the first table.
     numbers["meta"]["baseline"] = json.loads(BASELINE.read_text())
     return numbers
+
+
+def source_commit(engine: Engine) -> str:
+    """The commit of the sources that make a section's numbers (this script, its sections, the
+    presets and the engine): the repository's HEAD, with "+" where they differ from it; the
+    binary's own commit outside a repository."""
+    try:
+        head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short=12", "HEAD"],
+                              capture_output=True, text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(ROOT), "diff", "--quiet", "HEAD", "--",
+                                "scripts", "sweeps", "crates"]).returncode != 0
+    except (OSError, subprocess.CalledProcessError):
+        return engine.commit
+    return head + ("+" if dirty else "")
 
 
 def write_atomically(path: Path, text: str) -> None:

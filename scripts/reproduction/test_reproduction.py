@@ -239,6 +239,8 @@ class Carry(unittest.TestCase):
             earlier = {"meta": {"commit": "old", "sweeps": {"a_preset": {"jobs": 1}}},
                        "a": {"v": "earlier"}, "b": {"v": "earlier"}}
             args = argparse.Namespace(quick=False, skip=[], only=["b"])
+            # The sources' commit names what this run made (here not the binary's "new").
+            reproduce.source_commit = lambda engine: "src"
             out = reproduce.run_sections(FakeEngine(), args, earlier)
         finally:
             sections.SECTIONS.clear()
@@ -248,7 +250,8 @@ class Carry(unittest.TestCase):
         self.assertEqual(out["a"], {"v": "earlier"})
         self.assertEqual(out["b"], {"v": "ran"})
         self.assertEqual(out["meta"]["carried"], ["a"])
-        self.assertEqual(out["meta"]["made_by"], {"a": "old", "b": "new"})
+        self.assertEqual(out["meta"]["made_by"], {"a": "old", "b": "src"})
+        self.assertEqual(out["meta"]["commit"], "new")
         self.assertEqual(set(out["meta"]["sweeps"]), {"a_preset", "b_preset"})
         sentence = tables.carried(out)
         self.assertIn("a (`old`)", sentence)
