@@ -164,15 +164,20 @@ def fig4_raw(n: dict) -> str:
 
 
 def sharpness(p: dict) -> list[str]:
-    """Two cells: the synchronized share at an onset's r and at the r below it."""
-    return [f"{share_ci(q['share'], q['ci'])} at r = {f(q['r'], 'g4')}" if q else "—"
-            for q in (p.get("at_onset"), p.get("below_onset"))]
+    """Two cells: the synchronized share at an onset's r and at the r below it ("the first r
+    read" where the onset is the table's first r)."""
+    at, below = p.get("at_onset"), p.get("below_onset")
+    cells = [f"{share_ci(q['share'], q['ci'])} at r = {f(q['r'], 'g4')}" if q else "—"
+             for q in (at, below)]
+    if at and not below:
+        cells[1] = "— (the onset is the first r read)"
+    return cells
 
 
 def onsets(key: str, raw: bool):
     def make(n: dict) -> str:
         x = n[key]
-        head = ["K", "synchronized (≥ half the runs) at every r from",
+        head = ["K", "synchronized (≥ half the runs) at every r ≥ 1 from",
                 "share synchronized there (95 % interval)", "at the r below"]
         if raw:
             head.append("the onset with θ_err_raw")
@@ -212,7 +217,7 @@ def fig4_refined(n: dict) -> str:
 
 
 def fig5_100_onsets(n: dict) -> str:
-    return table(["K", "sync fraction ≥ 0.5 at every r from",
+    return table(["K", "sync fraction ≥ 0.5 at every r ≥ 1 from",
                   "share synchronized there (95 % interval; a filled node has none)",
                   "at the r below"],
                  [[f(p["k"]), f(p["onset"]) if p["onset"] is not None else "never",

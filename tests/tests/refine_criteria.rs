@@ -292,6 +292,13 @@ r = { linspace = [0.5, 5.0, 65] }
         (130 - points) + (65 - computed_r.len()),
         "one marker per computed point"
     );
+    // The computed points carry error bars, from mesh.parquet's intervals (it has no sem).
+    let svg =
+        std::fs::read_to_string(dir.path().join("refined-figs/clusters_vs_r_by_k.svg")).unwrap();
+    assert!(
+        svg.contains("error bars: each computed point") && svg.contains("interval of the mean"),
+        "the bars' note"
+    );
     let plan = stdout_of(&ok(flocksweep()
         .arg("plan")
         .arg(&refined)

@@ -948,13 +948,17 @@ type Point = (f64, f64, Option<f64>);
 fn points_of(summary: &Summary, o: &Obs, x: &str, rows: &[usize]) -> (Vec<Point>, Vec<bool>) {
     let xc = summary.column(x).expect("axis column");
     let yc = summary.column(&o.column).expect("resolved column");
-    let ec = o.err.as_deref().and_then(|e| summary.column(e));
     let levels = summary.column("level");
     let mut pts: Vec<(Point, bool)> = rows
         .iter()
         .filter_map(|&i| {
             let filled = levels.is_some_and(|l| l[i].is_none());
-            Some(((xc[i]?, yc[i]?, ec.and_then(|e| e[i])), filled))
+            let bar = if filled {
+                None
+            } else {
+                bar_half(summary, o, i)
+            };
+            Some(((xc[i]?, yc[i]?, bar), filled))
         })
         .collect();
     pts.sort_by(|a, b| a.0.0.total_cmp(&b.0.0));
@@ -964,6 +968,17 @@ fn points_of(summary: &Summary, o: &Obs, x: &str, rows: &[usize]) -> (Vec<Point>
         Vec::new()
     };
     (pts.into_iter().map(|p| p.0).collect(), filled)
+}
+
+/// Half the error bar of `o` at row `i`: its `err` column (sem or std over realizations),
+/// else, on a refining sweep's mesh, half the computed node's own interval of the mean
+/// (`<column>_lo` to `<column>_hi`, symmetric about it: x̄ ± t·sem).
+fn bar_half(summary: &Summary, o: &Obs, i: usize) -> Option<f64> {
+    if let Some(e) = o.err.as_deref().and_then(|e| summary.column(e)) {
+        return e[i];
+    }
+    let (lo, hi) = o.bounds.as_ref()?;
+    Some((summary.column(hi)?[i]? - summary.column(lo)?[i]?) / 2.0)
 }
 
 /// The right-hand series (λ2(G0)), averaged over the series: per x, the mean of the rows
@@ -1063,14 +1078,19 @@ fn lines(
             .iter()
             .any(|p| p.2.is_some_and(|e| e.is_finite() && e > 0.0))
     });
-    if o.err.is_some() && bars {
-        notes.push(format!(
-            "error bars: {} over realizations",
-            match args.errors {
-                ErrorBars::Std => "standard deviation",
-                _ => "standard error of the mean",
-            }
-        ));
+    if (o.err.is_some() || o.bounds.is_some()) && bars {
+        notes.push(if o.err.is_some() {
+            format!(
+                "error bars: {} over realizations",
+                match args.errors {
+                    ErrorBars::Std => "standard deviation",
+                    _ => "standard error of the mean",
+                }
+            )
+        } else {
+            "error bars: each computed point's interval of the mean (mesh.parquet's _lo to _hi)"
+                .to_string()
+        });
     }
     notes.extend(computed_note(summary, rows));
     notes.extend(held_notes(summary, sel));

@@ -118,6 +118,10 @@ pub(crate) struct Obs {
     pub(crate) column: String,
     /// Column of the error bars (`theta_err_sem`), if any.
     pub(crate) err: Option<String>,
+    /// Without an `err` column, on a refining sweep's mesh: the columns of each computed
+    /// node's interval of the mean (`theta_err_mean_lo`, `theta_err_mean_hi`), whose half-width
+    /// is the error bar.
+    pub(crate) bounds: Option<(String, String)>,
     /// Axis label.
     pub(crate) label: String,
     /// Short symbol.
@@ -376,10 +380,17 @@ impl Summary {
                 ErrorBars::None => None,
             }
             .filter(|c| self.column(c).is_some());
+            let (lo, hi) = (format!("{base}_mean_lo"), format!("{base}_mean_hi"));
+            let bounds = (err.is_none()
+                && errors != ErrorBars::None
+                && self.column(&lo).is_some()
+                && self.column(&hi).is_some())
+            .then_some((lo, hi));
             return Ok(Obs {
                 base: base.to_string(),
                 column: format!("{base}_mean"),
                 err,
+                bounds,
                 label: obs_label(base),
                 symbol: obs_symbol(base).to_string(),
             });
@@ -400,6 +411,7 @@ impl Summary {
                 base: stem.to_string(),
                 column: base.to_string(),
                 err: None,
+                bounds: None,
                 label: format!("{}{what}", obs_label(stem)),
                 symbol: format!("{}{what}", obs_symbol(stem)),
             });
