@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The report's pipeline end to end: `scripts/reproduce.py --quick` (every preset and run of
+# The report's pipeline end to end: `scripts/reproduce.py --quick --checks` (every preset and run of
 # docs/REPRODUCTION.md at reduced sizes, every figure, the numbers file, the report) into a
 # scratch folder, then checks that the report it wrote has every figure it names and no
 # unfilled placeholder, that docs/ was not touched, and that the committed docs/REPRODUCTION.md
@@ -19,7 +19,7 @@ trap 'rm -rf "$work"' EXIT
 # The machinery's own tests (standard library only).
 (cd scripts && python3 -m unittest reproduction.test_reproduction)
 before="$(git status --porcelain docs)"
-time "$venv/bin/python" scripts/reproduce.py --quick --out "$work/quick" --bin "$bin"
+time "$venv/bin/python" scripts/reproduce.py --quick --checks --out "$work/quick" --bin "$bin"
 report="$work/quick/docs/REPRODUCTION.md"
 test -s "$report"
 test -s "$work/quick/docs/reproduction.json"

@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Regenerate docs/REPRODUCTION.md, its figures and every number in it, from the current engine.
 
-    python3 scripts/reproduce.py                   # the paper-scale report (hours on 2 cores)
+    python3 scripts/reproduce.py                   # the paper-scale report (about 1 h on 2 cores)
+    python3 scripts/reproduce.py --checks          # and the refinement checks (as long again)
     python3 scripts/reproduce.py --quick           # the same pipeline at reduced sizes (minutes)
     python3 scripts/reproduce.py --render-only     # rewrite the report from its numbers file
     python3 scripts/reproduce.py --only fig2,fig3  # regenerate two sections, carry the rest
@@ -11,6 +12,10 @@ is already done: a finished sweep costs nothing), draws every figure with `flock
 `flocksweep snapshot`, writes every number of the report into a generated numbers file
 (`reproduction.json`), and renders the report from `scripts/reproduction/REPRODUCTION.md.in`
 and that file alone, so no number in the report is typed by hand.
+
+The refinement checks (the adaptive and refined presets against the full meshes they refine)
+cost more than the rest of the report together: they run only with `--checks`; otherwise their
+numbers are carried over from the numbers file, and the report names the commit that made them.
 
 Needs the `flocksweep` binary (`--bin`; else it builds it with cargo, else it takes the one on
 PATH, and says which) and pyarrow. It does not need the Python package.
@@ -59,6 +64,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                     help="regenerate only these sections, comma-separated, and carry the "
                          "others' numbers over from the existing numbers file (the report "
                          "names each carried section and the commit that made it)")
+    ap.add_argument("--checks", action="store_true",
+                    help="also run the refinement checks (" + ", ".join(sections.CHECKS)
+                         + "); without it their numbers are carried over")
     ap.add_argument("--render-only", action="store_true",
                     help="render the report from the existing numbers file; run nothing")
     args = ap.parse_args(argv)
@@ -71,6 +79,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
         setattr(args, flag, names)
     if args.only and (args.skip or args.render_only):
         ap.error("--only: give it alone (not with --skip or --render-only)")
+    checks_only = [s for s in args.only if s in sections.CHECKS]
+    if checks_only and not args.checks:
+        ap.error(f"--only {','.join(checks_only)}: a refinement check runs only with --checks")
     if args.threads is not None and args.threads < 1:
         ap.error(f"--threads {args.threads}: give a whole number >= 1")
     if args.quick:
@@ -99,13 +110,13 @@ def main(argv: list[str]) -> int:
         engine = Engine(binary, args.out / "results", docs / "figures", args.quick,
                         args.threads)
         print(f"flocksweep: {binary} ({how}); {engine.version}", flush=True)
-        earlier = None
-        if args.only:
-            if not numbers_path.exists():
-                print(f"error: --only: {numbers_path}: no numbers file to carry the other "
-                      "sections from; run without --only first", file=sys.stderr)
-                return 2
-            earlier = json.loads(numbers_path.read_text())
+        if args.only and not numbers_path.exists():
+            print(f"error: --only: {numbers_path}: no numbers file to carry the other "
+                  "sections from; run without --only first", file=sys.stderr)
+            return 2
+        # The sections this run does not regenerate (--only, and the checks without --checks)
+        # are carried over from the numbers file as it is.
+        earlier = json.loads(numbers_path.read_text()) if numbers_path.exists() else None
         numbers = run_sections(engine, args, earlier)
         docs.mkdir(parents=True, exist_ok=True)
         write_atomically(numbers_path, json.dumps(numbers, indent=1, sort_keys=True) + "\n")
@@ -126,9 +137,10 @@ def main(argv: list[str]) -> int:
 
 
 def run_sections(engine: Engine, args: argparse.Namespace, earlier: dict | None) -> dict:
-    """Runs every section not skipped, in the report's order, and gathers their numbers; with
-    `--only`, the other sections' numbers (and their sweeps' provenance) come from `earlier`,
-    the numbers file as it was, each with the commit of the run that made it."""
+    """Runs every section not skipped, in the report's order, and gathers their numbers. The
+    sections it does not regenerate (the others with `--only`; the refinement checks without
+    `--checks`) come from `earlier`, the numbers file as it was, each with the commit of the
+    run that made it, and their sweeps' provenance rows with them."""
     started = time.time()
     numbers: dict = {
         "meta": {
@@ -138,46 +150,76 @@ def run_sections(engine: Engine, args: argparse.Namespace, earlier: dict | None)
         }
     }
     made_by: dict = {}
+    carried: list[str] = []
     here = source_commit(engine)
-    old_made_by = (earlier or {}).get("meta", {}).get("made_by", {})
-    old_commit = (earlier or {}).get("meta", {}).get("commit", "")
+    old_meta = (earlier or {}).get("meta", {})
+    old_made_by = old_meta.get("made_by", {})
     for name in sections.NAMES:
         if name in args.skip:
             print(f"== {name}: skipped (--skip)", flush=True)
             continue
-        if args.only and name not in args.only:
-            if name in earlier:
+        why = ("not in --only" if args.only and name not in args.only
+               else "a refinement check, run only with --checks"
+               if name in sections.CHECKS and not args.checks else None)
+        if why:
+            if earlier and name in earlier:
                 numbers[name] = earlier[name]
-                made_by[name] = old_made_by.get(name, old_commit)
-                print(f"== {name}: carried over from commit {made_by[name]}", flush=True)
+                made_by[name] = old_made_by.get(name, old_meta.get("commit", ""))
+                carried.append(name)
+                print(f"== {name}: carried over from commit {made_by[name]} ({why})",
+                      flush=True)
             else:
                 args.skip.append(name)
-                print(f"== {name}: not in the numbers file, and not in --only: skipped",
-                      flush=True)
+                print(f"== {name}: {why}, and not in the numbers file: skipped", flush=True)
             continue
         t0 = time.time()
         print(f"== {name}", flush=True)
         numbers[name] = sections.SECTIONS[name](engine)
         made_by[name] = here
         print(f"   {name}: {time.time() - t0:.0f} s", flush=True)
-    numbers["meta"]["wall_s"] = round(time.time() - started, 1)
-    numbers["meta"]["commit"] = engine.commit
-    numbers["meta"]["source_commit"] = here
-    numbers["meta"]["cpu"] = engine.cpu
-    numbers["meta"]["made_by"] = made_by
-    numbers["meta"]["carried"] = sorted(n for n, c in made_by.items()
-                                        if args.only and n not in args.only)
-    sweeps = dict((earlier or {}).get("meta", {}).get("sweeps", {})) if args.only else {}
+    meta = numbers["meta"]
+    meta["wall_s"] = round(time.time() - started, 1)
+    meta["commit"] = engine.commit
+    meta["source_commit"] = here
+    meta["cpu"] = engine.cpu
+    meta["made_by"] = made_by
+    meta["carried"] = sorted(carried)
+    meta["check_sections"] = list(sections.CHECKS)
+    meta["sweeps"] = sweep_rows(engine, args, old_meta.get("sweeps", {}), carried)
+    # The last run that regenerated every section but the checks: its wall time is the
+    # regeneration's, and whether it started from an empty results/.
+    if args.only or args.skip:
+        if "regeneration" in old_meta:
+            meta["regeneration"] = old_meta["regeneration"]
+    else:
+        meta["regeneration"] = {
+            "wall_s": meta["wall_s"], "source_commit": here, "cpu": engine.cpu,
+            "checks": args.checks, "sweeps": len(engine.sweep_log),
+            "found_finished": sorted(engine.found_finished),
+            "found_started": sorted(engine.found_started),
+            "kernels": sorted({s["kernel"] for s in engine.sweep_log.values() if s["kernel"]}),
+        }
+    # The report's cost before issue 38 (shared trajectories), for the first table.
+    meta["baseline"] = json.loads(BASELINE.read_text())
+    return numbers
+
+
+def sweep_rows(engine: Engine, args: argparse.Namespace, old: dict, carried: list[str]) -> dict:
+    """The provenance row of every sweep the report's sections used: this run's, and for a
+    carried section the earlier run's (with --only, every earlier row not rerun)."""
+    if args.only:
+        rows = dict(old)
+    else:
+        rows = {p: old[p] for name in carried for p in sections.CHECKS.get(name, ()) if p in old}
     for name, log in engine.sweep_log.items():
-        old = sweeps.get(name)
+        before = rows.get(name)
         # A resume that ran no job (the same jobs, the same compute) rewrote the final files
         # only: the row keeps the provenance of the run that computed them.
-        if not (old and (old["jobs"], old["job_cpu_s"]) == (log["jobs"], log["job_cpu_s"])):
-            sweeps[name] = log
-    numbers["meta"]["sweeps"] = sweeps
-    # The report's cost before issue 38 (shared trajectories), for the first table.
-    numbers["meta"]["baseline"] = json.loads(BASELINE.read_text())
-    return numbers
+        if not (before and (before["jobs"], before["job_cpu_s"]) == (log["jobs"],
+                                                                      log["job_cpu_s"])):
+            rows[name] = log
+    check_sweeps = {p for presets in sections.CHECKS.values() for p in presets}
+    return {name: row | {"check": name in check_sweeps} for name, row in rows.items()}
 
 
 def source_commit(engine: Engine) -> str:

@@ -51,6 +51,9 @@ class Engine:
         self.quick = quick
         self.threads = threads
         self.sweep_log: dict = {}
+        # The sweeps found finished, or begun, when this run first asked for them.
+        self.found_finished: set[str] = set()
+        self.found_started: set[str] = set()
         out = subprocess.run([str(binary), "--version"], capture_output=True, text=True,
                              check=True).stdout.strip()
         self.version = out
@@ -73,8 +76,12 @@ class Engine:
         if self.finished(folder, spec):
             # Rerunning would rewrite the final files (and their provenance) for nothing.
             print(f"   {preset}: finished, spec unchanged", flush=True)
+            if preset not in self.sweep_log:
+                self.found_finished.add(preset)
             self.sweep_log[preset] = self.provenance(folder)
             return folder
+        if folder.exists():
+            self.found_started.add(preset)
         cmd = [str(self.binary), "sweep", str(spec), "--out", str(folder), "--progress",
                "none", "--no-plot"]
         if self.threads:

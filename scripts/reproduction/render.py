@@ -119,6 +119,9 @@ def render(template: str, numbers: dict) -> str:
             return m.group(2)
         if name in explained:
             return ""
+        if name in numbers.get("meta", {}).get("check_sections", []):
+            return (f"*This check ({name}) has not been run: `python3 scripts/reproduce.py "
+                    f"--checks` runs it.*\n\n")
         return (f"*This section was not regenerated in this run (`--skip {name}`); "
                 f"`python3 scripts/reproduce.py` without it regenerates it.*\n\n")
 

@@ -563,19 +563,13 @@ def fig4_refined(e: Engine) -> dict:
     shared = refinement.shared_points(folder / "summary.parquet", coarse / "summary.parquet",
                                       ["theta_err_mean", "clusters_mean", "lambda2_g0_mean",
                                        "sync_fraction"])
-    # Every computed point against the full 0.01 line: the same jobs run without [refine].
-    spec = e.results / "specs" / "fig4_r_refined_check.toml"
-    spec.parent.mkdir(parents=True, exist_ok=True)
-    spec.write_text(refinement.line_check_spec((folder / "spec.toml").read_text(),
-                                               folder / "mesh.parquet", "fig4_r_refined_check"))
-    check = refinement.same_jobs(folder, e.sweep("fig4_r_refined_check", spec))
     jobs = e.sweep_log["fig4_r_refined"]["jobs"]
     full_jobs = sum(p["points"] for p in per_k) * (jobs // max(1, sum(p["computed"]
                                                                       for p in per_k)))
     return {
         "ks": ks, "per_k": per_k, "jobs": jobs, "full_jobs": full_jobs,
         "rc": rc, "rc_resolution": bracket, "lambda2_points": len(rs_all),
-        "jobs_share": jobs / full_jobs, "shared": shared, "check": check,
+        "jobs_share": jobs / full_jobs, "shared": shared,
         "figures": {
             "theta_err": e.plot(folder, "fig4-refined-theta_err-r.png",
                                 ["--z", "theta_err", *LINES_R]),
@@ -583,10 +577,21 @@ def fig4_refined(e: Engine) -> dict:
                                ["--z", "clusters", *LINES_R]),
         },
         "claims": {"the points both presets ran are equal": shared["equal"],
-                   "λ2(G0) is the same on every line where two computed one r": lambda2_agree,
-                   "every computed job equals the same job run without [refine]":
-                       check["equal"]},
+                   "λ2(G0) is the same on every line where two computed one r": lambda2_agree},
     }
+
+
+def refine_line_check(e: Engine) -> dict:
+    """Every computed point of the refined Fig. 4 against the full 0.01 line: the same jobs
+    run as a plain sweep without [refine] (one `[[cases]]` entry per line)."""
+    folder = e.sweep("fig4_r_refined")
+    spec = e.results / "specs" / "fig4_r_refined_check.toml"
+    spec.parent.mkdir(parents=True, exist_ok=True)
+    spec.write_text(refinement.line_check_spec((folder / "spec.toml").read_text(),
+                                               folder / "mesh.parquet", "fig4_r_refined_check"))
+    check = refinement.same_jobs(folder, e.sweep("fig4_r_refined_check", spec))
+    return check | {"claims": {"every computed job equals the same job run without [refine]":
+                               check["equal"]}}
 
 
 # -- Fig. 6 ---------------------------------------------------------------------------------
@@ -903,9 +908,19 @@ SECTIONS = {
     "fig4_refined": fig4_refined,
     "fig5_100": fig5_100,
     "refine_check": refine_check,
+    "refine_line_check": refine_line_check,
     "exp_c": exp_c,
     "fig6": fig6,
     **beyond.SECTIONS,
     **checks.SECTIONS,
 }
 NAMES = list(SECTIONS)
+# The refinement checks: the adaptive and refined presets against the full meshes they refine.
+# They cost more than the rest of the report together, so reproduce.py runs them only with
+# --checks and otherwise carries their numbers over from the numbers file.
+# Each with the sweeps it alone runs, whose provenance rows are carried with it.
+CHECKS = {
+    "refine_check": ("fig5_k_r_33", "fig5_k_r_33_reseeded", "fig5_k_r_33_adaptive",
+                     "fig5_k_r_33_adaptive_delta"),
+    "refine_line_check": ("fig4_r_refined_check",),
+}

@@ -36,11 +36,13 @@ def runs(n: dict) -> str:
                      f(s["elapsed_s"], "min") if s["elapsed_s"] is not None else "—",
                      f(s["threads"]), f"`{s['commit']}`" if s["commit"] else "—",
                      f(s["kernel"])])
-    kernels = ", ".join(sorted({s["kernel"] for s in sweeps.values() if s["kernel"]}))
-    body.append([f"**all {len(sweeps)} sweeps**", f(sum(s["jobs"] for s in sweeps.values())),
-                 f(sum(s["failed"] for s in sweeps.values())),
-                 f"**{f(sum(s['job_cpu_s'] for s in sweeps.values()), 'int')}**",
-                 f(sum(s["elapsed_s"] or 0 for s in sweeps.values()), "hm"), "", "", kernels])
+    groups = [("the report", [s for s in sweeps.values() if not s.get("check")]),
+              ("the checks (`--checks`)", [s for s in sweeps.values() if s.get("check")])]
+    if all(group for _, group in groups):
+        groups.append(("in all", list(sweeps.values())))
+    for label, group in groups:
+        if group:
+            body.append(total_row(f"**{label}: {len(group)} sweeps**", group))
     base = n["meta"].get("baseline")
     if base:
         body.append([f"before shared trajectories (`{base['commit']}`, {base['sweeps']} sweeps)",
@@ -49,6 +51,29 @@ def runs(n: dict) -> str:
     return table(["preset", "jobs", "failed", "CPU-s (Σ of the jobs' wall_s)",
                   "elapsed, last run (provenance)", "threads",
                   "commit that wrote the final files", "kernel"], body)
+
+
+def total_row(label: str, group: list[dict]) -> list[str]:
+    kernels = ", ".join(sorted({s["kernel"] for s in group if s["kernel"]}))
+    return [label, f(sum(s["jobs"] for s in group)), f(sum(s["failed"] for s in group)),
+            f"**{f(sum(s['job_cpu_s'] for s in group), 'int')}**",
+            f(sum(s["elapsed_s"] or 0 for s in group), "hm"), "", "", kernels]
+
+
+def regeneration(n: dict) -> str:
+    """The sentence on the last run that regenerated every section (but the checks): its wall
+    time, and whether it started from an empty results/."""
+    g = n["meta"].get("regeneration")
+    if not g:
+        return ""
+    found = g["found_finished"] + g["found_started"]
+    start = ("from an empty `results/` (every sweep computed in that run)" if not found else
+             f"with {len(found)} of its {g['sweeps']} sweeps already there "
+             f"({', '.join(f'`{p}`' for p in found)})")
+    checks = "with" if g["checks"] else "without"
+    return (f"**The last whole regeneration** (`reproduce.py` {checks} `--checks`, sources "
+            f"`{g['source_commit']}`, kernel {', '.join(g['kernels'])}, {g['cpu']}) took "
+            f"**{f(g['wall_s'], 'hm')}** of wall time, {start}.")
 
 
 def fig1(n: dict) -> str:
@@ -427,7 +452,7 @@ def carried(n: dict) -> str:
     made = meta.get("made_by", {})
     items = ", ".join(f"{name} (`{made.get(name, '?')}`)" for name in names)
     fresh = len(made) - len(names)
-    return (f"**Carried over:** this run (`--only`) regenerated {fresh} "
+    return (f"**Carried over:** this run regenerated {fresh} "
             f"section{'s' if fresh != 1 else ''}; the numbers and figures of {len(names)} come "
             f"unchanged from the earlier run that made them, by the commit named: {items}. "
             "Their sweeps' rows below are that run's.\n\n")
@@ -570,6 +595,7 @@ TABLES = {
     "threshold_per_n": threshold_per_n,
     "finite_size": finite_size,
     "runs": runs,
+    "regeneration": regeneration,
     "fig1": fig1,
     "fig2": fig2,
     "fig2_connected": fig2_connected,

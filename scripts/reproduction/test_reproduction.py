@@ -219,7 +219,9 @@ class Verdicts(unittest.TestCase):
 
 
 class Carry(unittest.TestCase):
-    def test_only_runs_the_named_sections_and_carries_the_rest_with_their_commit(self):
+    @staticmethod
+    def run_with(names: dict, earlier: dict, **flags) -> dict:
+        """reproduce.run_sections over the fake sections `names` (name: what it returns)."""
         import argparse
         import importlib.util
         import sys
@@ -230,32 +232,69 @@ class Carry(unittest.TestCase):
 
         class FakeEngine:
             version, commit, cpu = "flocksweep test", "new", "cpu"
-            sweep_log = {"b_preset": {"jobs": 2}}
-        saved = dict(sections.SECTIONS), list(sections.NAMES)
+            sweep_log = {"b_preset": {"jobs": 2, "job_cpu_s": 1.0, "kernel": "avx2"}}
+            found_finished, found_started = {"b_preset"}, set()
+        saved = (dict(sections.SECTIONS), list(sections.NAMES), dict(sections.CHECKS))
         try:
             sections.SECTIONS.clear()
-            sections.SECTIONS.update({"a": lambda e: {"v": "ran"}, "b": lambda e: {"v": "ran"}})
-            sections.NAMES[:] = ["a", "b"]
-            earlier = {"meta": {"commit": "old", "sweeps": {"a_preset": {"jobs": 1}}},
-                       "a": {"v": "earlier"}, "b": {"v": "earlier"}}
-            args = argparse.Namespace(quick=False, skip=[], only=["b"])
+            sections.SECTIONS.update({n: (lambda e, v=v: v) for n, v in names.items()})
+            sections.NAMES[:] = list(names)
+            sections.CHECKS.clear()
+            sections.CHECKS.update({"c": ("c_preset",)})
+            args = argparse.Namespace(quick=False, skip=[], only=[], checks=False)
+            vars(args).update(flags)
             # The sources' commit names what this run made (here not the binary's "new").
             reproduce.source_commit = lambda engine: "src"
-            out = reproduce.run_sections(FakeEngine(), args, earlier)
+            return reproduce.run_sections(FakeEngine(), args, earlier)
         finally:
             sections.SECTIONS.clear()
             sections.SECTIONS.update(saved[0])
             sections.NAMES[:] = saved[1]
+            sections.CHECKS.clear()
+            sections.CHECKS.update(saved[2])
             sys.modules.pop("reproduce", None)
+
+    def test_only_runs_the_named_sections_and_carries_the_rest_with_their_commit(self):
+        earlier = {"meta": {"commit": "old", "sweeps": {"a_preset": {"jobs": 1}},
+                            "regeneration": {"wall_s": 60.0}},
+                   "a": {"v": "earlier"}, "b": {"v": "earlier"}}
+        out = self.run_with({"a": {"v": "ran"}, "b": {"v": "ran"}}, earlier, only=["b"])
         self.assertEqual(out["a"], {"v": "earlier"})
         self.assertEqual(out["b"], {"v": "ran"})
         self.assertEqual(out["meta"]["carried"], ["a"])
         self.assertEqual(out["meta"]["made_by"], {"a": "old", "b": "src"})
         self.assertEqual(out["meta"]["commit"], "new")
         self.assertEqual(set(out["meta"]["sweeps"]), {"a_preset", "b_preset"})
+        # An --only run is no whole regeneration: the last one's record stays.
+        self.assertEqual(out["meta"]["regeneration"], {"wall_s": 60.0})
         sentence = tables.carried(out)
         self.assertIn("a (`old`)", sentence)
         self.assertEqual(tables.carried({"meta": {"carried": []}}), "")
+
+    def test_a_check_runs_only_with_checks_and_is_carried_otherwise(self):
+        earlier = {"meta": {"commit": "old", "made_by": {"c": "older"},
+                            "sweeps": {"c_preset": {"jobs": 9}, "gone": {"jobs": 1}}},
+                   "c": {"v": "earlier"}}
+        names = {"b": {"v": "ran"}, "c": {"v": "ran"}}
+        out = self.run_with(names, earlier)
+        self.assertEqual(out["c"], {"v": "earlier"})
+        self.assertEqual(out["meta"]["carried"], ["c"])
+        self.assertEqual(out["meta"]["made_by"]["c"], "older")
+        # The check's sweep row comes with it; a row of no section this run used does not.
+        self.assertEqual(set(out["meta"]["sweeps"]), {"b_preset", "c_preset"})
+        self.assertTrue(out["meta"]["sweeps"]["c_preset"]["check"])
+        self.assertFalse(out["meta"]["sweeps"]["b_preset"]["check"])
+        regen = out["meta"]["regeneration"]
+        self.assertEqual((regen["checks"], regen["found_finished"]), (False, ["b_preset"]))
+        self.assertIn("with 1 of its 1 sweeps already there", tables.regeneration(out))
+        self.assertEqual(self.run_with(names, earlier, checks=True)["c"], {"v": "ran"})
+        # With no numbers file to carry it from, the check is left out and the report says how
+        # to run it.
+        out = self.run_with(names, None)
+        self.assertNotIn("c", out)
+        self.assertIn("c", out["meta"]["skipped"])
+        report = render.render("<!-- section c -->\nx\n<!-- end c -->\n", out)
+        self.assertIn("--checks", report)
 
 
 class Quick(unittest.TestCase):
