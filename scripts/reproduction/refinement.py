@@ -4,6 +4,7 @@ another seed (the noise floor the refinement is held to)."""
 
 from __future__ import annotations
 
+import bisect
 from pathlib import Path
 
 from .engine import parquet
@@ -115,6 +116,41 @@ def shared_points(a: Path, b: Path, columns: list[str]) -> dict:
     differing = [p for p in both if ta[p] != tb[p]]
     return {"points": len(both), "differing": len(differing),
             "equal": bool(both) and not differing}
+
+
+def bilinear(grid: dict, ks: list[float], rs: list[float], k: float, r: float, col: str):
+    """`col` of a (k, r) grid at a point between its nodes, bilinear in the four nodes around
+    it; None where one of them has no value."""
+    def bracket(xs, x):
+        i = min(max(bisect.bisect_right(xs, x) - 1, 0), len(xs) - 2)
+        return i, (x - xs[i]) / (xs[i + 1] - xs[i])
+    (i, u), (j, w) = bracket(ks, k), bracket(rs, r)
+    corners = [grid[(ks[i + a], rs[j + b])][col] for a in (0, 1) for b in (0, 1)]
+    if any(c is None for c in corners):
+        return None
+    c00, c01, c10, c11 = corners
+    return (1 - u) * ((1 - w) * c00 + w * c01) + u * ((1 - w) * c10 + w * c11)
+
+
+def against_coarse(fine: Path, coarse: Path) -> dict:
+    """A refined mesh (mesh.parquet) read at the nodes of a coarser full mesh over the same
+    ranges (its summary.parquet, every node computed), by bilinear interpolation: the mean
+    absolute differences of the sync fraction and C_a, and the share of the coarse nodes whose
+    class (sync fraction ≥ 0.5) the refined mesh keeps."""
+    f = _by_point(fine, [SYNC, CA])
+    c = _by_point(coarse, [SYNC, CA])
+    ks, rs = sorted({p[0] for p in f}), sorted({p[1] for p in f})
+    sync, ca, same = [], [], 0
+    for (k, r), row in c.items():
+        s = bilinear(f, ks, rs, k, r, SYNC)
+        a = bilinear(f, ks, rs, k, r, CA)
+        if s is not None and row[SYNC] is not None:
+            sync.append(abs(s - row[SYNC]))
+            same += (s >= 0.5) == (row[SYNC] >= 0.5)
+        if a is not None and row[CA] is not None:
+            ca.append(abs(a - row[CA]))
+    return {"points": len(c), "sync_err": sum(sync) / len(sync), "ca_err": sum(ca) / len(ca),
+            "same_class": same, "same_class_share": same / len(sync)}
 
 
 if __name__ == "__main__":

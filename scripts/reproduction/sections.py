@@ -9,8 +9,9 @@ from collections import defaultdict
 
 from . import beyond, checks, refinement
 from .engine import Engine, final_headings, final_positions, observables, rows
-from .stats import (D_EFF, angle_gap_deg, by, circular_mean_deg, compass, first_crossing, mean,
-                    mean_field_polarization, nearest, onset, ou_theta_err, sd, spearman, wilson)
+from .stats import (D_EFF, angle_gap_deg, by, circular_mean_deg, compass, first_crossing,
+                    log_half_crossing, mean, mean_field_polarization, nearest, onset,
+                    ou_theta_err, sd, spearman, wilson)
 
 THETA_T = 1e-5
 N_AGENTS = 100
@@ -474,6 +475,9 @@ def fig5_100(e: Engine) -> dict:
         "majority_but_mean_above_computed": sum(
             1 for m in computed if m["sync_fraction"] >= 0.5 and m["theta_err_mean"] >= THETA_T),
         "unsettled": unsettled(computed),
+        # The fill at the paper's t = 500, against the 25 × 25 mesh of every node computed.
+        "against_25": refinement.against_coarse(folder / "mesh.parquet",
+                                                e.sweep("fig5_k_r_25") / "summary.parquet"),
         "figures": {
             # The fill is marked: a dot at every computed point (issue 35, provenance).
             "theta_err": e.plot(folder, "fig5-theta_err-k-r-100.png",

@@ -489,7 +489,6 @@ def ca_k_rows(n: dict) -> tuple[list, str]:
         if ratio is not None and ratio > worst[0]:
             worst = (ratio, t["r"])
         body.append([f(t["r"]), f(a), f(b), f(ratio, "f2") if ratio else "—"])
-    ks = x["ks"]
     close = []
     for t, row in zip(x["table"], body):
         close.append((t["r"], row[-1] != "—" and float(row[-1]) <= 1.25))

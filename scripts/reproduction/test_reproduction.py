@@ -11,7 +11,7 @@ import tomllib
 import unittest
 from pathlib import Path
 
-from . import beyond, quick, render, sections, stats, tables
+from . import beyond, quick, refinement, render, sections, stats, tables
 from .anchors import slug
 
 SWEEPS = Path(__file__).resolve().parent.parent.parent / "sweeps"
@@ -216,6 +216,19 @@ class Verdicts(unittest.TestCase):
         self.assertLess(sections.DISORDERED, 0.59)
         # Mean field at the paper's D = 0.04, K = 0.1: R ≈ 0.59, above the disordered bound.
         self.assertGreater(stats.mean_field_polarization(0.1, 0.04), sections.DISORDERED)
+
+
+class Bilinear(unittest.TestCase):
+    def test_a_plane_is_read_exactly_between_and_at_its_nodes(self):
+        ks, rs = [0.0, 0.5, 2.0], [1.0, 2.0, 4.0, 5.0]
+        grid = {(k, r): {"v": 3 * k - 2 * r + 1} for k in ks for r in rs}
+        for k, r in ((0.25, 1.5), (2.0, 5.0), (0.0, 1.0), (1.3, 4.4)):
+            self.assertAlmostEqual(refinement.bilinear(grid, ks, rs, k, r, "v"), 3 * k - 2 * r + 1)
+        # A product k·r is bilinear too; a node without a value gives none.
+        grid = {(k, r): {"v": k * r} for k in ks for r in rs}
+        self.assertAlmostEqual(refinement.bilinear(grid, ks, rs, 1.0, 3.0, "v"), 3.0)
+        grid[(0.5, 2.0)]["v"] = None
+        self.assertIsNone(refinement.bilinear(grid, ks, rs, 0.25, 1.5, "v"))
 
 
 class Carry(unittest.TestCase):

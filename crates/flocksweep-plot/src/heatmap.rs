@@ -158,10 +158,61 @@ pub(crate) fn is_geometric(values: &[f64]) -> bool {
     even(&logs) && !even(values)
 }
 
+/// A colour scale, the label of its lowest tick where zeros are clamped to it, and the value
+/// and label of its top where values above `--zmax` are.
+type ZScale = (Scale, Option<String>, Option<(f64, String)>);
+
 impl Heatmap {
     fn layout(&self) -> Layout {
         let sizes = Sizes::for_width(900);
         let mut notes = self.notes.clone();
+        let (z, bottom_label, top_label) = self.z_scale(&mut notes);
+        self.missing_notes(&mut notes);
+        let (xlog, ylog) = (is_geometric(&self.xs), is_geometric(&self.ys));
+        let xe = edges(&self.xs, xlog);
+        let ye = edges(&self.ys, ylog);
+        let x = Scale {
+            lo: xe[0],
+            hi: xe[xe.len() - 1],
+            log: xlog,
+        };
+        let y = Scale {
+            lo: ye[0],
+            hi: ye[ye.len() - 1],
+            log: ylog,
+        };
+        let (pw, ph) = PLOT;
+        let pad = pad(&sizes);
+        let left = y_label_area(&Axis::of_grid(y, &self.ys, max_ticks(ph, &sizes)), &sizes);
+        let bar_x0 = pad + left + pw + sizes.label * 0.8;
+        let bar_w = sizes.tick * 1.3;
+        let bar_labels = y_label_area(&self.z_axis(z, (&bottom_label, &top_label), &sizes), &sizes);
+        let width = bar_x0 + bar_w + bar_labels + pad;
+        let header = Header::new(&self.title, &self.subtitle, &sizes, width);
+        let notes = wrap_notes(&notes, &sizes, width);
+        let top = header.height(&sizes) + sizes.title * 0.9;
+        let height = top + ph + x_label_area(&sizes) + notes_height(notes.len(), &sizes) + pad;
+        Layout {
+            sizes,
+            header,
+            size: (width.ceil() as u32, height.ceil() as u32),
+            top,
+            left,
+            bar: (bar_x0, bar_w),
+            bar_labels,
+            x,
+            y,
+            z,
+            bottom_label,
+            top_label,
+            notes,
+        }
+    }
+
+    /// The colour scale of the cells (values above `--zmax` clamped to it, zeros of a log
+    /// scale to the decade below the smallest value), with the labels of the clamped ends and
+    /// a note for each.
+    fn z_scale(&self, notes: &mut Vec<String>) -> ZScale {
         let mut top_label = None;
         let mut values: Vec<f64> = self.z.iter().flatten().copied().collect();
         if let Some(m) = self.zmax {
@@ -206,6 +257,11 @@ impl Heatmap {
                 Scale::linear(lo, hi)
             }
         };
+        (z, bottom_label, top_label)
+    }
+
+    /// The notes on the cells without a value: not computed (yet), or every realization failed.
+    fn missing_notes(&self, notes: &mut Vec<String>) {
         let absent = self.absent.iter().filter(|a| **a).count();
         if absent > 0 {
             notes.push(if self.running {
@@ -224,45 +280,6 @@ impl Heatmap {
             notes.push(format!(
                 "grey cells: every realization failed, or the value is undefined ({failed})"
             ));
-        }
-        let (xlog, ylog) = (is_geometric(&self.xs), is_geometric(&self.ys));
-        let xe = edges(&self.xs, xlog);
-        let ye = edges(&self.ys, ylog);
-        let x = Scale {
-            lo: xe[0],
-            hi: xe[xe.len() - 1],
-            log: xlog,
-        };
-        let y = Scale {
-            lo: ye[0],
-            hi: ye[ye.len() - 1],
-            log: ylog,
-        };
-        let (pw, ph) = PLOT;
-        let pad = pad(&sizes);
-        let left = y_label_area(&Axis::of_grid(y, &self.ys, max_ticks(ph, &sizes)), &sizes);
-        let bar_x0 = pad + left + pw + sizes.label * 0.8;
-        let bar_w = sizes.tick * 1.3;
-        let bar_labels = y_label_area(&self.z_axis(z, (&bottom_label, &top_label), &sizes), &sizes);
-        let width = bar_x0 + bar_w + bar_labels + pad;
-        let header = Header::new(&self.title, &self.subtitle, &sizes, width);
-        let notes = wrap_notes(&notes, &sizes, width);
-        let top = header.height(&sizes) + sizes.title * 0.9;
-        let height = top + ph + x_label_area(&sizes) + notes_height(notes.len(), &sizes) + pad;
-        Layout {
-            sizes,
-            header,
-            size: (width.ceil() as u32, height.ceil() as u32),
-            top,
-            left,
-            bar: (bar_x0, bar_w),
-            bar_labels,
-            x,
-            y,
-            z,
-            bottom_label,
-            top_label,
-            notes,
         }
     }
 
