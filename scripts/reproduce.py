@@ -151,6 +151,8 @@ def run_sections(engine: Engine, args: argparse.Namespace, earlier: dict | None)
     }
     made_by: dict = {}
     carried: list[str] = []
+    # What the user left out (a check with nothing to carry is added to args.skip below).
+    left_out = list(args.skip)
     here = source_commit(engine)
     old_meta = (earlier or {}).get("meta", {})
     old_made_by = old_meta.get("made_by", {})
@@ -188,7 +190,7 @@ def run_sections(engine: Engine, args: argparse.Namespace, earlier: dict | None)
     meta["sweeps"] = sweep_rows(engine, args, old_meta.get("sweeps", {}), carried)
     # The last run that regenerated every section but the checks: its wall time is the
     # regeneration's, and whether it started from an empty results/.
-    if args.only or args.skip:
+    if args.only or left_out:
         if "regeneration" in old_meta:
             meta["regeneration"] = old_meta["regeneration"]
     else:

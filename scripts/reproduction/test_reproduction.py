@@ -306,6 +306,8 @@ class Carry(unittest.TestCase):
         out = self.run_with(names, None)
         self.assertNotIn("c", out)
         self.assertIn("c", out["meta"]["skipped"])
+        # It is still a whole regeneration: the run's wall time is recorded as one.
+        self.assertIn("regeneration", out["meta"])
         report = render.render("<!-- section c -->\nx\n<!-- end c -->\n", out)
         self.assertIn("--checks", report)
 
