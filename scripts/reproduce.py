@@ -2,7 +2,7 @@
 """Regenerate docs/REPRODUCTION.md, its figures and every number in it, from the current engine.
 
     python3 scripts/reproduce.py                   # the paper-scale report (about 1 h on 2 cores)
-    python3 scripts/reproduce.py --checks          # and the refinement checks (as long again)
+    python3 scripts/reproduce.py --checks          # and the refinement checks (half as long again)
     python3 scripts/reproduce.py --quick           # the same pipeline at reduced sizes (minutes)
     python3 scripts/reproduce.py --render-only     # rewrite the report from its numbers file
     python3 scripts/reproduce.py --only fig2,fig3  # regenerate two sections, carry the rest
@@ -14,8 +14,8 @@ is already done: a finished sweep costs nothing), draws every figure with `flock
 and that file alone, so no number in the report is typed by hand.
 
 The refinement checks (the adaptive and refined presets against the full meshes they refine)
-cost more than the rest of the report together: they run only with `--checks`; otherwise their
-numbers are carried over from the numbers file, and the report names the commit that made them.
+cost about half as much again as the rest of the report, and they check the method rather than
+the paper: they run only with `--checks`; otherwise their numbers are carried over from the numbers file, and the report names the commit that made them.
 
 Needs the `flocksweep` binary (`--bin`; else it builds it with cargo, else it takes the one on
 PATH, and says which) and pyarrow. It does not need the Python package.
@@ -160,9 +160,11 @@ def run_sections(engine: Engine, args: argparse.Namespace, earlier: dict | None)
         if name in args.skip:
             print(f"== {name}: skipped (--skip)", flush=True)
             continue
-        why = ("not in --only" if args.only and name not in args.only
-               else "a refinement check, run only with --checks"
-               if name in sections.CHECKS and not args.checks else None)
+        why = None
+        if args.only and name not in args.only:
+            why = "not in --only"
+        elif name in sections.CHECKS and not args.checks:
+            why = "a refinement check, run only with --checks"
         if why:
             if earlier and name in earlier:
                 numbers[name] = earlier[name]

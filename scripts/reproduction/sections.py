@@ -920,8 +920,8 @@ SECTIONS = {
 }
 NAMES = list(SECTIONS)
 # The refinement checks: the adaptive and refined presets against the full meshes they refine.
-# They cost more than the rest of the report together, so reproduce.py runs them only with
-# --checks and otherwise carries their numbers over from the numbers file.
+# They cost about half as much again as the rest of the report, so reproduce.py runs them only
+# with --checks and otherwise carries their numbers over from the numbers file.
 # Each with the sweeps it alone runs, whose provenance rows are carried with it.
 CHECKS = {
     "refine_check": ("fig5_k_r_33", "fig5_k_r_33_reseeded", "fig5_k_r_33_adaptive",
